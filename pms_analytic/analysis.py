@@ -1,0 +1,121 @@
+"""The model chain: model + options -> static step -> each load case solved -> results.
+
+    result = analyse(read_model("models/shangguan2011.toml"), strut="generic")
+    result.case("typical1").cg_translation_mm
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from .assembly import Assembly, StaticState, assemble, static_step
+from .kinematics import Kinematics, MountStates, PaperKinematics
+from .model import ROTATIONAL_SETS, STRUT_MODELS, Model, ModelError
+from .results import CaseResult, ModelResult, Options, StaticResult, cg_result, mount_results
+from .solver import METHODS, solve_step
+from .units import deg, mm
+
+KINEMATICS: dict[str, type] = {"paper": PaperKinematics}
+
+
+def register_kinematics(name: str, cls: type) -> None:
+    """Make a kinematics available to ``analyse`` under ``name``."""
+    KINEMATICS[name] = cls
+
+
+def check_options(options: Options) -> None:
+    """Raise ModelError for an option value that does not exist."""
+    for key, value, allowed in (("kinematics", options.kinematics, tuple(KINEMATICS)),
+                                ("strut", options.strut, STRUT_MODELS),
+                                ("rotational", options.rotational, ROTATIONAL_SETS),
+                                ("method", options.method, METHODS)):
+        if value not in allowed:
+            raise ModelError(f"option {key}: must be one of {', '.join(allowed)}, got '{value}'")
+
+
+def static_ranges_check(asm: Assembly, static: StaticState) -> None:
+    """The paper's static step assumes every spring in its linear range; a static deflection
+    outside it is an error that names the mount and direction."""
+    for kind, curves, e, unit, conv in (("translational", asm.trans, static.e0_t, "mm", mm),
+                                        ("rotational", asm.rot, static.e0_r, "deg", deg)):
+        flat = e.reshape(-1)
+        seg = curves.segments(flat)
+        lin = curves.segments(np.zeros_like(flat))
+        for i in np.flatnonzero(seg != lin):
+            c, k = divmod(int(i), 3)
+            bp = curves.breakpoints[i]
+            lo = conv(bp[lin[i] - 1]) if lin[i] > 0 else -np.inf
+            hi = conv(bp[lin[i]]) if lin[i] < bp.size else np.inf
+            src = asm.model.source or asm.model.name
+            raise ModelError(
+                f"{src}: mount '{asm.conns[c].name}' {kind}.{'uvw'[k]}: the static deflection "
+                f"{conv(flat[i]):.4g} {unit} lies outside the linear range ({lo:g}, {hi:g}] {unit}; "
+                "the paper's method assumes the dead weight inside it"
+            )
+
+
+def mechanism_warnings(asm: Assembly, static: StaticState) -> list[str]:
+    """One warning per strut that can roll freely (set III): a mechanism carrying no load."""
+    out = []
+    for j, name in enumerate(asm.strut_names):
+        block = static.free_modes[6 * (j + 1) : 6 * (j + 2)]
+        if block.size and np.linalg.norm(block) > 1e-6:
+            out.append(
+                f"strut '{name}' can spin freely about P1P2 (no rotational stiffness holds it): "
+                "a mechanism that carries no load; solved with a minimum-norm step (no roll)"
+            )
+    return out
+
+
+def analyse(model: Model, cases: Sequence[str] | None = None, *, kinematics: str = "paper",
+            strut: str = "generic", rotational: str | None = None, method: str = "newton") -> ModelResult:
+    """Solve the load cases of ``model`` (all of them, or those named in ``cases``).
+
+    Args:
+        model: the system (SI, from ``reader.read_model``).
+        cases: load case names, or None for every case in the file.
+        kinematics: 'paper' (method.md section 5) or 'exact' (finite rotations).
+        strut: 'generic' or 'simplified' (the conventional model).
+        rotational: 'all', 'strut-mount1' or 'none' for generic (None: 'all'); the simplified
+            model has no rotational stiffness, so only None or 'none' go with it.
+        method: 'newton' or 'range-iteration'.
+    Returns:
+        ModelResult in mm, deg, N, N m.
+    """
+    if strut == "simplified" and rotational not in (None, "none"):
+        raise ModelError(f"option rotational: '{rotational}' does not apply to the simplified strut model "
+                         "(it has no rotational stiffness at all)")
+    rotational = rotational or ("none" if strut == "simplified" else "all")
+    options = Options(kinematics, strut, rotational, method)
+    check_options(options)
+    asm = assemble(model, strut, rotational)
+    static = static_step(asm)
+    static_ranges_check(asm, static)
+    base_warnings = mechanism_warnings(asm, static)
+    singular = static.free_modes.shape[1] > 0
+    selected = [model.case(name) for name in cases] if cases else list(model.load_cases)
+    kin: Kinematics = KINEMATICS[kinematics](asm, static, selected)
+    outcomes = solve_step(kin, np.zeros((len(selected), asm.n)), method, singular=singular)
+    results = []
+    for case, out in zip(selected, outcomes):
+        warnings = list(base_warnings) + list(kin.warnings)
+        if not out.converged:
+            warnings.append(f"NOT CONVERGED: {out.message}; max residual {out.max_residual:.3g} N or N m")
+        t, r = cg_result(*kin.cg(out.x))
+        results.append(CaseResult(case.name, out.converged, out.iterations, out.max_residual, t, r,
+                                  mount_results(asm.names, kin.mounts(out.x)), tuple(warnings), out.message))
+    return ModelResult(model.name, model.source, options, _static_result(asm, static), tuple(results))
+
+
+def _static_result(asm: Assembly, static: StaticState) -> StaticResult:
+    AT = np.transpose(asm.A, (0, 2, 1))
+    nc = len(asm.conns)
+    states = MountStates(static.e0_t, static.e0_r,
+                         -np.einsum("cij,cj->ci", AT, static.f0_t), -np.einsum("cij,cj->ci", AT, static.f0_r),
+                         asm.trans.segments(static.e0_t.reshape(-1)).reshape(nc, 3) + asm.trans.range_base.reshape(nc, 3),
+                         asm.rot.segments(static.e0_r.reshape(-1)).reshape(nc, 3) + asm.rot.range_base.reshape(nc, 3))
+    t, r = cg_result(static.q[:3], static.q[3:6])
+    return StaticResult(t, r, mount_results(asm.names, states))
+

@@ -1,0 +1,194 @@
+"""The system in arrays: per-connection geometry, small-angle point kinematics, and the static
+step (method.md section 5, step 1) that both kinematics start from.
+
+Unknowns are stacked body by body: x[6 b : 6 b + 6] = (t, theta) of body b, b = 0 the
+powertrain (at its CG, PCS) and b = j + 1 strut j (at its centre, SCS).  SI throughout.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .curves import CurveSet
+from .model import GROUND, Connection, Model, ModelError, body_origins, connections
+
+MECHANISM_RCOND = 1e-9  #: singular values below this (relative) mark a mechanism
+
+
+def skew(r: np.ndarray) -> np.ndarray:
+    """[r~] of eq 6, so that [r~] v = r x v; works on (..., 3) stacks."""
+    r = np.asarray(r)
+    z = np.zeros(r.shape[:-1])
+    x, y, w = r[..., 0], r[..., 1], r[..., 2]
+    return np.stack(
+        [np.stack([z, -w, y], -1), np.stack([w, z, -x], -1), np.stack([-y, x, z], -1)], -2
+    )
+
+
+def point_motion(r: np.ndarray, body: int, n: int) -> np.ndarray:
+    """G (3, n): small-angle displacement U = t - [r~] theta of a point at arm r on ``body``
+    (eq 4); zero for the ground."""
+    g = np.zeros((3, n))
+    if body != GROUND:
+        g[:, 6 * body : 6 * body + 3] = np.eye(3)
+        g[:, 6 * body + 3 : 6 * body + 6] = -skew(r)
+    return g
+
+
+def body_rotation(body: int, n: int) -> np.ndarray:
+    """H (3, n): the rotation phi = theta of ``body`` (eq 4); zero for the ground."""
+    h = np.zeros((3, n))
+    if body != GROUND:
+        h[:, 6 * body + 3 : 6 * body + 6] = np.eye(3)
+    return h
+
+
+@dataclass
+class Assembly:
+    """Connections of one model under one set of options, as arrays (nc connections).
+
+    Attributes:
+        model: the model.
+        strut: strut model option.
+        rotational: rotational set option.
+        conns: the connections (model.connections).
+        origins: (nb, 3) body reference points in PCS, m.
+        n: number of unknowns, 6 nb.
+        A: (nc, 3, 3) LCS matrices (PCS to LCS).
+        body_a, body_b: (nc,) side indices (GROUND = -1).
+        arm_a, arm_b: (nc, 3) mount point relative to the origin of side A / side B, m.
+        fixed_arm: (nc,) 1.0 where the moment arm stays at its Table 2 value.
+        trans, rot: curve sets, row 3 c + k is connection c, direction k (u, v, w).
+        springs: all 6 nc curves in one set, the translational ones first, then the
+            rotational ones (the order of ``B``).
+        Bt, Br: (nc, 3, n) small-angle deflection kinematics (eq 7, 14-15, 25): e = B x.
+        B: (6 nc, n) Bt and Br stacked, flat.
+        Ga, Gb: (nc, 3, n) small-angle motion of the mount point on side A / B (eq 4).
+        scatter: (n, 12 nc) adds each connection's wrenches [fA, mA, fB, mB] to the bodies.
+        weight: (3,) the powertrain weight, N.
+    """
+
+    model: Model
+    strut: str
+    rotational: str
+    conns: list[Connection]
+    origins: np.ndarray
+    n: int
+    A: np.ndarray
+    body_a: np.ndarray
+    body_b: np.ndarray
+    arm_a: np.ndarray
+    arm_b: np.ndarray
+    fixed_arm: np.ndarray
+    trans: CurveSet
+    rot: CurveSet
+    springs: CurveSet
+    Bt: np.ndarray
+    Br: np.ndarray
+    B: np.ndarray
+    Ga: np.ndarray
+    Gb: np.ndarray
+    scatter: np.ndarray
+    weight: np.ndarray
+
+    @property
+    def names(self) -> list[str]:
+        """Reported connection names."""
+        return [c.name for c in self.conns]
+
+    @property
+    def strut_names(self) -> list[str]:
+        """Names of the strut bodies (body j + 1)."""
+        return [s.name for s in self.model.struts] if self.strut == "generic" else []
+
+
+def assemble(model: Model, strut: str = "generic", rotational: str = "all") -> Assembly:
+    """Build the arrays of ``model`` under the options (see ``model.connections``)."""
+    conns = connections(model, strut, rotational)
+    origins = body_origins(model, strut)
+    nb = len(origins)
+    n = 6 * nb
+    nc = len(conns)
+    A = np.array([c.mount.orientation for c in conns]).reshape(nc, 3, 3)
+    ba = np.array([c.body_a for c in conns], dtype=int)
+    bb = np.array([c.body_b for c in conns], dtype=int)
+    arm_a = np.array([c.position - origins[c.body_a] for c in conns]).reshape(nc, 3)
+    arm_b = np.array([c.position - (origins[c.body_b] if c.body_b != GROUND else 0.0) for c in conns]).reshape(nc, 3)
+    Ga = np.array([point_motion(arm_a[i], ba[i], n) for i in range(nc)]).reshape(nc, 3, n)
+    Gb = np.array([point_motion(arm_b[i], bb[i], n) for i in range(nc)]).reshape(nc, 3, n)
+    Ha = np.array([body_rotation(ba[i], n) for i in range(nc)]).reshape(nc, 3, n)
+    Hb = np.array([body_rotation(bb[i], n) for i in range(nc)]).reshape(nc, 3, n)
+    Bt = A @ (Ga - Gb)  # eq 7 (ordinary mounts), eq 14-15 (strut mount 1), eq 25 (mount 2)
+    Br = A @ (Ha - Hb)
+    scatter = np.zeros((n, 12 * nc))
+    for i in range(nc):
+        a, b = ba[i], bb[i]
+        scatter[6 * a : 6 * a + 6, 12 * i : 12 * i + 6] = np.eye(6)
+        if b != GROUND:
+            scatter[6 * b : 6 * b + 6, 12 * i + 6 : 12 * i + 12] = np.eye(6)
+    trans = CurveSet([k for c in conns for k in c.mount.translational])
+    rot = CurveSet([k for c in conns for k in c.mount.rotational])
+    springs = CurveSet([k for c in conns for k in c.mount.translational] + [k for c in conns for k in c.mount.rotational])
+    Bflat = np.concatenate([Bt.reshape(3 * nc, n), Br.reshape(3 * nc, n)])
+    fixed = np.array([1.0 if c.fixed_arm else 0.0 for c in conns])
+    weight = np.array([0.0, 0.0, -model.powertrain.mass * model.gravity])
+    return Assembly(model, strut, rotational, conns, origins, n, A, ba, bb, arm_a, arm_b, fixed,
+                    trans, rot, springs, Bt, Br, Bflat, Ga, Gb, scatter, weight)
+
+
+@dataclass
+class StaticState:
+    """The dead-weight equilibrium of the static step (linear k3 springs, eq 4, fixed arms).
+
+    Attributes:
+        q: (n,) body displacements under the weight alone (SI; the paper's static sag).
+        e0_t: (nc, 3) static translational deflections in each LCS, m.
+        e0_r: (nc, 3) static rotational deflections, rad.
+        f0_t: (nc, 3) static spring forces in each LCS, N.
+        f0_r: (nc, 3) static spring moments, N m.
+        stiffness: (n, n) the linear stiffness matrix of the static step.
+        free_modes: (n, k) orthonormal mechanism modes that only strut bodies take part in
+            (set III strut roll); empty (n, 0) when there is none.
+    """
+
+    q: np.ndarray
+    e0_t: np.ndarray
+    e0_r: np.ndarray
+    f0_t: np.ndarray
+    f0_r: np.ndarray
+    stiffness: np.ndarray
+    free_modes: np.ndarray
+
+
+DIRECTION_NAMES = ("translation along Xp", "translation along Yp", "translation along Zp",
+                   "rotation about Xp", "rotation about Yp", "rotation about Zp")
+
+
+def static_step(asm: Assembly) -> StaticState:
+    """Solve under the weight alone with every spring in its linear range k3 (section 5,
+    step 1).  A direction of the powertrain that no mount resists raises ModelError naming it;
+    a strut mechanism (set III roll) is returned in ``free_modes`` and solved minimum-norm."""
+    kt = asm.trans.origin_slopes.reshape(-1, 3)
+    kr = asm.rot.origin_slopes.reshape(-1, 3)
+    # K = sum B^T diag(k3) B (eq 8-11 with fixed arms), the generalized weight on the powertrain
+    K = np.einsum("cin,ci,cim->nm", asm.Bt, kt, asm.Bt) + np.einsum("cin,ci,cim->nm", asm.Br, kr, asm.Br)
+    w = np.zeros(asm.n)
+    w[:3] = asm.weight
+    u, s, vt = np.linalg.svd(K)
+    null = vt[s < MECHANISM_RCOND * s[0]].T if s[0] > 0 else np.eye(asm.n)
+    if null.shape[1]:
+        pt = null[:6]  # the powertrain part of each mode
+        if np.linalg.norm(pt) > 1e-6:
+            v = pt[:, np.argmax(np.linalg.norm(pt, axis=0))]
+            k = int(np.argmax(np.abs(v)))
+            src = asm.model.source or asm.model.name
+            raise ModelError(
+                f"{src}: mount: the powertrain is a mechanism: no mount resists its "
+                f"{DIRECTION_NAMES[k]} (the static stiffness matrix is singular)"
+            )
+    q = np.linalg.lstsq(K, w, rcond=MECHANISM_RCOND)[0]
+    e0_t = np.einsum("cin,n->ci", asm.Bt, q)
+    e0_r = np.einsum("cin,n->ci", asm.Br, q)
+    return StaticState(q, e0_t, e0_r, kt * e0_t, kr * e0_r, K, null)

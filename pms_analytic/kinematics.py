@@ -1,0 +1,188 @@
+"""Kinematics: from the bodies' displacements to mount deflections, forces and the residual.
+
+Both kinematics offer the same small interface (``Kinematics``), which the solver uses.  A
+kinematics object holds a batch of B load cases on one assembly; unknowns are x (B, n):
+
+- ``residual(x, rows, segments=None, jacobian=True)`` -> (r, J): the equilibrium residual of
+  every body (B, n) in N and N m, and its Jacobian (B, n, n), or None when not asked for or
+  not available (the solver then differentiates numerically).  ``rows`` picks the load cases
+  that the rows of x belong to; with ``segments`` (B, 6 nc) every spring is held on the given
+  curve segment (the fixed-range systems of the range iteration);
+- ``segments(x)``: the curve segment of every spring (B, 6 nc);
+- ``mounts(x)``: the mount states for the results, for one case (x of shape (n,));
+- ``cg(x)``: the powertrain CG displacement (translation m, rotation rad), one case.
+
+``PaperKinematics`` is the reading of method.md section 5 that reproduces the paper's tables:
+small-angle kinematics about the Table 2 geometry on the increments from the static
+equilibrium, absolute curves, and the R* = R + U arms on the increment of each reaction.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, Sequence
+
+import numpy as np
+
+from .assembly import Assembly, StaticState, skew
+from .model import LoadCase
+
+
+@dataclass
+class MountStates:
+    """State of every connection at a solution (SI, PCS axes for forces).
+
+    Attributes:
+        deflection: (nc, 3) total translational deflection in each LCS (u, v, w), m.
+        rotation: (nc, 3) total rotational deflection in each LCS, rad.
+        force: (nc, 3) reaction on the body the mount supports (side A), PCS, N.
+        moment: (nc, 3) reaction couple of the rotational springs on side A, PCS, N m.
+        range_t: (nc, 3) Table 1 range of each translational direction.
+        range_r: (nc, 3) Table 1 range of each rotational direction.
+    """
+
+    deflection: np.ndarray
+    rotation: np.ndarray
+    force: np.ndarray
+    moment: np.ndarray
+    range_t: np.ndarray
+    range_r: np.ndarray
+
+
+class Kinematics(Protocol):
+    """What the solver needs of a kinematics (see the module docstring)."""
+
+    name: str
+    asm: Assembly
+    n: int
+    warnings: list[str]
+
+    def residual(self, x: np.ndarray, rows: np.ndarray, segments: np.ndarray | None = None,
+                 jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]: ...
+
+    def segments(self, x: np.ndarray) -> np.ndarray: ...
+
+    def mounts(self, x: np.ndarray) -> MountStates: ...
+
+    def cg(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+def external_loads(asm: Assembly, cases: Sequence[LoadCase]) -> np.ndarray:
+    """Generalized loads (B, n): each case's force and moment plus the weight, all at the
+    powertrain CG; nothing on the struts (massless)."""
+    ext = np.zeros((len(cases), asm.n))
+    for i, case in enumerate(cases):
+        ext[i, :3] = case.force + asm.weight
+        ext[i, 3:6] = case.moment
+    return ext
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis (cheaper than np.cross for small stacks)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+def cross_columns(a: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """[a~] m: a (..., 3) crossed into every column of m (..., 3, n)."""
+    a0, a1, a2 = a[..., 0, None], a[..., 1, None], a[..., 2, None]
+    m0, m1, m2 = m[..., 0, :], m[..., 1, :], m[..., 2, :]
+    return np.stack([a1 * m2 - a2 * m1, a2 * m0 - a0 * m2, a0 * m1 - a1 * m0], axis=-2)
+
+
+def spring_forces(curves, e: np.ndarray, segments: np.ndarray | None):
+    """Forces and slopes of a curve set at deflections e (B, 3 nc), free or held on segments."""
+    if segments is None:
+        f, k, _ = curves.evaluate(e)
+    else:
+        f, k = curves.evaluate_in(e, segments)
+    return f, k
+
+
+class PaperKinematics:
+    """The paper's kinematics (method.md section 5, "paper"); unknowns are the increments dq
+    of every body from the static equilibrium, about the Table 2 geometry.
+
+    The residual is written as two constant linear maps and one bilinear term, so that a batch
+    of cases costs a handful of array operations:
+
+        e  = e0 + B dq                          eq 4, 7, 14-15, 25 (deflections, LCS)
+        f  = curve(e)                           eq 3, Table 1 (absolute curves)
+        FM = (A^T f_t, A^T f_r)                 eq 8-11 (spring forces, moments in PCS)
+        r  = FM P1 + (U x (F - F0)) P2 + load   eq 13, 20, 24, 21, 28, 29
+
+    P1 applies each spring force F at its Table 2 arm R (-F and -R x F - M on side A, the
+    opposite on side B); the second term adds U x (F - F0), the update of the arm to
+    R* = R + U (eq 12, 19, 23) acting on the increment of the reaction only.
+    """
+
+    name = "paper"
+    analytic_jacobian = True
+
+    def __init__(self, asm: Assembly, static: StaticState, cases: Sequence[LoadCase]):
+        self.asm = asm
+        self.static = static
+        self.n = n = asm.n
+        self.warnings: list[str] = []
+        self.ext = external_loads(asm, cases)
+        self.nc = nc = len(asm.conns)
+        AT = np.transpose(asm.A, (0, 2, 1))
+        self.AT = np.zeros((6 * nc, 6 * nc))  # block diagonal A_i^T: LCS to PCS (eq 8-11)
+        for i in range(2 * nc):
+            self.AT[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = AT[i % nc]
+        self.e0 = np.concatenate([static.e0_t.reshape(-1), static.e0_r.reshape(-1)])
+        self.F0 = (self.AT[: 3 * nc, : 3 * nc] @ static.f0_t.reshape(-1)).reshape(nc, 3)
+        moving = (1.0 - asm.fixed_arm)[:, None, None]  # 0 where the arm keeps its Table 2 value
+        G = np.concatenate([asm.Ga * moving, asm.Gb * moving])  # (2 nc, 3, n): U of each side
+        self.G = G.reshape(2, nc, 3, n)
+        self.G_flat = G.reshape(6 * nc, n)
+        self.P1 = np.zeros((6 * nc, n))
+        self.P2 = np.zeros((6 * nc, n))
+        for c in range(nc):
+            rows_f = slice(3 * c, 3 * c + 3)
+            rows_m = slice(3 * nc + 3 * c, 3 * nc + 3 * c + 3)
+            for body, arm, sign, urows in ((asm.body_a[c], asm.arm_a[c], -1.0, rows_f),
+                                           (asm.body_b[c], asm.arm_b[c], 1.0, slice(3 * nc + 3 * c, 3 * nc + 3 * c + 3))):
+                if body < 0:
+                    continue
+                fo, mo = 6 * body, 6 * body + 3
+                self.P1[rows_f, fo : fo + 3] = sign * np.eye(3)  # the force on the body
+                self.P1[rows_f, mo : mo + 3] = sign * skew(arm).T  # its moment R x F (fixed arm)
+                self.P1[rows_m, mo : mo + 3] = sign * np.eye(3)  # the spring moment
+                self.P2[urows, mo : mo + 3] = sign * np.eye(3)  # U x (F - F0): the arm update
+
+    def _deflections(self, x: np.ndarray) -> np.ndarray:
+        return self.e0 + x @ self.asm.B.T  # eq 4 and 7, 14-15 (strut mount 1), 25 (mount 2)
+
+    def segments(self, x: np.ndarray) -> np.ndarray:
+        return self.asm.springs.segments(self._deflections(x))
+
+    def residual(self, x, rows, segments=None, jacobian=True):
+        nc, n = self.nc, self.n
+        Bn = x.shape[0]
+        f, k = spring_forces(self.asm.springs, self._deflections(x), segments)
+        FM = f @ self.AT.T  # eq 8-11
+        dF = FM[:, : 3 * nc].reshape(Bn, 1, nc, 3) - self.F0
+        U = (x @ self.G_flat.T).reshape(Bn, 2, nc, 3)  # eq 12, 19, 23: R* - R = U
+        C = cross(U, dF)
+        r = FM @ self.P1 + C.reshape(Bn, 6 * nc) @ self.P2 + self.ext[rows]  # eq 21, 28, 29
+        if not jacobian:
+            return r, None
+        dFM = self.AT @ (k[:, :, None] * self.asm.B)  # (Bn, 6 nc, n), current segments' slopes
+        ddF = dFM[:, None, : 3 * nc].reshape(Bn, 1, nc, 3, n)
+        dC = cross_columns(U, ddF) - cross_columns(dF, self.G)
+        J = self.P1.T @ dFM + self.P2.T @ dC.reshape(Bn, 6 * nc, n)
+        return r, J
+
+    def mounts(self, x: np.ndarray) -> MountStates:
+        nc = self.nc
+        e = self._deflections(x)
+        f, _, rng = self.asm.springs.evaluate(e)
+        FM = self.AT @ f
+        t, rr = slice(0, 3 * nc), slice(3 * nc, 6 * nc)
+        return MountStates(e[t].reshape(nc, 3), e[rr].reshape(nc, 3), -FM[t].reshape(nc, 3),
+                           -FM[rr].reshape(nc, 3), rng[t].reshape(nc, 3), rng[rr].reshape(nc, 3))
+
+    def cg(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return x[:3].copy(), x[3:6].copy()

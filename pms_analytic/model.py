@@ -1,0 +1,217 @@
+"""The model: a powertrain, its mounts and torque struts, and the load cases (SI inside).
+
+These data classes are what every solver and the MuJoCo generator share.  They hold SI
+values (m, rad, N, N m, kg, kg m^2); the reader (``pms_analytic.reader``) converts the
+file's engineering units on the way in.  ``connections`` turns a model and the analysis
+options (strut model, rotational set) into the list of spring connections that the
+kinematics work on: the same list for the paper kinematics, the exact kinematics and MuJoCo.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Literal
+
+import numpy as np
+
+from .curves import ZERO, Curve
+
+StrutModel = Literal["generic", "simplified"]
+RotationalSet = Literal["all", "strut-mount1", "none"]
+STRUT_MODELS: tuple[str, ...] = ("generic", "simplified")
+ROTATIONAL_SETS: tuple[str, ...] = ("all", "strut-mount1", "none")
+
+GROUND = -1  #: body index of the vehicle body / cradle (fixed)
+POWERTRAIN = 0  #: body index of the powertrain; strut j is body j + 1
+
+
+class ModelError(ValueError):
+    """A model file (or a model built in code) that cannot be used, with one line that names
+    the file, the table and the key."""
+
+
+@dataclass(frozen=True)
+class Mount:
+    """One elastic mount (six springs in its local frame).
+
+    Attributes:
+        name: the mount's name.
+        position: elastic centre in VCS, m (3,).
+        orientation: A, rows are the local axes u, v, w in PCS components (maps PCS to LCS).
+        translational: curves along u, v, w (m -> N).
+        rotational: curves about u, v, w (rad -> N m).
+        damping_translational: viscous damping along u, v, w, N s/m (dynamics only; None:
+            not given).
+        damping_rotational: viscous damping about u, v, w, N m s/rad (None: not given).
+    """
+
+    name: str
+    position: np.ndarray
+    orientation: np.ndarray
+    translational: tuple[Curve, Curve, Curve]
+    rotational: tuple[Curve, Curve, Curve]
+    damping_translational: tuple[float, float, float] | None = None
+    damping_rotational: tuple[float, float, float] | None = None
+
+    def without_rotational(self) -> "Mount":
+        """The same mount with no rotational stiffness."""
+        return replace(self, rotational=(ZERO, ZERO, ZERO))
+
+
+@dataclass(frozen=True)
+class Strut:
+    """A torque strut: a massless link with mount 1 to the powertrain, mount 2 to the body.
+
+    Attributes:
+        name: the strut's name.
+        mount1: the mount between strut and powertrain (at P1).
+        mount2: the mount between strut and vehicle body (at P2).
+        simplified: the single mount of the conventional model (method.md section 6), or
+            None when the file gives none.
+    """
+
+    name: str
+    mount1: Mount
+    mount2: Mount
+    simplified: Mount | None
+
+    @property
+    def centre(self) -> np.ndarray:
+        """Strut reference point (SCS origin): midpoint of P1 P2, VCS, m."""
+        return 0.5 * (self.mount1.position + self.mount2.position)
+
+
+@dataclass(frozen=True)
+class Powertrain:
+    """The rigid powertrain.
+
+    Attributes:
+        mass: kg.
+        cg: centre of gravity at static equilibrium, VCS, m (the PCS origin).
+        inertia: 3x3 inertia tensor about the CG in PCS axes, kg m^2, or None.
+        inertia_assumed: True when the file marks the inertia as an assumed value.
+    """
+
+    mass: float
+    cg: np.ndarray
+    inertia: np.ndarray | None = None
+    inertia_assumed: bool = False
+
+
+@dataclass(frozen=True)
+class LoadCase:
+    """A quasi-static load at the powertrain CG, PCS axes, in addition to the weight.
+
+    Attributes:
+        name: the case's name.
+        force: N (3,).
+        moment: N m (3,).
+        description: free text from the file.
+    """
+
+    name: str
+    force: np.ndarray
+    moment: np.ndarray
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class Model:
+    """A powertrain mounting system and its load cases.
+
+    Attributes:
+        name: model name.
+        source: the file it was read from ('' for a model built in code).
+        gravity: m/s^2, acting along -Z.
+        powertrain: the powertrain.
+        mounts: the ordinary mounts (powertrain to body).
+        struts: the torque struts.
+        load_cases: the load cases.
+    """
+
+    name: str
+    source: str
+    gravity: float
+    powertrain: Powertrain
+    mounts: tuple[Mount, ...]
+    struts: tuple[Strut, ...] = ()
+    load_cases: tuple[LoadCase, ...] = field(default=())
+
+    def case(self, name: str) -> LoadCase:
+        """The load case called ``name``; ModelError naming the known cases otherwise."""
+        for c in self.load_cases:
+            if c.name == name:
+                return c
+        known = ", ".join(c.name for c in self.load_cases) or "none"
+        raise ModelError(f"{self.source or self.name}: no load case '{name}' (known: {known})")
+
+
+@dataclass(frozen=True)
+class Connection:
+    """One spring connection as the kinematics see it: a mount joining a moving side A to a
+    base side B (method.md section 5, "exact" kinematics).
+
+    Attributes:
+        name: reported name ('engine', 'torque_strut/mount1', ...).
+        body_a: index of side A (POWERTRAIN or a strut j + 1).
+        body_b: index of side B (a strut, or GROUND).
+        position: mount point in PCS, m (relative to the powertrain CG).
+        mount: the mount data (curves already reduced to the rotational set).
+        fixed_arm: True for the conventional (simplified) model: moments use the Table 2 arm.
+    """
+
+    name: str
+    body_a: int
+    body_b: int
+    position: np.ndarray
+    mount: Mount
+    fixed_arm: bool = False
+
+
+def connections(model: Model, strut: str = "generic", rotational: str = "all") -> list[Connection]:
+    """The spring connections of ``model`` under the analysis options.
+
+    Args:
+        model: the system.
+        strut: 'generic' (each strut a body with two mounts) or 'simplified' (the whole
+            conventional model of method.md section 6: each strut one mount fixed to the body,
+            no rotational stiffness anywhere, fixed moment arms).
+        rotational: for 'generic' only: 'all' (set I), 'strut-mount1' (set II: only each
+            strut's mount 1 keeps its rotational stiffness) or 'none' (set III).
+    """
+    if strut not in STRUT_MODELS:
+        raise ModelError(f"strut model must be one of {', '.join(STRUT_MODELS)}: '{strut}'")
+    if rotational not in ROTATIONAL_SETS:
+        raise ModelError(f"rotational set must be one of {', '.join(ROTATIONAL_SETS)}: '{rotational}'")
+    cg = model.powertrain.cg
+    out: list[Connection] = []
+    if strut == "simplified":
+        for m in model.mounts:
+            out.append(Connection(m.name, POWERTRAIN, GROUND, m.position - cg, m.without_rotational(), True))
+        for s in model.struts:
+            if s.simplified is None:
+                raise ModelError(
+                    f"{model.source or model.name}: strut '{s.name}': simplified: the strut model "
+                    "'simplified' needs the strut's `simplified` table"
+                )
+            sm = s.simplified.without_rotational()
+            out.append(Connection(s.name, POWERTRAIN, GROUND, sm.position - cg, sm, True))
+        return out
+    keep_ordinary = rotational == "all"
+    for m in model.mounts:
+        out.append(Connection(m.name, POWERTRAIN, GROUND, m.position - cg, m if keep_ordinary else m.without_rotational()))
+    for j, s in enumerate(model.struts):
+        m1 = s.mount1 if rotational in ("all", "strut-mount1") else s.mount1.without_rotational()
+        m2 = s.mount2 if keep_ordinary else s.mount2.without_rotational()
+        out.append(Connection(f"{s.name}/mount1", POWERTRAIN, j + 1, m1.position - cg, m1))
+        out.append(Connection(f"{s.name}/mount2", j + 1, GROUND, m2.position - cg, m2))
+    return out
+
+
+def body_origins(model: Model, strut: str = "generic") -> np.ndarray:
+    """Reference points of the moving bodies in PCS, m: row 0 the powertrain CG (the origin),
+    row j + 1 strut j's centre (generic only; the simplified model has no strut body)."""
+    rows = [np.zeros(3)]
+    if strut == "generic":
+        rows += [s.centre - model.powertrain.cg for s in model.struts]
+    return np.array(rows)

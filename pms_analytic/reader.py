@@ -1,0 +1,299 @@
+"""Reading a model from its TOML file (model-format.md), with every check, into SI.
+
+Every problem raises ``ModelError`` with one line that names the file, the table and the key,
+e.g. ``models/x.toml: mount 'engine' translational.w: tuning points must increase: [-14, -9,
+5, 2]``.  Unknown keys are errors (with a "did you mean"), so a misspelt key is never ignored.
+The units of the file are the field's (mm, deg, N, N m, N/mm, N m/deg, kg, kg m^2, m/s^2);
+``units`` converts them here, once.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import units
+from .curves import ZERO, Curve, five_range, linear, tabulated
+from .model import LoadCase, Model, ModelError, Mount, Powertrain, Strut
+
+ORTHONORMAL_TOL = 1e-6  #: rows of an orientation: unit length and orthogonal within this
+COINCIDENT_TOL_MM = 1e-6  #: two strut mounts closer than this coincide
+DIRECTIONS = ("u", "v", "w")
+
+CURVE_KEYS = {"stiffness", "tuning", "linear", "points"}
+MOUNT_KEYS = {"name", "position", "orientation", "translational", "rotational", "damping"}
+
+
+class _Reader:
+    """Checks values at a location ('file: where') and raises one clear line on a problem."""
+
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, where: str, message: str):
+        prefix = f"{self.source}: {where}: " if where else f"{self.source}: "
+        raise ModelError(prefix + message)
+
+    def table(self, value: Any, where: str, allowed: set[str], required: tuple[str, ...] = ()) -> dict:
+        if not isinstance(value, dict):
+            self.fail(where, f"must be a table, got {_show(value)}")
+        for key in value:
+            if key not in allowed:
+                hint = difflib.get_close_matches(key, sorted(allowed), n=1)
+                more = f" (did you mean '{hint[0]}'?)" if hint else f" (allowed: {', '.join(sorted(allowed))})"
+                self.fail(_join(where, key), f"unknown key{more}")
+        for key in required:
+            if key not in value:
+                self.fail(_join(where, key), "required key is missing")
+        return value
+
+    def number(self, value: Any, where: str, *, positive: bool = False, nonneg: bool = False) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.fail(where, f"must be a number, got {_show(value)}")
+        x = float(value)
+        if not math.isfinite(x):
+            self.fail(where, f"must be finite, got {value}")
+        if positive and not x > 0:
+            self.fail(where, f"must be positive, got {value}")
+        if nonneg and x < 0:
+            self.fail(where, f"must not be negative, got {value}")
+        return x
+
+    def vector(self, value: Any, where: str, n: int, **kw) -> list[float]:
+        if not isinstance(value, list) or len(value) != n:
+            self.fail(where, f"must be a list of {n} numbers, got {_show(value)}")
+        return [self.number(v, f"{where}[{i}]", **kw) for i, v in enumerate(value)]
+
+    def string(self, value: Any, where: str) -> str:
+        if not isinstance(value, str) or not value.strip():
+            self.fail(where, f"must be a non-empty string, got {_show(value)}")
+        return value
+
+    def boolean(self, value: Any, where: str) -> bool:
+        if not isinstance(value, bool):
+            self.fail(where, f"must be true or false, got {_show(value)}")
+        return value
+
+    # -- model parts ---------------------------------------------------------------------
+
+    def curve(self, value: Any, where: str, x_unit: float, k_unit: float) -> Curve:
+        """A five-range, linear or tabulated curve, converted to SI by the unit factors."""
+        spec = self.table(value, where, CURVE_KEYS)
+        forms = [k for k in ("stiffness", "linear", "points") if k in spec]
+        if len(forms) != 1:
+            self.fail(where, "give exactly one of `stiffness` + `tuning`, `linear` or `points`")
+        if "tuning" in spec and forms != ["stiffness"]:
+            self.fail(_join(where, "tuning"), "goes only with `stiffness`")
+        f_unit = x_unit * k_unit
+        if forms == ["linear"]:
+            return linear(self.number(spec["linear"], _join(where, "linear"), nonneg=True) * k_unit)
+        if forms == ["points"]:
+            return self._points(spec["points"], _join(where, "points")).scaled(x_unit, f_unit)
+        if "tuning" not in spec:
+            self.fail(_join(where, "tuning"), "required key is missing (it goes with `stiffness`)")
+        k = self.vector(spec["stiffness"], _join(where, "stiffness"), 5)
+        t = self.vector(spec["tuning"], _join(where, "tuning"), 4)
+        if any(ki < 0 for ki in k):
+            self.fail(_join(where, "stiffness"), f"stiffness must not be negative: {_fmt(spec['stiffness'])}")
+        if not (t[0] < t[1] < t[2] < t[3]):
+            self.fail(where, f"tuning points must increase: {_fmt(spec['tuning'])}")
+        if not (t[1] <= 0 <= t[2]):
+            self.fail(where, f"tuning points must hold the origin in the linear range (b <= 0 <= c): {_fmt(spec['tuning'])}")
+        return five_range([ki * k_unit for ki in k], [ti * x_unit for ti in t])
+
+    def _points(self, value: Any, where: str) -> Curve:
+        if not isinstance(value, list) or len(value) < 2:
+            self.fail(where, f"must be a list of at least two [deflection, force] pairs, got {_show(value)}")
+        pts = [self.vector(p, f"{where}[{i}]", 2) for i, p in enumerate(value)]
+        xs = [p[0] for p in pts]
+        if any(b <= a for a, b in zip(xs, xs[1:])):
+            self.fail(where, f"deflections must increase: {_fmt(xs)}")
+        if not xs[0] <= 0 <= xs[-1]:
+            self.fail(where, f"the points must span the origin (deflection 0): {_fmt(xs)}")
+        curve = tabulated(pts)
+        scale = max(abs(p[1]) for p in pts) or 1.0
+        if abs(curve.force(0.0)) > 1e-9 * scale:
+            self.fail(where, f"the curve must pass through the origin; it gives {curve.force(0.0):g} at 0")
+        if any(k < 0 for k in curve.slopes):
+            self.fail(where, "negative stiffness: the force must not decrease with the deflection")
+        return curve
+
+    def orientation(self, value: Any, where: str) -> np.ndarray:
+        spec = self.table(value, where, {"direction_angles", "matrix"})
+        if len(spec) != 1:
+            self.fail(where, "give exactly one of `direction_angles` or `matrix`")
+        (form, rows), = spec.items()
+        at = _join(where, form)
+        if not isinstance(rows, list) or len(rows) != 3:
+            self.fail(at, f"must be three rows (u, v, w) of three numbers, got {_show(rows)}")
+        m = np.array([self.vector(r, f"{at}[{i}]", 3) for i, r in enumerate(rows)])
+        if form == "direction_angles":
+            m = np.cos(m * units.DEG)
+        err = np.abs(m @ m.T - np.eye(3)).max()
+        if err > ORTHONORMAL_TOL:
+            self.fail(at, f"rows must be orthonormal (error {err:.3g} > {ORTHONORMAL_TOL:g}): {_fmt(rows)}")
+        if np.linalg.det(m) <= 0:
+            self.fail(at, f"axes u, v, w must be right-handed: {_fmt(rows)}")
+        return m
+
+    def mount(self, value: Any, where: str, name: str | None, *, defaults: Mount | None = None,
+              named: bool = True) -> Mount:
+        allowed = MOUNT_KEYS if named else MOUNT_KEYS - {"name"}
+        required = ("name", "position") if named else (() if defaults else ("position",))
+        spec = self.table(value, where, allowed, required)
+        if named:
+            name = self.string(spec["name"], _join(where, "name"))
+            where = f"mount '{name}'"
+        if "position" in spec:
+            position = np.array(self.vector(spec["position"], _join(where, "position"), 3)) * units.MM
+        else:
+            position = defaults.position
+        if "orientation" in spec:
+            orientation = self.orientation(spec["orientation"], _join(where, "orientation"))
+        else:
+            orientation = defaults.orientation if defaults else np.eye(3)
+        trans = self._directions(spec.get("translational", {}), _join(where, "translational"), units.MM, units.N_PER_MM)
+        rot = self._directions(spec.get("rotational", {}), _join(where, "rotational"), units.DEG, units.NM_PER_DEG)
+        dt, dr = self._damping(spec.get("damping"), _join(where, "damping"))
+        return Mount(name or "", position, orientation, trans, rot, dt, dr)
+
+    def _directions(self, value: Any, where: str, x_unit: float, k_unit: float) -> tuple[Curve, Curve, Curve]:
+        spec = self.table(value, where, set(DIRECTIONS))
+        return tuple(
+            self.curve(spec[d], _join(where, d), x_unit, k_unit) if d in spec else ZERO for d in DIRECTIONS
+        )
+
+    def _damping(self, value: Any, where: str):
+        """Viscous mount damping, N s/mm along u v w and N m s/deg about them (scalar or 3)."""
+        if value is None:
+            return None, None
+        spec = self.table(value, where, {"translational", "rotational"})
+        out = []
+        for key, unit in (("translational", units.N_PER_MM), ("rotational", units.NM_PER_DEG)):
+            if key not in spec:
+                out.append(None)
+                continue
+            v = spec[key]
+            vals = [self.number(v, _join(where, key), nonneg=True)] * 3 if not isinstance(v, list) else \
+                self.vector(v, _join(where, key), 3, nonneg=True)
+            out.append(tuple(x * unit for x in vals))
+        return out[0], out[1]
+
+    def powertrain(self, value: Any) -> Powertrain:
+        spec = self.table(value, "powertrain", {"mass", "cg", "inertia", "inertia_assumed"}, ("mass", "cg"))
+        mass = self.number(spec["mass"], "powertrain.mass", positive=True)
+        cg = np.array(self.vector(spec["cg"], "powertrain.cg", 3)) * units.MM
+        inertia = None
+        if "inertia" in spec:
+            ixx, iyy, izz, ixy, ixz, iyz = self.vector(spec["inertia"], "powertrain.inertia", 6)
+            inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+            ev = np.linalg.eigvalsh(inertia)
+            if ev.min() <= 0:
+                self.fail("powertrain.inertia", f"must be positive definite (principal moments {_fmt(ev)}): {_fmt(spec['inertia'])}")
+            p = np.sort(ev)
+            if p[0] + p[1] < p[2] * (1 - 1e-9):
+                self.fail("powertrain.inertia", f"principal moments {_fmt(p)} violate the triangle inequality (no real body has them)")
+        assumed = self.boolean(spec.get("inertia_assumed", False), "powertrain.inertia_assumed")
+        if assumed and inertia is None:
+            self.fail("powertrain.inertia_assumed", "is set but no inertia is given")
+        return Powertrain(mass, cg, inertia, assumed)
+
+    def strut(self, value: Any, i: int) -> Strut:
+        where = f"strut[{i}]"
+        spec = self.table(value, where, {"name", "mount1", "mount2", "simplified"}, ("name", "mount1", "mount2"))
+        name = self.string(spec["name"], _join(where, "name"))
+        where = f"strut '{name}'"
+        m1 = self.mount(spec["mount1"], _join(where, "mount1"), f"{name}/mount1", named=False)
+        m2 = self.mount(spec["mount2"], _join(where, "mount2"), f"{name}/mount2", named=False)
+        if np.linalg.norm(m1.position - m2.position) < COINCIDENT_TOL_MM * units.MM:
+            self.fail(_join(where, "mount2.position"), "coincides with mount1's: a strut needs two distinct mount points")
+        simplified = None
+        if "simplified" in spec:
+            simplified = self.mount(spec["simplified"], _join(where, "simplified"), name, defaults=m1, named=False)
+        return Strut(name, m1, m2, simplified)
+
+    def load_case(self, value: Any, i: int) -> LoadCase:
+        where = f"load_case[{i}]"
+        spec = self.table(value, where, {"name", "force", "moment", "description"}, ("name",))
+        name = self.string(spec["name"], _join(where, "name"))
+        where = f"load_case '{name}'"
+        force = np.array(self.vector(spec.get("force", [0, 0, 0]), _join(where, "force"), 3))
+        moment = np.array(self.vector(spec.get("moment", [0, 0, 0]), _join(where, "moment"), 3))
+        desc = self.string(spec["description"], _join(where, "description")) if "description" in spec else ""
+        return LoadCase(name, force, moment, desc)
+
+
+def read_model(path: str | Path) -> Model:
+    """Read and check a model file; SI values inside.  Raises ModelError (one line)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ModelError(f"{path}: cannot read the file: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise ModelError(f"{path}: not a text file (UTF-8)") from None
+    return parse_model(text, str(path))
+
+
+def parse_model(text: str, source: str = "<model>") -> Model:
+    """Parse and check model TOML ``text``; ``source`` names it in error messages."""
+    r = _Reader(source)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelError(f"{source}: malformed TOML: {exc}") from None
+    r.table(data, "", {"model", "powertrain", "mount", "strut", "load_case"}, ("powertrain",))
+    head = r.table(data.get("model", {}), "model", {"name", "gravity", "description"})
+    name = r.string(head["name"], "model.name") if "name" in head else Path(source).stem
+    gravity = r.number(head.get("gravity", 9.80665), "model.gravity", positive=True)
+    if "description" in head:
+        r.string(head["description"], "model.description")
+    powertrain = r.powertrain(data["powertrain"])
+    mounts = tuple(r.mount(m, f"mount[{i}]", None) for i, m in enumerate(_array(r, data, "mount")))
+    struts = tuple(r.strut(s, i) for i, s in enumerate(_array(r, data, "strut")))
+    cases = tuple(r.load_case(c, i) for i, c in enumerate(_array(r, data, "load_case")))
+    if not mounts and not struts:
+        r.fail("mount", "the model has no mount")
+    _unique(r, "mount", [m.name for m in mounts] + [s.name for s in struts], "mount or strut")
+    _unique(r, "load_case", [c.name for c in cases], "load case")
+    return Model(name, source, gravity, powertrain, mounts, struts, cases)
+
+
+def _array(r: _Reader, data: dict, key: str) -> list:
+    value = data.get(key, [])
+    if not isinstance(value, list):
+        r.fail(key, f"must be an array of tables ([[{key}]]), got {_show(value)}")
+    return value
+
+
+def _unique(r: _Reader, where: str, names: list[str], what: str) -> None:
+    seen = set()
+    for n in names:
+        if n in seen:
+            r.fail(f"{where} '{n}'", f"duplicate {what} name '{n}'")
+        seen.add(n)
+
+
+def _join(where: str, key: str) -> str:
+    if not where:
+        return key
+    return f"{where}.{key}" if not where.endswith("'") else f"{where} {key}"
+
+
+def _fmt(values) -> str:
+    return "[" + ", ".join(f"{float(v):g}" if not isinstance(v, list) else _fmt(v) for v in values) + "]"
+
+
+def _show(value: Any) -> str:
+    if isinstance(value, str):
+        return repr(value)
+    if isinstance(value, dict):
+        return "a table"
+    if isinstance(value, bool):
+        return str(value).lower()
+    return str(value)

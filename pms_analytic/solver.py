@@ -1,0 +1,255 @@
+"""Solving the load step: globalized Newton on the whole piecewise system, or the paper's
+range iteration (section 3.4, steps 3-8) for comparison.
+
+Newton works on a batch of load cases at once (one vectorized evaluation serves them all,
+each case with its own step length and its own stop).  Both methods stop on a bounded
+number of iterations and a wall-clock limit, and both judge convergence the same way: the
+largest equilibrium residual of the final state, re-evaluated with every spring on the
+segment its deflection is actually on, must be below ``tolerances.RESIDUAL_TOL`` (N and
+N m).  A case that fails says so, with the residual and what was tried.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import tolerances as tol
+from .kinematics import Kinematics
+
+METHODS: tuple[str, ...] = ("newton", "range-iteration")
+ARMIJO = 1e-4  #: sufficient decrease of the merit 0.5 |r|^2 along a Newton step
+WATCHDOG = 4  #: full Newton steps allowed without a new low of the merit
+MIN_STEP = 2.0**-30  #: smallest line-search step before the Levenberg-Marquardt fallback
+FD_STEP = 1e-7  #: forward-difference step (m or rad) where a kinematics has no Jacobian
+LSTSQ_RCOND = 1e-10  #: relative cut-off of the minimum-norm step (mechanisms)
+
+
+@dataclass
+class Outcome:
+    """What a solve of one load step ended with.
+
+    Attributes:
+        x: (n,) final unknowns (SI).
+        converged: True only when max_residual < RESIDUAL_TOL on the final state.
+        iterations: Newton iterations (newton) or range updates (range-iteration).
+        max_residual: largest equilibrium residual at x, N or N m.
+        message: '' when converged; otherwise what stopped it and what was tried.
+    """
+
+    x: np.ndarray
+    converged: bool
+    iterations: int
+    max_residual: float
+    message: str = ""
+
+
+def numerical_jacobian(kin: Kinematics, x: np.ndarray, rows: np.ndarray, r: np.ndarray,
+                       segments: np.ndarray | None = None) -> np.ndarray:
+    """Forward-difference Jacobian (B, n, n) of the residual at x (B, n), given r (eq 30-31)."""
+    B, n = x.shape
+    J = np.empty((B, r.shape[1], n))
+    for i in range(n):
+        h = FD_STEP * np.maximum(1.0, np.abs(x[:, i]))
+        xp = x.copy()
+        xp[:, i] += h
+        J[:, :, i] = (kin.residual(xp, rows, segments, jacobian=False)[0] - r) / h[:, None]
+    return J
+
+
+def _evaluate(kin: Kinematics, x, rows, segments, jacobian: bool = True):
+    r, J = kin.residual(x, rows, segments, jacobian=jacobian)
+    if jacobian and J is None:
+        J = numerical_jacobian(kin, x, rows, r, segments)
+    return r, J
+
+
+def _directions(J: np.ndarray, r: np.ndarray, singular: bool) -> np.ndarray:
+    """Newton directions (B, n); minimum-norm (least squares) where the system has a mechanism
+    or a Jacobian is singular."""
+    if not singular:
+        try:
+            dx = np.linalg.solve(J, -r[..., None])[..., 0]
+            if np.all(np.isfinite(dx)):
+                return dx
+        except np.linalg.LinAlgError:
+            pass
+    return np.stack([np.linalg.lstsq(Ji, -ri, rcond=LSTSQ_RCOND)[0] for Ji, ri in zip(J, r)])
+
+
+def _levenberg_marquardt(kin, x, row, r, J, segments):
+    """A damped Gauss-Newton step (J^T J + mu diag) dx = -J^T r for one case, mu raised until
+    the merit drops; None if no mu does."""
+    phi = 0.5 * r @ r
+    JtJ = J.T @ J
+    g = J.T @ r
+    d = np.maximum(np.diag(JtJ), 1e-12 * max(np.diag(JtJ).max(), 1.0))
+    mu = 1e-6
+    while mu < 1e12:
+        xt = x + np.linalg.solve(JtJ + mu * np.diag(d), -g)
+        rt = kin.residual(xt[None], np.array([row]), None if segments is None else segments[None], jacobian=False)[0][0]
+        if np.isfinite(rt).all() and 0.5 * rt @ rt < phi:
+            return xt
+        mu *= 10.0
+    return None
+
+
+def newton(kin: Kinematics, x0: np.ndarray, rows: np.ndarray | None = None, *,
+           segments: np.ndarray | None = None, singular: bool = False,
+           max_iterations: int = tol.MAX_NEWTON_ITERATIONS, deadline: float | None = None) -> list[Outcome]:
+    """Globalized Newton on a batch x0 (B, n).
+
+    Globalization by a watchdog (Chamberlain, Powell et al. 1982): full Newton steps are taken
+    while the merit 0.5 |r|^2 reaches a new low at least every ``WATCHDOG`` steps (a full step
+    on a piecewise-linear curve often raises the residual once, then lands); a case that stops
+    making progress goes back to its best point and continues with Armijo backtracking, and
+    where backtracking finds no decrease, with a Levenberg-Marquardt step.
+
+    ``rows`` names the load case of each row (default 0..B-1); ``segments`` (B, 6 nc) holds
+    every spring on a fixed segment (a fixed-range system); ``singular`` asks for
+    minimum-norm steps (a known mechanism).  Stops at ``max_iterations`` or ``deadline``
+    (time.perf_counter()) at the latest."""
+    deadline = deadline if deadline is not None else time.perf_counter() + tol.MAX_SOLVE_SECONDS
+    x = np.array(x0, dtype=float, ndmin=2)
+    B = x.shape[0]
+    rows = np.arange(B) if rows is None else np.asarray(rows)
+    analytic = getattr(kin, "analytic_jacobian", False)
+    r, J = _evaluate(kin, x, rows, segments)
+    phi = 0.5 * np.einsum("bi,bi->b", r, r)
+    best = (x.copy(), r.copy(), J.copy(), phi.copy())
+    since_best = np.zeros(B, dtype=int)
+    careful = np.zeros(B, dtype=bool)  # True once a case has left the watchdog's full steps
+    iterations = np.zeros(B, dtype=int)
+    done = np.zeros(B, dtype=bool)
+    converged = np.zeros(B, dtype=bool)
+    messages = [""] * B
+    used_lm = np.zeros(B, dtype=bool)
+
+    def stop(i: int, it: int, why: str = "") -> None:
+        done[i] = True
+        iterations[i] = it
+        converged[i] = not why
+        tried = "Newton" + (" with backtracking" if careful[i] else "") + (
+            ", then Levenberg-Marquardt" if used_lm[i] else "")
+        messages[i] = f"{why} ({tried})" if why else ""
+
+    def commit(idx, xt, rt, Jt):
+        x[idx], r[idx], J[idx] = xt, rt, Jt
+        phi[idx] = 0.5 * np.einsum("bi,bi->b", rt, rt)
+
+    for it in range(max_iterations + 1):
+        worst = np.max(np.abs(r), axis=1)
+        late = time.perf_counter() > deadline
+        for i in np.flatnonzero(~done):
+            if not np.isfinite(worst[i]) and careful[i]:
+                stop(i, it, "the residual is not finite (NaN or inf)")
+            elif worst[i] < tol.RESIDUAL_TOL:
+                stop(i, it)
+            elif it == max_iterations:
+                stop(i, it, f"no convergence in {max_iterations} iterations")
+            elif late:
+                stop(i, it, f"time limit of {tol.MAX_SOLVE_SECONDS:g} s reached")
+        # the watchdog: a new low resets the count; a case without one for WATCHDOG steps
+        # (or with a non-finite residual) goes back to its best point and turns careful
+        improved = (phi < best[3]) & ~done
+        for k, arr in enumerate(best):
+            arr[improved] = (x, r, J, phi)[k][improved]
+        since_best[improved] = 0
+        since_best[~improved] += 1
+        relapse = np.flatnonzero(~done & ~careful & ((since_best > WATCHDOG) | ~np.isfinite(phi)))
+        if relapse.size:
+            careful[relapse] = True
+            commit(relapse, best[0][relapse], best[1][relapse], best[2][relapse])
+        active = np.flatnonzero(~done)
+        if active.size == 0:
+            break
+        dx = _directions(J[active], r[active], singular)
+        bold = active[~careful[active]]
+        if bold.size:  # full steps, no test
+            xt = x[bold] + dx[~careful[active]]
+            commit(bold, xt, *_evaluate(kin, xt, rows[bold], None if segments is None else segments[bold]))
+        pending = np.flatnonzero(careful[active])
+        t = np.ones(active.size)
+        phi_start = phi[active].copy()
+        while pending.size:
+            idx = active[pending]
+            xt = x[idx] + t[pending, None] * dx[pending]
+            seg = None if segments is None else segments[idx]
+            rt, Jt = kin.residual(xt, rows[idx], seg, jacobian=analytic)
+            phit = 0.5 * np.einsum("bi,bi->b", rt, rt)
+            ok = np.isfinite(phit) & (phit <= phi_start[pending] * (1.0 - 2.0 * ARMIJO * t[pending]))
+            acc = idx[ok]
+            if acc.size:
+                seg_acc = None if segments is None else segments[acc]
+                commit(acc, xt[ok], *((rt[ok], Jt[ok]) if analytic else _evaluate(kin, xt[ok], rows[acc], seg_acc)))
+            pending = pending[~ok]
+            t[pending] *= 0.5
+            for p in pending[t[pending] < MIN_STEP]:  # no decrease along the step: damped Gauss-Newton
+                i = active[p]
+                used_lm[i] = True
+                seg_i = None if segments is None else segments[i]
+                xi = _levenberg_marquardt(kin, x[i], rows[i], r[i], J[i], seg_i)
+                if xi is None:
+                    stop(i, it, "no step reduces the residual")
+                    continue
+                commit(np.array([i]), xi[None], *_evaluate(kin, xi[None], rows[i : i + 1],
+                                                           None if seg_i is None else seg_i[None]))
+            pending = pending[t[pending] >= MIN_STEP]
+    worst = np.max(np.abs(r), axis=1)
+    return [Outcome(x[i].copy(), bool(converged[i]), int(iterations[i]), float(worst[i]), messages[i]) for i in range(B)]
+
+
+def range_iteration(kin: Kinematics, x0: np.ndarray, row: int, *, singular: bool = False,
+                    max_iterations: int = tol.MAX_RANGE_ITERATIONS) -> Outcome:
+    """The paper's procedure (section 3.4) for one case: assume each spring's range, solve the
+    fixed-range system, recompute the ranges from the deflections, and repeat until they stop
+    changing (steps 3-8).  A range set seen before (a cycle) or ``max_iterations`` stops it."""
+    deadline = time.perf_counter() + tol.MAX_SOLVE_SECONDS
+    rows = np.array([row])
+    x = np.array(x0, dtype=float)[None]
+    seg = kin.segments(x)  # step 3: the ranges the static deflections are in
+    seen = {seg.tobytes()}
+
+    def worst_at(y):
+        return float(np.max(np.abs(kin.residual(y, rows, jacobian=False)[0])))
+
+    for it in range(1, max_iterations + 1):
+        inner = newton(kin, x, rows, segments=seg, singular=singular, deadline=deadline)[0]  # steps 6-7
+        x = inner.x[None]
+        new = kin.segments(x)  # steps 4, 5 and 8
+        if np.array_equal(new, seg):
+            worst = worst_at(x)
+            if worst < tol.RESIDUAL_TOL:
+                return Outcome(x[0], True, it, worst)
+            return Outcome(x[0], False, it, worst, f"ranges settled but the residual is {worst:.3g} "
+                                                 f"({inner.message or 'fixed-range solve'})")
+        if new.tobytes() in seen:
+            return Outcome(x[0], False, it, worst_at(x), "the range iteration cycles between range sets "
+                                                        "(the non-convergence the paper warns of)")
+        seen.add(new.tobytes())
+        seg = new
+    return Outcome(x[0], False, max_iterations, worst_at(x),
+                   f"ranges still changing after {max_iterations} range iterations")
+
+
+def solve_step(kin: Kinematics, x0: np.ndarray, method: str = "newton", *, singular: bool = False) -> list[Outcome]:
+    """Solve the load step of every case of ``kin`` (x0: (B, n)) by ``method`` ('newton' or
+    'range-iteration'), then re-check the equilibrium of each final state independently of
+    how it was reached."""
+    x0 = np.array(x0, dtype=float, ndmin=2)
+    if method == "newton":
+        outs = newton(kin, x0, singular=singular)
+    elif method == "range-iteration":
+        outs = [range_iteration(kin, x0[i], i, singular=singular) for i in range(len(x0))]
+    else:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}: '{method}'")
+    X = np.array([o.x for o in outs])
+    worst = np.max(np.abs(kin.residual(X, np.arange(len(outs)), jacobian=False)[0]), axis=1)
+    for o, w in zip(outs, worst):  # the final state, free ranges
+        if o.converged and not w < tol.RESIDUAL_TOL:
+            o.converged = False
+            o.message = "the final state fails the equilibrium check"
+        o.max_residual = float(w)
+    return outs

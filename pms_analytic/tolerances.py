@@ -1,0 +1,31 @@
+"""Engineering tolerances and solver limits, kept in one place.
+
+Solver numbers are SI (N, N m); agreement tolerances are in the field's units (mm, deg, N),
+as the acceptance criteria are stated.
+"""
+
+#: a case is converged only when every equilibrium equation is below this (N and N m)
+RESIDUAL_TOL = 1e-6
+#: Newton iterations allowed for one load step
+MAX_NEWTON_ITERATIONS = 100
+#: outer range updates allowed for the paper's range iteration (steps 6-8)
+MAX_RANGE_ITERATIONS = 50
+#: wall-clock limit of one load case's solve, s (never a hang)
+MAX_SOLVE_SECONDS = 10.0
+
+#: agreement of the paper kinematics with the published generic rows (example-shangguan2011.md)
+PAPER_CG_MM = 0.01
+PAPER_CG_DEG = 0.01
+PAPER_DEFLECTION_MM = 0.02
+PAPER_FORCE_N = 2.0
+
+#: newton and range-iteration answers must agree to
+METHODS_AGREE_MM = 1e-6
+METHODS_AGREE_DEG = 1e-6
+METHODS_AGREE_N = 1e-5
+
+#: cross-check agreement, exact kinematics vs MuJoCo (issue 3)
+CROSSCHECK_MM = 1e-3
+CROSSCHECK_DEG = 1e-4
+CROSSCHECK_N = 0.05
+INVERSE_RESIDUAL = 1e-3
