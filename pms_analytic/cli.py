@@ -1,0 +1,96 @@
+"""The ``pms`` command line.
+
+    pms solve MODEL [--case NAME]... [--kinematics paper|exact] [--strut generic|simplified]
+              [--rotational all|strut-mount1|none] [--method newton|range-iteration]
+              [--format text|json|csv] [-o FILE]
+
+Exit status: 0 every case converged; 3 some case did not converge (still printed, with
+converged false); 2 bad input or usage (one line on stderr, no traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from .files import atomic_write
+from .model import ROTATIONAL_SETS, STRUT_MODELS, ModelError
+
+EXIT_OK, EXIT_DISAGREE, EXIT_USAGE, EXIT_NOT_CONVERGED = 0, 1, 2, 3
+
+
+class UsageError(Exception):
+    """A mistake in the command line."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, exit 2 (argparse would print the usage too)
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def _common(p: argparse.ArgumentParser, *, rotational_default=None) -> None:
+    p.add_argument("model", help="model file (TOML)")
+    p.add_argument("--case", action="append", metavar="NAME", help="load case (repeatable; default: all)")
+    p.add_argument("--strut", choices=STRUT_MODELS, default="generic", help="strut model (default generic)")
+    p.add_argument("--rotational", choices=ROTATIONAL_SETS, default=rotational_default,
+                   help="rotational-stiffness set for the generic model (default all)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``pms``."""
+    parser = _Parser(prog="pms", description="Quasi-static powertrain mounting system displacements "
+                                             "(Shangguan & Chen 2012), cross-checked against MuJoCo.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    s = sub.add_parser("solve", help="solve the load cases of a model")
+    _common(s)
+    s.add_argument("--kinematics", choices=("paper", "exact"), default="paper",
+                   help="paper: the paper's reading (reproduces its tables); exact: finite rotations")
+    s.add_argument("--method", choices=("newton", "range-iteration"), default="newton")
+    s.add_argument("--format", choices=("text", "json", "csv"), default="text")
+    s.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of standard output")
+    s.set_defaults(func=cmd_solve)
+    from pms_mujoco.commands import add_commands  # mjcf, crosscheck, simulate (MuJoCo imported lazily)
+
+    add_commands(sub, _common)
+    return parser
+
+
+def _emit(text: str, output: str | None) -> None:
+    if output:
+        atomic_write(output, text)
+    else:
+        sys.stdout.write(text)
+
+
+def cmd_solve(args) -> int:
+    from .analysis import analyse
+    from .output import render
+    from .reader import read_model
+
+    model = read_model(args.model)
+    res = analyse(model, args.case, kinematics=args.kinematics, strut=args.strut,
+                  rotational=args.rotational, method=args.method)
+    _emit(render(res, args.format, {c.name: c.description for c in model.load_cases}), args.output)
+    return EXIT_OK if res.all_converged else EXIT_NOT_CONVERGED
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``pms``; returns the exit status."""
+    try:
+        args = build_parser().parse_args(argv)
+        return args.func(args)
+    except (UsageError, ModelError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except OSError as exc:
+        print(f"error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("error: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""MuJoCo side of pms: an independent check of the analytic solver (see README)."""
