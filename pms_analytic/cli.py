@@ -65,6 +65,7 @@ def _emit(text: str, output: str | None) -> None:
 
 
 def cmd_solve(args) -> int:
+    """``pms solve``: solve and print the load cases; returns the exit status."""
     from .analysis import analyse
     from .output import render
     from .reader import read_model

@@ -58,13 +58,24 @@ class Kinematics(Protocol):
     warnings: list[str]
 
     def residual(self, x: np.ndarray, rows: np.ndarray, segments: np.ndarray | None = None,
-                 jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]: ...
+                 jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+        """Equilibrium residual r (B, n) of every body, N and N m, at unknowns x (B, n) of the
+        load cases ``rows``, and its Jacobian (B, n, n) or None; ``segments`` (B, 6 nc) holds
+        the springs on fixed curve segments."""
+        ...
 
-    def segments(self, x: np.ndarray) -> np.ndarray: ...
+    def segments(self, x: np.ndarray) -> np.ndarray:
+        """Curve segment (0-based) of every spring at x (B, n): (B, 6 nc), translational
+        springs first."""
+        ...
 
-    def mounts(self, x: np.ndarray) -> MountStates: ...
+    def mounts(self, x: np.ndarray) -> MountStates:
+        """Deflections, reactions and ranges of every connection at x (n,) of one case (SI)."""
+        ...
 
-    def cg(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+    def cg(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Powertrain CG translation (m) and rotation (rad) at x (n,) of one case."""
+        ...
 
 
 def external_loads(asm: Assembly, cases: Sequence[LoadCase]) -> np.ndarray:
@@ -100,7 +111,7 @@ def spring_forces(curves, e: np.ndarray, segments: np.ndarray | None):
     return f, k
 
 
-class PaperKinematics:
+class PaperKinematics(Kinematics):
     """The paper's kinematics (method.md section 5, "paper"); unknowns are the increments dq
     of every body from the static equilibrium, about the Table 2 geometry.
 

@@ -145,10 +145,10 @@ class _Reader:
               named: bool = True) -> Mount:
         allowed = MOUNT_KEYS if named else MOUNT_KEYS - {"name"}
         required = ("name", "position") if named else (() if defaults else ("position",))
+        if named and isinstance(value, dict) and "name" in value:
+            name = self.string(value["name"], _join(where, "name"))
+            where = f"mount '{name}'"  # from here on the mount is named by its name
         spec = self.table(value, where, allowed, required)
-        if named:
-            name = self.string(spec["name"], _join(where, "name"))
-            where = f"mount '{name}'"
         if "position" in spec:
             position = np.array(self.vector(spec["position"], _join(where, "position"), 3)) * units.MM
         else:

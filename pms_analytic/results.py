@@ -80,10 +80,7 @@ class CaseResult:
 
     def mount(self, name: str) -> MountResult:
         """The mount called ``name``."""
-        for m in self.mounts:
-            if m.name == name:
-                return m
-        raise KeyError(name)
+        return find_mount(self.mounts, name)
 
 
 @dataclass(frozen=True)
@@ -100,6 +97,10 @@ class StaticResult:
     cg_translation_mm: Vec3
     cg_rotation_deg: Vec3
     mounts: tuple[MountResult, ...]
+
+    def mount(self, name: str) -> MountResult:
+        """The mount called ``name``."""
+        return find_mount(self.mounts, name)
 
 
 @dataclass(frozen=True)
@@ -131,6 +132,14 @@ class ModelResult:
             if c.name == name:
                 return c
         raise KeyError(name)
+
+
+def find_mount(mounts: tuple[MountResult, ...], name: str) -> MountResult:
+    """The mount called ``name`` among ``mounts`` (KeyError if none)."""
+    for m in mounts:
+        if m.name == name:
+            return m
+    raise KeyError(name)
 
 
 def mount_results(names: list[str], states: MountStates) -> tuple[MountResult, ...]:

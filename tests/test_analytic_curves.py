@@ -1,0 +1,83 @@
+"""Table 1 of the paper: the five-range law, written out independently here."""
+
+import numpy as np
+import pytest
+
+from pms_analytic.curves import CurveSet, five_range, linear, tabulated
+
+K = (800.0, 300.0, 60.0, 300.0, 800.0)
+T = (-14.0, -9.0, 2.0, 5.0)  # the engine mount's w curve
+
+
+def table1(x, k=K, t=T):
+    """Force and range straight from Table 1's k and D columns."""
+    k1, k2, k3, k4, k5 = k
+    a, b, c, d = t
+    if x <= a:
+        return k1 * x - k1 * a + k2 * (a - b) + k3 * b, 1
+    if x <= b:
+        return k2 * x - k2 * b + k3 * b, 2
+    if x <= c:
+        return k3 * x, 3
+    if x <= d:
+        return k4 * x + k3 * c - k4 * c, 4
+    return k5 * x + k3 * c - k4 * c + k4 * d - k5 * d, 5
+
+
+@pytest.mark.parametrize("x", [-30.0, -14.0, -13.99, -9.0, -8.5, -1.0, 0.0, 2.0, 2.01, 4.0, 5.0, 5.5, 40.0])
+def test_five_range_matches_table1(x):
+    curve = five_range(K, T)
+    f, slope, rng = curve.evaluate(x)
+    f_ref, rng_ref = table1(x)
+    assert f == pytest.approx(f_ref, abs=1e-9)
+    assert rng == rng_ref
+    assert slope == K[rng_ref - 1]
+
+
+def test_five_range_is_continuous_at_every_tuning_point():
+    curve = five_range(K, T)
+    for p in T:
+        assert curve.force(p - 1e-9) == pytest.approx(curve.force(p + 1e-9), abs=1e-5)
+
+
+def test_curve_passes_through_origin_with_k3():
+    curve = five_range((800, 300, 85, 300, 800), (-12, -9, 0, 2))  # transmission w: c = 0
+    assert curve.force(0.0) == 0.0
+    assert curve.origin_slope == 85
+    assert curve.evaluate(0.0)[2] == 3
+    assert curve.evaluate(1e-12)[2] == 4
+
+
+def test_linear_reports_range_3():
+    f, k, rng = linear(15.0).evaluate(-100.0)
+    assert (f, k, rng) == (-1500.0, 15.0, 3)
+
+
+def test_tabulated_curve_interpolates_and_extrapolates():
+    c = tabulated([[-5, -1000], [-2, -200], [0, 0], [3, 300], [6, 1500]])
+    assert c.force(-1.0) == pytest.approx(-100.0)
+    assert c.force(4.5) == pytest.approx(900.0)
+    assert c.force(8.0) == pytest.approx(1500 + 400 * 2)  # last segment continued
+    assert c.force(-6.0) == pytest.approx(-1000 - 800 / 3 * 1)
+    assert c.evaluate(-1.0)[2] == 3  # segment 3 of 6
+
+
+def test_scaled_changes_units_only():
+    c = five_range(K, T)
+    si = c.scaled(1e-3, 1.0)  # mm -> m, N -> N
+    for x in (-20.0, -10.0, 0.5, 3.0, 9.0):
+        assert si.force(x * 1e-3) == pytest.approx(c.force(x), rel=1e-12)
+
+
+def test_curve_set_equals_scalar_evaluation():
+    curves = [five_range(K, T), linear(15.0), tabulated([[-1, -10], [0, 0], [2, 40]]),
+              five_range((500, 250, 70, 250, 500), (-8, -3, 3, 8))]
+    cs = CurveSet(curves)
+    rng = np.random.default_rng(1)
+    x = rng.uniform(-20, 20, size=(50, len(curves)))
+    f, k, r = cs.evaluate(x)
+    for i in range(50):
+        for j, c in enumerate(curves):
+            fe, ke, re = c.evaluate(float(x[i, j]))
+            assert f[i, j] == pytest.approx(fe, abs=1e-9)
+            assert (k[i, j], r[i, j]) == (ke, re)
