@@ -11,18 +11,14 @@ from typing import Sequence
 import numpy as np
 
 from .assembly import Assembly, StaticState, assemble, static_step
+from .exact import ExactKinematics
 from .kinematics import Kinematics, MountStates, PaperKinematics
 from .model import ROTATIONAL_SETS, STRUT_MODELS, Model, ModelError
 from .results import CaseResult, ModelResult, Options, StaticResult, cg_result, mount_results
 from .solver import METHODS, solve_step
 from .units import deg, mm
 
-KINEMATICS: dict[str, type] = {"paper": PaperKinematics}
-
-
-def register_kinematics(name: str, cls: type) -> None:
-    """Make a kinematics available to ``analyse`` under ``name``."""
-    KINEMATICS[name] = cls
+KINEMATICS: dict[str, type] = {"paper": PaperKinematics, "exact": ExactKinematics}
 
 
 def check_options(options: Options) -> None:
@@ -56,19 +52,6 @@ def static_ranges_check(asm: Assembly, static: StaticState) -> None:
             )
 
 
-def mechanism_warnings(asm: Assembly, static: StaticState) -> list[str]:
-    """One warning per strut that can roll freely (set III): a mechanism carrying no load."""
-    out = []
-    for j, name in enumerate(asm.strut_names):
-        block = static.free_modes[6 * (j + 1) : 6 * (j + 2)]
-        if block.size and np.linalg.norm(block) > 1e-6:
-            out.append(
-                f"strut '{name}' can spin freely about P1P2 (no rotational stiffness holds it): "
-                "a mechanism that carries no load; solved with a minimum-norm step (no roll)"
-            )
-    return out
-
-
 def analyse(model: Model, cases: Sequence[str] | None = None, *, kinematics: str = "paper",
             strut: str = "generic", rotational: str | None = None, method: str = "newton") -> ModelResult:
     """Solve the load cases of ``model`` (all of them, or those named in ``cases``).
@@ -93,14 +76,13 @@ def analyse(model: Model, cases: Sequence[str] | None = None, *, kinematics: str
     asm = assemble(model, strut, rotational)
     static = static_step(asm)
     static_ranges_check(asm, static)
-    base_warnings = mechanism_warnings(asm, static)
     singular = static.free_modes.shape[1] > 0
     selected = [model.case(name) for name in cases] if cases else list(model.load_cases)
     kin: Kinematics = KINEMATICS[kinematics](asm, static, selected)
     outcomes = solve_step(kin, np.zeros((len(selected), asm.n)), method, singular=singular)
     results = []
     for case, out in zip(selected, outcomes):
-        warnings = list(base_warnings) + list(kin.warnings)
+        warnings = list(kin.warnings)
         if not out.converged:
             warnings.append(f"NOT CONVERGED: {out.message}; max residual {out.max_residual:.3g} N or N m")
         t, r = cg_result(*kin.cg(out.x))

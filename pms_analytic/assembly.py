@@ -192,3 +192,14 @@ def static_step(asm: Assembly) -> StaticState:
     e0_t = np.einsum("cin,n->ci", asm.Bt, q)
     e0_r = np.einsum("cin,n->ci", asm.Br, q)
     return StaticState(q, e0_t, e0_r, kt * e0_t, kr * e0_r, K, null)
+
+
+def free_struts(asm: Assembly, static: StaticState) -> list[str]:
+    """Names of the struts that take part in a mechanism of the static step (set III: a strut
+    that no rotational stiffness holds can spin about P1P2)."""
+    out = []
+    for j, name in enumerate(asm.strut_names):
+        block = static.free_modes[6 * (j + 1) : 6 * (j + 2)]
+        if block.size and np.linalg.norm(block) > 1e-6:
+            out.append(name)
+    return out

@@ -24,7 +24,7 @@ from typing import Protocol, Sequence
 
 import numpy as np
 
-from .assembly import Assembly, StaticState, skew
+from .assembly import Assembly, StaticState, free_struts, skew
 from .model import LoadCase
 
 
@@ -135,7 +135,9 @@ class PaperKinematics(Kinematics):
         self.asm = asm
         self.static = static
         self.n = n = asm.n
-        self.warnings: list[str] = []
+        self.warnings = [
+            f"strut '{name}' can spin freely about P1P2 (no rotational stiffness holds it): a mechanism "
+            "that carries no load; solved with a minimum-norm step (no roll)" for name in free_struts(asm, static)]
         self.ext = external_loads(asm, cases)
         self.nc = nc = len(asm.conns)
         AT = np.transpose(asm.A, (0, 2, 1))

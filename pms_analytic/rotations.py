@@ -1,0 +1,34 @@
+"""Finite rotations: the exponential and logarithm maps of SO(3), on stacks (..., 3)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+SMALL_ANGLE = 1e-4  #: below this angle (rad) the series forms are used
+
+
+def expmap(theta: np.ndarray) -> np.ndarray:
+    """R = exp([theta~]) (Rodrigues) for rotation vectors theta (..., 3), rad -> (..., 3, 3)."""
+    theta = np.asarray(theta, dtype=float)
+    a2 = np.einsum("...i,...i->...", theta, theta)
+    a = np.sqrt(a2)
+    small = a < SMALL_ANGLE
+    safe = np.where(small, 1.0, a)
+    s = np.where(small, 1.0 - a2 / 6.0 + a2 * a2 / 120.0, np.sin(safe) / safe)
+    c = np.where(small, 0.5 - a2 / 24.0 + a2 * a2 / 720.0, (1.0 - np.cos(safe)) / (safe * safe))
+    x, y, z = theta[..., 0], theta[..., 1], theta[..., 2]
+    zero = np.zeros_like(x)
+    K = np.stack([np.stack([zero, -z, y], -1), np.stack([z, zero, -x], -1), np.stack([-y, x, zero], -1)], -2)
+    return np.eye(3) + s[..., None, None] * K + c[..., None, None] * (K @ K)
+
+
+def logmap(R: np.ndarray) -> np.ndarray:
+    """Rotation vector theta (..., 3), rad, of rotation matrices R (..., 3, 3); angles below
+    pi - 1e-6 (a mount is never turned that far)."""
+    v = 0.5 * np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1)
+    sin_a = np.linalg.norm(v, axis=-1)
+    cos_a = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
+    a = np.arctan2(sin_a, cos_a)
+    small = a < SMALL_ANGLE
+    factor = np.where(small, 1.0 + a * a / 6.0, a / np.where(small, 1.0, sin_a))
+    return factor[..., None] * v

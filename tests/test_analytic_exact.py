@@ -1,0 +1,100 @@
+"""Exact kinematics: the reference pose is the dead-weight equilibrium, every answer balances
+in its current configuration (re-checked here with scipy's rotations), and at small loads it
+agrees with the paper kinematics to first order."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from pms_analytic import tolerances as tol
+from pms_analytic.analysis import analyse
+from pms_analytic.model import LoadCase
+from pms_analytic.units import DEG, MM
+
+
+@pytest.fixture(scope="module")
+def exact(paper_model):
+    return analyse(paper_model, kinematics="exact")
+
+
+def _points(model):
+    pts = {m.name: m.position for m in model.mounts}
+    for s in model.struts:
+        pts[f"{s.name}/mount1"] = s.mount1.position
+        pts[f"{s.name}/mount2"] = s.mount2.position
+    return pts
+
+
+def test_reference_pose_is_the_dead_weight_equilibrium(paper_model):
+    still = replace(paper_model, load_cases=(LoadCase("none", np.zeros(3), np.zeros(3)),))
+    c = analyse(still, kinematics="exact").cases[0]
+    assert c.converged and c.iterations == 0
+    assert np.abs(c.cg_translation_mm).max() == 0.0
+
+
+def test_exact_answers_balance_in_the_current_configuration(exact, paper_model):
+    cg = paper_model.powertrain.cg
+    weight = np.array([0, 0, -paper_model.powertrain.mass * paper_model.gravity])
+    pts = _points(paper_model)
+    for case in paper_model.load_cases:
+        c = exact.case(case.name)
+        assert c.converged, c.message
+        t = np.array(c.cg_translation_mm) * MM
+        R = Rotation.from_rotvec(np.array(c.cg_rotation_deg) * DEG).as_matrix()
+        force = case.force + weight
+        moment = np.array(case.moment, dtype=float)
+        for m in c.mounts:
+            if m.name.endswith("/mount2"):
+                continue
+            arm = R @ (pts[m.name] - cg)  # the mount point on the powertrain, about the current CG
+            force = force + m.force_N
+            moment = moment + np.cross(arm, m.force_N) + m.moment_Nm
+        assert np.abs(force).max() < 1e-6
+        assert np.abs(moment).max() < 1e-6
+        m1, m2 = c.mount("torque_strut/mount1"), c.mount("torque_strut/mount2")
+        # the strut is massless: the force on it from mount 1 (= -reaction on the powertrain)
+        # and from mount 2 (its reaction on the strut) cancel
+        assert np.abs(np.subtract(m1.force_N, m2.force_N)).max() < 1e-6
+
+
+def _relative_difference(model, scale):
+    small = replace(model, load_cases=tuple(replace(c, force=c.force * scale, moment=c.moment * scale)
+                                            for c in model.load_cases))
+    p, e = analyse(small), analyse(small, kinematics="exact")
+    return np.array([np.abs(np.subtract(cp.cg_translation_mm, ce.cg_translation_mm)).max()
+                     / np.abs(cp.cg_translation_mm).max() for cp, ce in zip(p.cases, e.cases)])
+
+
+def test_without_preload_the_kinematics_agree_to_first_order(paper_model):
+    """No dead weight: the paper and exact answers differ at second order in the load."""
+    weightless = replace(paper_model, gravity=1e-9)
+    r2, r3 = _relative_difference(weightless, 1e-2), _relative_difference(weightless, 1e-3)
+    assert np.all(r3 < 0.15 * r2)  # ten times less load, ten times less relative difference
+
+
+def test_with_the_dead_weight_they_differ_at_first_order(paper_model):
+    """A finding: the paper's static reaction keeps its Table 2 arm (R x F0), so its
+    kinematics miss the geometric stiffness of the dead-weight preload; the relative
+    difference tends to a constant as the load vanishes, not to zero."""
+    r3, r4 = _relative_difference(paper_model, 1e-3), _relative_difference(paper_model, 1e-4)
+    assert np.all(r4 > 1e-4)
+    assert np.allclose(r3, r4, rtol=0.15)
+
+
+def test_paper_and_exact_differ_by_tenths_of_a_millimetre_at_full_load(exact, paper_model):
+    paper = analyse(paper_model)
+    diffs = [max(abs(a - b) for ma, mb in zip(cp.mounts, ce.mounts) for a, b in zip(ma.deflection_mm, mb.deflection_mm))
+             for cp, ce in zip(paper.cases, exact.cases)]
+    assert 0.02 < max(diffs) < 1.0
+
+
+def test_exact_without_strut_rotational_stiffness_is_flagged_ill_posed(paper_model):
+    res = analyse(paper_model, kinematics="exact", rotational="none", cases=["typical1"])
+    assert all(any(w.startswith("ILL-POSED") for w in c.warnings) for c in res.cases)
+
+
+def test_exact_converges_to_the_residual_tolerance(exact):
+    assert all(c.max_residual < tol.RESIDUAL_TOL for c in exact.cases)
+    assert exact.options.kinematics == "exact"
