@@ -23,7 +23,7 @@ from typing import Sequence
 import numpy as np
 
 from .assembly import Assembly, StaticState, free_struts
-from .kinematics import Kinematics, MountStates, cross, external_loads, spring_forces
+from .kinematics import ExternalLoads, Kinematics, MountStates, cross, spring_forces
 from .model import GROUND, LoadCase
 from .rotations import expmap, logmap
 
@@ -40,7 +40,7 @@ class ExactKinematics(Kinematics):
         self.n = asm.n
         self.nb = asm.n // 6
         self.nc = len(asm.conns)
-        self.ext = external_loads(asm, cases)
+        self.ext = ExternalLoads(asm, cases)
         self.e0_t, self.e0_r = static.e0_t, static.e0_r
         self.warnings = ill_posed_warnings(asm, static)
         # side indices with the ground as an extra, motionless body at the end
@@ -89,7 +89,7 @@ class ExactKinematics(Kinematics):
         force = np.einsum("bci,cn->bni", -F, self.scatter_a) + np.einsum("bci,cn->bni", F, self.scatter_b)
         moment = np.einsum("bci,cn->bni", mA, self.scatter_a) + np.einsum("bci,cn->bni", mB, self.scatter_b)
         r = np.concatenate([force, moment], axis=2)[:, : self.nb].reshape(x.shape[0], self.n)
-        return r + self.ext[rows], None  # the load and the weight at the current CG: no moment
+        return r + self.ext(rows), None  # the load and the weight at the current CG: no moment
 
     def mounts(self, x: np.ndarray) -> MountStates:
         nc = self.nc

@@ -56,6 +56,7 @@ class Kinematics(Protocol):
     asm: Assembly
     n: int
     warnings: list[str]
+    ext: ExternalLoads
 
     def residual(self, x: np.ndarray, rows: np.ndarray, segments: np.ndarray | None = None,
                  jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
@@ -78,14 +79,23 @@ class Kinematics(Protocol):
         ...
 
 
-def external_loads(asm: Assembly, cases: Sequence[LoadCase]) -> np.ndarray:
-    """Generalized loads (B, n): each case's force and moment plus the weight, all at the
-    powertrain CG; nothing on the struts (massless)."""
-    ext = np.zeros((len(cases), asm.n))
-    for i, case in enumerate(cases):
-        ext[i, :3] = case.force + asm.weight
-        ext[i, 3:6] = case.moment
-    return ext
+class ExternalLoads:
+    """Generalized loads of a batch of cases (n per case): the weight, always fully on, plus
+    each case's force and moment at the powertrain CG times its load factor ``scale`` (1 by
+    default; the solver's load stepping lowers it).  Nothing acts on the struts (massless)."""
+
+    def __init__(self, asm: Assembly, cases: Sequence[LoadCase]):
+        self.weight = np.zeros(asm.n)
+        self.weight[:3] = asm.weight
+        self.load = np.zeros((len(cases), asm.n))
+        for i, case in enumerate(cases):
+            self.load[i, :3] = case.force
+            self.load[i, 3:6] = case.moment
+        self.scale = np.ones(len(cases))
+
+    def __call__(self, rows: np.ndarray) -> np.ndarray:
+        """Loads (len(rows), n) of the cases ``rows``, N and N m."""
+        return self.weight + self.scale[rows, None] * self.load[rows]
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -138,7 +148,7 @@ class PaperKinematics(Kinematics):
         self.warnings = [
             f"strut '{name}' can spin freely about P1P2 (no rotational stiffness holds it): a mechanism "
             "that carries no load; solved with a minimum-norm step (no roll)" for name in free_struts(asm, static)]
-        self.ext = external_loads(asm, cases)
+        self.ext = ExternalLoads(asm, cases)
         self.nc = nc = len(asm.conns)
         AT = np.transpose(asm.A, (0, 2, 1))
         self.AT = np.zeros((6 * nc, 6 * nc))  # block diagonal A_i^T: LCS to PCS (eq 8-11)
@@ -179,7 +189,7 @@ class PaperKinematics(Kinematics):
         dF = FM[:, : 3 * nc].reshape(Bn, 1, nc, 3) - self.F0
         U = (x @ self.G_flat.T).reshape(Bn, 2, nc, 3)  # eq 12, 19, 23: R* - R = U
         C = cross(U, dF)
-        r = FM @ self.P1 + C.reshape(Bn, 6 * nc) @ self.P2 + self.ext[rows]  # eq 21, 28, 29
+        r = FM @ self.P1 + C.reshape(Bn, 6 * nc) @ self.P2 + self.ext(rows)  # eq 21, 28, 29
         if not jacobian:
             return r, None
         dFM = self.AT @ (k[:, :, None] * self.asm.B)  # (Bn, 6 nc, n), current segments' slopes

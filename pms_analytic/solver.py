@@ -22,6 +22,9 @@ from .kinematics import Kinematics
 METHODS: tuple[str, ...] = ("newton", "range-iteration")
 ARMIJO = 1e-4  #: sufficient decrease of the merit 0.5 |r|^2 along a Newton step
 WATCHDOG = 4  #: full Newton steps allowed without a new low of the merit
+FIRST_LOAD_STEP = 0.25  #: first load increment of the load stepping (fraction of the load)
+MIN_LOAD_STEP = 1e-3  #: smallest load increment before load stepping gives up
+STEP_ITERATIONS = 30  #: Newton iterations allowed for one load increment
 MIN_STEP = 2.0**-30  #: smallest line-search step before the Levenberg-Marquardt fallback
 FD_STEP = 1e-7  #: forward-difference step (m or rad) where a kinematics has no Jacobian
 LSTSQ_RCOND = 1e-10  #: relative cut-off of the minimum-norm step (mechanisms)
@@ -37,6 +40,8 @@ class Outcome:
         iterations: Newton iterations (newton) or range updates (range-iteration).
         max_residual: largest equilibrium residual at x, N or N m.
         message: '' when converged; otherwise what stopped it and what was tried.
+        strategy: how the answer was reached ('newton', 'load stepping (k increments)',
+            'range iteration').
     """
 
     x: np.ndarray
@@ -44,6 +49,7 @@ class Outcome:
     iterations: int
     max_residual: float
     message: str = ""
+    strategy: str = ""
 
 
 def numerical_jacobian(kin: Kinematics, x: np.ndarray, rows: np.ndarray, r: np.ndarray,
@@ -234,15 +240,62 @@ def range_iteration(kin: Kinematics, x0: np.ndarray, row: int, *, singular: bool
                    f"ranges still changing after {max_iterations} range iterations")
 
 
+def load_stepping(kin: Kinematics, x0: np.ndarray, row: int, *, singular: bool = False,
+                  deadline: float | None = None) -> Outcome:
+    """Continuation in the load factor for one case: the load is applied in increments, each
+    solved by Newton from the previous equilibrium (x0 is the equilibrium at no load); an
+    increment that fails is halved, one that converges lets the next one double.  Stops when
+    the full load converges, the increment falls below ``MIN_LOAD_STEP`` or the deadline
+    passes."""
+    deadline = deadline if deadline is not None else time.perf_counter() + tol.MAX_SOLVE_SECONDS
+    scale = kin.ext.scale
+    full = scale[row]
+    rows = np.array([row])
+    lam, step, x, total, steps = 0.0, FIRST_LOAD_STEP, np.array(x0, dtype=float), 0, 0
+    last = None
+    try:
+        while lam < 1.0:
+            target = min(1.0, lam + step)
+            scale[row] = full * target
+            last = newton(kin, x[None], rows, singular=singular, max_iterations=STEP_ITERATIONS, deadline=deadline)[0]
+            total += last.iterations
+            if last.converged:
+                lam, x, steps = target, last.x, steps + 1
+                step *= 2.0
+                continue
+            step *= 0.5
+            if step < MIN_LOAD_STEP or time.perf_counter() > deadline:
+                why = "time limit reached" if time.perf_counter() > deadline else f"increment below {MIN_LOAD_STEP:g}"
+                return Outcome(x, False, total, float("nan"),
+                               f"load stepping stalled at {lam:.4g} of the load ({why}; last: {last.message})")
+    finally:
+        scale[row] = full
+    return Outcome(x, True, total, last.max_residual if last else 0.0, "", f"load stepping ({steps} increments)")
+
+
 def solve_step(kin: Kinematics, x0: np.ndarray, method: str = "newton", *, singular: bool = False) -> list[Outcome]:
-    """Solve the load step of every case of ``kin`` (x0: (B, n)) by ``method`` ('newton' or
-    'range-iteration'), then re-check the equilibrium of each final state independently of
-    how it was reached."""
+    """Solve the load step of every case of ``kin`` (x0: (B, n)) by ``method``, then re-check
+    the equilibrium of each final state independently of how it was reached.
+
+    'newton': globalized Newton at the full load for the whole batch; a case where it fails
+    is solved again by load stepping from the static equilibrium.  'range-iteration': the
+    paper's procedure, case by case, with no fallback (it reports its failures)."""
     x0 = np.array(x0, dtype=float, ndmin=2)
     if method == "newton":
         outs = newton(kin, x0, singular=singular)
+        for i, o in enumerate(outs):
+            o.strategy = "newton"
+            if not o.converged:
+                retry = load_stepping(kin, x0[i], i, singular=singular)
+                if retry.converged:
+                    retry.iterations += o.iterations
+                    outs[i] = retry
+                else:
+                    o.message = f"{o.message}; then {retry.message}"
     elif method == "range-iteration":
         outs = [range_iteration(kin, x0[i], i, singular=singular) for i in range(len(x0))]
+        for o in outs:
+            o.strategy = "range iteration"
     else:
         raise ValueError(f"method must be one of {', '.join(METHODS)}: '{method}'")
     X = np.array([o.x for o in outs])

@@ -7,7 +7,7 @@ as the acceptance criteria are stated.
 #: a case is converged only when every equilibrium equation is below this (N and N m)
 RESIDUAL_TOL = 1e-6
 #: Newton iterations allowed for one load step
-MAX_NEWTON_ITERATIONS = 100
+MAX_NEWTON_ITERATIONS = 50
 #: outer range updates allowed for the paper's range iteration (steps 6-8)
 MAX_RANGE_ITERATIONS = 50
 #: wall-clock limit of one load case's solve, s (never a hang)
