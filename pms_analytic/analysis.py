@@ -87,7 +87,8 @@ def analyse(model: Model, cases: Sequence[str] | None = None, *, kinematics: str
             warnings.append(f"NOT CONVERGED: {out.message}; max residual {out.max_residual:.3g} N or N m")
         t, r = cg_result(*kin.cg(out.x))
         results.append(CaseResult(case.name, out.converged, out.iterations, out.max_residual, t, r,
-                                  mount_results(asm.names, kin.mounts(out.x)), tuple(warnings), out.message))
+                                  mount_results(asm.names, kin.mounts(out.x)), tuple(warnings), out.message,
+                                  out.strategy))
     return ModelResult(model.name, model.source, options, _static_result(asm, static), tuple(results))
 
 

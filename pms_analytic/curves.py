@@ -104,19 +104,22 @@ ZERO = linear(0.0)  #: a direction with no stiffness
 def tabulated(points: Sequence[Sequence[float]]) -> Curve:
     """A curve through measured (deflection, force) points, extended linearly past the ends.
 
-    The deflections must increase strictly and the curve must pass through the origin
-    (the reader checks both before calling).
-    """
+    A point on a straight line between its neighbours is not a breakpoint: collinear
+    segments are merged, so the segments (and range numbers) are those where the slope
+    changes.  The deflections must increase strictly and the curve must pass through the
+    origin (the reader checks both before calling)."""
     x = [float(p[0]) for p in points]
     f = [float(p[1]) for p in points]
     inner = [(f[i + 1] - f[i]) / (x[i + 1] - x[i]) for i in range(len(x) - 1)]
-    slopes = [inner[0]] + inner + [inner[-1]]
-    # segment j (0-based) lies between breakpoints x[j-1] and x[j]; its line passes through
-    # the point at its right end (left end for the last segment).
-    intercepts = [f[0] - slopes[0] * x[0]]
-    intercepts += [f[i] - slopes[i] * x[i] for i in range(1, len(x))]
-    intercepts += [f[-1] - slopes[-1] * x[-1]]
-    return Curve(tuple(x), tuple(slopes), tuple(intercepts), 1)
+    breaks, slopes, intercepts = [], [inner[0]], [f[0] - inner[0] * x[0]]
+    for i in range(1, len(x) - 1):  # the point x[i] between segments i - 1 and i
+        k = inner[i]
+        if abs(k - slopes[-1]) <= 1e-12 * max(abs(k), abs(slopes[-1]), 1e-300):
+            continue
+        breaks.append(x[i])
+        slopes.append(k)
+        intercepts.append(f[i] - k * x[i])
+    return Curve(tuple(breaks), tuple(slopes), tuple(intercepts), 1)
 
 
 class CurveSet:

@@ -35,6 +35,7 @@ def case_dict(c: CaseResult) -> dict[str, Any]:
         "mounts": [_mount_dict(m) for m in c.mounts],
         "warnings": list(c.warnings),
         "message": c.message,
+        "strategy": c.strategy,
     }
 
 
@@ -94,7 +95,7 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
 def case_text(c: CaseResult, description: str = "") -> str:
     """One case as the paper lays out Tables 7 and 9 (CG table, then the mount table)."""
     what = f" ({description})" if description else ""
-    status = (f"converged in {c.iterations} iterations, max residual {c.max_residual:.2g} N or N m"
+    status = (f"converged in {c.iterations} iterations ({c.strategy}), max residual {c.max_residual:.2g} N or N m"
               if c.converged else f"NOT CONVERGED after {c.iterations} iterations, max residual "
                                   f"{c.max_residual:.3g} N or N m: {c.message}")
     lines = [f"Load case {c.name}{what}: {status}", "",

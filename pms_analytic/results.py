@@ -66,6 +66,8 @@ class CaseResult:
         mounts: every mount's state.
         warnings: what the user must know about this result.
         message: why it did not converge ('' when it did).
+        strategy: how the answer was reached ('newton', 'load stepping (k increments)',
+            'range iteration').
     """
 
     name: str
@@ -77,6 +79,7 @@ class CaseResult:
     mounts: tuple[MountResult, ...]
     warnings: tuple[str, ...] = ()
     message: str = ""
+    strategy: str = ""
 
     def mount(self, name: str) -> MountResult:
         """The mount called ``name``."""

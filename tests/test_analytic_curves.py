@@ -59,7 +59,9 @@ def test_tabulated_curve_interpolates_and_extrapolates():
     assert c.force(4.5) == pytest.approx(900.0)
     assert c.force(8.0) == pytest.approx(1500 + 400 * 2)  # last segment continued
     assert c.force(-6.0) == pytest.approx(-1000 - 800 / 3 * 1)
-    assert c.evaluate(-1.0)[2] == 3  # segment 3 of 6
+    # the point at the origin lies on the line from -2 to 3: not a breakpoint
+    assert c.breakpoints == (-2.0, 3.0)
+    assert c.evaluate(-1.0)[2] == 2 and c.evaluate(-3.0)[2] == 1 and c.evaluate(3.5)[2] == 3
 
 
 def test_scaled_changes_units_only():
