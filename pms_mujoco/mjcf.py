@@ -1,0 +1,302 @@
+"""MJCF generator: a pms model as a MuJoCo model whose ``<custom>`` data carry everything.
+
+World frame: the PCS axes (Xp rear, Zp up) with the origin at the powertrain CG of the
+reference (Table 2, dead-weight equilibrium) configuration; gravity (0, 0, -g).  Every body's
+frame is parallel to the world at the reference pose (qpos0), so a pose is (translation of the
+body's reference point, rotation vector) in world axes.
+
+Bodies: ``powertrain`` (free joint, origin and centre of mass at the CG, inertia from the
+model, ``fullinertia``) and, for the generic strut model, ``strut<j>`` (free joint, origin at the
+midpoint of P1 P2, a small mass with ``gravcomp="1"`` so that the static answer is that of a
+massless strut).  Each connection i has two sites, ``c<i>_a`` on side A and ``c<i>_b`` on side
+B (on the worldbody for the ground), at the elastic centre, whose frame axes are the LCS axes
+u, v, w (site xmat columns).  Geoms are for looking only: contype = conaffinity = 0 and
+``inertiafromgeom="false"``, so the explicit ``<inertial>`` is authoritative.
+
+Custom data (``pms.*`` numerics and texts, SI, written with ``repr`` so they are exact):
+format, model name and source, options, gravity, powertrain mass/CG/inertia, strut mass,
+warnings; per connection name, bodies, position, LCS matrix, six curves, preload, damping;
+per load case name, description and load.  ``load_system`` reads them back.
+"""
+
+from __future__ import annotations
+
+import warnings as _warnings
+from dataclasses import dataclass
+from typing import Sequence
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from pms_analytic.curves import Curve
+from pms_analytic.model import GROUND, Connection, LoadCase, Model, ModelError, body_origins, connections
+
+from .rotations import quat_from_matrix
+
+FORMAT = "pms-mjcf 1"
+STRUT_MASS_FRACTION = 1e-3  #: default strut mass as a fraction of the powertrain mass
+DAMPING_RATIO = 0.05  #: default mount damping: this ratio for the powertrain alone on the spring
+SETTLE_TIMESTEP = 2e-3  #: the <option timestep> written (settle/simulate choose their own)
+PLACEHOLDER_RADIUS = 0.25  #: m; placeholder inertia when the model has none: m r^2 / 2.5 each
+
+
+def fmt(x: float) -> str:
+    """A float as exact text (repr of the double)."""
+    return repr(float(x))
+
+
+def fmts(values: Sequence[float]) -> str:
+    """Floats as exact space-separated text."""
+    return " ".join(fmt(v) for v in np.asarray(values, float).ravel())
+
+
+def encode_curve(c: Curve) -> list[float]:
+    """[range_base, n, breakpoints (n), slopes (n+1), intercepts (n+1)]."""
+    return [float(c.range_base), float(len(c.breakpoints)), *c.breakpoints, *c.slopes, *c.intercepts]
+
+
+def decode_curve(v: Sequence[float]) -> Curve:
+    """Inverse of ``encode_curve``."""
+    base, n = int(v[0]), int(v[1])
+    bp = tuple(float(x) for x in v[2:2 + n])
+    slopes = tuple(float(x) for x in v[2 + n:3 + 2 * n])
+    intercepts = tuple(float(x) for x in v[3 + 2 * n:4 + 3 * n])
+    if len(intercepts) != n + 1:
+        raise ModelError(f"MJCF custom data: malformed curve ({len(v)} numbers)")
+    return Curve(bp, slopes, intercepts, base)
+
+
+def powertrain_inertia(model: Model) -> tuple[np.ndarray, list[str]]:
+    """The 3x3 inertia about the CG (PCS), kg m^2, and warnings (placeholder when none)."""
+    pt = model.powertrain
+    if pt.inertia is not None:
+        return np.asarray(pt.inertia, float), []
+    i = pt.mass * PLACEHOLDER_RADIUS ** 2 / 2.5
+    return np.eye(3) * i, [
+        f"{model.source or model.name}: powertrain.inertia not given: using a placeholder "
+        f"{i:.4g} kg m^2 about each axis (statics do not depend on it; dynamics do)"]
+
+
+def default_damping(conn: Connection, m_ref: float, i_ref: float) -> tuple[list[float], list[float]]:
+    """Mount damping (N s/m, N m s/rad): the model's values, or where not given
+    c = 2 * DAMPING_RATIO * sqrt(k_origin * m_ref) translational and
+    2 * DAMPING_RATIO * sqrt(k_origin * i_ref) rotational, with m_ref / i_ref the mass /
+    smallest principal moment of inertia of the lightest moving body the mount joins (the
+    powertrain for an ordinary mount, the strut body for a strut mount): a damping ratio of
+    DAMPING_RATIO for that body alone on that spring."""
+    mt = conn.mount
+    ct = list(mt.damping_translational) if mt.damping_translational is not None else [
+        2 * DAMPING_RATIO * float(np.sqrt(max(c.origin_slope, 0.0) * m_ref)) for c in mt.translational]
+    cr = list(mt.damping_rotational) if mt.damping_rotational is not None else [
+        2 * DAMPING_RATIO * float(np.sqrt(max(c.origin_slope, 0.0) * i_ref)) for c in mt.rotational]
+    return ct, cr
+
+
+def damping_reference(model: Model, conn: Connection, inertia: np.ndarray, strut_mass: float) -> tuple[float, float]:
+    """(m_ref kg, i_ref kg m^2) for ``default_damping``: the lightest moving body of ``conn``."""
+    bodies = [b for b in (conn.body_a, conn.body_b) if b != GROUND]
+    if any(b > 0 for b in bodies):
+        s = model.struts[max(bodies) - 1]
+        i = strut_inertia(strut_mass, s.mount1.position, s.mount2.position)
+        return strut_mass, float(np.linalg.eigvalsh(i).min())
+    return model.powertrain.mass, float(np.linalg.eigvalsh(inertia).min())
+
+
+def strut_inertia(mass: float, p1: np.ndarray, p2: np.ndarray) -> np.ndarray:
+    """Inertia (3x3, kg m^2, world axes) of a solid rod P1P2 of radius L/8 and mass ``mass``."""
+    axis = p2 - p1
+    length = float(np.linalg.norm(axis)) or 0.1
+    a = axis / length if np.linalg.norm(axis) > 0 else np.array([1.0, 0.0, 0.0])
+    r = length / 8
+    i_axial = 0.5 * mass * r * r
+    i_trans = mass * (3 * r * r + length * length) / 12
+    return i_trans * np.eye(3) + (i_axial - i_trans) * np.outer(a, a)
+
+
+def _fullinertia(i: np.ndarray) -> str:
+    return fmts([i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]])
+
+
+@dataclass
+class _Layout:
+    conns: list[Connection]
+    origins: np.ndarray  # (nb, 3) reference points of the moving bodies, world (= PCS), m
+    names: list[str]  # MuJoCo body names, powertrain first
+
+
+def _layout(model: Model, strut: str, rotational: str) -> _Layout:
+    conns = connections(model, strut, rotational)
+    origins = body_origins(model, strut)
+    names = ["powertrain"] + [f"strut{j}" for j in range(len(origins) - 1)]
+    return _Layout(conns, origins, names)
+
+
+def _site(name: str, pos: np.ndarray, lcs: np.ndarray, size: float, rgba: str) -> str:
+    quat = quat_from_matrix(np.asarray(lcs, float).T.ravel().tolist())  # columns u, v, w
+    return (f'<site name="{name}" pos="{fmts(pos)}" quat="{fmts(quat)}" size="{fmt(size)}" '
+            f'rgba="{rgba}"/>')
+
+
+def _custom(model: Model, strut: str, rotational: str, lay: _Layout, strut_mass: float,
+            inertia: np.ndarray, preload: np.ndarray, warns: list[str]) -> list[str]:
+    out: list[str] = []
+
+    def num(name: str, values) -> None:
+        out.append(f'<numeric name="{name}" data="{fmts(values)}"/>')
+
+    def text(name: str, value: str) -> None:
+        if value:  # MuJoCo does not keep empty texts
+            out.append(f"<text name={quoteattr(name)} data={quoteattr(value)}/>")
+
+    text("pms.format", FORMAT)
+    text("pms.model", model.name)
+    text("pms.source", model.source)
+    text("pms.options", f"{strut} {rotational}")
+    num("pms.gravity", [model.gravity])
+    num("pms.powertrain", [model.powertrain.mass, *model.powertrain.cg])
+    num("pms.inertia", inertia)
+    num("pms.inertia_given", [0.0 if model.powertrain.inertia is None else 1.0])
+    num("pms.strut_mass", [strut_mass])
+    num("pms.counts", [len(lay.origins), len(lay.conns), len(model.load_cases)])
+    for j, w in enumerate(warns):
+        text(f"pms.warning{j}", w)
+    for b, name in enumerate(lay.names):  # MuJoCo body name -> the model's name
+        text(f"pms.body{b}", f"{name} {'powertrain' if b == 0 else model.struts[b - 1].name}")
+    for i, c in enumerate(lay.conns):
+        mt = c.mount
+        ct, cr = default_damping(c, *damping_reference(model, c, inertia, strut_mass))
+        given = [float(mt.damping_translational is not None), float(mt.damping_rotational is not None)]
+        p = f"pms.c{i}."
+        text(p + "name", c.name)
+        num(p + "bodies", [c.body_a, c.body_b, float(c.fixed_arm)])
+        num(p + "position", c.position)
+        num(p + "lcs", mt.orientation)
+        for k, curve in enumerate(mt.translational):
+            num(p + f"t{k}", encode_curve(curve))
+        for k, curve in enumerate(mt.rotational):
+            num(p + f"r{k}", encode_curve(curve))
+        num(p + "preload", preload[i])
+        num(p + "damping", [*ct, *cr])
+        num(p + "damping_given", given)
+    for j, case in enumerate(model.load_cases):
+        text(f"pms.case{j}.name", case.name)
+        text(f"pms.case{j}.description", case.description)
+        num(f"pms.case{j}.load", [*case.force, *case.moment])
+    return out
+
+
+def _xml(model: Model, strut: str, rotational: str, lay: _Layout, strut_mass: float,
+         inertia: np.ndarray, preload: np.ndarray, warns: list[str]) -> str:
+    g = model.gravity
+    pos = [c.position for c in lay.conns]
+    extent = np.max(np.abs(np.array(pos)), axis=0) if pos else np.full(3, 0.2)
+    half = np.maximum(0.4 * extent, 0.05)
+    lines = [
+        f"<mujoco model={quoteattr(model.name)}>",
+        '  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>',
+        f'  <option timestep="{fmt(SETTLE_TIMESTEP)}" gravity="0.0 0.0 {fmt(-g)}" integrator="Euler">',
+        '    <flag contact="disable"/>',
+        "  </option>",
+        '  <default><geom contype="0" conaffinity="0" density="0"/></default>',
+        "  <custom>",
+    ]
+    lines += ["    " + s for s in _custom(model, strut, rotational, lay, strut_mass, inertia, preload, warns)]
+    lines += ["  </custom>", "  <worldbody>"]
+    for i, c in enumerate(lay.conns):
+        if c.body_b == GROUND:
+            lines.append("    " + _site(f"c{i}_b", c.position, c.mount.orientation, 0.012, "0.2 0.2 0.9 1"))
+    for b, name in enumerate(lay.names):
+        origin = lay.origins[b]
+        if b == 0:
+            lines.append(f'    <body name="{name}" pos="{fmts(origin)}">')
+            lines.append(f'      <freejoint name="{name}"/>')
+            lines.append(f'      <inertial pos="0.0 0.0 0.0" mass="{fmt(model.powertrain.mass)}" '
+                         f'fullinertia="{_fullinertia(inertia)}"/>')
+            lines.append(f'      <geom name="powertrain_block" type="box" size="{fmts(half)}" '
+                         'rgba="0.6 0.6 0.65 0.5"/>')
+        else:
+            s = model.struts[b - 1]
+            p1, p2 = s.mount1.position - model.powertrain.cg - origin, s.mount2.position - model.powertrain.cg - origin
+            lines.append(f'    <body name="{name}" pos="{fmts(origin)}" gravcomp="1">')
+            lines.append(f'      <freejoint name="{name}"/>')
+            lines.append(f'      <inertial pos="0.0 0.0 0.0" mass="{fmt(strut_mass)}" '
+                         f'fullinertia="{_fullinertia(strut_inertia(strut_mass, p1, p2))}"/>')
+            lines.append(f'      <geom name="{name}_rod" type="capsule" fromto="{fmts([*p1, *p2])}" '
+                         'size="0.012" rgba="0.8 0.5 0.2 1"/>')
+        for i, c in enumerate(lay.conns):
+            rel = c.position - origin
+            if c.body_a == b:
+                lines.append("      " + _site(f"c{i}_a", rel, c.mount.orientation, 0.01, "0.9 0.2 0.2 1"))
+            if c.body_b == b:
+                lines.append("      " + _site(f"c{i}_b", rel, c.mount.orientation, 0.012, "0.2 0.2 0.9 1"))
+        lines.append("    </body>")
+    lines += ["  </worldbody>", "</mujoco>", ""]
+    return "\n".join(lines)
+
+
+def generate_mjcf(model: Model, strut: str = "generic", rotational: str | None = "all",
+                  strut_mass: float | None = None) -> str:
+    """The MJCF text of ``model`` under the analysis options (see the module docstring).
+
+    Args:
+        model: the system (SI).
+        strut: 'generic' or 'simplified'.
+        rotational: 'all', 'strut-mount1' or 'none' (None: 'all' for generic, 'none' for
+            simplified; the simplified model has no rotational stiffness whatever is given).
+        strut_mass: kg per strut body (default STRUT_MASS_FRACTION x the powertrain mass).
+
+    The static preload is computed here from MuJoCo's site Jacobians (``preload``) and
+    written into the custom data.  Warnings (placeholder inertia, ill-posed strut roll) are
+    emitted with ``warnings.warn`` and stored as ``pms.warning<j>`` texts.
+    """
+    import mujoco
+
+    from .preload import static_preload
+
+    if rotational is None:
+        rotational = "none" if strut == "simplified" else "all"
+    if strut_mass is None:
+        strut_mass = STRUT_MASS_FRACTION * model.powertrain.mass
+    if not strut_mass > 0:
+        raise ModelError(f"strut mass must be positive: {strut_mass}")
+    lay = _layout(model, strut, rotational)
+    inertia, warns = powertrain_inertia(model)
+    if strut == "generic" and rotational == "none" and model.struts:
+        warns.append(f"{model.source or model.name}: exact kinematics with no rotational stiffness at a "
+                     "strut is ill-posed: the strut's roll about P1P2 is held only by second-order "
+                     "effects and the equilibrium is not unique")
+    zero = np.zeros((len(lay.conns), 6))
+    draft = _xml(model, strut, rotational, lay, strut_mass, inertia, zero, [])
+    if mujoco.get_mjcb_passive() is not None:
+        raise RuntimeError("generate_mjcf: a MuJoCo passive callback is installed; models cannot be "
+                           "compiled while it is (leave the mount_forces context first)")
+    m = mujoco.MjModel.from_xml_string(draft)
+    pairs = []
+    for i, c in enumerate(lay.conns):
+        sa = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"c{i}_a")
+        sb = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"c{i}_b")
+        pairs.append((sa, sb, c.body_b == GROUND))
+    k_t = np.array([[cv.origin_slope for cv in c.mount.translational] for c in lay.conns])
+    k_r = np.array([[cv.origin_slope for cv in c.mount.rotational] for c in lay.conns])
+    pt = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "powertrain")
+    pre = static_preload(m, pairs, k_t, k_r, pt, model.powertrain.mass, model.source or model.name)
+    preload = np.concatenate([pre.translational, pre.rotational], axis=1)
+    for i, c in enumerate(lay.conns):
+        for k, cv in enumerate((*c.mount.translational, *c.mount.rotational)):
+            x = preload[i, k]
+            if cv.evaluate(x)[1] != cv.origin_slope or cv.evaluate(0.0)[2] != cv.evaluate(x)[2]:
+                warns.append(f"{c.name}: the static deflection {x:.6g} ({'uvw'[k % 3]}, "
+                             f"{'translational' if k < 3 else 'rotational'}) is outside the linear range")
+    for w in warns:
+        _warnings.warn(w, stacklevel=2)
+    return _xml(model, strut, rotational, lay, strut_mass, inertia, preload, warns)
+
+
+def load_cases_from(values: dict[str, list[float]], texts: dict[str, str], n: int) -> tuple[LoadCase, ...]:
+    """The load cases stored in custom data (``values``/``texts`` by name)."""
+    out = []
+    for j in range(n):
+        v = values[f"pms.case{j}.load"]
+        out.append(LoadCase(texts[f"pms.case{j}.name"], np.array(v[:3]), np.array(v[3:6]),
+                            texts.get(f"pms.case{j}.description", "")))
+    return tuple(out)

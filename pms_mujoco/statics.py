@@ -1,0 +1,386 @@
+"""Static equilibria on the MuJoCo side: by damped time-stepping (``settle``) and by Newton on
+MuJoCo's inverse-dynamics residual (``newton_static``), and the mount states at any pose.
+
+Poses are (nb, 6) arrays in SI: per moving body (powertrain first, then the struts in order)
+the translation of its reference point from the reference pose (m) and the rotation vector
+(rad) in world (= PCS) axes, R = exp([theta~]) R_ref with R_ref = I.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pms_analytic import units
+from pms_analytic.model import GROUND
+
+from .forces import load_vector, mount_forces, spring_law
+from .preload import connection_kinematics
+from .system import MjSystem, max_slopes, origin_slopes, poses_array
+
+Vec3 = tuple[float, float, float]
+
+SETTLE_RESIDUAL_TOL = 1e-6  #: N, N m: max |qfrc_inverse| for settle to stop
+SETTLE_VELOCITY_TOL = 1e-6  #: m/s, rad/s: max |qvel| for settle to stop
+SETTLE_POSE_TOL = 1e-9  #: m, rad: largest change of qpos over one check interval
+NEWTON_RESIDUAL_TOL = 1e-8  #: N, N m
+DIVERGED_TRANSLATION = 0.5  #: m: a body further than this from the reference has diverged
+DIVERGED_ROTATION = 1.5  #: rad: a powertrain rotation larger than this has diverged
+
+
+@dataclass(frozen=True)
+class MountState:
+    """One connection at a pose.
+
+    Attributes:
+        name: as in ``pms_analytic.model.connections``.
+        deflection_mm: U along u, v, w (LCS), total (static preload included), mm.
+        rotation_deg: phi about u, v, w (LCS), total, deg.
+        force_N: reaction on side A (-F), world = PCS axes, N.
+        moment_Nm: reaction moment on side A (-M), N m.
+        ranges: range index of each direction (t u v w, r u v w; Table 1 numbering).
+    """
+
+    name: str
+    deflection_mm: Vec3
+    rotation_deg: Vec3
+    force_N: Vec3
+    moment_Nm: Vec3
+    ranges: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class MjStatic:
+    """A static answer of the MuJoCo model.
+
+    Attributes:
+        method: 'settle' or 'newton'.
+        converged: True when the stopping rule was met.
+        iterations: time steps (settle) or Newton iterations (newton).
+        wall_s: wall time of the solve, s.
+        max_residual: max |qfrc_inverse| at the final pose with qvel = qacc = 0, N and N m.
+        message: what happened (why it stopped).
+        poses: (nb, 6) final poses (SI, see the module docstring).
+        cg_translation_mm: powertrain CG displacement from the reference, mm (PCS).
+        cg_rotation_deg: powertrain rotation vector, deg (PCS).
+        mounts: per-connection states at the final pose.
+        load: (force N, moment N m) applied at the CG, PCS axes.
+        dt: time step used, s (settle only; 0 for newton).
+        warnings: the system's warnings (e.g. an ill-posed strut roll).
+    """
+
+    method: str
+    converged: bool
+    iterations: int
+    wall_s: float
+    max_residual: float
+    message: str
+    poses: np.ndarray
+    cg_translation_mm: Vec3
+    cg_rotation_deg: Vec3
+    mounts: tuple[MountState, ...]
+    load: tuple[Vec3, Vec3]
+    dt: float = 0.0
+    warnings: tuple[str, ...] = field(default=())
+
+
+def _vec(a) -> Vec3:
+    return (float(a[0]), float(a[1]), float(a[2]))
+
+
+def _resolve_load(system: MjSystem, case_or_load):
+    """(force, moment) lists from a case name, a LoadCase, a (force, moment) pair or None."""
+    if isinstance(case_or_load, str):
+        case_or_load = system.case(case_or_load)
+    return load_vector(case_or_load)
+
+
+def mount_states(system: MjSystem, poses=None) -> tuple[MountState, ...]:
+    """Deflections (mm, deg), reactions on side A (N, N m, PCS) and ranges of every
+    connection at ``poses`` ((nb, 6) SI; None = the reference), from MuJoCo's site frames."""
+    import mujoco
+
+    m, d = system.model, system.data
+    d.qpos[:] = system.qpos_from_poses(poses_array(system, poses))
+    mujoco.mj_kinematics(m, d)
+    xpos, xmat = d.site_xpos.tolist(), d.site_xmat.tolist()
+    out = []
+    for c in system.connections:
+        curves = (*c.translational, *c.rotational)
+        e, _, F, M = spring_law(xmat[c.site_a], xmat[c.site_b], xpos[c.site_a], xpos[c.site_b],
+                                curves, c.preload, True)
+        out.append(MountState(
+            c.name,
+            _vec([units.mm(x) for x in e[:3]]),
+            _vec([units.deg(x) for x in e[3:]]),
+            _vec([-x for x in F]),
+            _vec([-x for x in M]),
+            tuple(curves[k].evaluate(e[k])[2] for k in range(6)),
+        ))
+    return tuple(out)
+
+
+def _residual_at_qpos(system: MjSystem, d, qpos: np.ndarray) -> np.ndarray:
+    """qfrc_inverse at qpos with qvel = qacc = 0 (the callback must be installed)."""
+    import mujoco
+
+    d.qpos[:] = qpos
+    d.qvel[:] = 0.0
+    d.qacc[:] = 0.0
+    mujoco.mj_inverse(system.model, d)
+    return d.qfrc_inverse.copy()
+
+
+def inverse_residual(system: MjSystem, poses=None, load=None) -> float:
+    """max |qfrc_inverse| (N, N m) of ``mj_inverse`` at ``poses`` ((nb, 6) SI; None = the
+    reference) with qvel = qacc = 0 and ``load`` ((force, moment), a LoadCase, a case name
+    or None) in the callback: zero at an equilibrium."""
+    import mujoco
+
+    load = _resolve_load(system, load)
+    d = mujoco.MjData(system.model)
+    qpos = system.qpos_from_poses(poses_array(system, poses))
+    with mount_forces(system, load):
+        r = _residual_at_qpos(system, d, qpos)
+    return float(np.max(np.abs(r)))
+
+
+def _result(system: MjSystem, method: str, converged: bool, iterations: int, wall: float,
+            residual: float, message: str, qpos: np.ndarray, load, dt: float = 0.0) -> MjStatic:
+    poses = system.poses_from_qpos(qpos) if np.all(np.isfinite(qpos)) else np.full((system.nb, 6), np.nan)
+    mounts = mount_states(system, poses) if np.all(np.isfinite(poses)) else ()
+    return MjStatic(method, converged, iterations, wall, residual, message, poses,
+                    _vec(units.mm(poses[0, :3])), _vec(units.deg(poses[0, 3:])), mounts,
+                    (_vec(load[0]), _vec(load[1])), dt, system.warnings)
+
+
+# ---------------------------------------------------------------------------------------------
+# settle: damped time-stepping
+
+
+@dataclass(frozen=True)
+class SettleScheme:
+    """The fictitious masses, damping and time step of ``settle`` (see its docstring).
+
+    Attributes:
+        dt: time step, s.
+        dof_damping: (nv,) MuJoCo dof damping (N s/m, N m s/rad), integrated implicitly.
+        strut_mass: kg and strut_inertia: kg m^2 (isotropic) given to every strut body while
+            settling (None when there is no strut).
+        omega_min, omega_max: lowest angular frequency at the origin slopes and highest at the
+            largest slope of every curve, rad/s (with the settle masses).
+    """
+
+    dt: float
+    dof_damping: np.ndarray
+    strut_mass: float | None
+    strut_inertia: float | None
+    omega_min: float
+    omega_max: float
+
+
+def _frequencies(K: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """Angular frequencies (rad/s) of K x = w^2 M x (negative round-off clipped to 0)."""
+    return np.sqrt(np.maximum(np.linalg.eigvals(np.linalg.solve(M, K)).real, 0.0))
+
+
+def settle_scheme(system: MjSystem, dt: float | None = None, courant: float = 1.5) -> SettleScheme:
+    """Size the settle masses, damping and time step from the linear stiffness (pure maths on
+    the reference-pose Jacobians; no stepping).
+
+    K0 / Kmax: stiffness matrices with every curve at its origin slope / its largest slope.
+    Struts (dynamic relaxation): each strut body gets, while settling, a fictitious mass and
+    isotropic inertia that put its own highest frequency (strut dofs, powertrain fixed, Kmax)
+    at the powertrain's highest one (powertrain dofs, struts fixed, Kmax); with gravcomp the
+    strut mass does not enter the static answer.
+    Damping: dof damping 2 omega_min diag(M) (mass-proportional, critical for the slowest
+    mode; faster modes decay at the same rate omega_min).
+    dt (when None): courant / omega_max (semi-implicit Euler is stable for dt omega < 2).
+    """
+    import mujoco
+
+    m, d = system.model, mujoco.MjData(system.model)
+    d.qpos[:] = m.qpos0
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_comPos(m, d)
+    B = connection_kinematics(m, d, [(c.site_a, c.site_b, c.body_b == GROUND) for c in system.connections])
+    (k0t, k0r), (kmt, kmr) = origin_slopes(system), max_slopes(system)
+    K0 = np.einsum("cin,ci,cim->nm", B, np.hstack([k0t, k0r]), B)
+    Km = np.einsum("cin,ci,cim->nm", B, np.hstack([kmt, kmr]), B)
+    mujoco.mj_crb(m, d)
+    M = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, M)
+    p0 = system.dof_adr[0]
+    pt = slice(p0, p0 + 6)
+    w_pt = float(_frequencies(Km[pt, pt], M[pt, pt]).max())
+    ms = inertia = None
+    for a in system.dof_adr[1:]:
+        t, r = slice(a, a + 3), slice(a + 3, a + 6)
+        lt, lr = float(np.linalg.eigvalsh(Km[t, t]).max()), float(np.linalg.eigvalsh(Km[r, r]).max())
+        ms = max(ms or 0.0, lt / w_pt ** 2)
+        inertia = max(inertia or 0.0, lr / w_pt ** 2)
+    if ms is not None:
+        for a in system.dof_adr[1:]:
+            M[a:a + 3, :] = M[:, a:a + 3] = 0.0
+            M[a + 3:a + 6, :] = M[:, a + 3:a + 6] = 0.0
+            M[a:a + 3, a:a + 3] = ms * np.eye(3)
+            M[a + 3:a + 6, a + 3:a + 6] = inertia * np.eye(3)
+    w0, wm = _frequencies(K0, M), _frequencies(Km, M)
+    positive = w0[w0 > 1e-6 * max(float(w0.max()), 1e-300)]
+    omega_min = float(positive.min()) if positive.size else 1.0
+    omega_max = float(max(wm.max(), omega_min))
+    h = float(dt) if dt is not None else courant / omega_max
+    return SettleScheme(h, 2.0 * omega_min * np.diag(M), ms, inertia, omega_min, omega_max)
+
+
+def settle(system: MjSystem, case_or_load=None, *, dt: float | None = None, max_steps: int = 20000,
+           check_every: int = 10, residual_tol: float = SETTLE_RESIDUAL_TOL,
+           velocity_tol: float = SETTLE_VELOCITY_TOL, pose_tol: float = SETTLE_POSE_TOL) -> MjStatic:
+    """Static equilibrium by damped time-stepping (dynamic relaxation) from the reference pose.
+
+    The load (a case name, a LoadCase, (force N, moment N m) in PCS axes, or None for the
+    weight alone) is applied in full at the CG from t = 0 in the passive callback.
+
+    Scheme (``settle_scheme``, sized from the reference-pose stiffness at the origin slopes,
+    K0, and at the largest slope of every curve, Kmax):
+    - strut bodies get fictitious masses while settling (mass and isotropic inertia that put
+      the strut's own highest frequency at the powertrain's); with gravcomp = 1 the static
+      answer does not depend on them (the model's values are restored afterwards);
+    - damping: MuJoCo dof damping 2 omega_min diag(M), integrated implicitly by the Euler
+      integrator (mass-proportional, critical for the slowest mode, every faster mode decays
+      at the same rate); the model's mount damping is not used;
+    - dt (unless given) = 1.5 / omega_max (semi-implicit Euler is stable for dt omega < 2).
+
+    Stopping rule, checked every ``check_every`` steps: max |qfrc_inverse| at the current pose
+    (qvel = qacc = 0, ``mj_inverse`` with the callback) < residual_tol (N, N m) AND
+    max |qvel| < velocity_tol AND max |change of qpos| since the last check < pose_tol.
+    Failure (converged False and a message): NaN/Inf or a MuJoCo bad-acceleration warning
+    (unstable time step), a body further than DIVERGED_TRANSLATION m or a powertrain rotation
+    larger than DIVERGED_ROTATION rad (divergence), or max_steps reached.
+
+    Returns MjStatic with iterations = time steps, dt and wall_s (including the sizing).
+    """
+    import mujoco
+
+    t0 = time.perf_counter()
+    load = _resolve_load(system, case_or_load)
+    m = system.model
+    scheme = settle_scheme(system, dt)
+    d = mujoco.MjData(m)
+    probe = mujoco.MjData(m)
+    d.qpos[:] = m.qpos0
+    struts = list(system.body_ids[1:])
+    saved = (m.opt.timestep, m.dof_damping.copy(), m.body_mass[struts].copy(), m.body_inertia[struts].copy())
+    bad = int(mujoco.mjtWarning.mjWARN_BADQACC)
+    steps, residual, message, ok = 0, math.inf, "", False
+    last = d.qpos.copy()
+    qadr, nb = system.qpos_adr, system.nb
+    try:
+        m.opt.timestep = scheme.dt
+        m.dof_damping[:] = scheme.dof_damping
+        if struts:
+            m.body_mass[struts] = scheme.strut_mass
+            m.body_inertia[struts] = scheme.strut_inertia
+        with mount_forces(system, load) as cb:
+            while True:
+                for _ in range(check_every):
+                    mujoco.mj_step(m, d)
+                steps += check_every
+                q = d.qpos
+                if d.warning[bad].number > 0 or not np.all(np.isfinite(q)) or not np.all(np.isfinite(d.qvel)):
+                    message = (f"unstable: NaN/Inf in the state after {steps} steps at dt = {scheme.dt:.3g} s "
+                               f"(the time step is too large for the stiffness; omega_max = {scheme.omega_max:.4g} rad/s)"
+                               + (f"; MuJoCo: {cb.mujoco_warnings[0]}" if cb.mujoco_warnings else ""))
+                    residual = math.nan
+                    break
+                far = max(float(np.linalg.norm(q[a:a + 3] - system.reference[b])) for b, a in enumerate(qadr))
+                rot = float(np.linalg.norm(system.poses_from_qpos(q)[0, 3:]))
+                if far > DIVERGED_TRANSLATION or rot > DIVERGED_ROTATION:
+                    message = (f"diverged after {steps} steps at dt = {scheme.dt:.3g} s: a body moved "
+                               f"{far:.3g} m, the powertrain turned {units.deg(rot):.3g} deg")
+                    residual = math.nan
+                    break
+                residual = float(np.max(np.abs(_residual_at_qpos(system, probe, q))))
+                vel = float(np.max(np.abs(d.qvel)))
+                moved = float(np.max(np.abs(q - last)))
+                last[:] = q
+                if residual < residual_tol and vel < velocity_tol and moved < pose_tol:
+                    ok = True
+                    message = (f"settled in {steps} steps (dt = {scheme.dt:.3g} s): residual "
+                               f"{residual:.2g}, |qvel| {vel:.2g}")
+                    break
+                if steps >= max_steps:
+                    message = (f"step limit {max_steps} reached: residual {residual:.3g} N, |qvel| {vel:.3g}, "
+                               f"pose change {moved:.3g} per {check_every} steps")
+                    break
+    finally:
+        m.opt.timestep = saved[0]
+        m.dof_damping[:] = saved[1]
+        if struts:
+            m.body_mass[struts] = saved[2]
+            m.body_inertia[struts] = saved[3]
+    qfinal = d.qpos.copy()
+    return _result(system, "settle", ok, steps, time.perf_counter() - t0, residual, message, qfinal,
+                   load, scheme.dt)
+
+
+# ---------------------------------------------------------------------------------------------
+# Newton on the inverse-dynamics residual
+
+
+def newton_static(system: MjSystem, case_or_load=None, *, qpos0: np.ndarray | None = None,
+                  tol: float = NEWTON_RESIDUAL_TOL, max_iter: int = 50, eps: float = 1e-7) -> MjStatic:
+    """Static equilibrium by Newton's method on r(q) = qfrc_inverse(q, qvel = 0, qacc = 0).
+
+    Jacobian: ``mjd_inverseFD`` (forward differences of step ``eps`` in MuJoCo's tangent space;
+    its output is transposed); step: least squares (minimum norm when a strut mode is free),
+    applied with ``mj_integratePos``; backtracking on |r| (halving, Armijo) to cross the
+    curves' kinks.  Converged when max |r| < tol (N, N m).  Starts from the reference pose
+    unless ``qpos0`` is given.  Returns MjStatic with iterations = Newton iterations.
+    """
+    import mujoco
+
+    t0 = time.perf_counter()
+    load = _resolve_load(system, case_or_load)
+    m = system.model
+    d = mujoco.MjData(m)
+    nv = m.nv
+    x = np.array(m.qpos0 if qpos0 is None else qpos0, dtype=float)
+    DfDq = np.zeros((nv, nv))
+    trial = np.zeros_like(x)
+    ok, message, it = False, "", 0
+    with mount_forces(system, load):
+        r = _residual_at_qpos(system, d, x)
+        rn = float(np.linalg.norm(r))
+        for it in range(1, max_iter + 1):
+            if float(np.max(np.abs(r))) < tol:
+                ok, it = True, it - 1
+                break
+            d.qpos[:] = x
+            d.qvel[:] = 0.0
+            d.qacc[:] = 0.0
+            mujoco.mjd_inverseFD(m, d, eps, False, DfDq, None, None, None, None, None, None)
+            step = -np.linalg.lstsq(DfDq.T, r, rcond=1e-12)[0]
+            alpha = 1.0
+            while True:
+                trial[:] = x
+                mujoco.mj_integratePos(m, trial, step, alpha)
+                rt = _residual_at_qpos(system, d, trial)
+                rtn = float(np.linalg.norm(rt))
+                if np.isfinite(rtn) and (rtn <= (1 - 1e-4 * alpha) * rn or alpha < 1e-6):
+                    break
+                alpha *= 0.5
+            if not np.isfinite(rtn):
+                message = f"Newton failed: non-finite residual at iteration {it}"
+                break
+            x[:] = trial
+            r, rn = rt, rtn
+        else:
+            message = f"Newton did not converge in {max_iter} iterations: residual {np.max(np.abs(r)):.3g}"
+    res = float(np.max(np.abs(r)))
+    if ok:
+        message = f"Newton converged in {it} iterations: residual {res:.2g}"
+    return _result(system, "newton", ok, it, time.perf_counter() - t0, res, message, x, load)

@@ -1,0 +1,268 @@
+"""A compiled MuJoCo model of a pms system, rebuilt from the MJCF text alone.
+
+``load_system(xml)`` compiles the MJCF written by ``mjcf.generate_mjcf`` and reads its
+``pms.*`` custom data back: the mount curves, LCS matrices, static preload, damping, body
+and site ids, the powertrain mass and the load cases.  Nothing of pms_analytic's kinematics
+is used; poses are in the convention of ``statics`` (per body: translation of its reference
+point from the reference pose, m, and rotation vector, rad, world axes).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from pms_analytic.curves import Curve
+from pms_analytic.model import GROUND, LoadCase, ModelError
+
+from .mjcf import FORMAT, decode_curve, load_cases_from
+from .rotations import matrix_from_rotvec, quat_from_rotvec, rotvec_from_quat
+
+
+@dataclass(frozen=True)
+class MjConnection:
+    """One mount between two bodies, as the callback uses it.
+
+    Attributes:
+        name: as in ``pms_analytic.model.connections``.
+        body_a, body_b: pms body indices (POWERTRAIN = 0, strut j = j + 1, GROUND = -1).
+        mj_body_a, mj_body_b: MuJoCo body ids (0 = world).
+        site_a, site_b: MuJoCo site ids.
+        position: mount point in the world (= PCS) at the reference pose, m.
+        lcs: A (3x3), rows u, v, w in PCS (maps PCS to LCS).
+        translational, rotational: the six curves (m -> N, rad -> N m).
+        preload: (U0 u v w m, phi0 u v w rad).
+        damping: viscous damping along/about u v w (N s/m, N m s/rad).
+        damping_given: (translational, rotational) given by the model (else the default).
+        fixed_arm: the conventional (simplified) model's flag (information only: MuJoCo's
+            kinematics are exact).
+    """
+
+    name: str
+    body_a: int
+    body_b: int
+    mj_body_a: int
+    mj_body_b: int
+    site_a: int
+    site_b: int
+    position: np.ndarray
+    lcs: np.ndarray
+    translational: tuple[Curve, Curve, Curve]
+    rotational: tuple[Curve, Curve, Curve]
+    preload: tuple[float, ...]
+    damping: tuple[float, ...]
+    damping_given: tuple[bool, bool]
+    fixed_arm: bool
+
+
+@dataclass
+class MjSystem:
+    """A compiled system: MjModel, a scratch MjData and the pms data.
+
+    Attributes:
+        xml: the MJCF text it was built from.
+        model, data: MjModel and an MjData (used by the helpers; treat as scratch).
+        name, source: model name and file.
+        strut, rotational: the analysis options.
+        gravity: m/s^2 (along -Z).
+        powertrain_mass: kg; powertrain_cg_vcs: m; inertia: 3x3 kg m^2 (PCS, about the CG).
+        strut_mass: kg per strut body.
+        body_names: MuJoCo names of the moving bodies (powertrain first).
+        body_labels: the model's names of those bodies ('powertrain', then the strut names).
+        body_ids: MuJoCo body ids of the moving bodies; qpos_adr / dof_adr: their free joints.
+        reference: (nb, 3) reference positions of the bodies' origins (world), m.
+        connections: the mounts.
+        load_cases: the model's load cases.
+        warnings: warnings written by the generator.
+    """
+
+    xml: str
+    model: object
+    data: object
+    name: str
+    source: str
+    strut: str
+    rotational: str
+    gravity: float
+    powertrain_mass: float
+    powertrain_cg_vcs: np.ndarray
+    inertia: np.ndarray
+    strut_mass: float
+    body_names: tuple[str, ...]
+    body_labels: tuple[str, ...]
+    body_ids: tuple[int, ...]
+    qpos_adr: tuple[int, ...]
+    dof_adr: tuple[int, ...]
+    reference: np.ndarray
+    connections: tuple[MjConnection, ...]
+    load_cases: tuple[LoadCase, ...]
+    warnings: tuple[str, ...]
+
+    @property
+    def nb(self) -> int:
+        """Number of moving bodies."""
+        return len(self.body_ids)
+
+    @property
+    def preload(self) -> np.ndarray:
+        """(nc, 6) static preload (U0 m, phi0 rad) per connection."""
+        return np.array([c.preload for c in self.connections])
+
+    def case(self, name: str) -> LoadCase:
+        """The load case called ``name`` (ModelError naming the known ones otherwise)."""
+        for c in self.load_cases:
+            if c.name == name:
+                return c
+        known = ", ".join(c.name for c in self.load_cases) or "none"
+        raise ModelError(f"{self.source or self.name}: no load case '{name}' (known: {known})")
+
+    def qpos_from_poses(self, poses: np.ndarray) -> np.ndarray:
+        """qpos of the poses (nb, 6): translation m, rotation vector rad (world axes)."""
+        poses = np.asarray(poses, float).reshape(self.nb, 6)
+        q = np.array(self.model.qpos0, dtype=float)
+        for b, a in enumerate(self.qpos_adr):
+            q[a:a + 3] = self.reference[b] + poses[b, :3]
+            q[a + 3:a + 7] = quat_from_rotvec(poses[b, 3:])
+        return q
+
+    def poses_from_qpos(self, qpos: np.ndarray) -> np.ndarray:
+        """Inverse of ``qpos_from_poses`` (rotation angle in [0, pi])."""
+        out = np.zeros((self.nb, 6))
+        for b, a in enumerate(self.qpos_adr):
+            out[b, :3] = qpos[a:a + 3] - self.reference[b]
+            out[b, 3:] = rotvec_from_quat(qpos[a + 3:a + 7])
+        return out
+
+    def rotation(self, poses: np.ndarray, body: int) -> np.ndarray:
+        """3x3 rotation of pms body ``body`` at ``poses`` (I for the ground)."""
+        return np.eye(3) if body == GROUND else matrix_from_rotvec(np.asarray(poses)[body, 3:])
+
+
+def _custom_data(m) -> tuple[dict[str, list[float]], dict[str, str]]:
+    import mujoco
+
+    nums, texts = {}, {}
+    for i in range(m.nnumeric):
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_NUMERIC, i)
+        a, n = int(m.numeric_adr[i]), int(m.numeric_size[i])
+        nums[name] = m.numeric_data[a:a + n].tolist()
+    for i in range(m.ntext):
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_TEXT, i)
+        a, n = int(m.text_adr[i]), int(m.text_size[i])
+        texts[name] = bytes(m.text_data[a:a + n]).split(b"\0", 1)[0].decode("utf-8")
+    return nums, texts
+
+
+def load_system(xml: str) -> MjSystem:
+    """Compile the MJCF text ``xml`` (from ``generate_mjcf``) and read its custom data.
+
+    Raises ModelError when the text is not a pms MJCF, RuntimeError when a MuJoCo passive
+    callback is installed (MuJoCo cannot compile while one is).
+    """
+    import mujoco
+
+    if mujoco.get_mjcb_passive() is not None:
+        raise RuntimeError("load_system: a MuJoCo passive callback is installed; models cannot be "
+                           "compiled while it is (leave the mount_forces context first)")
+    try:
+        m = mujoco.MjModel.from_xml_string(xml)
+    except ValueError as exc:
+        raise ModelError(f"MJCF: {exc}") from None
+    nums, texts = _custom_data(m)
+    if texts.get("pms.format") != FORMAT:
+        raise ModelError(f"MJCF: not a pms MJCF (pms.format is {texts.get('pms.format')!r}, expected {FORMAT!r})")
+    try:
+        return _build(xml, m, nums, texts)
+    except (KeyError, IndexError) as exc:
+        raise ModelError(f"MJCF: custom data incomplete: {exc}") from None
+
+
+def _build(xml: str, m, nums: dict[str, list[float]], texts: dict[str, str]) -> MjSystem:
+    import mujoco
+
+    nb, nc, ncase = (int(x) for x in nums["pms.counts"])
+    strut, rotational = texts["pms.options"].split()
+    names = ["powertrain"] + [f"strut{j}" for j in range(nb - 1)]
+    ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in names]
+    if min(ids) < 0:
+        raise ModelError(f"MJCF: missing body among {names}")
+    qadr = [int(m.jnt_qposadr[m.body_jntadr[b]]) for b in ids]
+    dadr = [int(m.jnt_dofadr[m.body_jntadr[b]]) for b in ids]
+    reference = np.array([m.qpos0[a:a + 3] for a in qadr])
+    conns = []
+    for i in range(nc):
+        p = f"pms.c{i}."
+        ba, bb, fixed = nums[p + "bodies"]
+        ba, bb = int(ba), int(bb)
+        sa = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"c{i}_a")
+        sb = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"c{i}_b")
+        if sa < 0 or sb < 0:
+            raise ModelError(f"MJCF: missing site c{i}_a or c{i}_b")
+        given = nums[p + "damping_given"]
+        conns.append(MjConnection(
+            name=texts[p + "name"], body_a=ba, body_b=bb,
+            mj_body_a=ids[ba], mj_body_b=0 if bb == GROUND else ids[bb],
+            site_a=sa, site_b=sb,
+            position=np.array(nums[p + "position"]),
+            lcs=np.array(nums[p + "lcs"]).reshape(3, 3),
+            translational=tuple(decode_curve(nums[p + f"t{k}"]) for k in range(3)),
+            rotational=tuple(decode_curve(nums[p + f"r{k}"]) for k in range(3)),
+            preload=tuple(nums[p + "preload"]),
+            damping=tuple(nums[p + "damping"]),
+            damping_given=(bool(given[0]), bool(given[1])),
+            fixed_arm=bool(fixed),
+        ))
+    pt = nums["pms.powertrain"]
+    warns = []
+    j = 0
+    while f"pms.warning{j}" in texts:
+        warns.append(texts[f"pms.warning{j}"])
+        j += 1
+    return MjSystem(
+        xml=xml, model=m, data=mujoco.MjData(m), name=texts.get("pms.model", ""),
+        source=texts.get("pms.source", ""), strut=strut, rotational=rotational,
+        gravity=nums["pms.gravity"][0], powertrain_mass=pt[0], powertrain_cg_vcs=np.array(pt[1:4]),
+        inertia=np.array(nums["pms.inertia"]).reshape(3, 3), strut_mass=nums["pms.strut_mass"][0],
+        body_names=tuple(names),
+        body_labels=tuple(texts[f"pms.body{b}"].split(" ", 1)[1] for b in range(nb)), body_ids=tuple(ids), qpos_adr=tuple(qadr), dof_adr=tuple(dadr),
+        reference=reference, connections=tuple(conns),
+        load_cases=load_cases_from(nums, texts, ncase), warnings=tuple(warns))
+
+
+def build_system(model, strut: str = "generic", rotational: str | None = None,
+                 strut_mass: float | None = None) -> MjSystem:
+    """``load_system(generate_mjcf(model, ...))``: the usual way in from a pms Model."""
+    from .mjcf import generate_mjcf
+
+    return load_system(generate_mjcf(model, strut, rotational, strut_mass))
+
+
+def site_pairs(system: MjSystem) -> list[tuple[int, int, bool]]:
+    """(site A, site B, B is the world) per connection, for ``preload``."""
+    return [(c.site_a, c.site_b, c.body_b == GROUND) for c in system.connections]
+
+
+def origin_slopes(system: MjSystem) -> tuple[np.ndarray, np.ndarray]:
+    """(nc, 3) translational and rotational origin slopes (N/m, N m/rad)."""
+    kt = np.array([[cv.origin_slope for cv in c.translational] for c in system.connections])
+    kr = np.array([[cv.origin_slope for cv in c.rotational] for c in system.connections])
+    return kt, kr
+
+
+def max_slopes(system: MjSystem) -> tuple[np.ndarray, np.ndarray]:
+    """(nc, 3) largest slopes of every curve (the stiffest the mount can be)."""
+    kt = np.array([[max(cv.slopes) for cv in c.translational] for c in system.connections])
+    kr = np.array([[max(cv.slopes) for cv in c.rotational] for c in system.connections])
+    return kt, kr
+
+
+def poses_array(system: MjSystem, poses: Sequence[Sequence[float]] | None) -> np.ndarray:
+    """``poses`` as an (nb, 6) array (None: the reference pose, zeros)."""
+    if poses is None:
+        return np.zeros((system.nb, 6))
+    a = np.asarray(poses, float)
+    if a.size != system.nb * 6:
+        raise ValueError(f"poses must be ({system.nb}, 6), got shape {a.shape}")
+    return a.reshape(system.nb, 6)
