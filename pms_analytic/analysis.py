@@ -16,6 +16,7 @@ from .kinematics import Kinematics, MountStates, PaperKinematics
 from .model import ROTATIONAL_SETS, STRUT_MODELS, Model, ModelError
 from .results import CaseResult, ModelResult, Options, StaticResult, cg_result, mount_results
 from .solver import METHODS, solve_step
+from . import tolerances as tol
 from .units import deg, mm
 
 KINEMATICS: dict[str, type] = {"paper": PaperKinematics, "exact": ExactKinematics}
@@ -37,9 +38,10 @@ def static_ranges_check(asm: Assembly, static: StaticState) -> None:
     for kind, curves, e, unit, conv in (("translational", asm.trans, static.e0_t, "mm", mm),
                                         ("rotational", asm.rot, static.e0_r, "deg", deg)):
         flat = e.reshape(-1)
-        seg = curves.segments(flat)
         lin = curves.segments(np.zeros_like(flat))
-        for i in np.flatnonzero(seg != lin):
+        low = curves.segments(flat - tol.STATIC_RANGE_SLACK)
+        high = curves.segments(flat + tol.STATIC_RANGE_SLACK)
+        for i in np.flatnonzero((low != lin) & (high != lin)):
             c, k = divmod(int(i), 3)
             bp = curves.breakpoints[i]
             lo = conv(bp[lin[i] - 1]) if lin[i] > 0 else -np.inf
@@ -83,6 +85,11 @@ def analyse(model: Model, cases: Sequence[str] | None = None, *, kinematics: str
     results = []
     for case, out in zip(selected, outcomes):
         warnings = list(kin.warnings)
+        turn = _largest_turn_deg(kin, out.x)
+        if kinematics == "paper" and turn > tol.SMALL_ANGLE_LIMIT_DEG:
+            warnings.append(f"a body turns {turn:.1f} deg, beyond the small-angle range of the paper kinematics "
+                            f"({tol.SMALL_ANGLE_LIMIT_DEG:g} deg): this root of eq 29 may not be unique or "
+                            "physical; use --kinematics exact")
         if not out.converged:
             warnings.append(f"NOT CONVERGED: {out.message}; max residual {out.max_residual:.3g} N or N m")
         t, r = cg_result(*kin.cg(out.x))
@@ -92,13 +99,22 @@ def analyse(model: Model, cases: Sequence[str] | None = None, *, kinematics: str
     return ModelResult(model.name, model.source, options, _static_result(asm, static), tuple(results))
 
 
+def _largest_turn_deg(kin: Kinematics, x: np.ndarray) -> float:
+    """Largest rotation of any body in x (n,), deg."""
+    return float(deg(np.linalg.norm(x.reshape(-1, 6)[:, 3:], axis=1).max()))
+
+
 def _static_result(asm: Assembly, static: StaticState) -> StaticResult:
+    """The static step in the result's units; every spring is in its linear range there."""
     AT = np.transpose(asm.A, (0, 2, 1))
     nc = len(asm.conns)
+
+    def linear_range(curves):
+        return (curves.segments(np.zeros(3 * nc)) + curves.range_base).reshape(nc, 3)
+
     states = MountStates(static.e0_t, static.e0_r,
                          -np.einsum("cij,cj->ci", AT, static.f0_t), -np.einsum("cij,cj->ci", AT, static.f0_r),
-                         asm.trans.segments(static.e0_t.reshape(-1)).reshape(nc, 3) + asm.trans.range_base.reshape(nc, 3),
-                         asm.rot.segments(static.e0_r.reshape(-1)).reshape(nc, 3) + asm.rot.range_base.reshape(nc, 3))
+                         linear_range(asm.trans), linear_range(asm.rot))
     t, r = cg_result(static.q[:3], static.q[3:6])
     return StaticResult(t, r, mount_results(asm.names, states))
 

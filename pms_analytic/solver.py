@@ -267,7 +267,9 @@ def load_stepping(kin: Kinematics, x0: np.ndarray, row: int, *, singular: bool =
             if step < MIN_LOAD_STEP or time.perf_counter() > deadline:
                 why = "time limit reached" if time.perf_counter() > deadline else f"increment below {MIN_LOAD_STEP:g}"
                 return Outcome(x, False, total, float("nan"),
-                               f"load stepping stalled at {lam:.4g} of the load ({why}; last: {last.message})")
+                               f"load stepping stalled at {lam:.4g} of the load ({why}; last: {last.message}): "
+                               "no equilibrium found beyond it - a limit point (e.g. a strut buckling) or "
+                               "a load the mount curves cannot carry")
     finally:
         scale[row] = full
     return Outcome(x, True, total, last.max_residual if last else 0.0, "", f"load stepping ({steps} increments)")

@@ -13,6 +13,13 @@ MAX_RANGE_ITERATIONS = 50
 #: wall-clock limit of one load case's solve, s (never a hang)
 MAX_SOLVE_SECONDS = 10.0
 
+#: a paper-kinematics answer that turns any body further than this (deg) is outside the
+#: small-angle range of eq 4; it is flagged (and may not be the only root of eq 29)
+SMALL_ANGLE_LIMIT_DEG = 10.0
+#: a static deflection this close (m or rad) to the end of the linear range counts as inside
+#: (a breakpoint at the start point, met with round-off)
+STATIC_RANGE_SLACK = 1e-12
+
 #: agreement of the paper kinematics with the published generic rows (example-shangguan2011.md)
 PAPER_CG_MM = 0.01
 PAPER_CG_DEG = 0.01
