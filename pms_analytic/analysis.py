@@ -14,7 +14,7 @@ from .assembly import Assembly, StaticState, assemble, static_step
 from .exact import ExactKinematics
 from .kinematics import Kinematics, MountStates, PaperKinematics
 from .model import ROTATIONAL_SETS, STRUT_MODELS, Model, ModelError
-from .results import CaseResult, ModelResult, Options, StaticResult, cg_result, mount_results
+from .results import CaseResult, ModelResult, Options, StaticResult, body_poses, cg_result, mount_results
 from .solver import METHODS, solve_step
 from . import tolerances as tol
 from .units import deg, mm
@@ -95,7 +95,7 @@ def analyse(model: Model, cases: Sequence[str] | None = None, *, kinematics: str
         t, r = cg_result(*kin.cg(out.x))
         results.append(CaseResult(case.name, out.converged, out.iterations, out.max_residual, t, r,
                                   mount_results(asm.names, kin.mounts(out.x)), tuple(warnings), out.message,
-                                  out.strategy))
+                                  out.strategy, body_poses(["powertrain"] + asm.strut_names, out.x)))
     return ModelResult(model.name, model.source, options, _static_result(asm, static), tuple(results))
 
 

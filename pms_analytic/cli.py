@@ -4,8 +4,13 @@
               [--rotational all|strut-mount1|none] [--method newton|range-iteration]
               [--format text|json|csv] [-o FILE]
 
-Exit status: 0 every case converged; 3 some case did not converge (still printed, with
-converged false); 2 bad input or usage (one line on stderr, no traceback).
+    pms crosscheck MODEL [--case NAME]... [--strut ...] [--rotational ...] [--format text|json]
+    pms mjcf MODEL [--strut ...] [--rotational ...] -o FILE.xml
+    pms simulate MODEL --case NAME [--ramp SECONDS] [--duration SECONDS] [-o FILE.csv]
+
+Exit status of solve: 0 every case converged; 3 some case did not converge (still printed,
+with converged false).  Of crosscheck: 0 all agree, 1 some case does not.  Always: 2 bad input
+or usage (one line on stderr, no traceback).
 """
 
 from __future__ import annotations
@@ -51,6 +56,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--format", choices=("text", "json", "csv"), default="text")
     s.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of standard output")
     s.set_defaults(func=cmd_solve)
+    c = sub.add_parser("crosscheck", help="check the exact-kinematics answers against MuJoCo")
+    _common(c)
+    c.add_argument("--strut-mass", type=float, metavar="KG", help="mass of MuJoCo's strut bodies")
+    c.add_argument("--format", choices=("text", "json"), default="text")
+    c.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of standard output")
+    c.set_defaults(func=cmd_crosscheck)
     from pms_mujoco.commands import add_commands  # mjcf, crosscheck, simulate (MuJoCo imported lazily)
 
     add_commands(sub, _common)
@@ -75,6 +86,23 @@ def cmd_solve(args) -> int:
                   rotational=args.rotational, method=args.method)
     _emit(render(res, args.format, {c.name: c.description for c in model.load_cases}), args.output)
     return EXIT_OK if res.all_converged else EXIT_NOT_CONVERGED
+
+
+def cmd_crosscheck(args) -> int:
+    """``pms crosscheck``: analytic exact vs MuJoCo settled vs MuJoCo Newton; exit 0 when
+    every case that must agree does, 1 otherwise."""
+    import json
+
+    from .crosscheck import crosscheck, crosscheck_dict, crosscheck_text
+    from .reader import read_model
+
+    if args.strut_mass is not None and not args.strut_mass > 0:
+        raise UsageError(f"pms crosscheck: --strut-mass must be positive, got {args.strut_mass}")
+    cc = crosscheck(read_model(args.model), args.case, strut=args.strut, rotational=args.rotational,
+                    strut_mass=args.strut_mass)
+    text = json.dumps(crosscheck_dict(cc), indent=2) + "\n" if args.format == "json" else crosscheck_text(cc)
+    _emit(text, args.output)
+    return EXIT_OK if cc.all_agree else EXIT_DISAGREE
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -36,6 +36,8 @@ def case_dict(c: CaseResult) -> dict[str, Any]:
         "warnings": list(c.warnings),
         "message": c.message,
         "strategy": c.strategy,
+        "bodies": [{"name": b.name, "translation_mm": list(b.translation_mm), "rotation_deg": list(b.rotation_deg)}
+                   for b in c.bodies],
     }
 
 

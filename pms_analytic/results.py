@@ -52,6 +52,22 @@ class MountResult:
 
 
 @dataclass(frozen=True)
+class BodyPose:
+    """The displacement of one moving body from the static equilibrium (reference pose).
+
+    Attributes:
+        name: 'powertrain' or the strut's name.
+        translation_mm: of its reference point (the CG; a strut's centre), PCS, mm.
+        rotation_deg: (alpha, beta, gamma) small angles (paper) or the rotation vector
+            (exact), deg.
+    """
+
+    name: str
+    translation_mm: Vec3
+    rotation_deg: Vec3
+
+
+@dataclass(frozen=True)
 class CaseResult:
     """One load case solved.
 
@@ -68,6 +84,7 @@ class CaseResult:
         message: why it did not converge ('' when it did).
         strategy: how the answer was reached ('newton', 'load stepping (k increments)',
             'range iteration').
+        bodies: the pose of every moving body, the powertrain first, then the struts.
     """
 
     name: str
@@ -80,6 +97,7 @@ class CaseResult:
     warnings: tuple[str, ...] = ()
     message: str = ""
     strategy: str = ""
+    bodies: tuple[BodyPose, ...] = ()
 
     def mount(self, name: str) -> MountResult:
         """The mount called ``name``."""
@@ -164,3 +182,9 @@ def mount_results(names: list[str], states: MountStates) -> tuple[MountResult, .
 def cg_result(translation: np.ndarray, rotation: np.ndarray) -> tuple[Vec3, Vec3]:
     """CG translation (m) and rotation (rad) to mm and deg."""
     return _vec(mm(translation)), _vec(deg(rotation))
+
+
+def body_poses(names: list[str], x: np.ndarray) -> tuple[BodyPose, ...]:
+    """Body displacements x (6 per body, m and rad) to poses in mm and deg."""
+    q = x.reshape(-1, 6)
+    return tuple(BodyPose(n, _vec(mm(q[i, :3])), _vec(deg(q[i, 3:]))) for i, n in enumerate(names))

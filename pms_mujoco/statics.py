@@ -331,6 +331,43 @@ def settle(system: MjSystem, case_or_load=None, *, dt: float | None = None, max_
 # Newton on the inverse-dynamics residual
 
 
+def _newton_iterations(system: MjSystem, d, x: np.ndarray, tol: float, max_iter: int, eps: float):
+    """Newton on r(q) = qfrc_inverse from x (changed in place), the callback installed.
+    Returns (converged, iterations, residual vector, message)."""
+    import mujoco
+
+    m = system.model
+    nv = m.nv
+    DfDq = np.zeros((nv, nv))
+    trial = np.zeros_like(x)
+    r = _residual_at_qpos(system, d, x)
+    rn = float(np.linalg.norm(r))
+    for it in range(max_iter + 1):
+        if float(np.max(np.abs(r))) < tol:
+            return True, it, r, ""
+        if it == max_iter:
+            break
+        d.qpos[:] = x
+        d.qvel[:] = 0.0
+        d.qacc[:] = 0.0
+        mujoco.mjd_inverseFD(m, d, eps, False, DfDq, None, None, None, None, None, None)
+        step = -np.linalg.lstsq(DfDq.T, r, rcond=1e-12)[0]
+        alpha = 1.0
+        while True:
+            trial[:] = x
+            mujoco.mj_integratePos(m, trial, step, alpha)
+            rt = _residual_at_qpos(system, d, trial)
+            rtn = float(np.linalg.norm(rt))
+            if np.isfinite(rtn) and (rtn <= (1 - 1e-4 * alpha) * rn or alpha < 1e-6):
+                break
+            alpha *= 0.5
+        if not np.isfinite(rtn):
+            return False, it + 1, rt, f"non-finite residual at iteration {it + 1}"
+        x[:] = trial
+        r, rn = rt, rtn
+    return False, max_iter, r, f"no convergence in {max_iter} iterations: residual {np.max(np.abs(r)):.3g}"
+
+
 def newton_static(system: MjSystem, case_or_load=None, *, qpos0: np.ndarray | None = None,
                   tol: float = NEWTON_RESIDUAL_TOL, max_iter: int = 50, eps: float = 1e-7) -> MjStatic:
     """Static equilibrium by Newton's method on r(q) = qfrc_inverse(q, qvel = 0, qacc = 0).
@@ -339,48 +376,45 @@ def newton_static(system: MjSystem, case_or_load=None, *, qpos0: np.ndarray | No
     its output is transposed); step: least squares (minimum norm when a strut mode is free),
     applied with ``mj_integratePos``; backtracking on |r| (halving, Armijo) to cross the
     curves' kinks.  Converged when max |r| < tol (N, N m).  Starts from the reference pose
-    unless ``qpos0`` is given.  Returns MjStatic with iterations = Newton iterations.
+    unless ``qpos0`` is given.  Where Newton at the full load fails, the load is applied in
+    increments from the start pose (each solved by Newton from the last; an increment that
+    fails is halved, down to 1e-3 of the load).  Returns MjStatic with iterations = all
+    Newton iterations.
     """
     import mujoco
 
     t0 = time.perf_counter()
     load = _resolve_load(system, case_or_load)
-    m = system.model
-    d = mujoco.MjData(m)
-    nv = m.nv
-    x = np.array(m.qpos0 if qpos0 is None else qpos0, dtype=float)
-    DfDq = np.zeros((nv, nv))
-    trial = np.zeros_like(x)
-    ok, message, it = False, "", 0
-    with mount_forces(system, load):
-        r = _residual_at_qpos(system, d, x)
-        rn = float(np.linalg.norm(r))
-        for it in range(1, max_iter + 1):
-            if float(np.max(np.abs(r))) < tol:
-                ok, it = True, it - 1
-                break
-            d.qpos[:] = x
-            d.qvel[:] = 0.0
-            d.qacc[:] = 0.0
-            mujoco.mjd_inverseFD(m, d, eps, False, DfDq, None, None, None, None, None, None)
-            step = -np.linalg.lstsq(DfDq.T, r, rcond=1e-12)[0]
-            alpha = 1.0
-            while True:
-                trial[:] = x
-                mujoco.mj_integratePos(m, trial, step, alpha)
-                rt = _residual_at_qpos(system, d, trial)
-                rtn = float(np.linalg.norm(rt))
-                if np.isfinite(rtn) and (rtn <= (1 - 1e-4 * alpha) * rn or alpha < 1e-6):
-                    break
-                alpha *= 0.5
-            if not np.isfinite(rtn):
-                message = f"Newton failed: non-finite residual at iteration {it}"
-                break
-            x[:] = trial
-            r, rn = rt, rtn
-        else:
-            message = f"Newton did not converge in {max_iter} iterations: residual {np.max(np.abs(r)):.3g}"
+    d = mujoco.MjData(system.model)
+    start = np.array(system.model.qpos0 if qpos0 is None else qpos0, dtype=float)
+    x = start.copy()
+    with mount_forces(system, load) as cb:
+        ok, it, r, message = _newton_iterations(system, d, x, tol, max_iter, eps)
+        if not ok:
+            full = (list(cb.force), list(cb.moment))
+            x, lam, inc, stepped = start.copy(), 0.0, 0.25, 0
+            try:
+                while lam < 1.0:
+                    target = min(1.0, lam + inc)
+                    cb.force = [target * v for v in full[0]]
+                    cb.moment = [target * v for v in full[1]]
+                    xt = x.copy()
+                    ok_t, it_t, r, msg = _newton_iterations(system, d, xt, tol, max_iter, eps)
+                    it += it_t
+                    if ok_t:
+                        x, lam, inc, stepped = xt, target, 2.0 * inc, stepped + 1
+                    else:
+                        inc *= 0.5
+                        if inc < 1e-3:
+                            break
+            finally:
+                cb.force, cb.moment = full
+            ok = lam >= 1.0
+            r = _residual_at_qpos(system, d, x)
+            message = (f"by load stepping ({stepped} increments) after: {message}" if ok else
+                       f"Newton did not converge ({message}); load stepping stalled at {lam:.4g} of the load")
     res = float(np.max(np.abs(r)))
     if ok:
-        message = f"Newton converged in {it} iterations: residual {res:.2g}"
+        ok = res < tol
+        message = f"Newton converged in {it} iterations{' ' + message if message else ''}: residual {res:.2g}"
     return _result(system, "newton", ok, it, time.perf_counter() - t0, res, message, x, load)

@@ -1,0 +1,229 @@
+"""The cross-check: every analytic exact-kinematics answer against MuJoCo, per load case.
+
+Three answers to the same statics: the analytic solver (exact kinematics), MuJoCo settled by
+damped time-stepping, and a Newton solve on MuJoCo's inverse-dynamics residual; plus the
+inverse-dynamics residual of MuJoCo evaluated at the analytic answer.  The paper
+kinematics' difference from exact is reported beside them as a finding, not a check.
+
+Exact kinematics with a strut that no rotational stiffness holds is ill-posed (its roll is
+held only by second-order effects, equilibria are not unique): such cases are reported,
+marked, and not required to agree.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from . import tolerances as tol
+from .analysis import analyse
+from .model import Model
+from .units import DEG, MM
+
+DEVIATION_KEYS = ("cg_translation_mm", "cg_rotation_deg", "mount_deflection_mm", "mount_rotation_deg", "force_N")
+
+
+@dataclass(frozen=True)
+class Deviation:
+    """Largest absolute differences between two answers of one case.
+
+    Attributes:
+        cg_translation_mm: CG translation, mm.
+        cg_rotation_deg: powertrain rotation (vector), deg.
+        mount_deflection_mm: any mount, any direction u v w, mm.
+        mount_rotation_deg: any mount, any direction, deg.
+        force_N: any mount's reaction, any component, N.
+    """
+
+    cg_translation_mm: float
+    cg_rotation_deg: float
+    mount_deflection_mm: float
+    mount_rotation_deg: float
+    force_N: float
+
+    def within_tolerance(self) -> bool:
+        """True when within the cross-check tolerances (mm, deg, N) of ``tolerances``."""
+        return (max(self.cg_translation_mm, self.mount_deflection_mm) <= tol.CROSSCHECK_MM
+                and max(self.cg_rotation_deg, self.mount_rotation_deg) <= tol.CROSSCHECK_DEG
+                and self.force_N <= tol.CROSSCHECK_N)
+
+    def as_dict(self) -> dict[str, float]:
+        """The JSON form."""
+        return {k: getattr(self, k) for k in DEVIATION_KEYS}
+
+
+def deviation(a, b) -> Deviation:
+    """Deviation between two answers that report ``cg_translation_mm``, ``cg_rotation_deg``
+    and ``mounts`` (each with name, deflection_mm, rotation_deg, force_N), mounts by name."""
+    mb = {m.name: m for m in b.mounts}
+
+    def worst(attr):
+        return max(float(np.abs(np.subtract(getattr(m, attr), getattr(mb[m.name], attr))).max()) for m in a.mounts)
+
+    return Deviation(
+        float(np.abs(np.subtract(a.cg_translation_mm, b.cg_translation_mm)).max()),
+        float(np.abs(np.subtract(a.cg_rotation_deg, b.cg_rotation_deg)).max()),
+        worst("deflection_mm"), worst("rotation_deg"), worst("force_N"))
+
+
+@dataclass(frozen=True)
+class SolveInfo:
+    """How one MuJoCo answer was reached.
+
+    Attributes:
+        converged: its own stopping rule was met.
+        steps: time steps (settle) or Newton iterations.
+        wall_s: wall time, s.
+        max_residual: MuJoCo's inverse-dynamics residual at its answer, N and N m.
+        message: what stopped it.
+    """
+
+    converged: bool
+    steps: int
+    wall_s: float
+    max_residual: float
+    message: str
+
+
+@dataclass(frozen=True)
+class CaseCheck:
+    """The cross-check of one load case.
+
+    Attributes:
+        name: load case.
+        ill_posed: exact kinematics is ill-posed here (no agreement required).
+        exact_converged: the analytic exact solve converged.
+        settle: MuJoCo time-stepping to rest.
+        newton: MuJoCo Newton on the inverse-dynamics residual.
+        inverse_residual_at_exact: max |qfrc_inverse| at the analytic answer, N and N m.
+        settle_vs_exact, newton_vs_exact: the required agreements.
+        paper_vs_exact: the paper kinematics' difference from exact (a finding).
+        agree: every required agreement holds; None for an ill-posed case.
+    """
+
+    name: str
+    ill_posed: bool
+    exact_converged: bool
+    settle: SolveInfo
+    newton: SolveInfo
+    inverse_residual_at_exact: float
+    settle_vs_exact: Deviation
+    newton_vs_exact: Deviation
+    paper_vs_exact: Deviation
+    agree: bool | None
+
+
+@dataclass(frozen=True)
+class CrossCheck:
+    """A model's cross-check.
+
+    Attributes:
+        model: model name.
+        mujoco_version: the MuJoCo that ran.
+        options: strut model, rotational set, strut mass (kg).
+        cases: one CaseCheck per load case.
+    """
+
+    model: str
+    mujoco_version: str
+    options: dict
+    cases: tuple[CaseCheck, ...]
+
+    @property
+    def all_agree(self) -> bool:
+        """True when every case that must agree does."""
+        return all(c.agree is not False for c in self.cases)
+
+
+def _info(s) -> SolveInfo:
+    return SolveInfo(bool(s.converged), int(s.iterations), float(s.wall_s), float(s.max_residual), s.message)
+
+
+def crosscheck(model: Model, cases: Sequence[str] | None = None, *, strut: str = "generic",
+               rotational: str | None = None, strut_mass: float | None = None) -> CrossCheck:
+    """Cross-check the load cases of ``model`` (all, or those named) against MuJoCo.
+
+    Args:
+        model: the system.
+        cases: load case names (None: all).
+        strut: 'generic' or 'simplified'.
+        rotational: rotational set for generic (None: 'all').
+        strut_mass: the MuJoCo strut bodies' mass, kg (None: pms_mujoco's default).
+    """
+    import mujoco
+
+    from pms_mujoco.statics import inverse_residual, newton_static, settle
+    from pms_mujoco.system import build_system
+
+    exact = analyse(model, cases, kinematics="exact", strut=strut, rotational=rotational)
+    paper = analyse(model, cases, kinematics="paper", strut=strut, rotational=rotational)
+    system = build_system(model, strut, exact.options.rotational, strut_mass)
+    out = []
+    for ce, cp in zip(exact.cases, paper.cases):
+        lc = model.case(ce.name)
+        load = (lc.force, lc.moment)
+        s = settle(system, load)
+        n = newton_static(system, load)
+        poses = np.array([[*(np.array(b.translation_mm) * MM), *(np.array(b.rotation_deg) * DEG)] for b in ce.bodies])
+        inv = float(inverse_residual(system, poses, load))
+        ill = any(w.startswith("ILL-POSED") for w in ce.warnings)
+        ds, dn = deviation(s, ce), deviation(n, ce)
+        agree = None if ill else bool(
+            ce.converged and s.converged and n.converged and ds.within_tolerance() and dn.within_tolerance()
+            and inv <= tol.INVERSE_RESIDUAL)
+        out.append(CaseCheck(ce.name, ill, ce.converged, _info(s), _info(n), inv, ds, dn, deviation(cp, ce), agree))
+    options = {"strut": strut, "rotational": exact.options.rotational, "strut_mass": strut_mass}
+    return CrossCheck(model.name, mujoco.__version__, options, tuple(out))
+
+
+def crosscheck_dict(cc: CrossCheck) -> dict:
+    """The JSON form of a cross-check (``pms crosscheck --format json``)."""
+    return {
+        "model": cc.model,
+        "mujoco_version": cc.mujoco_version,
+        "options": cc.options,
+        "tolerances": {"mm": tol.CROSSCHECK_MM, "deg": tol.CROSSCHECK_DEG, "N": tol.CROSSCHECK_N,
+                       "inverse_residual": tol.INVERSE_RESIDUAL},
+        "all_agree": cc.all_agree,
+        "cases": [{
+            "name": c.name,
+            "ill_posed": c.ill_posed,
+            "agree": c.agree,
+            "exact_converged": c.exact_converged,
+            "settle": {"converged": c.settle.converged, "steps": c.settle.steps, "wall_s": c.settle.wall_s,
+                       "max_residual": c.settle.max_residual, "message": c.settle.message},
+            "newton": {"converged": c.newton.converged, "iterations": c.newton.steps, "wall_s": c.newton.wall_s,
+                       "max_residual": c.newton.max_residual, "message": c.newton.message},
+            "inverse_residual_at_exact": c.inverse_residual_at_exact,
+            "diff": {"settle_vs_exact": c.settle_vs_exact.as_dict(), "newton_vs_exact": c.newton_vs_exact.as_dict(),
+                     "paper_vs_exact": c.paper_vs_exact.as_dict()},
+        } for c in cc.cases],
+    }
+
+
+def crosscheck_text(cc: CrossCheck) -> str:
+    """A table of a cross-check: one row per case."""
+    o = cc.options
+    lines = [f"Cross-check of {cc.model} against MuJoCo {cc.mujoco_version} (strut {o['strut']}, "
+             f"rotational {o['rotational']}); required: <= {tol.CROSSCHECK_MM:g} mm, <= {tol.CROSSCHECK_DEG:g} deg, "
+             f"<= {tol.CROSSCHECK_N:g} N, inverse residual <= {tol.INVERSE_RESIDUAL:g}", ""]
+    head = ["case", "settle steps", "settle ms", "newton it", "newton ms", "inverse at exact",
+            "settle-exact mm/deg/N", "newton-exact mm/deg/N", "paper-exact mm/deg", "verdict"]
+    rows = []
+    for c in cc.cases:
+        def d3(d):
+            return f"{max(d.cg_translation_mm, d.mount_deflection_mm):.1e} / {max(d.cg_rotation_deg, d.mount_rotation_deg):.1e} / {d.force_N:.1e}"
+        verdict = "ill-posed (not required)" if c.agree is None else ("agree" if c.agree else "DISAGREE")
+        p = c.paper_vs_exact
+        rows.append([c.name, str(c.settle.steps), f"{c.settle.wall_s * 1e3:.0f}", str(c.newton.steps),
+                     f"{c.newton.wall_s * 1e3:.1f}", f"{c.inverse_residual_at_exact:.1e}", d3(c.settle_vs_exact),
+                     d3(c.newton_vs_exact), f"{max(p.cg_translation_mm, p.mount_deflection_mm):.3f} / "
+                                            f"{max(p.cg_rotation_deg, p.mount_rotation_deg):.3f}", verdict])
+    widths = [max(len(r[i]) for r in [head] + rows) for i in range(len(head))]
+    for r in [head, ["-" * w for w in widths]] + rows:
+        lines.append("  ".join(x.ljust(w) if i in (0, 9) else x.rjust(w) for i, (x, w) in enumerate(zip(r, widths))).rstrip())
+    lines.append("")
+    lines.append("all agree" if cc.all_agree else "SOME CASES DISAGREE")
+    return "\n".join(lines) + "\n"
