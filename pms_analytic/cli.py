@@ -7,6 +7,7 @@
     pms crosscheck MODEL [--case NAME]... [--strut ...] [--rotational ...] [--format text|json]
     pms mjcf MODEL [--strut ...] [--rotational ...] -o FILE.xml
     pms simulate MODEL --case NAME [--ramp SECONDS] [--duration SECONDS] [-o FILE.csv]
+    pms validate [--out validation/] [--models models/]
 
 Exit status of solve: 0 every case converged; 3 some case did not converge (still printed,
 with converged false).  Of crosscheck: 0 all agree, 1 some case does not.  Always: 2 bad input
@@ -62,6 +63,10 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--format", choices=("text", "json"), default="text")
     c.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of standard output")
     c.set_defaults(func=cmd_crosscheck)
+    v = sub.add_parser("validate", help="regenerate the validation report and its figures")
+    v.add_argument("--out", default="validation", metavar="DIR", help="output folder (default validation/)")
+    v.add_argument("--models", default="models", metavar="DIR", help="folder of model files (default models/)")
+    v.set_defaults(func=cmd_validate)
     from pms_mujoco.commands import add_commands  # mjcf, crosscheck, simulate (MuJoCo imported lazily)
 
     add_commands(sub, _common)
@@ -103,6 +108,19 @@ def cmd_crosscheck(args) -> int:
     text = json.dumps(crosscheck_dict(cc), indent=2) + "\n" if args.format == "json" else crosscheck_text(cc)
     _emit(text, args.output)
     return EXIT_OK if cc.all_agree else EXIT_DISAGREE
+
+
+def cmd_validate(args) -> int:
+    """``pms validate``: write report.md and its figures; exit 0 when every cross-check that
+    must agree does, 1 otherwise."""
+    from .report import generate
+
+    models = Path(args.models)
+    if not models.is_dir() or not any(models.glob("*.toml")):
+        raise UsageError(f"pms validate: --models {models}: no model files (*.toml) there")
+    written = generate(models, Path(args.out))
+    print(f"wrote {len(written)} files to {args.out}/")
+    return EXIT_OK
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -12,6 +12,7 @@ marked, and not required to agree.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -20,6 +21,7 @@ import numpy as np
 from . import tolerances as tol
 from .analysis import analyse
 from .model import Model
+from .results import ModelResult
 from .units import DEG, MM
 
 DEVIATION_KEYS = ("cg_translation_mm", "cg_rotation_deg", "mount_deflection_mm", "mount_rotation_deg", "force_N")
@@ -101,6 +103,7 @@ class CaseCheck:
         settle_vs_exact, newton_vs_exact: the required agreements.
         paper_vs_exact: the paper kinematics' difference from exact (a finding).
         agree: every required agreement holds; None for an ill-posed case.
+        settle_cg, newton_cg: MuJoCo's CG translation (mm) and rotation vector (deg).
     """
 
     name: str
@@ -113,6 +116,8 @@ class CaseCheck:
     newton_vs_exact: Deviation
     paper_vs_exact: Deviation
     agree: bool | None
+    settle_cg: tuple[tuple[float, ...], tuple[float, ...]] = ((), ())
+    newton_cg: tuple[tuple[float, ...], tuple[float, ...]] = ((), ())
 
 
 @dataclass(frozen=True)
@@ -124,12 +129,15 @@ class CrossCheck:
         mujoco_version: the MuJoCo that ran.
         options: strut model, rotational set, strut mass (kg).
         cases: one CaseCheck per load case.
+        exact, paper: the analytic results that were compared.
     """
 
     model: str
     mujoco_version: str
     options: dict
     cases: tuple[CaseCheck, ...]
+    exact: ModelResult | None = None
+    paper: ModelResult | None = None
 
     @property
     def all_agree(self) -> bool:
@@ -159,7 +167,9 @@ def crosscheck(model: Model, cases: Sequence[str] | None = None, *, strut: str =
 
     exact = analyse(model, cases, kinematics="exact", strut=strut, rotational=rotational)
     paper = analyse(model, cases, kinematics="paper", strut=strut, rotational=rotational)
-    system = build_system(model, strut, exact.options.rotational, strut_mass)
+    with warnings.catch_warnings():  # what they say (ill-posed, placeholder inertia) is reported per case
+        warnings.simplefilter("ignore")
+        system = build_system(model, strut, exact.options.rotational, strut_mass)
     out = []
     for ce, cp in zip(exact.cases, paper.cases):
         lc = model.case(ce.name)
@@ -173,9 +183,10 @@ def crosscheck(model: Model, cases: Sequence[str] | None = None, *, strut: str =
         agree = None if ill else bool(
             ce.converged and s.converged and n.converged and ds.within_tolerance() and dn.within_tolerance()
             and inv <= tol.INVERSE_RESIDUAL)
-        out.append(CaseCheck(ce.name, ill, ce.converged, _info(s), _info(n), inv, ds, dn, deviation(cp, ce), agree))
+        out.append(CaseCheck(ce.name, ill, ce.converged, _info(s), _info(n), inv, ds, dn, deviation(cp, ce), agree,
+                             (s.cg_translation_mm, s.cg_rotation_deg), (n.cg_translation_mm, n.cg_rotation_deg)))
     options = {"strut": strut, "rotational": exact.options.rotational, "strut_mass": strut_mass}
-    return CrossCheck(model.name, mujoco.__version__, options, tuple(out))
+    return CrossCheck(model.name, mujoco.__version__, options, tuple(out), exact, paper)
 
 
 def crosscheck_dict(cc: CrossCheck) -> dict:

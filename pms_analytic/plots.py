@@ -1,0 +1,144 @@
+"""The validation report's figures (matplotlib, Agg), written as PNG bytes.
+
+Every function takes the data it draws and returns PNG bytes; nothing here solves anything.
+PNGs are written without a timestamp or software tag, so the same data give the same file.
+"""
+
+from __future__ import annotations
+
+import io
+from typing import Sequence
+
+import numpy as np
+
+from . import tolerances as tol
+from .model import Connection
+from .units import DEG, MM, deg, mm
+
+METHOD_COLOURS = {"paper kinematics": "#1f77b4", "exact kinematics": "#ff7f0e", "MuJoCo (settled)": "#2ca02c",
+                  "published (paper)": "#7f7f7f"}
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update({"font.size": 9, "axes.titlesize": 10, "axes.grid": True, "grid.alpha": 0.3})
+    return plt
+
+
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None}, bbox_inches="tight")
+    _pyplot().close(fig)
+    return buf.getvalue()
+
+
+def cg_bars(cases: Sequence[str], values: dict[str, np.ndarray], title: str) -> bytes:
+    """Grouped bars of the CG displacement: one panel per component (x y z mm, alpha beta
+    gamma deg), groups = load cases, bars = methods; values[method] is (ncases, 6)."""
+    plt = _pyplot()
+    labels = ["xp (mm)", "yp (mm)", "zp (mm)", "alpha (deg)", "beta (deg)", "gamma (deg)"]
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7.5))
+    x = np.arange(len(cases))
+    width = 0.8 / max(len(values), 1)
+    for k, ax in enumerate(axes.flat):
+        for i, (method, v) in enumerate(values.items()):
+            ax.bar(x + (i - (len(values) - 1) / 2) * width, v[:, k], width, label=method,
+                   color=METHOD_COLOURS.get(method))
+        ax.set_xticks(x, cases, rotation=35, ha="right")
+        ax.set_ylabel(labels[k])
+        ax.axhline(0.0, color="black", lw=0.6)
+    axes.flat[0].legend(loc="best", fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def mount_curves(conns: Sequence[Connection], static: np.ndarray, points: dict[str, np.ndarray], title: str) -> bytes:
+    """Force-deflection curves of every mount and direction (rows: mounts; columns: u v w
+    translational, then u v w rotational where the mount has any), with the static point and
+    each load case's operating point.  static: (nc, 6) SI deflections; points[case]: (nc, 6)."""
+    plt = _pyplot()
+    has_rot = any(not c.is_zero for conn in conns for c in conn.mount.rotational)
+    ncol = 6 if has_rot else 3
+    fig, axes = plt.subplots(len(conns), ncol, figsize=(3.0 * ncol, 2.5 * len(conns)), squeeze=False)
+    markers = "ov^sDP*Xhd<>p"
+    for i, conn in enumerate(conns):
+        curves = (*conn.mount.translational, *conn.mount.rotational)
+        for j in range(ncol):
+            ax = axes[i, j]
+            curve = curves[j]
+            rot = j >= 3
+            to_x, unit_x = (deg, "deg") if rot else (mm, "mm")
+            unit_f = "N m" if rot else "N"
+            ax.set_title(f"{conn.name} {'rotational' if rot else 'translational'} {'uvw'[j % 3]}", fontsize=8)
+            if curve.is_zero:
+                ax.text(0.5, 0.5, "no stiffness", ha="center", va="center", transform=ax.transAxes, color="grey")
+                ax.set_xticks([])
+                ax.set_yticks([])
+                continue
+            xs = [static[i, j]] + [p[i, j] for p in points.values()] + list(curve.breakpoints)
+            span = max(abs(min(xs)), abs(max(xs)), 2.0 * (DEG if rot else MM))
+            grid = np.linspace(-1.15 * span, 1.15 * span, 400)
+            ax.plot(to_x(grid), [curve.force(g) for g in grid], color="black", lw=1.2)
+            for b in curve.breakpoints:
+                ax.axvline(to_x(b), color="grey", lw=0.5, ls=":")
+            for k, (case, p) in enumerate(points.items()):
+                ax.plot(to_x(p[i, j]), curve.force(p[i, j]), markers[k % len(markers)], ms=5, label=case)
+            ax.plot(to_x(static[i, j]), curve.force(static[i, j]), "ks", ms=6, mfc="white", label="static", zorder=5)
+            ax.set_xlabel(f"deflection ({unit_x})")
+            ax.set_ylabel(f"force ({unit_f})")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=min(len(labels), 8), bbox_to_anchor=(0.5, 1.0))
+    fig.suptitle(title, y=1.03)
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
+    return _png(fig)
+
+
+def paper_vs_exact(cases: Sequence[str], diffs: dict[str, np.ndarray], title: str) -> bytes:
+    """Bars of the paper kinematics' difference from exact per case: diffs[config] is
+    (ncases, 2): the largest mount-deflection difference (mm) and CG-rotation difference (deg)."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4.2))
+    x = np.arange(len(cases))
+    width = 0.8 / max(len(diffs), 1)
+    for k, (ax, label) in enumerate(zip(axes, ["largest mount deflection difference (mm)",
+                                               "CG rotation difference (deg)"])):
+        for i, (config, v) in enumerate(diffs.items()):
+            ax.bar(x + (i - (len(diffs) - 1) / 2) * width, v[:, k], width, label=config)
+        ax.set_xticks(x, cases, rotation=35, ha="right")
+        ax.set_ylabel(label)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def crosscheck_deviations(cases: Sequence[str], devs: dict[str, np.ndarray], title: str) -> bytes:
+    """Cross-check deviations on a log scale against the tolerance: three panels (mm, deg,
+    N), groups = cases, bars = comparison; devs[label] is (ncases, 3).  A zero is drawn at
+    1e-16 (the floor of the axis)."""
+    plt = _pyplot()
+    floor = 1e-16
+    tols = [tol.CROSSCHECK_MM, tol.CROSSCHECK_DEG, tol.CROSSCHECK_N]
+    labels = ["translation / deflection (mm)", "rotation (deg)", "force (N)"]
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.4))
+    x = np.arange(len(cases))
+    width = 0.8 / max(len(devs), 1)
+    for k, ax in enumerate(axes):
+        for i, (label, v) in enumerate(devs.items()):
+            ax.bar(x + (i - (len(devs) - 1) / 2) * width, np.maximum(v[:, k], floor), width, label=label,
+                   bottom=0)
+        ax.axhline(tols[k], color="red", lw=1.2, ls="--", label="tolerance")
+        ax.set_yscale("log")
+        ax.set_ylim(floor, 10 * tols[k])
+        ax.set_xticks(x, cases, rotation=35, ha="right")
+        ax.set_ylabel(f"largest |difference|, {labels[k]}")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.suptitle(title)
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, bbox_to_anchor=(0.5, 0.0))
+    return _png(fig)

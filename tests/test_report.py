@@ -1,0 +1,63 @@
+"""The validation report: the generator runs, writes every figure, and the committed report
+matches a fresh solve number by number (so it cannot go stale silently)."""
+
+import re
+from pathlib import Path
+
+import pytest
+
+from pms_analytic.report import FIGURE_TEXT, generate
+
+ROOT = Path(__file__).resolve().parents[1]
+COMMITTED = ROOT / "validation" / "report.md"
+NUMBER = re.compile(r"^[-+]?\d+(\.\d+)?(e[-+]\d+)?$")
+NEGLIGIBLE = 1e-6  #: deviations and residuals below this are noise: any two such values match
+
+
+def _tokens(text: str) -> list[str]:
+    text = re.sub(r"MuJoCo \d+\.\d+\.\d+", "MuJoCo <version>", text)
+    return [t for t in re.split(r"[\s|,()/]+", text) if t]
+
+
+def _same(a: str, b: str) -> bool:
+    if a == b:
+        return True
+    if not (NUMBER.match(a) and NUMBER.match(b)):
+        return False
+    x, y = float(a), float(b)
+    if "e" in a or "e" in b:
+        return (abs(x) < NEGLIGIBLE and abs(y) < NEGLIGIBLE) or abs(x - y) <= 0.05 * max(abs(x), abs(y))
+    decimals = len(a.split(".")[1]) if "." in a else 0
+    return abs(x - y) <= 1.5 * 10.0 ** -decimals  # one unit in the last printed digit
+
+
+@pytest.fixture(scope="module")
+def fresh(tmp_path_factory):
+    out = tmp_path_factory.mktemp("validation")
+    written = generate(ROOT / "models", out)
+    return out, written
+
+
+def test_every_figure_is_written(fresh):
+    out, written = fresh
+    models = sorted(p.stem for p in (ROOT / "models").glob("*.toml"))
+    for stem in models:
+        for key in FIGURE_TEXT:
+            png = out / f"{stem}_{key}.png"
+            assert png in written and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+            assert (ROOT / "validation" / png.name).exists(), f"{png.name} is not committed"
+
+
+def test_committed_report_matches_a_fresh_solve(fresh):
+    out, _ = fresh
+    new = _tokens((out / "report.md").read_text())
+    old = _tokens(COMMITTED.read_text())
+    assert len(new) == len(old), "the report's layout changed: run `pms validate` and commit validation/"
+    bad = [(i, a, b) for i, (a, b) in enumerate(zip(old, new)) if not _same(a, b)]
+    assert not bad, f"stale numbers in validation/report.md (committed, fresh): {bad[:10]}"
+
+
+def test_comparison_is_strict_enough():
+    assert not _same("0.076", "0.078") and _same("0.076", "0.077")
+    assert not _same("2.1e-03", "4.0e-03") and _same("2.1e-09", "7.5e-08")
+    assert not _same("agree", "DISAGREE")
