@@ -12,6 +12,7 @@ half the largest stable step of the semi-implicit Euler integrator.
 from __future__ import annotations
 
 import io
+import textwrap
 import math
 import time
 from dataclasses import dataclass
@@ -225,8 +226,9 @@ def plot_png(hist: TimeHistory, path: str | Path, title: str = "") -> None:
         a.grid(True, alpha=0.3)
         a.legend(fontsize=8, loc="best")
     if title:
-        ax[0].set_title(title)
+        fig.suptitle(textwrap.fill(title, 80), fontsize=11)
+    ax[1].set_ylabel("CG rotation vector (deg)")
     fig.tight_layout()
     buf = io.BytesIO()
-    fig.savefig(buf, format="png")
+    fig.savefig(buf, format="png", metadata={"Software": None})
     atomic_write(path, buf.getvalue())
