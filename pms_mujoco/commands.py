@@ -66,6 +66,23 @@ def _rotational(args) -> str:
     return args.rotational or ("none" if args.strut == "simplified" else "all")
 
 
+def with_dynamics_timestep(xml: str) -> tuple[str, float]:
+    """The MJCF with its <option timestep> set to ``dynamics.stable_timestep`` of the model
+    (the explicit mount forces and damping need it: the struts' modes are stiff), and that
+    step in s, so that a plain mj_step loop in a user's script is stable."""
+    import re
+
+    from .dynamics import stable_timestep
+    from .mjcf import fmt
+    from .system import load_system
+
+    dt = stable_timestep(load_system(xml))
+    new, count = re.subn(r'(<option timestep=")[^"]*(")', lambda m: m.group(1) + fmt(dt) + m.group(2), xml, count=1)
+    if count != 1:
+        raise RuntimeError("generated MJCF has no <option timestep>")
+    return new, dt
+
+
 def cmd_mjcf(args) -> int:
     """Write the MJCF of ``args.model``; 0 on success."""
     import warnings
@@ -83,7 +100,9 @@ def cmd_mjcf(args) -> int:
         xml = generate_mjcf(model, args.strut, _rotational(args), args.strut_mass)
     for w in caught:
         print(f"warning: {w.message}", file=sys.stderr)
+    xml, dt = with_dynamics_timestep(xml)
     atomic_write(args.output, xml)
+    print(f"{args.output}: timestep {dt:.3g} s (stable with the mount damping on)", file=sys.stderr)
     return 0
 
 
