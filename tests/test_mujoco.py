@@ -312,7 +312,12 @@ def test_cli_mjcf_and_simulate(tmp_path, model):
 
     out = tmp_path / "m.xml"
     assert main(["mjcf", str(MODEL_PATH), "-o", str(out)]) == 0
-    assert out.read_text() == generate_mjcf(model)
+    from pms_mujoco.dynamics import stable_timestep
+
+    written = out.read_text()
+    dt = stable_timestep(load_system(written))
+    assert 1e-6 < dt < 1e-3  # the stiff strut modes: far below the generic 2 ms
+    assert written == generate_mjcf(model).replace('timestep="0.002"', f'timestep="{dt!r}"')
     csv = tmp_path / "lt.csv"
     assert main(["simulate", str(MODEL_PATH), "--case", "large_torque", "--strut", "simplified",
                  "--duration", "0.02", "-o", str(csv)]) == 0
