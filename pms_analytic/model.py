@@ -10,7 +10,7 @@ kinematics work on: the same list for the paper kinematics, the exact kinematics
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Literal
+from typing import Literal, Sequence
 
 import numpy as np
 
@@ -139,11 +139,17 @@ class Model:
 
     def case(self, name: str) -> LoadCase:
         """The load case called ``name``; ModelError naming the known cases otherwise."""
-        for c in self.load_cases:
-            if c.name == name:
-                return c
-        known = ", ".join(c.name for c in self.load_cases) or "none"
-        raise ModelError(f"{self.source or self.name}: no load case '{name}' (known: {known})")
+        return find_case(self.load_cases, name, self.source or self.name)
+
+
+def find_case(cases: Sequence[LoadCase], name: str, where: str) -> LoadCase:
+    """The case called ``name`` among ``cases``; otherwise ModelError naming ``where`` (the
+    file) and the known cases."""
+    for c in cases:
+        if c.name == name:
+            return c
+    known = ", ".join(c.name for c in cases) or "none"
+    raise ModelError(f"{where}: no load case '{name}' (known: {known})")
 
 
 @dataclass(frozen=True)

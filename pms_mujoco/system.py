@@ -15,7 +15,7 @@ from typing import Sequence
 import numpy as np
 
 from pms_analytic.curves import Curve
-from pms_analytic.model import GROUND, LoadCase, ModelError
+from pms_analytic.model import GROUND, LoadCase, ModelError, find_case
 
 from .mjcf import FORMAT, decode_curve, load_cases_from
 from .rotations import matrix_from_rotvec, quat_from_rotvec, rotvec_from_quat
@@ -112,11 +112,7 @@ class MjSystem:
 
     def case(self, name: str) -> LoadCase:
         """The load case called ``name`` (ModelError naming the known ones otherwise)."""
-        for c in self.load_cases:
-            if c.name == name:
-                return c
-        known = ", ".join(c.name for c in self.load_cases) or "none"
-        raise ModelError(f"{self.source or self.name}: no load case '{name}' (known: {known})")
+        return find_case(self.load_cases, name, self.source or self.name)
 
     def qpos_from_poses(self, poses: np.ndarray) -> np.ndarray:
         """qpos of the poses (nb, 6): translation m, rotation vector rad (world axes)."""
