@@ -8,6 +8,7 @@ the translation of its reference point from the reference pose (m) and the rotat
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -29,6 +30,7 @@ SETTLE_POSE_TOL = 1e-9  #: m, rad: largest change of qpos over one check interva
 NEWTON_RESIDUAL_TOL = 1e-8  #: N, N m
 DIVERGED_TRANSLATION = 0.5  #: m: a body further than this from the reference has diverged
 DIVERGED_ROTATION = 1.5  #: rad: a powertrain rotation larger than this has diverged
+STABILITY_TOL = 1e-6  #: a scaled stiffness eigenvalue below -this marks an unstable equilibrium
 
 
 @dataclass(frozen=True)
@@ -70,6 +72,8 @@ class MjStatic:
         load: (force N, moment N m) applied at the CG, PCS axes.
         dt: time step used, s (settle only; 0 for newton).
         warnings: the system's warnings (e.g. an ill-posed strut roll).
+        stable: newton only: False when the symmetric part of the stiffness dr/dq at the
+            answer has a negative eigenvalue (an unstable equilibrium); None if not checked.
     """
 
     method: str
@@ -85,6 +89,7 @@ class MjStatic:
     load: tuple[Vec3, Vec3]
     dt: float = 0.0
     warnings: tuple[str, ...] = field(default=())
+    stable: bool | None = None
 
 
 def _vec(a) -> Vec3:
@@ -331,27 +336,53 @@ def settle(system: MjSystem, case_or_load=None, *, dt: float | None = None, max_
 # Newton on the inverse-dynamics residual
 
 
+
+def _jacobian(system: MjSystem, d, x: np.ndarray, eps: float, out: np.ndarray) -> np.ndarray:
+    """dr/dq (nv, nv) at x in MuJoCo's tangent space by ``mjd_inverseFD`` (its output is the
+    transpose; ``out`` is the scratch it writes into)."""
+    import mujoco
+
+    d.qpos[:] = x
+    d.qvel[:] = 0.0
+    d.qacc[:] = 0.0
+    mujoco.mjd_inverseFD(system.model, d, eps, False, out, None, None, None, None, None, None)
+    return out.T.copy()
+
+
+def stiffness_min_eigenvalue(J: np.ndarray) -> float:
+    """Smallest eigenvalue of the symmetric part of the stiffness J = dr/dq, scaled to a unit
+    diagonal (D^-1/2 sym(J) D^-1/2, D = |diag J|): its sign is that of the smallest eigenvalue
+    of sym(J) itself (Sylvester's law of inertia) but it is free of the units (N/m, N m/rad).
+    Negative: the equilibrium is unstable (a buckled strut, a snap-through)."""
+    Ks = 0.5 * (J + J.T)
+    dg = np.abs(np.diag(Ks))
+    dg = np.maximum(dg, 1e-12 * max(float(dg.max()), 1e-300))
+    s = 1.0 / np.sqrt(dg)
+    return float(np.linalg.eigvalsh(s[:, None] * Ks * s[None, :]).min())
+
+
 def _newton_iterations(system: MjSystem, d, x: np.ndarray, tol: float, max_iter: int, eps: float):
-    """Newton on r(q) = qfrc_inverse from x (changed in place), the callback installed.
+    """Newton on r(q) = qfrc_inverse from x (changed in place), the callback installed:
+    least-squares steps, Armijo backtracking on |r|.
     Returns (converged, iterations, residual vector, message)."""
     import mujoco
 
     m = system.model
-    nv = m.nv
-    DfDq = np.zeros((nv, nv))
+    scratch = np.zeros((m.nv, m.nv))
     trial = np.zeros_like(x)
     r = _residual_at_qpos(system, d, x)
     rn = float(np.linalg.norm(r))
+    history = [rn]
     for it in range(max_iter + 1):
         if float(np.max(np.abs(r))) < tol:
             return True, it, r, ""
         if it == max_iter:
             break
-        d.qpos[:] = x
-        d.qvel[:] = 0.0
-        d.qacc[:] = 0.0
-        mujoco.mjd_inverseFD(m, d, eps, False, DfDq, None, None, None, None, None, None)
-        step = -np.linalg.lstsq(DfDq.T, r, rcond=1e-12)[0]
+        if len(history) > NEWTON_STALL and rn > 0.5 * history[-1 - NEWTON_STALL]:
+            return False, it, r, (f"Newton stalled (|r| not halved in {NEWTON_STALL} iterations): "
+                                  f"residual {np.max(np.abs(r)):.3g}")
+        J = _jacobian(system, d, x, eps, scratch)
+        step = -np.linalg.lstsq(J, r, rcond=1e-12)[0]
         alpha = 1.0
         while True:
             trial[:] = x
@@ -365,32 +396,137 @@ def _newton_iterations(system: MjSystem, d, x: np.ndarray, tol: float, max_iter:
             return False, it + 1, rt, f"non-finite residual at iteration {it + 1}"
         x[:] = trial
         r, rn = rt, rtn
+        history.append(rn)
     return False, max_iter, r, f"no convergence in {max_iter} iterations: residual {np.max(np.abs(r)):.3g}"
 
 
+NEWTON_STALL = 10  #: Newton gives up when |r| has not halved over this many iterations
+PTC_DELTA0 = 10.0  #: first pseudo-time step of the pseudo-transient continuation (see below)
+PTC_MAX_DELTA = 1e15  #: pseudo-time step beyond which the step is Newton's to round-off
+PTC_REJECT = 10.0  #: a pseudo-time step that raises |r| by more than this factor is retried
+PTC_MAX_REJECTIONS = 30  #: retries (pseudo-time step / 4 each) before the continuation gives up
+
+
+def _ptc_iterations(system: MjSystem, d, x: np.ndarray, tol: float, max_iter: int, eps: float,
+                    delta0: float = PTC_DELTA0):
+    """Pseudo-transient continuation (Kelley & Keyes 1998) from x (changed in place), the
+    callback installed: (D / delta + J) p = -r, x <- x (+) p, with D = |diag J| at the start
+    (delta is then dimensionless: delta = 1 moves each stiff dof about half of its Newton step)
+    and the switched-evolution-relaxation rule delta <- delta |r_old| / |r_new| (up to
+    PTC_MAX_DELTA, where the step is Newton's).  Each step is one implicit-Euler step of the
+    gradient flow D dq/dt = -r, so the iterates follow the flow downhill away from unstable
+    equilibria (like ``settle``), and become Newton's near a stable one.  A step whose |r|
+    is not finite or grows by more than PTC_REJECT is retried with delta / 4.
+    Returns (converged, iterations, residual vector, message)."""
+    import mujoco
+
+    m = system.model
+    scratch = np.zeros((m.nv, m.nv))
+    trial = np.zeros_like(x)
+    r = _residual_at_qpos(system, d, x)
+    rn = float(np.linalg.norm(r))
+    delta, D = float(delta0), None
+    for it in range(max_iter + 1):
+        if float(np.max(np.abs(r))) < tol:
+            return True, it, r, ""
+        if it == max_iter:
+            break
+        J = _jacobian(system, d, x, eps, scratch)
+        if D is None:
+            D = np.abs(np.diag(J))
+            D = np.maximum(D, 1e-9 * max(float(D.max()), 1e-300))
+        for _ in range(PTC_MAX_REJECTIONS):
+            A = J + np.diag(D / delta)
+            try:
+                step = np.linalg.solve(A, -r)
+            except np.linalg.LinAlgError:
+                step = -np.linalg.lstsq(A, r, rcond=1e-12)[0]
+            trial[:] = x
+            mujoco.mj_integratePos(m, trial, step, 1.0)
+            rt = _residual_at_qpos(system, d, trial)
+            rtn = float(np.linalg.norm(rt))
+            if np.isfinite(rtn) and rtn <= PTC_REJECT * rn:
+                break
+            delta *= 0.25
+        else:
+            return False, it, r, (f"pseudo-transient continuation: no acceptable step at iteration {it + 1} "
+                                  f"(residual {np.max(np.abs(r)):.3g})")
+        x[:] = trial
+        delta = min(delta * rn / max(rtn, 1e-300), PTC_MAX_DELTA)
+        r, rn = rt, rtn
+    return False, max_iter, r, (f"pseudo-transient continuation: no convergence in {max_iter} iterations: "
+                                f"residual {np.max(np.abs(r)):.3g}")
+
+
 def newton_static(system: MjSystem, case_or_load=None, *, qpos0: np.ndarray | None = None,
-                  tol: float = NEWTON_RESIDUAL_TOL, max_iter: int = 50, eps: float = 1e-7) -> MjStatic:
+                  tol: float = NEWTON_RESIDUAL_TOL, max_iter: int = 50, eps: float = 1e-7,
+                  ptc_max_iter: int = 300, ptc_delta0: float = PTC_DELTA0) -> MjStatic:
     """Static equilibrium by Newton's method on r(q) = qfrc_inverse(q, qvel = 0, qacc = 0).
 
     Jacobian: ``mjd_inverseFD`` (forward differences of step ``eps`` in MuJoCo's tangent space;
-    its output is transposed); step: least squares (minimum norm when a strut mode is free),
-    applied with ``mj_integratePos``; backtracking on |r| (halving, Armijo) to cross the
-    curves' kinks.  Converged when max |r| < tol (N, N m).  Starts from the reference pose
-    unless ``qpos0`` is given.  Where Newton at the full load fails, the load is applied in
-    increments from the start pose (each solved by Newton from the last; an increment that
-    fails is halved, down to 1e-3 of the load).  Returns MjStatic with iterations = all
-    Newton iterations.
+    its output is transposed); steps applied with ``mj_integratePos``.  Converged when
+    max |r| < tol (N, N m).  Starts from the reference pose unless ``qpos0`` is given.
+
+    Globalization, in this order (each stage from the start pose; the first that converges
+    to a stable equilibrium wins):
+
+    1. Newton: least-squares steps (minimum norm when a strut mode is free), backtracking on
+       |r| (halving, Armijo) to cross the curves' kinks; at most ``max_iter`` iterations,
+       fewer when |r| has not halved over NEWTON_STALL iterations (stalled).
+       An answer is accepted when it is the start pose itself (0 iterations) or stable: the
+       symmetric part of the stiffness dr/dq at the answer has no negative eigenvalue
+       (``stiffness_min_eigenvalue``).
+    2. Pseudo-transient continuation (``_ptc_iterations``, at most ``ptc_max_iter``
+       iterations): implicit-Euler steps of the gradient flow D dq/dt = -r with a pseudo-time
+       step growing from ``ptc_delta0`` as |r| falls, i.e. Newton's step damped by D / delta.
+       Needed where the start is (close to) an unstable equilibrium: a strut preloaded in
+       compression may buckle, the reference pose is then a saddle and Newton or any descent
+       on |r| is drawn to the unstable branch, which ends at a limit point below the full
+       load (tests/data/hard_random.toml, c1); the flow, like ``settle``, goes downhill to a
+       stable equilibrium and the step becomes Newton's there (quadratic convergence).
+    3. Load stepping: the load in increments from the start pose, each solved by Newton and,
+       if that fails, by the continuation from the last equilibrium (an increment that fails
+       is halved, down to 1e-3 of the load).
+
+    An unstable equilibrium from stage 1 is returned (converged, with ``stable`` False) only
+    when stages 2-3 find none.  Returns MjStatic with iterations = all iterations of all
+    stages and ``stable`` from the stiffness at the answer.
     """
     import mujoco
 
     t0 = time.perf_counter()
     load = _resolve_load(system, case_or_load)
     d = mujoco.MjData(system.model)
+    nv = system.model.nv
+    scratch = np.zeros((nv, nv))
     start = np.array(system.model.qpos0 if qpos0 is None else qpos0, dtype=float)
-    x = start.copy()
+
+    def stable_at(q) -> bool:
+        return stiffness_min_eigenvalue(_jacobian(system, d, q, eps, scratch)) > -STABILITY_TOL
+
     with mount_forces(system, load) as cb:
+        x = start.copy()
         ok, it, r, message = _newton_iterations(system, d, x, tol, max_iter, eps)
+        stable = None
+        fallback = None  # an unstable equilibrium of stage 1
+        if ok:
+            stable = stable_at(x)
+            if it > 0 and not stable:
+                fallback = (x.copy(), r, it)
+                ok = False
+                message = "Newton found an unstable equilibrium"
         if not ok:
+            xp = start.copy()
+            ok_p, it_p, r_p, msg_p = _ptc_iterations(system, d, xp, tol, ptc_max_iter, eps, ptc_delta0)
+            it += it_p
+            if ok_p:
+                stable = stable_at(xp)
+            if ok_p and (stable or fallback is None):
+                ok, x, r = True, xp, r_p
+                message = f"by pseudo-transient continuation ({it_p} iterations) after: {message}"
+            else:
+                message = f"{message}; {msg_p or 'the continuation found an unstable equilibrium too'}"
+        if not ok and fallback is None:
             full = (list(cb.force), list(cb.moment))
             x, lam, inc, stepped = start.copy(), 0.0, 0.25, 0
             try:
@@ -399,8 +535,12 @@ def newton_static(system: MjSystem, case_or_load=None, *, qpos0: np.ndarray | No
                     cb.force = [target * v for v in full[0]]
                     cb.moment = [target * v for v in full[1]]
                     xt = x.copy()
-                    ok_t, it_t, r, msg = _newton_iterations(system, d, xt, tol, max_iter, eps)
+                    ok_t, it_t, r, _ = _newton_iterations(system, d, xt, tol, max_iter, eps)
                     it += it_t
+                    if not ok_t:
+                        xt = x.copy()
+                        ok_t, it_t, r, _ = _ptc_iterations(system, d, xt, tol, ptc_max_iter, eps, ptc_delta0)
+                        it += it_t
                     if ok_t:
                         x, lam, inc, stepped = xt, target, 2.0 * inc, stepped + 1
                     else:
@@ -411,10 +551,20 @@ def newton_static(system: MjSystem, case_or_load=None, *, qpos0: np.ndarray | No
                 cb.force, cb.moment = full
             ok = lam >= 1.0
             r = _residual_at_qpos(system, d, x)
+            if ok:
+                stable = stable_at(x)
             message = (f"by load stepping ({stepped} increments) after: {message}" if ok else
                        f"Newton did not converge ({message}); load stepping stalled at {lam:.4g} of the load")
+        if not ok and fallback is not None:
+            x, r, _ = fallback
+            ok, stable = True, False
+            message = f"to an UNSTABLE equilibrium (no stable one found: {message})"
     res = float(np.max(np.abs(r)))
     if ok:
         ok = res < tol
         message = f"Newton converged in {it} iterations{' ' + message if message else ''}: residual {res:.2g}"
-    return _result(system, "newton", ok, it, time.perf_counter() - t0, res, message, x, load)
+        if stable is False and "UNSTABLE" not in message:
+            message += " (an UNSTABLE equilibrium: the stiffness has a negative eigenvalue)"
+    out = _result(system, "newton", ok, it, time.perf_counter() - t0, res, message, x, load)
+    return dataclasses.replace(out, stable=stable)
+
