@@ -85,13 +85,15 @@ def to_csv(res: ModelResult) -> str:
     return buf.getvalue()
 
 
-def _row(cells: list[str], widths: list[int]) -> str:
-    return "  ".join(c.rjust(w) if i else c.ljust(w) for i, (c, w) in enumerate(zip(cells, widths))).rstrip()
+def _row(cells: list[str], widths: list[int], label: bool) -> str:
+    return "  ".join(c.ljust(w) if label and i == 0 else c.rjust(w)
+                     for i, (c, w) in enumerate(zip(cells, widths))).rstrip()
 
 
-def _table(header: list[str], rows: list[list[str]]) -> list[str]:
+def _table(header: list[str], rows: list[list[str]], label: bool = True) -> list[str]:
+    """Aligned text table; ``label``: the first column is a name (left-aligned)."""
     widths = [max(len(r[i]) for r in [header] + rows) for i in range(len(header))]
-    return [_row(header, widths), _row(["-" * w for w in widths], widths)] + [_row(r, widths) for r in rows]
+    return [_row(r, widths, label) for r in [header, ["-" * w for w in widths]] + rows]
 
 
 def case_text(c: CaseResult, description: str = "") -> str:
@@ -104,7 +106,7 @@ def case_text(c: CaseResult, description: str = "") -> str:
              "CG displacement from the static equilibrium (PCS)"]
     t, r = c.cg_translation_mm, c.cg_rotation_deg
     lines += _table(["xp (mm)", "yp (mm)", "zp (mm)", "alpha (deg)", "beta (deg)", "gamma (deg)"],
-                    [[f"{v:.3f}" for v in (*t, *r)]])
+                    [[f"{v:.3f}" for v in (*t, *r)]], label=False)
     lines += ["", "Mount deflection in LCS (total: static + load, mm) and reaction on the supported body (PCS, N)"]
     rows = [[m.name, *(f"{v:.3f}" for v in m.deflection_mm), *(f"{v:.2f}" for v in m.force_N),
              " ".join(map(str, m.range_translational))] for m in c.mounts]
