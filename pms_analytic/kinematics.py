@@ -98,18 +98,24 @@ class ExternalLoads:
         return self.weight + self.scale[rows, None] * self.load[rows]
 
 
+#: the Levi-Civita symbol as a (9, 3) matrix: (a x b)_i = sum_jk eps_ijk a_j b_k = (a b^T).flat @ EPS9
+EPS9 = np.zeros((9, 3))
+for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+    EPS9[3 * _j + _k, _i] = 1.0
+    EPS9[3 * _k + _j, _i] = -1.0
+
+
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b over the last axis (cheaper than np.cross for small stacks)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+    """a x b over the last axis, for stacks (..., 3): one outer product and one matmul (few
+    numpy calls: cheaper than np.cross on small stacks)."""
+    outer = a[..., :, None] * b[..., None, :]
+    return outer.reshape(*outer.shape[:-2], 9) @ EPS9
 
 
 def cross_columns(a: np.ndarray, m: np.ndarray) -> np.ndarray:
     """[a~] m: a (..., 3) crossed into every column of m (..., 3, n)."""
-    a0, a1, a2 = a[..., 0, None], a[..., 1, None], a[..., 2, None]
-    m0, m1, m2 = m[..., 0, :], m[..., 1, :], m[..., 2, :]
-    return np.stack([a1 * m2 - a2 * m1, a2 * m0 - a0 * m2, a0 * m1 - a1 * m0], axis=-2)
+    outer = a[..., :, None, None] * m[..., None, :, :]  # (..., j, k, n)
+    return EPS9.T @ outer.reshape(*outer.shape[:-3], 9, outer.shape[-1])
 
 
 def spring_forces(curves, e: np.ndarray, segments: np.ndarray | None):

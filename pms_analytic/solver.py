@@ -122,9 +122,13 @@ def newton(kin: Kinematics, x0: np.ndarray, rows: np.ndarray | None = None, *,
     B = x.shape[0]
     rows = np.arange(B) if rows is None else np.asarray(rows)
     analytic = getattr(kin, "analytic_jacobian", False)
+
+    def seg(idx):
+        return None if segments is None else segments[idx]
+
     r, J = _evaluate(kin, x, rows, segments)
     phi = 0.5 * np.einsum("bi,bi->b", r, r)
-    best = (x.copy(), r.copy(), J.copy(), phi.copy())
+    best_x, best_phi = x.copy(), phi.copy()
     since_best = np.zeros(B, dtype=int)
     careful = np.zeros(B, dtype=bool)  # True once a case has left the watchdog's full steps
     iterations = np.zeros(B, dtype=int)
@@ -133,13 +137,12 @@ def newton(kin: Kinematics, x0: np.ndarray, rows: np.ndarray | None = None, *,
     messages = [""] * B
     used_lm = np.zeros(B, dtype=bool)
 
-    def stop(i: int, it: int, why: str = "") -> None:
-        done[i] = True
-        iterations[i] = it
-        converged[i] = not why
-        tried = "Newton" + (" with backtracking" if careful[i] else "") + (
-            ", then Levenberg-Marquardt" if used_lm[i] else "")
-        messages[i] = f"{why} ({tried})" if why else ""
+    def stop(idx, it: int, why: str = "") -> None:
+        for i in np.atleast_1d(idx):
+            done[i], iterations[i], converged[i] = True, it, not why
+            tried = "Newton" + (" with backtracking" if careful[i] else "") + (
+                ", then Levenberg-Marquardt" if used_lm[i] else "")
+            messages[i] = f"{why} ({tried})" if why else ""
 
     def commit(idx, xt, rt, Jt):
         x[idx], r[idx], J[idx] = xt, rt, Jt
@@ -147,61 +150,56 @@ def newton(kin: Kinematics, x0: np.ndarray, rows: np.ndarray | None = None, *,
 
     for it in range(max_iterations + 1):
         worst = np.max(np.abs(r), axis=1)
-        late = time.perf_counter() > deadline
-        for i in np.flatnonzero(~done):
-            if not np.isfinite(worst[i]) and careful[i]:
-                stop(i, it, "the residual is not finite (NaN or inf)")
-            elif worst[i] < tol.RESIDUAL_TOL:
-                stop(i, it)
-            elif it == max_iterations:
-                stop(i, it, f"no convergence in {max_iterations} iterations")
-            elif late:
-                stop(i, it, f"time limit of {tol.MAX_SOLVE_SECONDS:g} s reached")
+        ok = ~done & (worst < tol.RESIDUAL_TOL)
+        done[ok], converged[ok], iterations[ok] = True, True, it
+        stop(np.flatnonzero(~done & ~np.isfinite(worst) & careful), it, "the residual is not finite (NaN or inf)")
+        if it == max_iterations:
+            stop(np.flatnonzero(~done), it, f"no convergence in {max_iterations} iterations")
+        elif time.perf_counter() > deadline:
+            stop(np.flatnonzero(~done), it, f"time limit of {tol.MAX_SOLVE_SECONDS:g} s reached")
+        active = ~done
+        if not active.any():
+            break
         # the watchdog: a new low resets the count; a case without one for WATCHDOG steps
         # (or with a non-finite residual) goes back to its best point and turns careful
-        improved = (phi < best[3]) & ~done
-        for k, arr in enumerate(best):
-            arr[improved] = (x, r, J, phi)[k][improved]
+        improved = active & (phi < best_phi)
+        best_x[improved], best_phi[improved] = x[improved], phi[improved]
         since_best[improved] = 0
-        since_best[~improved] += 1
-        relapse = np.flatnonzero(~done & ~careful & ((since_best > WATCHDOG) | ~np.isfinite(phi)))
+        since_best[active & ~improved] += 1
+        relapse = np.flatnonzero(active & ~careful & ((since_best > WATCHDOG) | ~np.isfinite(phi)))
         if relapse.size:
             careful[relapse] = True
-            commit(relapse, best[0][relapse], best[1][relapse], best[2][relapse])
-        active = np.flatnonzero(~done)
-        if active.size == 0:
-            break
+            commit(relapse, best_x[relapse], *_evaluate(kin, best_x[relapse], rows[relapse], seg(relapse)))
+        active = np.flatnonzero(active)
         dx = _directions(J[active], r[active], singular)
-        bold = active[~careful[active]]
-        if bold.size:  # full steps, no test
-            xt = x[bold] + dx[~careful[active]]
-            commit(bold, xt, *_evaluate(kin, xt, rows[bold], None if segments is None else segments[bold]))
-        pending = np.flatnonzero(careful[active])
+        bold = ~careful[active]
+        if bold.any():  # full steps, no test
+            idx = active[bold]
+            xt = x[idx] + dx[bold]
+            commit(idx, xt, *_evaluate(kin, xt, rows[idx], seg(idx)))
+        pending = np.flatnonzero(~bold)
         t = np.ones(active.size)
-        phi_start = phi[active].copy()
-        while pending.size:
+        phi_start = phi[active]
+        while pending.size:  # Armijo backtracking for the careful cases
             idx = active[pending]
             xt = x[idx] + t[pending, None] * dx[pending]
-            seg = None if segments is None else segments[idx]
-            rt, Jt = kin.residual(xt, rows[idx], seg, jacobian=analytic)
+            rt, Jt = kin.residual(xt, rows[idx], seg(idx), jacobian=analytic)
             phit = 0.5 * np.einsum("bi,bi->b", rt, rt)
             ok = np.isfinite(phit) & (phit <= phi_start[pending] * (1.0 - 2.0 * ARMIJO * t[pending]))
             acc = idx[ok]
             if acc.size:
-                seg_acc = None if segments is None else segments[acc]
-                commit(acc, xt[ok], *((rt[ok], Jt[ok]) if analytic else _evaluate(kin, xt[ok], rows[acc], seg_acc)))
+                commit(acc, xt[ok], *((rt[ok], Jt[ok]) if analytic else _evaluate(kin, xt[ok], rows[acc], seg(acc))))
             pending = pending[~ok]
             t[pending] *= 0.5
             for p in pending[t[pending] < MIN_STEP]:  # no decrease along the step: damped Gauss-Newton
                 i = active[p]
                 used_lm[i] = True
-                seg_i = None if segments is None else segments[i]
-                xi = _levenberg_marquardt(kin, x[i], rows[i], r[i], J[i], seg_i)
+                xi = _levenberg_marquardt(kin, x[i], rows[i], r[i], J[i], seg(i))
                 if xi is None:
                     stop(i, it, "no step reduces the residual")
                     continue
                 commit(np.array([i]), xi[None], *_evaluate(kin, xi[None], rows[i : i + 1],
-                                                           None if seg_i is None else seg_i[None]))
+                                                           None if segments is None else segments[i][None]))
             pending = pending[t[pending] >= MIN_STEP]
     worst = np.max(np.abs(r), axis=1)
     return [Outcome(x[i].copy(), bool(converged[i]), int(iterations[i]), float(worst[i]), messages[i]) for i in range(B)]
