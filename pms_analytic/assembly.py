@@ -66,7 +66,6 @@ class Assembly:
         Bt, Br: (nc, 3, n) small-angle deflection kinematics (eq 7, 14-15, 25): e = B x.
         B: (6 nc, n) Bt and Br stacked, flat.
         Ga, Gb: (nc, 3, n) small-angle motion of the mount point on side A / B (eq 4).
-        scatter: (n, 12 nc) adds each connection's wrenches [fA, mA, fB, mB] to the bodies.
         weight: (3,) the powertrain weight, N.
     """
 
@@ -90,7 +89,6 @@ class Assembly:
     B: np.ndarray
     Ga: np.ndarray
     Gb: np.ndarray
-    scatter: np.ndarray
     weight: np.ndarray
 
     @property
@@ -122,12 +120,6 @@ def assemble(model: Model, strut: str = "generic", rotational: str = "all") -> A
     Hb = np.array([body_rotation(bb[i], n) for i in range(nc)]).reshape(nc, 3, n)
     Bt = A @ (Ga - Gb)  # eq 7 (ordinary mounts), eq 14-15 (strut mount 1), eq 25 (mount 2)
     Br = A @ (Ha - Hb)
-    scatter = np.zeros((n, 12 * nc))
-    for i in range(nc):
-        a, b = ba[i], bb[i]
-        scatter[6 * a : 6 * a + 6, 12 * i : 12 * i + 6] = np.eye(6)
-        if b != GROUND:
-            scatter[6 * b : 6 * b + 6, 12 * i + 6 : 12 * i + 12] = np.eye(6)
     trans = CurveSet([k for c in conns for k in c.mount.translational])
     rot = CurveSet([k for c in conns for k in c.mount.rotational])
     springs = CurveSet([k for c in conns for k in c.mount.translational] + [k for c in conns for k in c.mount.rotational])
@@ -135,7 +127,7 @@ def assemble(model: Model, strut: str = "generic", rotational: str = "all") -> A
     fixed = np.array([1.0 if c.fixed_arm else 0.0 for c in conns])
     weight = np.array([0.0, 0.0, -model.powertrain.mass * model.gravity])
     return Assembly(model, strut, rotational, conns, origins, n, A, ba, bb, arm_a, arm_b, fixed,
-                    trans, rot, springs, Bt, Br, Bflat, Ga, Gb, scatter, weight)
+                    trans, rot, springs, Bt, Br, Bflat, Ga, Gb, weight)
 
 
 @dataclass
