@@ -35,23 +35,24 @@ def check_options(options: Options) -> None:
 def static_ranges_check(asm: Assembly, static: StaticState) -> None:
     """The paper's static step assumes every spring in its linear range; a static deflection
     outside it is an error that names the mount and direction."""
-    for kind, curves, e, unit, conv in (("translational", asm.trans, static.e0_t, "mm", mm),
-                                        ("rotational", asm.rot, static.e0_r, "deg", deg)):
-        flat = e.reshape(-1)
-        lin = curves.segments(np.zeros_like(flat))
-        low = curves.segments(flat - tol.STATIC_RANGE_SLACK)
-        high = curves.segments(flat + tol.STATIC_RANGE_SLACK)
-        for i in np.flatnonzero((low != lin) & (high != lin)):
-            c, k = divmod(int(i), 3)
-            bp = curves.breakpoints[i]
-            lo = conv(bp[lin[i] - 1]) if lin[i] > 0 else -np.inf
-            hi = conv(bp[lin[i]]) if lin[i] < bp.size else np.inf
-            src = asm.model.source or asm.model.name
-            raise ModelError(
-                f"{src}: mount '{asm.conns[c].name}' {kind}.{'uvw'[k]}: the static deflection "
-                f"{conv(flat[i]):.4g} {unit} lies outside the linear range ({lo:g}, {hi:g}] {unit}; "
-                "the paper's method assumes the dead weight inside it"
-            )
+    curves = asm.springs
+    flat = np.concatenate([static.e0_t.reshape(-1), static.e0_r.reshape(-1)])
+    nt = static.e0_t.size
+    lin = curves.segments(np.zeros_like(flat))
+    low = curves.segments(flat - tol.STATIC_RANGE_SLACK)
+    high = curves.segments(flat + tol.STATIC_RANGE_SLACK)
+    for i in np.flatnonzero((low != lin) & (high != lin)):
+        kind, unit, conv = ("translational", "mm", mm) if i < nt else ("rotational", "deg", deg)
+        c, k = divmod(int(i) % nt, 3)
+        bp = curves.breakpoints[i]
+        lo = conv(bp[lin[i] - 1]) if lin[i] > 0 else -np.inf
+        hi = conv(bp[lin[i]]) if lin[i] < bp.size else np.inf
+        src = asm.model.source or asm.model.name
+        raise ModelError(
+            f"{src}: mount '{asm.conns[c].name}' {kind}.{'uvw'[k]}: the static deflection "
+            f"{conv(flat[i]):.4g} {unit} lies outside the linear range ({lo:g}, {hi:g}] {unit}; "
+            "the paper's method assumes the dead weight inside it"
+        )
 
 
 def analyse(model: Model, cases: Sequence[str] | None = None, *, kinematics: str = "paper",
@@ -85,7 +86,7 @@ def analyse(model: Model, cases: Sequence[str] | None = None, *, kinematics: str
     results = []
     for case, out in zip(selected, outcomes):
         warnings = list(kin.warnings)
-        turn = _largest_turn_deg(kin, out.x)
+        turn = _largest_turn_deg(out.x)
         if kinematics == "paper" and turn > tol.SMALL_ANGLE_LIMIT_DEG:
             warnings.append(f"a body turns {turn:.1f} deg, beyond the small-angle range of the paper kinematics "
                             f"({tol.SMALL_ANGLE_LIMIT_DEG:g} deg): this root of eq 29 may not be unique or "
@@ -99,7 +100,7 @@ def analyse(model: Model, cases: Sequence[str] | None = None, *, kinematics: str
     return ModelResult(model.name, model.source, options, _static_result(asm, static), tuple(results))
 
 
-def _largest_turn_deg(kin: Kinematics, x: np.ndarray) -> float:
+def _largest_turn_deg(x: np.ndarray) -> float:
     """Largest rotation of any body in x (n,), deg."""
     return float(deg(np.linalg.norm(x.reshape(-1, 6)[:, 3:], axis=1).max()))
 
@@ -109,12 +110,10 @@ def _static_result(asm: Assembly, static: StaticState) -> StaticResult:
     AT = np.transpose(asm.A, (0, 2, 1))
     nc = len(asm.conns)
 
-    def linear_range(curves):
-        return (curves.segments(np.zeros(3 * nc)) + curves.range_base).reshape(nc, 3)
-
+    linear = (asm.springs.segments(np.zeros(6 * nc)) + asm.springs.range_base).reshape(2, nc, 3)
     states = MountStates(static.e0_t, static.e0_r,
                          -np.einsum("cij,cj->ci", AT, static.f0_t), -np.einsum("cij,cj->ci", AT, static.f0_r),
-                         linear_range(asm.trans), linear_range(asm.rot))
+                         linear[0], linear[1])
     t, r = cg_result(static.q[:3], static.q[3:6])
     return StaticResult(t, r, mount_results(asm.names, states))
 

@@ -60,9 +60,8 @@ class Assembly:
         body_a, body_b: (nc,) side indices (GROUND = -1).
         arm_a, arm_b: (nc, 3) mount point relative to the origin of side A / side B, m.
         fixed_arm: (nc,) 1.0 where the moment arm stays at its Table 2 value.
-        trans, rot: curve sets, row 3 c + k is connection c, direction k (u, v, w).
-        springs: all 6 nc curves in one set, the translational ones first, then the
-            rotational ones (the order of ``B``).
+        springs: all 6 nc curves in one set: row 3 c + k is connection c's translational
+            direction k (u, v, w), row 3 nc + 3 c + k its rotational one (the order of ``B``).
         Bt, Br: (nc, 3, n) small-angle deflection kinematics (eq 7, 14-15, 25): e = B x.
         B: (6 nc, n) Bt and Br stacked, flat.
         Ga, Gb: (nc, 3, n) small-angle motion of the mount point on side A / B (eq 4).
@@ -81,8 +80,6 @@ class Assembly:
     arm_a: np.ndarray
     arm_b: np.ndarray
     fixed_arm: np.ndarray
-    trans: CurveSet
-    rot: CurveSet
     springs: CurveSet
     Bt: np.ndarray
     Br: np.ndarray
@@ -120,14 +117,12 @@ def assemble(model: Model, strut: str = "generic", rotational: str = "all") -> A
     Hb = np.array([body_rotation(bb[i], n) for i in range(nc)]).reshape(nc, 3, n)
     Bt = A @ (Ga - Gb)  # eq 7 (ordinary mounts), eq 14-15 (strut mount 1), eq 25 (mount 2)
     Br = A @ (Ha - Hb)
-    trans = CurveSet([k for c in conns for k in c.mount.translational])
-    rot = CurveSet([k for c in conns for k in c.mount.rotational])
     springs = CurveSet([k for c in conns for k in c.mount.translational] + [k for c in conns for k in c.mount.rotational])
     Bflat = np.concatenate([Bt.reshape(3 * nc, n), Br.reshape(3 * nc, n)])
     fixed = np.array([1.0 if c.fixed_arm else 0.0 for c in conns])
     weight = np.array([0.0, 0.0, -model.powertrain.mass * model.gravity])
     return Assembly(model, strut, rotational, conns, origins, n, A, ba, bb, arm_a, arm_b, fixed,
-                    trans, rot, springs, Bt, Br, Bflat, Ga, Gb, weight)
+                    springs, Bt, Br, Bflat, Ga, Gb, weight)
 
 
 @dataclass
@@ -162,8 +157,8 @@ def static_step(asm: Assembly) -> StaticState:
     """Solve under the weight alone with every spring in its linear range k3 (section 5,
     step 1).  A direction of the powertrain that no mount resists raises ModelError naming it;
     a strut mechanism (set III roll) is returned in ``free_modes`` and solved minimum-norm."""
-    kt = asm.trans.origin_slopes.reshape(-1, 3)
-    kr = asm.rot.origin_slopes.reshape(-1, 3)
+    k0 = asm.springs.origin_slopes.reshape(2, -1, 3)
+    kt, kr = k0[0], k0[1]
     # K = sum B^T diag(k3) B (eq 8-11 with fixed arms), the generalized weight on the powertrain
     K = np.einsum("cin,ci,cim->nm", asm.Bt, kt, asm.Bt) + np.einsum("cin,ci,cim->nm", asm.Br, kr, asm.Br)
     w = np.zeros(asm.n)
