@@ -36,11 +36,11 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: {message}")
 
 
-def _common(p: argparse.ArgumentParser, *, rotational_default=None) -> None:
+def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("model", help="model file (TOML)")
     p.add_argument("--case", action="append", metavar="NAME", help="load case (repeatable; default: all)")
     p.add_argument("--strut", choices=STRUT_MODELS, default="generic", help="strut model (default generic)")
-    p.add_argument("--rotational", choices=ROTATIONAL_SETS, default=rotational_default,
+    p.add_argument("--rotational", choices=ROTATIONAL_SETS, default=None,
                    help="rotational-stiffness set for the generic model (default all)")
 
 
