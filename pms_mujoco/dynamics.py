@@ -1,4 +1,4 @@
-"""Dynamic response to a ramped load: time history, CSV and PNG.
+"""Dynamic response to a ramped load: the time history and its CSV text.
 
 From the reference pose at rest (the dead-weight equilibrium) the load at the CG rises
 linearly from 0 to its full value over ``ramp_s`` and is then held until ``duration_s``.
@@ -12,16 +12,13 @@ half the largest stable step of the semi-implicit Euler integrator.
 from __future__ import annotations
 
 import io
-import textwrap
 import math
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from pms_analytic import units
-from pms_analytic.files import atomic_write
 from pms_analytic.model import GROUND, ModelError
 
 from .forces import load_vector, mount_forces, spring_law
@@ -196,39 +193,3 @@ def history_csv(hist: TimeHistory) -> str:
             row += [*hist.force_N[i, c], *hist.moment_Nm[i, c]]
         out.write(",".join(repr(float(x)) for x in row) + "\n")
     return out.getvalue()
-
-
-def write_csv(hist: TimeHistory, path: str | Path) -> None:
-    """Write ``history_csv`` to ``path`` atomically."""
-    atomic_write(path, history_csv(hist))
-
-
-def plot_png(hist: TimeHistory, path: str | Path, title: str = "") -> None:
-    """A three-panel PNG (CG translation mm, CG rotation deg, |mount reaction| N) vs time,
-    written atomically (matplotlib, Agg backend)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(8, 9), dpi=100)
-    ax = fig.subplots(3, 1, sharex=True)
-    for k, a in enumerate("xyz"):
-        ax[0].plot(hist.t, hist.cg_mm[:, k], label=a)
-        ax[1].plot(hist.t, hist.cg_deg[:, k], label=a)
-    for c, n in enumerate(hist.names):
-        ax[2].plot(hist.t, np.linalg.norm(hist.force_N[:, c], axis=1), label=n)
-    ax[0].set_ylabel("CG translation (mm)")
-    ax[1].set_ylabel("CG rotation (deg)")
-    ax[2].set_ylabel("|mount reaction| (N)")
-    ax[2].set_xlabel("time (s)")
-    for a in ax:
-        a.grid(True, alpha=0.3)
-        a.legend(fontsize=8, loc="best")
-    if title:
-        fig.suptitle(textwrap.fill(title, 80), fontsize=11)
-    ax[1].set_ylabel("CG rotation vector (deg)")
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", metadata={"Software": None})
-    atomic_write(path, buf.getvalue())

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from pms_analytic.cli import main
+from pms.cli import main
 from pms_analytic.model import ModelError
 from pms_analytic.reader import parse_model, read_model
 

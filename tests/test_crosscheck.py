@@ -7,8 +7,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 
 from pms_analytic import tolerances as tol
-from pms_analytic.cli import main
-from pms_analytic.crosscheck import DEVIATION_KEYS, crosscheck
+from pms.cli import main
+from pms.crosscheck import DEVIATION_KEYS, crosscheck
 from pms_analytic.model import ModelError
 from pms_analytic.reader import parse_model
 

@@ -5,8 +5,8 @@ import os
 
 import pytest
 
-from pms_analytic import files
-from pms_analytic.cli import main
+from pms import files
+from pms.cli import main
 
 from .conftest import PAPER_MODEL
 

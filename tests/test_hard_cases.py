@@ -10,7 +10,7 @@ import pytest
 
 from pms_analytic import tolerances as tol
 from pms_analytic.analysis import analyse
-from pms_analytic.cli import main
+from pms.cli import main
 from pms_analytic.model import LoadCase
 from pms_analytic.reader import parse_model, read_model
 

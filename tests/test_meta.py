@@ -1,17 +1,22 @@
 """python-control's meta-test: no public function swallows unknown keyword arguments, and
-every public function has a docstring; pms_mujoco does not import the analytic solver."""
+every public function has a docstring; the packages import downward only, and pms_mujoco
+does not use the analytic solver."""
 
 import importlib
 import inspect
 import pkgutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
+import pms
 import pms_analytic
 import pms_mujoco
+from pms.layers import import_graph, package_graph, violations
 
-PACKAGES = [pms_analytic, pms_mujoco]
+PACKAGES = [pms_analytic, pms_mujoco, pms]
 
 
 def _modules():
@@ -57,14 +62,47 @@ def test_a_public_function_really_rejects_an_unknown_keyword(paper_model):
         analyse(paper_model, strut_model="generic")
 
 
-FORBIDDEN = ("pms_analytic.assembly", "pms_analytic.kinematics", "pms_analytic.solver",
-             "pms_analytic.analysis", "pms_analytic.exact")
+def test_the_layers_hold():
+    graph = import_graph()
+    assert violations(graph) == []
+    assert package_graph(graph) == {"pms_analytic": set(), "pms_mujoco": {"pms_analytic"},
+                                    "pms": {"pms_analytic", "pms_mujoco"}}
+
+
+def test_the_layer_check_sees_an_import_inside_a_function(tmp_path):
+    for pkg in ("pms_analytic", "pms_mujoco", "pms"):
+        (tmp_path / pkg).mkdir()
+    (tmp_path / "pms_analytic" / "bad.py").write_text("def f():\n    from pms_mujoco import system\n")
+    (tmp_path / "pms_mujoco" / "system.py").write_text("from pms_analytic.solver import newton\n")
+    (tmp_path / "pms_analytic" / "solver.py").write_text("")
+    bad = violations(import_graph(tmp_path))
+    assert len(bad) == 2 and "pms_analytic may not import pms_mujoco" in bad[0] and "analytic solver" in bad[1]
+
+
+def _loaded_after(code: str) -> set[str]:
+    out = subprocess.run([sys.executable, "-c", code + "\nimport sys; print(' '.join(sys.modules))"],
+                         capture_output=True, text=True, check=True).stdout.split()
+    return {m.split(".")[0] for m in out}
+
+
+def test_importing_pms_analytic_loads_neither_mujoco_nor_matplotlib():
+    mods = ";".join(f"import pms_analytic.{m.name}" for m in pkgutil.iter_modules(pms_analytic.__path__))
+    loaded = _loaded_after(mods)
+    assert "mujoco" not in loaded and "matplotlib" not in loaded
+
+
+def test_pms_solve_loads_no_mujoco(tmp_path):
+    from tests.conftest import PAPER_MODEL
+
+    code = (f"from pms.cli import main; import contextlib, io\n"
+            f"with contextlib.redirect_stdout(io.StringIO()):\n"
+            f"    assert main(['solve', {str(PAPER_MODEL)!r}]) == 0")
+    loaded = _loaded_after(code)
+    assert "pms_analytic" in loaded and "mujoco" not in loaded and "matplotlib" not in loaded
 
 
 def test_mujoco_side_is_independent_of_the_analytic_solver():
-    root = Path(pms_mujoco.__file__).parent
-    for f in root.glob("*.py"):
-        text = f.read_text()
-        for mod in FORBIDDEN:
-            short = mod.split(".")[1]
-            assert mod not in text and f"from pms_analytic import {short}" not in text, f"{f.name} imports {mod}"
+    for mod, deps in import_graph().items():
+        if mod.startswith("pms_mujoco"):
+            assert not {d for d in deps if d.split(".")[-1] in ("assembly", "kinematics", "exact", "solver",
+                                                               "analysis")}, mod

@@ -308,7 +308,7 @@ def test_simulate_records_a_ramp(systems):
 
 
 def test_cli_mjcf_and_simulate(tmp_path, model):
-    from pms_analytic.cli import main
+    from pms.cli import main
 
     out = tmp_path / "m.xml"
     assert main(["mjcf", str(MODEL_PATH), "-o", str(out)]) == 0

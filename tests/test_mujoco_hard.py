@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from pms_analytic import tolerances as tol
-from pms_analytic.crosscheck import crosscheck, deviation
+from pms.crosscheck import crosscheck, deviation
 from pms_analytic.reader import read_model
 from pms_mujoco.statics import NEWTON_RESIDUAL_TOL, inverse_residual, newton_static, settle
 from pms_mujoco.system import build_system

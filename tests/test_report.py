@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from pms_analytic.report import FIGURE_TEXT, generate
+from pms.report import FIGURE_TEXT, generate
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = ROOT / "validation" / "report.md"

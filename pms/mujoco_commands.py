@@ -72,9 +72,9 @@ def with_dynamics_timestep(xml: str) -> tuple[str, float]:
     step in s, so that a plain mj_step loop in a user's script is stable."""
     import re
 
-    from .dynamics import stable_timestep
-    from .mjcf import fmt
-    from .system import load_system
+    from pms_mujoco.dynamics import stable_timestep
+    from pms_mujoco.mjcf import fmt
+    from pms_mujoco.system import load_system
 
     dt = stable_timestep(load_system(xml))
     new, count = re.subn(r'(<option timestep=")[^"]*(")', lambda m: m.group(1) + fmt(dt) + m.group(2), xml, count=1)
@@ -87,10 +87,10 @@ def cmd_mjcf(args) -> int:
     """Write the MJCF of ``args.model``; 0 on success."""
     import warnings
 
-    from pms_analytic.files import atomic_write
+    from .files import atomic_write
     from pms_analytic.reader import read_model
 
-    from .mjcf import generate_mjcf
+    from pms_mujoco.mjcf import generate_mjcf
 
     if args.case:
         raise ModelError("pms mjcf: --case does not apply (every load case is written into the MJCF)")
@@ -112,8 +112,11 @@ def cmd_simulate(args) -> int:
 
     from pms_analytic.reader import read_model
 
-    from .dynamics import plot_png, simulate, write_csv
-    from .system import build_system
+    from pms_mujoco.dynamics import history_csv, simulate
+    from pms_mujoco.system import build_system
+
+    from .files import atomic_write
+    from .plots import history_png
 
     if not args.case or len(args.case) != 1:
         raise ModelError("pms simulate: give exactly one --case NAME")
@@ -129,8 +132,9 @@ def cmd_simulate(args) -> int:
         hist = simulate(system, case, args.ramp, args.duration, args.dt)
     except RuntimeError as exc:
         raise ModelError(str(exc)) from None
-    write_csv(hist, csv_path)
-    plot_png(hist, csv_path.with_suffix(".png"), f"{model.name}: {case.name} ({args.strut}, {_rotational(args)})")
+    atomic_write(csv_path, history_csv(hist))
+    atomic_write(csv_path.with_suffix(".png"),
+                 history_png(hist, f"{model.name}: {case.name} ({args.strut}, {_rotational(args)})"))
     print(f"{csv_path}: {len(hist.t)} samples, {hist.steps} steps of {hist.dt:.3g} s in {hist.wall_s:.2f} s; "
           f"final CG {', '.join(f'{x:.4f}' for x in hist.cg_mm[-1])} mm, "
           f"{', '.join(f'{x:.4f}' for x in hist.cg_deg[-1])} deg", file=sys.stderr)

@@ -18,11 +18,11 @@ from typing import Sequence
 
 import numpy as np
 
-from . import tolerances as tol
-from .analysis import analyse
-from .model import Model
-from .results import ModelResult
-from .units import DEG, MM
+from pms_analytic import tolerances as tol
+from pms_analytic.analysis import analyse
+from pms_analytic.model import Model
+from pms_analytic.results import ModelResult
+from pms_analytic.units import DEG, MM
 
 DEVIATION_KEYS = ("cg_translation_mm", "cg_rotation_deg", "mount_deflection_mm", "mount_rotation_deg", "force_N")
 

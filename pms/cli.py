@@ -22,7 +22,8 @@ from pathlib import Path
 from typing import Sequence
 
 from .files import atomic_write
-from .model import ROTATIONAL_SETS, STRUT_MODELS, ModelError
+from .mujoco_commands import add_commands
+from pms_analytic.model import ROTATIONAL_SETS, STRUT_MODELS, ModelError
 
 EXIT_OK, EXIT_DISAGREE, EXIT_USAGE, EXIT_NOT_CONVERGED = 0, 1, 2, 3
 
@@ -67,8 +68,6 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--out", default="validation", metavar="DIR", help="output folder (default validation/)")
     v.add_argument("--models", default="models", metavar="DIR", help="folder of model files (default models/)")
     v.set_defaults(func=cmd_validate)
-    from pms_mujoco.commands import add_commands  # mjcf, crosscheck, simulate (MuJoCo imported lazily)
-
     add_commands(sub, _common)
     return parser
 
@@ -82,9 +81,9 @@ def _emit(text: str, output: str | None) -> None:
 
 def cmd_solve(args) -> int:
     """``pms solve``: solve and print the load cases; returns the exit status."""
-    from .analysis import analyse
-    from .output import render
-    from .reader import read_model
+    from pms_analytic.analysis import analyse
+    from pms_analytic.output import render
+    from pms_analytic.reader import read_model
 
     model = read_model(args.model)
     res = analyse(model, args.case, kinematics=args.kinematics, strut=args.strut,
@@ -99,7 +98,7 @@ def cmd_crosscheck(args) -> int:
     import json
 
     from .crosscheck import crosscheck, crosscheck_dict, crosscheck_text
-    from .reader import read_model
+    from pms_analytic.reader import read_model
 
     if args.strut_mass is not None and not args.strut_mass > 0:
         raise UsageError(f"pms crosscheck: --strut-mass must be positive, got {args.strut_mass}")

@@ -7,13 +7,14 @@ PNGs are written without a timestamp or software tag, so the same data give the 
 from __future__ import annotations
 
 import io
+import textwrap
 from typing import Sequence
 
 import numpy as np
 
-from . import tolerances as tol
-from .model import Connection
-from .units import DEG, MM, deg, mm
+from pms_analytic import tolerances as tol
+from pms_analytic.model import Connection
+from pms_analytic.units import DEG, MM, deg, mm
 
 METHOD_COLOURS = {"paper kinematics": "#1f77b4", "exact kinematics": "#ff7f0e", "MuJoCo (settled)": "#2ca02c",
                   "published (paper)": "#7f7f7f"}
@@ -142,3 +143,31 @@ def crosscheck_deviations(cases: Sequence[str], devs: dict[str, np.ndarray], tit
     fig.tight_layout(rect=(0, 0.12, 1, 1))
     fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, bbox_to_anchor=(0.5, 0.0))
     return _png(fig)
+
+
+def history_png(hist, title: str = "") -> bytes:
+    """A three-panel PNG (CG translation mm, CG rotation deg, |mount reaction| N) against time
+    of a ``pms_mujoco.dynamics.TimeHistory``."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(8, 9), dpi=100)
+    ax = fig.subplots(3, 1, sharex=True)
+    for k, a in enumerate("xyz"):
+        ax[0].plot(hist.t, hist.cg_mm[:, k], label=a)
+        ax[1].plot(hist.t, hist.cg_deg[:, k], label=a)
+    for c, n in enumerate(hist.names):
+        ax[2].plot(hist.t, np.linalg.norm(hist.force_N[:, c], axis=1), label=n)
+    ax[0].set_ylabel("CG translation (mm)")
+    ax[1].set_ylabel("CG rotation (deg)")
+    ax[2].set_ylabel("|mount reaction| (N)")
+    ax[2].set_xlabel("time (s)")
+    for a in ax:
+        a.grid(True, alpha=0.3)
+        a.legend(fontsize=8, loc="best")
+    if title:
+        fig.suptitle(textwrap.fill(title, 80), fontsize=11)
+    ax[1].set_ylabel("CG rotation vector (deg)")
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", metadata={"Software": None})
+    return buf.getvalue()

@@ -15,15 +15,15 @@ from typing import Sequence
 import numpy as np
 
 from . import plots
-from . import tolerances as tol
-from .analysis import analyse
+from pms_analytic import tolerances as tol
+from pms_analytic.analysis import analyse
 from .crosscheck import CrossCheck, crosscheck
 from .files import atomic_write
-from .model import Model, connections
-from .reader import read_model
-from .reference import CASE as PAPER_CASE
-from .reference import TABLE7, TABLE9
-from .units import DEG, MM
+from pms_analytic.model import Model, connections
+from pms_analytic.reader import read_model
+from pms_analytic.reference import CASE as PAPER_CASE
+from pms_analytic.reference import TABLE7, TABLE9
+from pms_analytic.units import DEG, MM
 
 PAPER_MODEL = "shangguan2011"
 CONFIGS_STRUT = (("generic", "all"), ("generic", "strut-mount1"), ("generic", "none"), ("simplified", "none"))
