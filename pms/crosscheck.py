@@ -21,6 +21,7 @@ import numpy as np
 from pms_analytic import tolerances as tol
 from pms_analytic.analysis import analyse
 from pms_analytic.model import Model
+from pms_analytic.options import Options
 from pms_analytic.results import ModelResult
 from pms_analytic.units import DEG, MM
 
@@ -127,14 +128,14 @@ class CrossCheck:
     Attributes:
         model: model name.
         mujoco_version: the MuJoCo that ran.
-        options: strut model, rotational set, strut mass (kg).
+        options: the options of the check (strut model, rotational set, strut mass kg).
         cases: one CaseCheck per load case.
         exact, paper: the analytic results that were compared.
     """
 
     model: str
     mujoco_version: str
-    options: dict
+    options: Options
     cases: tuple[CaseCheck, ...]
     exact: ModelResult | None = None
     paper: ModelResult | None = None
@@ -149,27 +150,29 @@ def _info(s) -> SolveInfo:
     return SolveInfo(bool(s.converged), int(s.iterations), float(s.wall_s), float(s.max_residual), s.message)
 
 
-def crosscheck(model: Model, cases: Sequence[str] | None = None, *, strut: str = "generic",
-               rotational: str | None = None, strut_mass: float | None = None) -> CrossCheck:
+def crosscheck(model: Model, cases: Sequence[str] | None = None, *, options: Options | None = None,
+               strut: str | None = None, rotational: str | None = None,
+               strut_mass: float | None = None) -> CrossCheck:
     """Cross-check the load cases of ``model`` (all, or those named) against MuJoCo.
 
     Args:
         model: the system.
         cases: load case names (None: all).
-        strut: 'generic' or 'simplified'.
-        rotational: rotational set for generic (None: 'all').
-        strut_mass: the MuJoCo strut bodies' mass, kg (None: pms_mujoco's default).
+        options: the strut model, rotational set and MuJoCo strut mass (its kinematics and
+            method are not used: the analytic side is solved in both kinematics by Newton);
+            or give strut, rotational and strut_mass one by one (see ``Options``).
     """
     import mujoco
 
     from pms_mujoco.statics import inverse_residual, newton_static, settle
     from pms_mujoco.system import build_system
 
-    exact = analyse(model, cases, kinematics="exact", strut=strut, rotational=rotational)
-    paper = analyse(model, cases, kinematics="paper", strut=strut, rotational=rotational)
+    options = Options.resolve(options, strut=strut, rotational=rotational, strut_mass=strut_mass)
+    exact = analyse(model, cases, options=options.with_(kinematics="exact", method="newton"))
+    paper = analyse(model, cases, options=options.with_(kinematics="paper", method="newton"))
     with warnings.catch_warnings():  # what they say (ill-posed, placeholder inertia) is reported per case
         warnings.simplefilter("ignore")
-        system = build_system(model, strut, exact.options.rotational, strut_mass)
+        system = build_system(model, options.strut, options.rotational, options.strut_mass)
     out = []
     for ce, cp in zip(exact.cases, paper.cases):
         lc = model.case(ce.name)
@@ -178,14 +181,13 @@ def crosscheck(model: Model, cases: Sequence[str] | None = None, *, strut: str =
         n = newton_static(system, load)
         poses = np.array([[*(np.array(b.translation_mm) * MM), *(np.array(b.rotation_deg) * DEG)] for b in ce.bodies])
         inv = float(inverse_residual(system, poses, load))
-        ill = any(w.startswith("ILL-POSED") for w in ce.warnings)
+        ill = ce.ill_posed
         ds, dn = deviation(s, ce), deviation(n, ce)
         agree = None if ill else bool(
             ce.converged and s.converged and n.converged and ds.within_tolerance() and dn.within_tolerance()
             and inv <= tol.INVERSE_RESIDUAL)
         out.append(CaseCheck(ce.name, ill, ce.converged, _info(s), _info(n), inv, ds, dn, deviation(cp, ce), agree,
                              (s.cg_translation_mm, s.cg_rotation_deg), (n.cg_translation_mm, n.cg_rotation_deg)))
-    options = {"strut": strut, "rotational": exact.options.rotational, "strut_mass": strut_mass}
     return CrossCheck(model.name, mujoco.__version__, options, tuple(out), exact, paper)
 
 
@@ -194,7 +196,8 @@ def crosscheck_dict(cc: CrossCheck) -> dict:
     return {
         "model": cc.model,
         "mujoco_version": cc.mujoco_version,
-        "options": cc.options,
+        "options": {k: v for k, v in cc.options.as_dict().items() if k in ("strut", "rotational", "strut_mass")},
+        "summary": verdict_line(cc),
         "tolerances": {"mm": tol.CROSSCHECK_MM, "deg": tol.CROSSCHECK_DEG, "N": tol.CROSSCHECK_N,
                        "inverse_residual": tol.INVERSE_RESIDUAL},
         "all_agree": cc.all_agree,
@@ -214,11 +217,26 @@ def crosscheck_dict(cc: CrossCheck) -> dict:
     }
 
 
+def verdict_line(cc: CrossCheck) -> str:
+    """How many cases were compared, how many agree, and how many could not be compared."""
+    compared = [c for c in cc.cases if c.agree is not None]
+    agree = sum(1 for c in compared if c.agree)
+    skipped = len(cc.cases) - len(compared)
+    head = f"{len(cc.cases)} cases: {len(compared)} compared, {agree} agree"
+    if skipped:
+        head += f", {skipped} not comparable (ill-posed: the equilibrium is not unique)"
+    if not cc.cases:
+        return head + ": nothing to compare (no load case)"
+    if not compared:
+        return head + ": NOTHING WAS CHECKED"
+    return head + (": all compared cases agree" if agree == len(compared) else ": SOME CASES DISAGREE")
+
+
 def crosscheck_text(cc: CrossCheck) -> str:
     """A table of a cross-check: one row per case."""
     o = cc.options
-    lines = [f"Cross-check of {cc.model} against MuJoCo {cc.mujoco_version} (strut {o['strut']}, "
-             f"rotational {o['rotational']}); required: <= {tol.CROSSCHECK_MM:g} mm, <= {tol.CROSSCHECK_DEG:g} deg, "
+    lines = [f"Cross-check of {cc.model} against MuJoCo {cc.mujoco_version} (strut {o.strut}, "
+             f"rotational {o.rotational}); required: <= {tol.CROSSCHECK_MM:g} mm, <= {tol.CROSSCHECK_DEG:g} deg, "
              f"<= {tol.CROSSCHECK_N:g} N, inverse residual <= {tol.INVERSE_RESIDUAL:g}", ""]
     head = ["case", "settle steps", "settle ms", "newton it", "newton ms", "inverse at exact",
             "settle-exact mm/deg/N", "newton-exact mm/deg/N", "paper-exact mm/deg", "verdict"]
@@ -236,5 +254,5 @@ def crosscheck_text(cc: CrossCheck) -> str:
     for r in [head, ["-" * w for w in widths]] + rows:
         lines.append("  ".join(x.ljust(w) if i in (0, 9) else x.rjust(w) for i, (x, w) in enumerate(zip(r, widths))).rstrip())
     lines.append("")
-    lines.append("all agree" if cc.all_agree else "SOME CASES DISAGREE")
+    lines.append(verdict_line(cc))
     return "\n".join(lines) + "\n"

@@ -1,35 +1,37 @@
-"""The model chain: model + options -> static step -> each load case solved -> results.
+"""The model chain: model + options -> static step -> each load case solved -> a solved system.
 
-    result = analyse(read_model("models/shangguan2011.toml"), strut="generic")
-    result.case("typical1").cg_translation_mm
+    system = analyse(read_model("models/shangguan2011.toml"), options=Options(strut="generic"))
+    system.case("typical1").cg_translation_mm        # the printed results: views
+    system.solution("typical1")                      # the SI unknowns of that case
+    system.tangent_stiffness("typical1")             # K_T at that equilibrium, SI
+    system.mass_matrix()                             # the powertrain's mass matrix, SI
+
+``analyse`` keeps its working state: the assembled system, the static state, the kinematics
+of the solved cases and every case's SI solution, so that modes and design studies go on
+from it without reading or solving anything again.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
+from . import tolerances as tol
 from .assembly import Assembly, StaticState, assemble, static_step
 from .exact import ExactKinematics
-from .kinematics import Kinematics, MountStates, PaperKinematics
-from .model import ROTATIONAL_SETS, STRUT_MODELS, Model, ModelError
-from .results import CaseResult, ModelResult, Options, StaticResult, body_poses, cg_result, mount_results
-from .solver import METHODS, solve_step
-from . import tolerances as tol
+from .kinematics import Kinematics, PaperKinematics
+from .model import LoadCase, Model, ModelError
+from .options import Options
+from .results import (CaseResult, ModelResult, MountStates, StaticResult, body_poses, cg_result,
+                      mount_results)
+from .rotations import left_jacobian
+from .solver import Outcome, numerical_jacobian, solve_step
 from .units import deg, mm
 
 KINEMATICS: dict[str, type] = {"paper": PaperKinematics, "exact": ExactKinematics}
-
-
-def check_options(options: Options) -> None:
-    """Raise ModelError for an option value that does not exist."""
-    for key, value, allowed in (("kinematics", options.kinematics, tuple(KINEMATICS)),
-                                ("strut", options.strut, STRUT_MODELS),
-                                ("rotational", options.rotational, ROTATIONAL_SETS),
-                                ("method", options.method, METHODS)):
-        if value not in allowed:
-            raise ModelError(f"option {key}: must be one of {', '.join(allowed)}, got '{value}'")
+STATIC = "static"  #: the name of the dead-weight operating point
 
 
 def static_ranges_check(asm: Assembly, static: StaticState) -> None:
@@ -44,9 +46,9 @@ def static_ranges_check(asm: Assembly, static: StaticState) -> None:
     for i in np.flatnonzero((low != lin) & (high != lin)):
         kind, unit, conv = ("translational", "mm", mm) if i < nt else ("rotational", "deg", deg)
         c, k = divmod(int(i) % nt, 3)
-        bp = curves.breakpoints[i]
-        lo = conv(bp[lin[i] - 1]) if lin[i] > 0 else -np.inf
-        hi = conv(bp[lin[i]]) if lin[i] < bp.size else np.inf
+        knots = curves.curves[i].knots
+        lo = conv(knots[lin[i] - 1]) if lin[i] > 0 else -np.inf
+        hi = conv(knots[lin[i]]) if lin[i] < len(knots) else np.inf
         src = asm.model.source or asm.model.name
         raise ModelError(
             f"{src}: mount '{asm.conns[c].name}' {kind}.{'uvw'[k]}: the static deflection "
@@ -55,49 +57,197 @@ def static_ranges_check(asm: Assembly, static: StaticState) -> None:
         )
 
 
-def analyse(model: Model, cases: Sequence[str] | None = None, *, kinematics: str = "paper",
-            strut: str = "generic", rotational: str | None = None, method: str = "newton") -> ModelResult:
-    """Solve the load cases of ``model`` (all of them, or those named in ``cases``).
+def _check_finite(asm: Assembly, static: StaticState) -> None:
+    """A static state with NaN or inf in it (e.g. from an absurd mass) is refused, naming it."""
+    for what, values in (("deflection", static.e0_t), ("rotation", static.e0_r), ("force", static.f0_t)):
+        if not np.all(np.isfinite(values)):
+            src = asm.model.source or asm.model.name
+            raise ModelError(f"{src}: powertrain: the static step gives a non-finite {what} (NaN or inf): "
+                             "the mass, gravity or stiffness values are out of any usable range")
+
+
+@dataclass(frozen=True, eq=False)
+class SolvedSystem(ModelResult):
+    """A model solved under one set of options, with its working state (SI inside).
+
+    The inherited fields (model, options, static, cases) are the printed results, in the
+    field's units; the fields below are what they were computed from.
+
+    Attributes:
+        assembly: the connections of the model under the options, as arrays.
+        static_state: the static step (static deflections and forces: the preload).
+        kinematics: the kinematics of the solved cases (row i: case i of ``cases``).
+        solutions: (ncases, n) unknowns of every solved case (m, rad per body; paper:
+            small-angle increments from the static equilibrium; exact: translation and
+            rotation vector of each body).
+        outcomes: how each case's solve ended (converged, iterations, residual).
+    """
+
+    assembly: Assembly
+    static_state: StaticState
+    kinematics: Kinematics
+    solutions: np.ndarray
+    outcomes: tuple[Outcome, ...]
+
+    def solution(self, case: str | None = None) -> np.ndarray:
+        """The SI unknowns (n,) at the equilibrium of ``case`` (None or 'static': the dead
+        weight's, all zeros: the reference)."""
+        if case is None or case == STATIC:
+            return np.zeros(self.assembly.n)
+        return self.solutions[self._row(case)].copy()
+
+    def _row(self, case: str) -> int:
+        self.case(case)  # UnknownName listing the cases when there is no such case
+        return [c.name for c in self.cases].index(case)
+
+    def tangent_stiffness(self, case: str | None = None) -> np.ndarray:
+        """K_T (n, n), SI (N/m, N/rad, N m/m, N m/rad): minus the Jacobian of the equilibrium
+        residual (reactions + load + weight) at the equilibrium of ``case`` (None or 'static':
+        the dead weight's), with the curves' slopes at the operating deflections (method.md
+        section 7.2).  In the coordinates of the kinematics: paper, the small-angle
+        increments; exact, translation and rotation vector of each body (its rotational
+        columns are mapped to small rotations about the current pose, so that the matrix is
+        the stiffness against a virtual displacement; in exact kinematics it holds the
+        geometric stiffness of the preload and of the load)."""
+        x = self.solution(case)[None]
+        row = np.array([0 if case in (None, STATIC) or not self.cases else self._row(case)])
+        r, J = self.kinematics.residual(x, row, jacobian=True)
+        if J is None:
+            J = numerical_jacobian(self.kinematics, x, row, central=True)
+        K = -J[0]
+        if self.options.kinematics == "exact":  # d/dtheta -> d/d(virtual rotation): K T^-1
+            K = K @ np.linalg.inv(_rotation_map(x[0]))
+        return K
+
+    def mass_matrix(self) -> np.ndarray:
+        """M (n, n), SI (kg, kg m^2): blkdiag(m I3, I_cg) of the powertrain at its CG in PCS
+        axes; the struts are massless (their blocks are zero).  ModelError naming
+        powertrain.inertia when the model has no inertia."""
+        pt = self.model.powertrain
+        if pt.inertia is None:
+            raise ModelError(f"{self.model.source or self.model.name}: powertrain.inertia: not given; the mass "
+                             "matrix (modes, dynamics) needs it")
+        M = np.zeros((self.assembly.n, self.assembly.n))
+        M[:3, :3] = pt.mass * np.eye(3)
+        M[3:6, 3:6] = pt.inertia
+        return M
+
+
+def _rotation_map(x: np.ndarray) -> np.ndarray:
+    """T (n, n) with d(virtual rotation) = T d(theta) per body: the left Jacobian of SO(3)
+    on each body's rotation vector, identity on the translations."""
+    n = x.size
+    T = np.eye(n)
+    for b in range(n // 6):
+        T[6 * b + 3:6 * b + 6, 6 * b + 3:6 * b + 6] = left_jacobian(x[6 * b + 3:6 * b + 6])
+    return T
+
+
+def is_unstable(K: np.ndarray, rcond: float = tol.STABILITY_TOL) -> bool:
+    """True when the symmetric part of the stiffness K has an eigenvalue below -rcond, scaled
+    to a unit diagonal (so free of units; its sign is that of sym(K)'s by Sylvester's law)."""
+    Ks = 0.5 * (K + K.T)
+    dg = np.abs(np.diag(Ks))
+    dg = np.maximum(dg, 1e-12 * max(float(dg.max()), 1e-300))
+    s = 1.0 / np.sqrt(dg)
+    return bool(np.linalg.eigvalsh(s[:, None] * Ks * s[None, :]).min() < -rcond)
+
+
+def analyse(model: Model, cases: Sequence[str] | None = None, *, options: Options | None = None,
+            kinematics: str | None = None, strut: str | None = None, rotational: str | None = None,
+            method: str | None = None) -> SolvedSystem:
+    """Solve the load cases of ``model`` (all of them when ``cases`` is None, none for []).
 
     Args:
         model: the system (SI, from ``reader.read_model``).
-        cases: load case names, or None for every case in the file.
-        kinematics: 'paper' (method.md section 5) or 'exact' (finite rotations).
-        strut: 'generic' or 'simplified' (the conventional model).
-        rotational: 'all', 'strut-mount1' or 'none' for generic (None: 'all'); the simplified
-            model has no rotational stiffness, so only None or 'none' go with it.
-        method: 'newton' or 'range-iteration'.
+        cases: load case names; None for every case in the file.
+        options: the analysis options; or give them one by one as keywords (kinematics,
+            strut, rotational, method: see ``Options``; defaults there), not both.
     Returns:
-        ModelResult in mm, deg, N, N m.
+        SolvedSystem: the printed results (mm, deg, N, N m) and the SI state.
     """
-    if strut == "simplified" and rotational not in (None, "none"):
-        raise ModelError(f"option rotational: '{rotational}' does not apply to the simplified strut model "
-                         "(it has no rotational stiffness at all)")
-    rotational = rotational or ("none" if strut == "simplified" else "all")
-    options = Options(kinematics, strut, rotational, method)
-    check_options(options)
-    asm = assemble(model, strut, rotational)
+    options = Options.resolve(options, kinematics=kinematics, strut=strut, rotational=rotational, method=method)
+    asm = assemble(model, options.strut, options.rotational)
     static = static_step(asm)
+    _check_finite(asm, static)
     static_ranges_check(asm, static)
-    singular = static.free_modes.shape[1] > 0
-    selected = [model.case(name) for name in cases] if cases else list(model.load_cases)
-    kin: Kinematics = KINEMATICS[kinematics](asm, static, selected)
-    outcomes = solve_step(kin, np.zeros((len(selected), asm.n)), method, singular=singular)
-    results = []
-    for case, out in zip(selected, outcomes):
-        warnings = list(kin.warnings)
-        turn = _largest_turn_deg(out.x)
-        if kinematics == "paper" and turn > tol.SMALL_ANGLE_LIMIT_DEG:
-            warnings.append(f"a body turns {turn:.1f} deg, beyond the small-angle range of the paper kinematics "
-                            f"({tol.SMALL_ANGLE_LIMIT_DEG:g} deg): this root of eq 29 may not be unique or "
-                            "physical; use --kinematics exact")
-        if not out.converged:
-            warnings.append(f"NOT CONVERGED: {out.message}; max residual {out.max_residual:.3g} N or N m")
-        t, r = cg_result(*kin.cg(out.x))
-        results.append(CaseResult(case.name, out.converged, out.iterations, out.max_residual, t, r,
-                                  mount_results(asm.names, kin.mounts(out.x)), tuple(warnings), out.message,
-                                  out.strategy, body_poses(["powertrain"] + asm.strut_names, out.x)))
-    return ModelResult(model.name, model.source, options, _static_result(asm, static), tuple(results))
+    selected = list(model.load_cases) if cases is None else [model.case(name) for name in cases]
+    kin: Kinematics = KINEMATICS[options.kinematics](asm, static, selected)
+    x0 = np.zeros((len(selected), asm.n))
+    outcomes = solve_step(kin, x0, options.method, singular=static.free_modes.shape[1] > 0) if selected else []
+    X = np.array([o.x for o in outcomes]).reshape(len(selected), asm.n)
+    unstable = _unstable(kin, X, options.kinematics)
+    results = tuple(_case_result(asm, kin, case, out, bool(u), options.kinematics)
+                    for case, out, u in zip(selected, outcomes, unstable))
+    return SolvedSystem(model, options, _static_result(asm, static), results, asm, static, kin, X, tuple(outcomes))
+
+
+def _unstable(kin: Kinematics, X: np.ndarray, kinematics: str) -> np.ndarray:
+    """Per case: the tangent stiffness at the answer has a negative eigenvalue."""
+    if not len(X):
+        return np.zeros(0, dtype=bool)
+    rows = np.arange(len(X))
+    _, J = kin.residual(X, rows, jacobian=True)
+    if J is None:
+        J = numerical_jacobian(kin, X, rows, central=True)
+    out = []
+    for x, Ji in zip(X, J):
+        K = -Ji if kinematics == "paper" else -Ji @ np.linalg.inv(_rotation_map(x))
+        free = kin.static.free_modes
+        if free.shape[1]:  # a mechanism's zero stiffness is not instability
+            basis = np.linalg.svd(free, full_matrices=True)[0][:, free.shape[1]:]
+            K = basis.T @ K @ basis
+        out.append(is_unstable(K) if np.all(np.isfinite(K)) else False)
+    return np.array(out, dtype=bool)
+
+
+def _case_result(asm: Assembly, kin: Kinematics, case: LoadCase, out: Outcome, unstable: bool,
+                 kinematics: str) -> CaseResult:
+    """One case's printed result, with its flags and warnings."""
+    warnings = list(kin.warnings)
+    turn = _largest_turn_deg(out.x)
+    small_angle = kinematics == "paper" and turn > tol.SMALL_ANGLE_LIMIT_DEG
+    if small_angle:
+        warnings.append(f"a body turns {turn:.1f} deg, beyond the small-angle range of the paper kinematics "
+                        f"({tol.SMALL_ANGLE_LIMIT_DEG:g} deg): this root of eq 29 may not be unique or "
+                        "physical; use --kinematics exact")
+    states = kin.mounts(out.x)
+    beyond = extrapolation_warnings(asm, states)
+    warnings += beyond
+    if unstable and out.converged:
+        warnings.append("UNSTABLE equilibrium: the tangent stiffness at this answer has a negative eigenvalue "
+                        "(a buckled strut or a snap-through); a small disturbance leaves it")
+    if not out.converged:
+        warnings.append(f"NOT CONVERGED: {out.message}; max residual {out.max_residual:.3g} N or N m")
+    t, r = cg_result(*kin.cg(out.x))
+    return CaseResult(case.name, out.converged, out.iterations, out.max_residual, t, r,
+                      mount_results(asm.names, states, _index_kinds(asm)), tuple(warnings), out.message,
+                      out.strategy, body_poses(["powertrain"] + asm.strut_names, out.x),
+                      ill_posed=kin.ill_posed, unstable=unstable and out.converged,
+                      extrapolated=bool(beyond), small_angle_exceeded=small_angle)
+
+
+def _index_kinds(asm: Assembly) -> list[tuple[str, ...]]:
+    """Per connection, the six index kinds ('range' or 'segment') of its directions."""
+    return [tuple(cv.index_name for cv in (*c.mount.translational, *c.mount.rotational)) for c in asm.conns]
+
+
+def extrapolation_warnings(asm: Assembly, states: MountStates) -> list[str]:
+    """One warning per mount direction whose deflection lies beyond its curve's data, naming
+    the mount, the direction, the value and the data's end (mm or deg)."""
+    nc = len(asm.conns)
+    e = np.concatenate([states.deflection.reshape(-1), states.rotation.reshape(-1)])
+    out = []
+    for i in np.flatnonzero(asm.springs.beyond_data(e)):
+        rot = i >= 3 * nc
+        c, k = divmod(int(i) % (3 * nc), 3)
+        conv, unit = (deg, "deg") if rot else (mm, "mm")
+        lo, hi = asm.springs.curves[i].data_range
+        end = hi if e[i] > hi else lo
+        out.append(f"mount '{asm.conns[c].name}' {'rotational' if rot else 'translational'}.{'uvw'[k]}: "
+                   f"deflection {conv(e[i]):.4g} {unit} lies beyond the curve's data (its "
+                   f"{'last' if e[i] > hi else 'first'} point is at {conv(end):.4g} {unit}): extrapolated")
+    return out
 
 
 def _largest_turn_deg(x: np.ndarray) -> float:
@@ -109,11 +259,11 @@ def _static_result(asm: Assembly, static: StaticState) -> StaticResult:
     """The static step in the result's units; every spring is in its linear range there."""
     AT = np.transpose(asm.A, (0, 2, 1))
     nc = len(asm.conns)
-
-    linear = (asm.springs.segments(np.zeros(6 * nc)) + asm.springs.range_base).reshape(2, nc, 3)
+    # the linear range: where the static step assumes (and static_ranges_check ensures) it
+    index = (asm.springs.segments(np.zeros(6 * nc)) + asm.springs.range_base).reshape(2, nc, 3)
     states = MountStates(static.e0_t, static.e0_r,
                          -np.einsum("cij,cj->ci", AT, static.f0_t), -np.einsum("cij,cj->ci", AT, static.f0_r),
-                         linear[0], linear[1])
+                         index[0], index[1])
+    beyond = extrapolation_warnings(asm, states)
     t, r = cg_result(static.q[:3], static.q[3:6])
-    return StaticResult(t, r, mount_results(asm.names, states))
-
+    return StaticResult(t, r, mount_results(asm.names, states, _index_kinds(asm)), tuple(beyond), bool(beyond))

@@ -23,7 +23,8 @@ from typing import Sequence
 import numpy as np
 
 from .assembly import Assembly, StaticState, free_struts
-from .kinematics import ExternalLoads, Kinematics, MountStates, cross, spring_forces
+from .kinematics import ExternalLoads, Kinematics, cross, spring_forces
+from .results import MountStates
 from .model import GROUND, LoadCase
 from .rotations import expmap, logmap
 
@@ -43,6 +44,7 @@ class ExactKinematics(Kinematics):
         self.ext = ExternalLoads(asm, cases)
         self.e0_t, self.e0_r = static.e0_t, static.e0_r
         self.warnings = ill_posed_warnings(asm, static)
+        self.ill_posed = bool(self.warnings)  #: the equilibrium is not unique (method.md section 6)
         # side indices with the ground as an extra, motionless body at the end
         self.ia = np.where(asm.body_a == GROUND, self.nb, asm.body_a)
         self.ib = np.where(asm.body_b == GROUND, self.nb, asm.body_b)

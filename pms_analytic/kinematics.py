@@ -19,34 +19,13 @@ equilibrium, absolute curves, and the R* = R + U arms on the increment of each r
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Protocol, Sequence
 
 import numpy as np
 
 from .assembly import Assembly, StaticState, free_struts, skew
 from .model import LoadCase
-
-
-@dataclass
-class MountStates:
-    """State of every connection at a solution (SI, PCS axes for forces).
-
-    Attributes:
-        deflection: (nc, 3) total translational deflection in each LCS (u, v, w), m.
-        rotation: (nc, 3) total rotational deflection in each LCS, rad.
-        force: (nc, 3) reaction on the body the mount supports (side A), PCS, N.
-        moment: (nc, 3) reaction couple of the rotational springs on side A, PCS, N m.
-        range_t: (nc, 3) Table 1 range of each translational direction.
-        range_r: (nc, 3) Table 1 range of each rotational direction.
-    """
-
-    deflection: np.ndarray
-    rotation: np.ndarray
-    force: np.ndarray
-    moment: np.ndarray
-    range_t: np.ndarray
-    range_r: np.ndarray
+from .results import MountStates
 
 
 class Kinematics(Protocol):
@@ -54,8 +33,10 @@ class Kinematics(Protocol):
 
     name: str
     asm: Assembly
+    static: StaticState
     n: int
     warnings: list[str]
+    ill_posed: bool
     ext: ExternalLoads
 
     def residual(self, x: np.ndarray, rows: np.ndarray, segments: np.ndarray | None = None,
@@ -146,6 +127,7 @@ class PaperKinematics(Kinematics):
 
     name = "paper"
     analytic_jacobian = True
+    ill_posed = False  #: the paper kinematics stay consistent with a strut mechanism (min-norm step)
 
     def __init__(self, asm: Assembly, static: StaticState, cases: Sequence[LoadCase]):
         self.asm = asm

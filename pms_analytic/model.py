@@ -10,24 +10,20 @@ kinematics work on: the same list for the paper kinematics, the exact kinematics
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Literal, Sequence
+from typing import Sequence
 
 import numpy as np
 
 from .curves import ZERO, Curve
+from .errors import ModelError  # noqa: F401  (re-exported: the error of every user mistake)
+from .options import CHOICES
 
-StrutModel = Literal["generic", "simplified"]
-RotationalSet = Literal["all", "strut-mount1", "none"]
-STRUT_MODELS: tuple[str, ...] = ("generic", "simplified")
-ROTATIONAL_SETS: tuple[str, ...] = ("all", "strut-mount1", "none")
+STRUT_MODELS = CHOICES["strut"]  #: the strut models (defined in options)
+ROTATIONAL_SETS = CHOICES["rotational"]  #: the rotational sets (defined in options)
+
 
 GROUND = -1  #: body index of the vehicle body / cradle (fixed)
 POWERTRAIN = 0  #: body index of the powertrain; strut j is body j + 1
-
-
-class ModelError(ValueError):
-    """A model file (or a model built in code) that cannot be used, with one line that names
-    the file, the table and the key."""
 
 
 @dataclass(frozen=True)
@@ -185,10 +181,9 @@ def connections(model: Model, strut: str = "generic", rotational: str = "all") -
         rotational: for 'generic' only: 'all' (set I), 'strut-mount1' (set II: only each
             strut's mount 1 keeps its rotational stiffness) or 'none' (set III).
     """
-    if strut not in STRUT_MODELS:
-        raise ModelError(f"strut model must be one of {', '.join(STRUT_MODELS)}: '{strut}'")
-    if rotational not in ROTATIONAL_SETS:
-        raise ModelError(f"rotational set must be one of {', '.join(ROTATIONAL_SETS)}: '{rotational}'")
+    for key, value in (("strut", strut), ("rotational", rotational)):
+        if value not in CHOICES[key]:
+            raise ModelError(f"option {key}: must be one of {', '.join(CHOICES[key])}, got {value!r}")
     cg = model.powertrain.cg
     out: list[Connection] = []
     if strut == "simplified":

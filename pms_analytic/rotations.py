@@ -32,3 +32,19 @@ def logmap(R: np.ndarray) -> np.ndarray:
     small = a < SMALL_ANGLE
     factor = np.where(small, 1.0 + a * a / 6.0, a / np.where(small, 1.0, sin_a))
     return factor[..., None] * v
+
+
+def left_jacobian(theta: np.ndarray) -> np.ndarray:
+    """J_l (3, 3) of SO(3) at the rotation vector theta (rad): the small rotation (world axes)
+    of exp([theta~]) when theta changes by d theta is J_l d theta,
+    J_l = I + (1 - cos a) / a^2 [theta~] + (a - sin a) / a^3 [theta~]^2, a = |theta|."""
+    theta = np.asarray(theta, dtype=float)
+    a2 = float(theta @ theta)
+    a = np.sqrt(a2)
+    if a < SMALL_ANGLE:
+        c1, c2 = 0.5 - a2 / 24.0, 1.0 / 6.0 - a2 / 120.0
+    else:
+        c1, c2 = (1.0 - np.cos(a)) / a2, (a - np.sin(a)) / (a2 * a)
+    x, y, z = theta
+    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    return np.eye(3) + c1 * K + c2 * (K @ K)

@@ -52,17 +52,30 @@ class Outcome:
     strategy: str = ""
 
 
-def numerical_jacobian(kin: Kinematics, x: np.ndarray, rows: np.ndarray, r: np.ndarray,
-                       segments: np.ndarray | None = None) -> np.ndarray:
-    """Forward-difference Jacobian (B, n, n) of the residual at x (B, n), given r (eq 30-31)."""
+def numerical_jacobian(kin: Kinematics, x: np.ndarray, rows: np.ndarray, r: np.ndarray | None = None,
+                       segments: np.ndarray | None = None, *, central: bool = False) -> np.ndarray:
+    """Finite-difference Jacobian (B, n, n) of the residual at x (B, n) (eq 30-31).
+
+    Forward differences from the residual ``r`` at x (evaluated here when None), or central
+    ones with ``central``; every perturbed column of every case goes into ONE stacked
+    residual call, so the cost is one evaluation of B n (or 2 B n) rows."""
     B, n = x.shape
-    J = np.empty((B, r.shape[1], n))
-    for i in range(n):
-        h = FD_STEP * np.maximum(1.0, np.abs(x[:, i]))
-        xp = x.copy()
-        xp[:, i] += h
-        J[:, :, i] = (kin.residual(xp, rows, segments, jacobian=False)[0] - r) / h[:, None]
-    return J
+    h = FD_STEP * np.maximum(1.0, np.abs(x))  # (B, n): the step of each column
+    cols = np.arange(n)
+    signs = (1.0, -1.0) if central else (1.0,)
+    xs = np.repeat(x[:, None, None, :], len(signs), axis=1).repeat(n, axis=2)  # (B, s, n, n)
+    for k, sign in enumerate(signs):
+        xs[:, k, cols, cols] += sign * h
+    m = len(signs) * n
+    seg = None if segments is None else np.repeat(segments, m, axis=0)
+    rs = kin.residual(xs.reshape(B * m, n), np.repeat(rows, m), seg, jacobian=False)[0].reshape(B, len(signs), n, -1)
+    if central:
+        d = (rs[:, 0] - rs[:, 1]) / (2.0 * h[:, :, None])
+    else:
+        if r is None:
+            r = kin.residual(x, rows, segments, jacobian=False)[0]
+        d = (rs[:, 0] - r[:, None, :]) / h[:, :, None]
+    return np.swapaxes(d, 1, 2)  # (B, rows of r, columns of x)
 
 
 def _evaluate(kin: Kinematics, x, rows, segments, jacobian: bool = True):

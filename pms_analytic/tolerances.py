@@ -16,11 +16,14 @@ MAX_SOLVE_SECONDS = 10.0
 #: a paper-kinematics answer that turns any body further than this (deg) is outside the
 #: small-angle range of eq 4; it is flagged (and may not be the only root of eq 29)
 SMALL_ANGLE_LIMIT_DEG = 10.0
+#: an equilibrium is unstable when the symmetric part of its tangent stiffness, scaled to a
+#: unit diagonal, has an eigenvalue below minus this (dimensionless)
+STABILITY_TOL = 1e-6
 #: a static deflection this close (m or rad) to the end of the linear range counts as inside
 #: (a breakpoint at the start point, met with round-off)
 STATIC_RANGE_SLACK = 1e-12
 
-#: agreement of the paper kinematics with the published generic rows (example-shangguan2011.md)
+#: agreement of the paper kinematics with the published generic rows (docs/example-shangguan2011.md)
 PAPER_CG_MM = 0.01
 PAPER_CG_DEG = 0.01
 PAPER_DEFLECTION_MM = 0.02
@@ -31,7 +34,7 @@ METHODS_AGREE_MM = 1e-6
 METHODS_AGREE_DEG = 1e-6
 METHODS_AGREE_N = 1e-5
 
-#: cross-check agreement, exact kinematics vs MuJoCo (issue 3)
+#: cross-check agreement, exact kinematics vs MuJoCo
 CROSSCHECK_MM = 1e-3
 CROSSCHECK_DEG = 1e-4
 CROSSCHECK_N = 0.05
