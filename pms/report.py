@@ -1,5 +1,11 @@
 """The validation report: the paper's tables, the analytic solver and MuJoCo side by side.
 
+Every published result table of the paper (Tables 7-10 and 12-19, from ``pms.paper``) is
+shown beside pms in paper and exact kinematics with the deviation of each entry, the largest
+deviation per table, the marked misprint explained and the simplified rows' imbalance.  Rows
+whose numbers are not determined (exact kinematics with no rotational stiffness at a strut)
+carry the word ``ILL_POSED`` in the row, so that a reader, and the report's test, know.
+
 ``pms validate [--out validation/]`` solves every model in ``models/`` in every strut model
 and rotational set, by the paper kinematics, the exact kinematics, MuJoCo settled and MuJoCo
 Newton, and writes ``report.md`` with its figures.  The report holds no timings (those are
@@ -10,22 +16,22 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
-from . import plots
+from . import paper, plots
+from .paper import CG_QUANTITIES, COMPONENTS, MOUNT_QUANTITIES, UNITS, Entry, PaperTables
 from pms_analytic import tolerances as tol
 from pms_analytic.analysis import analyse
 from .crosscheck import CrossCheck, crosscheck
 from .files import atomic_write
 from pms_analytic.model import Model, connections
 from pms_analytic.reader import read_model
-from pms_analytic.reference import CASE as PAPER_CASE
-from pms_analytic.reference import TABLE7, TABLE9
+from pms_analytic.results import CaseResult
 from pms_analytic.units import DEG, MM
 
-PAPER_MODEL = "shangguan2011"
+PAPER_MODEL = paper.MODEL
 CONFIGS_STRUT = (("generic", "all"), ("generic", "strut-mount1"), ("generic", "none"), ("simplified", "none"))
 CONFIGS_PLAIN = (("generic", "all"), ("simplified", "none"))
 SET_NAMES = {"all": "set I (all)", "strut-mount1": "set II (strut mount 1)", "none": "set III (none)"}
@@ -104,75 +110,319 @@ def table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
     return out + [""]
 
 
-# -- the paper's example --------------------------------------------------------------------
+# -- the paper's published tables (Tables 7-10, 12-19) ------------------------------------
 
-def _published_section(run: ModelRun) -> list[str]:
-    cc = run.checks[("generic", "all")]
-    paper, exact = cc.paper.case(PAPER_CASE), cc.exact.case(PAPER_CASE)
-    mj = next(c for c in cc.cases if c.name == PAPER_CASE)
-    lines = ["#### Table 7: CG displacement, typical1 (3 g lateral), generic strut model", ""]
-    ref = TABLE7["generic"]
-    rows = [["published (paper)", *map(f2, ref)],
-            ["pms, paper kinematics", *map(f3, (*paper.cg_translation_mm, *paper.cg_rotation_deg))],
-            ["deviation from published", *map(f3, np.subtract((*paper.cg_translation_mm, *paper.cg_rotation_deg), ref))],
-            ["pms, exact kinematics", *map(f3, (*exact.cg_translation_mm, *exact.cg_rotation_deg))],
-            ["MuJoCo, settled", *map(f3, (*mj.settle_cg[0], *mj.settle_cg[1]))]]
-    lines += table(["", "xp (mm)", "yp (mm)", "zp (mm)", "alpha (deg)", "beta (deg)", "gamma (deg)"], rows)
-    dev_t = np.abs(np.subtract(paper.cg_translation_mm, ref[:3])).max()
-    dev_r = np.abs(np.subtract(paper.cg_rotation_deg, ref[3:])).max()
-    lines += [f"Largest deviation of the paper kinematics from the published CG: {f3(dev_t)} mm and "
-              f"{f3(dev_r)} deg (required: {tol.PAPER_CG_MM} mm, {tol.PAPER_CG_DEG} deg). The exact kinematics and "
-              "MuJoCo (which agree with each other to the cross-check tolerance) differ from the paper's "
-              "small-angle answer by tenths of a millimetre: that is the kinematics, not an error (see the findings below).", ""]
-    lines += ["#### Table 9: mount deflections (LCS, total) and reactions (PCS), typical1, generic", ""]
+#: the label of a row whose numbers are not determined (exact kinematics, no rotational
+#: stiffness at a strut: the equilibrium is not unique); tests skip the numbers of such rows
+ILL_POSED = "ill-posed"
+ILL_POSED_ROW = f" ({ILL_POSED}: not unique)"
+
+
+@dataclass(frozen=True)
+class Compared:
+    """One printed vector of the paper beside pms.
+
+    Attributes:
+        entry: the printed vector (its table, case, variant, mount, quantity and unit).
+        paper: pms in paper kinematics (mm, deg or N as the entry).
+        exact: pms in exact kinematics (same unit).
+        exact_ill_posed: the exact answer is one of many equilibria (not determined).
+    """
+
+    entry: Entry
+    paper: np.ndarray
+    exact: np.ndarray
+    exact_ill_posed: bool
+
+    @property
+    def dev_paper(self) -> np.ndarray:
+        """pms paper kinematics minus printed (unit of the entry)."""
+        return self.paper - np.array(self.entry.printed)
+
+    @property
+    def dev_exact(self) -> np.ndarray:
+        """pms exact kinematics minus printed (unit of the entry)."""
+        return self.exact - np.array(self.entry.printed)
+
+
+def _vector(case: CaseResult, quantity: str, mount: str | None) -> np.ndarray:
+    """pms's vector of ``quantity`` (mm, deg or N) for the CG (mount None) or a mount."""
+    return np.array(getattr(case if mount is None else case.mount(mount), quantity), dtype=float)
+
+
+def compare_published(run: ModelRun, tables: PaperTables) -> list[Compared]:
+    """Every printed vector of ``tables`` beside the paper and exact answers of ``run`` (the
+    paper's model), reusing the run's solves: one per (strut, rotational)."""
+    out = []
+    for e in tables.entries():
+        v = tables.variants[e.variant]
+        cc = run.checks[(v.strut, v.rotational)]
+        ill = {c.name: c.ill_posed for c in cc.cases}[e.case]
+        out.append(Compared(e, _vector(cc.paper.case(e.case), e.quantity, e.mount),
+                            _vector(cc.exact.case(e.case), e.quantity, e.mount), ill))
+    return out
+
+
+def _fmt(quantity: str, v: float) -> str:
+    """mm and deg to 3 decimals, N to 2."""
+    return f2(v) if quantity == "force_N" else f3(v)
+
+
+def _cells(quantities: Sequence[str], values: dict[str, np.ndarray], fmt: Callable[[float], str] | None = None,
+           mark: frozenset[str] | set[str] = frozenset()) -> list[str]:
+    """The six cells of two quantities; a quantity in ``mark`` gets '(misprint)'."""
+    cells = []
+    for q in quantities:
+        for v in values[q]:
+            text = fmt(v) if fmt else _fmt(q, v)
+            cells.append(f"{text} (misprint)" if q in mark else text)
+    return cells
+
+
+#: deviations closer than this (mm, deg or N) tie; the first in table order is named
+TIE = 1e-6
+
+
+def _worst(items: Sequence[Compared], quantity: str, which: str) -> tuple[float, Compared | None, int]:
+    """Largest |deviation| of ``quantity`` among ``items`` ('paper' or 'exact'), the entry
+    and component index where it is (0.0, None, 0 when there is none).  Near ties (a strut's
+    two mounts carry the same force) go to the first in table order, so that round-off
+    cannot change which one is named."""
+    devs = [(c, np.abs(c.dev_paper if which == "paper" else c.dev_exact)) for c in items if c.entry.quantity == quantity]
+    if not devs:
+        return 0.0, None, 0
+    top = max(float(d.max()) for _, d in devs)
+    c, d = next((c, d) for c, d in devs if d.max() >= top - TIE)
+    return top, c, int(np.flatnonzero(d >= top - TIE)[0])
+
+
+def _where(c: Compared | None, k: int, tables: PaperTables) -> str:
+    if c is None:
+        return "-"
+    e = c.entry
+    return " ".join([e.case, tables.variants[e.variant].label, e.mount or "CG", COMPONENTS[e.quantity][k]])
+
+
+#: the acceptance tolerance of each printed quantity (mm, deg, mm, N)
+REQUIRED = {"cg_translation_mm": tol.PAPER_CG_MM, "cg_rotation_deg": tol.PAPER_CG_DEG,
+            "deflection_mm": tol.PAPER_DEFLECTION_MM, "force_N": tol.PAPER_FORCE_N}
+
+
+def _required(quantity: str) -> float:
+    return REQUIRED[quantity]
+
+
+def _groups(items: Sequence[Compared]) -> dict[str, list[Compared]]:
+    """The entries of one table: held to tolerance, marked misprints, simplified."""
+    return {"accepted": [c for c in items if c.entry.accepted],
+            "misprint": [c for c in items if c.entry.misprint is not None],
+            "simplified": [c for c in items if c.entry.variant == "simplified"]}
+
+
+def _table_quantities(items: Sequence[Compared]) -> tuple[str, str]:
+    return CG_QUANTITIES if items[0].entry.mount is None else MOUNT_QUANTITIES
+
+
+def _summary_line(number: int, items: Sequence[Compared], tables: PaperTables) -> list[str]:
+    """The largest deviations of one table, in words (no ill-posed number in it)."""
+    qs = _table_quantities(items)
+    g = _groups(items)
+    parts = []
+    for q in qs:
+        d, c, k = _worst(g["accepted"], q, "paper")
+        ok = "within" if d <= _required(q) else "**NOT within**"
+        parts.append(f"{_fmt(q, d)} {UNITS[q]} ({_where(c, k, tables)}; required {_required(q):g} {UNITS[q]}: {ok})")
+    text = [f"Largest deviation in Table {number}, paper kinematics, entries held to the tolerance: " + " and ".join(parts) + "."]
+    if g["misprint"]:
+        text.append("The marked misprint, excluded from that: " + " and ".join(
+            f"{_fmt(q, _worst(g['misprint'], q, 'paper')[0])} {UNITS[q]}" for q in qs if any(c.entry.quantity == q for c in g["misprint"])) + ".")
+    if g["simplified"]:
+        text.append("Simplified rows (not reproducible, see the simplified model below): " + " and ".join(
+            f"{_fmt(q, _worst(g['simplified'], q, 'paper')[0])} {UNITS[q]}" for q in qs) + ".")
+    exact = [c for c in g["accepted"] if not c.exact_ill_posed]
+    skipped = len(exact) < len(g["accepted"])
+    text.append("Exact kinematics, the same entries" + (" less the ill-posed set III rows (not determined)" if skipped else "")
+                + ": " + " and ".join(f"{_fmt(q, _worst(exact, q, 'exact')[0])} {UNITS[q]}" for q in qs)
+                + " (the kinematics, not an error).")
+    return [" ".join(text), ""]
+
+
+def _values(by_quantity: dict[str, Compared]) -> dict[str, dict[str, np.ndarray]]:
+    """'printed', 'paper', 'dev_paper', 'exact', 'dev_exact' -> quantity -> the vector."""
+    out = {"printed": {q: np.array(c.entry.printed) for q, c in by_quantity.items()}}
+    for name in ("paper", "dev_paper", "exact", "dev_exact"):
+        out[name] = {q: getattr(c, name) for q, c in by_quantity.items()}
+    return out
+
+
+def _cg_rows(items: Sequence[Compared], tables: PaperTables) -> list[list[str]]:
     rows = []
-    worst_d = worst_f = 0.0
-    for name, (defl, force) in TABLE9["generic"].items():
-        mp, me = paper.mount(name), exact.mount(name)
-        dd = np.subtract(mp.deflection_mm, defl)
-        df = np.subtract(mp.force_N, force)
-        worst_d, worst_f = max(worst_d, np.abs(dd).max()), max(worst_f, np.abs(df).max())
-        rows.append([name, "published", *map(f2, defl), *map(f2, force)])
-        rows.append(["", "paper kinematics", *map(f3, mp.deflection_mm), *map(f2, mp.force_N)])
-        rows.append(["", "deviation", *map(f3, dd), *map(f2, df)])
-        rows.append(["", "exact kinematics", *map(f3, me.deflection_mm), *map(f2, me.force_N)])
-    lines += table(["mount", "", "u (mm)", "v (mm)", "w (mm)", "Fx (N)", "Fy (N)", "Fz (N)"], rows)
-    lines += [f"Largest deviation: {f3(worst_d)} mm in deflection (required {tol.PAPER_DEFLECTION_MM} mm) and "
-              f"{f2(worst_f)} N in force (required {tol.PAPER_FORCE_N} N); the paper prints two decimals.", ""]
+    for key in dict.fromkeys((c.entry.case, c.entry.variant) for c in items):
+        cs = {c.entry.quantity: c for c in items if (c.entry.case, c.entry.variant) == key}
+        ill = ILL_POSED_ROW if cs["cg_translation_mm"].exact_ill_posed else ""
+        label = tables.variants[key[1]].label
+        get = _values(cs)
+        rows.append([key[0], label, "published", *_cells(CG_QUANTITIES, get["printed"], f2)])
+        rows.append(["", "", "pms, paper kinematics", *_cells(CG_QUANTITIES, get["paper"])])
+        rows.append(["", "", "deviation, paper kinematics", *_cells(CG_QUANTITIES, get["dev_paper"])])
+        rows.append(["", "", "pms, exact kinematics" + ill, *_cells(CG_QUANTITIES, get["exact"])])
+        rows.append(["", "", "deviation, exact kinematics" + ill, *_cells(CG_QUANTITIES, get["dev_exact"])])
+    return rows
+
+
+def _mount_rows(items: Sequence[Compared], tables: PaperTables) -> list[list[str]]:
+    rows = []
+    keys = dict.fromkeys((c.entry.case, c.entry.variant, c.entry.mount) for c in items)
+    for case, variant, mount in keys:
+        cs = {c.entry.quantity: c for c in items if (c.entry.case, c.entry.variant, c.entry.mount) == (case, variant, mount)}
+        ill = ILL_POSED_ROW if cs["force_N"].exact_ill_posed else ""
+        mark = {q for q, c in cs.items() if c.entry.misprint is not None}
+        get = _values(cs)
+        first = (case, variant, mount) == next(k for k in keys if k[:2] == (case, variant))
+        rows.append([tables.variants[variant].label if first else "", mount, "published",
+                     *_cells(MOUNT_QUANTITIES, get["printed"], f2, mark)])
+        rows.append(["", "", "pms, paper kinematics", *_cells(MOUNT_QUANTITIES, get["paper"])])
+        rows.append(["", "", "deviation, paper kinematics", *_cells(MOUNT_QUANTITIES, get["dev_paper"], mark=mark)])
+        rows.append(["", "", "pms, exact kinematics" + ill, *_cells(MOUNT_QUANTITIES, get["exact"])])
+        rows.append(["", "", "deviation, exact kinematics" + ill, *_cells(MOUNT_QUANTITIES, get["dev_exact"])])
+    return rows
+
+
+def _table_title(number: int, items: Sequence[Compared], tables: PaperTables) -> str:
+    cases = ", ".join(dict.fromkeys(c.entry.case for c in items))
+    variants = ", ".join(tables.variants[v].label for v in dict.fromkeys(c.entry.variant for c in items))
+    what = ("CG displacement from the static equilibrium" if items[0].entry.mount is None
+            else "mount deflections (LCS, total) and reactions (PCS)")
+    return f"#### Table {number}: {what}, {cases} ({variants})"
+
+
+def _headers(quantities: Sequence[str]) -> list[str]:
+    return [f"{n} ({UNITS[q]})" for q in quantities for n in COMPONENTS[q]]
+
+
+def _published_table(number: int, items: Sequence[Compared], tables: PaperTables) -> list[str]:
+    lines = [_table_title(number, items, tables), ""]
+    if items[0].entry.mount is None:
+        lines += table(["case", "variant", "", *_headers(CG_QUANTITIES)], _cg_rows(items, tables))
+    else:
+        lines += table(["variant", "mount", "", *_headers(MOUNT_QUANTITIES)], _mount_rows(items, tables))
+    lines += _summary_line(number, items, tables)
+    notes = dict.fromkeys(r.note for r in tables.rows_of_table(number) if r.note)
+    for n in notes:
+        lines += [f"Note on the printed rows: {n}.", ""]
+    for c in items:
+        if c.entry.misprint is not None:
+            lines += _misprint_text(c, items, tables)
     return lines
 
 
-def _simplified_section(run: ModelRun) -> list[str]:
-    cc = run.checks[("simplified", "none")]
-    c = cc.paper.case(PAPER_CASE)
+def _misprint_text(c: Compared, items: Sequence[Compared], tables: PaperTables) -> list[str]:
+    """What is printed, what pms gets, and why the printed vector is a misprint."""
+    e, m = c.entry, c.entry.misprint
+    unit = UNITS[e.quantity]
+    row = tables.row(e.case, e.variant)
+    neighbours = [x for x in items if (x.entry.case, x.entry.variant) == (e.case, e.variant) and x is not c]
+    worst_nb = max(float(np.abs(x.dev_paper).max() / _required(x.entry.quantity)) for x in neighbours)
+    vec = lambda v: "(" + ", ".join(f2(x) for x in v) + ")"  # noqa: E731
+    text = [f"**Misprint in Table {e.table}** ({e.case}, {tables.variants[e.variant].label}, {e.mount}, {e.quantity}). "
+            f"Printed: {vec(e.printed)} {unit}. pms (paper kinematics): {vec(c.paper)} {unit}, "
+            f"{f2(np.abs(c.dev_paper).max())} {unit} off ({f2(np.abs(c.dev_paper).max() / _required(e.quantity))} times the "
+            f"tolerance), while every other entry of the same row agrees (the worst neighbour at "
+            f"{f2(worst_nb)} times its tolerance)."]
+    if e.mount.endswith("/mount2"):
+        partner = e.mount.replace("/mount2", "/mount1")
+        printed_partner = row.value(e.quantity, partner)
+        gap = np.subtract(e.printed, printed_partner)
+        copies = [f"{r.case}, {tables.variants[r.variant].label} (Table {r.mounts_table})" for r in tables.rows
+                  if r is not row and any(x.name == e.mount for x in r.mounts) and r.value(e.quantity, e.mount) == e.printed]
+        text.append(f"From the printed numbers alone: the strut is massless, so its mounts carry the same force, "
+                    f"and every other generic row of the paper prints them equal to the last digit; here mount 2 "
+                    f"differs from the printed mount 1 {vec(printed_partner)} by {vec(gap)} {unit}"
+                    + (f", and it is digit for digit the row of {'; '.join(copies)}" if copies else "") + ". "
+                    f"pms's mount 2 force equals its mount 1 force and lies "
+                    f"{f2(np.abs(c.paper - np.array(printed_partner)).max())} {unit} from the printed mount 1.")
+    text.append(f"(Data note: {m.note}.) This entry is shown, marked, and not held to the tolerance.")
+    return [" ".join(text), ""]
+
+
+def _variants_table(tables: PaperTables) -> list[str]:
+    rows = [[v.label, v.strut, v.rotational, "yes" if v.accepted else "no (report only)"] for v in tables.variants.values()]
+    return table(["variant", "strut", "rotational stiffness", "held to the tolerance"], rows)
+
+
+def _published_summary(compared: Sequence[Compared], tables: PaperTables) -> list[str]:
+    """One row per published table: the largest deviations (paper kinematics, held entries;
+    simplified; exact kinematics without the ill-posed rows)."""
+    rows = []
+    for number in tables.table_numbers():
+        items = [c for c in compared if c.entry.table == number]
+        g = _groups(items)
+        qs = _table_quantities(items)
+        paper = [_worst(g["accepted"], q, "paper")[0] for q in qs]
+        within = all(d <= _required(q) for d, q in zip(paper, qs))
+        exact = [_worst([c for c in g["accepted"] if not c.exact_ill_posed], q, "exact")[0] for q in qs]
+        simp = [_worst(g["simplified"], q, "paper")[0] for q in qs] if g["simplified"] else None
+        rows.append([str(number), ", ".join(dict.fromkeys(c.entry.case for c in items)),
+                     ", ".join(tables.variants[v].label for v in dict.fromkeys(c.entry.variant for c in items)),
+                     " / ".join(f"{_fmt(q, d)} {UNITS[q]}" for q, d in zip(qs, paper)),
+                     " / ".join(f"{_required(q):g} {UNITS[q]}" for q in qs), "yes" if within else "**NO**",
+                     str(len(g["misprint"])),
+                     " / ".join(f"{_fmt(q, d)} {UNITS[q]}" for q, d in zip(qs, simp)) if simp else "-",
+                     " / ".join(f"{_fmt(q, d)} {UNITS[q]}" for q, d in zip(qs, exact))])
+    return table(["Table", "cases", "variants", "largest deviation, paper kinematics", "required", "within",
+                  "misprints (excluded)", "simplified rows, paper kinematics", "exact kinematics"], rows)
+
+
+def _simplified_section(run: ModelRun, tables: PaperTables) -> list[str]:
+    """Why the printed simplified rows cannot be reproduced: their moments do not balance."""
+    cc = run.checks[(tables.variants["simplified"].strut, tables.variants["simplified"].rotational)]
     model = run.model
     cg = model.powertrain.cg
     pos = {m.name: m.position for m in model.mounts}
     pos.update({s.name: s.simplified.position for s in model.struts})
-    printed = sum(np.cross(pos[n] - cg, f) for n, (_, f) in TABLE9["simplified"].items())
-    ours = sum(np.cross(pos[m.name] - cg, m.force_N) for m in c.mounts)
-    ref = TABLE7["simplified"]
-    lines = ["#### The simplified (conventional) strut model, typical1", "",
-             "The paper's simplified rows cannot be reproduced by any self-consistent model. Taking the "
-             "printed reactions of Table 9 at their Table 2 positions, their moments about the CG sum to "
-             f"({', '.join(f2(v) for v in printed)}) N m with no load moment: about Yp they leave "
-             f"{f2(printed[1])} N m unbalanced, while the force sums balance. This solver's simplified answer "
-             f"balances (its moments sum to {sci(np.abs(ours).max())} N m); its incremental part follows the "
-             "model, but the dead-weight deflections built into the printed rows are not a rigid-body "
-             "displacement field. The rows are shown with their deviation; nothing is tuned to hide it.", ""]
-    rows = [["published (paper)", *map(f2, ref)],
-            ["pms, paper kinematics", *map(f3, (*c.cg_translation_mm, *c.cg_rotation_deg))],
-            ["deviation", *map(f3, np.subtract((*c.cg_translation_mm, *c.cg_rotation_deg), ref))]]
-    lines += table(["CG", "xp (mm)", "yp (mm)", "zp (mm)", "alpha (deg)", "beta (deg)", "gamma (deg)"], rows)
     rows = []
-    for name, (defl, force) in TABLE9["simplified"].items():
-        m = c.mount(name)
-        rows.append([name, "published", *map(f2, defl), *map(f2, force)])
-        rows.append(["", "paper kinematics", *map(f3, m.deflection_mm), *map(f2, m.force_N)])
-        rows.append(["", "deviation", *map(f3, np.subtract(m.deflection_mm, defl)), *map(f2, np.subtract(m.force_N, force))])
-    lines += table(["mount", "", "u (mm)", "v (mm)", "w (mm)", "Fx (N)", "Fy (N)", "Fz (N)"], rows)
+    for case in tables.cases:
+        row = tables.row(case, "simplified")
+        load = np.array(model.case(case).moment, dtype=float)
+        printed = sum(np.cross(pos[m.name] - cg, m.force_N) for m in row.mounts) + load
+        ours = sum(np.cross(pos[m.name] - cg, m.force_N) for m in cc.paper.case(case).mounts) + load
+        rows.append([case, *map(f2, printed), sci(np.abs(ours).max())])
+    return ["#### The simplified (conventional) strut model", "",
+            "The paper's simplified rows (in Tables 7-10 and 12-16 above, with their deviation) cannot be reproduced "
+            "by any self-consistent model. Taking the printed reactions at their Table 2 positions (the simplified "
+            "model keeps the arms fixed), their moments about the CG plus the load moment should sum to zero; about "
+            "Yp they leave about -22.47 N m in every case, while the force sums balance. This solver's simplified "
+            "answer balances; its incremental part follows the model, but the dead-weight deflections built into "
+            "the printed rows are not a rigid-body displacement field. The rows are shown with their deviation; "
+            "nothing is tuned to hide it.", ""] + \
+        table(["case", "printed: sum Mx (N m)", "sum My (N m)", "sum Mz (N m)", "pms: largest |sum| (N m)"], rows)
+
+
+def _published_section(run: ModelRun) -> list[str]:
+    """Every published table (7-10, 12-19) beside pms, then the simplified model's story."""
+    tables = paper.load()
+    compared = compare_published(run, tables)
+    lines = [f"Every result table of the paper (the example system: `docs/example-shangguan2011.md`), as printed, "
+             "beside this package in the paper kinematics (the small-angle reading that reproduces the paper) and "
+             "the exact kinematics. Each printed vector is followed by pms's value and the deviation (pms minus "
+             "printed). Each variant of the paper is solved with these options (each distinct set once):", ""]
+    lines += _variants_table(tables)
+    lines += [f"Held to the tolerance: every generic entry in paper kinematics, to {tol.PAPER_CG_MM:g} mm and "
+              f"{tol.PAPER_CG_DEG:g} deg (CG), {tol.PAPER_DEFLECTION_MM:g} mm (deflections), {tol.PAPER_FORCE_N:g} N "
+              "(forces), except the marked misprint, which is shown and explained below its table. The simplified rows "
+              "are reported, not held (see the end of this section). The exact kinematics differ from the paper's "
+              "small-angle answer by tenths of a millimetre at these loads: that is the kinematics, not an error (see "
+              "the findings). In set III (no rotational stiffness) the exact equilibrium is not unique, so its exact "
+              "rows are labelled ill-posed and left out of the largest deviations.", "",
+              "Largest deviation per table:", ""]
+    lines += _published_summary(compared, tables)
+    for number in tables.table_numbers():
+        lines += _published_table(number, [c for c in compared if c.entry.table == number], tables)
+    lines += _simplified_section(run, tables)
     return lines
 
+
+# -- findings on the paper's example --------------------------------------------------------
 
 def _first_order_finding(run: ModelRun) -> list[str]:
     """Paper vs exact at vanishing load, with and without the dead weight."""
@@ -205,17 +455,17 @@ def _set_iii_section(run: ModelRun) -> list[str]:
     rows = []
     for c in cc.cases:
         n = c.newton_vs_exact
-        rows.append([c.name, "yes" if c.ill_posed else "no", "yes" if c.exact_converged else "NO",
+        rows.append([c.name, ILL_POSED if c.ill_posed else "well-posed", "yes" if c.exact_converged else "NO",
                      "yes" if c.newton.converged else "NO", sci(n.cg_translation_mm), f3(n.mount_rotation_deg)])
     return ["#### Set III (no rotational stiffness)", "",
             "With no rotational stiffness at the strut's mounts, the strut can spin about P1P2: a mechanism that "
             "carries no load. In the paper kinematics the equations stay consistent; this solver takes a "
             "minimum-norm step for that mode and warns on every result. In exact kinematics mount 1's frame "
             "turns with the strut, the roll is held only by second-order effects and the equilibrium is not "
-            "unique: the cross-check marks these cases ill-posed and does not require agreement. The table shows "
+            "unique: the cross-check marks these cases ill-posed and does not require agreement, and their numbers are not determined (a rerun with another solver or BLAS lands elsewhere). The table shows "
             "how far MuJoCo's Newton answer lies from the analytic one (CG translation, and the largest mount "
             "rotation, which carries the strut roll):", ""] + \
-        table(["case", "ill-posed", "exact converged", "MuJoCo Newton converged", "CG difference (mm)",
+        table(["case", "exact kinematics", "exact converged", "MuJoCo Newton converged", "CG difference (mm)",
                "mount rotation difference (deg)"], rows) + \
         ["The powertrain lands in nearly the same place; the strut's roll does not: each solver picks one of "
          "many equilibria.", ""]
@@ -230,7 +480,7 @@ def _cg_tables(run: ModelRun) -> list[str]:
         rows = []
         for c in cc.cases:
             p, e = cc.paper.case(c.name), cc.exact.case(c.name)
-            note = " (ill-posed)" if c.ill_posed else ""
+            note = f" ({ILL_POSED})" if c.ill_posed else ""
             for label, t, r, ok in (("paper", p.cg_translation_mm, p.cg_rotation_deg, p.converged),
                                     ("exact" + note, e.cg_translation_mm, e.cg_rotation_deg, e.converged),
                                     ("MuJoCo settled" + note, *c.settle_cg, c.settle.converged),
@@ -266,7 +516,7 @@ def _crosscheck_table(run: ModelRun) -> list[str]:
     for cfg, cc in run.checks.items():
         for c in cc.cases:
             s, n = c.settle_vs_exact, c.newton_vs_exact
-            verdict = "ill-posed (not required)" if c.agree is None else ("agree" if c.agree else "**DISAGREE**")
+            verdict = f"{ILL_POSED} (not required)" if c.agree is None else ("agree" if c.agree else "**DISAGREE**")
             rows.append([config_label(*cfg), c.name,
                          sci(max(s.cg_translation_mm, s.mount_deflection_mm)), sci(max(s.cg_rotation_deg, s.mount_rotation_deg)),
                          sci(s.force_N), sci(max(n.cg_translation_mm, n.mount_deflection_mm)),
@@ -338,8 +588,8 @@ def render(runs: Sequence[ModelRun], mujoco_version: str) -> str:
     lines = ["# Validation report", "",
              "Generated by `pms validate` from the models in `models/`; do not edit by hand. Every number below is "
              "recomputed by that command (a test checks that this file matches a fresh solve).", "",
-             f"MuJoCo {mujoco_version}. Methods: **paper** kinematics (method.md section 5, the reading that "
-             "reproduces the paper's tables), **exact** kinematics (finite rotations), **MuJoCo settled** "
+             f"MuJoCo {mujoco_version}. Methods: **paper** kinematics (the small-angle reading that "
+             "reproduces the paper's tables, `docs/example-shangguan2011.md`), **exact** kinematics (finite rotations), **MuJoCo settled** "
              "(damped time-stepping to rest) and **MuJoCo Newton** (Newton on MuJoCo's inverse-dynamics "
              "residual). MuJoCo uses its own kinematics and Jacobians (the static preload too) and shares only "
              "the model data and the curve evaluation with the analytic solver.", "",
@@ -350,8 +600,8 @@ def render(runs: Sequence[ModelRun], mujoco_version: str) -> str:
         lines += [f"## {n}. {run.model.name}", "", f"`models/{run.path.name}`. {run.header}", ""]
         sec = 1
         if run.stem == PAPER_MODEL:
-            lines += [f"### {n}.{sec} The published results (typical1) beside this package", ""]
-            lines += _published_section(run) + _simplified_section(run)
+            lines += [f"### {n}.{sec} The published tables (Tables 7-10 and 12-19) beside this package", ""]
+            lines += _published_section(run)
             sec += 1
             lines += [f"### {n}.{sec} Findings", ""]
             lines += _first_order_finding(run) + _set_iii_section(run)

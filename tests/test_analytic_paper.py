@@ -1,16 +1,18 @@
-"""The paper's example: Tables 7 and 9 (typical1), and the equilibrium checks the paper makes
-for every case, re-done here from the printed results alone."""
+"""The paper's example: the equilibrium checks the paper makes for every case, the simplified
+rows' inconsistency re-done from the printed numbers alone, and the solvers' agreement.
+Every published table entry (Tables 7-10, 12-19) is held in test_paper_tables.py."""
 
 import numpy as np
 import pytest
 
+from pms.paper import load
 from pms_analytic import tolerances as tol
 from pms_analytic.analysis import analyse
-from pms_analytic.reference import CASE, TABLE7, TABLE9
 from pms_analytic.units import DEG, MM
 
 OPTIONS = [dict(strut="generic", rotational="all"), dict(strut="generic", rotational="strut-mount1"),
            dict(strut="generic", rotational="none"), dict(strut="simplified")]
+TABLES = load()
 
 
 @pytest.fixture(scope="module")
@@ -18,37 +20,26 @@ def results(paper_model):
     return {(o["strut"], o.get("rotational")): analyse(paper_model, **o) for o in OPTIONS}
 
 
-def test_typical1_generic_matches_table7(results):
-    c = results[("generic", "all")].case(CASE)
-    assert c.converged
-    ref = TABLE7["generic"]
-    assert np.abs(np.subtract(c.cg_translation_mm, ref[:3])).max() <= tol.PAPER_CG_MM
-    assert np.abs(np.subtract(c.cg_rotation_deg, ref[3:])).max() <= tol.PAPER_CG_DEG
-
-
-@pytest.mark.parametrize("mount", list(TABLE9["generic"]))
-def test_typical1_generic_matches_table9(results, mount):
-    m = results[("generic", "all")].case(CASE).mount(mount)
-    defl, force = TABLE9["generic"][mount]
-    assert np.abs(np.subtract(m.deflection_mm, defl)).max() <= tol.PAPER_DEFLECTION_MM
-    assert np.abs(np.subtract(m.force_N, force)).max() <= tol.PAPER_FORCE_N
-
-
-def test_simplified_rows_deviate_as_method_md_explains(results, paper_model):
-    """The printed simplified rows are not a self-consistent model: their reactions leave
-    about -22.5 N m unbalanced about Yp, while this solver's simplified answer balances. The
-    deviation is reported, not tuned away."""
+@pytest.mark.parametrize("case", TABLES.cases)
+def test_simplified_rows_deviate_as_the_data_explains(results, paper_model, case):
+    """The printed simplified rows (Tables 7-10, 12-16) are not a self-consistent model: with
+    the fixed arms of the simplified model their reactions and the load moment leave about
+    -22.5 N m unbalanced about Yp in every case, while this solver's simplified answer
+    balances. The deviation is reported, not tuned away."""
+    row = TABLES.row(case, "simplified")
     cg = paper_model.powertrain.cg
     pos = {"engine": paper_model.mounts[0].position, "transmission": paper_model.mounts[1].position,
-           "torque_strut": paper_model.struts[0].mount1.position}
-    printed_moment = sum(np.cross(pos[n] - cg, f) for n, (_, f) in TABLE9["simplified"].items())
-    assert printed_moment[1] == pytest.approx(-22.47, abs=0.05)
-    c = results[("simplified", None)].case(CASE)
+           "torque_strut": paper_model.struts[0].simplified.position}
+    load_moment = np.array(paper_model.case(case).moment, dtype=float)
+    printed_moment = sum(np.cross(pos[m.name] - cg, m.force_N) for m in row.mounts) + load_moment
+    assert printed_moment[1] == pytest.approx(-22.46, abs=0.05)
+    assert abs(printed_moment[0]) < 0.05 and abs(printed_moment[2]) < 0.05
+    c = results[("simplified", None)].case(case)
     assert c.converged
-    ours = sum(np.cross((pos[m.name] - cg) , m.force_N) for m in c.mounts)  # fixed arms
-    assert np.abs(ours).max() < 1e-6  # no load moment: the reactions' moments balance
-    dev = max(abs(a - b) for m in c.mounts for a, b in zip(m.deflection_mm, TABLE9["simplified"][m.name][0]))
-    assert dev > 1.0  # the dead-weight part built into the printed rows (strut w: -0.55 vs ours)
+    ours = sum(np.cross(pos[m.name] - cg, m.force_N) for m in c.mounts) + load_moment  # fixed arms
+    assert np.abs(ours).max() < 1e-6  # the reactions' moments balance the load
+    dev = max(abs(a - b) for m in c.mounts for a, b in zip(m.deflection_mm, row.mount(m.name).deflection_mm))
+    assert dev > 1.0  # the dead-weight part built into the printed rows (strut w: about 4 mm)
 
 
 def _position(model, name):
@@ -113,7 +104,7 @@ def test_set_iii_warns_of_the_strut_roll_and_still_converges(results):
         assert c.converged
         assert any("spin freely about P1P2" in w for w in c.warnings)
     for c in results[("generic", "all")].cases:
-        assert not c.warnings
+        assert not [w for w in c.warnings if not w.endswith(": extrapolated")]  # only past-the-data notes
 
 
 def test_reported_rotation_is_what_the_mounts_see(results):
