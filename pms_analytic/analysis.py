@@ -14,6 +14,7 @@ from it without reading or solving anything again.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Sequence
 
 import numpy as np
@@ -103,21 +104,27 @@ class SolvedSystem(ModelResult):
     def tangent_stiffness(self, case: str | None = None) -> np.ndarray:
         """K_T (n, n), SI (N/m, N/rad, N m/m, N m/rad): minus the Jacobian of the equilibrium
         residual (reactions + load + weight) at the equilibrium of ``case`` (None or 'static':
-        the dead weight's), with the curves' slopes at the operating deflections (method.md
-        section 7.2).  In the coordinates of the kinematics: paper, the small-angle
-        increments; exact, translation and rotation vector of each body (its rotational
+        the dead weight's), with the curves' slopes at the operating deflections.  In the
+        coordinates of the kinematics: paper, the small-angle increments; exact, translation and rotation vector of each body (its rotational
         columns are mapped to small rotations about the current pose, so that the matrix is
         the stiffness against a virtual displacement; in exact kinematics it holds the
         geometric stiffness of the preload and of the load)."""
         x = self.solution(case)[None]
-        row = np.array([0 if case in (None, STATIC) or not self.cases else self._row(case)])
-        r, J = self.kinematics.residual(x, row, jacobian=True)
-        if J is None:
-            J = numerical_jacobian(self.kinematics, x, row, central=True)
+        if case is None or case == STATIC:
+            kin, row = self._static_kinematics, np.array([0])
+        else:
+            kin, row = self.kinematics, np.array([self._row(case)])
+        J = jacobian(kin, x, row)
         K = -J[0]
         if self.options.kinematics == "exact":  # d/dtheta -> d/d(virtual rotation): K T^-1
             K = K @ np.linalg.inv(_rotation_map(x[0]))
         return K
+
+    @cached_property
+    def _static_kinematics(self) -> Kinematics:
+        """The kinematics with one unloaded case: the dead-weight operating point."""
+        unloaded = LoadCase(STATIC, np.zeros(3), np.zeros(3))
+        return KINEMATICS[self.options.kinematics](self.assembly, self.static_state, [unloaded])
 
     def mass_matrix(self) -> np.ndarray:
         """M (n, n), SI (kg, kg m^2): blkdiag(m I3, I_cg) of the powertrain at its CG in PCS
@@ -131,6 +138,13 @@ class SolvedSystem(ModelResult):
         M[:3, :3] = pt.mass * np.eye(3)
         M[3:6, 3:6] = pt.inertia
         return M
+
+
+def jacobian(kin: Kinematics, X: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """dr/dx (B, n, n) of the residual at X (B, n) of the cases ``rows``: the kinematics' own
+    (paper: analytic), else central differences."""
+    _, J = kin.residual(X, rows, jacobian=True)
+    return J if J is not None else numerical_jacobian(kin, X, rows, central=True)
 
 
 def _rotation_map(x: np.ndarray) -> np.ndarray:
@@ -186,10 +200,7 @@ def _unstable(kin: Kinematics, X: np.ndarray, kinematics: str) -> np.ndarray:
     """Per case: the tangent stiffness at the answer has a negative eigenvalue."""
     if not len(X):
         return np.zeros(0, dtype=bool)
-    rows = np.arange(len(X))
-    _, J = kin.residual(X, rows, jacobian=True)
-    if J is None:
-        J = numerical_jacobian(kin, X, rows, central=True)
+    J = jacobian(kin, X, np.arange(len(X)))
     out = []
     for x, Ji in zip(X, J):
         K = -Ji if kinematics == "paper" else -Ji @ np.linalg.inv(_rotation_map(x))

@@ -1,5 +1,5 @@
 """The system in arrays: per-connection geometry, small-angle point kinematics, and the static
-step (method.md section 5, step 1) that both kinematics start from.
+step (docs/method.md section 5, step 1) that both kinematics start from.
 
 Unknowns are stacked body by body: x[6 b : 6 b + 6] = (t, theta) of body b, b = 0 the
 powertrain (at its CG, PCS) and b = j + 1 strut j (at its centre, SCS).  SI throughout.

@@ -1,4 +1,4 @@
-"""The "exact" kinematics (method.md section 5): finite rotations and the equilibrium of every
+"""The "exact" kinematics (docs/method.md section 5): finite rotations and the equilibrium of every
 body in its current configuration, with the same mounts and static preload as the paper.
 
 Unknowns x (B, n): per body the translation t of its reference point from the reference pose
@@ -44,7 +44,7 @@ class ExactKinematics(Kinematics):
         self.ext = ExternalLoads(asm, cases)
         self.e0_t, self.e0_r = static.e0_t, static.e0_r
         self.warnings = ill_posed_warnings(asm, static)
-        self.ill_posed = bool(self.warnings)  #: the equilibrium is not unique (method.md section 6)
+        self.ill_posed = bool(self.warnings)  #: the equilibrium is not unique (docs/method.md section 6)
         # side indices with the ground as an extra, motionless body at the end
         self.ia = np.where(asm.body_a == GROUND, self.nb, asm.body_a)
         self.ib = np.where(asm.body_b == GROUND, self.nb, asm.body_b)
@@ -107,7 +107,7 @@ class ExactKinematics(Kinematics):
 
 def ill_posed_warnings(asm: Assembly, static: StaticState) -> list[str]:
     """Exact kinematics with a strut that no rotational stiffness holds is ill-posed
-    (method.md section 6): one warning per such strut."""
+    (docs/method.md section 6): one warning per such strut."""
     return [f"ILL-POSED: exact kinematics with no rotational stiffness at strut '{name}': its roll "
                 "about P1P2 is held only by second-order effects and the equilibrium is not unique; "
                 "this is one of many equilibria, not the answer" for name in free_struts(asm, static)]

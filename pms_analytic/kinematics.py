@@ -12,7 +12,7 @@ kinematics object holds a batch of B load cases on one assembly; unknowns are x 
 - ``mounts(x)``: the mount states for the results, for one case (x of shape (n,));
 - ``cg(x)``: the powertrain CG displacement (translation m, rotation rad), one case.
 
-``PaperKinematics`` is the reading of method.md section 5 that reproduces the paper's tables:
+``PaperKinematics`` is the reading of docs/method.md section 5 that reproduces the paper's tables:
 small-angle kinematics about the Table 2 geometry on the increments from the static
 equilibrium, absolute curves, and the R* = R + U arms on the increment of each reaction.
 """
@@ -109,7 +109,7 @@ def spring_forces(curves, e: np.ndarray, segments: np.ndarray | None):
 
 
 class PaperKinematics(Kinematics):
-    """The paper's kinematics (method.md section 5, "paper"); unknowns are the increments dq
+    """The paper's kinematics (docs/method.md section 5, "paper"); unknowns are the increments dq
     of every body from the static equilibrium, about the Table 2 geometry.
 
     The residual is written as two constant linear maps and one bilinear term, so that a batch

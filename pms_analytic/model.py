@@ -62,7 +62,7 @@ class Strut:
         name: the strut's name.
         mount1: the mount between strut and powertrain (at P1).
         mount2: the mount between strut and vehicle body (at P2).
-        simplified: the single mount of the conventional model (method.md section 6), or
+        simplified: the single mount of the conventional model (docs/method.md section 6), or
             None when the file gives none.
     """
 
@@ -151,7 +151,7 @@ def find_case(cases: Sequence[LoadCase], name: str, where: str) -> LoadCase:
 @dataclass(frozen=True)
 class Connection:
     """One spring connection as the kinematics see it: a mount joining a moving side A to a
-    base side B (method.md section 5, "exact" kinematics).
+    base side B (docs/method.md section 5, "exact" kinematics).
 
     Attributes:
         name: reported name ('engine', 'torque_strut/mount1', ...).
@@ -176,7 +176,7 @@ def connections(model: Model, strut: str = "generic", rotational: str = "all") -
     Args:
         model: the system.
         strut: 'generic' (each strut a body with two mounts) or 'simplified' (the whole
-            conventional model of method.md section 6: each strut one mount fixed to the body,
+            conventional model of docs/method.md section 6: each strut one mount fixed to the body,
             no rotational stiffness anywhere, fixed moment arms).
         rotational: for 'generic' only: 'all' (set I), 'strut-mount1' (set II: only each
             strut's mount 1 keeps its rotational stiffness) or 'none' (set III).

@@ -1,4 +1,4 @@
-"""Reading a model from its TOML file (model-format.md), with every check, into SI.
+"""Reading a model from its TOML file (docs/model-format.md), with every check, into SI.
 
 Every problem raises ``ModelError`` with one line that names the file, the table and the key,
 e.g. ``models/x.toml: mount 'engine' translational.w: tuning points must increase: [-14, -9,
@@ -214,6 +214,9 @@ class _Reader:
             self.fail(_join(where, "mount2.position"), "coincides with mount1's: a strut needs two distinct mount points")
         simplified = None
         if "simplified" in spec:
+            if isinstance(spec["simplified"], dict) and "rotational" in spec["simplified"]:
+                self.fail(_join(where, "simplified.rotational"), "the simplified (conventional) strut model has "
+                          "no rotational stiffness: remove this key (it would be ignored)")
             simplified = self.mount(spec["simplified"], _join(where, "simplified"), name, defaults=m1, named=False)
         return Strut(name, m1, m2, simplified)
 
