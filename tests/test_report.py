@@ -1,22 +1,38 @@
 """The validation report: the generator runs, writes every figure, and the committed report
-matches a fresh solve number by number (so it cannot go stale silently)."""
+matches a fresh solve number by number (so it cannot go stale silently).
+
+The one exception: a table row that the report itself labels ill-posed (exact kinematics
+with no rotational stiffness at a strut, where the equilibrium is not unique and another
+solver or BLAS lands on another one) holds numbers that are not determined; those numbers
+are not compared, the rest of such a row (its labels, its verdict) and every other row are.
+"""
 
 import re
 from pathlib import Path
 
 import pytest
 
-from pms.report import FIGURE_TEXT, generate
+from pms.report import FIGURE_TEXT, ILL_POSED, generate
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = ROOT / "validation" / "report.md"
 NUMBER = re.compile(r"^[-+]?\d+(\.\d+)?(e[-+]\d+)?$")
 NEGLIGIBLE = 1e-6  #: deviations and residuals below this are noise: any two such values match
+NOT_DETERMINED = "<not determined>"  #: what a number in a row labelled ill-posed is compared as
+#: at most this share of the report's numbers may sit in rows labelled ill-posed
+MAX_UNDETERMINED_SHARE = 0.15
+
+
+def _row_tokens(line: str) -> list[str]:
+    tokens = [t for t in re.split(r"[\s|,()/]+", line) if t]
+    if line.lstrip().startswith("|") and ILL_POSED in line:
+        return [NOT_DETERMINED if NUMBER.match(t) else t for t in tokens]
+    return tokens
 
 
 def _tokens(text: str) -> list[str]:
     text = re.sub(r"MuJoCo \d+\.\d+\.\d+", "MuJoCo <version>", text)
-    return [t for t in re.split(r"[\s|,()/]+", text) if t]
+    return [t for line in text.splitlines() for t in _row_tokens(line)]
 
 
 def _same(a: str, b: str) -> bool:
@@ -57,7 +73,25 @@ def test_committed_report_matches_a_fresh_solve(fresh):
     assert not bad, f"stale numbers in validation/report.md (committed, fresh): {bad[:10]}"
 
 
+def test_only_a_small_part_of_the_report_is_not_determined(fresh):
+    out, _ = fresh
+    tokens = _tokens((out / "report.md").read_text())
+    numbers = sum(1 for t in tokens if NUMBER.match(t))
+    undetermined = tokens.count(NOT_DETERMINED)
+    assert 0 < undetermined <= MAX_UNDETERMINED_SHARE * (numbers + undetermined)
+
+
 def test_comparison_is_strict_enough():
     assert not _same("0.076", "0.078") and _same("0.076", "0.077")
     assert not _same("2.1e-03", "4.0e-03") and _same("2.1e-09", "7.5e-08")
     assert not _same("agree", "DISAGREE")
+
+
+def test_only_rows_labelled_ill_posed_skip_their_numbers():
+    labelled = "| typical1 | ill-posed | yes | yes | 8.4e-14 | 140.084 |"
+    assert _row_tokens(labelled) == ["typical1", "ill-posed", "yes", "yes", NOT_DETERMINED, NOT_DETERMINED]
+    assert not _same(_row_tokens(labelled)[2], "NO")  # a label in such a row still counts
+    plain = "| typical1 | well-posed | yes | yes | 8.4e-14 | 140.084 |"
+    assert _row_tokens(plain)[-1] == "140.084"
+    prose = "the cross-check marks these cases ill-posed: 140.084 deg"  # not a table row
+    assert _row_tokens(prose)[-2] == "140.084"
