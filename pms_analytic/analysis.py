@@ -13,7 +13,7 @@ from it without reading or solving anything again.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 from typing import Sequence
 
@@ -21,13 +21,14 @@ import numpy as np
 
 from . import tolerances as tol
 from .assembly import Assembly, StaticState, assemble, static_step
+from .curves import TangentScaled
 from .exact import ExactKinematics
 from .kinematics import Kinematics, PaperKinematics
 from .model import LoadCase, Model, ModelError
 from .options import Options
 from .results import (CaseResult, ModelResult, MountStates, StaticResult, body_poses, cg_result,
                       mount_results)
-from .rotations import left_jacobian
+from .rotations import expmap, left_jacobian
 from .solver import Outcome, numerical_jacobian, solve_step
 from .units import deg, mm
 
@@ -101,24 +102,58 @@ class SolvedSystem(ModelResult):
         self.case(case)  # UnknownName listing the cases when there is no such case
         return [c.name for c in self.cases].index(case)
 
-    def tangent_stiffness(self, case: str | None = None) -> np.ndarray:
+    def tangent_stiffness(self, case: str | None = None, *, dynamic: bool = False) -> np.ndarray:
         """K_T (n, n), SI (N/m, N/rad, N m/m, N m/rad): minus the Jacobian of the equilibrium
         residual (reactions + load + weight) at the equilibrium of ``case`` (None or 'static':
         the dead weight's), with the curves' slopes at the operating deflections.  In the
-        coordinates of the kinematics: paper, the small-angle increments; exact, translation and rotation vector of each body (its rotational
-        columns are mapped to small rotations about the current pose, so that the matrix is
-        the stiffness against a virtual displacement; in exact kinematics it holds the
-        geometric stiffness of the preload and of the load)."""
-        x = self.solution(case)[None]
-        if case is None or case == STATIC:
-            kin, row = self._static_kinematics, np.array([0])
+        coordinates of the kinematics: paper, the small-angle increments; exact, translation
+        and rotation vector of each body (its rotational columns are mapped to small
+        rotations about the current pose, so that the matrix is the stiffness against a
+        virtual displacement; in exact kinematics it holds the geometric stiffness of the
+        preload and of the load).  ``dynamic``: every spring's slope multiplied by its
+        mount's ``dynamic_factor`` (the forces at the operating point, and so the geometric
+        stiffness, unchanged)."""
+        return self.tangent_stiffnesses([case], dynamic=dynamic)[0]
+
+    def tangent_stiffnesses(self, cases: Sequence[str | None], *, dynamic: bool = False) -> np.ndarray:
+        """``tangent_stiffness`` of several operating points at once: (len(cases), n, n)."""
+        X = np.array([self.solution(c) for c in cases]).reshape(len(cases), self.assembly.n)
+        factors = np.array([f for c in self.assembly.conns for f in c.mount.dynamic_factor[:3]]
+                           + [f for c in self.assembly.conns for f in c.mount.dynamic_factor[3:]])
+        if dynamic and np.any(factors != 1.0):
+            J = np.array([self._dynamic_jacobian(c, x, factors) for c, x in zip(cases, X)])
         else:
-            kin, row = self.kinematics, np.array([self._row(case)])
-        J = jacobian(kin, x, row)
-        K = -J[0]
+            static = [c is None or c == STATIC for c in cases]
+            J = np.empty((len(cases), self.assembly.n, self.assembly.n))
+            if any(static):
+                idx = np.flatnonzero(static)
+                J[idx] = jacobian(self._static_kinematics, X[idx], np.zeros(idx.size, dtype=int))
+            if not all(static):
+                idx = np.flatnonzero(~np.array(static))
+                J[idx] = jacobian(self.kinematics, X[idx], np.array([self._row(cases[i]) for i in idx]))
+        K = -J
         if self.options.kinematics == "exact":  # d/dtheta -> d/d(virtual rotation): K T^-1
-            K = K @ np.linalg.inv(_rotation_map(x[0]))
+            K = np.array([Ki @ np.linalg.inv(_rotation_map(x)) for Ki, x in zip(K, X)])
         return K
+
+    def _dynamic_jacobian(self, case: str | None, x: np.ndarray, factors: np.ndarray) -> np.ndarray:
+        """dr/dx at x with every spring's slope scaled by ``factors`` about its operating
+        deflection."""
+        kin = self._static_kinematics if case is None or case == STATIC else self.kinematics
+        states = kin.mounts(x)
+        e = np.concatenate([states.deflection.reshape(-1), states.rotation.reshape(-1)])
+        asm = replace(self.assembly, springs=TangentScaled(self.assembly.springs, e, factors))
+        load = [LoadCase(STATIC, np.zeros(3), np.zeros(3))] if kin is self._static_kinematics else \
+            [self.model.case(case)]
+        one = KINEMATICS[self.options.kinematics](asm, self.static_state, load)
+        return jacobian(one, x[None], np.array([0]))[0]
+
+    def operating_pose(self, case: str | None = None) -> np.ndarray:
+        """R (3, 3): the powertrain's rotation at the operating point (identity in paper
+        kinematics, whose small-angle reading keeps the Table 2 axes)."""
+        if self.options.kinematics != "exact":
+            return np.eye(3)
+        return expmap(self.solution(case)[3:6])
 
     @cached_property
     def _static_kinematics(self) -> Kinematics:
@@ -126,17 +161,19 @@ class SolvedSystem(ModelResult):
         unloaded = LoadCase(STATIC, np.zeros(3), np.zeros(3))
         return KINEMATICS[self.options.kinematics](self.assembly, self.static_state, [unloaded])
 
-    def mass_matrix(self) -> np.ndarray:
+    def mass_matrix(self, case: str | None = None) -> np.ndarray:
         """M (n, n), SI (kg, kg m^2): blkdiag(m I3, I_cg) of the powertrain at its CG in PCS
-        axes; the struts are massless (their blocks are zero).  ModelError naming
-        powertrain.inertia when the model has no inertia."""
+        axes, the inertia turned with the powertrain at the operating point of ``case`` in
+        exact kinematics (R I R^T); the struts are massless (their blocks are zero).
+        ModelError naming powertrain.inertia when the model has no inertia."""
         pt = self.model.powertrain
         if pt.inertia is None:
             raise ModelError(f"{self.model.source or self.model.name}: powertrain.inertia: not given; the mass "
                              "matrix (modes, dynamics) needs it")
+        R = self.operating_pose(case)
         M = np.zeros((self.assembly.n, self.assembly.n))
         M[:3, :3] = pt.mass * np.eye(3)
-        M[3:6, 3:6] = pt.inertia
+        M[3:6, 3:6] = R @ pt.inertia @ R.T
         return M
 
 

@@ -282,3 +282,37 @@ class CurveSet:
     def beyond_data(self, x: np.ndarray) -> np.ndarray:
         """True where a deflection x (..., n) lies outside its law's data."""
         return (x < self.data_low) | (x > self.data_high)
+
+
+class TangentScaled:
+    """A ``CurveSet`` whose slopes are multiplied by ``factors`` about the deflections
+    ``reference``: F'(x) = F(x_ref) + s (F(x) - F(x_ref)), so the force at the reference is
+    the same and the tangent there is s times the curve's (the dynamic stiffness of rubber,
+    for modes)."""
+
+    def __init__(self, base: CurveSet, reference: np.ndarray, factors: np.ndarray):
+        self.base = base
+        self.curves = base.curves
+        self.range_base = base.range_base
+        self.origin_slopes = base.origin_slopes
+        self.reference = np.asarray(reference, dtype=float)
+        self.factors = np.asarray(factors, dtype=float)
+        self.f_ref = base.evaluate(self.reference)[0]
+
+    def segments(self, x: np.ndarray) -> np.ndarray:
+        """As ``CurveSet.segments``."""
+        return self.base.segments(x)
+
+    def evaluate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Forces, scaled slopes and indices at x (..., n)."""
+        f, k, j = self.base.evaluate(x)
+        return self.f_ref + self.factors * (f - self.f_ref), self.factors * k, j
+
+    def evaluate_in(self, x: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """As ``CurveSet.evaluate_in``, scaled."""
+        f, k = self.base.evaluate_in(x, j)
+        return self.f_ref + self.factors * (f - self.f_ref), self.factors * k
+
+    def beyond_data(self, x: np.ndarray) -> np.ndarray:
+        """As ``CurveSet.beyond_data``."""
+        return self.base.beyond_data(x)

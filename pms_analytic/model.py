@@ -39,6 +39,8 @@ class Mount:
         damping_translational: viscous damping along u, v, w, N s/m (dynamics only; None:
             not given).
         damping_rotational: viscous damping about u, v, w, N m s/rad (None: not given).
+        dynamic_factor: (u, v, w translational, u, v, w rotational) factors on the tangent
+            stiffness for modes only (rubber is stiffer dynamically); the statics ignore it.
     """
 
     name: str
@@ -48,6 +50,7 @@ class Mount:
     rotational: tuple[Curve, Curve, Curve]
     damping_translational: tuple[float, float, float] | None = None
     damping_rotational: tuple[float, float, float] | None = None
+    dynamic_factor: tuple[float, float, float, float, float, float] = (1.0,) * 6
 
     def without_rotational(self) -> "Mount":
         """The same mount with no rotational stiffness."""
@@ -86,12 +89,15 @@ class Powertrain:
         cg: centre of gravity at static equilibrium, VCS, m (the PCS origin).
         inertia: 3x3 inertia tensor about the CG in PCS axes, kg m^2, or None.
         inertia_assumed: True when the file marks the inertia as an assumed value.
+        crank_axis: the crankshaft direction, unit vector in PCS axes, or None (then no
+            torque roll axis is reported).
     """
 
     mass: float
     cg: np.ndarray
     inertia: np.ndarray | None = None
     inertia_assumed: bool = False
+    crank_axis: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,7 @@ COINCIDENT_TOL_MM = 1e-6  #: two strut mounts closer than this coincide
 DIRECTIONS = ("u", "v", "w")
 
 CURVE_KEYS = {"stiffness", "tuning", "linear", "points"}
-MOUNT_KEYS = {"name", "position", "orientation", "translational", "rotational", "damping"}
+MOUNT_KEYS = {"name", "position", "orientation", "translational", "rotational", "damping", "dynamic_factor"}
 
 
 class _Reader:
@@ -160,7 +160,22 @@ class _Reader:
         trans = self._directions(spec.get("translational", {}), _join(where, "translational"), units.MM, units.N_PER_MM)
         rot = self._directions(spec.get("rotational", {}), _join(where, "rotational"), units.DEG, units.NM_PER_DEG)
         dt, dr = self._damping(spec.get("damping"), _join(where, "damping"))
-        return Mount(name or "", position, orientation, trans, rot, dt, dr)
+        dyn = self._dynamic_factor(spec.get("dynamic_factor"), _join(where, "dynamic_factor"))
+        return Mount(name or "", position, orientation, trans, rot, dt, dr, dyn)
+
+    def _dynamic_factor(self, value: Any, where: str) -> tuple[float, ...]:
+        """Dynamic-to-static stiffness factors: { translational = f or [fu, fv, fw],
+        rotational = ... } (default 1), for modes only."""
+        if value is None:
+            return (1.0,) * 6
+        spec = self.table(value, where, {"translational", "rotational"})
+        out: list[float] = []
+        for key in ("translational", "rotational"):
+            v = spec.get(key, 1.0)
+            at = _join(where, key)
+            out += [self.number(v, at, positive=True)] * 3 if not isinstance(v, list) else \
+                self.vector(v, at, 3, positive=True)
+        return tuple(out)
 
     def _directions(self, value: Any, where: str, x_unit: float, k_unit: float) -> tuple[Curve, Curve, Curve]:
         spec = self.table(value, where, set(DIRECTIONS))
@@ -185,7 +200,8 @@ class _Reader:
         return out[0], out[1]
 
     def powertrain(self, value: Any) -> Powertrain:
-        spec = self.table(value, "powertrain", {"mass", "cg", "inertia", "inertia_assumed"}, ("mass", "cg"))
+        spec = self.table(value, "powertrain", {"mass", "cg", "inertia", "inertia_assumed", "crank_axis"},
+                          ("mass", "cg"))
         mass = self.number(spec["mass"], "powertrain.mass", positive=True)
         cg = np.array(self.vector(spec["cg"], "powertrain.cg", 3)) * units.MM
         inertia = None
@@ -201,7 +217,13 @@ class _Reader:
         assumed = self.boolean(spec.get("inertia_assumed", False), "powertrain.inertia_assumed")
         if assumed and inertia is None:
             self.fail("powertrain.inertia_assumed", "is set but no inertia is given")
-        return Powertrain(mass, cg, inertia, assumed)
+        crank = None
+        if "crank_axis" in spec:
+            crank = np.array(self.vector(spec["crank_axis"], "powertrain.crank_axis", 3))
+            if not np.linalg.norm(crank) > 0:
+                self.fail("powertrain.crank_axis", f"must not be the zero vector: {_fmt(spec['crank_axis'])}")
+            crank = crank / np.linalg.norm(crank)
+        return Powertrain(mass, cg, inertia, assumed, crank)
 
     def strut(self, value: Any, i: int) -> Strut:
         where = f"strut[{i}]"

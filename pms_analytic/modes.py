@@ -1,0 +1,198 @@
+"""The six rigid-body modes of the powertrain at an operating point (docs/method.md section 7.2).
+
+At an equilibrium (the dead weight's, or a load case's) the tangent stiffness K_T and the
+mass matrix M of the solved system give
+
+    K phi = w^2 M phi,   f = w / (2 pi)                      (six modes, ascending)
+
+with the massless struts condensed statically, K = Kpp - Kps Kss^+ Ksp (a strut mechanism
+that nothing resists, the set III roll, drops out through the pseudo-inverse).  Per mode:
+
+    KED_ij = 100 phi_ij (M phi_j)_i / (phi_j^T M phi_j)     kinetic energy distribution, %
+
+over the CG coordinates i = x, y, z, rx, ry, rz (columns sum to 100; an entry may be slightly
+negative when the inertia has products); the dominant coordinate is the largest entry and the
+decoupling of the mode is that entry.  With the crankshaft axis e (PCS): the torque roll axis
+TRA = I^-1 e / |I^-1 e|, the elastic torque axis eTRA = the rotation of K^-1 [0; e],
+normalised, the angle between the two axes, and each mode's share of kinetic energy in
+rotation about the TRA, (u^T M phi)^2 / ((u^T M u)(phi^T M phi)) with u = [0; TRA].
+
+Everything here is pure maths on SI arrays, batched over operating points: K (B, n, n),
+M (B, n, n) or (n, n); the powertrain is unknowns 0..5, the struts follow.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import tolerances as tol
+from .units import deg, mm
+
+COORDINATES: tuple[str, ...] = ("x", "y", "z", "rx", "ry", "rz")
+NP = 6  #: the powertrain's unknowns come first
+
+
+@dataclass(frozen=True)
+class TorqueRollAxis:
+    """The torque roll axis against the elastic one at an operating point.
+
+    Attributes:
+        crank_axis: e, unit vector in PCS.
+        direction: TRA = I^-1 e, normalised (PCS), oriented with e.
+        etra_direction: eTRA, the rotation axis of K^-1 [0; e], normalised, oriented with e.
+        angle_deg: the angle between the two axes (as lines, 0-90 deg).
+        roll_share_percent: per mode, the share of its kinetic energy in rotation about
+            the TRA through the CG, %.
+    """
+
+    crank_axis: tuple[float, float, float]
+    direction: tuple[float, float, float]
+    etra_direction: tuple[float, float, float]
+    angle_deg: float
+    roll_share_percent: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Modes:
+    """The six modes of the powertrain at one operating point (the field's units).
+
+    Attributes:
+        name: 'static' or the load case's name.
+        stable: False when the tangent stiffness has a negative eigenvalue.
+        frequencies_Hz: six frequencies, ascending (a negative eigenvalue gives a negative
+            'frequency' -sqrt(|w^2|)/2pi, so that it sorts first and cannot be mistaken).
+        shapes: (6, 6) mode shapes at the CG, one per row: translation mm and rotation deg,
+            each normalised to a largest component of +1.
+        ked_percent: (6, 6) rows x y z rx ry rz, columns the modes ascending, %.
+        dominant: per mode, the coordinate of its largest KED entry.
+        decoupling_percent: per mode, that entry, %.
+        tra: the torque roll axis comparison, or None without a crank axis.
+        complex_part: largest |imaginary part| of an eigenvalue relative to its modulus
+            (a non-symmetric tangent stiffness); 0 for a symmetric one.
+    """
+
+    name: str
+    stable: bool
+    frequencies_Hz: tuple[float, ...]
+    shapes: np.ndarray
+    ked_percent: np.ndarray
+    dominant: tuple[str, ...]
+    decoupling_percent: tuple[float, ...]
+    tra: TorqueRollAxis | None
+    complex_part: float
+
+
+def condense(K: np.ndarray) -> np.ndarray:
+    """Static condensation of the massless struts: (B, n, n) -> (B, 6, 6),
+    K = Kpp - Kps Kss^+ Ksp (pseudo-inverse: a free strut roll carries nothing)."""
+    K = np.asarray(K, dtype=float)
+    if K.shape[-1] == NP:
+        return K.copy()
+    Kpp, Kps = K[..., :NP, :NP], K[..., :NP, NP:]
+    Ksp, Kss = K[..., NP:, :NP], K[..., NP:, NP:]
+    return Kpp - Kps @ np.linalg.pinv(Kss, rcond=1e-12) @ Ksp
+
+
+def eigen(K: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """w^2 (B, 6) ascending, the eigenvectors (B, 6, 6) as columns (real, SI), and the
+    relative imaginary part (B,) of K phi = w^2 M phi for (B, 6, 6) K and M."""
+    A = np.linalg.solve(M, K)
+    lam, vec = np.linalg.eig(A)
+    order = np.argsort(lam.real, axis=-1)
+    lam = np.take_along_axis(lam, order, -1)
+    vec = np.take_along_axis(vec, order[..., None, :], -1)
+    imag = np.abs(lam.imag).max(axis=-1) / np.maximum(np.abs(lam).max(axis=-1), 1e-300)
+    # a real eigenvalue's vector is real up to a complex phase: rotate it onto the real axis
+    k = np.argmax(np.abs(vec), axis=-2)[..., None, :]
+    phase = np.take_along_axis(vec, k, -2)
+    vec = (vec * (np.abs(phase) / np.where(phase == 0, 1.0, phase))).real
+    return lam.real, vec, imag
+
+
+def frequencies_hz(lam: np.ndarray) -> np.ndarray:
+    """Frequencies (Hz) of eigenvalues w^2 (rad^2/s^2); negative ones as -sqrt(|w^2|)/2pi."""
+    return np.sign(lam) * np.sqrt(np.abs(lam)) / (2.0 * np.pi)
+
+
+def ked(phi: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """KED (B, 6, 6) in %: rows coordinates, columns modes, for shapes phi (B, 6, 6) as columns."""
+    Mphi = M @ phi
+    total = np.einsum("...ij,...ij->...j", phi, Mphi)
+    return 100.0 * phi * Mphi / total[..., None, :]
+
+
+def shapes_field_units(phi: np.ndarray) -> np.ndarray:
+    """Mode shapes (B, 6 modes, 6) in mm and deg, each normalised to a largest component +1."""
+    s = np.swapaxes(phi, -1, -2).copy()
+    s[..., :3] = mm(s[..., :3])
+    s[..., 3:] = deg(s[..., 3:])
+    big = np.take_along_axis(s, np.argmax(np.abs(s), axis=-1)[..., None], -1)
+    return s / big
+
+
+def torque_roll_axis(K: np.ndarray, M: np.ndarray, phi: np.ndarray, crank_axis: np.ndarray) -> TorqueRollAxis:
+    """TRA, eTRA, their angle and the roll shares for one operating point (K, M (6, 6), phi
+    (6, 6) as columns, crank_axis (3,) any length)."""
+    e = np.asarray(crank_axis, dtype=float)
+    e = e / np.linalg.norm(e)
+    tra = np.linalg.solve(M[3:, 3:], e)
+    tra /= np.linalg.norm(tra)
+    etra = np.linalg.solve(K, np.concatenate([np.zeros(3), e]))[3:]
+    etra /= np.linalg.norm(etra)
+    tra, etra = (v if v @ e >= 0 else -v for v in (tra, etra))
+    angle = float(np.degrees(np.arccos(min(1.0, abs(float(tra @ etra))))))
+    u = np.concatenate([np.zeros(3), tra])
+    share = (u @ M @ phi) ** 2 / ((u @ M @ u) * np.einsum("ij,ij->j", phi, M @ phi))
+    return TorqueRollAxis(tuple(e), tuple(tra), tuple(etra), angle, tuple(float(x) for x in 100.0 * share))
+
+
+def is_stable(K: np.ndarray) -> np.ndarray:
+    """(B,) True where the symmetric part of K (B, m, m), scaled to a unit diagonal, has no
+    eigenvalue below -tolerances.STABILITY_TOL."""
+    Ks = 0.5 * (K + np.swapaxes(K, -1, -2))
+    dg = np.abs(np.diagonal(Ks, axis1=-2, axis2=-1))
+    dg = np.maximum(dg, 1e-12 * np.maximum(dg.max(axis=-1, keepdims=True), 1e-300))
+    s = 1.0 / np.sqrt(dg)
+    return np.linalg.eigvalsh(s[..., :, None] * Ks * s[..., None, :]).min(axis=-1) >= -tol.STABILITY_TOL
+
+
+def modes(names: list[str], K: np.ndarray, M: np.ndarray, crank_axis: np.ndarray | None = None) -> list[Modes]:
+    """The modes of B operating points: K (B, n, n) tangent stiffnesses (SI, struts after
+    the powertrain), M (B, n, n) or (n, n) mass matrices (struts massless), names (B,)."""
+    K = np.asarray(K, dtype=float)
+    M = np.broadcast_to(np.asarray(M, dtype=float), K.shape)
+    Kc = condense(K)
+    Mc = M[..., :NP, :NP]
+    lam, phi, imag = eigen(Kc, Mc)
+    f = frequencies_hz(lam)
+    E = ked(phi, Mc)
+    shapes = shapes_field_units(phi)
+    stable = is_stable(Kc)
+    out = []
+    for b, name in enumerate(names):
+        dom = np.argmax(E[b], axis=0)
+        tra = torque_roll_axis(Kc[b], Mc[b], phi[b], crank_axis) if crank_axis is not None else None
+        out.append(Modes(name, bool(stable[b]), tuple(float(x) for x in f[b]), shapes[b], E[b],
+                         tuple(COORDINATES[i] for i in dom), tuple(float(E[b][i, j]) for j, i in enumerate(dom)),
+                         tra, float(imag[b])))
+    return out
+
+
+def operating_modes(system, points, *, dynamic: bool = True) -> list[Modes]:
+    """The modes of a ``SolvedSystem`` at each operating point of ``points`` (None or
+    'static': the dead weight; else a solved case's name), with its tangent stiffness
+    (``dynamic``: scaled by the mounts' dynamic factors) and its mass matrix at that pose.
+    ModelError naming powertrain.inertia when the model has none."""
+    points = list(points)
+    M = np.array([system.mass_matrix(p) for p in points])
+    K = system.tangent_stiffnesses(points, dynamic=dynamic)
+    crank = system.model.powertrain.crank_axis
+    names = ["static" if p is None else p for p in points]
+    if crank is None:
+        return modes(names, K, M)
+    out = []
+    for b, p in enumerate(points):  # the crank axis turns with the powertrain (exact kinematics)
+        out += modes([names[b]], K[b:b + 1], M[b], system.operating_pose(p) @ crank)
+    return out
