@@ -537,10 +537,11 @@ def figures(run: ModelRun) -> dict[str, bytes]:
     names = [c.name for c in cc.cases]
     label = run.model.name
     values = {
-        "paper kinematics": np.array([[*cc.paper.case(n).cg_translation_mm, *cc.paper.case(n).cg_rotation_deg] for n in names]),
-        "exact kinematics": np.array([[*cc.exact.case(n).cg_translation_mm, *cc.exact.case(n).cg_rotation_deg] for n in names]),
-        "MuJoCo (settled)": np.array([[*c.settle_cg[0], *c.settle_cg[1]] for c in cc.cases]),
+        "paper kinematics": [[*cc.paper.case(n).cg_translation_mm, *cc.paper.case(n).cg_rotation_deg] for n in names],
+        "exact kinematics": [[*cc.exact.case(n).cg_translation_mm, *cc.exact.case(n).cg_rotation_deg] for n in names],
+        "MuJoCo (settled)": [[*c.settle_cg[0], *c.settle_cg[1]] for c in cc.cases],
     }
+    values = {k: np.array(v, dtype=float).reshape(len(names), 6) for k, v in values.items()}  # also for no case
     out = {f"{run.stem}_cg.png": plots.cg_bars(names, values, f"CG displacement from the static equilibrium by method: {label}")}
     conns = connections(run.model, "generic", "all")
 
@@ -557,7 +558,7 @@ def figures(run: ModelRun) -> dict[str, bytes]:
         if cfg[1] == "none" and cfg[0] == "generic":
             continue  # ill-posed in exact kinematics
         diffs[config_label(*cfg)] = np.array([[c.paper_vs_exact.mount_deflection_mm, c.paper_vs_exact.cg_rotation_deg]
-                                              for c in check.cases])
+                                              for c in check.cases], dtype=float).reshape(len(check.cases), 2)
     out[f"{run.stem}_paper_vs_exact.png"] = plots.paper_vs_exact(names, diffs, f"Paper kinematics minus exact kinematics: {label}")
     devs = {}
     for cfg, check in run.checks.items():
@@ -567,7 +568,7 @@ def figures(run: ModelRun) -> dict[str, bytes]:
             d = [getattr(c, f"{which}_vs_exact") for c in check.cases]
             devs[f"{config_label(*cfg)}: MuJoCo {'settled' if which == 'settle' else 'Newton'}"] = np.array(
                 [[max(x.cg_translation_mm, x.mount_deflection_mm), max(x.cg_rotation_deg, x.mount_rotation_deg), x.force_N]
-                 for x in d])
+                 for x in d], dtype=float).reshape(len(d), 3)
     out[f"{run.stem}_crosscheck.png"] = plots.crosscheck_deviations(names, devs, f"MuJoCo vs the analytic exact answer: {label}")
     return out
 
