@@ -72,11 +72,12 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _emit(text: str, output: str | None) -> None:
-    if output:
-        atomic_write(output, text)
-    else:
-        sys.stdout.write(text)
+def _emit(text: str, output: str | None, inputs: Sequence[str] = ()) -> None:
+    """Write ``text`` to ``-o output`` (standard output when not given, or ``-``); refuses
+    an output that is one of ``inputs`` (the model files read)."""
+    from .files import STDOUT, write_output
+
+    write_output(STDOUT if output is None else output, text, inputs=inputs)
 
 
 def cmd_solve(args) -> int:
@@ -88,7 +89,7 @@ def cmd_solve(args) -> int:
     model = read_model(args.model)
     res = analyse(model, args.case, kinematics=args.kinematics, strut=args.strut,
                   rotational=args.rotational, method=args.method)
-    _emit(render(res, args.format, {c.name: c.description for c in model.load_cases}), args.output)
+    _emit(render(res, args.format, {c.name: c.description for c in model.load_cases}), args.output, [args.model])
     return EXIT_OK if res.all_converged else EXIT_NOT_CONVERGED
 
 
@@ -105,7 +106,7 @@ def cmd_crosscheck(args) -> int:
     cc = crosscheck(read_model(args.model), args.case, strut=args.strut, rotational=args.rotational,
                     strut_mass=args.strut_mass)
     text = json.dumps(crosscheck_dict(cc), indent=2) + "\n" if args.format == "json" else crosscheck_text(cc)
-    _emit(text, args.output)
+    _emit(text, args.output, [args.model])
     return EXIT_OK if cc.all_agree else EXIT_DISAGREE
 
 
