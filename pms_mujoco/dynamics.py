@@ -19,13 +19,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from pms_analytic import units
-from pms_analytic.model import GROUND, ModelError
+from pms_analytic.model import ModelError
 
 from .forces import load_vector, mount_forces, spring_law
-from .preload import connection_kinematics
-from .system import MjSystem, max_slopes
-
-STABILITY_SAFETY = 0.5  #: default dt = this x the largest stable step of the linearization
+from .linear import STABILITY_SAFETY, largest_stable_step
+from .linear import spectral_radius  # noqa: F401  (re-exported: the stability test of one step)
+from .system import MjSystem, damping_coefficients, max_slopes, reference_linearization
 
 
 @dataclass(frozen=True)
@@ -59,50 +58,16 @@ class TimeHistory:
 
 def _linear_matrices(system: MjSystem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(M, Kmax, C) at the reference pose: mass matrix, stiffness with the largest slopes and
-    the mount damping matrix, from the site Jacobians."""
-    import mujoco
-
-    m, d = system.model, mujoco.MjData(system.model)
-    d.qpos[:] = m.qpos0
-    mujoco.mj_kinematics(m, d)
-    mujoco.mj_comPos(m, d)
-    mujoco.mj_crb(m, d)
-    M = np.zeros((m.nv, m.nv))
-    mujoco.mj_fullM(m, d, M)
-    B = connection_kinematics(m, d, [(c.site_a, c.site_b, c.body_b == GROUND) for c in system.connections])
+    the mount damping matrix (``linear.linearize``)."""
+    lin = reference_linearization(system)
     kt, kr = max_slopes(system)
-    K = np.einsum("cin,ci,cim->nm", B, np.hstack([kt, kr]), B)
-    c = np.array([c.damping for c in system.connections])
-    C = np.einsum("cin,ci,cim->nm", B, c, B)
-    return M, K, C
-
-
-def spectral_radius(M: np.ndarray, K: np.ndarray, C: np.ndarray, h: float) -> float:
-    """Spectral radius of one semi-implicit Euler step with explicit forces -K x - C v:
-    v+ = v + h M^-1 (-K x - C v), x+ = x + h v+ (pure maths)."""
-    n = M.shape[0]
-    a = np.linalg.solve(M, np.hstack([K, C]))
-    ak, ac = a[:, :n], a[:, n:]
-    av = np.hstack([-h * ak, np.eye(n) - h * ac])
-    ax = np.hstack([np.eye(n), np.zeros((n, n))]) + h * av
-    return float(np.abs(np.linalg.eigvals(np.vstack([ax, av]))).max())
+    return lin.mass, lin.combine(np.hstack([kt, kr])), lin.combine(damping_coefficients(system))
 
 
 def stable_timestep(system: MjSystem, safety: float = STABILITY_SAFETY) -> float:
     """``safety`` x the largest time step (s) for which the linearization is stable
-    (bisection on ``spectral_radius``)."""
-    M, K, C = _linear_matrices(system)
-    w = np.sqrt(np.maximum(np.linalg.eigvals(np.linalg.solve(M, K)).real, 0.0)).max()
-    lo, hi = 0.0, 2.0 / max(float(w), 1e-9)
-    if spectral_radius(M, K, C, hi) <= 1.0 + 1e-12:
-        return safety * hi
-    for _ in range(40):
-        mid = 0.5 * (lo + hi)
-        if spectral_radius(M, K, C, mid) <= 1.0 + 1e-12:
-            lo = mid
-        else:
-            hi = mid
-    return safety * lo
+    (``linear.largest_stable_step``)."""
+    return safety * largest_stable_step(*_linear_matrices(system))
 
 
 def _sample(system: MjSystem, d) -> tuple[list[float], list[list[float]], list[list[float]]]:

@@ -1,10 +1,8 @@
 """The static preload (U0, phi0) from MuJoCo's own kinematics (method.md section 5, step 1).
 
-At the reference pose the site Jacobians give, per connection, the small-angle kinematics
-B_c = [S_B^T (Jp_A - Jp_B); S_B^T (Jr_A - Jr_B)] (6 x nv): the relative translation of the
-mount point as a point of A with respect to B, and the relative rotation, in the LCS
-(S_B = site frame of B = R_B A_m^T).  With every spring at its slope at the origin,
-K = sum_c B_c^T diag(k_c) B_c, the weight's generalized force is w = Jcom_P^T (m g_vec), and
+At the reference pose (``linear.linearize``: the connection kinematics B_c from the site
+Jacobians) with every spring at its slope at the origin, K = sum_c B_c^T diag(k_c) B_c, the
+weight's generalized force is w = Jcom_P^T (m g_vec), and
 K q = w is solved (minimum norm when a strut mode is free).  Then U0 = B_t q, phi0 = B_r q,
 so the reference pose is exactly an equilibrium of the exact mount law under the weight.
 """
@@ -17,6 +15,8 @@ from typing import Sequence
 import numpy as np
 
 from pms_analytic.model import ModelError
+
+from .linear import Linearization, connection_kinematics, linearize  # noqa: F401  (connection_kinematics: re-exported)
 
 MECHANISM_RCOND = 1e-10  #: singular values below this fraction of the largest are free modes
 DOF_NAMES = ("translation along X", "translation along Y", "translation along Z",
@@ -35,6 +35,7 @@ class Preload:
         stiffness: (nv, nv) K at origin slopes.
         kinematics: (nc, 6, nv) B_c.
         free_modes: (nv, k) strut-only mechanism modes (empty when none).
+        linearization: B and the mass matrix at the reference pose (``linear.linearize``).
     """
 
     q: np.ndarray
@@ -43,32 +44,7 @@ class Preload:
     stiffness: np.ndarray
     kinematics: np.ndarray
     free_modes: np.ndarray
-
-
-def connection_kinematics(m, d, site_pairs: Sequence[tuple[int, int, bool]]) -> np.ndarray:
-    """B_c (nc, 6, nv) at the pose in ``d`` (kinematics must be current).
-
-    Args:
-        m, d: MjModel and MjData.
-        site_pairs: per connection (site id on A, site id on B, B is the world).
-    """
-    import mujoco
-
-    nv = m.nv
-    out = np.zeros((len(site_pairs), 6, nv))
-    jpa, jra = np.zeros((3, nv)), np.zeros((3, nv))
-    jpb, jrb = np.zeros((3, nv)), np.zeros((3, nv))
-    for c, (sa, sb, b_world) in enumerate(site_pairs):
-        mujoco.mj_jacSite(m, d, jpa, jra, sa)
-        if b_world:
-            jpb[:] = 0.0
-            jrb[:] = 0.0
-        else:
-            mujoco.mj_jacSite(m, d, jpb, jrb, sb)
-        sbt = d.site_xmat[sb].reshape(3, 3).T
-        out[c, :3] = sbt @ (jpa - jpb)
-        out[c, 3:] = sbt @ (jra - jrb)
-    return out
+    linearization: Linearization
 
 
 def static_preload(m, site_pairs: Sequence[tuple[int, int, bool]], k_t: np.ndarray, k_r: np.ndarray,
@@ -88,12 +64,9 @@ def static_preload(m, site_pairs: Sequence[tuple[int, int, bool]], k_t: np.ndarr
     import mujoco
 
     d = mujoco.MjData(m)
-    d.qpos[:] = m.qpos0
-    mujoco.mj_kinematics(m, d)
-    mujoco.mj_comPos(m, d)
-    B = connection_kinematics(m, d, site_pairs)
-    k = np.concatenate([np.asarray(k_t, float), np.asarray(k_r, float)], axis=1)  # (nc, 6)
-    K = np.einsum("cin,ci,cim->nm", B, k, B)
+    lin = linearize(m, site_pairs, d)
+    B = lin.kinematics
+    K = lin.combine(np.concatenate([np.asarray(k_t, float), np.asarray(k_r, float)], axis=1))
     jp = np.zeros((3, m.nv))
     mujoco.mj_jacBodyCom(m, d, jp, None, powertrain_body)
     w = jp.T @ (mass * np.asarray(m.opt.gravity, float))
@@ -109,4 +82,4 @@ def static_preload(m, site_pairs: Sequence[tuple[int, int, bool]], k_t: np.ndarr
                 f"{DOF_NAMES[int(np.argmax(np.abs(v)))]} (the static stiffness matrix is singular)")
     q = np.linalg.lstsq(K, w, rcond=MECHANISM_RCOND)[0]
     e = np.einsum("cin,n->ci", B, q)
-    return Preload(q, e[:, :3].copy(), e[:, 3:].copy(), K, B, null)
+    return Preload(q, e[:, :3].copy(), e[:, 3:].copy(), K, B, null, lin)

@@ -16,11 +16,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pms_analytic import units
-from pms_analytic.model import GROUND
 
 from .forces import load_vector, mount_forces, spring_law
-from .preload import connection_kinematics
-from .system import MjSystem, max_slopes, origin_slopes, poses_array
+from .linear import frequencies
+from .system import MjSystem, max_slopes, origin_slopes, poses_array, reference_linearization
 
 Vec3 = tuple[float, float, float]
 
@@ -187,11 +186,6 @@ class SettleScheme:
     omega_max: float
 
 
-def _frequencies(K: np.ndarray, M: np.ndarray) -> np.ndarray:
-    """Angular frequencies (rad/s) of K x = w^2 M x (negative round-off clipped to 0)."""
-    return np.sqrt(np.maximum(np.linalg.eigvals(np.linalg.solve(M, K)).real, 0.0))
-
-
 def settle_scheme(system: MjSystem, dt: float | None = None, courant: float = 1.5) -> SettleScheme:
     """Size the settle masses, damping and time step from the linear stiffness (pure maths on
     the reference-pose Jacobians; no stepping).
@@ -205,22 +199,14 @@ def settle_scheme(system: MjSystem, dt: float | None = None, courant: float = 1.
     mode; faster modes decay at the same rate omega_min).
     dt (when None): courant / omega_max (semi-implicit Euler is stable for dt omega < 2).
     """
-    import mujoco
-
-    m, d = system.model, mujoco.MjData(system.model)
-    d.qpos[:] = m.qpos0
-    mujoco.mj_kinematics(m, d)
-    mujoco.mj_comPos(m, d)
-    B = connection_kinematics(m, d, [(c.site_a, c.site_b, c.body_b == GROUND) for c in system.connections])
+    lin = reference_linearization(system)
     (k0t, k0r), (kmt, kmr) = origin_slopes(system), max_slopes(system)
-    K0 = np.einsum("cin,ci,cim->nm", B, np.hstack([k0t, k0r]), B)
-    Km = np.einsum("cin,ci,cim->nm", B, np.hstack([kmt, kmr]), B)
-    mujoco.mj_crb(m, d)
-    M = np.zeros((m.nv, m.nv))
-    mujoco.mj_fullM(m, d, M)
+    K0 = lin.combine(np.hstack([k0t, k0r]))
+    Km = lin.combine(np.hstack([kmt, kmr]))
+    M = lin.mass.copy()
     p0 = system.dof_adr[0]
     pt = slice(p0, p0 + 6)
-    w_pt = float(_frequencies(Km[pt, pt], M[pt, pt]).max())
+    w_pt = float(frequencies(Km[pt, pt], M[pt, pt]).max())
     ms = inertia = None
     for a in system.dof_adr[1:]:
         t, r = slice(a, a + 3), slice(a + 3, a + 6)
@@ -233,7 +219,7 @@ def settle_scheme(system: MjSystem, dt: float | None = None, courant: float = 1.
             M[a + 3:a + 6, :] = M[:, a + 3:a + 6] = 0.0
             M[a:a + 3, a:a + 3] = ms * np.eye(3)
             M[a + 3:a + 6, a + 3:a + 6] = inertia * np.eye(3)
-    w0, wm = _frequencies(K0, M), _frequencies(Km, M)
+    w0, wm = frequencies(K0, M), frequencies(Km, M)
     positive = w0[w0 > 1e-6 * max(float(w0.max()), 1e-300)]
     omega_min = float(positive.min()) if positive.size else 1.0
     omega_max = float(max(wm.max(), omega_min))

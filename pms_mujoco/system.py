@@ -17,6 +17,7 @@ import numpy as np
 from pms_analytic.curves import Curve
 from pms_analytic.model import GROUND, LoadCase, ModelError, find_case
 
+from .linear import Linearization, linearize
 from .mjcf import FORMAT, decode_curve, load_cases_from
 from .rotations import matrix_from_rotvec, quat_from_rotvec, rotvec_from_quat
 
@@ -229,7 +230,8 @@ def _build(xml: str, m, nums: dict[str, list[float]], texts: dict[str, str]) -> 
 
 def build_system(model, strut: str = "generic", rotational: str | None = None,
                  strut_mass: float | None = None) -> MjSystem:
-    """``load_system(generate_mjcf(model, ...))``: the usual way in from a pms Model."""
+    """``load_system(generate_mjcf(model, ...))``: the usual way in from a pms Model (its
+    ``<option timestep>`` is the stable dynamic step, see ``generate_mjcf``)."""
     from .mjcf import generate_mjcf
 
     return load_system(generate_mjcf(model, strut, rotational, strut_mass))
@@ -238,6 +240,16 @@ def build_system(model, strut: str = "generic", rotational: str | None = None,
 def site_pairs(system: MjSystem) -> list[tuple[int, int, bool]]:
     """(site A, site B, B is the world) per connection, for ``preload``."""
     return [(c.site_a, c.site_b, c.body_b == GROUND) for c in system.connections]
+
+
+def reference_linearization(system: MjSystem) -> Linearization:
+    """B and M at the reference pose of ``system`` (``linear.linearize``)."""
+    return linearize(system.model, site_pairs(system))
+
+
+def damping_coefficients(system: MjSystem) -> np.ndarray:
+    """(nc, 6) mount damping along / about u v w (N s/m, N m s/rad)."""
+    return np.array([c.damping for c in system.connections], dtype=float).reshape(len(system.connections), 6)
 
 
 def origin_slopes(system: MjSystem) -> tuple[np.ndarray, np.ndarray]:
@@ -249,8 +261,8 @@ def origin_slopes(system: MjSystem) -> tuple[np.ndarray, np.ndarray]:
 
 def max_slopes(system: MjSystem) -> tuple[np.ndarray, np.ndarray]:
     """(nc, 3) largest slopes of every curve (the stiffest the mount can be)."""
-    kt = np.array([[max(cv.slopes) for cv in c.translational] for c in system.connections])
-    kr = np.array([[max(cv.slopes) for cv in c.rotational] for c in system.connections])
+    kt = np.array([[cv.max_slope for cv in c.translational] for c in system.connections])
+    kr = np.array([[cv.max_slope for cv in c.rotational] for c in system.connections])
     return kt, kr
 
 
