@@ -1,6 +1,6 @@
 """A compiled MuJoCo model of a pms system, rebuilt from the MJCF text alone.
 
-``load_system(xml)`` compiles the MJCF written by ``mjcf.generate_mjcf`` and reads its
+``load_system(xml or path)`` compiles the MJCF written by ``mjcf.generate_mjcf`` and reads its
 ``pms.*`` custom data back: the mount curves, LCS matrices, static preload, damping, body
 and site ids, the powertrain mass and the load cases.  Nothing of pms_analytic's kinematics
 is used; poses are in the convention of ``statics`` (per body: translation of its reference
@@ -10,6 +10,7 @@ point from the reference pose, m, and rotation vector, rad, world axes).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -152,14 +153,44 @@ def _custom_data(m) -> tuple[dict[str, list[float]], dict[str, str]]:
     return nums, texts
 
 
-def load_system(xml: str) -> MjSystem:
-    """Compile the MJCF text ``xml`` (from ``generate_mjcf``) and read its custom data.
+def mjcf_text(source: str | Path) -> str:
+    """The MJCF text of ``source``: XML text (a str whose first non-blank character is
+    ``<``), or a file, given as a ``pathlib.Path`` or as a str that names an existing file
+    ending in ``.xml``.  Anything else raises ModelError saying which it wants."""
+    if isinstance(source, str) and source.lstrip("\ufeff \t\r\n").startswith("<"):
+        return source
+    if isinstance(source, (str, Path)):
+        path = Path(source)
+        if isinstance(source, Path) or (source.endswith(".xml") and path.is_file()):
+            try:
+                return path.read_text(encoding="utf-8")
+            except FileNotFoundError:
+                raise ModelError(f"MJCF: {path}: no such file") from None
+            except (OSError, UnicodeDecodeError) as exc:
+                raise ModelError(f"MJCF: {path}: cannot read it ({exc})") from None
+        shown = source if len(source) <= 60 else source[:57] + "..."
+        if source.endswith(".xml"):
+            raise ModelError(f"MJCF: {shown}: no such file")
+        raise ModelError(f"MJCF: expected MJCF text (starting with '<') or the path of an .xml file, "
+                         f"got the string {shown!r}")
+    raise ModelError(f"MJCF: expected MJCF text (str starting with '<') or a path (pathlib.Path, or a "
+                     f"str naming an .xml file), got {type(source).__name__}")
 
-    Raises ModelError when the text is not a pms MJCF, RuntimeError when a MuJoCo passive
-    callback is installed (MuJoCo cannot compile while one is).
+
+def load_system(source: str | Path) -> MjSystem:
+    """Compile an MJCF written by ``generate_mjcf`` and read its custom data.
+
+    Args:
+        source: the MJCF text (a str starting with ``<``) or its file (a ``pathlib.Path``, or
+            a str naming an existing file that ends in ``.xml``); see ``mjcf_text``.
+
+    Raises ModelError when ``source`` is neither, or the text is not a pms MJCF;
+    RuntimeError when a MuJoCo passive callback is installed (MuJoCo cannot compile while
+    one is).
     """
     import mujoco
 
+    xml = mjcf_text(source)
     if mujoco.get_mjcb_passive() is not None:
         raise RuntimeError("load_system: a MuJoCo passive callback is installed; models cannot be "
                            "compiled while it is (leave the mount_forces context first)")
