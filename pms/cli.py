@@ -17,13 +17,17 @@ or usage (one line on stderr, no traceback).
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import Sequence
 
-from .files import atomic_write
+from pms_analytic.model import ModelError
+from pms_analytic.options import CHOICES, DEFAULTS, HELP, Options
+
+from . import __version__
+from .modes_command import add_command as add_modes
 from .mujoco_commands import add_commands
-from pms_analytic.model import ROTATIONAL_SETS, STRUT_MODELS, ModelError
 
 EXIT_OK, EXIT_DISAGREE, EXIT_USAGE, EXIT_NOT_CONVERGED = 0, 1, 2, 3
 
@@ -37,31 +41,63 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: {message}")
 
 
+def positive_kg(text: str) -> float:
+    """argparse type: a positive finite number (a mass, kg)."""
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: '{text}'") from None
+    if not (x > 0 and math.isfinite(x)):
+        raise argparse.ArgumentTypeError(f"must be a positive finite number, got '{text}'")
+    return x
+
+
+def add_option(p: argparse.ArgumentParser, name: str) -> None:
+    """Add ``--NAME`` for the analysis option ``name`` with its choices, help and default
+    from ``pms_analytic.options``."""
+    flag = "--" + name.replace("_", "-")
+    if name == "strut_mass":
+        p.add_argument(flag, type=positive_kg, metavar="KG", default=None,
+                       help=HELP[name] + " (default: 1e-3 x the powertrain mass)")
+        return
+    default = getattr(DEFAULTS, name) if name != "rotational" else None
+    shown = default if name != "rotational" else "all for generic, none for simplified"
+    p.add_argument(flag, choices=CHOICES[name], default=default, help=f"{HELP[name]} (default: {shown})")
+
+
+def options_from(args: argparse.Namespace) -> Options:
+    """The ``Options`` named on the command line (the defaults for options not offered)."""
+    given = {k: getattr(args, k) for k in ("kinematics", "strut", "rotational", "method", "strut_mass")
+             if getattr(args, k, None) is not None}
+    return Options(**given)
+
+
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("model", help="model file (TOML)")
     p.add_argument("--case", action="append", metavar="NAME", help="load case (repeatable; default: all)")
-    p.add_argument("--strut", choices=STRUT_MODELS, default="generic", help="strut model (default generic)")
-    p.add_argument("--rotational", choices=ROTATIONAL_SETS, default=None,
-                   help="rotational-stiffness set for the generic model (default all)")
+    add_option(p, "strut")
+    add_option(p, "rotational")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``pms``."""
     parser = _Parser(prog="pms", description="Quasi-static powertrain mounting system displacements "
                                              "(Shangguan & Chen 2012), cross-checked against MuJoCo.")
+    parser.add_argument("--version", action="version", version=f"pms {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     s = sub.add_parser("solve", help="solve the load cases of a model")
     _common(s)
-    s.add_argument("--kinematics", choices=("paper", "exact"), default="paper",
-                   help="paper: the paper's reading (reproduces its tables); exact: finite rotations")
-    s.add_argument("--method", choices=("newton", "range-iteration"), default="newton")
-    s.add_argument("--format", choices=("text", "json", "csv"), default="text")
+    add_option(s, "kinematics")
+    add_option(s, "method")
+    s.add_argument("--format", choices=("text", "json", "csv"), default="text",
+                   help="text: the paper's tables; json: every number at full precision; csv: one row "
+                        "per case and mount (default: text)")
     s.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of standard output")
     s.set_defaults(func=cmd_solve)
     c = sub.add_parser("crosscheck", help="check the exact-kinematics answers against MuJoCo")
     _common(c)
-    c.add_argument("--strut-mass", type=float, metavar="KG", help="mass of MuJoCo's strut bodies")
-    c.add_argument("--format", choices=("text", "json"), default="text")
+    add_option(c, "strut_mass")
+    c.add_argument("--format", choices=("text", "json"), default="text", help="output format (default: text)")
     c.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of standard output")
     c.set_defaults(func=cmd_crosscheck)
     v = sub.add_parser("validate", help="regenerate the validation report and its figures")
@@ -69,6 +105,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--models", default="models", metavar="DIR", help="folder of model files (default models/)")
     v.set_defaults(func=cmd_validate)
     add_commands(sub, _common)
+    add_modes(sub, _common, add_option, _emit, options_from)
     return parser
 
 
@@ -87,8 +124,7 @@ def cmd_solve(args) -> int:
     from pms_analytic.reader import read_model
 
     model = read_model(args.model)
-    res = analyse(model, args.case, kinematics=args.kinematics, strut=args.strut,
-                  rotational=args.rotational, method=args.method)
+    res = analyse(model, args.case, options=options_from(args))
     _emit(render(res, args.format, {c.name: c.description for c in model.load_cases}), args.output, [args.model])
     return EXIT_OK if res.all_converged else EXIT_NOT_CONVERGED
 
@@ -101,10 +137,7 @@ def cmd_crosscheck(args) -> int:
     from .crosscheck import crosscheck, crosscheck_dict, crosscheck_text
     from pms_analytic.reader import read_model
 
-    if args.strut_mass is not None and not args.strut_mass > 0:
-        raise UsageError(f"pms crosscheck: --strut-mass must be positive, got {args.strut_mass}")
-    cc = crosscheck(read_model(args.model), args.case, strut=args.strut, rotational=args.rotational,
-                    strut_mass=args.strut_mass)
+    cc = crosscheck(read_model(args.model), args.case, options=options_from(args))
     text = json.dumps(crosscheck_dict(cc), indent=2) + "\n" if args.format == "json" else crosscheck_text(cc)
     _emit(text, args.output, [args.model])
     return EXIT_OK if cc.all_agree else EXIT_DISAGREE
