@@ -1,5 +1,6 @@
 """Benchmark: MuJoCo static settling and MuJoCo Newton per load case of the paper model,
-beside the analytic solves measured in the same run (median of N repetitions each).
+beside the analytic solves measured in the same run (median of N repetitions each); then
+the cost of a time step of ``simulate`` (mount forces and damping in the callback).
 
     python benchmarks/bench_mujoco.py [--repeat N] [--strut generic|simplified]
 
@@ -18,6 +19,7 @@ from bench_solve import cpu_name, median_time
 
 from pms_analytic.analysis import analyse
 from pms_analytic.reader import read_model
+from pms_mujoco.dynamics import simulate
 from pms_mujoco.statics import newton_static, settle
 from pms_mujoco.system import build_system
 
@@ -58,6 +60,9 @@ def main() -> None:
     print(f"worst case: settle {max(r[2] for r in rows) * 1e3:.1f} ms (target 200), "
           f"newton {max(r[3] for r in rows) * 1e3:.2f} ms (target 20)")
     print("(paper and exact: one case through the whole model chain, assembly and static step included)")
+    hist = simulate(system, "large_torque", ramp_s=0.0, duration_s=0.05)
+    print(f"simulate: {hist.steps} steps of {hist.dt:.3g} s (the written timestep) in {hist.wall_s * 1e3:.0f} ms, "
+          f"{hist.wall_s / hist.steps * 1e6:.0f} us per step")
 
 
 if __name__ == "__main__":

@@ -146,11 +146,12 @@ def crosscheck_deviations(cases: Sequence[str], devs: dict[str, np.ndarray], tit
 
 
 def history_png(hist, title: str = "") -> bytes:
-    """A three-panel PNG (CG translation mm, CG rotation deg, |mount reaction| N) against time
-    of a ``pms_mujoco.dynamics.TimeHistory``."""
+    """A three-panel PNG (CG translation mm, CG rotation vector deg, |mount reaction| N) against
+    time of a ``pms_mujoco.dynamics.TimeHistory``.  Each legend sits outside its panel, to the
+    right, so that it never covers the transient."""
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(8, 9), dpi=100)
+    fig = Figure(figsize=(9, 9), dpi=100)
     ax = fig.subplots(3, 1, sharex=True)
     for k, a in enumerate("xyz"):
         ax[0].plot(hist.t, hist.cg_mm[:, k], label=a)
@@ -158,16 +159,15 @@ def history_png(hist, title: str = "") -> bytes:
     for c, n in enumerate(hist.names):
         ax[2].plot(hist.t, np.linalg.norm(hist.force_N[:, c], axis=1), label=n)
     ax[0].set_ylabel("CG translation (mm)")
-    ax[1].set_ylabel("CG rotation (deg)")
+    ax[1].set_ylabel("CG rotation vector (deg)")
     ax[2].set_ylabel("|mount reaction| (N)")
     ax[2].set_xlabel("time (s)")
     for a in ax:
         a.grid(True, alpha=0.3)
-        a.legend(fontsize=8, loc="best")
+        a.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     if title:
         fig.suptitle(textwrap.fill(title, 80), fontsize=11)
-    ax[1].set_ylabel("CG rotation vector (deg)")
     fig.tight_layout()
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", metadata={"Software": None})
+    fig.savefig(buf, format="png", metadata={"Software": None}, bbox_inches="tight")
     return buf.getvalue()

@@ -36,7 +36,7 @@ from .rotations import quat_from_matrix
 FORMAT = "pms-mjcf 1"
 STRUT_MASS_FRACTION = 1e-3  #: default strut mass as a fraction of the powertrain mass
 DAMPING_RATIO = 0.05  #: default mount damping: this ratio for the powertrain alone on the spring
-SETTLE_TIMESTEP = 2e-3  #: the <option timestep> written (settle/simulate choose their own)
+DRAFT_TIMESTEP = 2e-3  #: s: <option timestep> of the draft compiled for the preload (never written out)
 PLACEHOLDER_RADIUS = 0.25  #: m; placeholder inertia when the model has none: m r^2 / 2.5 each
 
 
@@ -47,7 +47,7 @@ def fmt(x: float) -> str:
 
 def fmts(values: Sequence[float]) -> str:
     """Floats as exact space-separated text."""
-    return " ".join(fmt(v) for v in np.asarray(values, float).ravel())
+    return " ".join(map(repr, np.asarray(values, float).ravel().tolist()))  # Python floats: repr exact
 
 
 def encode_curve(c: Curve) -> list[float]:
@@ -102,6 +102,13 @@ def damping_reference(model: Model, conn: Connection, inertia: np.ndarray, strut
     return model.powertrain.mass, float(np.linalg.eigvalsh(inertia).min())
 
 
+def damping_rows(model: Model, conns: Sequence[Connection], inertia: np.ndarray, strut_mass: float) -> np.ndarray:
+    """(nc, 6) mount damping (N s/m along u v w, N m s/rad about u v w) of ``conns``:
+    ``default_damping`` with ``damping_reference``, as written into the MJCF."""
+    rows = [np.concatenate(default_damping(c, *damping_reference(model, c, inertia, strut_mass))) for c in conns]
+    return np.array(rows, dtype=float).reshape(len(conns), 6)
+
+
 def strut_inertia(mass: float, p1: np.ndarray, p2: np.ndarray) -> np.ndarray:
     """Inertia (3x3, kg m^2, world axes) of a solid rod P1P2 of radius L/8 and mass ``mass``."""
     axis = p2 - p1
@@ -138,7 +145,7 @@ def _site(name: str, pos: np.ndarray, lcs: np.ndarray, size: float, rgba: str) -
 
 
 def _custom(model: Model, strut: str, rotational: str, lay: _Layout, strut_mass: float,
-            inertia: np.ndarray, preload: np.ndarray, warns: list[str]) -> list[str]:
+            inertia: np.ndarray, preload: np.ndarray, damping: np.ndarray, warns: list[str]) -> list[str]:
     out: list[str] = []
 
     def num(name: str, values) -> None:
@@ -164,7 +171,6 @@ def _custom(model: Model, strut: str, rotational: str, lay: _Layout, strut_mass:
         text(f"pms.body{b}", f"{name} {'powertrain' if b == 0 else model.struts[b - 1].name}")
     for i, c in enumerate(lay.conns):
         mt = c.mount
-        ct, cr = default_damping(c, *damping_reference(model, c, inertia, strut_mass))
         given = [float(mt.damping_translational is not None), float(mt.damping_rotational is not None)]
         p = f"pms.c{i}."
         text(p + "name", c.name)
@@ -176,7 +182,7 @@ def _custom(model: Model, strut: str, rotational: str, lay: _Layout, strut_mass:
         for k, curve in enumerate(mt.rotational):
             num(p + f"r{k}", encode_curve(curve))
         num(p + "preload", preload[i])
-        num(p + "damping", [*ct, *cr])
+        num(p + "damping", damping[i])
         num(p + "damping_given", given)
     for j, case in enumerate(model.load_cases):
         text(f"pms.case{j}.name", case.name)
@@ -186,7 +192,9 @@ def _custom(model: Model, strut: str, rotational: str, lay: _Layout, strut_mass:
 
 
 def _xml(model: Model, strut: str, rotational: str, lay: _Layout, strut_mass: float,
-         inertia: np.ndarray, preload: np.ndarray, warns: list[str]) -> str:
+         inertia: np.ndarray, preload: np.ndarray | None, damping: np.ndarray, warns: list[str],
+         timestep: float) -> str:
+    """The MJCF text; ``preload`` None: the draft (no ``<custom>`` data)."""
     g = model.gravity
     pos = [c.position for c in lay.conns]
     extent = np.max(np.abs(np.array(pos)), axis=0) if pos else np.full(3, 0.2)
@@ -194,14 +202,16 @@ def _xml(model: Model, strut: str, rotational: str, lay: _Layout, strut_mass: fl
     lines = [
         f"<mujoco model={quoteattr(model.name)}>",
         '  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>',
-        f'  <option timestep="{fmt(SETTLE_TIMESTEP)}" gravity="0.0 0.0 {fmt(-g)}" integrator="Euler">',
+        f'  <option timestep="{fmt(timestep)}" gravity="0.0 0.0 {fmt(-g)}" integrator="Euler">',
         '    <flag contact="disable"/>',
         "  </option>",
         '  <default><geom contype="0" conaffinity="0" density="0"/></default>',
-        "  <custom>",
     ]
-    lines += ["    " + s for s in _custom(model, strut, rotational, lay, strut_mass, inertia, preload, warns)]
-    lines += ["  </custom>", "  <worldbody>"]
+    if preload is not None:  # the draft (compiled for the preload) needs no custom data
+        lines += ["  <custom>"]
+        lines += ["    " + s for s in _custom(model, strut, rotational, lay, strut_mass, inertia, preload, damping, warns)]
+        lines += ["  </custom>"]
+    lines += ["  <worldbody>"]
     for i, c in enumerate(lay.conns):
         if c.body_b == GROUND:
             lines.append("    " + _site(f"c{i}_b", c.position, c.mount.orientation, 0.012, "0.2 0.2 0.9 1"))
@@ -234,6 +244,32 @@ def _xml(model: Model, strut: str, rotational: str, lay: _Layout, strut_mass: fl
     return "\n".join(lines)
 
 
+@dataclass(frozen=True)
+class GeneratedMjcf:
+    """The MJCF of a model and what was computed on the way.
+
+    Attributes:
+        xml: the MJCF text.
+        timestep: the ``<option timestep>`` written, s: STABILITY_SAFETY x
+            ``largest_stable_step``.
+        largest_stable_step: s: the largest step for which semi-implicit Euler with the
+            explicit mount forces and damping is stable, linearised at the reference pose
+            with every curve at its largest slope (``linear.largest_stable_step``).
+        warnings: the warnings written into the MJCF (and emitted).
+    """
+
+    xml: str
+    timestep: float
+    largest_stable_step: float
+    warnings: tuple[str, ...]
+
+
+def generate(model: Model, strut: str = "generic", rotational: str | None = "all",
+             strut_mass: float | None = None) -> GeneratedMjcf:
+    """``generate_mjcf`` with the timestep it wrote (arguments as there)."""
+    return _generate(model, strut, rotational, strut_mass, 3)
+
+
 def generate_mjcf(model: Model, strut: str = "generic", rotational: str | None = "all",
                   strut_mass: float | None = None) -> str:
     """The MJCF text of ``model`` under the analysis options (see the module docstring).
@@ -245,12 +281,24 @@ def generate_mjcf(model: Model, strut: str = "generic", rotational: str | None =
             simplified; the simplified model has no rotational stiffness whatever is given).
         strut_mass: kg per strut body (default STRUT_MASS_FRACTION x the powertrain mass).
 
-    The static preload is computed here from MuJoCo's site Jacobians (``preload``) and
-    written into the custom data.  Warnings (placeholder inertia, ill-posed strut roll) are
-    emitted with ``warnings.warn`` and stored as ``pms.warning<j>`` texts.
+    One draft (zero preload) is compiled; from its site Jacobians and mass matrix come the
+    static preload (``preload``), written into the custom data, and the
+    ``<option timestep>``: STABILITY_SAFETY (0.5) x the largest stable step of semi-implicit
+    Euler with the explicit mount forces and the mount damping, linearised at the reference
+    pose with every curve at its largest slope, so that a plain ``mj_step`` loop inside
+    ``mount_forces(system, damping=True)`` is stable.  (``settle`` and ``simulate`` choose
+    their own step and leave the model's as written.)  Warnings (placeholder inertia,
+    ill-posed strut roll, a static deflection outside the linear range) are emitted with
+    ``warnings.warn`` and stored as ``pms.warning<j>`` texts.
     """
+    return _generate(model, strut, rotational, strut_mass, 3).xml
+
+
+def _generate(model: Model, strut: str, rotational: str | None, strut_mass: float | None,
+              stacklevel: int) -> GeneratedMjcf:
     import mujoco
 
+    from .linear import STABILITY_SAFETY, largest_stable_step
     from .preload import static_preload
 
     if rotational is None:
@@ -265,8 +313,8 @@ def generate_mjcf(model: Model, strut: str = "generic", rotational: str | None =
         warns.append(f"{model.source or model.name}: exact kinematics with no rotational stiffness at a "
                      "strut is ill-posed: the strut's roll about P1P2 is held only by second-order "
                      "effects and the equilibrium is not unique")
-    zero = np.zeros((len(lay.conns), 6))
-    draft = _xml(model, strut, rotational, lay, strut_mass, inertia, zero, [])
+    damping = damping_rows(model, lay.conns, inertia, strut_mass)
+    draft = _xml(model, strut, rotational, lay, strut_mass, inertia, None, damping, [], DRAFT_TIMESTEP)
     if mujoco.get_mjcb_passive() is not None:
         raise RuntimeError("generate_mjcf: a MuJoCo passive callback is installed; models cannot be "
                            "compiled while it is (leave the mount_forces context first)")
@@ -288,8 +336,13 @@ def generate_mjcf(model: Model, strut: str = "generic", rotational: str | None =
                 warns.append(f"{c.name}: the static deflection {x:.6g} ({'uvw'[k % 3]}, "
                              f"{'translational' if k < 3 else 'rotational'}) is outside the linear range")
     for w in warns:
-        _warnings.warn(w, stacklevel=2)
-    return _xml(model, strut, rotational, lay, strut_mass, inertia, preload, warns)
+        _warnings.warn(w, stacklevel=stacklevel)
+    lin = pre.linearization
+    k_max = np.array([[max(cv.slopes) for cv in (*c.mount.translational, *c.mount.rotational)] for c in lay.conns])
+    largest = largest_stable_step(lin.mass, lin.combine(k_max), lin.combine(damping))
+    dt = STABILITY_SAFETY * largest
+    xml = _xml(model, strut, rotational, lay, strut_mass, inertia, preload, damping, warns, dt)
+    return GeneratedMjcf(xml, dt, largest, tuple(warns))
 
 
 def load_cases_from(values: dict[str, list[float]], texts: dict[str, str], n: int) -> tuple[LoadCase, ...]:

@@ -9,13 +9,17 @@ import mujoco
 import numpy as np
 import pytest
 
+from pms_analytic import tolerances as tol
+from pms_analytic.assembly import assemble, static_step
 from pms_analytic.model import ModelError, connections
 from pms_analytic.reader import read_model
-from pms_mujoco.dynamics import history_csv, simulate
+from pms_mujoco.dynamics import dynamic_matrices, history_csv, simulate
 from pms_mujoco.forces import mount_forces
-from pms_mujoco.mjcf import generate_mjcf
+from pms_mujoco.linear import STABILITY_SAFETY, damped_modes, largest_stable_step, spectral_radius
+from pms_mujoco.mjcf import generate, generate_mjcf
 from pms_mujoco.preload import static_preload
-from pms_mujoco.statics import inverse_residual, mount_states, newton_static, settle
+from pms_mujoco.statics import (NEWTON_RESIDUAL_TOL, SETTLE_RESIDUAL_TOL, inverse_residual, mount_states,
+                                newton_static, settle)
 from pms_mujoco.system import build_system, load_system, origin_slopes, site_pairs
 
 MODEL_PATH = Path(__file__).resolve().parents[1] / "models" / "shangguan2011.toml"
@@ -84,17 +88,17 @@ def test_mjcf_is_deterministic_and_round_trips_exactly(model):
             np.testing.assert_array_equal(a.lcs, b.mount.orientation)
             np.testing.assert_array_equal(a.position, b.position)
             assert (a.body_a, a.body_b) == (b.body_a, b.body_b)
-        # the preload read back is bit for bit the one MuJoCo's Jacobians give for this model
-        kt, kr = origin_slopes(s)
-        pre = static_preload(s.model, site_pairs(s), kt, kr, s.body_ids[0], s.powertrain_mass)
-        np.testing.assert_array_equal(s.preload, np.hstack([pre.translational, pre.rotational]))
         assert [c.name for c in s.load_cases] == [c.name for c in model.load_cases]
         for a, b in zip(s.load_cases, model.load_cases):
             np.testing.assert_array_equal(a.force, b.force)
             np.testing.assert_array_equal(a.moment, b.moment)
         assert s.gravity == model.gravity and s.powertrain_mass == model.powertrain.mass
         np.testing.assert_array_equal(s.inertia, model.powertrain.inertia)
-        assert (s.strut, s.rotational) == (strut, rot or "none")
+        # the rotational set took effect: simplified has no rotational stiffness; set II keeps
+        # it only at each strut's mount 1
+        for c in s.connections:
+            held = not all(cv.is_zero for cv in c.rotational)
+            assert held == (strut == "generic" and (rot == "all" or c.name.endswith("/mount1"))), c.name
         assert s.body_labels == (("powertrain", "torque_strut") if strut == "generic" else ("powertrain",))
 
 
@@ -102,6 +106,33 @@ def test_load_system_rejects_other_mjcf():
     with pytest.raises(ModelError, match="not a pms MJCF"):
         load_system("<mujoco><worldbody><body><freejoint/><inertial pos='0 0 0' mass='1' "
                     "diaginertia='1 1 1'/></body></worldbody></mujoco>")
+
+
+def test_load_system_takes_a_path_or_xml_text(tmp_path, model):
+    xml = generate_mjcf(model)
+    f = tmp_path / "pt.xml"
+    f.write_text(xml, encoding="utf-8")
+    from_text, from_path, from_str = load_system(xml), load_system(f), load_system(str(f))
+    for s in (from_path, from_str):
+        assert s.xml == xml
+        np.testing.assert_array_equal(s.preload, from_text.preload)
+        np.testing.assert_array_equal(s.model.qpos0, from_text.model.qpos0)
+        assert s.model.opt.timestep == from_text.model.opt.timestep
+    assert load_system("\n  " + xml).model.nv == from_text.model.nv  # leading blanks: still text
+
+
+@pytest.mark.parametrize("source, message", [
+    ("models/shangguan2011.toml", "expected MJCF text .* or the path of an .xml file"),
+    ("pt", "expected MJCF text"),
+    ("missing.xml", "missing.xml: no such file"),
+    (Path("missing.xml"), "missing.xml: no such file"),
+    (b"<mujoco/>", "got bytes"),
+    (None, "got NoneType"),
+])
+def test_load_system_says_what_it_wants(tmp_path, monkeypatch, source, message):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ModelError, match=message):
+        load_system(source)
 
 
 def test_placeholder_inertia_and_ill_posed_roll_are_warned(model):
@@ -117,14 +148,43 @@ def test_placeholder_inertia_and_ill_posed_roll_are_warned(model):
 # --- preload and the reference equilibrium --------------------------------------------------
 
 
-def test_preload_gives_the_static_sag(systems):
-    s = systems[("generic", "all")]
+@pytest.mark.parametrize("config", CONFIGS)
+def test_preload_is_the_analytic_k3_static_sag(model, systems, config):
+    """MuJoCo's static step (site Jacobians) against pms_analytic's (its own B matrices): the
+    same linear k3 problem built two independent ways."""
+    s = systems[config]
     kt, kr = origin_slopes(s)
     q = static_preload(s.model, site_pairs(s), kt, kr, s.body_ids[0], s.powertrain_mass).q
-    # the paper-step static sag (linear springs, small angles); printed: (0.1711, 0.009x,
-    # -4.385) mm, (0.0048, 0.0268, 0.0152) deg.  The y value is 0.00935 mm.
-    np.testing.assert_allclose(q[:3] * 1e3, [0.1711, 0.00935, -4.3854], rtol=0, atol=5e-5)
-    np.testing.assert_allclose(np.degrees(q[3:6]), [0.0048, 0.0268, 0.0152], rtol=0, atol=5e-5)
+    qa = static_step(assemble(model, config[0], config[1] or "none")).q
+    for b in range(s.nb):  # per body: translation (m), rotation (rad)
+        a = s.dof_adr[b]
+        assert np.abs(q[a:a + 3] - qa[6 * b:6 * b + 3]).max() * 1e3 <= tol.CROSSCHECK_MM
+        assert np.degrees(np.abs(q[a + 3:a + 6] - qa[6 * b + 3:6 * b + 6]).max()) <= tol.CROSSCHECK_DEG
+    assert q[2] * 1e3 < -1.0  # it does sag: about 4 mm under the weight
+
+
+@pytest.mark.parametrize("config", CONFIGS)
+def test_preload_springs_carry_the_weight_by_hand(systems, config):
+    """The preload read back from the MJCF, through the origin slopes, LCS matrices and mount
+    points alone (numpy, no MuJoCo), balances the weight on the powertrain (force and moment
+    about the CG) and leaves every (gravity-compensated) strut body in balance."""
+    s = systems[config]
+    force = np.zeros((s.nb, 3))
+    moment = np.zeros((s.nb, 3))
+    force[0, 2] = -s.powertrain_mass * s.gravity
+    kt, kr = origin_slopes(s)
+    for c, k_t, k_r in zip(s.connections, kt, kr):
+        pre = np.array(c.preload)
+        f_on_b = c.lcs.T @ (k_t * pre[:3])  # spring force on B, world axes
+        m_on_b = c.lcs.T @ (k_r * pre[3:])
+        for body, sign in ((c.body_a, -1.0), (c.body_b, 1.0)):
+            if body < 0:
+                continue
+            arm = c.position - s.reference[body]
+            force[body] += sign * f_on_b
+            moment[body] += sign * (np.cross(arm, f_on_b) + m_on_b)
+    assert np.abs(force).max() < 1e-9 * s.powertrain_mass * s.gravity
+    assert np.abs(moment).max() < 1e-9 * s.powertrain_mass * s.gravity
 
 
 @pytest.mark.parametrize("config", CONFIGS)
@@ -234,28 +294,28 @@ def test_settle_and_newton_agree_for_the_paper_cases(model, systems, config):
         a, b = settle(s, case.name), newton_static(s, case)
         assert a.converged, a.message
         assert b.converged, b.message
-        assert a.max_residual < 1e-6 and b.max_residual < 1e-8
-        assert np.max(np.abs(a.poses[:, :3] - b.poses[:, :3])) * 1e3 < 1e-3
-        assert np.degrees(np.max(np.abs(a.poses[:, 3:] - b.poses[:, 3:]))) < 1e-4
+        assert inverse_residual(s, a.poses, case) < SETTLE_RESIDUAL_TOL  # checked afresh, not as reported
+        assert inverse_residual(s, b.poses, case) < NEWTON_RESIDUAL_TOL
+        assert np.max(np.abs(a.poses[:, :3] - b.poses[:, :3])) * 1e3 <= tol.CROSSCHECK_MM
+        assert np.degrees(np.max(np.abs(a.poses[:, 3:] - b.poses[:, 3:]))) <= tol.CROSSCHECK_DEG
         for x, y in zip(a.mounts, b.mounts):
             assert x.name == y.name
-            assert np.max(np.abs(np.subtract(x.force_N, y.force_N))) < 0.05
-            assert np.max(np.abs(np.subtract(x.moment_Nm, y.moment_Nm))) < 0.05
-            assert np.max(np.abs(np.subtract(x.deflection_mm, y.deflection_mm))) < 1e-3
+            assert np.max(np.abs(np.subtract(x.force_N, y.force_N))) <= tol.CROSSCHECK_N
+            assert np.max(np.abs(np.subtract(x.moment_Nm, y.moment_Nm))) <= tol.CROSSCHECK_N
+            assert np.max(np.abs(np.subtract(x.deflection_mm, y.deflection_mm))) <= tol.CROSSCHECK_MM
+            assert np.max(np.abs(np.subtract(x.rotation_deg, y.rotation_deg))) <= tol.CROSSCHECK_DEG
         # the reported reactions balance the load and the weight (mount_states agrees with
         # the forces MuJoCo integrated)
         f, mo, sf, sm = _balance(s, b, (case.force, case.moment))
         assert np.max(np.abs(f)) < 1e-6 and np.max(np.abs(mo)) < 1e-6
         assert np.max(np.abs(sf)) < 1e-6 and np.max(np.abs(sm)) < 1e-6
-        assert b.cg_translation_mm == pytest.approx(tuple(b.poses[0, :3] * 1e3))
-        assert a.wall_s > 0 and b.wall_s > 0
 
 
 def test_the_load_moves_the_powertrain(systems):
     s = systems[("generic", "all")]
     res = newton_static(s, "lateral")
     assert res.cg_translation_mm[1] > 5.0  # 5 g lateral pushes it several mm along +Y
-    assert inverse_residual(s, res.poses, "lateral") < 1e-8
+    assert inverse_residual(s, res.poses, "lateral") < NEWTON_RESIDUAL_TOL
     assert inverse_residual(s, res.poses, None) > 100.0
 
 
@@ -269,9 +329,26 @@ def test_instability_and_step_limit_are_reported(systems, tmp_path, monkeypatch)
     assert mujoco.get_mju_user_warning() is None
     res = settle(s, "lateral", max_steps=20)
     assert not res.converged and "step limit" in res.message
-    # the model's own settings are restored afterwards
-    assert s.model.opt.timestep == 2e-3 and np.all(s.model.dof_damping == 0.0)
+    # the model's own settings are restored afterwards (also after an unstable run)
+    assert s.model.opt.timestep == _written_timestep(s) and np.all(s.model.dof_damping == 0.0)
     assert s.model.body_mass[s.body_ids[1]] == pytest.approx(s.strut_mass, rel=1e-15)
+
+
+def _written_timestep(system) -> float:
+    """The <option timestep> of the system's MJCF text, compiled afresh."""
+    return float(mujoco.MjModel.from_xml_string(system.xml).opt.timestep)
+
+
+def test_settle_newton_and_simulate_leave_the_users_timestep(model):
+    s = build_system(model)
+    written = _written_timestep(s)
+    assert written == generate(model).timestep
+    res = settle(s, "typical1")
+    assert res.converged and res.dt != written  # settle ran at its own step...
+    assert s.model.opt.timestep == written  # ...and left the user's
+    assert newton_static(s, "typical1").converged and s.model.opt.timestep == written
+    simulate(s, "typical1", ramp_s=0.0, duration_s=0.002, dt=1e-5)
+    assert s.model.opt.timestep == written and np.all(s.model.dof_damping == 0.0)
 
 
 def test_two_models_in_one_process_do_not_interfere(model, systems):
@@ -288,7 +365,7 @@ def test_two_models_in_one_process_do_not_interfere(model, systems):
     assert rc.converged and abs(rc.cg_translation_mm[2] - ra1.cg_translation_mm[2]) > 0.01
 
 
-# --- dynamics and CLI -----------------------------------------------------------------------
+# --- dynamics, the written timestep, the MJCF command ---------------------------------------
 
 
 def test_simulate_records_a_ramp(systems):
@@ -297,30 +374,135 @@ def test_simulate_records_a_ramp(systems):
     n = len(hist.t)
     assert hist.t[0] == 0.0 and hist.t[-1] == pytest.approx(0.04, abs=hist.dt)
     assert hist.force_N.shape == (n, 4, 3) and hist.cg_mm.shape == (n, 3)
+    assert hist.deflection_mm.shape == (n, 4, 3) and hist.rotation_deg.shape == (n, 4, 3)
     assert hist.load_scale[0] == 0.0 and hist.load_scale[-1] == 1.0
     assert np.all(np.isfinite(hist.force_N))
     assert hist.cg_mm[-1, 2] > 1.0  # 5 g upward lifts the CG
+    # at rest at the reference the deflections are the static preload of the MJCF
+    np.testing.assert_allclose(hist.deflection_mm[0], s.preload[:, :3] * 1e3, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(hist.rotation_deg[0], np.degrees(s.preload[:, 3:]), rtol=0, atol=1e-12)
     text = history_csv(hist)
-    assert text.splitlines()[0].startswith("t_s,load_scale,cg_x_mm")
+    head = text.splitlines()[0].split(",")
+    assert head[:3] == ["t_s", "load_scale", "cg_x_mm"] and len(head) == 8 + 4 * 12
+    assert head[8:20] == [f"engine:{k}" for k in ("Fx_N", "Fy_N", "Fz_N", "Mx_Nm", "My_Nm", "Mz_Nm", "u_mm",
+                                                   "v_mm", "w_mm", "ru_deg", "rv_deg", "rw_deg")]
     assert len(text.splitlines()) == n + 1
     with pytest.raises(ModelError):
         simulate(s, "vertical", ramp_s=0.0, duration_s=-1.0)
+    with pytest.raises(ModelError, match="longer than the duration"):
+        simulate(s, "vertical", ramp_s=0.04, duration_s=0.02)
+    with pytest.raises(ModelError, match="exceed the limit"):
+        simulate(s, "vertical", ramp_s=0.0, duration_s=1.0, max_steps=100)
 
 
-def test_cli_mjcf_and_simulate(tmp_path, model):
+def test_damped_modes_of_one_oscillator():
+    """A hand-made oscillator: omega 10 rad/s, 7 % damping."""
+    w, z = 10.0, 0.07
+    modes = damped_modes(np.eye(1), np.array([[w * w]]), np.array([[2 * z * w]]))
+    assert modes.damping_ratio == pytest.approx([z], rel=1e-12)
+    assert modes.decay == pytest.approx([z * w], rel=1e-12)
+    assert modes.frequency_hz == pytest.approx([w * np.sqrt(1 - z * z) / (2 * np.pi)], rel=1e-12)
+    # semi-implicit Euler on it: the step matrix has trace 2 - h^2 w^2 - h c and determinant
+    # 1 - h c (c = 2 z w); Jury's condition 1 + trace + det >= 0 gives w^2 h^2 + 2 c h <= 4,
+    # h_max = 2 (sqrt(1 + z^2) - z) / w
+    h = largest_stable_step(np.eye(1), np.array([[w * w]]), np.array([[2 * z * w]]))
+    assert h == pytest.approx(2.0 * (np.sqrt(1.0 + z * z) - z) / w, rel=1e-9)
+
+
+def test_default_damping_gives_the_documented_modal_damping(systems):
+    """The dynamics docstring and the simulate help say 5.7-14 % for the paper's model."""
+    zeta = damped_modes(*dynamic_matrices(systems[("generic", "all")], "origin")).damping_ratio
+    assert len(zeta) == 12  # six powertrain and six strut modes, all underdamped
+    assert 5.7 <= round(100 * zeta.min(), 1) and round(100 * zeta.max(), 1) <= 14.0
+
+
+def test_written_timestep_is_half_the_largest_stable_step(systems):
+    for config, s in systems.items():
+        dt = _written_timestep(s)
+        M, K, C = dynamic_matrices(s, "max")
+        assert spectral_radius(M, K, C, dt / STABILITY_SAFETY * (1 - 1e-9)) <= 1.0 + 1e-12, config
+        assert spectral_radius(M, K, C, dt / STABILITY_SAFETY * (1 + 1e-6)) > 1.0 + 1e-12, config
+
+
+def _plain_loop(system, load, steps: int, dt: float | None = None, qvel: float = 0.0):
+    """What a user writes: mj_step in a loop inside mount_forces(damping=True).  Returns
+    (bad-acceleration warnings, all finite, peak |pose| per body row (nb, 6))."""
+    m, d = system.model, mujoco.MjData(system.model)
+    written = m.opt.timestep
+    bad = int(mujoco.mjtWarning.mjWARN_BADQACC)
+    peak = np.zeros((system.nb, 6))
+    d.qvel[:] = qvel
+    try:
+        if dt is not None:
+            m.opt.timestep = dt
+        with mount_forces(system, load, damping=True):
+            for _ in range(steps):
+                mujoco.mj_step(m, d)
+                peak = np.maximum(peak, np.abs(system.poses_from_qpos(d.qpos)))
+    finally:
+        m.opt.timestep = written
+    return d.warning[bad].number, bool(np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))), peak
+
+
+def test_a_plain_mj_step_loop_is_stable_at_the_written_timestep(systems):
+    """A load applied suddenly at the written step: no bad acceleration, and each body's
+    motion stays within twice its static displacement under that load (the step-response
+    bound of a damped oscillator: the overshoot is below 100 %)."""
+    s = systems[("generic", "all")]
+    st = newton_static(s, "lateral")
+    assert st.converged and st.max_residual < NEWTON_RESIDUAL_TOL
+    warnings, finite, peak = _plain_loop(s, s.case("lateral"), 4000)
+    assert warnings == 0 and finite
+    for b in range(s.nb):
+        assert np.abs(peak[b, :3]).max() <= 2.0 * np.abs(st.poses[b, :3]).max()
+        assert np.abs(peak[b, 3:]).max() <= 2.0 * np.abs(st.poses[b, 3:]).max()
+
+
+def test_the_stability_limit_is_where_the_linearisation_puts_it(systems):
+    """MuJoCo's own stepping, near the reference (small motion: origin slopes), turns
+    unstable just above the largest stable step of the linearisation and not just below;
+    the written step (from the stiffest slopes) is below both."""
+    s = systems[("generic", "all")]
+    M, K0, C = dynamic_matrices(s, "origin")
+    limit = largest_stable_step(M, K0, C)
+    assert _written_timestep(s) < 0.5 * limit
+    below = _plain_loop(s, None, 3000, dt=0.95 * limit, qvel=1e-3)
+    above = _plain_loop(s, None, 3000, dt=1.05 * limit, qvel=1e-3)
+    assert below[0] == 0 and below[1] and below[2].max() < 1e-3
+    assert above[0] > 0  # MuJoCo flagged the instability (and reset the state)
+
+
+def _count_compiles(monkeypatch) -> list[str]:
+    """Count every way of compiling a MuJoCo model from here on."""
+    calls: list[str] = []
+
+    def counting(name, original):
+        def f(*args, **kw):
+            calls.append(name)
+            return original(*args, **kw)
+        return f
+
+    for name in ("from_xml_string", "from_xml_path", "from_binary_path"):
+        monkeypatch.setattr(mujoco.MjModel, name, staticmethod(counting(name, getattr(mujoco.MjModel, name))))
+    monkeypatch.setattr(mujoco.MjSpec, "compile", counting("MjSpec.compile", mujoco.MjSpec.compile))
+    return calls
+
+
+def test_cli_mjcf_compiles_once_and_writes_the_api_output(tmp_path, model, monkeypatch, capsys):
     from pms.cli import main
 
     out = tmp_path / "m.xml"
+    calls = _count_compiles(monkeypatch)
     assert main(["mjcf", str(MODEL_PATH), "-o", str(out)]) == 0
-    from pms_mujoco.dynamics import stable_timestep
-
-    written = out.read_text()
-    dt = stable_timestep(load_system(written))
-    assert 1e-6 < dt < 1e-3  # the stiff strut modes: far below the generic 2 ms
-    assert written == generate_mjcf(model).replace('timestep="0.002"', f'timestep="{dt!r}"')
-    csv = tmp_path / "lt.csv"
-    assert main(["simulate", str(MODEL_PATH), "--case", "large_torque", "--strut", "simplified",
-                 "--duration", "0.02", "-o", str(csv)]) == 0
-    assert csv.exists() and (tmp_path / "lt.png").read_bytes()[:4] == b"\x89PNG"
-    assert main(["simulate", str(MODEL_PATH), "--case", "nope", "-o", str(csv)]) == 2
+    assert calls == ["from_xml_string"]  # the draft for the preload and the timestep, nothing else
+    del calls[:]
+    xml = generate_mjcf(model)
+    assert calls == ["from_xml_string"]
+    del calls[:]
+    build_system(model)
+    assert calls == ["from_xml_string", "from_xml_string"]  # the draft, then the final text
+    monkeypatch.undo()
+    assert out.read_text() == xml  # the command writes what the API gives, stable timestep included
+    err = capsys.readouterr().err
+    assert f"timestep {_written_timestep(load_system(out)):.3g} s" in err
     assert main(["mjcf", str(MODEL_PATH), "--strut-mass", "0", "-o", str(out)]) == 2

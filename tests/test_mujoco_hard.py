@@ -17,7 +17,7 @@ import pytest
 from pms_analytic import tolerances as tol
 from pms.crosscheck import crosscheck, deviation
 from pms_analytic.reader import read_model
-from pms_mujoco.statics import NEWTON_RESIDUAL_TOL, inverse_residual, newton_static, settle
+from pms_mujoco.statics import NEWTON_RESIDUAL_TOL, SETTLE_RESIDUAL_TOL, inverse_residual, newton_static, settle
 from pms_mujoco.system import build_system
 
 DATA = Path(__file__).parent / "data"
@@ -41,11 +41,12 @@ def test_newton_agrees_with_settle_from_the_reference(hard, case):
     assert n.converged, n.message
     assert s.converged, s.message
     assert n.max_residual < NEWTON_RESIDUAL_TOL
+    assert inverse_residual(system, s.poses, case) < SETTLE_RESIDUAL_TOL
     assert inverse_residual(system, n.poses, case) < NEWTON_RESIDUAL_TOL
     dev = deviation(n, s)
-    assert dev.cg_translation_mm <= 1e-3 and dev.mount_deflection_mm <= 1e-3
-    assert dev.cg_rotation_deg <= 1e-4 and dev.mount_rotation_deg <= 1e-4
-    assert dev.force_N <= 0.05
+    assert dev.cg_translation_mm <= tol.CROSSCHECK_MM and dev.mount_deflection_mm <= tol.CROSSCHECK_MM
+    assert dev.cg_rotation_deg <= tol.CROSSCHECK_DEG and dev.mount_rotation_deg <= tol.CROSSCHECK_DEG
+    assert dev.force_N <= tol.CROSSCHECK_N
     if case == "c1":
         assert n.cg_translation_mm[1] > 60.0  # the large, buckled answer, not the unstable branch
         assert n.stable is True
