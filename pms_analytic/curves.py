@@ -18,23 +18,38 @@ Every law answers, for a deflection x (m or rad inside the package):
 by kind; each law class supplies its vectorised evaluator (``stack``).  A new law is a new
 class here with these methods, and the reader's code that builds it: nothing else changes.
 
-The laws of today are continuous and piecewise linear: breakpoints x_1 < ... < x_n and, on
-each of the n + 1 segments, F = k_j x + D_j.  Segments are half-open on the left, as in
-Table 1: range 1 is (-inf, a], range 2 (a, b], range 3 (b, c], range 4 (c, d], range 5
-(d, +inf).  ``Curve.evaluate`` is plain Python (fast for one value, and usable from a MuJoCo
-callback); ``CurveSet`` is numpy.
+Two classes of law:
+
+- ``Curve``: continuous and piecewise linear (five-range, linear, tabulated with straight
+  lines between the points): breakpoints x_1 < ... < x_n and, on each of the n + 1
+  segments, F = k_j x + D_j;
+- ``Pchip``: a monotone cubic through measured points with a continuous slope (scipy's
+  PCHIP, ``scipy.interpolate.PchipInterpolator``), straight past the first and last point
+  with the end slopes.  Its breakpoints are the data points, its segments the data
+  intervals (plus the two straight ends).
+
+Segments are half-open on the left, as in Table 1: range 1 is (-inf, a], range 2 (a, b],
+range 3 (b, c], range 4 (c, d], range 5 (d, +inf).  ``evaluate``, ``force`` and ``tangent``
+are plain Python (fast for one value, and usable from a MuJoCo callback); ``CurveSet`` is
+numpy, with the same arithmetic in the same order, so that both give the same numbers.
+
+A law built from measured points keeps them in ``measured`` (the rig's points as read, SI,
+before any zero offset is removed or a branch of a loop is chosen) for the plots; they are
+not part of the law (not encoded, not compared).
 """
 
 from __future__ import annotations
 
 import math
 from bisect import bisect_left
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
 
-KINDS: tuple[str, ...] = ("five-range", "linear", "tabulated")  #: the piecewise-linear kinds
+KINDS: tuple[str, ...] = ("five-range", "linear", "tabulated", "pchip")  #: every kind; the index is its code
+
+Points = tuple[tuple[float, float], ...]  #: (deflection, force) pairs
 
 
 @dataclass(frozen=True)
@@ -48,6 +63,8 @@ class Curve:
         kind: 'five-range' (Table 1), 'linear' or 'tabulated' (measured points).
         data_range: (first, last) deflection the data covers; beyond it the law is an
             extrapolation (the five-range curve's a and d; the table's first and last point).
+        measured: the measured points the law was made from, as read (see the module
+            docstring); empty for a five-range or linear law.
     """
 
     breakpoints: tuple[float, ...]
@@ -55,6 +72,7 @@ class Curve:
     intercepts: tuple[float, ...]
     kind: str = "tabulated"
     data_range: tuple[float, float] = (-math.inf, math.inf)
+    measured: Points = field(default=(), compare=False)
 
     @property
     def range_base(self) -> int:
@@ -119,6 +137,7 @@ class Curve:
             tuple(d * f_scale for d in self.intercepts),
             self.kind,
             (self.data_range[0] * x_scale, self.data_range[1] * x_scale),
+            _scale_points(self.measured, x_scale, f_scale),
         )
 
     def encode(self) -> list[float]:
@@ -130,11 +149,18 @@ class Curve:
     stack = None  # set below: the vectorised evaluator of this class (CurveSet)
 
 
-def decode(values: Sequence[float]) -> Curve:
-    """The law whose ``encode()`` gave ``values``; ValueError if they are malformed."""
+def _scale_points(points: Points, x_scale: float, f_scale: float) -> Points:
+    return tuple((x * x_scale, f * f_scale) for x, f in points)
+
+
+def decode(values: Sequence[float]) -> "Curve | Pchip":
+    """The law whose ``encode()`` gave ``values`` (any class: the first number is the kind's
+    code in ``KINDS``); ValueError if they are malformed."""
     v = [float(x) for x in values]
     if len(v) < 2 or not 0 <= v[0] < len(KINDS) or v[0] != int(v[0]) or v[1] != int(v[1]) or v[1] < 0:
         raise ValueError(f"malformed spring law ({len(v)} numbers)")
+    if KINDS[int(v[0])] == Pchip.kind:
+        return Pchip.decode(v)
     n = int(v[1])
     if len(v) != 2 + n + 2 * (n + 1) + 2:
         raise ValueError(f"malformed spring law ({len(v)} numbers for {n} breakpoints)")
@@ -170,13 +196,15 @@ def linear(stiffness: float) -> Curve:
 ZERO = linear(0.0)  #: a direction with no stiffness
 
 
-def tabulated(points: Sequence[Sequence[float]]) -> Curve:
-    """A curve through measured (deflection, force) points, extended linearly past the ends.
+def tabulated(points: Sequence[Sequence[float]], measured: Sequence[Sequence[float]] = ()) -> Curve:
+    """A curve through (deflection, force) points with straight lines between them, extended
+    linearly past the ends (deflection and force in any consistent units).
 
     A point on a straight line between its neighbours is not a breakpoint: collinear
     segments are merged, so the segments (and segment numbers) are those where the slope
     changes.  The deflections must increase strictly and the curve must pass through the
-    origin (the reader checks both before calling)."""
+    origin (the reader checks both before calling).  ``measured``: the rig's points as read
+    (kept for the plots; default none)."""
     x = [float(p[0]) for p in points]
     f = [float(p[1]) for p in points]
     inner = [(f[i + 1] - f[i]) / (x[i + 1] - x[i]) for i in range(len(x) - 1)]
@@ -188,7 +216,8 @@ def tabulated(points: Sequence[Sequence[float]]) -> Curve:
         breaks.append(x[i])
         slopes.append(k)
         intercepts.append(f[i] - k * x[i])
-    return Curve(tuple(breaks), tuple(slopes), tuple(intercepts), "tabulated", (x[0], x[-1]))
+    return Curve(tuple(breaks), tuple(slopes), tuple(intercepts), "tabulated", (x[0], x[-1]),
+                 tuple((float(p[0]), float(p[1])) for p in measured))
 
 
 class PiecewiseLinearStack:
@@ -224,6 +253,188 @@ class PiecewiseLinearStack:
 
 
 Curve.stack = PiecewiseLinearStack
+
+Cubic = tuple[float, float, float, float]  #: (c3, c2, c1, c0): F = ((c3 t + c2) t + c1) t + c0
+
+
+@dataclass(frozen=True)
+class Pchip:
+    """A monotone piecewise-cubic spring law through measured points (PCHIP), straight past
+    the first and last point with the end slopes.
+
+    Knots x_0 < ... < x_{n-1} (the data's deflections) cut the line into n + 1 segments,
+    half-open on the left: segment 0 is (-inf, x_0], segment j (x_{j-1}, x_j] for
+    j = 1 .. n-1, segment n (x_{n-1}, +inf).  On segment j the force is the cubic
+    F = ((c3 t + c2) t + c1) t + c0 in t = x - origin_j, with origin_j = x_0 for j = 0 and
+    x_{j-1} otherwise; the two end segments are straight (c3 = c2 = 0).  The interior
+    cubics are scipy's ``PchipInterpolator`` coefficients (Fritsch-Carlson monotone slopes):
+    monotone data give a monotone law with a continuous slope.
+
+    Attributes:
+        breakpoints: the knots x_0 .. x_{n-1} (deflection units).
+        coefficients: the n + 1 cubics (c3, c2, c1, c0), one per segment.
+        measured: the measured points as read (see the module docstring).
+    """
+
+    breakpoints: tuple[float, ...]
+    coefficients: tuple[Cubic, ...]
+    measured: Points = field(default=(), compare=False)
+
+    kind = "pchip"
+    range_base = 1  #: segment 0 is reported as 1
+    index_name = "segment"
+
+    @property
+    def origins(self) -> tuple[float, ...]:
+        """The t = 0 point of each segment: x_0, x_0, x_1, ..., x_{n-1}."""
+        return (self.breakpoints[0], *self.breakpoints)
+
+    @property
+    def data_range(self) -> tuple[float, float]:
+        """The first and last knot: beyond them the law is straight, an extrapolation."""
+        return self.breakpoints[0], self.breakpoints[-1]
+
+    def _piece(self, x: float) -> tuple[int, float, Cubic]:
+        j = bisect_left(self.breakpoints, x)
+        return j, x - (self.breakpoints[j - 1] if j else self.breakpoints[0]), self.coefficients[j]
+
+    def evaluate(self, x: float) -> tuple[float, float, int]:
+        """Force, slope dF/dx and reported segment (1 = left of the first point) at ``x``."""
+        j, t, (c3, c2, c1, c0) = self._piece(x)
+        return ((c3 * t + c2) * t + c1) * t + c0, (3.0 * c3 * t + 2.0 * c2) * t + c1, j + 1
+
+    def force(self, x: float) -> float:
+        """Force at deflection ``x``: the cubic of its segment (Horner, plain floats)."""
+        _, t, (c3, c2, c1, c0) = self._piece(x)
+        return ((c3 * t + c2) * t + c1) * t + c0
+
+    def tangent(self, x: float) -> float:
+        """Slope dF/dx at ``x`` (continuous; at a knot, from the segment on its left)."""
+        _, t, (c3, c2, c1, _) = self._piece(x)
+        return (3.0 * c3 * t + 2.0 * c2) * t + c1
+
+    def segment(self, x: float) -> int:
+        """0-based segment of ``x`` (0: left of the first point; j: the interval ending at
+        knot j)."""
+        return bisect_left(self.breakpoints, x)
+
+    def beyond_data(self, x: float) -> bool:
+        """True when ``x`` lies outside the knots (the answer rests on no data)."""
+        return x < self.breakpoints[0] or x > self.breakpoints[-1]
+
+    @property
+    def knots(self) -> tuple[float, ...]:
+        """The data points' deflections."""
+        return self.breakpoints
+
+    @property
+    def origin_slope(self) -> float:
+        """The slope at zero deflection."""
+        return self.tangent(0.0)
+
+    @property
+    def max_slope(self) -> float:
+        """The largest slope anywhere: the largest of each cubic's slope over its interval
+        (at its ends, or at the vertex of the slope parabola when that lies inside)."""
+        x = self.breakpoints
+        best = max(self.coefficients[0][2], self.coefficients[-1][2])
+        for j in range(1, len(x)):
+            c3, c2, c1, _ = self.coefficients[j]
+            h = x[j] - x[j - 1]
+            cands = [c1, (3.0 * c3 * h + 2.0 * c2) * h + c1]
+            if c3 < 0.0 and 0.0 < -c2 / (3.0 * c3) < h:
+                t = -c2 / (3.0 * c3)
+                cands.append((3.0 * c3 * t + 2.0 * c2) * t + c1)
+            best = max(best, *cands)
+        return best
+
+    @property
+    def is_zero(self) -> bool:
+        """True when the law carries no force anywhere."""
+        return all(c == 0.0 for cubic in self.coefficients for c in cubic)
+
+    def scaled(self, x_scale: float, f_scale: float) -> "Pchip":
+        """The same law with deflections multiplied by ``x_scale`` and forces by ``f_scale``
+        (a change of units, ``x_scale`` > 0): c_k -> f_scale c_k / x_scale^k."""
+        return Pchip(tuple(b * x_scale for b in self.breakpoints),
+                     tuple((c3 * f_scale / x_scale**3, c2 * f_scale / x_scale**2, c1 * f_scale / x_scale, c0 * f_scale)
+                           for c3, c2, c1, c0 in self.coefficients),
+                     _scale_points(self.measured, x_scale, f_scale))
+
+    def encode(self) -> list[float]:
+        """[kind code, n, knots (n), the n + 1 cubics (c3, c2, c1, c0)]: the numbers
+        ``decode`` reads back exactly (MJCF custom data)."""
+        return [float(KINDS.index(self.kind)), float(len(self.breakpoints)), *self.breakpoints,
+                *(c for cubic in self.coefficients for c in cubic)]
+
+    @classmethod
+    def decode(cls, v: Sequence[float]) -> "Pchip":
+        """The law whose ``encode()`` gave ``v``; ValueError if they are malformed."""
+        n = int(v[1])
+        if n < 2 or len(v) != 2 + n + 4 * (n + 1):
+            raise ValueError(f"malformed pchip spring law ({len(v)} numbers for {n} knots)")
+        c = v[2 + n:]
+        return cls(tuple(v[2:2 + n]), tuple(tuple(c[4 * j:4 * j + 4]) for j in range(n + 1)))
+
+    stack = None  # set below: PchipStack
+
+
+def pchip(points: Sequence[Sequence[float]], measured: Sequence[Sequence[float]] = ()) -> Pchip:
+    """The monotone cubic (scipy's PCHIP) through (deflection, force) points, straight past
+    the ends with the end slopes (any consistent units).  The deflections must increase
+    strictly (at least two points) and the forces must not decrease (the reader checks).
+    ``measured``: the rig's points as read (kept for the plots)."""
+    from scipy.interpolate import PchipInterpolator  # here, not at import: scipy is slow to load
+
+    x = np.array([float(p[0]) for p in points])
+    f = np.array([float(p[1]) for p in points])
+    c = PchipInterpolator(x, f, extrapolate=False).c  # (4, n - 1): c3, c2, c1, c0 about x_{j}
+    inner = [(float(c[0, j]), float(c[1, j]), float(c[2, j]), float(c[3, j])) for j in range(len(x) - 1)]
+    c3, c2, c1, c0 = inner[-1]
+    h = float(x[-1] - x[-2])
+    f_end = ((c3 * h + c2) * h + c1) * h + c0  # the last cubic at the last point, as evaluated
+    d_end = (3.0 * c3 * h + 2.0 * c2) * h + c1
+    left = (0.0, 0.0, inner[0][2], inner[0][3])  # straight on with the first slope
+    right = (0.0, 0.0, d_end, f_end)
+    return Pchip(tuple(float(v) for v in x), (left, *inner, right), tuple((float(p[0]), float(p[1])) for p in measured))
+
+
+class PchipStack:
+    """Many pchip laws as padded arrays: row i belongs to law i (the same arithmetic as
+    ``Pchip.evaluate``, so the numbers are the same)."""
+
+    def __init__(self, curves: Sequence[Pchip]):
+        n = len(curves)
+        m = max(len(c.breakpoints) for c in curves)
+        self.breakpoints = np.full((n, m), np.inf)
+        self.origins = np.zeros((n, m + 1))
+        self.coefficients = np.zeros((4, n, m + 1))
+        for i, c in enumerate(curves):
+            nb = len(c.breakpoints)
+            self.breakpoints[i, :nb] = c.breakpoints
+            self.origins[i, : nb + 1] = c.origins
+            self.coefficients[:, i, : nb + 1] = np.array(c.coefficients).T
+        self._rows = np.arange(n)
+
+    def segments(self, x: np.ndarray) -> np.ndarray:
+        """0-based segment of each deflection x (..., n)."""
+        return np.count_nonzero(x[..., None] > self.breakpoints, axis=-1)
+
+    def evaluate_in(self, x: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Forces and slopes with each law held on segment ``j`` (0-based): the cubic of that
+        interval (or the straight end) continued, whatever x is."""
+        t = x - self.origins[self._rows, j]
+        c3, c2, c1, c0 = (c[self._rows, j] for c in self.coefficients)
+        return ((c3 * t + c2) * t + c1) * t + c0, (3.0 * c3 * t + 2.0 * c2) * t + c1
+
+    def evaluate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Forces, slopes and 0-based segments at x (..., n)."""
+        j = self.segments(x)
+        f, k = self.evaluate_in(x, j)
+        return f, k, j
+
+
+Pchip.stack = PchipStack
 
 
 class CurveSet:
