@@ -13,27 +13,33 @@ import difflib
 import math
 import tomllib
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
 from . import units
-from .curves import ZERO, Curve, five_range, linear, tabulated
+from .curves import ZERO, Curve, Pchip, five_range, linear, pchip, tabulated
+from .measured import BRANCHES, CurveDataError, Row, curve_points, parse_csv, rows_from_points
 from .model import LoadCase, Model, ModelError, Mount, Powertrain, Strut
 
 ORTHONORMAL_TOL = 1e-6  #: rows of an orientation: unit length and orthogonal within this
 COINCIDENT_TOL_MM = 1e-6  #: two strut mounts closer than this coincide
 DIRECTIONS = ("u", "v", "w")
 
-CURVE_KEYS = {"stiffness", "tuning", "linear", "points"}
+CURVE_KEYS = {"stiffness", "tuning", "linear", "points", "file", "interpolation", "zero", "branch"}
+MEASURED_KEYS = ("interpolation", "zero", "branch")  #: go only with `points` or `file`
+INTERPOLATIONS = {"linear": tabulated, "pchip": pchip}  #: `interpolation` -> the law through the points
+ZERO_MODES = ("strict", "subtract")  #: `zero`: the curve must pass through 0, or F(x) - F(0) is used
+ORIGIN_TOL = 1e-9  #: |F(0)| up to this times the largest |force| counts as passing through the origin
 MOUNT_KEYS = {"name", "position", "orientation", "translational", "rotational", "damping", "dynamic_factor"}
 
 
 class _Reader:
     """Checks values at a location ('file: where') and raises one clear line on a problem."""
 
-    def __init__(self, source: str):
+    def __init__(self, source: str, base: Path | None = None):
         self.source = source
+        self.base = base if base is not None else Path(source).parent  #: where `file` paths start
 
     def fail(self, where: str, message: str):
         prefix = f"{self.source}: {where}: " if where else f"{self.source}: "
@@ -81,19 +87,24 @@ class _Reader:
 
     # -- model parts ---------------------------------------------------------------------
 
-    def curve(self, value: Any, where: str, x_unit: float, k_unit: float) -> Curve:
-        """A five-range, linear or tabulated curve, converted to SI by the unit factors."""
+    def curve(self, value: Any, where: str, x_unit: float, k_unit: float) -> Curve | Pchip:
+        """A five-range, linear or measured curve (inline points or a CSV file), converted to
+        SI by the unit factors."""
         spec = self.table(value, where, CURVE_KEYS)
-        forms = [k for k in ("stiffness", "linear", "points") if k in spec]
+        forms = [k for k in ("stiffness", "linear", "points", "file") if k in spec]
         if len(forms) != 1:
-            self.fail(where, "give exactly one of `stiffness` + `tuning`, `linear` or `points`")
+            self.fail(where, "give exactly one of `stiffness` + `tuning`, `linear`, `points` or `file`")
         if "tuning" in spec and forms != ["stiffness"]:
             self.fail(_join(where, "tuning"), "goes only with `stiffness`")
+        for key in MEASURED_KEYS:
+            if key in spec and forms[0] not in ("points", "file"):
+                self.fail(_join(where, key), "goes only with `points` or `file` (measured data)")
         f_unit = x_unit * k_unit
         if forms == ["linear"]:
             return linear(self.number(spec["linear"], _join(where, "linear"), nonneg=True) * k_unit)
-        if forms == ["points"]:
-            return self._points(spec["points"], _join(where, "points")).scaled(x_unit, f_unit)
+        if forms[0] in ("points", "file"):
+            units_shown = ("mm", "N") if x_unit == units.MM else ("deg", "N m")
+            return self._measured(spec, forms[0], where, units_shown).scaled(x_unit, f_unit)
         if "tuning" not in spec:
             self.fail(_join(where, "tuning"), "required key is missing (it goes with `stiffness`)")
         k = self.vector(spec["stiffness"], _join(where, "stiffness"), 5)
@@ -106,22 +117,66 @@ class _Reader:
             self.fail(where, f"tuning points must hold the origin in the linear range (b <= 0 <= c): {_fmt(spec['tuning'])}")
         return five_range([ki * k_unit for ki in k], [ti * x_unit for ti in t])
 
-    def _points(self, value: Any, where: str) -> Curve:
+    def choice(self, spec: dict, key: str, where: str, allowed: Sequence[str], default: str | None) -> str | None:
+        """``spec[key]``, one of ``allowed`` (``default`` when the key is absent)."""
+        if key not in spec:
+            return default
+        value = spec[key]
+        if not isinstance(value, str) or value not in allowed:
+            self.fail(_join(where, key), f"must be one of {', '.join(repr(a) for a in allowed)}, got {_show(value)}")
+        return value
+
+    def _measured(self, spec: dict, form: str, where: str, shown: tuple[str, str]) -> Curve | Pchip:
+        """A curve through measured points (inline ``points`` or a CSV ``file``), in the
+        file's units: the branch of a loop, the zero offset and the interpolation applied."""
+        law = INTERPOLATIONS[self.choice(spec, "interpolation", where, tuple(INTERPOLATIONS), "linear")]
+        zero = self.choice(spec, "zero", where, ZERO_MODES, "strict")
+        branch = self.choice(spec, "branch", where, BRANCHES, None)
+        at = _join(where, form)
+        if form == "points":
+            rows, label = self._point_rows(spec["points"], at), ""
+        else:
+            rows, label = self._file_rows(spec["file"], at)
+        try:
+            pts = curve_points(rows, branch)
+        except CurveDataError as exc:
+            self.fail(_join(where, exc.key) if exc.key else at, f"{label}{exc}")
+        xs = [p[0] for p in pts]
+        if not xs[0] <= 0 <= xs[-1]:
+            span = _fmt(xs) if form == "points" else f"from {xs[0]:g} to {xs[-1]:g} {shown[0]}"
+            self.fail(at, f"{label}the points must span the origin (deflection 0): {span}")
+        measured = [(r.deflection, r.force) for r in rows]
+        curve = law(pts, measured)
+        offset = curve.force(0.0)
+        if zero == "subtract":
+            curve = law([(x, f - offset) for x, f in pts], measured)  # F(x) - F(0): the rig's zero offset
+        elif abs(offset) > ORIGIN_TOL * (max(abs(p[1]) for p in pts) or 1.0):
+            hint = "; a rig's zero offset is removed with `zero = \"subtract\"`" if form == "file" else ""
+            self.fail(at, f"{label}the curve must pass through the origin; it gives {offset:g} at 0{hint}")
+        return curve
+
+    def _point_rows(self, value: Any, where: str) -> list[Row]:
+        """Inline [[deflection, force], ...] as measured rows (at least two, numbers)."""
         if not isinstance(value, list) or len(value) < 2:
             self.fail(where, f"must be a list of at least two [deflection, force] pairs, got {_show(value)}")
-        pts = [self.vector(p, f"{where}[{i}]", 2) for i, p in enumerate(value)]
-        xs = [p[0] for p in pts]
-        if any(b <= a for a, b in zip(xs, xs[1:])):
-            self.fail(where, f"deflections must increase: {_fmt(xs)}")
-        if not xs[0] <= 0 <= xs[-1]:
-            self.fail(where, f"the points must span the origin (deflection 0): {_fmt(xs)}")
-        curve = tabulated(pts)
-        scale = max(abs(p[1]) for p in pts) or 1.0
-        if abs(curve.force(0.0)) > 1e-9 * scale:
-            self.fail(where, f"the curve must pass through the origin; it gives {curve.force(0.0):g} at 0")
-        if any(k < 0 for k in curve.slopes):
-            self.fail(where, "negative stiffness: the force must not decrease with the deflection")
-        return curve
+        return rows_from_points([self.vector(p, f"{where}[{i}]", 2) for i, p in enumerate(value)])
+
+    def _file_rows(self, value: Any, where: str) -> tuple[list[Row], str]:
+        """The rows of the CSV file ``value`` (relative to the model file's directory) and its
+        name as written, for messages ('curves/engine_w.csv: ')."""
+        name = self.string(value, where)
+        path = Path(name).expanduser()
+        path = path if path.is_absolute() else self.base / path
+        try:
+            text = path.read_text(encoding="utf-8")
+        except UnicodeDecodeError:
+            self.fail(where, f"{name}: not a text file (UTF-8)")
+        except OSError as exc:
+            self.fail(where, f"{name}: cannot read the file ({path}): {exc.strerror or exc}")
+        try:
+            return parse_csv(text), f"{name}: "
+        except CurveDataError as exc:
+            self.fail(where, f"{name}: {exc}")
 
     def orientation(self, value: Any, where: str) -> np.ndarray:
         spec = self.table(value, where, {"direction_angles", "matrix"})
@@ -254,7 +309,8 @@ class _Reader:
 
 
 def read_model(path: str | Path) -> Model:
-    """Read and check a model file; SI values inside.  Raises ModelError (one line)."""
+    """Read and check a model file; SI values inside.  A curve's ``file`` is read relative to
+    the model file's directory.  Raises ModelError (one line)."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -265,9 +321,11 @@ def read_model(path: str | Path) -> Model:
     return parse_model(text, str(path))
 
 
-def parse_model(text: str, source: str = "<model>") -> Model:
-    """Parse and check model TOML ``text``; ``source`` names it in error messages."""
-    r = _Reader(source)
+def parse_model(text: str, source: str = "<model>", base: str | Path | None = None) -> Model:
+    """Parse and check model TOML ``text``; ``source`` names it in error messages.  A curve's
+    ``file`` is read relative to ``base`` (default: the directory of ``source``, the current
+    directory for a source that is not a path)."""
+    r = _Reader(source, Path(base) if base is not None else None)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
