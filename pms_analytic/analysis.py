@@ -36,29 +36,6 @@ KINEMATICS: dict[str, type] = {"paper": PaperKinematics, "exact": ExactKinematic
 STATIC = "static"  #: the name of the dead-weight operating point
 
 
-def static_ranges_check(asm: Assembly, static: StaticState) -> None:
-    """The paper's static step assumes every spring in its linear range; a static deflection
-    outside it is an error that names the mount and direction."""
-    curves = asm.springs
-    flat = np.concatenate([static.e0_t.reshape(-1), static.e0_r.reshape(-1)])
-    nt = static.e0_t.size
-    lin = curves.segments(np.zeros_like(flat))
-    low = curves.segments(flat - tol.STATIC_RANGE_SLACK)
-    high = curves.segments(flat + tol.STATIC_RANGE_SLACK)
-    for i in np.flatnonzero((low != lin) & (high != lin)):
-        kind, unit, conv = ("translational", "mm", mm) if i < nt else ("rotational", "deg", deg)
-        c, k = divmod(int(i) % nt, 3)
-        knots = curves.curves[i].knots
-        lo = conv(knots[lin[i] - 1]) if lin[i] > 0 else -np.inf
-        hi = conv(knots[lin[i]]) if lin[i] < len(knots) else np.inf
-        src = asm.model.source or asm.model.name
-        raise ModelError(
-            f"{src}: mount '{asm.conns[c].name}' {kind}.{'uvw'[k]}: the static deflection "
-            f"{conv(flat[i]):.4g} {unit} lies outside the linear range ({lo:g}, {hi:g}] {unit}; "
-            "the paper's method assumes the dead weight inside it"
-        )
-
-
 def _check_finite(asm: Assembly, static: StaticState) -> None:
     """A static state with NaN or inf in it (e.g. from an absurd mass) is refused, naming it."""
     for what, values in (("deflection", static.e0_t), ("rotation", static.e0_r), ("force", static.f0_t)):
@@ -221,7 +198,6 @@ def analyse(model: Model, cases: Sequence[str] | None = None, *, options: Option
     asm = assemble(model, options.strut, options.rotational)
     static = static_step(asm)
     _check_finite(asm, static)
-    static_ranges_check(asm, static)
     selected = list(model.load_cases) if cases is None else [model.case(name) for name in cases]
     kin: Kinematics = KINEMATICS[options.kinematics](asm, static, selected)
     x0 = np.zeros((len(selected), asm.n))
@@ -304,14 +280,23 @@ def _largest_turn_deg(x: np.ndarray) -> float:
 
 
 def _static_result(asm: Assembly, static: StaticState) -> StaticResult:
-    """The static step in the result's units; every spring is in its linear range there."""
+    """The static step in the result's units: each mount's static deflection, force on its
+    curve and the range or segment its static deflection lies in; flagged (and warned) when
+    the static Newton did not converge or a static deflection lies beyond its curve's data."""
     AT = np.transpose(asm.A, (0, 2, 1))
     nc = len(asm.conns)
-    # the linear range: where the static step assumes (and static_ranges_check ensures) it
-    index = (asm.springs.segments(np.zeros(6 * nc)) + asm.springs.range_base).reshape(2, nc, 3)
+    _, _, index = asm.springs.evaluate(np.concatenate([static.e0_t.reshape(-1), static.e0_r.reshape(-1)]))
+    index = index.reshape(2, nc, 3)
     states = MountStates(static.e0_t, static.e0_r,
                          -np.einsum("cij,cj->ci", AT, static.f0_t), -np.einsum("cij,cj->ci", AT, static.f0_r),
                          index[0], index[1])
+    warnings = []
+    if not static.converged:
+        warnings.append(f"NOT CONVERGED: the static step (the weight on the mount curves) stopped after "
+                        f"{static.iterations} Newton iterations with a residual of {static.max_residual:.3g} N or "
+                        "N m: the curves may not carry the weight (a curve that flattens out); every result below "
+                        "is measured from a state that is not an equilibrium")
     beyond = extrapolation_warnings(asm, states)
     t, r = cg_result(static.q[:3], static.q[3:6])
-    return StaticResult(t, r, mount_results(asm.names, states, _index_kinds(asm)), tuple(beyond), bool(beyond))
+    return StaticResult(t, r, mount_results(asm.names, states, _index_kinds(asm)), tuple(warnings + beyond),
+                        bool(beyond), static.converged, static.max_residual, static.iterations)

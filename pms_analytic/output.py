@@ -62,6 +62,9 @@ def result_dict(res: ModelResult) -> dict[str, Any]:
             "mounts": [_mount_dict(m) for m in res.static.mounts],
             "warnings": list(res.static.warnings),
             "extrapolated": res.static.extrapolated,
+            "converged": res.static.converged,
+            "iterations": res.static.iterations,
+            "max_residual": res.static.max_residual,
         },
         "cases": [case_dict(c) for c in res.cases],
     }
@@ -157,9 +160,10 @@ def to_text(res: ModelResult, descriptions: dict[str, str] | None = None) -> str
     o = res.options
     head = [f"Model: {res.model.name} ({res.model.source})",
             f"Options: kinematics {o.kinematics}, strut {o.strut}, rotational {o.rotational}, method {o.method}",
-            f"Static equilibrium (weight alone, linear springs): CG sag "
+            f"Static equilibrium (weight alone, on the mount curves): CG sag "
             + ", ".join(num(v, 3) for v in res.static.cg_translation_mm) + " mm; rotation "
-            + ", ".join(num(v, 4) for v in res.static.cg_rotation_deg) + " deg"]
+            + ", ".join(num(v, 4) for v in res.static.cg_rotation_deg) + " deg"
+            + ("" if res.static.converged else " (NOT CONVERGED)")]
     head += [f"warning: {w}" for w in res.static.warnings]
     if not res.cases:
         head.append("No load cases: the model has no [[load_case]] (or none was asked for); only the static "

@@ -161,6 +161,10 @@ class StaticResult:
         mounts: each mount's static deflection, force and range (or segment).
         warnings: what the user must know about the static step.
         extrapolated: a static deflection lies beyond its curve's data.
+        converged: the static equilibrium's residual is below tolerances.RESIDUAL_TOL.
+        max_residual: that residual, N or N m.
+        iterations: Newton iterations on the curves after the linear (k3) solution; 0 when
+            every static deflection lies in the linear range (the paper's static step).
     """
 
     cg_translation_mm: Vec3
@@ -168,6 +172,9 @@ class StaticResult:
     mounts: tuple[MountResult, ...]
     warnings: tuple[str, ...] = ()
     extrapolated: bool = False
+    converged: bool = True
+    max_residual: float = 0.0
+    iterations: int = 0
 
     def mount(self, name: str) -> MountResult:
         """The mount called ``name`` (UnknownName listing the mounts otherwise)."""
@@ -192,8 +199,8 @@ class ModelResult:
 
     @property
     def all_converged(self) -> bool:
-        """True when every case converged."""
-        return all(c.converged for c in self.cases)
+        """True when the static step and every case converged."""
+        return self.static.converged and all(c.converged for c in self.cases)
 
     def case(self, name: str) -> CaseResult:
         """The case called ``name`` (UnknownName listing the solved cases otherwise)."""

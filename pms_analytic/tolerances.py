@@ -19,9 +19,6 @@ SMALL_ANGLE_LIMIT_DEG = 10.0
 #: an equilibrium is unstable when the symmetric part of its tangent stiffness, scaled to a
 #: unit diagonal, has an eigenvalue below minus this (dimensionless)
 STABILITY_TOL = 1e-6
-#: a static deflection this close (m or rad) to the end of the linear range counts as inside
-#: (a breakpoint at the start point, met with round-off)
-STATIC_RANGE_SLACK = 1e-12
 
 #: agreement of the paper kinematics with the published generic rows (docs/example-shangguan2011.md)
 PAPER_CG_MM = 0.01

@@ -189,10 +189,35 @@ def test_mechanism_of_the_powertrain_names_the_free_direction():
         analyse(read(text))
 
 
-def test_static_deflection_outside_the_linear_range_is_an_error():
-    # a soft vertical linear range that the dead weight overruns
+@pytest.mark.parametrize("kinematics", ["paper", "exact"])
+def test_static_deflection_outside_the_linear_range_is_carried_on_the_curve(kinematics):
+    """A soft vertical linear range that the dead weight overruns: once an error, now the
+    static step carries the weight on the curve (method.md 7.1); the static state is an
+    equilibrium on the curves and the load case a verified one."""
     text = BASE.replace("stiffness = [800, 300, 200, 300, 800], tuning = [-14, -9, 2, 5]",
-                        "stiffness = [800, 300, 200, 300, 800], tuning = [-1, -0.1, 2, 5]")
+                        "stiffness = [800, 300, 200, 300, 800], tuning = [-4, -0.1, 2, 5]")
     from pms_analytic.analysis import analyse
-    with pytest.raises(ModelError, match=r"mount 'left' translational.w: the static deflection .* mm lies outside the linear range \(-0.1, 2\] mm"):
-        analyse(read(text))
+    from pms_analytic.curves import five_range
+
+    from .equilibrium import assert_verified
+
+    model = read(text)
+    res = analyse(model, kinematics=kinematics)
+    st = res.static
+    assert st.converged and st.max_residual < 1e-6 and st.iterations > 0 and not st.warnings
+    left = st.mount("left")
+    w = left.deflection_mm[2]
+    assert -4 < w < -0.1 and left.range_translational[2] == 2  # beyond b: range 2, not 3
+    # the static force is the curve's at that deflection (not k3 times it)
+    on_curve = five_range((800, 300, 200, 300, 800), (-4, -0.1, 2, 5)).force(w)
+    assert -left.force_N[2] == pytest.approx(on_curve, rel=1e-12)
+    # the static reactions (at their Table 2 arms) carry the weight: forces and moments
+    weight = np.array([0.0, 0.0, -model.powertrain.mass * model.gravity])
+    arms = {m.name: m.position - model.powertrain.cg for m in model.mounts}
+    arms["rod/mount1"] = model.struts[0].mount1.position - model.powertrain.cg
+    total_f = weight + sum(np.array(st.mount(n).force_N) for n in arms)
+    total_m = sum(np.cross(r, st.mount(n).force_N) + np.array(st.mount(n).moment_Nm) for n, r in arms.items())
+    assert np.abs(total_f).max() < 1e-6 and np.abs(total_m).max() < 1e-6
+    for case in res.cases:
+        assert case.converged
+        assert_verified(model, res, case)
