@@ -28,12 +28,12 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from pms_analytic.curves import Curve
+from pms_analytic.curves import Curve, decode
 from pms_analytic.model import GROUND, Connection, LoadCase, Model, ModelError, body_origins, connections
 
 from .rotations import quat_from_matrix
 
-FORMAT = "pms-mjcf 1"
+FORMAT = "pms-mjcf 2"
 STRUT_MASS_FRACTION = 1e-3  #: default strut mass as a fraction of the powertrain mass
 DAMPING_RATIO = 0.05  #: default mount damping: this ratio for the powertrain alone on the spring
 DRAFT_TIMESTEP = 2e-3  #: s: <option timestep> of the draft compiled for the preload (never written out)
@@ -51,19 +51,16 @@ def fmts(values: Sequence[float]) -> str:
 
 
 def encode_curve(c: Curve) -> list[float]:
-    """[range_base, n, breakpoints (n), slopes (n+1), intercepts (n+1)]."""
-    return [float(c.range_base), float(len(c.breakpoints)), *c.breakpoints, *c.slopes, *c.intercepts]
+    """The spring law's own encoding (``Curve.encode``), for the custom data."""
+    return c.encode()
 
 
 def decode_curve(v: Sequence[float]) -> Curve:
-    """Inverse of ``encode_curve``."""
-    base, n = int(v[0]), int(v[1])
-    bp = tuple(float(x) for x in v[2:2 + n])
-    slopes = tuple(float(x) for x in v[2 + n:3 + 2 * n])
-    intercepts = tuple(float(x) for x in v[3 + 2 * n:4 + 3 * n])
-    if len(intercepts) != n + 1:
-        raise ModelError(f"MJCF custom data: malformed curve ({len(v)} numbers)")
-    return Curve(bp, slopes, intercepts, base)
+    """Inverse of ``encode_curve``; ModelError when the numbers are malformed."""
+    try:
+        return decode(v)
+    except ValueError as exc:
+        raise ModelError(f"MJCF custom data: {exc}") from None
 
 
 def powertrain_inertia(model: Model) -> tuple[np.ndarray, list[str]]:
