@@ -73,7 +73,7 @@ class TimeHistory:
         force_N: (n, nc, 3) elastic reaction of every mount on its side A (-F), N, PCS axes.
         moment_Nm: (n, nc, 3) elastic reaction moment on side A (-M), N m.
         deflection_mm: (n, nc, 3) mount deflection along u, v, w (LCS), total (the static
-            preload included, as ``statics.MountState``), mm.
+            preload included, as ``pms_analytic.results.MountResult``), mm.
         rotation_deg: (n, nc, 3) mount rotation about u, v, w (LCS), total, deg.
         load_scale: (n,) fraction of the load applied.
         dt: time step, s; steps: number of steps; wall_s: wall time, s.

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pms_analytic import units
+from pms_analytic.results import MountResult
 
 from .forces import load_vector, mount_forces, spring_law
 from .linear import frequencies
@@ -30,27 +31,6 @@ NEWTON_RESIDUAL_TOL = 1e-8  #: N, N m
 DIVERGED_TRANSLATION = 0.5  #: m: a body further than this from the reference has diverged
 DIVERGED_ROTATION = 1.5  #: rad: a powertrain rotation larger than this has diverged
 STABILITY_TOL = 1e-6  #: a scaled stiffness eigenvalue below -this marks an unstable equilibrium
-
-
-@dataclass(frozen=True)
-class MountState:
-    """One connection at a pose.
-
-    Attributes:
-        name: as in ``pms_analytic.model.connections``.
-        deflection_mm: U along u, v, w (LCS), total (static preload included), mm.
-        rotation_deg: phi about u, v, w (LCS), total, deg.
-        force_N: reaction on side A (-F), world = PCS axes, N.
-        moment_Nm: reaction moment on side A (-M), N m.
-        ranges: range index of each direction (t u v w, r u v w; Table 1 numbering).
-    """
-
-    name: str
-    deflection_mm: Vec3
-    rotation_deg: Vec3
-    force_N: Vec3
-    moment_Nm: Vec3
-    ranges: tuple[int, ...]
 
 
 @dataclass(frozen=True)
@@ -84,7 +64,7 @@ class MjStatic:
     poses: np.ndarray
     cg_translation_mm: Vec3
     cg_rotation_deg: Vec3
-    mounts: tuple[MountState, ...]
+    mounts: tuple[MountResult, ...]
     load: tuple[Vec3, Vec3]
     dt: float = 0.0
     warnings: tuple[str, ...] = field(default=())
@@ -102,7 +82,7 @@ def _resolve_load(system: MjSystem, case_or_load):
     return load_vector(case_or_load)
 
 
-def mount_states(system: MjSystem, poses=None) -> tuple[MountState, ...]:
+def mount_states(system: MjSystem, poses=None) -> tuple[MountResult, ...]:
     """Deflections (mm, deg), reactions on side A (N, N m, PCS) and ranges of every
     connection at ``poses`` ((nb, 6) SI; None = the reference), from MuJoCo's site frames."""
     import mujoco
@@ -116,13 +96,15 @@ def mount_states(system: MjSystem, poses=None) -> tuple[MountState, ...]:
         curves = (*c.translational, *c.rotational)
         e, _, F, M = spring_law(xmat[c.site_a], xmat[c.site_b], xpos[c.site_a], xpos[c.site_b],
                                 curves, c.preload, True)
-        out.append(MountState(
+        index = tuple(curves[k].evaluate(e[k])[2] for k in range(6))
+        out.append(MountResult(
             c.name,
             _vec([units.mm(x) for x in e[:3]]),
             _vec([units.deg(x) for x in e[3:]]),
             _vec([-x for x in F]),
             _vec([-x for x in M]),
-            tuple(curves[k].evaluate(e[k])[2] for k in range(6)),
+            index[:3], index[3:],
+            tuple(cv.index_name for cv in curves),
         ))
     return tuple(out)
 
