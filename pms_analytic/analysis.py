@@ -94,20 +94,30 @@ class SolvedSystem(ModelResult):
 
     def tangent_stiffnesses(self, cases: Sequence[str | None], *, dynamic: bool = False) -> np.ndarray:
         """``tangent_stiffness`` of several operating points at once: (len(cases), n, n)."""
-        X = np.array([self.solution(c) for c in cases]).reshape(len(cases), self.assembly.n)
+        index = {c.name: i for i, c in enumerate(self.cases)}  # one look-up per point, not a search
+
+        def row(case: str) -> int:
+            if case not in index:
+                self.case(case)  # UnknownName listing the cases
+            return index[case]
+
+        static = [c is None or c == STATIC for c in cases]
+        rows = np.array([0 if s else row(c) for c, s in zip(cases, static)], dtype=int)
+        X = np.zeros((len(cases), self.assembly.n))  # the dead weight's: the reference, zeros
+        moving = ~np.array(static, dtype=bool)
+        X[moving] = self.solutions[rows[moving]]
         factors = np.array([f for c in self.assembly.conns for f in c.mount.dynamic_factor[:3]]
                            + [f for c in self.assembly.conns for f in c.mount.dynamic_factor[3:]])
         if dynamic and np.any(factors != 1.0):
             J = np.array([self._dynamic_jacobian(c, x, factors) for c, x in zip(cases, X)])
         else:
-            static = [c is None or c == STATIC for c in cases]
             J = np.empty((len(cases), self.assembly.n, self.assembly.n))
             if any(static):
                 idx = np.flatnonzero(static)
                 J[idx] = jacobian(self._static_kinematics, X[idx], np.zeros(idx.size, dtype=int))
             if not all(static):
                 idx = np.flatnonzero(~np.array(static))
-                J[idx] = jacobian(self.kinematics, X[idx], np.array([self._row(cases[i]) for i in idx]))
+                J[idx] = jacobian(self.kinematics, X[idx], rows[idx])
         K = -J
         if self.options.kinematics == "exact":  # d/dtheta -> d/d(virtual rotation): K T^-1
             K = np.array([Ki @ np.linalg.inv(_rotation_map(x)) for Ki, x in zip(K, X)])

@@ -135,17 +135,24 @@ def shapes_field_units(phi: np.ndarray) -> np.ndarray:
 def torque_roll_axis(K: np.ndarray, M: np.ndarray, phi: np.ndarray, crank_axis: np.ndarray) -> TorqueRollAxis:
     """TRA, eTRA, their angle and the roll shares for one operating point (K, M (6, 6), phi
     (6, 6) as columns, crank_axis (3,) any length)."""
-    e = np.asarray(crank_axis, dtype=float)
-    e = e / np.linalg.norm(e)
-    tra = np.linalg.solve(M[3:, 3:], e)
-    tra /= np.linalg.norm(tra)
-    etra = np.linalg.solve(K, np.concatenate([np.zeros(3), e]))[3:]
-    etra /= np.linalg.norm(etra)
-    tra, etra = (v if v @ e >= 0 else -v for v in (tra, etra))
-    angle = float(np.degrees(np.arccos(min(1.0, abs(float(tra @ etra))))))
-    u = np.concatenate([np.zeros(3), tra])
-    share = (u @ M @ phi) ** 2 / ((u @ M @ u) * np.einsum("ij,ij->j", phi, M @ phi))
-    return TorqueRollAxis(tuple(e), tuple(tra), tuple(etra), angle, tuple(float(x) for x in 100.0 * share))
+    return _torque_roll_axes(K[None], M[None], phi[None], np.asarray(crank_axis, dtype=float)[None])[0]
+
+
+def _torque_roll_axes(K: np.ndarray, M: np.ndarray, phi: np.ndarray, crank_axis: np.ndarray) -> list[TorqueRollAxis]:
+    """``torque_roll_axis`` of B operating points at once: K, M, phi (B, 6, 6), crank_axis (B, 3)."""
+    e = crank_axis / np.linalg.norm(crank_axis, axis=-1, keepdims=True)
+    tra = np.linalg.solve(M[:, 3:, 3:], e[..., None])[..., 0]
+    tra /= np.linalg.norm(tra, axis=-1, keepdims=True)
+    rhs = np.concatenate([np.zeros_like(e), e], axis=-1)
+    etra = np.linalg.solve(K, rhs[..., None])[..., 0][:, 3:]
+    etra /= np.linalg.norm(etra, axis=-1, keepdims=True)
+    tra, etra = (np.where(np.sum(v * e, axis=-1, keepdims=True) >= 0, v, -v) for v in (tra, etra))
+    angle = np.degrees(np.arccos(np.minimum(1.0, np.abs(np.sum(tra * etra, axis=-1)))))
+    u = np.concatenate([np.zeros_like(tra), tra], axis=-1)[:, None, :]  # (B, 1, 6)
+    uM = u @ M
+    share = (uM @ phi)[:, 0] ** 2 / ((uM @ np.swapaxes(u, -1, -2))[:, 0] * np.einsum("bij,bij->bj", phi, M @ phi))
+    return [TorqueRollAxis(tuple(e[b].tolist()), tuple(tra[b].tolist()), tuple(etra[b].tolist()), float(angle[b]),
+                           tuple((100.0 * share[b]).tolist())) for b in range(len(e))]
 
 
 def is_stable(K: np.ndarray) -> np.ndarray:
@@ -160,7 +167,8 @@ def is_stable(K: np.ndarray) -> np.ndarray:
 
 def modes(names: list[str], K: np.ndarray, M: np.ndarray, crank_axis: np.ndarray | None = None) -> list[Modes]:
     """The modes of B operating points: K (B, n, n) tangent stiffnesses (SI, struts after
-    the powertrain), M (B, n, n) or (n, n) mass matrices (struts massless), names (B,)."""
+    the powertrain), M (B, n, n) or (n, n) mass matrices (struts massless), names (B,),
+    crank_axis (3,) for every point or (B, 3) one per point (PCS, any length), or None."""
     K = np.asarray(K, dtype=float)
     M = np.broadcast_to(np.asarray(M, dtype=float), K.shape)
     Kc = condense(K)
@@ -170,14 +178,16 @@ def modes(names: list[str], K: np.ndarray, M: np.ndarray, crank_axis: np.ndarray
     E = ked(phi, Mc)
     shapes = shapes_field_units(phi)
     stable = is_stable(Kc)
-    out = []
-    for b, name in enumerate(names):
-        dom = np.argmax(E[b], axis=0)
-        tra = torque_roll_axis(Kc[b], Mc[b], phi[b], crank_axis) if crank_axis is not None else None
-        out.append(Modes(name, bool(stable[b]), tuple(float(x) for x in f[b]), shapes[b], E[b],
-                         tuple(COORDINATES[i] for i in dom), tuple(float(E[b][i, j]) for j, i in enumerate(dom)),
-                         tra, float(imag[b])))
-    return out
+    dom = np.argmax(E, axis=-2)  # (B, 6): per mode, the row of its largest KED entry
+    decoupling = np.take_along_axis(E, dom[:, None, :], -2)[:, 0]
+    if crank_axis is None:
+        tras = [None] * len(names)
+    else:
+        cranks = np.broadcast_to(np.asarray(crank_axis, dtype=float), (len(names), 3))
+        tras = _torque_roll_axes(Kc, Mc, phi, cranks)
+    return [Modes(name, bool(stable[b]), tuple(f[b].tolist()), shapes[b], E[b],
+                  tuple(COORDINATES[i] for i in dom[b]), tuple(decoupling[b].tolist()), tras[b], float(imag[b]))
+            for b, name in enumerate(names)]
 
 
 def operating_modes(system, points, *, dynamic: bool = True) -> list[Modes]:
@@ -190,9 +200,6 @@ def operating_modes(system, points, *, dynamic: bool = True) -> list[Modes]:
     K = system.tangent_stiffnesses(points, dynamic=dynamic)
     crank = system.model.powertrain.crank_axis
     names = ["static" if p is None else p for p in points]
-    if crank is None:
-        return modes(names, K, M)
-    out = []
-    for b, p in enumerate(points):  # the crank axis turns with the powertrain (exact kinematics)
-        out += modes([names[b]], K[b:b + 1], M[b], system.operating_pose(p) @ crank)
-    return out
+    if crank is not None:  # the crank axis turns with the powertrain (exact kinematics)
+        crank = np.array([system.operating_pose(p) @ crank for p in points]).reshape(len(points), 3)
+    return modes(names, K, M, crank)
