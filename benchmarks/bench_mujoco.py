@@ -35,7 +35,7 @@ def main() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         t0 = time.perf_counter()
-        system = build_system(model, args.strut)
+        system = build_system(model, strut=args.strut)
         t_build = time.perf_counter() - t0
     names = [c.name for c in model.load_cases]
     print(f"machine: {cpu_name()}; MJCF generation + compile + preload: {t_build * 1e3:.1f} ms (first call, "

@@ -17,15 +17,15 @@ or usage (one line on stderr, no traceback).
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 from typing import Sequence
 
 from pms_analytic.model import ModelError
-from pms_analytic.options import CHOICES, DEFAULTS, HELP, Options
 
 from . import __version__
+from .arguments import add_model, add_option, options_from
+from .files import emit
 from .modes_command import add_command as add_modes
 from .mujoco_commands import add_commands
 
@@ -41,42 +41,8 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: {message}")
 
 
-def positive_kg(text: str) -> float:
-    """argparse type: a positive finite number (a mass, kg)."""
-    try:
-        x = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: '{text}'") from None
-    if not (x > 0 and math.isfinite(x)):
-        raise argparse.ArgumentTypeError(f"must be a positive finite number, got '{text}'")
-    return x
-
-
-def add_option(p: argparse.ArgumentParser, name: str) -> None:
-    """Add ``--NAME`` for the analysis option ``name`` with its choices, help and default
-    from ``pms_analytic.options``."""
-    flag = "--" + name.replace("_", "-")
-    if name == "strut_mass":
-        p.add_argument(flag, type=positive_kg, metavar="KG", default=None,
-                       help=HELP[name] + " (default: 1e-3 x the powertrain mass)")
-        return
-    default = getattr(DEFAULTS, name) if name != "rotational" else None
-    shown = default if name != "rotational" else "all for generic, none for simplified"
-    p.add_argument(flag, choices=CHOICES[name], default=default, help=f"{HELP[name]} (default: {shown})")
-
-
-def options_from(args: argparse.Namespace) -> Options:
-    """The ``Options`` named on the command line (the defaults for options not offered)."""
-    given = {k: getattr(args, k) for k in ("kinematics", "strut", "rotational", "method", "strut_mass")
-             if getattr(args, k, None) is not None}
-    return Options(**given)
-
-
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("model", help="model file (TOML)")
-    p.add_argument("--case", action="append", metavar="NAME", help="load case (repeatable; default: all)")
-    add_option(p, "strut")
-    add_option(p, "rotational")
+    add_model(p)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -104,17 +70,9 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--out", default="validation", metavar="DIR", help="output folder (default validation/)")
     v.add_argument("--models", default="models", metavar="DIR", help="folder of model files (default models/)")
     v.set_defaults(func=cmd_validate)
-    add_commands(sub, _common)
-    add_modes(sub, _common, add_option, _emit, options_from)
+    add_commands(sub)
+    add_modes(sub)
     return parser
-
-
-def _emit(text: str, output: str | None, inputs: Sequence[str] = ()) -> None:
-    """Write ``text`` to ``-o output`` (standard output when not given, or ``-``); refuses
-    an output that is one of ``inputs`` (the model files read)."""
-    from .files import STDOUT, write_output
-
-    write_output(STDOUT if output is None else output, text, inputs=inputs)
 
 
 def cmd_solve(args) -> int:
@@ -125,7 +83,7 @@ def cmd_solve(args) -> int:
 
     model = read_model(args.model)
     res = analyse(model, args.case, options=options_from(args))
-    _emit(render(res, args.format, {c.name: c.description for c in model.load_cases}), args.output, [args.model])
+    emit(render(res, args.format, {c.name: c.description for c in model.load_cases}), args.output, [args.model])
     return EXIT_OK if res.all_converged else EXIT_NOT_CONVERGED
 
 
@@ -139,7 +97,7 @@ def cmd_crosscheck(args) -> int:
 
     cc = crosscheck(read_model(args.model), args.case, options=options_from(args))
     text = json.dumps(crosscheck_dict(cc), indent=2) + "\n" if args.format == "json" else crosscheck_text(cc)
-    _emit(text, args.output, [args.model])
+    emit(text, args.output, [args.model])
     return EXIT_OK if cc.all_agree else EXIT_DISAGREE
 
 

@@ -172,7 +172,7 @@ def crosscheck(model: Model, cases: Sequence[str] | None = None, *, options: Opt
     paper = analyse(model, cases, options=options.with_(kinematics="paper", method="newton"))
     with warnings.catch_warnings():  # what they say (ill-posed, placeholder inertia) is reported per case
         warnings.simplefilter("ignore")
-        system = build_system(model, options.strut, options.rotational, options.strut_mass)
+        system = build_system(model, options)
     out = []
     for ce, cp in zip(exact.cases, paper.cases):
         lc = model.case(ce.name)

@@ -61,6 +61,12 @@ def write_output(path: str | Path, data: str | bytes, *, inputs: Sequence[str | 
         _write_into(user, data)
 
 
+def emit(data: str | bytes, output: str | None, inputs: Sequence[str | Path] = ()) -> None:
+    """A command's output: to ``-o output``, or standard output when it is None or ``-``;
+    refuses an output that is one of ``inputs`` (the files the command read)."""
+    write_output(STDOUT if output is None else output, data, inputs=inputs)
+
+
 def atomic_write(path: str | Path, data: str | bytes) -> None:
     """Write ``data`` to the regular file ``path`` so that an interrupted run leaves either
     the old file or the new one, never half of one, and no temporary file.

@@ -23,13 +23,16 @@ from pms_analytic.modes import COORDINATES, Modes, operating_modes
 from pms_analytic.output import csv_bool, num
 from pms_analytic.reader import read_model
 
+from .arguments import add_model, add_option, options_from
+from .files import emit
+
 STATIC = "static"
 
 
-def add_command(sub, common, add_option, emit, options_from) -> None:
-    """Register ``pms modes`` on the subparsers ``sub`` (the CLI passes its helpers)."""
+def add_command(sub) -> None:
+    """Register ``pms modes`` on the ``pms`` parser's subparsers ``sub``."""
     p = sub.add_parser("modes", help="the six rigid-body modes at the dead weight and at load cases")
-    common(p)
+    add_model(p)
     p.add_argument("--static", action="store_true",
                    help="the dead-weight point (always reported, first; the flag only says so)")
     add_option(p, "kinematics")
@@ -39,7 +42,7 @@ def add_command(sub, common, add_option, emit, options_from) -> None:
                    help="text: the tables of a report; json: every number; csv: one row per operating point "
                         "and mode (default: text)")
     p.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of standard output")
-    p.set_defaults(func=lambda args: cmd_modes(args, emit, options_from))
+    p.set_defaults(func=cmd_modes)
 
 
 def solve_points(model_path: str, cases: Sequence[str] | None, options) -> tuple[SolvedSystem, list[str]]:
@@ -137,7 +140,7 @@ def modes_text(system: SolvedSystem, points: list[Modes], dynamic: bool) -> str:
     return "\n".join(lines)
 
 
-def cmd_modes(args, emit, options_from) -> int:
+def cmd_modes(args) -> int:
     """``pms modes``; returns the exit status."""
     system, names = solve_points(args.model, args.case, options_from(args))
     bad = [c.name for c in system.cases if not c.converged]

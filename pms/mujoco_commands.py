@@ -12,13 +12,14 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import math
 import sys
 import warnings
 from pathlib import Path
 from typing import Iterator, TextIO
 
-from pms_analytic.model import ROTATIONAL_SETS, STRUT_MODELS, ModelError
+from pms_analytic.model import ModelError
+
+from .arguments import add_model, add_option, count, nonnegative, options_from, positive
 
 EXIT_OK, EXIT_USAGE, EXIT_FAILED = 0, 2, 3  #: as in pms.cli: 2 bad input, 3 did not compute
 
@@ -52,36 +53,6 @@ run of more than --max-steps steps (refused before it starts); 3 the simulation 
 unstable (no answer: use a smaller --dt). Errors are one line on stderr."""
 
 
-def _positive(text: str) -> float:
-    try:
-        x = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: '{text}'") from None
-    if not (x > 0 and math.isfinite(x)):
-        raise argparse.ArgumentTypeError(f"must be a positive number: '{text}'")
-    return x
-
-
-def _nonneg(text: str) -> float:
-    try:
-        x = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: '{text}'") from None
-    if not (x >= 0 and math.isfinite(x)):
-        raise argparse.ArgumentTypeError(f"must be a non-negative number: '{text}'")
-    return x
-
-
-def _count(text: str) -> int:
-    try:
-        x = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a whole number: '{text}'") from None
-    if x < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1: '{text}'")
-    return x
-
-
 class _Once(argparse.Action):
     """Store an option's value, refusing a second use (argparse would keep the last)."""
 
@@ -93,18 +64,13 @@ class _Once(argparse.Action):
 
 def _model_options(p: argparse.ArgumentParser) -> None:
     """MODEL, --strut, --rotational and --strut-mass (no --case: each command has its own)."""
-    p.add_argument("model", help="model file (TOML)")
-    p.add_argument("--strut", choices=STRUT_MODELS, default="generic", help="strut model (default generic)")
-    p.add_argument("--rotational", choices=ROTATIONAL_SETS, default=None,
-                   help="rotational-stiffness set for the generic model (default all)")
-    p.add_argument("--strut-mass", type=_positive, metavar="KG",
-                   help="mass of each strut body, kg (default 1e-3 x the powertrain mass)")
+    add_model(p, cases=False)
+    add_option(p, "strut_mass")
 
 
-def add_commands(sub, common=None) -> None:
-    """Register the MuJoCo subcommands on the ``pms`` parser's subparsers ``sub``.
-    ``common`` (the CLI's MODEL/--case/--strut/--rotational helper) is not used: mjcf takes
-    no --case and simulate exactly one, so both add their own arguments."""
+def add_commands(sub) -> None:
+    """Register the MuJoCo subcommands on the ``pms`` parser's subparsers ``sub`` (mjcf takes
+    no --case and simulate exactly one, so they add MODEL and the options themselves)."""
     from pms_mujoco.dynamics import MAX_STEPS
 
     p = sub.add_parser("mjcf", help="write the MuJoCo model (MJCF) of a model file",
@@ -121,21 +87,17 @@ def add_commands(sub, common=None) -> None:
                        epilog=SIMULATE_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     _model_options(p)
     p.add_argument("--case", required=True, action=_Once, metavar="NAME", help="the load case to simulate (exactly one; required)")
-    p.add_argument("--ramp", type=_nonneg, default=0.2, metavar="SECONDS",
+    p.add_argument("--ramp", type=nonnegative, default=0.2, metavar="SECONDS",
                    help="load ramp time, s (default 0.2); must not exceed --duration")
-    p.add_argument("--duration", type=_positive, metavar="SECONDS",
+    p.add_argument("--duration", type=positive, metavar="SECONDS",
                    help="simulated time, s (default: the ramp plus the slowest mode's decay to 1e-4)")
-    p.add_argument("--dt", type=_positive, metavar="SECONDS",
+    p.add_argument("--dt", type=positive, metavar="SECONDS",
                    help="time step, s (default: the stable step; a larger one is warned about)")
-    p.add_argument("--max-steps", type=_count, default=MAX_STEPS, metavar="N",
+    p.add_argument("--max-steps", type=count, default=MAX_STEPS, metavar="N",
                    help=f"refuse a run of more time steps than this (default {MAX_STEPS})")
     p.add_argument("-o", "--output", metavar="FILE.csv", help="CSV to write (default CASE.csv); "
                    "the plot goes next to it as .png")
     p.set_defaults(func=cmd_simulate)
-
-
-def _rotational(args) -> str:
-    return args.rotational or ("none" if args.strut == "simplified" else "all")
 
 
 @contextlib.contextmanager
@@ -177,7 +139,7 @@ def cmd_mjcf(args) -> int:
 
     model = read_model(args.model)
     with _warnings_to(sys.stderr):
-        out = generate(model, args.strut, _rotational(args), args.strut_mass)
+        out = generate(model, options_from(args))
     atomic_write(args.output, out.xml)
     print(f"{args.output}: timestep {out.timestep:.3g} s (half the largest stable step "
           f"{out.largest_stable_step:.3g} s with the mount damping on)", file=sys.stderr)
@@ -198,7 +160,7 @@ def cmd_simulate(args) -> int:
     case = model.case(args.case)
     err = sys.stderr
     with _warnings_to(err):
-        system = build_system(model, args.strut, _rotational(args), args.strut_mass)
+        system = build_system(model, options_from(args))
         dt = args.dt if args.dt is not None else dynamics.stable_timestep(system)
         if args.duration is not None and args.ramp > args.duration:
             raise ModelError(f"pms simulate: --ramp {args.ramp:g} s is longer than --duration {args.duration:g} s: "
@@ -225,7 +187,7 @@ def cmd_simulate(args) -> int:
     csv_path = Path(args.output or f"{case.name}.csv")
     atomic_write(csv_path, dynamics.history_csv(hist, check))
     atomic_write(csv_path.with_suffix(".png"),
-                 history_png(hist, f"{model.name}: {case.name} ({args.strut}, {_rotational(args)})"))
+                 history_png(hist, f"{model.name}: {case.name} ({args.strut}, {options_from(args).rotational})"))
     print(f"{csv_path}: {len(hist.t)} samples, {hist.steps} steps of {hist.dt:.3g} s ({hist.duration_s:.3g} s, "
           f"ramp {hist.ramp_s:g} s) in {hist.wall_s:.2f} s wall; "
           f"final CG {', '.join(f'{x:.4f}' for x in hist.cg_mm[-1])} mm, "

@@ -17,6 +17,7 @@ import numpy as np
 from .curves import ZERO, Curve
 from .errors import ModelError  # noqa: F401  (re-exported: the error of every user mistake)
 from .options import CHOICES
+from .requirements import Requirement
 
 STRUT_MODELS = CHOICES["strut"]  #: the strut models (defined in options)
 ROTATIONAL_SETS = CHOICES["rotational"]  #: the rotational sets (defined in options)
@@ -129,6 +130,8 @@ class Model:
         mounts: the ordinary mounts (powertrain to body).
         struts: the torque struts.
         load_cases: the load cases.
+        requirements: the design requirements of the file's [requirements] table
+            (``pms_analytic.requirements``); empty when it has none.
     """
 
     name: str
@@ -138,6 +141,7 @@ class Model:
     mounts: tuple[Mount, ...]
     struts: tuple[Strut, ...] = ()
     load_cases: tuple[LoadCase, ...] = field(default=())
+    requirements: tuple[Requirement, ...] = field(default=())
 
     def case(self, name: str) -> LoadCase:
         """The load case called ``name``; ModelError naming the known cases otherwise."""

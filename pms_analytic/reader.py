@@ -21,6 +21,7 @@ from . import units
 from .curves import ZERO, Curve, Pchip, five_range, linear, pchip, tabulated
 from .measured import BRANCHES, CurveDataError, Row, curve_points, parse_csv, rows_from_points
 from .model import LoadCase, Model, ModelError, Mount, Powertrain, Strut
+from .requirements import CG_COMPONENTS, DIRECTIONS as REQ_DIRECTIONS, FORCE_COMPONENTS, QUANTITIES, TABLES, Requirement
 
 ORTHONORMAL_TOL = 1e-6  #: rows of an orientation: unit length and orthogonal within this
 COINCIDENT_TOL_MM = 1e-6  #: two strut mounts closer than this coincide
@@ -330,7 +331,7 @@ def parse_model(text: str, source: str = "<model>", base: str | Path | None = No
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ModelError(f"{source}: malformed TOML: {exc}") from None
-    r.table(data, "", {"model", "powertrain", "mount", "strut", "load_case"}, ("powertrain",))
+    r.table(data, "", {"model", "powertrain", "mount", "strut", "load_case", "requirements"}, ("powertrain",))
     head = r.table(data.get("model", {}), "model", {"name", "gravity", "description"})
     name = r.string(head["name"], "model.name") if "name" in head else Path(source).stem
     gravity = r.number(head.get("gravity", 9.80665), "model.gravity", positive=True)
@@ -344,7 +345,105 @@ def parse_model(text: str, source: str = "<model>", base: str | Path | None = No
         r.fail("mount", "the model has no mount")
     _unique(r, "mount", [m.name for m in mounts] + [s.name for s in struts], "mount or strut")
     _unique(r, "load_case", [c.name for c in cases], "load case")
-    return Model(name, source, gravity, powertrain, mounts, struts, cases)
+    reqs = parse_requirements(r, data.get("requirements"), "requirements", mount_names(mounts, struts),
+                              [c.name for c in cases], powertrain.inertia is not None)
+    return Model(name, source, gravity, powertrain, mounts, struts, cases, reqs)
+
+
+def mount_names(mounts: Sequence[Mount], struts: Sequence[Strut]) -> list[str]:
+    """Every name a requirement or a study may give a mount by: the ordinary mounts, each
+    strut's '<strut>/mount1' and '<strut>/mount2' (generic model) and '<strut>' (its one
+    mount in the simplified model)."""
+    return [m.name for m in mounts] + [f"{s.name}/{k}" for s in struts for k in ("mount1", "mount2")] + \
+        [s.name for s in struts]
+
+
+REQUIREMENT_KEYS = {"mount", "direction", "component", "mode", "cases", "min", "max"}
+CG_TABLE_COMPONENTS = ("x", "y", "z", "alpha", "beta", "gamma", "translation", "rotation")
+
+
+def parse_requirements(r: _Reader, value: Any, where: str, mounts: Sequence[str], cases: Sequence[str],
+                       has_inertia: bool) -> tuple[Requirement, ...]:
+    """The ``[requirements]`` table (docs/model-format.md): arrays ``travel``, ``force``,
+    ``cg``, ``frequency`` and ``decoupling`` of limits, each checked against the model's
+    mounts and load cases; () when ``value`` is None.  Frequency and decoupling need the
+    powertrain's inertia."""
+    if value is None:
+        return ()
+    spec = r.table(value, where, set(TABLES))
+    out: list[Requirement] = []
+    for kind in TABLES:
+        items = spec.get(kind, [])
+        if not isinstance(items, list):
+            r.fail(_join(where, kind), f"must be an array of tables ([[{where}.{kind}]]), got {_show(items)}")
+        for i, item in enumerate(items):
+            at = f"{where}.{kind}[{i}]"
+            if kind in ("frequency", "decoupling") and not has_inertia:
+                r.fail(at, "the modes need powertrain.inertia, which the model does not give")
+            if kind == "decoupling" and isinstance(item, dict) and "mode" not in item:
+                out += [requirement(r, {**item, "mode": m}, at, TABLES[kind], mounts, cases, f"{kind} mode {m}")
+                        for m in range(1, 7)]
+                continue
+            quantity = TABLES[kind]
+            if kind == "cg" and isinstance(item, dict):
+                comp = item.get("component", "translation")
+                if comp not in CG_TABLE_COMPONENTS:
+                    r.fail(_join(at, "component"), f"must be one of {', '.join(CG_TABLE_COMPONENTS)}, got {_show(comp)}")
+                rot = comp in ("alpha", "beta", "gamma", "rotation")
+                quantity = "cg_rotation_deg" if rot else "cg_translation_mm"
+                item = {**item, "component": {"translation": "magnitude", "rotation": "magnitude"}.get(comp, comp)}
+            out.append(requirement(r, item, at, quantity, mounts, cases, kind))
+    return tuple(out)
+
+
+def requirement(r: _Reader, value: Any, where: str, quantity: str, mounts: Sequence[str], cases: Sequence[str],
+                kind: str) -> Requirement:
+    """One limit on ``quantity`` from a table with its selectors (mount and direction, a
+    component, a mode, cases) and ``min`` and/or ``max`` in the quantity's unit."""
+    need = QUANTITIES[quantity][1]
+    allowed = {"min", "max", "cases"} | {"mount": {"mount", "direction"}, "mount-component": {"mount", "component"},
+                                         "component": {"component"}, "mode": {"mode"}}[need]
+    spec = r.table(value, where, allowed | ({"quantity"} if kind == "constraint" else set()),
+                   {"mount": ("mount", "direction"), "mount-component": ("mount",), "component": (),
+                    "mode": ("mode",)}[need])
+    mount = component = mode = None
+    if "mount" in spec:
+        mount = r.string(spec["mount"], _join(where, "mount"))
+        if mount not in mounts:
+            hint = difflib.get_close_matches(mount, list(mounts), n=1)
+            r.fail(_join(where, "mount"), f"no mount '{mount}'" + (f" (did you mean '{hint[0]}'?)" if hint else
+                                                                   f" (known: {', '.join(mounts)})"))
+    if need == "mount":
+        component = r.choice(spec, "direction", where, REQ_DIRECTIONS, None)
+    elif need == "mount-component":
+        component = r.choice(spec, "component", where, FORCE_COMPONENTS, "magnitude")
+    elif need == "component":
+        component = r.choice(spec, "component", where, CG_COMPONENTS[quantity], "magnitude")
+    else:
+        m = spec["mode"]
+        if isinstance(m, bool) or not isinstance(m, int) or not 1 <= m <= 6:
+            r.fail(_join(where, "mode"), f"must be a mode number 1..6 (ascending frequency), got {_show(m)}")
+        mode = m
+    sel = None
+    if "cases" in spec:
+        v = spec["cases"]
+        if not isinstance(v, list) or not v:
+            r.fail(_join(where, "cases"), f"must be a non-empty list of load case names, got {_show(v)}")
+        for c in v:
+            if not isinstance(c, str) or c not in cases:
+                r.fail(_join(where, "cases"), f"no load case {_show(c)} (known: {', '.join(cases) or 'none'})")
+        sel = tuple(v)
+    lo = r.number(spec["min"], _join(where, "min")) if "min" in spec else None
+    hi = r.number(spec["max"], _join(where, "max")) if "max" in spec else None
+    if lo is None and hi is None:
+        r.fail(where, "give `min`, `max` or both (in " + QUANTITIES[quantity][0] + ")")
+    if lo is not None and hi is not None and not lo < hi:
+        r.fail(_join(where, "min"), f"must be below max: min {lo:g}, max {hi:g}")
+    shown = component if component != "magnitude" else (
+        {"cg_translation_mm": "translation", "cg_rotation_deg": "rotation"}.get(quantity, "magnitude"))
+    what = " ".join(str(p) for p in (kind, mount, shown,
+                                       f"mode {mode}" if mode and "mode" not in kind else None) if p)
+    return Requirement(quantity, what, mount, component, mode, sel, lo, hi)
 
 
 def _array(r: _Reader, data: dict, key: str) -> list:

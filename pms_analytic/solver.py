@@ -91,10 +91,16 @@ def _directions(J: np.ndarray, r: np.ndarray, singular: bool) -> np.ndarray:
     if not singular:
         try:
             dx = np.linalg.solve(J, -r[..., None])[..., 0]
-            if np.all(np.isfinite(dx)):
-                return dx
-        except np.linalg.LinAlgError:
-            pass
+        except np.linalg.LinAlgError:  # some Jacobian is exactly singular: solve those apart
+            sign, _ = np.linalg.slogdet(J)
+            dx = np.full(r.shape, np.nan)
+            good = np.flatnonzero(sign != 0)
+            if good.size:
+                dx[good] = np.linalg.solve(J[good], -r[good, :, None])[..., 0]
+        bad = np.flatnonzero(~np.isfinite(dx).all(axis=1))  # only these rows take the minimum-norm step
+        for i in bad:
+            dx[i] = np.linalg.lstsq(J[i], -r[i], rcond=LSTSQ_RCOND)[0]
+        return dx
     return np.stack([np.linalg.lstsq(Ji, -ri, rcond=LSTSQ_RCOND)[0] for Ji, ri in zip(J, r)])
 
 
@@ -129,7 +135,11 @@ def newton(kin: Kinematics, x0: np.ndarray, rows: np.ndarray | None = None, *,
     ``rows`` names the load case of each row (default 0..B-1); ``segments`` (B, 6 nc) holds
     every spring on a fixed segment (a fixed-range system); ``singular`` asks for
     minimum-norm steps (a known mechanism).  Stops at ``max_iterations`` or ``deadline``
-    (time.perf_counter()) at the latest."""
+    (time.perf_counter()) at the latest.  Without a ``deadline`` every case has its own
+    budget of ``MAX_SOLVE_SECONDS``: each iteration's time is charged to the cases still
+    iterating, shared equally, so that a large batch is never cut off as a whole (which would
+    send every case to the one-by-one fallback)."""
+    per_case = deadline is None
     deadline = deadline if deadline is not None else time.perf_counter() + tol.MAX_SOLVE_SECONDS
     x = np.array(x0, dtype=float, ndmin=2)
     B = x.shape[0]
@@ -149,6 +159,8 @@ def newton(kin: Kinematics, x0: np.ndarray, rows: np.ndarray | None = None, *,
     converged = np.zeros(B, dtype=bool)
     messages = [""] * B
     used_lm = np.zeros(B, dtype=bool)
+    spent = np.zeros(B)  # seconds charged to each case (per_case budgets)
+    clock = time.perf_counter()
 
     def stop(idx, it: int, why: str = "") -> None:
         for i in np.atleast_1d(idx):
@@ -166,9 +178,16 @@ def newton(kin: Kinematics, x0: np.ndarray, rows: np.ndarray | None = None, *,
         ok = ~done & (worst < tol.RESIDUAL_TOL)
         done[ok], converged[ok], iterations[ok] = True, True, it
         stop(np.flatnonzero(~done & ~np.isfinite(worst) & careful), it, "the residual is not finite (NaN or inf)")
+        now = time.perf_counter()
+        if per_case and (~done).any():
+            spent[~done] += (now - clock) / np.count_nonzero(~done)
+        clock = now
         if it == max_iterations:
             stop(np.flatnonzero(~done), it, f"no convergence in {max_iterations} iterations")
-        elif time.perf_counter() > deadline:
+        elif per_case:
+            stop(np.flatnonzero(~done & (spent > tol.MAX_SOLVE_SECONDS)), it,
+                 f"time limit of {tol.MAX_SOLVE_SECONDS:g} s reached")
+        elif now > deadline:
             stop(np.flatnonzero(~done), it, f"time limit of {tol.MAX_SOLVE_SECONDS:g} s reached")
         active = ~done
         if not active.any():

@@ -30,6 +30,7 @@ import numpy as np
 
 from pms_analytic.curves import Curve, decode
 from pms_analytic.model import GROUND, Connection, LoadCase, Model, ModelError, body_origins, connections
+from pms_analytic.options import Options
 
 from .rotations import quat_from_matrix
 
@@ -261,22 +262,23 @@ class GeneratedMjcf:
     warnings: tuple[str, ...]
 
 
-def generate(model: Model, strut: str = "generic", rotational: str | None = "all",
-             strut_mass: float | None = None) -> GeneratedMjcf:
+def generate(model: Model, options: Options | None = None, *, strut: str | None = None,
+             rotational: str | None = None, strut_mass: float | None = None) -> GeneratedMjcf:
     """``generate_mjcf`` with the timestep it wrote (arguments as there)."""
-    return _generate(model, strut, rotational, strut_mass, 3)
+    o = Options.resolve(options, strut=strut, rotational=rotational, strut_mass=strut_mass)
+    return _generate(model, o.strut, o.rotational, o.strut_mass, 3)
 
 
-def generate_mjcf(model: Model, strut: str = "generic", rotational: str | None = "all",
-                  strut_mass: float | None = None) -> str:
+def generate_mjcf(model: Model, options: Options | None = None, *, strut: str | None = None,
+                  rotational: str | None = None, strut_mass: float | None = None) -> str:
     """The MJCF text of ``model`` under the analysis options (see the module docstring).
 
     Args:
         model: the system (SI).
-        strut: 'generic' or 'simplified'.
-        rotational: 'all', 'strut-mount1' or 'none' (None: 'all' for generic, 'none' for
-            simplified; the simplified model has no rotational stiffness whatever is given).
-        strut_mass: kg per strut body (default STRUT_MASS_FRACTION x the powertrain mass).
+        options: the strut model, the rotational set and the strut bodies' mass (kg; None:
+            STRUT_MASS_FRACTION x the powertrain mass); its kinematics and method do not
+            matter here (MuJoCo's kinematics are exact).  Or give strut, rotational and
+            strut_mass one by one (see ``pms_analytic.options.Options``), not both.
 
     One draft (zero preload) is compiled; from its site Jacobians and mass matrix come the
     static preload (``preload``), written into the custom data, and the
@@ -288,22 +290,19 @@ def generate_mjcf(model: Model, strut: str = "generic", rotational: str | None =
     ill-posed strut roll, a static deflection outside the linear range) are emitted with
     ``warnings.warn`` and stored as ``pms.warning<j>`` texts.
     """
-    return _generate(model, strut, rotational, strut_mass, 3).xml
+    o = Options.resolve(options, strut=strut, rotational=rotational, strut_mass=strut_mass)
+    return _generate(model, o.strut, o.rotational, o.strut_mass, 3).xml
 
 
-def _generate(model: Model, strut: str, rotational: str | None, strut_mass: float | None,
+def _generate(model: Model, strut: str, rotational: str, strut_mass: float | None,
               stacklevel: int) -> GeneratedMjcf:
     import mujoco
 
     from .linear import STABILITY_SAFETY, largest_stable_step
     from .preload import static_preload
 
-    if rotational is None:
-        rotational = "none" if strut == "simplified" else "all"
     if strut_mass is None:
         strut_mass = STRUT_MASS_FRACTION * model.powertrain.mass
-    if not strut_mass > 0:
-        raise ModelError(f"strut mass must be positive: {strut_mass}")
     lay = _layout(model, strut, rotational)
     inertia, warns = powertrain_inertia(model)
     if strut == "generic" and rotational == "none" and model.struts:

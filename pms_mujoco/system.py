@@ -259,13 +259,14 @@ def _build(xml: str, m, nums: dict[str, list[float]], texts: dict[str, str]) -> 
         load_cases=load_cases_from(nums, texts, ncase), warnings=tuple(warns))
 
 
-def build_system(model, strut: str = "generic", rotational: str | None = None,
+def build_system(model, options=None, *, strut: str | None = None, rotational: str | None = None,
                  strut_mass: float | None = None) -> MjSystem:
-    """``load_system(generate_mjcf(model, ...))``: the usual way in from a pms Model (its
-    ``<option timestep>`` is the stable dynamic step, see ``generate_mjcf``)."""
+    """``load_system(generate_mjcf(model, options, ...))``: the usual way in from a pms Model
+    (its ``<option timestep>`` is the stable dynamic step, see ``generate_mjcf``); the
+    arguments as there."""
     from .mjcf import generate_mjcf
 
-    return load_system(generate_mjcf(model, strut, rotational, strut_mass))
+    return load_system(generate_mjcf(model, options, strut=strut, rotational=rotational, strut_mass=strut_mass))
 
 
 def site_pairs(system: MjSystem) -> list[tuple[int, int, bool]]:

@@ -33,7 +33,7 @@ def model():
 
 @pytest.fixture(scope="module")
 def systems(model):
-    return {(s, r): build_system(model, s, r) for s, r in CONFIGS}
+    return {(s, r): build_system(model, strut=s, rotational=r) for s, r in CONFIGS}
 
 
 @pytest.fixture(autouse=True)
@@ -72,14 +72,14 @@ def test_mjcf_compiles_with_the_model_masses_and_inertia(model):
     # strut mass option, and the simplified model has no strut body
     m2 = mujoco.MjModel.from_xml_string(generate_mjcf(model, strut_mass=0.5))
     assert m2.body_mass[st] == 0.5
-    m3 = mujoco.MjModel.from_xml_string(generate_mjcf(model, "simplified", None))
+    m3 = mujoco.MjModel.from_xml_string(generate_mjcf(model, strut="simplified"))
     assert m3.nbody == 2 and m3.nv == 6
 
 
 def test_mjcf_is_deterministic_and_round_trips_exactly(model):
     for strut, rot in CONFIGS:
-        xml = generate_mjcf(model, strut, rot)
-        assert xml == generate_mjcf(model, strut, rot)
+        xml = generate_mjcf(model, strut=strut, rotational=rot)
+        assert xml == generate_mjcf(model, strut=strut, rotational=rot)
         s = load_system(xml)
         conns = connections(model, strut, rot or "all")
         assert [c.name for c in s.connections] == [c.name for c in conns]
@@ -141,7 +141,7 @@ def test_placeholder_inertia_and_ill_posed_roll_are_warned(model):
         s = load_system(generate_mjcf(no_inertia))
     assert any("placeholder" in w for w in s.warnings)
     with pytest.warns(UserWarning, match="ill-posed"):
-        s = load_system(generate_mjcf(model, "generic", "none"))
+        s = load_system(generate_mjcf(model, strut="generic", rotational="none"))
     assert any("ill-posed" in w for w in s.warnings)
 
 
@@ -240,7 +240,7 @@ def test_callback_removed_when_a_step_raises(model):
             mujoco.mj_step(broken.model, d)
     assert mujoco.get_mjcb_passive() is None
     # and stepping a model the callback was not installed for fails loudly, then cleans up
-    other = build_system(model, "simplified")
+    other = build_system(model, strut="simplified")
     with pytest.raises(Exception, match="not installed for|Python exception"):
         with mount_forces(s):
             mujoco.mj_step(other.model, mujoco.MjData(other.model))

@@ -29,7 +29,7 @@ def hard():
     model = read_model(HARD)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # no powertrain inertia given: statics do not need it
-        system = build_system(model, "generic", "all")
+        system = build_system(model, strut="generic", rotational="all")
     return model, system
 
 
@@ -67,7 +67,7 @@ def test_hard_model_crosscheck_agrees(hard):
 
 
 def test_newton_is_still_plain_newton_on_the_paper_model(paper_model):
-    system = build_system(paper_model, "generic", "all")
+    system = build_system(paper_model, strut="generic", rotational="all")
     for case in system.load_cases:
         n = newton_static(system, case.name)
         assert n.converged and n.stable is True, n.message

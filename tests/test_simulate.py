@@ -173,7 +173,7 @@ def test_the_default_duration_settles(tmp_path):
     model = read_model(PAPER_MODEL)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        system = build_system(model, "simplified")
+        system = build_system(model, strut="simplified")
     rate = dynamics.modes(system).slowest_decay
     expected = 0.2 + math.log(1e4) / rate
     proc = run("simulate", MODEL, "--case", "lateral", "--strut", "simplified", "-o", "s.csv", cwd=tmp_path)

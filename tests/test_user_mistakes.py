@@ -92,7 +92,7 @@ def test_help_states_the_defaults_and_explains_every_option():
     text = " ".join(out.split())
     assert rc == 0
     for phrase in ("(default: paper)", "(default: newton)", "(default: text)", "(default: generic)",
-                   "default: all for generic, none for simplified", "range-iteration: the paper's procedure",
+                   "(default: set I, 'all', for generic; 'none' for simplified)", "range-iteration: the paper's procedure",
                    "csv: one row per case and mount"):
         assert phrase in text, phrase
     rc, out, _ = pms("crosscheck", "--help")
