@@ -226,3 +226,16 @@ def body_origins(model: Model, strut: str = "generic") -> np.ndarray:
     if strut == "generic":
         rows += [s.centre - model.powertrain.cg for s in model.struts]
     return np.array(rows)
+
+
+def strut_inertia(mass: float, p1: np.ndarray, p2: np.ndarray) -> np.ndarray:
+    """Inertia (3x3, kg m^2, the axes of p1 and p2) about its centre of a solid rod P1P2 of
+    radius L/8 and mass ``mass`` (kg): the strut body's inertia, in MuJoCo and in the analytic
+    modes with a strut mass.  A rod of zero length is taken as 0.1 m along x."""
+    axis = np.asarray(p2, float) - np.asarray(p1, float)
+    length = float(np.linalg.norm(axis)) or 0.1
+    a = axis / length if np.linalg.norm(axis) > 0 else np.array([1.0, 0.0, 0.0])
+    r = length / 8
+    i_axial = 0.5 * mass * r * r
+    i_trans = mass * (3 * r * r + length * length) / 12
+    return i_trans * np.eye(3) + (i_axial - i_trans) * np.outer(a, a)

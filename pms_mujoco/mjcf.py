@@ -29,7 +29,8 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from pms_analytic.curves import Curve, decode
-from pms_analytic.model import GROUND, Connection, LoadCase, Model, ModelError, body_origins, connections
+from pms_analytic.model import (GROUND, Connection, LoadCase, Model, ModelError, body_origins, connections,
+                                 strut_inertia)
 from pms_analytic.options import Options
 
 from .rotations import quat_from_matrix
@@ -105,17 +106,6 @@ def damping_rows(model: Model, conns: Sequence[Connection], inertia: np.ndarray,
     ``default_damping`` with ``damping_reference``, as written into the MJCF."""
     rows = [np.concatenate(default_damping(c, *damping_reference(model, c, inertia, strut_mass))) for c in conns]
     return np.array(rows, dtype=float).reshape(len(conns), 6)
-
-
-def strut_inertia(mass: float, p1: np.ndarray, p2: np.ndarray) -> np.ndarray:
-    """Inertia (3x3, kg m^2, world axes) of a solid rod P1P2 of radius L/8 and mass ``mass``."""
-    axis = p2 - p1
-    length = float(np.linalg.norm(axis)) or 0.1
-    a = axis / length if np.linalg.norm(axis) > 0 else np.array([1.0, 0.0, 0.0])
-    r = length / 8
-    i_axial = 0.5 * mass * r * r
-    i_trans = mass * (3 * r * r + length * length) / 12
-    return i_trans * np.eye(3) + (i_axial - i_trans) * np.outer(a, a)
 
 
 def _fullinertia(i: np.ndarray) -> str:
