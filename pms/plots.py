@@ -61,7 +61,11 @@ def cg_bars(cases: Sequence[str], values: dict[str, np.ndarray], title: str) -> 
 def mount_curves(conns: Sequence[Connection], static: np.ndarray, points: dict[str, np.ndarray], title: str) -> bytes:
     """Force-deflection curves of every mount and direction (rows: mounts; columns: u v w
     translational, then u v w rotational where the mount has any), with the static point and
-    each load case's operating point.  static: (nc, 6) SI deflections; points[case]: (nc, 6)."""
+    each load case's operating point.  A curve made from measured points shows them (grey
+    dots: the points as read, a loop's both strokes and a rig's zero offset included) under
+    the law used (black), over the operating region; a five-range curve shows its tuning
+    points (dotted lines) and the whole of its ranges.
+    static: (nc, 6) SI deflections; points[case]: (nc, 6)."""
     plt = _pyplot()
     has_rot = any(not c.is_zero for conn in conns for c in conn.mount.rotational)
     ncol = 6 if has_rot else 3
@@ -81,21 +85,55 @@ def mount_curves(conns: Sequence[Connection], static: np.ndarray, points: dict[s
                 ax.set_xticks([])
                 ax.set_yticks([])
                 continue
-            xs = [static[i, j]] + [p[i, j] for p in points.values()] + list(curve.breakpoints)
-            span = max(abs(min(xs)), abs(max(xs)), 2.0 * (DEG if rot else MM))
-            grid = np.linspace(-1.15 * span, 1.15 * span, 400)
-            ax.plot(to_x(grid), [curve.force(g) for g in grid], color="black", lw=1.2)
-            for b in curve.breakpoints:
-                ax.axvline(to_x(b), color="grey", lw=0.5, ls=":")
+            measured = np.array(curve.measured, dtype=float).reshape(-1, 2)
+            ops = [0.0, static[i, j]] + [p[i, j] for p in points.values()]
+            if measured.size:  # the operating region, with the measured points in it
+                pad = max(0.3 * (max(ops) - min(ops)), 1.0 * (DEG if rot else MM))
+                grid = np.linspace(min(ops) - pad, max(ops) + pad, 400)
+                near = measured[(measured[:, 0] >= grid[0]) & (measured[:, 0] <= grid[-1])]
+                ax.plot(to_x(near[:, 0]), near[:, 1], ".", color="0.55", ms=3, label="measured points", zorder=1)
+            else:
+                span = max(abs(min(ops)), abs(max(ops)), *(abs(k) for k in curve.knots), 2.0 * (DEG if rot else MM))
+                grid = np.linspace(-1.15 * span, 1.15 * span, 400)
+                for b in curve.knots:
+                    ax.axvline(to_x(b), color="grey", lw=0.5, ls=":")
+            ax.plot(to_x(grid), [curve.force(g) for g in grid], color="black", lw=1.2, zorder=2)
             for k, (case, p) in enumerate(points.items()):
-                ax.plot(to_x(p[i, j]), curve.force(p[i, j]), markers[k % len(markers)], ms=5, label=case)
+                ax.plot(to_x(p[i, j]), curve.force(p[i, j]), markers[k % len(markers)], ms=5, label=case, zorder=4)
             ax.plot(to_x(static[i, j]), curve.force(static[i, j]), "ks", ms=6, mfc="white", label="static", zorder=5)
             ax.set_xlabel(f"deflection ({unit_x})")
-            ax.set_ylabel(f"force ({unit_f})")
-    handles, labels = axes[0, 0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="upper center", ncol=min(len(labels), 8), bbox_to_anchor=(0.5, 1.0))
+            ax.set_ylabel(f"moment ({unit_f})" if rot else f"force ({unit_f})")
+    legend: dict[str, object] = {}
+    for ax in axes.flat:  # every label once, whichever panel has it
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            legend.setdefault(lab, h)
+    fig.legend(list(legend.values()), list(legend), loc="upper center", ncol=min(len(legend), 8),
+               bbox_to_anchor=(0.5, 1.0))
     fig.suptitle(title, y=1.03)
     fig.tight_layout(rect=(0, 0, 1, 0.97))
+    return _png(fig)
+
+
+def curve_fit(x: np.ndarray, f: np.ndarray, fitted, title: str, x_unit: str = "mm", f_unit: str = "N") -> bytes:
+    """Measured points beside a fitted curve: the points (x, f in the file's units) and the
+    fitted law's force above, the force error (fit minus data) below."""
+    plt = _pyplot()
+    fig, (top, low) = plt.subplots(2, 1, figsize=(7.5, 6.5), sharex=True, gridspec_kw={"height_ratios": [3, 1.3]})
+    x, f = np.asarray(x, float), np.asarray(f, float)
+    grid = np.linspace(x.min() - 0.1 * np.ptp(x), x.max() + 0.1 * np.ptp(x), 600)
+    top.plot(x, f, ".", color="0.45", ms=4, label="measured points")
+    top.plot(grid, [fitted.force(g) for g in grid], color="black", lw=1.3, label="five-range fit")
+    for b in fitted.knots:
+        top.axvline(b, color="grey", lw=0.6, ls=":")
+        low.axvline(b, color="grey", lw=0.6, ls=":")
+    top.set_ylabel(f"force ({f_unit})")
+    top.legend(loc="best", fontsize=8)
+    low.plot(x, [fitted.force(v) for v in x] - f, ".", color="#d62728", ms=3)
+    low.axhline(0.0, color="black", lw=0.6)
+    low.set_xlabel(f"deflection ({x_unit})")
+    low.set_ylabel(f"fit - data ({f_unit})")
+    fig.suptitle(textwrap.fill(title, 90))
+    fig.tight_layout()
     return _png(fig)
 
 
