@@ -72,6 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.set_defaults(func=cmd_validate)
     add_commands(sub)
     add_modes(sub)
+    __import__("pms.sweep_command", fromlist=["add_command"]).add_command(sub)  # pms sweep
     __import__("pms.fit_command", fromlist=["add_command"]).add_command(sub)  # pms fit-curve
     return parser
 

@@ -209,3 +209,49 @@ def history_png(hist, title: str = "") -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", metadata={"Software": None}, bbox_inches="tight")
     return buf.getvalue()
+
+
+def sweep_figure(parameters: Sequence[str], values: np.ndarray, outputs: Sequence[str], metrics: np.ndarray,
+                 title: str, max_outputs: int = 8, max_parameters: int = 8, max_points: int = 20000) -> bytes:
+    """The summary figure of a sweep: one row per output (a per-design number, e.g. the
+    largest CG translation, a requirement's value), its histogram over the designs, then its
+    scatter against each parameter.  values: (N, P) the designs' parameters; metrics:
+    (N, M) the outputs (NaN: not computed; an output without a finite value is left out).
+    At most ``max_outputs`` rows, ``max_parameters`` scatter columns and ``max_points``
+    points per scatter (every k-th design)."""
+    plt = _pyplot()
+    metrics = np.asarray(metrics, dtype=float).reshape(len(values), -1)
+    keep = [i for i in range(metrics.shape[1]) if np.isfinite(metrics[:, i]).any()][:max_outputs]
+    P = min(len(parameters), max_parameters)
+    rows, cols = max(len(keep), 1), 1 + P
+    fig, axes = plt.subplots(rows, cols, figsize=(2.6 * cols, 2.0 * rows + 0.6), squeeze=False)
+    step = max(1, len(values) // max_points)
+    for r, i in enumerate(keep):
+        y = metrics[:, i]
+        ok = np.isfinite(y)
+        axes[r, 0].hist(y[ok], bins=40, color="#1f77b4")
+        axes[r, 0].set_ylabel(textwrap.fill(outputs[i], 24), fontsize=7)
+        axes[r, 0].set_title("designs" if r == 0 else "", fontsize=8)
+        for j in range(P):
+            ax = axes[r, 1 + j]
+            ax.plot(values[::step, j], y[::step], ".", ms=1.5, alpha=0.5, color="#ff7f0e")
+            if r == len(keep) - 1:
+                ax.set_xlabel(parameters[j], fontsize=8)
+            ax.tick_params(labelsize=7)
+    if not keep:
+        axes[0, 0].text(0.5, 0.5, "no output to show", ha="center", va="center", transform=axes[0, 0].transAxes)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def convergence_figure(history: Sequence[float], title: str, ylabel: str) -> bytes:
+    """The optimiser's convergence history: the best objective after each generation."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    ax.plot(np.arange(1, len(history) + 1), history, "o-", ms=3)
+    ax.set_xlabel("generation")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    fig.tight_layout()
+    return _png(fig)

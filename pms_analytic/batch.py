@@ -44,6 +44,42 @@ from .study import Parameter
 from .units import deg, mm
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis (..., 3), broadcast, component by component."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+def _skew_times(a: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """[a~] m for a (..., 3) and m (..., 3, 3): a crossed into every column of m."""
+    a0, a1, a2 = a[..., 0, None], a[..., 1, None], a[..., 2, None]
+    out = np.empty(np.broadcast_shapes(m.shape, a.shape[:-1] + (3, 3)))
+    out[..., 0, :] = a1 * m[..., 2, :] - a2 * m[..., 1, :]
+    out[..., 1, :] = a2 * m[..., 0, :] - a0 * m[..., 2, :]
+    out[..., 2, :] = a0 * m[..., 1, :] - a1 * m[..., 0, :]
+    return out
+
+
+def _times_skew(m: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """m [a~] for m (..., 3, 3) and a (..., 3): every row of m crossed with a."""
+    a0, a1, a2 = a[..., 0, None], a[..., 1, None], a[..., 2, None]
+    out = np.empty(np.broadcast_shapes(m.shape, a.shape[:-1] + (3, 3)))
+    out[..., :, 0] = m[..., :, 1] * a2 - m[..., :, 2] * a1
+    out[..., :, 1] = m[..., :, 2] * a0 - m[..., :, 0] * a2
+    out[..., :, 2] = m[..., :, 0] * a1 - m[..., :, 1] * a0
+    return out
+
+
+def _congruence(A: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """A^T diag(k) A (..., 3, 3) for A (..., 3, 3) and slopes k (..., 3): the sum of the
+    three rank-one terms k_i a_i a_i^T (a_i the rows of A)."""
+    outer = A[..., :, :, None] * A[..., :, None, :]  # (..., i, 3, 3): a_i a_i^T
+    return np.einsum("...i,...ijk->...jk", k, outer) if outer.shape[0] != k.shape[0] else \
+        (k[..., 0, None, None] * outer[..., 0, :, :] + k[..., 1, None, None] * outer[..., 1, :, :]
+         + k[..., 2, None, None] * outer[..., 2, :, :])
+
+
 class ScaledSprings:
     """A ``CurveSet`` with every force (and slope) times a factor: what scaling each curve's
     forces in the file does.  ``factors`` (6 nc,) for one design, or per row (R, 6 nc)."""
@@ -355,37 +391,41 @@ class BatchPaperKinematics(_BatchBase):
         d, A, arm_a, arm_b, Ua, Ub, e, F, M, k = self._state(x, rows, segments)
         dF = F - self.F0[d]
         Uam, Ubm = self.moving * Ua, self.moving * Ub
-        ca = np.concatenate([-F, -cross(arm_a, F) - cross(Uam, dF) - M], axis=-1)
-        cb = np.concatenate([F, cross(arm_b, F) + cross(Ubm, dF) + M], axis=-1)
+        ca = np.concatenate([-F, -_cross(arm_a + Uam, F) + _cross(Uam, self.F0[d]) - M], axis=-1)
+        cb = np.concatenate([F, _cross(arm_b + Ubm, F) - _cross(Ubm, self.F0[d]) + M], axis=-1)
         r = self._scatter(ca, cb) + self.ext(rows)
         if not jacobian:
             return r, None
-        kt = k[:, :3 * nc].reshape(R, nc, 3)
-        kr = k[:, 3 * nc:].reshape(R, nc, 3)
-        Kt = np.einsum("rcki,rck,rckj->rcij", A, kt, A)
-        Kr = np.einsum("rcki,rck,rckj->rcij", A, kr, A)
-        Sa, Sb = skew(arm_a), skew(arm_b)
-        KSa, KSb = Kt @ Sa, Kt @ Sb
-        Da = np.concatenate([np.broadcast_to(Kt, KSa.shape), -KSa], axis=-1)  # dF/dx_A (R, nc, 3, 6)
-        Db = np.concatenate([np.broadcast_to(-Kt, KSb.shape), KSb], axis=-1)  # dF/dx_B
-        zero = np.zeros_like(Kr)
-        Ma = np.concatenate([zero, Kr], axis=-1)  # dM/dx_A
-        SRa = skew(arm_a + Uam)
-        SRb = skew(arm_b + Ubm)
-        SdF = self.moving[..., None] * skew(dF)
-        eye = np.broadcast_to(np.eye(3), SdF.shape)
-        Ea = np.concatenate([eye, -np.broadcast_to(Sa, SdF.shape)], axis=-1)
-        Eb = np.concatenate([eye, -np.broadcast_to(Sb, SdF.shape)], axis=-1)
-        blocks = np.empty((R, 4, nc, 6, 6))
-        blocks[:, 0, :, :3] = -Da
-        blocks[:, 0, :, 3:] = -SRa @ Da + SdF @ Ea - Ma
-        blocks[:, 1, :, :3] = -Db
-        blocks[:, 1, :, 3:] = -SRa @ Db + Ma
-        blocks[:, 2, :, :3] = Da
-        blocks[:, 2, :, 3:] = SRb @ Da + Ma
-        blocks[:, 3, :, :3] = Db
-        blocks[:, 3, :, 3:] = SRb @ Db - SdF @ Eb - Ma
-        return r, self._assemble_jacobian(blocks)
+        Kt = _congruence(A, k[:, :3 * nc].reshape(R, nc, 3))  # A^T diag(k) A: dF / d(relative motion)
+        Kr = _congruence(A, k[:, 3 * nc:].reshape(R, nc, 3))
+        arm_a = np.broadcast_to(arm_a, Ua.shape)
+        arm_b = np.broadcast_to(arm_b, Ub.shape)
+        KSa, KSb = _times_skew(Kt, arm_a), _times_skew(Kt, arm_b)  # Kt [a~], Kt [b~]
+        Ra, Rb = arm_a + Uam, arm_b + Ubm  # the updated arms R* = R + U
+        P = (_skew_times(Ra, Kt), _skew_times(Ra, KSa), _skew_times(Ra, KSb),
+             _skew_times(Rb, Kt), _skew_times(Rb, KSa), _skew_times(Rb, KSb))
+        mdF = self.moving * dF
+        SdF = skew(mdF)
+        SdFa, SdFb = _times_skew(SdF, arm_a), _times_skew(SdF, arm_b)
+        b = np.empty((R, 4, nc, 6, 6))
+        # dF/dx_A = [Kt, -Kt Sa], dF/dx_B = [-Kt, Kt Sb]; side A takes -F, -R*_A x F - M + U_A x F0
+        b[:, 0, :, :3, :3] = -Kt
+        b[:, 0, :, :3, 3:] = KSa
+        b[:, 0, :, 3:, :3] = SdF - P[0]
+        b[:, 0, :, 3:, 3:] = P[1] - SdFa - Kr
+        b[:, 1, :, :3, :3] = Kt
+        b[:, 1, :, :3, 3:] = -KSb
+        b[:, 1, :, 3:, :3] = P[0]
+        b[:, 1, :, 3:, 3:] = Kr - P[2]
+        b[:, 2, :, :3, :3] = Kt
+        b[:, 2, :, :3, 3:] = -KSa
+        b[:, 2, :, 3:, :3] = P[3]
+        b[:, 2, :, 3:, 3:] = Kr - P[4]
+        b[:, 3, :, :3, :3] = -Kt
+        b[:, 3, :, :3, 3:] = KSb
+        b[:, 3, :, 3:, :3] = -P[3] - SdF
+        b[:, 3, :, 3:, 3:] = P[5] + SdFb - Kr
+        return r, self._assemble_jacobian(b)
 
     def states(self, X: np.ndarray, rows: np.ndarray):
         """Deflections e (R, 6 nc), reactions on the supported body F, M (R, nc, 3) (PCS, N

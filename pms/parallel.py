@@ -1,0 +1,113 @@
+"""Running independent jobs on local processes or on a Dask distributed cluster.
+
+``run_jobs(fn, jobs, workers, scheduler)`` yields ``(index, fn(job))`` as the jobs finish
+(in any order): with a ``scheduler`` address ('tcp://HOST:PORT') on that Dask cluster; with
+``workers`` > 1 on as many local processes (spawned, each with its BLAS held to one thread:
+the jobs are the parallelism); with 1 in this process.  At most ``2 x workers`` jobs are in
+flight, so that memory stays bounded however many jobs there are.  An interruption
+(KeyboardInterrupt) cancels what has not started and is raised again; what has finished has
+been yielded.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any, Callable, Iterator, Sequence
+
+THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def default_workers() -> int:
+    """Every core this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def _one_thread() -> None:
+    """Process initializer: BLAS on one thread (set before numpy is imported in a spawned
+    process; see ``run_jobs``)."""
+    for v in THREAD_VARIABLES:
+        os.environ[v] = "1"
+
+
+def run_jobs(fn: Callable[[Any], Any], jobs: Sequence[Any], workers: int = 1,
+             scheduler: str | None = None) -> Iterator[tuple[int, Any]]:
+    """Yield (index into ``jobs``, result) as each job finishes (see the module docstring)."""
+    if scheduler is not None:
+        yield from _dask(fn, jobs, scheduler)
+        return
+    if workers <= 1 or len(jobs) <= 1:
+        for i, job in enumerate(jobs):
+            yield i, fn(job)
+        return
+    yield from _processes(fn, jobs, workers)
+
+
+def _bounded(submit, jobs: Sequence[Any], limit: int, wait_one) -> Iterator[tuple[int, Any]]:
+    """Keep at most ``limit`` jobs in flight; ``wait_one(pending)`` returns a finished
+    (future, index) and its result."""
+    pending: dict = {}
+    it = iter(enumerate(jobs))
+    for i, job in it:
+        pending[submit(job)] = i
+        if len(pending) >= limit:
+            break
+    while pending:
+        fut, result = wait_one(pending)
+        i = pending.pop(fut)
+        nxt = next(it, None)
+        if nxt is not None:
+            pending[submit(nxt[1])] = nxt[0]
+        yield i, result
+
+
+def _processes(fn, jobs, workers: int) -> Iterator[tuple[int, Any]]:
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    saved = {v: os.environ.get(v) for v in THREAD_VARIABLES}
+    for v in THREAD_VARIABLES:  # the spawned interpreters inherit these before importing numpy
+        os.environ[v] = "1"
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_one_thread)
+
+    def wait_one(pending):
+        done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
+        fut = next(iter(done))
+        return fut, fut.result()
+
+    try:
+        yield from _bounded(lambda job: pool.submit(fn, job), jobs, 2 * workers, wait_one)
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    finally:
+        for v, old in saved.items():
+            if old is None:
+                os.environ.pop(v, None)
+            else:
+                os.environ[v] = old
+    pool.shutdown(wait=True)
+
+
+def _dask(fn, jobs, scheduler: str) -> Iterator[tuple[int, Any]]:
+    from distributed import Client, wait
+
+    client = Client(scheduler, set_as_default=False)
+    try:
+        workers = max(1, sum(client.nthreads().values()))
+
+        def wait_one(pending):
+            done = wait(list(pending), return_when="FIRST_COMPLETED").done
+            fut = next(iter(done))
+            return fut, fut.result()
+
+        try:
+            yield from _bounded(lambda job: client.submit(fn, job, pure=False), jobs, 2 * workers, wait_one)
+        except BaseException:
+            client.cancel(list(client.futures.values()) if hasattr(client, "futures") else [])
+            raise
+    finally:
+        client.close()
