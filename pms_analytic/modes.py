@@ -203,3 +203,98 @@ def operating_modes(system, points, *, dynamic: bool = True) -> list[Modes]:
     if crank is not None:  # the crank axis turns with the powertrain (exact kinematics)
         crank = np.array([system.operating_pose(p) @ crank for p in points]).reshape(len(points), 3)
     return modes(names, K, M, crank)
+
+
+# -- struts with a mass ---------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class StrutModes:
+    """The struts' own modes at an operating point when the struts have a mass.
+
+    Attributes:
+        name: the operating point ('static' or the load case's name).
+        strut_mass_kg: the mass of each strut, kg.
+        frequencies_Hz: the modes that are not the powertrain's six, ascending, Hz (a strut
+            roll that nothing holds shows as a frequency near 0).
+        strut_share_percent: per powertrain mode (ascending), the share of its kinetic energy
+            in the struts, % (the powertrain's KED entries of that mode sum to 100 minus it).
+    """
+
+    name: str
+    strut_mass_kg: float
+    frequencies_Hz: tuple[float, ...]
+    strut_share_percent: tuple[float, ...]
+
+
+def strut_mass_matrix(system, point, strut_mass: float) -> np.ndarray:
+    """M (n, n), SI, of a ``SolvedSystem`` at ``point`` (None or 'static', or a case name)
+    with every strut body a rod of ``strut_mass`` kg (``model.strut_inertia``, about its
+    centre, the strut's reference point), turned with the strut at that point in exact
+    kinematics; the powertrain's blocks as ``mass_matrix``.  Without strut bodies (the
+    simplified model) it is ``mass_matrix``."""
+    from .model import strut_inertia
+    from .rotations import expmap
+
+    M = system.mass_matrix(point)
+    x = system.solution(point)
+    exact = system.options.kinematics == "exact"
+    for j in range(system.assembly.n // NP - 1):
+        s = system.model.struts[j]
+        a = NP * (j + 1)
+        R = expmap(x[a + 3:a + 6]) if exact else np.eye(3)
+        M[a:a + 3, a:a + 3] = strut_mass * np.eye(3)
+        M[a + 3:a + 6, a + 3:a + 6] = R @ strut_inertia(strut_mass, s.mount1.position, s.mount2.position) @ R.T
+    return M
+
+
+def modes_with_struts(names: list[str], K: np.ndarray, M: np.ndarray, strut_mass: float,
+                      crank_axis: np.ndarray | None = None) -> tuple[list[Modes], list[StrutModes]]:
+    """The modes of B operating points with massive struts: K phi = w^2 M phi on all n
+    unknowns (K (B, n, n) tangent stiffnesses, M (B, n, n) with the struts' mass, SI).  The
+    six modes with the largest share of kinetic energy in the powertrain are its modes
+    (reported as ``modes`` reports them: shapes at the CG, KED of the powertrain's
+    coordinates as a share of the mode's whole kinetic energy, the TRA from the powertrain's
+    part of the shapes and the condensed stiffness); the others are the struts' own."""
+    K = np.asarray(K, dtype=float)
+    M = np.broadcast_to(np.asarray(M, dtype=float), K.shape)
+    lam, vec, imag = eigen(K, M)
+    Mvec = M @ vec
+    total = np.einsum("bij,bij->bj", vec, Mvec)
+    pt_share = np.einsum("bij,bij->bj", vec[:, :NP], Mvec[:, :NP]) / total
+    sel = np.sort(np.argsort(-pt_share, axis=-1, kind="stable")[:, :NP], axis=-1)  # (B, 6)
+    phi = np.take_along_axis(vec, sel[:, None, :], -1)  # (B, n, 6)
+    E = 100.0 * phi[:, :NP] * (M @ phi)[:, :NP] / np.einsum("bij,bij->bj", phi, M @ phi)[:, None, :]
+    f = frequencies_hz(np.take_along_axis(lam, sel, -1))
+    Kc, Mc, phi_pt = condense(K), M[:, :NP, :NP], phi[:, :NP]
+    shapes = shapes_field_units(phi_pt)
+    stable = is_stable(Kc)
+    dom = np.argmax(E, axis=-2)
+    decoupling = np.take_along_axis(E, dom[:, None, :], -2)[:, 0]
+    if crank_axis is None:
+        tras = [None] * len(names)
+    else:
+        cranks = np.broadcast_to(np.asarray(crank_axis, dtype=float), (len(names), 3))
+        tras = _torque_roll_axes(Kc, Mc, phi_pt, cranks)
+    pts, struts = [], []
+    for b, name in enumerate(names):
+        rest = np.setdiff1d(np.arange(K.shape[-1]), sel[b])
+        pts.append(Modes(name, bool(stable[b]), tuple(f[b].tolist()), shapes[b], E[b],
+                         tuple(COORDINATES[i] for i in dom[b]), tuple(decoupling[b].tolist()), tras[b],
+                         float(imag[b])))
+        struts.append(StrutModes(name, float(strut_mass), tuple(frequencies_hz(lam[b, rest]).tolist()),
+                                 tuple((100.0 * (1.0 - pt_share[b, sel[b]])).tolist())))
+    return pts, struts
+
+
+def operating_modes_with_struts(system, points, strut_mass: float, *,
+                                dynamic: bool = True) -> tuple[list[Modes], list[StrutModes]]:
+    """``operating_modes`` with every strut a rod of ``strut_mass`` kg (``strut_mass_matrix``,
+    ``modes_with_struts``): the powertrain's six modes and the struts' own, per point."""
+    points = list(points)
+    M = np.array([strut_mass_matrix(system, p, strut_mass) for p in points])
+    K = system.tangent_stiffnesses(points, dynamic=dynamic)
+    crank = system.model.powertrain.crank_axis
+    names = ["static" if p is None else p for p in points]
+    if crank is not None:
+        crank = np.array([system.operating_pose(p) @ crank for p in points]).reshape(len(points), 3)
+    return modes_with_struts(names, K, M, strut_mass, crank)
