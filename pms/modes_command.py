@@ -3,10 +3,20 @@
     pms modes MODEL [--case NAME]... [--static] [--kinematics paper|exact]
               [--strut generic|simplified] [--rotational ...] [--no-dynamic]
               [--format text|json|csv] [-o FILE]
+              [--strut-mass KG] [--crosscheck] [--plot FILE.png]
 
-Exit status: 0 (an unstable operating point is reported, stable false, with status 0); 2 for
-bad input (a model without powertrain.inertia among it); 3 when an operating point's solve
-did not converge (its modes are not computed).
+``--strut-mass KG``: every strut a rod of that mass (``model.strut_inertia``, the inertia
+MuJoCo gives it): the six powertrain modes from the full eigenproblem, the struts' own modes
+listed separately (default: massless struts, condensed statically).  ``--crosscheck``: the
+frequencies at every operating point against MuJoCo's linearisation of its own forces at its
+own static answer (``pms.modes_check``: exact kinematics, static tangent stiffness, the same
+strut mass or massless), required to agree to ``tolerances.MODES_REL``.  ``--plot FILE.png``:
+the mode shapes of every operating point drawn into FILE.png (``plots.mode_shapes``).
+
+Exit status: 0 (an unstable operating point is reported, stable false, with status 0); 1 when
+``--crosscheck`` finds a frequency that does not agree; 2 for bad input (a model without
+powertrain.inertia among it); 3 when an operating point's solve did not converge (its modes
+are not computed).
 """
 
 from __future__ import annotations
@@ -17,14 +27,18 @@ import json
 import sys
 from typing import Any, Sequence
 
+import numpy as np
+
 from pms_analytic.analysis import SolvedSystem, analyse
-from pms_analytic.model import ModelError
-from pms_analytic.modes import COORDINATES, Modes, operating_modes
+from pms_analytic import tolerances as tol
+from pms_analytic.model import POWERTRAIN, ModelError, connections
+from pms_analytic.modes import COORDINATES, Modes, StrutModes, operating_modes, operating_modes_with_struts
 from pms_analytic.output import csv_bool, num
 from pms_analytic.reader import read_model
+from pms_analytic.units import DEG, MM
 
-from .arguments import add_model, add_option, options_from
-from .files import emit
+from .arguments import add_model, add_option, options_from, positive
+from .files import emit, write_output
 
 STATIC = "static"
 
@@ -42,6 +56,14 @@ def add_command(sub) -> None:
                    help="text: the tables of a report; json: every number; csv: one row per operating point "
                         "and mode (default: text)")
     p.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of standard output")
+    p.add_argument("--strut-mass", type=positive, metavar="KG", default=None,
+                   help="give every strut this mass, kg (a rod, the inertia MuJoCo gives it): the six powertrain "
+                        "modes from the full eigenproblem and the struts' own modes listed (default: massless "
+                        "struts, condensed statically)")
+    p.add_argument("--crosscheck", action="store_true",
+                   help="check the frequencies at every operating point against MuJoCo's linearisation of its own "
+                        "forces (exact kinematics, static tangent stiffness); exit status 1 when one disagrees")
+    p.add_argument("--plot", metavar="FILE.png", help="draw the mode shapes of every operating point into FILE.png")
     p.set_defaults(func=cmd_modes)
 
 
@@ -56,8 +78,12 @@ def solve_points(model_path: str, cases: Sequence[str] | None, options) -> tuple
     return system, [STATIC] + names
 
 
-def modes_dict(system: SolvedSystem, points: list[Modes], dynamic: bool) -> dict[str, Any]:
-    """The JSON form (``pms modes --format json``)."""
+def modes_dict(system: SolvedSystem, points: list[Modes], dynamic: bool,
+               struts: list[StrutModes] | None = None, check=None) -> dict[str, Any]:
+    """The JSON form (``pms modes --format json``); ``struts``: the struts' own modes per
+    point (``--strut-mass``), ``check``: a ``modes_check.ModesCheck`` (``--crosscheck``)."""
+    by_name = {s.name: s for s in struts or []}
+
     def op(m: Modes) -> dict[str, Any]:
         d = {"name": m.name, "stable": m.stable, "frequencies_Hz": list(m.frequencies_Hz),
              "ked_percent": m.ked_percent.tolist(),
@@ -71,11 +97,38 @@ def modes_dict(system: SolvedSystem, points: list[Modes], dynamic: bool) -> dict
             d["tra"] = {"crank_axis": list(t.crank_axis), "direction": list(t.direction),
                         "etra_direction": list(t.etra_direction), "angle_deg": t.angle_deg,
                         "roll_share_percent": list(t.roll_share_percent)}
+        if m.name in by_name:
+            d["strut_modes_Hz"] = list(by_name[m.name].frequencies_Hz)
+            d["strut_share_percent"] = list(by_name[m.name].strut_share_percent)
         return d
     return {"model": system.model.name, "source": system.model.source, "options": system.options.as_dict(),
             "dynamic_factor_applied": dynamic and _has_dynamic(system),
-            "struts": "massless, condensed statically",
-            "operating_points": [op(m) for m in points]}
+            "struts": _struts_said(struts),
+            "operating_points": [op(m) for m in points],
+            **({"mujoco_check": check_dict(check)} if check is not None else {})}
+
+
+def _struts_said(struts: list[StrutModes] | None) -> str:
+    if struts:
+        return f"{struts[0].strut_mass_kg:g} kg each (a rod), full eigenproblem"
+    return "massless, condensed statically"
+
+
+def check_dict(check) -> dict[str, Any]:
+    """The JSON form of a ``modes_check.ModesCheck``."""
+    return {"mujoco_version": check.mujoco_version, "kinematics": "exact", "stiffness": "static tangent",
+            "strut_mass_kg": check.strut_mass_kg, "required_relative": tol.MODES_REL,
+            "all_agree": check.all_agree, "max_relative_difference": check.max_relative,
+            "operating_points": [{"name": p.name, "agree": p.agree, "ill_posed": p.ill_posed,
+                                  "exact_frequencies_Hz": list(p.exact.frequencies_Hz),
+                                  "mujoco_frequencies_Hz": list(p.mujoco_hz),
+                                  "relative_difference": list(p.relative),
+                                  "exact_strut_modes_Hz": list(p.exact_struts.frequencies_Hz) if p.exact_struts else [],
+                                  "mujoco_strut_modes_Hz": list(p.mujoco_strut_hz),
+                                  "strut_relative_difference": list(p.strut_relative),
+                                  "ked_difference_points": p.ked_difference,
+                                  "mujoco_residual": p.mujoco_residual,
+                                  "mujoco_converged": p.mujoco_converged} for p in check.points]}
 
 
 def _has_dynamic(system: SolvedSystem) -> bool:
@@ -107,13 +160,18 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
             for r in [header, ["-" * w for w in widths]] + rows]
 
 
-def modes_text(system: SolvedSystem, points: list[Modes], dynamic: bool) -> str:
+def modes_text(system: SolvedSystem, points: list[Modes], dynamic: bool,
+               struts: list[StrutModes] | None = None, check=None) -> str:
     """The tables an engineer pastes into a report: per operating point, the frequencies,
-    dominant coordinate and decoupling, the KED matrix, the mode shapes and the TRA."""
+    dominant coordinate and decoupling, the KED matrix, the mode shapes and the TRA (and the
+    struts' own modes, ``struts``; the MuJoCo check, ``check``, at the end)."""
     o = system.options
+    by_name = {s.name: s for s in struts or []}
+    said = (f"struts {struts[0].strut_mass_kg:g} kg each (full eigenproblem)" if struts
+            else "struts massless (condensed)")
     lines = [f"Model: {system.model.name} ({system.model.source})",
-             f"Modes: kinematics {o.kinematics}, strut {o.strut}, rotational {o.rotational}; struts massless "
-             f"(condensed); stiffness: tangent at each operating point"
+             f"Modes: kinematics {o.kinematics}, strut {o.strut}, rotational {o.rotational}; {said}"
+             f"; stiffness: tangent at each operating point"
              + (", times the mounts' dynamic_factor" if dynamic and _has_dynamic(system) else
                 " (static; no dynamic_factor applied)"), ""]
     for m in points:
@@ -121,6 +179,11 @@ def modes_text(system: SolvedSystem, points: list[Modes], dynamic: bool) -> str:
         lines += _table(["mode", "f (Hz)", "dominant", "decoupling (%)"],
                         [[str(j + 1), num(m.frequencies_Hz[j], 3), m.dominant[j], num(m.decoupling_percent[j], 1)]
                          for j in range(6)])
+        if m.name in by_name:
+            s = by_name[m.name]
+            lines.append("Strut modes (Hz): " + (", ".join(num(f, 1) for f in s.frequencies_Hz) or "none (no strut body)")
+                         + f"; the struts carry at most {num(max(s.strut_share_percent), 2)} % of a powertrain "
+                           "mode's kinetic energy")
         lines += ["", "Kinetic energy distribution (%): rows coordinates, columns modes"]
         lines += _table(["", *(f"{j + 1}" for j in range(6))],
                         [[c, *(num(v, 1) for v in m.ked_percent[i])] for i, c in enumerate(COORDINATES)])
@@ -137,7 +200,56 @@ def modes_text(system: SolvedSystem, points: list[Modes], dynamic: bool) -> str:
             lines.append(f"note: the tangent stiffness is not symmetric here (eigenvalues with a relative imaginary "
                          f"part of {m.complex_part:.2g}; the real parts are reported)")
         lines.append("")
+    if check is not None:
+        lines += check_text(check)
     return "\n".join(lines)
+
+
+def check_text(check) -> list[str]:
+    """The MuJoCo check as text lines: per operating point and mode, exact and MuJoCo
+    frequencies and their relative difference, then the verdict."""
+    mass = ("struts massless (MuJoCo's strut dofs condensed)" if check.strut_mass_kg is None
+            else f"struts {check.strut_mass_kg:g} kg on both sides")
+    lines = [f"MuJoCo check (MuJoCo {check.mujoco_version}): exact kinematics against MuJoCo's linearisation of its "
+             f"own forces at its own static answer; static tangent stiffness (MuJoCo's forces carry no "
+             f"dynamic_factor); {mass}; required: every frequency within {tol.MODES_REL:g} relative"]
+    rows = []
+    for p in check.points:
+        verdict = "ill-posed (not required)" if p.agree is None else ("agree" if p.agree else "DISAGREE")
+        for j in range(6):
+            rows.append([p.name if j == 0 else "", str(j + 1), num(p.exact.frequencies_Hz[j], 6),
+                         num(p.mujoco_hz[j], 6), f"{p.relative[j]:.1e}", verdict if j == 0 else ""])
+    lines += _table(["point", "mode", "exact (Hz)", "MuJoCo (Hz)", "relative difference", "verdict"], rows)
+    for p in check.points:
+        if p.exact_struts is not None and p.mujoco_strut_hz:
+            lines.append(f"{p.name}: strut modes, exact {', '.join(num(f, 1) for f in p.exact_struts.frequencies_Hz)} "
+                         f"Hz; MuJoCo {', '.join(num(f, 1) for f in p.mujoco_strut_hz)} Hz; largest relative "
+                         f"difference {max(p.strut_relative):.1e}")
+    n = sum(1 for p in check.points if p.agree is not None)
+    lines += ["", f"{len(check.points)} operating point{'' if len(check.points) == 1 else 's'}, {n} compared: "
+                  + ("all agree" if check.all_agree else "SOME DISAGREE")
+                  + f" (largest relative difference {check.max_relative:.1e})", ""]
+    return lines
+
+
+def _mount_points(system: SolvedSystem) -> np.ndarray:
+    """(k, 3) the powertrain's mount points (PCS, m, from the CG) under the system's options."""
+    o = system.options
+    return np.array([c.position for c in connections(system.model, o.strut, o.rotational)
+                     if c.body_a == POWERTRAIN], float).reshape(-1, 3)
+
+
+def plot_shapes(system: SolvedSystem, points: list[Modes]) -> bytes:
+    """The PNG of ``pms modes --plot``: the mode shapes of every operating point."""
+    from . import plots
+
+    si = np.array([m.shapes for m in points], float)
+    si[..., :3] *= MM  # the shapes are in mm and deg (largest 1): back to m and rad, same shape
+    si[..., 3:] *= DEG
+    o = system.options
+    return plots.mode_shapes([m.name for m in points], _mount_points(system), si,
+                             np.array([m.frequencies_Hz for m in points]),
+                             f"Mode shapes: {system.model.name} (kinematics {o.kinematics}, strut {o.strut})")
 
 
 def cmd_modes(args) -> int:
@@ -149,12 +261,31 @@ def cmd_modes(args) -> int:
               "modes (pms solve gives the details)", file=sys.stderr)
         return 3
     dynamic = not args.no_dynamic
-    points = operating_modes(system, names, dynamic=dynamic)
+    struts = None
+    if args.strut_mass is not None:
+        points, struts = operating_modes_with_struts(system, names, args.strut_mass, dynamic=dynamic)
+    else:
+        points = operating_modes(system, names, dynamic=dynamic)
+    check = _crosscheck(system, args.strut_mass) if args.crosscheck else None
     if args.format == "json":
-        text = json.dumps(modes_dict(system, points, dynamic), indent=2) + "\n"
+        text = json.dumps(modes_dict(system, points, dynamic, struts, check), indent=2) + "\n"
     elif args.format == "csv":
         text = modes_csv(points)
     else:
-        text = modes_text(system, points, dynamic)
+        text = modes_text(system, points, dynamic, struts, check)
+    if args.plot:
+        write_output(args.plot, plot_shapes(system, points), inputs=[args.model] + ([args.output] if args.output else []))
+        print(f"pms modes: mode shapes of {', '.join(m.name for m in points)} written to {args.plot}", file=sys.stderr)
     emit(text, args.output, [args.model])
-    return 0
+    return 1 if check is not None and not check.all_agree else 0
+
+
+def _crosscheck(system: SolvedSystem, strut_mass: float | None):
+    """The modes check against MuJoCo of the system's model, options and cases (exact
+    kinematics: the system itself when it is exact, else solved again)."""
+    from .modes_check import check_solved, modes_crosscheck, mujoco_system
+
+    if system.options.kinematics == "exact":
+        return check_solved(system, mujoco_system(system.model, system.options, strut_mass), strut_mass)
+    return modes_crosscheck(system.model, [c.name for c in system.cases], options=system.options,
+                            strut_mass=strut_mass)

@@ -211,6 +211,200 @@ def history_png(hist, title: str = "") -> bytes:
     return buf.getvalue()
 
 
+# -- modes ------------------------------------------------------------------------------------
+
+MODE_COORDINATES = ("x", "y", "z", "rx", "ry", "rz")  #: the KED rows (the CG coordinates, PCS)
+
+
+def ked_heatmaps(points: Sequence[str], ked: np.ndarray, frequencies: np.ndarray, title: str) -> bytes:
+    """One KED heat map per operating point (rows x y z rx ry rz, columns the modes with
+    their frequencies), the value printed in each cell.  ked: (npoints, 6, 6) %;
+    frequencies: (npoints, 6) Hz."""
+    plt = _pyplot()
+    n = max(len(points), 1)
+    ncol = min(n, 4)
+    nrow = -(-n // ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.4 * ncol, 3.2 * nrow), squeeze=False)
+    image = None
+    for k, ax in enumerate(axes.flat):
+        if k >= len(points):
+            ax.axis("off")
+            continue
+        image = ax.imshow(np.asarray(ked[k]), cmap="viridis", vmin=0.0, vmax=100.0)
+        for i in range(6):
+            for j in range(6):
+                v = float(ked[k][i, j])
+                if v >= 5.0:  # the entries that matter, printed (fewer texts: faster drawing)
+                    ax.text(j, i, f"{v:.0f}", ha="center", va="center", fontsize=7,
+                            color="black" if v > 60 else "white")
+        ax.set_xticks(range(6), [f"{j + 1}\n{f:.2f}" for j, f in enumerate(frequencies[k])], fontsize=7)
+        ax.set_yticks(range(6), MODE_COORDINATES)
+        ax.grid(False)
+        ax.set_title(points[k], fontsize=9)
+    if image is not None:
+        fig.colorbar(image, ax=axes.ravel().tolist(), shrink=0.6, label="kinetic energy (%)")
+    fig.suptitle(textwrap.fill(title + " (columns: mode, frequency Hz; entries of 5 % and more printed)", 100))
+    return _png(fig)
+
+
+def frequency_shifts(points: Sequence[str], frequencies: np.ndarray, title: str) -> bytes:
+    """How the six frequencies move from the static point (first) to each load case: above
+    the frequencies (Hz) with each mode's static value as a dotted line, below their change
+    from the static point (%); frequencies (npoints, 6), the dead weight first.  The points
+    are not a sequence: markers only, offset a little per mode."""
+    plt = _pyplot()
+    f = np.asarray(frequencies, float).reshape(len(points), 6)
+    fig, (top, low) = plt.subplots(2, 1, figsize=(max(7.0, 0.8 * len(points) + 3), 7.0), sharex=True)
+    x = np.arange(len(points))
+    for j in range(6):
+        dx = (j - 2.5) * 0.06
+        line = top.plot(x + dx, f[:, j], "o", ms=5, label=f"mode {j + 1}")[0]
+        top.axhline(f[0, j], color=line.get_color(), lw=0.7, ls=":")
+        low.plot(x + dx, 100.0 * (f[:, j] / f[0, j] - 1.0), "o", ms=5, color=line.get_color())
+    top.set_ylabel("frequency (Hz)")
+    top.legend(fontsize=8, ncol=3, loc="best")
+    low.axhline(0.0, color="black", lw=0.6)
+    low.set_ylabel("change from the static point (%)")
+    low.set_xticks(x, points, rotation=35, ha="right")
+    fig.suptitle(textwrap.fill(title, 100))
+    fig.tight_layout()
+    return _png(fig)
+
+
+def _box_edges(half: np.ndarray) -> list[np.ndarray]:
+    """The 12 edges (2, 3) of a box of half-extents ``half`` about the origin."""
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+    return [np.array([corners[a], corners[b]]) for a in range(8) for b in range(a + 1, 8)
+            if np.sum(corners[a] != corners[b]) == 1]
+
+
+def outline_half_extents(points: np.ndarray) -> np.ndarray:
+    """Half-extents (3,) of the schematic powertrain box about the CG: 0.4 of the farthest
+    mount point along each axis (at least 0.05 m), as the MJCF's look-only box."""
+    p = np.asarray(points, float).reshape(-1, 3)
+    return np.maximum(0.4 * np.max(np.abs(p), axis=0), 0.05) if p.size else np.full(3, 0.05)
+
+
+def _equal_3d(ax, pts: np.ndarray) -> None:
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    c, r = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo)) or 0.1
+    ax.set_xlim(c[0] - r, c[0] + r)
+    ax.set_ylim(c[1] - r, c[1] + r)
+    ax.set_zlim(c[2] - r, c[2] + r)
+    ax.set_box_aspect((1, 1, 1))
+
+
+def layout_3d(conns: Sequence[Connection], struts: Sequence[tuple[str, np.ndarray, np.ndarray]],
+              tra: np.ndarray | None, etra: np.ndarray | None, title: str) -> bytes:
+    """A 3-D sketch of the layout in PCS (m, origin at the CG): the powertrain frame (Xp Yp Zp
+    at the CG) and a schematic box, the CG, each mount point with its local axes u v w (red,
+    green, blue), each strut P1-P2 (struts: (name, P1, P2) in PCS, m), and the torque roll
+    axis (TRA) and the elastic one (eTRA) drawn through the CG (unit directions, PCS; None
+    when the model has no crank axis, said in the title)."""
+    plt = _pyplot()
+    fig = plt.figure(figsize=(8.5, 7.5))
+    ax = fig.add_subplot(projection="3d")
+    pos = np.array([c.position for c in conns], float).reshape(-1, 3)
+    pts = np.vstack([pos, np.zeros((1, 3))] + [np.array([p1, p2]) for _, p1, p2 in struts])
+    size = float(np.max(np.linalg.norm(pts, axis=1))) or 0.3
+    for edge in _box_edges(outline_half_extents([c.position for c in conns if c.body_a == 0])):
+        ax.plot(*edge.T, color="0.35", lw=1.0)
+    for k, (lab, col) in enumerate(zip(("Xp", "Yp", "Zp"), ("#d62728", "#2ca02c", "#1f77b4"))):
+        e = np.eye(3)[k] * 0.35 * size
+        ax.quiver(0, 0, 0, *e, color=col, lw=2.0, arrow_length_ratio=0.12)
+        ax.text(*(1.08 * e), lab, color=col)
+    ax.scatter([0], [0], [0], color="black", s=50, marker="o", label="CG")
+    axis_len = 0.12 * size
+    for c in conns:
+        p = np.asarray(c.position, float)
+        ax.scatter(*p, color="black", s=18, marker="s")
+        ax.text(*(p + 0.03 * size), c.name, fontsize=7)
+        for k, col in enumerate(("#d62728", "#2ca02c", "#1f77b4")):
+            ax.quiver(*p, *(np.asarray(c.mount.orientation, float)[k] * axis_len), color=col, lw=1.0,
+                      arrow_length_ratio=0.25)
+    for name, p1, p2 in struts:
+        ax.plot(*np.array([p1, p2]).T, color="#8c564b", lw=4.0, solid_capstyle="round",
+                label="strut" if name == struts[0][0] else None)
+    for v, lab, col, ls in ((tra, "TRA", "#9467bd", "-"), (etra, "eTRA", "#ff7f0e", "--")):
+        if v is not None:
+            d = np.asarray(v, float) / np.linalg.norm(v) * 0.9 * size
+            ax.plot(*np.array([-d, d]).T, color=col, lw=2.0, ls=ls, label=lab)
+    _equal_3d(ax, np.vstack([pts, -pts[:1] * 0]))
+    ax.set_xlabel("Xp (m)")
+    ax.set_ylabel("Yp (m)")
+    ax.set_zlabel("Zp (m)")
+    ax.legend(loc="upper left", fontsize=8)
+    note = "" if tra is not None else " (no powertrain.crank_axis: TRA and eTRA not drawn)"
+    ax.set_title(textwrap.fill(title + note + "; mount axes u v w: red, green, blue", 90), fontsize=9)
+    return _png(fig)
+
+
+def point_displacements(points: np.ndarray, shape: np.ndarray) -> np.ndarray:
+    """Small displacements (k, 3) of points (k, 3) of the powertrain (PCS, m from the CG)
+    for a mode shape (6,) at the CG (translation m, rotation rad): t + r x p."""
+    shape = np.asarray(shape, float)
+    return shape[:3] + np.cross(shape[3:], np.asarray(points, float))
+
+
+def rigid_motion(points: np.ndarray, shape: np.ndarray) -> np.ndarray:
+    """Points (k, 3) (PCS, m, from the CG) moved rigidly by shape (6,): translation m, then
+    the rotation vector (rad) as a finite rotation about the CG (Rodrigues)."""
+    shape = np.asarray(shape, float)
+    r = shape[3:]
+    angle = float(np.linalg.norm(r))
+    R = np.eye(3)
+    if angle > 0:
+        k = r / angle
+        kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+        R = np.eye(3) + np.sin(angle) * kx + (1 - np.cos(angle)) * kx @ kx
+    return np.asarray(points, float) @ R.T + shape[:3]
+
+
+def mode_shapes(labels: Sequence[str], mounts: np.ndarray, shapes: np.ndarray, frequencies: np.ndarray,
+                title: str) -> bytes:
+    """The mode shapes of one or more operating points: a row of six 3-D panels per point,
+    each the powertrain's schematic box, CG and mount points (labels, mounts (k, 3) PCS, m,
+    from the CG) at rest (grey) and displaced by the mode (coloured), scaled so that the
+    largest point displacement of each mode is drawn as 25 % of the layout's size (printed;
+    the scaled shape is drawn as a rigid motion, ``rigid_motion``).
+    shapes: (npoints, 6, 6) per point, per mode the shape at the CG (translation m, rotation
+    rad, any scale); frequencies: (npoints, 6) Hz; labels: one per point."""
+    plt = _pyplot()
+    mounts = np.asarray(mounts, float).reshape(-1, 3)
+    shapes = np.asarray(shapes, float).reshape(-1, 6, 6)
+    half = outline_half_extents(mounts)
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+    rest = np.vstack([np.zeros((1, 3)), mounts, corners])
+    size = float(np.max(np.linalg.norm(rest, axis=1))) or 0.3
+    drawn = 0.25 * size
+    fig = plt.figure(figsize=(17, 3.3 * len(shapes) + 0.6))
+    for r, point in enumerate(labels):
+        for j in range(6):
+            ax = fig.add_subplot(len(shapes), 6, 6 * r + j + 1, projection="3d")
+            d = point_displacements(rest, shapes[r, j])
+            scale = drawn / max(float(np.max(np.linalg.norm(d, axis=1))), 1e-300)
+            moved = rigid_motion(rest, scale * shapes[r, j])  # drawn as a rigid motion: the box stays a box
+            for base, col, lw in ((rest, "0.7", 0.7), (moved, "#1f77b4", 1.2)):
+                box = base[1 + len(mounts):]
+                for a in range(8):
+                    for b in range(a + 1, 8):
+                        if np.sum(corners[a] != corners[b]) == 1:
+                            ax.plot(*np.array([box[a], box[b]]).T, color=col, lw=lw)
+            ax.scatter(*rest[:1 + len(mounts)].T, color="0.6", s=10)
+            ax.scatter(*moved[:1].T, color="black", s=25)
+            ax.scatter(*moved[1:1 + len(mounts)].T, color="#d62728", s=14)
+            _equal_3d(ax, np.vstack([rest, moved]))
+            ax.set_xticks([])
+            ax.set_yticks([])
+            ax.set_zticks([])
+            ax.set_title(f"{point}: mode {j + 1}, {frequencies[r][j]:.3f} Hz", fontsize=8)
+    fig.suptitle(textwrap.fill(f"{title}. Grey: at rest; blue box, black CG, red mounts: displaced by the mode, "
+                               f"scaled so that each mode's largest point displacement is drawn as about "
+                               f"{drawn * 1e3:.0f} mm (axes Xp, Yp, Zp; box schematic)", 150), fontsize=10)
+    fig.tight_layout()
+    return _png(fig)
+
+
 def sweep_figure(parameters: Sequence[str], values: np.ndarray, outputs: Sequence[str], metrics: np.ndarray,
                  title: str, max_outputs: int = 8, max_parameters: int = 8, max_points: int = 20000) -> bytes:
     """The summary figure of a sweep: one row per output (a per-design number, e.g. the
