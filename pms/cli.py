@@ -9,8 +9,9 @@
     pms simulate MODEL --case NAME [--ramp SECONDS] [--duration SECONDS] [-o FILE.csv]
     pms validate [--out validation/] [--models models/]
 
-Exit status of solve: 0 every case converged; 3 some case did not converge (still printed,
-with converged false).  Of crosscheck: 0 all agree, 1 some case does not.  Always: 2 bad input
+Exit status of solve: 0 every case converged (and met the model's [requirements]); 3 some case
+did not converge (still printed, with converged false); 4 every case converged but a
+requirement fails (printed with its margin).  Of sweep: the same 0, 3 and 4 over every design.  Of crosscheck: 0 all agree, 1 some case does not.  Always: 2 bad input
 or usage (one line on stderr, no traceback).
 """
 
@@ -29,7 +30,7 @@ from .files import emit
 from .modes_command import add_command as add_modes
 from .mujoco_commands import add_commands
 
-EXIT_OK, EXIT_DISAGREE, EXIT_USAGE, EXIT_NOT_CONVERGED = 0, 1, 2, 3
+EXIT_OK, EXIT_DISAGREE, EXIT_USAGE, EXIT_NOT_CONVERGED, EXIT_REQUIREMENT = 0, 1, 2, 3, 4
 
 
 class UsageError(Exception):
@@ -85,8 +86,23 @@ def cmd_solve(args) -> int:
 
     model = read_model(args.model)
     res = analyse(model, args.case, options=options_from(args))
-    emit(render(res, args.format, {c.name: c.description for c in model.load_cases}), args.output, [args.model])
-    return EXIT_OK if res.all_converged else EXIT_NOT_CONVERGED
+    text = render(res, args.format, {c.name: c.description for c in model.load_cases})
+    failed = False
+    if model.requirements:  # pass or fail per case, with the margin (text and json; csv keeps its layout)
+        import json
+
+        from .requirements_report import check_rows, check_solved, requirements_text
+
+        rows = check_rows(check_solved(res, model.requirements), [c.name for c in res.cases])
+        failed = not all(r["satisfied"] for r in rows)
+        if args.format == "text":
+            text += "\n" + requirements_text(rows)
+        elif args.format == "json":
+            text = json.dumps({**json.loads(text), "requirements": rows}, indent=2) + "\n"
+    emit(text, args.output, [args.model])
+    if not res.all_converged:
+        return EXIT_NOT_CONVERGED
+    return EXIT_REQUIREMENT if failed else EXIT_OK
 
 
 def cmd_crosscheck(args) -> int:

@@ -93,21 +93,30 @@ def _processes(fn, jobs, workers: int) -> Iterator[tuple[int, Any]]:
 
 
 def _dask(fn, jobs, scheduler: str) -> Iterator[tuple[int, Any]]:
-    from distributed import Client, wait
+    from distributed import Client, as_completed
 
     client = Client(scheduler, set_as_default=False)
+    futures: list = []
     try:
-        workers = max(1, sum(client.nthreads().values()))
+        limit = 2 * max(1, sum(client.nthreads().values()))
+        index: dict = {}
+        it = iter(enumerate(jobs))
 
-        def wait_one(pending):
-            done = wait(list(pending), return_when="FIRST_COMPLETED").done
-            fut = next(iter(done))
-            return fut, fut.result()
+        def submit(i: int, job: Any):
+            fut = client.submit(fn, job, pure=False)
+            index[fut.key] = i
+            futures.append(fut)
+            return fut
 
-        try:
-            yield from _bounded(lambda job: client.submit(fn, job, pure=False), jobs, 2 * workers, wait_one)
-        except BaseException:
-            client.cancel(list(client.futures.values()) if hasattr(client, "futures") else [])
-            raise
+        first = [submit(i, job) for i, job in (next(it) for _ in range(min(limit, len(jobs))))]
+        queue = as_completed(first, loop=client.loop, with_results=True)
+        for fut, result in queue:
+            nxt = next(it, None)
+            if nxt is not None:
+                queue.add(submit(*nxt))
+            yield index[fut.key], result
+    except BaseException:
+        client.cancel(futures)
+        raise
     finally:
         client.close()

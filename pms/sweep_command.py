@@ -296,6 +296,7 @@ def cmd_sweep(args) -> int:
                       max(1, math.ceil(D / SAMPLE)))
     parts = None
     todo = list(range(len(jobs)))
+    on_disk: list[int] = []
     if out_path is not None:
         parts = Path(str(out_path) + ".parts")
         want = _manifest(args, options, D, C, [])
@@ -308,7 +309,9 @@ def cmd_sweep(args) -> int:
             if old is None:
                 todo.append(i)
                 continue
-            summary.add(jobs[i].start, jobs[i].values, old["metrics"], old["satisfied"], old["design_pass"],
+            on_disk.append(i)
+            summary.add(jobs[i].start, jobs[i].values, np.hstack([old["metrics"], old["required"]]), old["satisfied"],
+                        old["design_pass"],
                         old["converged"], int(old["rows_not_converged"]))
     limit_chunks = None
     if args.limit is not None:
@@ -318,14 +321,14 @@ def cmd_sweep(args) -> int:
     if args.scheduler is None and D * K < IN_PROCESS_ROWS:
         workers = 1
     progress = _progress(sum(len(jobs[i].values) for i in todo))
-    done = set(range(len(jobs))) - set(todo) if parts is not None else set()
+    done = set(on_disk)
     try:
         for _, out in run_jobs(run_chunk, [jobs[i] for i in todo], workers, args.scheduler):
             job = jobs[out.index]
             if parts is not None:
                 _save_part(parts, out)
-            summary.add(job.start, job.values, out.metrics, out.satisfied, out.design_pass, out.converged,
-                        out.rows_not_converged)
+            summary.add(job.start, job.values, np.hstack([out.metrics, out.required]), out.satisfied,
+                        out.design_pass, out.converged, out.rows_not_converged)
             done.add(out.index)
             progress.update(len(job.values))
     except KeyboardInterrupt:
