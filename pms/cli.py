@@ -74,6 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_commands(sub)
     add_modes(sub)
     __import__("pms.sweep_command", fromlist=["add_command"]).add_command(sub)  # pms sweep
+    __import__("pms.optimize_command", fromlist=["add_command"]).add_command(sub)  # pms optimize
     __import__("pms.fit_command", fromlist=["add_command"]).add_command(sub)  # pms fit-curve
     return parser
 

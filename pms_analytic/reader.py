@@ -441,7 +441,7 @@ def requirement(r: _Reader, value: Any, where: str, quantity: str, mounts: Seque
         r.fail(_join(where, "min"), f"must be below max: min {lo:g}, max {hi:g}")
     shown = component if component != "magnitude" else (
         {"cg_translation_mm": "translation", "cg_rotation_deg": "rotation"}.get(quantity, "magnitude"))
-    what = " ".join(str(p) for p in (kind, mount, shown,
+    what = " ".join(str(p) for p in (quantity if kind == "constraint" else kind, mount, shown,
                                        f"mode {mode}" if mode and "mode" not in kind else None) if p)
     return Requirement(quantity, what, mount, component, mode, sel, lo, hi)
 

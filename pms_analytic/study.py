@@ -141,9 +141,10 @@ class Study:
                 or (self.objective is not None and self.objective.name in MODE_OBJECTIVES))
 
 
-def read_study(path: str | Path, model: Model) -> Study:
-    """Read and check a study file against ``model`` (its mounts, cases and inertia).
-    Raises ModelError (one line naming the file, the key and the value)."""
+def read_study(path: str | Path, model: Model, sampled: bool = True) -> Study:
+    """Read and check a study file against ``model`` (its mounts, cases and inertia);
+    ``sampled`` False for the optimiser, which ignores ``[study] method`` (its parameters
+    are bounds).  Raises ModelError (one line naming the file, the key and the value)."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -151,7 +152,7 @@ def read_study(path: str | Path, model: Model) -> Study:
         raise ModelError(f"{path}: cannot read the file: {exc.strerror or exc}") from None
     except UnicodeDecodeError:
         raise ModelError(f"{path}: not a text file (UTF-8)") from None
-    return parse_study(text, model, str(path))
+    return parse_study(text, model, str(path), sampled)
 
 
 def _positive_int(r: _Reader, value: Any, where: str) -> int:
@@ -160,8 +161,9 @@ def _positive_int(r: _Reader, value: Any, where: str) -> int:
     return int(value)
 
 
-def parse_study(text: str, model: Model, source: str = "<study>") -> Study:
-    """Parse and check study TOML ``text`` against ``model``; ``source`` names it in errors."""
+def parse_study(text: str, model: Model, source: str = "<study>", sampled: bool = True) -> Study:
+    """Parse and check study TOML ``text`` against ``model``; ``source`` names it in errors
+    (``sampled``: see ``read_study``)."""
     r = _Reader(source)
     try:
         data = tomllib.loads(text)
@@ -172,7 +174,10 @@ def parse_study(text: str, model: Model, source: str = "<study>") -> Study:
     head = r.table(data.get("study", {}), "study", {"method", "samples", "seed", "levels", "chunk", "description"})
     method = r.choice(head, "method", "study", METHODS, "lhs")
     samples = None
-    if method in ("lhs", "random"):
+    if not sampled:
+        method = "random"  # ignored by the optimiser; `samples` then means nothing either
+        samples = _positive_int(r, head["samples"], "study.samples") if "samples" in head else 1
+    elif method in ("lhs", "random"):
         if "samples" not in head:
             r.fail("study.samples", f"required key is missing (method '{method}' draws that many designs)")
         samples = _positive_int(r, head["samples"], "study.samples")

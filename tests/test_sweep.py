@@ -425,3 +425,62 @@ def test_the_written_model_reads_back_to_the_same_answers(tmp_path):
             assert ca.cg_translation_mm == pytest.approx(cb.cg_translation_mm, abs=1e-12)
             assert np.ravel([m.force_N for m in ca.mounts]) == pytest.approx(np.ravel([m.force_N for m in cb.mounts]),
                                                                             abs=1e-9)
+
+
+OPT = '''[study]
+seed = 3
+
+[[parameter]]
+name = "el_w"
+target = "engine_left.translational.w"
+scale = [0.7, 1.3]
+
+[[parameter]]
+name = "tr_v"
+target = "trans_right.translational.v"
+scale = [0.7, 1.3]
+
+[objective]
+maximize = "min_decoupling_percent"
+
+[[constraint]]
+quantity = "frequency_Hz"
+mode = 1
+min = 6.0
+
+[[constraint]]
+quantity = "mount_travel_mm"
+mount = "engine_left"
+direction = "w"
+max = 10.0
+'''
+
+
+def test_pms_optimize_reports_values_of_the_edited_model(tmp_path):
+    import json
+
+    model_path = ROOT / "models" / "longitudinal_4mount.toml"
+    study = tmp_path / "opt.toml"
+    study.write_text(OPT)
+    written = tmp_path / "best.toml"
+    rc, out = run("optimize", model_path, study, "--format", "json", "--generations", 4, "--popsize", 5,
+                  "--workers", "1", "--write-model", written)
+    d = json.loads(out)
+    assert rc == 0 and set(d) >= {"parameters", "objective", "constraints", "converged"}
+    assert isinstance(d["converged"], bool) and d["feasible"]
+    assert 0.7 <= d["parameters"]["el_w"] <= 1.3 and 0.7 <= d["parameters"]["tr_v"] <= 1.3
+    model = read_model(model_path)
+    st = parse_study(OPT, model, sampled=False)
+    edited = apply_design(model, st.parameters, [d["parameters"]["el_w"], d["parameters"]["tr_v"]])
+    system = analyse(edited)
+    modes = operating_modes(system, [None])[0]
+    assert d["objective"]["name"] == "min_decoupling_percent"
+    assert d["objective"]["value"] == pytest.approx(min(modes.decoupling_percent), rel=1e-12)
+    assert d["objective"]["value"] > d["objective"]["before"]  # it improved on the model as given
+    f1, travel = d["constraints"]
+    assert f1["quantity"] == "frequency_Hz" and f1["value"] == pytest.approx(modes.frequencies_Hz[0], rel=1e-12)
+    assert f1["margin"] == pytest.approx(f1["value"] - 6.0) and f1["satisfied"]
+    worst = max(abs(c.mount("engine_left").deflection_mm[2]) for c in system.cases)
+    assert travel["value"] == pytest.approx(worst, rel=1e-12) and travel["margin"] == pytest.approx(10.0 - worst)
+    again = operating_modes(analyse(read_model(written)), [None])[0]  # the written model re-checks
+    assert again.decoupling_percent == pytest.approx(modes.decoupling_percent, rel=1e-9)
