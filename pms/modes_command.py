@@ -140,17 +140,28 @@ MODE_COLUMNS = ["operating_point", "stable", "mode", "frequency_Hz", "dominant",
                 *(f"ked_{c}_percent" for c in COORDINATES), "tra_roll_share_percent"]
 
 
-def modes_csv(points: list[Modes]) -> str:
-    """CSV: one row per operating point and mode (shape normalised to a largest component 1)."""
+CHECK_COLUMNS = ["exact_frequency_Hz", "mujoco_frequency_Hz", "mujoco_relative_difference", "mujoco_agree"]
+
+
+def modes_csv(points: list[Modes], check=None) -> str:
+    """CSV: one row per operating point and mode (shape normalised to a largest component 1);
+    with ``check`` (``--crosscheck``) the exact and MuJoCo frequencies of that mode, their
+    relative difference and the point's verdict (empty: ill-posed) in CHECK_COLUMNS."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(MODE_COLUMNS)
+    w.writerow(MODE_COLUMNS + (CHECK_COLUMNS if check is not None else []))
+    by_name = {p.name: p for p in check.points} if check is not None else {}
     for m in points:
         for j in range(6):
             share = repr(m.tra.roll_share_percent[j]) if m.tra is not None else ""
+            extra = []
+            if check is not None:
+                p = by_name[m.name]
+                extra = [repr(p.exact.frequencies_Hz[j]), repr(p.mujoco_hz[j]), repr(p.relative[j]),
+                         "" if p.agree is None else csv_bool(p.agree)]
             w.writerow([m.name, csv_bool(m.stable), j + 1, repr(m.frequencies_Hz[j]), m.dominant[j],
                         repr(m.decoupling_percent[j]), *map(repr, m.shapes[j].tolist()),
-                        *map(repr, m.ked_percent[:, j].tolist()), share])
+                        *map(repr, m.ked_percent[:, j].tolist()), share, *extra])
     return buf.getvalue()
 
 
@@ -181,9 +192,9 @@ def modes_text(system: SolvedSystem, points: list[Modes], dynamic: bool,
                          for j in range(6)])
         if m.name in by_name:
             s = by_name[m.name]
-            lines.append("Strut modes (Hz): " + (", ".join(num(f, 1) for f in s.frequencies_Hz) or "none (no strut body)")
-                         + f"; the struts carry at most {num(max(s.strut_share_percent), 2)} % of a powertrain "
-                           "mode's kinetic energy")
+            lines.append(f"Strut modes (Hz): {', '.join(num(f, 1) for f in s.frequencies_Hz)}; the struts carry at most "
+                         f"{num(max(s.strut_share_percent), 2)} % of a powertrain mode's kinetic energy"
+                         if s.frequencies_Hz else "Strut modes: none (no strut body in this strut model)")
         lines += ["", "Kinetic energy distribution (%): rows coordinates, columns modes"]
         lines += _table(["", *(f"{j + 1}" for j in range(6))],
                         [[c, *(num(v, 1) for v in m.ked_percent[i])] for i, c in enumerate(COORDINATES)])
@@ -226,9 +237,13 @@ def check_text(check) -> list[str]:
                          f"Hz; MuJoCo {', '.join(num(f, 1) for f in p.mujoco_strut_hz)} Hz; largest relative "
                          f"difference {max(p.strut_relative):.1e}")
     n = sum(1 for p in check.points if p.agree is not None)
-    lines += ["", f"{len(check.points)} operating point{'' if len(check.points) == 1 else 's'}, {n} compared: "
-                  + ("all agree" if check.all_agree else "SOME DISAGREE")
-                  + f" (largest relative difference {check.max_relative:.1e})", ""]
+    head = f"{len(check.points)} operating point{'' if len(check.points) == 1 else 's'}, {n} compared: "
+    if not n:
+        verdict = "NOTHING WAS CHECKED (ill-posed: the exact equilibrium is not unique)"
+    else:
+        verdict = (("all agree" if check.all_agree else "SOME DISAGREE")
+                   + f" (largest relative difference {check.max_relative:.1e})")
+    lines += ["", head + verdict, ""]
     return lines
 
 
@@ -270,7 +285,7 @@ def cmd_modes(args) -> int:
     if args.format == "json":
         text = json.dumps(modes_dict(system, points, dynamic, struts, check), indent=2) + "\n"
     elif args.format == "csv":
-        text = modes_csv(points)
+        text = modes_csv(points, check)
     else:
         text = modes_text(system, points, dynamic, struts, check)
     if args.plot:

@@ -18,7 +18,6 @@ import json
 import math
 import subprocess
 import sys
-import warnings
 
 import numpy as np
 import pytest
@@ -220,6 +219,11 @@ def test_cli_crosscheck_text_and_json(tmp_path):
     for p in mj["operating_points"]:
         assert max(p["relative_difference"]) <= tol.MODES_REL
         assert len(p["mujoco_frequencies_Hz"]) == 6
+    rc, out, err = pms("modes", PAPER_MODEL, "--crosscheck", "--format", "csv")
+    assert rc == 0, err
+    rows = [line.split(",") for line in out.splitlines()]
+    assert rows[0][-4:] == ["exact_frequency_Hz", "mujoco_frequency_Hz", "mujoco_relative_difference", "mujoco_agree"]
+    assert len(rows) == 7 and all(r[-1] == "true" and float(r[-2]) <= tol.MODES_REL for r in rows[1:])
 
 
 def test_cli_strut_mass_lists_the_strut_modes(tmp_path):
