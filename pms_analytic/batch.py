@@ -752,3 +752,22 @@ def design_modes(model: Model, asm: Assembly, geo: Geometry, static: BatchStatic
     dom[dsg] = d
     dec[dsg] = np.take_along_axis(E, d[:, None, :], -2)[:, 0]
     return f, dom, dec
+
+
+def single(asm: Assembly, static, cases: Sequence, ext) -> BatchExactKinematics:
+    """``BatchExactKinematics`` of one model as it is (the static state ``static`` of
+    ``assembly.static_step``, the load cases ``cases``, their loads ``ext``): what
+    ``ExactKinematics`` evaluates its residual and Jacobian with."""
+    nc, K = len(asm.conns), len(cases)
+    eff = Effects(np.ones((1, 6 * nc)), np.zeros((1, nc, 3)), np.broadcast_to(np.eye(3), (1, nc, 3, 3)).copy(),
+                  np.ones(1), np.ones(1), np.zeros((1, 3)), np.ones((1, K)), False)
+    geo = geometry(asm, eff)
+    e0 = np.concatenate([static.e0_t.reshape(-1), static.e0_r.reshape(-1)])[None]
+    f0 = np.concatenate([static.f0_t.reshape(-1), static.f0_r.reshape(-1)])[None]
+    bs = BatchStatic(static.q[None], e0, f0, np.zeros_like(e0), asm.weight[None], np.array([static.free_modes.shape[1]]),
+                     np.array([static.converged]), np.array([static.max_residual]), np.array([static.iterations]),
+                     np.ones(1, dtype=bool), [static.free_modes])
+    loads = np.array([np.concatenate([c.force, c.moment]) for c in cases]).reshape(K, 6)
+    kin = BatchExactKinematics(asm, geo, bs, eff, loads, np.zeros(K, dtype=int))
+    kin.ext = ext
+    return kin

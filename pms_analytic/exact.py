@@ -13,7 +13,7 @@ For a mount joining side A to side B (LCS fixed to B, A_m = PCS to LCS):
 
 acting on A as -F at p_A and -M, on B as +F at p_A and +M; moments are taken about each
 body's current reference point; the load (fixed PCS directions) and the weight act at the
-current CG.  The Jacobian is left to the solver's finite differences.
+current CG.  The Jacobian is analytic (``batch.exact_blocks``, checked against central differences).
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ class ExactKinematics(Kinematics):
     """Finite-rotation kinematics; x holds each body's pose relative to the reference."""
 
     name = "exact"
-    analytic_jacobian = False
+    analytic_jacobian = True  #: the Jacobian of batch.BatchExactKinematics (exact_blocks), not differences
 
     def __init__(self, asm: Assembly, static: StaticState, cases: Sequence[LoadCase]):
         self.asm = asm
@@ -53,6 +53,9 @@ class ExactKinematics(Kinematics):
         self.scatter_a[np.arange(self.nc), self.ia] = 1.0
         self.scatter_b = np.zeros((self.nc, self.nb + 1))
         self.scatter_b[np.arange(self.nc), self.ib] = 1.0
+        from .batch import single  # the same residual with its analytic Jacobian, per connection
+
+        self._batch = single(asm, static, cases, self.ext)
 
     def _poses(self, x: np.ndarray):
         """Centres (B, nb+1, 3) and rotations (B, nb+1, 3, 3), the ground last."""
@@ -85,13 +88,20 @@ class ExactKinematics(Kinematics):
         return self.asm.springs.segments(self._springs(x)[0])
 
     def residual(self, x, rows, segments=None, jacobian=True):
+        """The equilibrium residual (B, n) and its analytic Jacobian (B, n, n) (the batched
+        kinematics' formulas, ``batch.exact_blocks``); ``_residual_reference`` is the same
+        residual written on the whole system at once."""
+        return self._batch.residual(x, rows, segments, jacobian)
+
+    def _residual_reference(self, x, rows, segments=None):
+        """The residual (B, n) as the module docstring writes it (for checks)."""
         _, F, M, pA, cA, cB = self._springs(x, segments)
         mA = -cross(pA - cA, F) - M  # on A: -F at p_A and -M, about A's current centre
         mB = cross(pA - cB, F) + M  # on B: +F at p_A and +M
         force = np.einsum("bci,cn->bni", -F, self.scatter_a) + np.einsum("bci,cn->bni", F, self.scatter_b)
         moment = np.einsum("bci,cn->bni", mA, self.scatter_a) + np.einsum("bci,cn->bni", mB, self.scatter_b)
         r = np.concatenate([force, moment], axis=2)[:, : self.nb].reshape(x.shape[0], self.n)
-        return r + self.ext(rows), None  # the load and the weight at the current CG: no moment
+        return r + self.ext(rows)  # the load and the weight at the current CG: no moment
 
     def mounts(self, x: np.ndarray) -> MountStates:
         nc = self.nc
