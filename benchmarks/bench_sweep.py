@@ -1,0 +1,220 @@
+"""Benchmark: design sweeps (designs x load cases of the paper model) and the exact
+kinematics, each beside baselines measured in the same run.
+
+    python benchmarks/bench_sweep.py [--designs N] [--loop N] [--plain N] [--exact-cases N]
+
+Figures, per design and load case (us) unless said otherwise:
+
+1. the batched solve of N designs in one process (``batch.solve_designs`` + the table of
+   ``pms sweep``, ``sweep.run_chunk``), for a study that varies curve scales only (shared
+   geometry) and one that also moves a mount (per-design geometry);
+2. ``pms sweep`` end to end (process start, local worker processes, Parquet written), wall
+   time per design-case with the default workers and with one;
+3. baseline A: a loop of ``analyse`` on models edited by ``dataclasses.replace``
+   (``design.apply_design``) and their CSV rows (``output.to_csv``), over ``--loop`` designs;
+4. baseline B: the paper's plain method, the range iteration (``--method range-iteration``),
+   over ``--plain`` designs;
+5. exact kinematics on ``--exact-cases`` random load cases of the paper model: ``analyse``
+   with the analytic Jacobian (today's) against the same solve with the stacked
+   finite-difference Jacobian (before), ms per case.
+
+Each figure is the median of ``--repeat`` runs; the ratios are baseline / ours.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pms_analytic.analysis import analyse
+from pms_analytic.batch import solve_designs
+from pms_analytic.design import apply_design
+from pms_analytic.exact import ExactKinematics
+from pms_analytic.model import LoadCase
+from pms_analytic.options import Options
+from pms_analytic.output import to_csv
+from pms_analytic.reader import read_model
+from pms_analytic.study import designs, parse_study
+
+ROOT = Path(__file__).resolve().parents[1]
+MODEL = ROOT / "models" / "shangguan2011.toml"
+
+SCALES = """
+[[parameter]]
+name = "engine_kw"
+target = "engine.translational.w"
+scale = [0.85, 1.15]
+
+[[parameter]]
+name = "trans_kv"
+target = "transmission.translational.v"
+scale = [0.85, 1.15]
+
+[[parameter]]
+name = "strut_ku"
+target = "torque_strut/mount1.translational.u"
+scale = [0.85, 1.15]
+"""
+POSITION = """
+[[parameter]]
+name = "engine_z"
+target = "engine.position.z"
+offset = [-10.0, 10.0]
+"""
+
+
+def study_text(n: int, geometry: bool) -> str:
+    return f'[study]\nmethod = "lhs"\nsamples = {n}\nseed = 7\n' + SCALES + (POSITION if geometry else "")
+
+
+def median_time(fn, repeat: int) -> float:
+    """Median wall time of fn() over ``repeat`` calls, s."""
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown CPU"
+
+
+class FiniteDifferenceExact(ExactKinematics):
+    """The exact kinematics as it was: no Jacobian, so the solver differences the residual
+    (every column in one stacked call)."""
+
+    analytic_jacobian = False
+
+    def residual(self, x, rows, segments=None, jacobian=True):
+        return self._residual_reference(x, rows, segments), None
+
+
+def random_cases(model, n: int, seed: int = 1) -> tuple[LoadCase, ...]:
+    """n load cases: each of the paper's six scaled by U(0.3, 1) plus a random load of up to
+    a fifth of its size in every direction."""
+    rng = np.random.default_rng(seed)
+    base = model.load_cases
+    out = []
+    for i in range(n):
+        c = base[i % len(base)]
+        s = rng.uniform(0.3, 1.0)
+        big = max(np.abs(c.force).max(), 1.0)
+        bigm = max(np.abs(c.moment).max(), 1.0)
+        out.append(LoadCase(f"r{i}", c.force * s + rng.uniform(-0.2, 0.2, 3) * big * s,
+                            c.moment * s + rng.uniform(-0.2, 0.2, 3) * bigm * s))
+    return tuple(out)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--designs", type=int, default=2000)
+    ap.add_argument("--loop", type=int, default=100)
+    ap.add_argument("--plain", type=int, default=3)
+    ap.add_argument("--exact-cases", type=int, default=400)
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    model = read_model(MODEL)
+    K = len(model.load_cases)
+    opts = Options()
+    print(f"machine: {cpu_name()}, {os.cpu_count()} cores, {platform.python_implementation()} "
+          f"{platform.python_version()}, numpy {np.__version__}; load average {os.getloadavg()[0]:.1f}")
+    print(f"model: {MODEL.name}, {K} load cases; {args.designs} designs (LHS)")
+
+    from pms.sweep import ChunkJob, run_chunk
+
+    rows = []
+    for geometry in (False, True):
+        st = parse_study(study_text(args.designs, geometry), model)
+        V = designs(st)
+        job = ChunkJob(0, model, opts, st.parameters, V, 0, False, ())
+        out = run_chunk(job)
+        assert out.rows_not_converged == 0
+        t = median_time(lambda: run_chunk(job), args.repeat) / (len(V) * K)
+        rows.append(("batch, one process, " + ("per-design geometry" if geometry else "shared geometry"), t))
+        if geometry:
+            V_geo, st_geo = V, st
+
+    with tempfile.TemporaryDirectory() as tmp:
+        sp = Path(tmp) / "study.toml"
+        sp.write_text(study_text(args.designs, True))
+        for workers in (None, 1):
+            cmd = [sys.executable, "-m", "pms.cli", "sweep", str(MODEL), str(sp), "-o", str(Path(tmp) / "t.parquet")]
+            cmd += ["--workers", str(workers)] if workers else []
+            t = median_time(lambda: subprocess.run(cmd, check=True, capture_output=True), args.repeat)
+            rows.append((f"pms sweep end to end, {'default workers' if workers is None else '1 worker'}, Parquet",
+                         t / (args.designs * K)))
+
+    n = min(args.loop, len(V_geo))
+
+    def loop():
+        for d in range(n):
+            res = analyse(apply_design(model, st_geo.parameters, V_geo[d]), options=opts)
+            to_csv(res)
+
+    t_loop = median_time(loop, args.repeat) / (n * K)
+    m = min(args.plain, len(V_geo))
+    plain_opts = Options(method="range-iteration")
+
+    def plain():
+        for d in range(m):
+            analyse(apply_design(model, st_geo.parameters, V_geo[d]), options=plain_opts)
+
+    t_plain = median_time(plain, 1) / (m * K)
+    print()
+    print(f"{'what':62s} {'us per design-case':>20s} {'loop / it':>10s} {'plain / it':>11s}")
+    for name, t in rows:
+        print(f"{name:62s} {t * 1e6:20.1f} {t_loop / t:10.1f} {t_plain / t:11.0f}")
+    print(f"{'baseline A: loop of analyse on replace()d models + CSV rows':62s} {t_loop * 1e6:20.1f}")
+    print(f"{'baseline B: plain paper method (range iteration)':62s} {t_plain * 1e6:20.1f}")
+
+    cases = random_cases(model, args.exact_cases)
+    rmodel = type(model)(model.name, model.source, model.gravity, model.powertrain, model.mounts, model.struts, cases)
+    import pms_analytic.analysis as analysis
+
+    def exact_with(cls):
+        saved = analysis.KINEMATICS["exact"]
+        analysis.KINEMATICS["exact"] = cls
+        try:
+            return analyse(rmodel, options=Options(kinematics="exact"))
+        finally:
+            analysis.KINEMATICS["exact"] = saved
+
+    new = exact_with(ExactKinematics)
+    old = exact_with(FiniteDifferenceExact)
+    ok_new = sum(c.converged for c in new.cases)
+    ok_old = sum(c.converged for c in old.cases)
+    diff = max(max(abs(a - b) for a, b in zip(cn.cg_translation_mm, co.cg_translation_mm))
+               for cn, co in zip(new.cases, old.cases) if cn.converged and co.converged)
+    t_new = median_time(lambda: exact_with(ExactKinematics), args.repeat) / len(cases)
+    t_old = median_time(lambda: exact_with(FiniteDifferenceExact), args.repeat) / len(cases)
+    print()
+    print(f"exact kinematics, analyse on {len(cases)} random cases (converged: {ok_new} analytic, {ok_old} differences; "
+          f"CG agrees to {diff:.1e} mm)")
+    print(f"  analytic Jacobian (now):            {t_new * 1e3:8.3f} ms per case")
+    print(f"  finite-difference Jacobian (before): {t_old * 1e3:8.3f} ms per case   before / now = {t_old / t_new:.1f}x")
+    st_exact = parse_study(study_text(200, True), model)
+    Ve = designs(st_exact)
+    t_sweep_exact = median_time(lambda: solve_designs(model, Options(kinematics="exact"), st_exact.parameters, Ve),
+                                1) / (len(Ve) * K)
+    print(f"  exact sweep, batch of {len(Ve)} designs:   {t_sweep_exact * 1e3:8.3f} ms per design-case")
+
+
+if __name__ == "__main__":
+    main()
