@@ -156,6 +156,7 @@ class BatchMap:
         self.pool = pool
         self.chunk = chunk
         self.evaluations = 0
+        self.best: list[float] = []  #: the best score after each call (a generation: deferred updating)
 
     def __call__(self, func, xs) -> list[float]:
         """Scores of every x in ``xs`` (``func`` is scipy's wrapper of ``score_one``)."""
@@ -165,6 +166,7 @@ class BatchMap:
         out = np.empty(len(X))
         for j, s in self.pool.run(_score_chunk, jobs):
             out[j * self.chunk:j * self.chunk + len(s)] = s
+        self.best.append(min([float(out.min())] + self.best[-1:]))
         return out.tolist()
 
 
@@ -241,19 +243,15 @@ def optimize(model: Model, options: Options, study: Study, workers: int, schedul
 
     pool = Pool(workers, scheduler)
     mapper = BatchMap(problem, pool, chunk=max(1, int(np.ceil(popsize * P / max(workers, 1)))))
-    history: list[float] = []
     sense = study.objective.sense
 
     def to_objective(score: float) -> float:
         return -score if sense == "maximize" and score < PENALTY else score
 
-    def callback(intermediate_result):
-        history.append(float(intermediate_result.fun))
-
     with pool:
         de = differential_evolution(ScoreOne(problem), bounds, seed=study.seed, popsize=popsize, maxiter=generations,
                                     tol=1e-6, atol=1e-6, updating="deferred", workers=mapper, polish=False,
-                                    init="latinhypercube", callback=callback)
+                                    init="latinhypercube")
     score_one = ScoreOne(problem)
     polish = minimize(score_one, de.x, method="Nelder-Mead", bounds=bounds,
                       options={"maxfev": 40 * P, "xatol": 1e-6, "fatol": 1e-8})
@@ -261,7 +259,7 @@ def optimize(model: Model, options: Options, study: Study, workers: int, schedul
     best_x = np.clip(best_x, [b[0] for b in bounds], [b[1] for b in bounds])
     return {"x": best_x, "score": best_score, "de_converged": bool(de.success), "de_message": str(de.message),
             "generations": int(de.nit), "evaluations": mapper.evaluations + int(polish.nfev),
-            "history": [to_objective(h) for h in history],
+            "history": [to_objective(h) for h in mapper.best[1:]],
             "before": reference_report(model, options, study, nominal(study)),
             "after": reference_report(model, options, study, best_x)}
 

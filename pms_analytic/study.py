@@ -353,7 +353,11 @@ def unit_samples(study: Study) -> np.ndarray:
         return rng.random((study.samples, P))
     from scipy.stats import qmc  # here: scipy is slow to import
 
-    return qmc.LatinHypercube(d=P, rng=rng).random(study.samples)
+    try:
+        engine = qmc.LatinHypercube(d=P, rng=rng)
+    except TypeError:  # scipy before 1.15 calls it seed
+        engine = qmc.LatinHypercube(d=P, seed=rng)
+    return engine.random(study.samples)
 
 
 def designs(study: Study) -> np.ndarray:
