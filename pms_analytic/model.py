@@ -42,6 +42,9 @@ class Mount:
         damping_rotational: viscous damping about u, v, w, N m s/rad (None: not given).
         dynamic_factor: (u, v, w translational, u, v, w rotational) factors on the tangent
             stiffness for modes only (rubber is stiffer dynamically); the statics ignore it.
+        loss_factor_translational: structural damping along u, v, w (dimensionless eta:
+            stiffness k (1 + i eta) in the frequency domain, ``pms frf``); None: not given.
+        loss_factor_rotational: the same about u, v, w (None: not given).
     """
 
     name: str
@@ -52,6 +55,8 @@ class Mount:
     damping_translational: tuple[float, float, float] | None = None
     damping_rotational: tuple[float, float, float] | None = None
     dynamic_factor: tuple[float, float, float, float, float, float] = (1.0,) * 6
+    loss_factor_translational: tuple[float, float, float] | None = None
+    loss_factor_rotational: tuple[float, float, float] | None = None
 
     def without_rotational(self) -> "Mount":
         """The same mount with no rotational stiffness."""
@@ -239,3 +244,43 @@ def strut_inertia(mass: float, p1: np.ndarray, p2: np.ndarray) -> np.ndarray:
     i_axial = 0.5 * mass * r * r
     i_trans = mass * (3 * r * r + length * length) / 12
     return i_trans * np.eye(3) + (i_axial - i_trans) * np.outer(a, a)
+
+
+# -- the default mount damping (the MJCF writes it; pms frf uses the same values) -----------
+
+STRUT_MASS_FRACTION = 1e-3  #: default strut mass as a fraction of the powertrain mass
+DAMPING_RATIO = 0.05  #: default mount damping: this ratio for the lightest body alone on the spring
+
+
+def default_damping(conn: Connection, m_ref: float, i_ref: float) -> tuple[list[float], list[float]]:
+    """Mount damping (N s/m, N m s/rad): the model's values, or where not given
+    c = 2 * DAMPING_RATIO * sqrt(k_origin * m_ref) translational and
+    2 * DAMPING_RATIO * sqrt(k_origin * i_ref) rotational, with m_ref / i_ref the mass /
+    smallest principal moment of inertia of the lightest moving body the mount joins (the
+    powertrain for an ordinary mount, the strut body for a strut mount): a damping ratio of
+    DAMPING_RATIO for that body alone on that spring."""
+    mt = conn.mount
+    ct = list(mt.damping_translational) if mt.damping_translational is not None else [
+        2 * DAMPING_RATIO * float(np.sqrt(max(c.origin_slope, 0.0) * m_ref)) for c in mt.translational]
+    cr = list(mt.damping_rotational) if mt.damping_rotational is not None else [
+        2 * DAMPING_RATIO * float(np.sqrt(max(c.origin_slope, 0.0) * i_ref)) for c in mt.rotational]
+    return ct, cr
+
+
+def damping_reference(model: Model, conn: Connection, inertia: np.ndarray, strut_mass: float) -> tuple[float, float]:
+    """(m_ref kg, i_ref kg m^2) for ``default_damping``: the lightest moving body of ``conn``
+    (a strut body of ``strut_mass`` kg shaped as ``strut_inertia``, or the powertrain with
+    the inertia ``inertia``, 3x3 kg m^2)."""
+    bodies = [b for b in (conn.body_a, conn.body_b) if b != GROUND]
+    if any(b > 0 for b in bodies):
+        s = model.struts[max(bodies) - 1]
+        i = strut_inertia(strut_mass, s.mount1.position, s.mount2.position)
+        return strut_mass, float(np.linalg.eigvalsh(i).min())
+    return model.powertrain.mass, float(np.linalg.eigvalsh(inertia).min())
+
+
+def damping_rows(model: Model, conns: Sequence[Connection], inertia: np.ndarray, strut_mass: float) -> np.ndarray:
+    """(nc, 6) mount damping (N s/m along u v w, N m s/rad about u v w) of ``conns``:
+    ``default_damping`` with ``damping_reference`` (what the MJCF carries)."""
+    rows = [np.concatenate(default_damping(c, *damping_reference(model, c, inertia, strut_mass))) for c in conns]
+    return np.array(rows, dtype=float).reshape(len(conns), 6)

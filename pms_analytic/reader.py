@@ -32,7 +32,8 @@ MEASURED_KEYS = ("interpolation", "zero", "branch")  #: go only with `points` or
 INTERPOLATIONS = {"linear": tabulated, "pchip": pchip}  #: `interpolation` -> the law through the points
 ZERO_MODES = ("strict", "subtract")  #: `zero`: the curve must pass through 0, or F(x) - F(0) is used
 ORIGIN_TOL = 1e-9  #: |F(0)| up to this times the largest |force| counts as passing through the origin
-MOUNT_KEYS = {"name", "position", "orientation", "translational", "rotational", "damping", "dynamic_factor"}
+MOUNT_KEYS = {"name", "position", "orientation", "translational", "rotational", "damping", "dynamic_factor",
+              "loss_factor"}
 
 
 class _Reader:
@@ -217,7 +218,9 @@ class _Reader:
         rot = self._directions(spec.get("rotational", {}), _join(where, "rotational"), units.DEG, units.NM_PER_DEG)
         dt, dr = self._damping(spec.get("damping"), _join(where, "damping"))
         dyn = self._dynamic_factor(spec.get("dynamic_factor"), _join(where, "dynamic_factor"))
-        return Mount(name or "", position, orientation, trans, rot, dt, dr, dyn)
+        lt, lr = self._damping(spec.get("loss_factor"), _join(where, "loss_factor"), (1.0, 1.0))
+        return Mount(name or "", position, orientation, trans, rot, dt, dr, dyn,
+                     loss_factor_translational=lt, loss_factor_rotational=lr)
 
     def _dynamic_factor(self, value: Any, where: str) -> tuple[float, ...]:
         """Dynamic-to-static stiffness factors: { translational = f or [fu, fv, fw],
@@ -239,13 +242,14 @@ class _Reader:
             self.curve(spec[d], _join(where, d), x_unit, k_unit) if d in spec else ZERO for d in DIRECTIONS
         )
 
-    def _damping(self, value: Any, where: str):
-        """Viscous mount damping, N s/mm along u v w and N m s/deg about them (scalar or 3)."""
+    def _damping(self, value: Any, where: str, scale: tuple[float, float] = (units.N_PER_MM, units.NM_PER_DEG)):
+        """Viscous mount damping, N s/mm along u v w and N m s/deg about them (scalar or 3);
+        with ``scale`` (1, 1) the loss factors (dimensionless) of the same layout."""
         if value is None:
             return None, None
         spec = self.table(value, where, {"translational", "rotational"})
         out = []
-        for key, unit in (("translational", units.N_PER_MM), ("rotational", units.NM_PER_DEG)):
+        for key, unit in zip(("translational", "rotational"), scale):
             if key not in spec:
                 out.append(None)
                 continue
