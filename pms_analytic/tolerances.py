@@ -44,3 +44,10 @@ MODES_REL = 1e-6
 #: a free oscillation started in a mode shape rings at the linear frequency to this, relative
 #: (its time step keeps semi-implicit Euler's own shift below 1e-5)
 RINGDOWN_REL = 1e-3
+
+#: the frequency response (pms frf) against MuJoCo's steady harmonic response (pms_mujoco.harmonic),
+#: relative to the largest amplitude of each quantity (CG translation, CG rotation, each mount's
+#: force and moment): RK4 at >= 50 steps a period (~3e-5), the transient left after settling
+#: (< 1e-4) and the small amplitude's nonlinearity (0.01 mm) take up well under it (measured
+#: 1e-5 to 1e-4 on the example models)
+FRF_REL = 5e-3
