@@ -1,0 +1,385 @@
+"""The steady harmonic response of the MuJoCo model, by time-stepping: the check of ``pms frf``.
+
+Nothing here uses the analytic side's frequency response (or its kinematics): the model is
+stepped in time with its own mount law and damping, and the amplitudes are fitted.
+
+Load.  From the operating pose at rest (the reference pose, i.e. the dead weight's
+equilibrium; or MuJoCo's own static answer under a load case, ``statics.newton_static``) the
+load at the CG (PCS axes) is
+
+    F(t) = F_case + s(t) Re(F e^{i w t})
+
+applied with the mount damping on (``mount_forces(..., damping=True)``), the load set in
+the callback at the time of each integrator stage (``d.time``) before the mount forces are
+evaluated; s(t) = sin^2(pi t / 2 T_r) rises smoothly from 0 to 1 over T_r (RAMP_CYCLES
+periods of the lowest mode, in whole periods of the load), so that the start excites little
+free vibration away from the load's frequency.
+
+Integrator and time step.  MuJoCo's RK4 (the callback runs at each of its four stages, at
+t, t + h/2, t + h/2, t + h).  Semi-implicit Euler, MuJoCo's default, evaluates the dampers
+with a velocity half a step behind the position, which changes the response by about
+zeta w h (1 % at 100 steps a period and zeta = 0.15): too much for this check.  A load held
+over each step (set between steps) is no better: measured on a mass-spring-damper under
+RK4, the velocity's amplitude came out 2.4e-3 low at 100 steps a period (second order),
+against 2e-6 with the load evaluated at the stages' times.  The step is h = T / N, T the
+load's period and N the number of steps a period, the smallest whole number with
+
+- N >= STEPS_PER_PERIOD (50): RK4's error on the forced response, (w h)^4 / 120 or so, is
+  then about 3e-5 (measured 1.7e-6 at 100 steps a period);
+- h <= RK4_SAFETY x the largest step for which RK4 is stable (``rk4_stable_step``) on the
+  linearisation at the reference pose with every curve at its slope at the operating
+  deflection (the response is small: it stays on that part of the curve), the mount damping
+  and the model's masses.  The struts' kHz modes set this step; with the load evaluated at
+  the stages RK4 follows a stiff mode's quasi-static response accurately right up to the
+  stability limit (a 1 kHz mode forced at 5 Hz: 3e-6 at w_n h = 2, 2e-5 at 2.5), so no
+  further bound is needed for it;
+
+rounded up so that N is a multiple of the sampling interval (SAMPLES_PER_PERIOD samples a
+period).
+
+Settling and the fit.  After the ramp the response is fitted window by window: a window is
+W whole periods (W = WINDOW_S x f, at least one), and in each one the least-squares fit of
+a0 + a cos(w t) + b sin(w t) to every sample gives the complex amplitude A = a - i b
+(the quantity is Re(A e^{i w t})).  A transient decays at least as fast as the slowest mode
+of the linearisation, exp(-sigma t); between two windows it falls by q = exp(-sigma T_w), so
+what is left in the latest window is at most q / (1 - q) times the change of the fit between
+the two.  The run stops when that, relative to the largest amplitude of each quantity, is
+below SETTLE_TOL (1e-4), or at the latest after T_r + ln(1 / DECAY_FRACTION) / sigma (the
+slowest mode decayed to 1e-4) plus two windows; ``settled`` says which.
+
+Fitted quantities: the CG translation from the operating pose (m), the small rotation of the
+powertrain from it (rad, world axes: log(R R_op^T)), and per connection the force and moment
+on the side it is fixed to (the body, or the strut for a strut's mount 1), PCS axes, the
+damping force included (the callback's own damper, ``MountForces._add_damping``).
+
+Structural damping has no time-domain form; ``equivalent_damping`` gives its viscous
+equivalent at one frequency, c = eta k / w (k the slope of MuJoCo's own curve at the
+operating deflection).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from pms_analytic import units
+from pms_analytic.model import ModelError
+
+from .dynamics import DECAY_FRACTION, MAX_STEPS, dynamic_matrices
+from .forces import load_vector, mount_forces, spring_law
+from .linear import damped_modes
+from .rotations import rotvec_from_matrix
+from .system import MjSystem, damping_coefficients, reference_linearization
+
+STEPS_PER_PERIOD = 50  #: at least this many RK4 steps a period of the load
+SAMPLES_PER_PERIOD = 25  #: samples a period for the fit (harmonics up to the 23rd are rejected)
+RK4_SAFETY = 0.8  #: the step is at most this x the largest stable RK4 step
+WINDOW_S = 0.1  #: s: a fit window lasts about this (whole periods, at least one)
+RAMP_CYCLES = 2.0  #: the load's ramp lasts this many periods of the lowest mode
+SETTLE_TOL = 1e-4  #: the transient left, relative to the largest amplitude of a quantity
+
+
+@dataclass(frozen=True)
+class HarmonicResponse:
+    """MuJoCo's steady response to one harmonic load (complex amplitudes, SI, PCS axes; a
+    quantity is Re(A e^{i w t})).
+
+    Attributes:
+        frequency_Hz: the load's frequency, Hz.
+        load: (6,) the harmonic load's amplitude at the CG (force N, moment N m).
+        names: the connection names.
+        cg_translation: (3,) m.   cg_rotation: (3,) rad (small, about the operating pose).
+        transmitted: (nc, 6) force (N) and moment (N m) of every connection on the side it
+            is fixed to, damping included.
+        damping: (nc, 6) the viscous damping used (N s/m, N m s/rad).
+        dt: the time step, s; steps_per_period: N; steps: steps taken; duration_s: time
+            simulated, s; ramp_s: the ramp, s; window_periods: W.
+        settled: the transient estimate fell below SETTLE_TOL (else the run hit its longest
+            duration).
+        transient: the estimate of the transient left in the last window, relative.
+        slowest_decay: sigma, 1/s, of the linearisation.
+        wall_s: wall time, s.
+    """
+
+    frequency_Hz: float
+    load: np.ndarray
+    names: tuple[str, ...]
+    cg_translation: np.ndarray
+    cg_rotation: np.ndarray
+    transmitted: np.ndarray
+    damping: np.ndarray
+    dt: float
+    steps_per_period: int
+    steps: int
+    duration_s: float
+    ramp_s: float
+    window_periods: int
+    settled: bool
+    transient: float
+    slowest_decay: float
+    wall_s: float
+
+
+def rk4_amplification(z: np.ndarray) -> np.ndarray:
+    """RK4's amplification factor 1 + z + z^2/2 + z^3/6 + z^4/24 at z = h lambda."""
+    return 1.0 + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)))
+
+
+def rk4_stable_step(M: np.ndarray, K: np.ndarray, C: np.ndarray) -> float:
+    """The largest step h (s) for which RK4 is stable on M x'' + C x' + K x = 0 (every
+    eigenvalue lambda of the first-order form with |R(h lambda)| <= 1 + 1e-12; bisection
+    below 3 / max |lambda|, 50 steps)."""
+    n = M.shape[0]
+    a = np.linalg.solve(M, np.hstack([K, C]))
+    lam = np.linalg.eigvals(np.block([[np.zeros((n, n)), np.eye(n)], [-a[:, :n], -a[:, n:]]]))
+    big = float(np.abs(lam).max())
+    lam = lam[np.abs(lam) > 1e-9 * big]
+    if not lam.size:
+        return math.inf
+
+    def stable(h: float) -> bool:
+        return bool(np.all(np.abs(rk4_amplification(h * lam)) <= 1.0 + 1e-12))
+
+    lo, hi = 0.0, 3.0 / big
+    if stable(hi):
+        return hi
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return lo
+
+
+def operating_qpos(system: MjSystem, case: str | None) -> np.ndarray:
+    """qpos of the operating point: the reference (case None) or MuJoCo's own static answer
+    under the load case ``case`` (``statics.newton_static``; ModelError when it does not
+    converge)."""
+    if case is None:
+        return np.array(system.model.qpos0, dtype=float)
+    from .statics import newton_static
+
+    st = newton_static(system, case)
+    if not st.converged:
+        raise ModelError(f"{system.source or system.name}: load case '{case}': MuJoCo's static solve did not "
+                         f"converge ({st.message}), so there is no operating point to oscillate about")
+    return system.qpos_from_poses(st.poses)
+
+
+def operating_deflections(system: MjSystem, qpos: np.ndarray) -> np.ndarray:
+    """(nc, 6) deflections (m, rad; the preload included) of every connection at ``qpos``."""
+    import mujoco
+
+    m, d = system.model, system.data
+    d.qpos[:] = qpos
+    mujoco.mj_kinematics(m, d)
+    xpos, xmat = d.site_xpos.tolist(), d.site_xmat.tolist()
+    return np.array([spring_law(xmat[c.site_a], xmat[c.site_b], xpos[c.site_a], xpos[c.site_b],
+                                (*c.translational, *c.rotational), c.preload, True)[0]
+                     for c in system.connections]).reshape(len(system.connections), 6)
+
+
+def equivalent_damping(system: MjSystem, loss_factor: np.ndarray | None, omega: float,
+                       qpos: np.ndarray | None = None) -> np.ndarray:
+    """(nc, 6) viscous damping (N s/m, N m s/rad): the system's (the MJCF's) where
+    ``loss_factor`` (nc, 6) is NaN (or None: everywhere), and eta k / omega where it is given,
+    k the slope of the connection's curve at its deflection at ``qpos`` (None: the reference
+    pose) and omega in rad/s."""
+    c = np.array([conn.damping for conn in system.connections], dtype=float).reshape(len(system.connections), 6)
+    if loss_factor is None:
+        return c
+    eta = np.asarray(loss_factor, dtype=float).reshape(c.shape)
+    e = operating_deflections(system, system.model.qpos0 if qpos is None else qpos)
+    k = np.array([[curve.tangent(e[i, j]) for j, curve in enumerate((*conn.translational, *conn.rotational))]
+                  for i, conn in enumerate(system.connections)]).reshape(c.shape)
+    structural = np.isfinite(eta)
+    return np.where(structural, np.where(structural, eta, 0.0) * k / omega, c)
+
+
+def timestep(system: MjSystem, frequency_hz: float, qpos: np.ndarray | None = None,
+             steps_per_period: int = STEPS_PER_PERIOD) -> tuple[float, int, int]:
+    """(h s, N steps a period, sampling interval in steps) for a load at ``frequency_hz``
+    about the operating pose ``qpos`` (None: the reference; see the module docstring)."""
+    lin = reference_linearization(system)
+    e = operating_deflections(system, system.model.qpos0 if qpos is None else qpos)
+    k = np.array([[curve.tangent(e[i, j]) for j, curve in enumerate((*c.translational, *c.rotational))]
+                  for i, c in enumerate(system.connections)]).reshape(e.shape)
+    h_max = RK4_SAFETY * rk4_stable_step(lin.mass, lin.combine(k), lin.combine(damping_coefficients(system)))
+    period = 1.0 / frequency_hz
+    n = max(int(steps_per_period), int(math.ceil(period / h_max)))
+    every = int(math.ceil(n / SAMPLES_PER_PERIOD))
+    n = every * SAMPLES_PER_PERIOD
+    return period / n, n, every
+
+
+def harmonic_response(system: MjSystem, frequency_hz: float, load, case: str | None = None, *,
+                      loss_factor: np.ndarray | None = None, steps_per_period: int = STEPS_PER_PERIOD,
+                      max_steps: int = MAX_STEPS) -> HarmonicResponse:
+    """MuJoCo's steady response to the harmonic load ``load`` ((6,) force N and moment N m at
+    the CG, PCS; complex for phases) at ``frequency_hz`` (> 0) about the operating point
+    ``case`` (None: the reference pose, the dead weight's), the mount damping on (structural
+    damping through ``equivalent_damping`` of ``loss_factor``).  See the module docstring.
+    ModelError for a frequency that is not positive or a run of more than ``max_steps``."""
+    import mujoco
+
+    t0 = time.perf_counter()
+    f = float(frequency_hz)
+    if not (f > 0 and math.isfinite(f)):
+        raise ModelError(f"harmonic response: the frequency must be positive, got {frequency_hz}")
+    F = np.asarray(load, dtype=complex).reshape(6)
+    w = 2.0 * math.pi * f
+    qpos_op = operating_qpos(system, case)
+    mean_f, mean_m = load_vector(system.case(case) if case is not None else None)
+    damping = equivalent_damping(system, loss_factor, w, qpos_op)
+    sysd = replace(system, connections=tuple(replace(c, damping=tuple(float(v) for v in row))
+                                             for c, row in zip(system.connections, damping)))
+    lin = damped_modes(*dynamic_matrices(sysd, "origin"))
+    sigma = lin.slowest_decay
+    if not (sigma > 0 and math.isfinite(sigma)):
+        raise ModelError(f"harmonic response: a mode of '{system.name}' has no damping (decay rate {sigma:.3g} "
+                         "1/s): it never settles")
+    h, n, every = timestep(sysd, f, qpos_op, steps_per_period)
+    f_low = float(lin.frequency_hz[lin.frequency_hz > 0].min()) if np.any(lin.frequency_hz > 0) else f
+    ramp_periods = int(math.ceil(RAMP_CYCLES * f / f_low))
+    ramp_s = ramp_periods / f
+    window = max(1, int(round(WINDOW_S * f)))
+    longest = ramp_s + math.log(1.0 / DECAY_FRACTION) / sigma + 2 * window / f
+    total = int(math.ceil(longest * f / window)) * window * n  # whole windows
+    if total > max_steps:
+        raise ModelError(f"harmonic response: up to {total} steps (dt = {h:.3g} s for {longest:.3g} s) exceed the "
+                         f"limit of {max_steps}")
+    q = math.exp(-sigma * window / f)
+    m, d = sysd.model, mujoco.MjData(sysd.model)
+    saved = (m.opt.timestep, m.opt.integrator, m.dof_damping.copy())
+    pt = sysd.body_ids[0]
+    fits, transient, settled, steps = [], math.inf, False, 0
+    try:
+        m.opt.timestep = h
+        m.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+        m.dof_damping[:] = 0.0
+        d.qpos[:] = qpos_op
+        d.qvel[:] = 0.0
+        mujoco.mj_kinematics(m, d)
+        R_op = d.xmat[pt].reshape(3, 3).copy()
+        x_op = d.xpos[pt].copy()
+        ramp_steps = ramp_periods * n
+        per_window = window * n
+        with mount_forces(sysd, (mean_f, mean_m), damping=True) as cb:
+            mujoco.set_mjcb_passive(_staged(cb, F, w, ramp_s, mean_f, mean_m))  # removed by mount_forces
+            samples, times = [], []
+            while steps < total:
+                mujoco.mj_step(m, d)
+                steps += 1
+                if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+                    raise ModelError(f"harmonic response: unstable at t = {steps * h:.4g} s with dt = {h:.3g} s")
+                if steps <= ramp_steps or (steps - ramp_steps) % every:
+                    continue
+                samples.append(_sample(sysd, cb, m, d, pt, x_op, R_op))
+                times.append(steps * h)
+                if (steps - ramp_steps) % per_window == 0:
+                    fits.append(fit_harmonic(np.array(times), np.array(samples), w))
+                    samples, times = [], []
+                    if len(fits) >= 2:
+                        transient = _transient(fits[-2], fits[-1], sysd, q)
+                        if transient < SETTLE_TOL:
+                            settled = True
+                            break
+    finally:
+        m.opt.timestep, m.opt.integrator = saved[0], saved[1]
+        m.dof_damping[:] = saved[2]
+    a = fits[-1]
+    nc = len(sysd.connections)
+    return HarmonicResponse(f, F, tuple(c.name for c in sysd.connections), a[:3], a[3:6], a[6:].reshape(nc, 6),
+                            damping, h, n, steps, steps * h, ramp_s, window, settled, transient, sigma,
+                            time.perf_counter() - t0)
+
+
+def _staged(cb, F: np.ndarray, w: float, ramp_s: float, mean_f: list[float], mean_m: list[float]):
+    """The passive callback that sets the load of ``cb`` (MountForces) at the stage's time
+    d.time, F_case + s(t) Re(F e^{i w t}), then adds the mount forces (``cb(m, d)``)."""
+    Fr, Fi = F.real.tolist(), F.imag.tolist()
+
+    def staged(m, d) -> None:
+        t = d.time
+        s = math.sin(0.5 * math.pi * t / ramp_s) ** 2 if t < ramp_s else 1.0
+        c, sn = s * math.cos(w * t), s * math.sin(w * t)
+        cb.force = [mean_f[k] + c * Fr[k] - sn * Fi[k] for k in range(3)]
+        cb.moment = [mean_m[k] + c * Fr[3 + k] - sn * Fi[3 + k] for k in range(3)]
+        cb(m, d)
+
+    return staged
+
+
+def _sample(system: MjSystem, cb, m, d, pt: int, x_op: np.ndarray, R_op: np.ndarray) -> np.ndarray:
+    """One sample: CG translation (3), small rotation (3), per connection the force and
+    moment on side B with damping (6 nc), SI, at d's state."""
+    import mujoco
+
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_comPos(m, d)
+    mujoco.mj_comVel(m, d)
+    xpos, xmat = d.site_xpos.tolist(), d.site_xmat.tolist()
+    R = d.xmat[pt].reshape(3, 3)
+    out = [*(d.xpos[pt] - x_op), *rotvec_from_matrix((R @ R_op.T).ravel().tolist())]
+    for c in system.connections:
+        pa, pb, sb = xpos[c.site_a], xpos[c.site_b], xmat[c.site_b]
+        _, _, F, M = spring_law(xmat[c.site_a], sb, pa, pb, (*c.translational, *c.rotational), c.preload, True)
+        F, M = cb._add_damping(m, d, c.site_a, c.site_b, c.mj_body_b, pa, pb, sb, c.damping, F, M)
+        out += [*F, *M]
+    return np.array(out, dtype=float)
+
+
+def fit_harmonic(t: np.ndarray, y: np.ndarray, omega: float) -> np.ndarray:
+    """Complex amplitudes A (q,) of samples y (S, q) at times t (S,) s: the least-squares fit
+    a0 + a cos(w t) + b sin(w t) of each column, A = a - i b (y ~ a0 + Re(A e^{i w t}))."""
+    basis = np.column_stack([np.ones_like(t), np.cos(omega * t), np.sin(omega * t)])
+    coef = np.linalg.lstsq(basis, y, rcond=None)[0]
+    return coef[1] - 1j * coef[2]
+
+
+QUIET = 1e-6  #: a quantity below this fraction of the largest of its kind is not compared (it does not move)
+
+
+def quantities(names: tuple[str, ...] | list[str]) -> list[tuple[str, str, slice]]:
+    """The quantities compared as one, as (label, kind, slice of a vector of 6 + 6 nc): the CG
+    translation and rotation (kind 'motion'), then per connection its force ('force') and
+    its moment ('moment')."""
+    out = [("CG translation", "motion", slice(0, 3)), ("CG rotation", "motion", slice(3, 6))]
+    for c, name in enumerate(names):
+        out += [(f"{name} force", "force", slice(6 + 6 * c, 9 + 6 * c)),
+                (f"{name} moment", "moment", slice(9 + 6 * c, 12 + 6 * c))]
+    return out
+
+
+def field_units(values: np.ndarray) -> np.ndarray:
+    """A vector of 6 + 6 nc amplitudes (m, rad, then N and N m per connection) with the CG's
+    in mm and deg (so that translation and rotation compare as one kind)."""
+    v = np.array(values, dtype=complex)
+    v[:3] = units.mm(v[:3])
+    v[3:6] = units.deg(v[3:6])
+    return v
+
+
+def relative_differences(reference: np.ndarray, other: np.ndarray, names) -> dict[str, float]:
+    """Per quantity (``quantities``), max |other - reference| over its components relative to
+    its largest |reference| component; quantities below QUIET of the largest of their kind
+    (motion in mm and deg, force N, moment N m) are left out.  Complex amplitudes (6 + 6 nc,)
+    SI: compare amplitudes by passing |A|."""
+    ref, oth = field_units(reference), field_units(other)
+    qs = quantities(names)
+    largest = {kind: max(float(np.abs(ref[sl]).max()) for _, k, sl in qs if k == kind) for kind in ("motion", "force", "moment")}
+    out = {}
+    for label, kind, sl in qs:
+        big = float(np.abs(ref[sl]).max())
+        if big <= QUIET * largest[kind] or big == 0.0:
+            continue
+        out[label] = float(np.abs(oth[sl] - ref[sl]).max()) / big
+    return out
+
+
+def _transient(previous: np.ndarray, latest: np.ndarray, system: MjSystem, q: float) -> float:
+    """The transient left in the latest window, relative to each quantity's largest
+    amplitude (``relative_differences``): q / (1 - q) x the change between two windows."""
+    diffs = relative_differences(latest, previous, [c.name for c in system.connections])
+    return (max(diffs.values()) if diffs else 0.0) * q / (1.0 - q)
