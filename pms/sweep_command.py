@@ -38,7 +38,7 @@ import numpy as np
 
 EXIT_OK, EXIT_USAGE, EXIT_NOT_CONVERGED, EXIT_REQUIREMENT, EXIT_INTERRUPTED = 0, 2, 3, 4, 130
 PARTS_FORMAT = "pms-sweep-parts 1"
-CHUNK_ROWS = 12000  #: a chunk holds at most about this many (design, case) rows
+CHUNK_ROWS = 3000  #: a chunk holds at most about this many (design, case) rows (in cache; measured)
 MIN_CHUNKS = 16  #: and the designs are cut into at least this many chunks when they allow it
 IN_PROCESS_ROWS = 6000  #: below this many rows a sweep runs in this process (no start-up cost)
 SAMPLE = 100_000  #: percentiles and the figure use at most this many designs (every k-th)
