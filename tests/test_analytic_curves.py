@@ -7,6 +7,10 @@ from pms_analytic.curves import CurveSet, five_range, linear, tabulated
 
 K = (800.0, 300.0, 60.0, 300.0, 800.0)
 T = (-14.0, -9.0, 2.0, 5.0)  # the engine mount's w curve
+#: round-off of a force k x + D computed two ways, N: terms of at most 1e4 N here with a
+#: relative error of a few 1e-16 give 1e-12; 1e-9 leaves room and is still far below any
+#: force that matters (the paper's tables: 0.1 N)
+ROUND_OFF_N = 1e-9
 
 
 def table1(x, k=K, t=T):
@@ -29,15 +33,22 @@ def test_five_range_matches_table1(x):
     curve = five_range(K, T)
     f, slope, rng = curve.evaluate(x)
     f_ref, rng_ref = table1(x)
-    assert f == pytest.approx(f_ref, abs=1e-9)
+    assert f == pytest.approx(f_ref, abs=ROUND_OFF_N)
     assert rng == rng_ref
     assert slope == K[rng_ref - 1]
 
 
 def test_five_range_is_continuous_at_every_tuning_point():
+    """The lines of the two segments that meet at a tuning point give the same force there
+    (Table 1's D column makes them meet), and the force just past it is on the next one."""
     curve = five_range(K, T)
-    for p in T:
-        assert curve.force(p - 1e-9) == pytest.approx(curve.force(p + 1e-9), abs=1e-5)
+    for j, p in enumerate(T):
+        left = curve.slopes[j] * p + curve.intercepts[j]
+        right = curve.slopes[j + 1] * p + curve.intercepts[j + 1]
+        assert left == pytest.approx(right, abs=ROUND_OFF_N)
+        assert curve.force(p) == pytest.approx(left, abs=ROUND_OFF_N)  # the segment ends at p
+        h = 1e-6
+        assert curve.force(p + h) == pytest.approx(right + curve.slopes[j + 1] * h, abs=ROUND_OFF_N)
 
 
 def test_curve_passes_through_origin_with_k3():
@@ -55,10 +66,10 @@ def test_linear_reports_range_3():
 
 def test_tabulated_curve_interpolates_and_extrapolates():
     c = tabulated([[-5, -1000], [-2, -200], [0, 0], [3, 300], [6, 1500]])
-    assert c.force(-1.0) == pytest.approx(-100.0)
-    assert c.force(4.5) == pytest.approx(900.0)
-    assert c.force(8.0) == pytest.approx(1500 + 400 * 2)  # last segment continued
-    assert c.force(-6.0) == pytest.approx(-1000 - 800 / 3 * 1)
+    assert c.force(-1.0) == pytest.approx(-100.0, abs=ROUND_OFF_N)
+    assert c.force(4.5) == pytest.approx(900.0, abs=ROUND_OFF_N)
+    assert c.force(8.0) == pytest.approx(1500 + 400 * 2, abs=ROUND_OFF_N)  # last segment continued
+    assert c.force(-6.0) == pytest.approx(-1000 - 800 / 3 * 1, abs=ROUND_OFF_N)
     # the point at the origin lies on the line from -2 to 3: not a breakpoint
     assert c.breakpoints == (-2.0, 3.0)
     assert c.evaluate(-1.0)[2] == 2 and c.evaluate(-3.0)[2] == 1 and c.evaluate(3.5)[2] == 3
@@ -68,6 +79,7 @@ def test_scaled_changes_units_only():
     c = five_range(K, T)
     si = c.scaled(1e-3, 1.0)  # mm -> m, N -> N
     for x in (-20.0, -10.0, 0.5, 3.0, 9.0):
+        # the same law: the two forces differ by the round-off of the scaling (a few 1e-16)
         assert si.force(x * 1e-3) == pytest.approx(c.force(x), rel=1e-12)
 
 
@@ -81,5 +93,5 @@ def test_curve_set_equals_scalar_evaluation():
     for i in range(50):
         for j, c in enumerate(curves):
             fe, ke, re = c.evaluate(float(x[i, j]))
-            assert f[i, j] == pytest.approx(fe, abs=1e-9)
+            assert f[i, j] == pytest.approx(fe, abs=ROUND_OFF_N)
             assert (k[i, j], r[i, j]) == (ke, re)

@@ -13,6 +13,8 @@ from pms_analytic.analysis import analyse
 from pms_analytic.model import LoadCase
 from pms_analytic.units import DEG, MM
 
+from .equilibrium import CHECK_TOL, assert_verified
+
 
 @pytest.fixture(scope="module")
 def exact(paper_model):
@@ -51,12 +53,12 @@ def test_exact_answers_balance_in_the_current_configuration(exact, paper_model):
             arm = R @ (pts[m.name] - cg)  # the mount point on the powertrain, about the current CG
             force = force + m.force_N
             moment = moment + np.cross(arm, m.force_N) + m.moment_Nm
-        assert np.abs(force).max() < 1e-6
-        assert np.abs(moment).max() < 1e-6
+        assert np.abs(force).max() < CHECK_TOL
+        assert np.abs(moment).max() < CHECK_TOL
         m1, m2 = c.mount("torque_strut/mount1"), c.mount("torque_strut/mount2")
         # the strut is massless: the force on it from mount 1 (= -reaction on the powertrain)
         # and from mount 2 (its reaction on the strut) cancel
-        assert np.abs(np.subtract(m1.force_N, m2.force_N)).max() < 1e-6
+        assert np.abs(np.subtract(m1.force_N, m2.force_N)).max() < CHECK_TOL
 
 
 def _relative_difference(model, scale):
@@ -71,7 +73,9 @@ def test_without_preload_the_kinematics_agree_to_first_order(paper_model):
     """No dead weight: the paper and exact answers differ at second order in the load."""
     weightless = replace(paper_model, gravity=1e-9)
     r2, r3 = _relative_difference(weightless, 1e-2), _relative_difference(weightless, 1e-3)
-    assert np.all(r3 < 0.15 * r2)  # ten times less load, ten times less relative difference
+    # ten times less load, ten times less relative difference (a second-order difference):
+    # a ratio of 0.1, with room for the third-order terms; first order would give 1
+    assert np.all(r3 < 0.15 * r2)
 
 
 def test_with_the_dead_weight_they_differ_at_first_order(paper_model):
@@ -79,6 +83,10 @@ def test_with_the_dead_weight_they_differ_at_first_order(paper_model):
     kinematics miss the geometric stiffness of the dead-weight preload; the relative
     difference tends to a constant as the load vanishes, not to zero."""
     r3, r4 = _relative_difference(paper_model, 1e-3), _relative_difference(paper_model, 1e-4)
+    # a first-order difference does not vanish with the load: at 1e-4 of it the relative
+    # difference is that at 1e-3 up to the second-order terms (measured: 3.5e-4 to 0.044 at
+    # both, 8 % apart at most), and above what the residual tolerance leaves in the answers
+    # (1e-6 N on some 1e5 N/m: 1e-11 m, against displacements of 1e-7 to 4e-6 m)
     assert np.all(r4 > 1e-4)
     assert np.allclose(r3, r4, rtol=0.15)
 
@@ -87,6 +95,8 @@ def test_paper_and_exact_differ_by_tenths_of_a_millimetre_at_full_load(exact, pa
     paper = analyse(paper_model)
     diffs = [max(abs(a - b) for ma, mb in zip(cp.mounts, ce.mounts) for a, b in zip(ma.deflection_mm, mb.deflection_mm))
              for cp, ce in zip(paper.cases, exact.cases)]
+    # the finding (docs/method.md): hundredths to tenths of a mm, not round-off (the methods
+    # agree to METHODS_AGREE_MM) and not a gross error (a mm is a tenth of a tuning range)
     assert 0.02 < max(diffs) < 1.0
 
 
@@ -95,6 +105,11 @@ def test_exact_without_strut_rotational_stiffness_is_flagged_ill_posed(paper_mod
     assert all(any(w.startswith("ILL-POSED") for w in c.warnings) for c in res.cases)
 
 
-def test_exact_converges_to_the_residual_tolerance(exact):
-    assert all(c.max_residual < tol.RESIDUAL_TOL for c in exact.cases)
-    assert exact.options.kinematics == "exact"
+@pytest.mark.parametrize("strut, rotational", [("generic", "all"), ("generic", "strut-mount1"), ("simplified", None)])
+def test_exact_answers_pass_the_independent_checks(paper_model, strut, rotational):
+    """Balance, curves and compatibility with finite rotations (tests/equilibrium.py), in
+    every well-posed configuration."""
+    res = analyse(paper_model, kinematics="exact", strut=strut, rotational=rotational)
+    for c in res.cases:
+        assert c.converged, c.message
+        assert_verified(paper_model, res, c)

@@ -67,10 +67,11 @@ def test_base_model_reads():
     assert [x.name for x in m.mounts] == ["left", "right", "rear"]
     assert m.struts[0].simplified.position.tolist() == m.struts[0].mount1.position.tolist()
     assert m.powertrain.inertia[0, 0] == 5.0
-    # SI inside: 500 N/mm = 5e5 N/m, 8 mm = 8e-3 m, 1 N m/deg = 57.29... N m/rad
-    assert m.mounts[0].translational[0].slopes[0] == pytest.approx(5e5)
-    assert m.mounts[0].translational[0].breakpoints[3] == pytest.approx(8e-3)
-    assert m.mounts[0].rotational[0].slopes[0] == pytest.approx(180 / math.pi)
+    # SI inside: 500 N/mm = 5e5 N/m, 8 mm = 8e-3 m, 1 N m/deg = 57.29... N m/rad; a unit
+    # conversion is one multiplication: exact to its round-off (a few 1e-16)
+    assert m.mounts[0].translational[0].slopes[0] == pytest.approx(5e5, rel=1e-15)
+    assert m.mounts[0].translational[0].breakpoints[3] == pytest.approx(8e-3, rel=1e-15)
+    assert m.mounts[0].rotational[0].slopes[0] == pytest.approx(180 / math.pi, rel=1e-15)
 
 
 def test_paper_model_reads_as_written():

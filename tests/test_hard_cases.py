@@ -14,7 +14,7 @@ from pms.cli import main
 from pms_analytic.model import LoadCase
 from pms_analytic.reader import parse_model, read_model
 
-from .equilibrium import imbalance
+from .equilibrium import ROUND_OFF_N, assert_verified
 
 DATA = Path(__file__).parent / "data"
 
@@ -60,8 +60,7 @@ def small(fx=0.0, fy=0.0, v_b=-3.0, v_c=3.0, k1=500.0, k5=500.0):
 def _assert_verified_or_clear(model, res):
     for c in res.cases:
         if c.converged:
-            assert c.max_residual < tol.RESIDUAL_TOL
-            assert imbalance(model, res, c) < 1e-5
+            assert_verified(model, res, c)  # balance, curves and compatibility, re-checked
         else:
             assert c.message and any(w.startswith("NOT CONVERGED") for w in c.warnings)
 
@@ -95,6 +94,8 @@ def test_breakpoint_at_the_start_point(v_b, v_c, fy):
     for kin in ("paper", "exact"):
         for method in ("newton", "range-iteration"):
             res = analyse(m, kinematics=kin, method=method)
+            # on the kink: the static v deflection is zero by symmetry, to the round-off of
+            # the static solve (a sag of some 10 mm with a relative error of a few 1e-16)
             assert res.static.mount("left").deflection_mm[1] == pytest.approx(0.0, abs=1e-12)
             assert all(c.converged for c in res.cases)
             _assert_verified_or_clear(m, res)
@@ -102,15 +103,17 @@ def test_breakpoint_at_the_start_point(v_b, v_c, fy):
 
 def test_a_load_no_mount_can_carry_fails_clearly_and_quickly(capsys, tmp_path):
     """Beyond their end stops the u curves have no stiffness (k1 = k5 = 0) and only they
-    resist Xp: each carries 1550 N at most, so a longitudinal load of 1e5 N has no
-    equilibrium (in the paper kinematics, which cannot turn the body out of the way)."""
+    resist Xp: each carries 100 * 3 + 250 * 5 = 1550 N at most, so a longitudinal load of
+    1e5 N has no equilibrium (in the paper kinematics, which cannot turn the body out of the
+    way): whatever the last state, at least 1e5 - 3 * 1550 N are unbalanced along Xp."""
     m = small(fx=1e5, k1=0.0, k5=0.0)
     t0 = time.perf_counter()
     res = analyse(m)
     assert time.perf_counter() - t0 < 2 * tol.MAX_SOLVE_SECONDS
     c = res.cases[0]
     assert not c.converged
-    assert c.max_residual > 1.0 and "load stepping stalled" in c.message
+    assert c.max_residual >= 1e5 - 3 * 1550.0 and "load stepping stalled" in c.message
+    assert all(abs(mt.force_N[0]) <= 1550.0 + ROUND_OFF_N for mt in c.mounts)
     f = tmp_path / "sat.toml"
     f.write_text(SMALL.replace("FX", "1e5").replace("FY", "0.0").replace("V_B", "-3.0").replace("V_C", "3.0")
                  .replace("K1", "0.0").replace("K5", "0.0"))
