@@ -31,13 +31,14 @@ import numpy as np
 from pms_analytic.curves import Curve, decode
 from pms_analytic.model import (GROUND, Connection, LoadCase, Model, ModelError, body_origins, connections,
                                  strut_inertia)
+# the default mount damping is model data, said once there (pms frf uses the same values)
+from pms_analytic.model import (DAMPING_RATIO, STRUT_MASS_FRACTION, damping_reference,  # noqa: F401
+                                damping_rows, default_damping)
 from pms_analytic.options import Options
 
 from .rotations import quat_from_matrix
 
 FORMAT = "pms-mjcf 2"
-STRUT_MASS_FRACTION = 1e-3  #: default strut mass as a fraction of the powertrain mass
-DAMPING_RATIO = 0.05  #: default mount damping: this ratio for the powertrain alone on the spring
 DRAFT_TIMESTEP = 2e-3  #: s: <option timestep> of the draft compiled for the preload (never written out)
 PLACEHOLDER_RADIUS = 0.25  #: m; placeholder inertia when the model has none: m r^2 / 2.5 each
 
@@ -74,38 +75,6 @@ def powertrain_inertia(model: Model) -> tuple[np.ndarray, list[str]]:
     return np.eye(3) * i, [
         f"{model.source or model.name}: powertrain.inertia not given: using a placeholder "
         f"{i:.4g} kg m^2 about each axis (statics do not depend on it; dynamics do)"]
-
-
-def default_damping(conn: Connection, m_ref: float, i_ref: float) -> tuple[list[float], list[float]]:
-    """Mount damping (N s/m, N m s/rad): the model's values, or where not given
-    c = 2 * DAMPING_RATIO * sqrt(k_origin * m_ref) translational and
-    2 * DAMPING_RATIO * sqrt(k_origin * i_ref) rotational, with m_ref / i_ref the mass /
-    smallest principal moment of inertia of the lightest moving body the mount joins (the
-    powertrain for an ordinary mount, the strut body for a strut mount): a damping ratio of
-    DAMPING_RATIO for that body alone on that spring."""
-    mt = conn.mount
-    ct = list(mt.damping_translational) if mt.damping_translational is not None else [
-        2 * DAMPING_RATIO * float(np.sqrt(max(c.origin_slope, 0.0) * m_ref)) for c in mt.translational]
-    cr = list(mt.damping_rotational) if mt.damping_rotational is not None else [
-        2 * DAMPING_RATIO * float(np.sqrt(max(c.origin_slope, 0.0) * i_ref)) for c in mt.rotational]
-    return ct, cr
-
-
-def damping_reference(model: Model, conn: Connection, inertia: np.ndarray, strut_mass: float) -> tuple[float, float]:
-    """(m_ref kg, i_ref kg m^2) for ``default_damping``: the lightest moving body of ``conn``."""
-    bodies = [b for b in (conn.body_a, conn.body_b) if b != GROUND]
-    if any(b > 0 for b in bodies):
-        s = model.struts[max(bodies) - 1]
-        i = strut_inertia(strut_mass, s.mount1.position, s.mount2.position)
-        return strut_mass, float(np.linalg.eigvalsh(i).min())
-    return model.powertrain.mass, float(np.linalg.eigvalsh(inertia).min())
-
-
-def damping_rows(model: Model, conns: Sequence[Connection], inertia: np.ndarray, strut_mass: float) -> np.ndarray:
-    """(nc, 6) mount damping (N s/m along u v w, N m s/rad about u v w) of ``conns``:
-    ``default_damping`` with ``damping_reference``, as written into the MJCF."""
-    rows = [np.concatenate(default_damping(c, *damping_reference(model, c, inertia, strut_mass))) for c in conns]
-    return np.array(rows, dtype=float).reshape(len(conns), 6)
 
 
 def _fullinertia(i: np.ndarray) -> str:
