@@ -8,6 +8,10 @@ kinematics' difference from exact is reported beside them as a finding, not a ch
 Exact kinematics with a strut that no rotational stiffness holds is ill-posed (its roll is
 held only by second-order effects, equilibria are not unique): such cases are reported,
 marked, and not required to agree.
+
+Each case also says whether MuJoCo's own answer (its settled and its Newton deflections)
+lies beyond a curve's data (``Curve.beyond_data``): the extrapolation as MuJoCo sees it,
+beside the analytic result's own flag.
 """
 
 from __future__ import annotations
@@ -105,6 +109,9 @@ class CaseCheck:
         paper_vs_exact: the paper kinematics' difference from exact (a finding).
         agree: every required agreement holds; None for an ill-posed case.
         settle_cg, newton_cg: MuJoCo's CG translation (mm) and rotation vector (deg).
+        extrapolated: a deflection of MuJoCo's settled or Newton answer lies beyond its
+            curve's data (the answer rests on no data there).
+        extrapolation: which: one line per mount direction (see ``beyond_data_lines``).
     """
 
     name: str
@@ -119,6 +126,8 @@ class CaseCheck:
     agree: bool | None
     settle_cg: tuple[tuple[float, ...], tuple[float, ...]] = ((), ())
     newton_cg: tuple[tuple[float, ...], tuple[float, ...]] = ((), ())
+    extrapolated: bool = False
+    extrapolation: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -148,6 +157,25 @@ class CrossCheck:
 
 def _info(s) -> SolveInfo:
     return SolveInfo(bool(s.converged), int(s.iterations), float(s.wall_s), float(s.max_residual), s.message)
+
+
+def beyond_data_lines(system, answer) -> list[str]:
+    """One line per mount direction whose deflection in MuJoCo's ``answer`` (an ``MjStatic``
+    of ``system``; deflections mm and deg) lies beyond its curve's data, naming the mount,
+    the direction, the value and the data's end (mm or deg)."""
+    out = []
+    for conn, m in zip(system.connections, answer.mounts):
+        curves = (*conn.translational, *conn.rotational)
+        values = (*m.deflection_mm, *m.rotation_deg)
+        for k, (curve, v) in enumerate(zip(curves, values)):
+            unit, factor = ("mm", MM) if k < 3 else ("deg", DEG)
+            if curve.beyond_data(v * factor):
+                lo, hi = curve.data_range
+                end, which = (hi, "last") if v * factor > hi else (lo, "first")
+                out.append(f"mount '{m.name}' {'translational' if k < 3 else 'rotational'}.{'uvw'[k % 3]}: "
+                           f"deflection {v:.4g} {unit} lies beyond the curve's data (its {which} point is at "
+                           f"{end / factor:.4g} {unit}): extrapolated")
+    return out
 
 
 def crosscheck(model: Model, cases: Sequence[str] | None = None, *, options: Options | None = None,
@@ -186,8 +214,10 @@ def crosscheck(model: Model, cases: Sequence[str] | None = None, *, options: Opt
         agree = None if ill else bool(
             ce.converged and s.converged and n.converged and ds.within_tolerance() and dn.within_tolerance()
             and inv <= tol.INVERSE_RESIDUAL)
+        beyond = tuple(dict.fromkeys(beyond_data_lines(system, s) + beyond_data_lines(system, n)))
         out.append(CaseCheck(ce.name, ill, ce.converged, _info(s), _info(n), inv, ds, dn, deviation(cp, ce), agree,
-                             (s.cg_translation_mm, s.cg_rotation_deg), (n.cg_translation_mm, n.cg_rotation_deg)))
+                             (s.cg_translation_mm, s.cg_rotation_deg), (n.cg_translation_mm, n.cg_rotation_deg),
+                             bool(beyond), beyond))
     return CrossCheck(model.name, mujoco.__version__, options, tuple(out), exact, paper)
 
 
@@ -211,6 +241,8 @@ def crosscheck_dict(cc: CrossCheck) -> dict:
             "newton": {"converged": c.newton.converged, "iterations": c.newton.steps, "wall_s": c.newton.wall_s,
                        "max_residual": c.newton.max_residual, "message": c.newton.message},
             "inverse_residual_at_exact": c.inverse_residual_at_exact,
+            "extrapolated": c.extrapolated,
+            "extrapolation": list(c.extrapolation),
             "diff": {"settle_vs_exact": c.settle_vs_exact.as_dict(), "newton_vs_exact": c.newton_vs_exact.as_dict(),
                      "paper_vs_exact": c.paper_vs_exact.as_dict()},
         } for c in cc.cases],
@@ -245,6 +277,7 @@ def crosscheck_text(cc: CrossCheck) -> str:
         def d3(d):
             return f"{max(d.cg_translation_mm, d.mount_deflection_mm):.1e} / {max(d.cg_rotation_deg, d.mount_rotation_deg):.1e} / {d.force_N:.1e}"
         verdict = "ill-posed (not required)" if c.agree is None else ("agree" if c.agree else "DISAGREE")
+        verdict += " (extrapolated)" if c.extrapolated else ""
         p = c.paper_vs_exact
         rows.append([c.name, str(c.settle.steps), f"{c.settle.wall_s * 1e3:.0f}", str(c.newton.steps),
                      f"{c.newton.wall_s * 1e3:.1f}", f"{c.inverse_residual_at_exact:.1e}", d3(c.settle_vs_exact),
@@ -255,4 +288,6 @@ def crosscheck_text(cc: CrossCheck) -> str:
         lines.append("  ".join(x.ljust(w) if i in (0, 9) else x.rjust(w) for i, (x, w) in enumerate(zip(r, widths))).rstrip())
     lines.append("")
     lines.append(verdict_line(cc))
+    for c in cc.cases:
+        lines += [f"{c.name}: MuJoCo: {w}" for w in c.extrapolation]
     return "\n".join(lines) + "\n"
