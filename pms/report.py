@@ -471,6 +471,74 @@ def _set_iii_section(run: ModelRun) -> list[str]:
          "many equilibria.", ""]
 
 
+# -- measured curves and the static step on them -------------------------------------------
+
+def has_measured_curves(model: Model) -> bool:
+    """True when some mount direction of ``model`` comes from measured points."""
+    mounts = [*model.mounts, *(m for s in model.struts for m in (s.mount1, s.mount2))]
+    return any(cv.measured for m in mounts for cv in (*m.translational, *m.rotational))
+
+
+def _law_name(curve) -> str:
+    return "monotone cubic (pchip)" if curve.kind == "pchip" else "straight lines"
+
+
+def _measured_section(run: ModelRun) -> list[str]:
+    """The measured curves, the static step on them (beside what k3 alone would give) and
+    MuJoCo's own static step on the same curves (generic strut model, set I)."""
+    from pms_analytic.assembly import assemble, stiffness_matrix
+    from pms_mujoco.system import build_system
+
+    cc = run.checks[("generic", "all")]
+    st = cc.paper.static
+    conns = connections(run.model, "generic", "all")
+    asm = assemble(run.model, "generic", "all")
+    w = np.zeros(asm.n)
+    w[:3] = asm.weight
+    q_k3 = np.linalg.lstsq(stiffness_matrix(asm, asm.springs.origin_slopes), w, rcond=1e-9)[0]
+    e_k3 = (asm.B @ q_k3).reshape(2, len(conns), 3)
+    rows = []
+    for i, conn in enumerate(conns):
+        m = st.mount(conn.name)
+        for k, curve in enumerate((*conn.mount.translational, *conn.mount.rotational)):
+            if not curve.measured:
+                continue
+            rot = k >= 3
+            unit, to = ("deg", DEG) if rot else ("mm", MM)
+            x = (m.rotation_deg if rot else m.deflection_mm)[k % 3]
+            lo, hi = curve.data_range
+            rows.append([conn.name, f"{'rotational' if rot else 'translational'} {'uvw'[k % 3]}", _law_name(curve),
+                         str(len(curve.measured)), f"{f2(lo / to)} to {f2(hi / to)} {unit}",
+                         f2(curve.origin_slope * to), f3(x), f2(curve.force(x * to)), f2(curve.tangent(x * to) * to),
+                         f"s{(m.range_rotational if rot else m.range_translational)[k % 3]}",
+                         f3(e_k3[1 if rot else 0, i, k % 3] / to)])
+    system = build_system(run.model, strut="generic", rotational="all")
+    mj = np.array([c.preload for c in system.connections])
+    ours = np.array([[*(np.array(m.deflection_mm) * MM), *(np.array(m.rotation_deg) * DEG)] for m in st.mounts])
+    d_mm = float(np.abs(mj[:, :3] - ours[:, :3]).max() / MM)
+    d_deg = float(np.abs(mj[:, 3:] - ours[:, 3:]).max() / DEG)
+    lines = ["The curves marked below come from measured points (the model file names the files and how each is "
+             "read; the curves figure shows the points as read, grey, under the law used, black). The static step "
+             "carries the weight on the curves themselves (docs/method.md section 7.1): from the solution with "
+             f"every spring at its slope at zero (k3), Newton took {st.iterations} iterations to a residual of "
+             f"{sci(st.max_residual)} N or N m ({'converged' if st.converged else '**NOT CONVERGED**'}). "
+             "k3 alone would put the static deflections where the last column says: on a measured curve there "
+             "is no linear range to speak of.", ""]
+    lines += table(["mount", "direction", "law", "points read", "data", "slope at 0", "static deflection",
+                    "static force", "tangent at static", "segment", "k3 alone"], rows)
+    lines += ["Units: deflections mm (rotational: deg), forces N (N m), slopes N/mm (N m/deg). "
+              "Static deflections of every mount (LCS) and static reactions (PCS), the same for both kinematics:", ""]
+    lines += table(["mount", "u (mm)", "v (mm)", "w (mm)", "Fx (N)", "Fy (N)", "Fz (N)", "ranges u v w"],
+                   [[m.name, *map(f3, m.deflection_mm), *map(f2, m.force_N),
+                     " ".join(("s" if kind == "segment" else "") + str(v)
+                              for v, kind in zip(m.range_translational, m.index_kind[:3]))] for m in st.mounts])
+    lines += [f"MuJoCo computes the same static step on its side, from its own site Jacobians, with its own Newton "
+              f"on the same curves: its static deflections differ from these by at most {sci(d_mm)} mm and "
+              f"{sci(d_deg)} deg (required of the cross-check: {tol.CROSSCHECK_MM:g} mm, {tol.CROSSCHECK_DEG:g} deg). "
+              "The cross-check of every load case follows below.", ""]
+    return lines
+
+
 # -- every case, configuration and method -------------------------------------------------
 
 def _cg_tables(run: ModelRun) -> list[str]:
@@ -521,12 +589,14 @@ def _crosscheck_table(run: ModelRun) -> list[str]:
                          sci(max(s.cg_translation_mm, s.mount_deflection_mm)), sci(max(s.cg_rotation_deg, s.mount_rotation_deg)),
                          sci(s.force_N), sci(max(n.cg_translation_mm, n.mount_deflection_mm)),
                          sci(max(n.cg_rotation_deg, n.mount_rotation_deg)), sci(n.force_N),
-                         sci(c.inverse_residual_at_exact), verdict])
+                         sci(c.inverse_residual_at_exact), "yes" if c.extrapolated else "no", verdict])
     return [f"Largest |difference| from the analytic exact answer (required: {tol.CROSSCHECK_MM:g} mm, "
             f"{tol.CROSSCHECK_DEG:g} deg, {tol.CROSSCHECK_N:g} N; MuJoCo's inverse-dynamics residual at the "
-            f"analytic answer: {tol.INVERSE_RESIDUAL:g} N or N m):", ""] + \
+            f"analytic answer: {tol.INVERSE_RESIDUAL:g} N or N m). \"MuJoCo beyond data\": some deflection of "
+            "MuJoCo's own answer lies past its curve's data (past the outer tuning points of a five-range curve, past "
+            "the first or last measured point), where the curve is an extrapolation:", ""] + \
         table(["configuration", "case", "settled: mm", "deg", "N", "Newton: mm", "deg", "N", "inverse residual",
-               "verdict"], rows)
+               "MuJoCo beyond data", "verdict"], rows)
 
 
 # -- figures ------------------------------------------------------------------------------
@@ -577,7 +647,8 @@ def figures(run: ModelRun) -> dict[str, bytes]:
 FIGURE_TEXT = {
     "cg": "CG displacement of each load case by method (generic strut, set I)",
     "curves": "every mount's force-deflection curve in every direction with the static point (white square) and "
-              "each case's operating point (paper kinematics, generic, set I); dotted lines: breakpoints",
+              "each case's operating point (paper kinematics, generic, set I); dotted lines: tuning points; grey "
+              "dots: measured points as read",
     "paper_vs_exact": "the paper kinematics' difference from the exact kinematics per case",
     "crosscheck": "MuJoCo's deviation from the analytic exact answer, log scale, against the tolerance (dashed red)",
     **report_modes.FIGURE_TEXT,
@@ -612,6 +683,9 @@ def render(runs: Sequence[ModelRun], mujoco_version: str) -> str:
                       "The text says the strut mounts' u axis lies along P1P2; the tables (Table 3) give every frame "
                       "parallel to the PCS, and only that reproduces the published numbers, so the model file "
                       "follows the tables. g = 9.8 m/s^2 as in the paper.", ""]
+            sec += 1
+        if has_measured_curves(run.model):
+            lines += [f"### {n}.{sec} Measured curves and the static step on them", ""] + _measured_section(run)
             sec += 1
         lines += [f"### {n}.{sec} CG displacement: every case, configuration and method", ""] + _cg_tables(run)
         sec += 1

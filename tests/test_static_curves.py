@@ -57,11 +57,18 @@ def static_imbalance(model, res) -> float:
     return float(max(worst))
 
 
+#: the models whose static deflections all stay in the linear range (the paper's example and
+#: the two five-range models): their static step must be the paper's, bit for bit
+LINEAR_RANGE_MODELS = ("shangguan2011", "longitudinal_4mount", "transverse_3mount_inclined")
+
+
 @pytest.mark.parametrize("path", MODELS, ids=[p.stem for p in MODELS])
 @pytest.mark.parametrize("strut, rotational", CONFIGS)
 def test_inside_the_linear_range_it_is_exactly_the_paper_step(path, strut, rotational):
-    """K q = W with the slopes at zero, solved here with the same arrays, is the answer bit
-    for bit: no Newton step is taken, and the static forces are k3 times the deflections."""
+    """K q = W with the slopes at zero, solved here with the same arrays: where its static
+    deflections all lie in the linear range it is the answer bit for bit (no Newton step is
+    taken, the static forces are k3 times the deflections); elsewhere Newton goes on from it
+    on the curves."""
     model = read_model(path)
     if strut == "generic" and rotational != "all" and not model.struts:
         pytest.skip("the rotational sets need a strut")
@@ -72,12 +79,19 @@ def test_inside_the_linear_range_it_is_exactly_the_paper_step(path, strut, rotat
     w = np.zeros(asm.n)
     w[:3] = asm.weight
     q = np.linalg.lstsq(K, w, rcond=1e-9)[0]
-    assert st.converged and st.iterations == 0 and st.max_residual < tol.RESIDUAL_TOL
-    assert np.abs(st.q - q).max() <= 1e-12 * np.abs(q).max()
+    e_k3 = asm.B @ q
+    inside = np.array_equal(asm.springs.segments(e_k3), asm.springs.segments(np.zeros_like(e_k3)))
+    assert inside == (path.stem in LINEAR_RANGE_MODELS)
+    assert st.converged and st.max_residual < tol.RESIDUAL_TOL
     e = np.concatenate([st.e0_t.reshape(-1), st.e0_r.reshape(-1)])
     f = np.concatenate([st.f0_t.reshape(-1), st.f0_r.reshape(-1)])
-    assert np.array_equal(f, k0 * e)
-    assert np.array_equal(asm.springs.segments(e), asm.springs.segments(np.zeros_like(e)))
+    if inside:
+        assert st.iterations == 0
+        assert np.abs(st.q - q).max() <= 1e-12 * np.abs(q).max()
+        assert np.array_equal(f, k0 * e)
+    else:
+        assert st.iterations > 0 and np.abs(st.q - q).max() > 1e-6 * np.abs(q).max()
+        np.testing.assert_allclose(f, [c.force(x) for c, x in zip(asm.springs.curves, e)], rtol=1e-15, atol=0)
 
 
 def progressive_csv(step_mm=1.0, k0=60.0, x0=4.0, lo=-14.0, hi=6.0, offset=0.0, noise=0.0):
