@@ -86,7 +86,7 @@ class Curve:
         return "segment" if self.kind == "tabulated" else "range"
 
     def evaluate(self, x: float) -> tuple[float, float, int]:
-        """Force, slope and reported range or segment index at deflection ``x`` (Table 1)."""
+        """Force, slope and reported range or segment index at deflection ``x`` (eq 3, Table 1)."""
         j = bisect_left(self.breakpoints, x)  # number of breakpoints strictly below x
         k = self.slopes[j]
         return k * x + self.intercepts[j], k, j + self.range_base
@@ -441,7 +441,7 @@ class CurveSet:
     """Many spring laws evaluated together: column i of every array belongs to law i.
 
     Laws are grouped by class; each group is evaluated by its class's ``stack``.  With one
-    class (today's case) there is no regrouping at all."""
+    class (every law piecewise linear) there is no regrouping at all."""
 
     def __init__(self, curves: Sequence[Curve]):
         self.curves = tuple(curves)
