@@ -484,3 +484,40 @@ def test_pms_optimize_reports_values_of_the_edited_model(tmp_path):
     assert travel["value"] == pytest.approx(worst, rel=1e-12) and travel["margin"] == pytest.approx(10.0 - worst)
     again = operating_modes(analyse(read_model(written)), [None])[0]  # the written model re-checks
     assert again.decoupling_percent == pytest.approx(modes.decoupling_percent, rel=1e-9)
+
+
+def test_a_case_that_does_not_converge_says_so_in_the_table_and_in_pms_solve(tmp_path):
+    model_path = ROOT / "models" / "transverse_3mount_inclined.toml"
+    study = tmp_path / "s.toml"
+    study.write_text('[study]\nmethod = "grid"\nlevels = 2\n[[parameter]]\nname = "rev"\n'
+                     'target = "load_case.reverse_max"\nscale = [0.5, 1.5]\n')
+    out = tmp_path / "t.csv"
+    rc, text = run("sweep", model_path, study, "-o", out, "--kinematics", "exact", "--workers", "1")
+    assert rc == 3 and "Converged: 17 of 18 cases" in text
+    rows = [r for r in read_csv(out) if r["case"] == "reverse_max"]
+    assert {(r["design"], r["converged"]) for r in rows} == {("0", "true"), ("1", "false")}
+    failed = [r for r in rows if r["design"] == "1"]
+    assert float(failed[0]["max_residual"]) > 1e-6  # its own residual says why (the strut snaps through)
+    assert all(r["case_pass"] == "false" for r in failed) if "case_pass" in failed[0] else True
+
+
+def test_every_case_of_a_large_batch_has_its_own_time_budget(monkeypatch):
+    """A clock that jumps a second per reading: a batch-wide limit of MAX_SOLVE_SECONDS would
+    stop the whole batch after a few iterations; per-case budgets share each second among the
+    cases still iterating."""
+    import pms_analytic.solver as solver
+    from pms_analytic.assembly import assemble, static_step
+    from pms_analytic.kinematics import PaperKinematics
+    from pms_analytic.model import LoadCase
+
+    paper = read_model(PAPER_MODEL)
+    asm = assemble(paper)
+    cases = [LoadCase(f"c{i}", c.force * (0.5 + i / 200), c.moment * (0.5 + i / 200))
+             for i, c in enumerate(paper.load_cases * 20)]
+    kin = PaperKinematics(asm, static_step(asm), cases)
+    ticks = iter(range(10**6))
+    monkeypatch.setattr(solver.time, "perf_counter", lambda: float(next(ticks)))
+    outs = solver.newton(kin, np.zeros((len(cases), asm.n)))
+    assert all(o.converged for o in outs)
+    late = solver.newton(kin, np.zeros((len(cases), asm.n)), deadline=float(next(ticks)) + 3.0)
+    assert not any(o.converged for o in late) and "time limit" in late[0].message  # an explicit deadline holds
