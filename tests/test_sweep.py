@@ -486,7 +486,7 @@ def test_pms_optimize_reports_values_of_the_edited_model(tmp_path):
     assert again.decoupling_percent == pytest.approx(modes.decoupling_percent, rel=1e-9)
 
 
-def test_a_case_that_does_not_converge_says_so_in_the_table_and_in_pms_solve(tmp_path):
+def test_a_case_that_does_not_converge_says_so_in_the_table(tmp_path):
     model_path = ROOT / "models" / "transverse_3mount_inclined.toml"
     study = tmp_path / "s.toml"
     study.write_text('[study]\nmethod = "grid"\nlevels = 2\n[[parameter]]\nname = "rev"\n'
