@@ -76,6 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
     __import__("pms.sweep_command", fromlist=["add_command"]).add_command(sub)  # pms sweep
     __import__("pms.optimize_command", fromlist=["add_command"]).add_command(sub)  # pms optimize
     __import__("pms.fit_command", fromlist=["add_command"]).add_command(sub)  # pms fit-curve
+    __import__("pms.frf_command", fromlist=["add_command"]).add_command(sub)  # pms frf
     return parser
 
 

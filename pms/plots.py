@@ -449,3 +449,38 @@ def convergence_figure(history: Sequence[float], title: str, ylabel: str) -> byt
     ax.set_title(title)
     fig.tight_layout()
     return _png(fig)
+
+
+def transmissibility(frequencies: np.ndarray, ratios: np.ndarray, names: Sequence[str], modes_hz: Sequence[float],
+                     unit: str, title: str) -> bytes:
+    """Log-log transmissibility: per mount (one line each) the amplitude of the transmitted
+    force along Xp, Yp, Zp (three panels) and of the whole vector, per unit excitation
+    amplitude, against frequency; the mode frequencies as dotted vertical lines.
+    frequencies (nf,) Hz (zero ones are left out); ratios (nf, nmounts, 3) in ``unit``."""
+    plt = _pyplot()
+    f = np.asarray(frequencies, float)
+    T = np.asarray(ratios, float)
+    keep = f > 0
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), sharex=True)
+    panels = [("Fx", T[..., 0]), ("Fy", T[..., 1]), ("Fz", T[..., 2]), ("|F|", np.linalg.norm(T, axis=-1))]
+    from matplotlib.ticker import FuncFormatter, NullFormatter, NullLocator
+
+    styles = ("-", "--", "-.", (0, (1, 1)))
+    for ax, (label, v) in zip(axes.flat, panels):
+        for c, name in enumerate(names):
+            y = v[keep, c]
+            ok = np.isfinite(y) & (y > 0)
+            ax.loglog(f[keep][ok], y[ok], lw=1.3, ls=styles[c % len(styles)], label=name)
+        for k, fm in enumerate(m for m in modes_hz if m > 0):
+            ax.axvline(fm, color="0.5", lw=0.7, ls=":", label="modes" if k == 0 else None)
+        ax.set_ylabel(f"{label} / excitation ({unit})")
+        ax.grid(True, which="major", alpha=0.3)
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:g}"))
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.yaxis.set_minor_locator(NullLocator())  # minor log ticks cost seconds in the layout, and add little
+    for ax in axes[1]:
+        ax.set_xlabel("frequency (Hz)")
+    axes[0, 0].legend(fontsize=7, loc="best")
+    fig.suptitle(textwrap.fill(title, 110), fontsize=10)
+    fig.tight_layout()
+    return _png(fig)

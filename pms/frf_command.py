@@ -1,0 +1,681 @@
+"""``pms frf``: the powertrain's response and every mount's transmitted force over frequency.
+
+    pms frf MODEL [--case NAME] [--kinematics paper|exact] [--strut ...] [--rotational ...]
+            (--force FX FY FZ | --moment MX MY MZ | --inline4 M_REC_KG CRANK_MM ROD_MM
+             [--cylinder-axis X Y Z] | --torque-pulse MEAN_NM RATIO)
+            (--frequencies LIST|START:STOP:STEP | --rpm LIST|START:STOP:STEP [--order K])
+            [--no-dynamic] [--format text|json|csv] [-o FILE] [--plot FILE.png]
+            [--crosscheck] [--strut-mass KG]
+
+The answer is ``pms_analytic.frf`` (docs/vibration.md); the excitations are
+``pms_analytic.excitation``; ``--crosscheck`` runs MuJoCo in the time domain
+(``pms_mujoco.harmonic``) at three frequencies and compares.  Exit status: 0; 1 the
+cross-check disagrees; 2 bad input or usage (one line on stderr); 3 the operating point's
+solve did not converge.
+"""
+
+from __future__ import annotations
+
+import csv
+import functools
+import io
+import json
+import math
+import sys
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from pms_analytic import excitation, units
+from pms_analytic import tolerances as tol
+from pms_analytic.analysis import STATIC, SolvedSystem, analyse
+from pms_analytic.frf import STRUCTURAL, Linearisation, Response, linearise, solve
+from pms_analytic.model import Model, ModelError
+from pms_analytic.modes import operating_modes
+from pms_analytic.options import Options
+from pms_analytic.output import num
+from pms_analytic.reader import read_model
+
+from .arguments import add_model, add_option, options_from
+
+EXIT_OK, EXIT_DISAGREE, EXIT_USAGE, EXIT_NOT_CONVERGED = 0, 1, 2, 3
+MAX_FREQUENCIES = 100_000  #: a longer list is refused (a typo in the step)
+CHECK_DEFLECTION_M = 1e-5  #: cross-check load: the largest mount deflection amplitude, m (0.01 mm) ...
+CHECK_ROTATION_RAD = 0.01 * units.DEG  #: ... and rotation (0.01 deg): on the linear part of the curves
+
+EPILOG = """\
+Excitation (one of): --force / --moment, a harmonic force (N) or moment (N m) at the CG in PCS
+axes, the same amplitude at every frequency; --inline4 M_REC_KG CRANK_MM ROD_MM, an inline
+four's second-order unbalanced force 4 m r w^2 (r/l) along --cylinder-axis (PCS, default
+0 0 1), order 2; --torque-pulse MEAN_NM RATIO, an order's torque RATIO x MEAN_NM about the
+model's powertrain.crank_axis (its reaction on the block). The engine excitations grow or not
+with speed as their formulas say (docs/vibration.md).
+
+Frequencies: --frequencies 5,10,20 or 1:200:0.5 (Hz, the stop included); or --rpm
+800:6000:50 with --order K (f = K rpm / 60; --inline4 is order 2).
+
+Operating point: the dead-weight equilibrium, or --case NAME's. Damping per mount: its
+loss_factor (structural, k (1 + i eta)) where the model gives one, else its viscous damping,
+given or the default the MJCF uses; the output says which. Stiffness: the tangent at the
+operating point times each mount's dynamic_factor (--no-dynamic: without).
+
+--crosscheck: MuJoCo forced harmonically at three frequencies (half the lowest mode, the
+mode that responds most, twice the highest), run to steady state (RK4, at least 100 steps a
+period), amplitudes fitted over whole periods, against this frequency response (exact
+kinematics, no dynamic factor, the struts with MuJoCo's strut mass) within 0.5 %.
+
+Exit status: 0; 1 the cross-check disagrees; 2 bad input; 3 the operating point did not
+converge."""
+
+
+def add_command(sub) -> None:
+    """Register ``pms frf`` on the ``pms`` parser's subparsers ``sub``."""
+    p = sub.add_parser("frf", help="frequency response: CG motion and transmitted mount forces under a harmonic "
+                                   "load", epilog=EPILOG, formatter_class=_raw())
+    add_model(p, cases=False)
+    p.add_argument("--case", metavar="NAME", help="the load case whose equilibrium is the operating point "
+                                                  "(default: the dead-weight equilibrium)")
+    add_option(p, "kinematics")
+    add_option(p, "strut_mass")
+    load = p.add_mutually_exclusive_group(required=True)
+    load.add_argument("--force", nargs=3, type=_finite, metavar=("FX", "FY", "FZ"),
+                      help="harmonic force amplitude at the CG, N, PCS axes")
+    load.add_argument("--moment", nargs=3, type=_finite, metavar=("MX", "MY", "MZ"),
+                      help="harmonic moment amplitude at the CG, N m, PCS axes")
+    load.add_argument("--inline4", nargs=3, type=_finite, metavar=("M_REC_KG", "CRANK_MM", "ROD_MM"),
+                      help="an inline four's second-order force: reciprocating mass per cylinder (kg), crank "
+                           "radius (mm), connecting-rod length (mm)")
+    load.add_argument("--torque-pulse", nargs=2, type=_finite, metavar=("MEAN_NM", "RATIO"),
+                      help="engine torque pulses: mean torque (N m) and the order's amplitude ratio")
+    p.add_argument("--cylinder-axis", nargs=3, type=_finite, metavar=("X", "Y", "Z"),
+                   help="with --inline4: the cylinders' axis, PCS (default 0 0 1)")
+    freq = p.add_mutually_exclusive_group(required=True)
+    freq.add_argument("--frequencies", type=functools.partial(value_list, what="frequency"), metavar="LIST",
+                      help="Hz: a comma-separated list or START:STOP:STEP")
+    freq.add_argument("--rpm", type=functools.partial(value_list, what="rpm"), metavar="LIST",
+                      help="engine speeds, rev/min: a list or START:STOP:STEP (with --order)")
+    p.add_argument("--order", type=_positive, metavar="K", help="the excitation order with --rpm: f = K rpm / 60")
+    p.add_argument("--no-dynamic", action="store_true", help="ignore the mounts' dynamic_factor")
+    p.add_argument("--format", choices=("text", "json", "csv"), default="text",
+                   help="text: tables; json: every number; csv: one row per frequency (default: text)")
+    p.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of standard output")
+    p.add_argument("--plot", metavar="FILE.png", help="also write the transmissibility plot (log-log)")
+    p.add_argument("--crosscheck", action="store_true",
+                   help="check against MuJoCo in the time domain at three frequencies (slow: seconds to minutes)")
+    p.set_defaults(func=functools.partial(cmd_frf, fail=p.error))
+
+
+def _raw():
+    import argparse
+
+    return argparse.RawDescriptionHelpFormatter
+
+
+def _finite(text: str) -> float:
+    from .arguments import number
+
+    return number(text)
+
+
+def _positive(text: str) -> float:
+    from .arguments import positive
+
+    return positive(text)
+
+
+def value_list(text: str, what: str = "value") -> np.ndarray:
+    """argparse type: a comma-separated list of numbers >= 0, or START:STOP:STEP (the stop
+    included when it falls on a step; STEP > 0, STOP >= START)."""
+    import argparse
+
+    def one(s: str) -> float:
+        try:
+            x = float(s)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: '{s}' in '{text}'") from None
+        if not math.isfinite(x) or x < 0:
+            raise argparse.ArgumentTypeError(f"each {what} must be a finite number >= 0, got '{s}'")
+        return x
+
+    if ":" in text:
+        parts = text.split(":")
+        if len(parts) != 3:
+            raise argparse.ArgumentTypeError(f"a range is START:STOP:STEP, got '{text}'")
+        start, stop, step = (one(p) for p in parts)
+        if not step > 0 or stop < start:
+            raise argparse.ArgumentTypeError(f"a range needs STEP > 0 and STOP >= START, got '{text}'")
+        count = int(math.floor((stop - start) / step * (1 + 1e-12) + 1e-9)) + 1
+        if count > MAX_FREQUENCIES:
+            raise argparse.ArgumentTypeError(f"'{text}' gives {count} values (at most {MAX_FREQUENCIES})")
+        return start + step * np.arange(count)
+    values = [one(s) for s in text.split(",") if s.strip()]
+    if not values:
+        raise argparse.ArgumentTypeError(f"no {what} in '{text}'")
+    if len(values) > MAX_FREQUENCIES:
+        raise argparse.ArgumentTypeError(f"{len(values)} values (at most {MAX_FREQUENCIES})")
+    return np.array(values)
+
+
+# -- the excitation ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Excitation:
+    """The harmonic load of a run, per frequency.
+
+    Attributes:
+        kind: 'force', 'moment', 'inline4' or 'torque_pulse'.
+        unit: 'N' (a force) or 'N m' (a moment).
+        direction: (6,) unit load direction (force, moment) in PCS.
+        amplitude: (nf,) the amplitude at each frequency (N or N m).
+        frequencies_Hz: (nf,).
+        rpm: (nf,) engine speeds, or None.
+        order: the excitation order, or None.
+        description: one line for the output.
+        parameters: the inputs, for JSON.
+    """
+
+    kind: str
+    unit: str
+    direction: np.ndarray
+    amplitude: np.ndarray
+    frequencies_Hz: np.ndarray
+    rpm: np.ndarray | None
+    order: float | None
+    description: str
+    parameters: dict[str, Any]
+
+    @property
+    def load(self) -> np.ndarray:
+        """(nf, 6) the load amplitude at each frequency (N, N m)."""
+        return self.amplitude[:, None] * self.direction[None, :]
+
+
+def _unit(v: Sequence[float], what: str, fail: Callable[[str], None]) -> np.ndarray:
+    a = np.asarray(v, dtype=float)
+    norm = float(np.linalg.norm(a))
+    if not norm > 0:
+        fail(f"{what} must not be the zero vector")
+    return a / norm
+
+
+def excitation_from(args, model: Model, fail: Callable[[str], None]) -> Excitation:
+    """The excitation and the frequencies named on the command line (``fail(message)`` for a
+    usage mistake: one line, exit 2)."""
+    order = args.order
+    if args.inline4 is not None:
+        if order is not None and order != excitation.INLINE4_ORDER:
+            fail(f"--inline4 is order {excitation.INLINE4_ORDER:g} (the second-order force), not --order {order:g}")
+        order = excitation.INLINE4_ORDER
+    elif args.cylinder_axis is not None:
+        fail("--cylinder-axis goes with --inline4")
+    if args.rpm is not None:
+        if order is None:
+            fail("--rpm needs --order K (f = K rpm / 60)")
+        rpm = np.asarray(args.rpm, dtype=float)
+        f = excitation.order_frequency(rpm, order)
+    else:
+        f = np.asarray(args.frequencies, dtype=float)
+        rpm = None if order is None else 60.0 * f / order
+    if args.inline4 is not None or args.torque_pulse is not None:
+        if rpm is not None and not np.all(rpm > 0):
+            fail("an engine excitation needs engine speeds > 0")
+    nf = f.size
+    z3 = np.zeros(3)
+    if args.force is not None:
+        d = _unit(args.force, "--force", fail)
+        a = float(np.linalg.norm(args.force))
+        return Excitation("force", "N", np.concatenate([d, z3]), np.full(nf, a), f, rpm, order,
+                          f"harmonic force ({', '.join(num(x, 3) for x in args.force)}) N at the CG, PCS axes",
+                          {"force_N": list(args.force)})
+    if args.moment is not None:
+        d = _unit(args.moment, "--moment", fail)
+        a = float(np.linalg.norm(args.moment))
+        return Excitation("moment", "N m", np.concatenate([z3, d]), np.full(nf, a), f, rpm, order,
+                          f"harmonic moment ({', '.join(num(x, 3) for x in args.moment)}) N m at the CG, PCS axes",
+                          {"moment_Nm": list(args.moment)})
+    if args.inline4 is not None:
+        m_rec, r_mm, l_mm = args.inline4
+        axis = _unit(args.cylinder_axis if args.cylinder_axis is not None else (0.0, 0.0, 1.0), "--cylinder-axis", fail)
+        speeds = rpm if rpm is not None else 60.0 * f / order
+        try:
+            amp = excitation.inline4_second_order(m_rec, r_mm * units.MM, l_mm * units.MM, speeds)
+        except ValueError as exc:
+            fail(f"--inline4: {exc}")
+        return Excitation("inline4", "N", np.concatenate([axis, z3]), np.asarray(amp, dtype=float).reshape(nf), f,
+                          speeds, order,
+                          f"inline four, second order: 4 m r w^2 (r/l) with m {m_rec:g} kg, r {r_mm:g} mm, l {l_mm:g} mm, "
+                          f"along ({', '.join(num(x, 3) for x in axis)}) (PCS), order 2",
+                          {"reciprocating_mass_kg": m_rec, "crank_radius_mm": r_mm, "rod_length_mm": l_mm,
+                           "cylinder_axis": axis.tolist()})
+    mean, ratio = args.torque_pulse
+    crank = model.powertrain.crank_axis
+    if crank is None:
+        fail(f"--torque-pulse: {model.source}: powertrain.crank_axis is not given (the axis of the torque)")
+    try:
+        amp = excitation.torque_pulse(mean, ratio)
+    except ValueError as exc:
+        fail(f"--torque-pulse: {exc}")
+    d = -np.asarray(crank, dtype=float) / np.linalg.norm(crank)  # the reaction on the block
+    return Excitation("torque_pulse", "N m", np.concatenate([z3, d]), np.full(nf, amp), f, rpm, order,
+                      f"torque pulse {ratio:g} x {mean:g} N m = {amp:g} N m about the crank axis "
+                      f"({', '.join(num(x, 3) for x in crank)}), its reaction on the block"
+                      + (f", order {order:g}" if order is not None else ""),
+                      {"mean_torque_Nm": mean, "ratio": ratio, "crank_axis": list(map(float, crank))})
+
+
+# -- the run ----------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class FrfRun:
+    """A frequency response as the command reports it.
+
+    Attributes:
+        system: the solved system (the operating point's options).
+        point: 'static' or the load case's name.
+        excitation: the load.
+        lin: the linearisation.
+        response: the response.
+        modes_Hz: the six undamped mode frequencies at the point (struts condensed).
+        stable: the operating point's tangent stiffness has no negative eigenvalue.
+    """
+
+    system: SolvedSystem
+    point: str
+    excitation: Excitation
+    lin: Linearisation
+    response: Response
+    modes_Hz: tuple[float, ...]
+    stable: bool
+
+
+def need_inertia(model: Model) -> None:
+    """ModelError naming powertrain.inertia when the model has none (the mass matrix)."""
+    if model.powertrain.inertia is None:
+        raise ModelError(f"{model.source or model.name}: powertrain.inertia: not given; the frequency response needs "
+                         "the powertrain's inertia ([Ixx, Iyy, Izz, Ixy, Ixz, Iyz], kg m^2)")
+
+
+def run_frf(system: SolvedSystem, point: str | None, exc: Excitation, *, dynamic: bool = True) -> FrfRun:
+    """The frequency response of ``system`` at ``point`` (None: the dead weight's) to ``exc``."""
+    lin = linearise(system, point, dynamic=dynamic)
+    response = solve(lin, exc.frequencies_Hz, exc.load)
+    m = operating_modes(system, [point], dynamic=dynamic)[0]
+    return FrfRun(system, lin.point, exc, lin, response, tuple(m.frequencies_Hz), m.stable)
+
+
+def transmissibility(run: FrfRun) -> np.ndarray:
+    """(nf, nc, 3) |transmitted force component| per unit excitation amplitude (N/N, or
+    N/(N m) for a moment); NaN where the amplitude is 0."""
+    a = run.excitation.amplitude
+    safe = np.where(a > 0, a, np.nan)
+    return np.abs(run.response.transmitted[:, :, :3]) / safe[:, None, None]
+
+
+def damping_summary(lin: Linearisation) -> list[dict[str, Any]]:
+    """Per connection the damping used, in the file's units (N s/mm, N m s/deg, or the loss
+    factor)."""
+    out = []
+    for d in lin.damping:
+        row: dict[str, Any] = {"name": d.name}
+        for g, (key, conv, unit) in enumerate((("translational", units.MM, "N s/mm"), ("rotational", units.DEG, "N m s/deg"))):
+            kind = d.kinds[g]
+            if kind == STRUCTURAL:
+                row[key] = {"kind": kind, "loss_factor": d.loss_factor[3 * g:3 * g + 3].tolist()}
+            else:
+                row[key] = {"kind": kind, "damping": (d.viscous[3 * g:3 * g + 3] * conv).tolist(), "unit": unit}
+        out.append(row)
+    return out
+
+
+def damping_kind(lin: Linearisation) -> str:
+    """'viscous', 'structural' or 'mixed' (viscous and structural groups)."""
+    kinds = {("structural" if k == STRUCTURAL else "viscous") for d in lin.damping for k in d.kinds}
+    return kinds.pop() if len(kinds) == 1 else "mixed"
+
+
+def _amp_phase(values: np.ndarray, scale: float = 1.0) -> tuple[list, list]:
+    return (np.abs(values) * scale).tolist(), np.degrees(np.angle(values)).tolist()
+
+
+def frf_dict(run: FrfRun, check: "FrfCrosscheck | None" = None) -> dict[str, Any]:
+    """The JSON form (``pms frf --format json``)."""
+    r, exc, sysm = run.response, run.excitation, run.system
+    t_amp, t_ph = _amp_phase(r.cg_translation, 1.0 / units.MM)
+    r_amp, r_ph = _amp_phase(r.cg_rotation, 1.0 / units.DEG)
+    T = transmissibility(run)
+    mounts = []
+    for c, name in enumerate(run.lin.names):
+        f_amp, f_ph = _amp_phase(r.transmitted[:, c, :3])
+        m_amp, m_ph = _amp_phase(r.transmitted[:, c, 3:])
+        mounts.append({"name": name, "force_N": f_amp, "force_phase_deg": f_ph, "moment_Nm": m_amp,
+                       "moment_phase_deg": m_ph, "transmissibility": np.where(np.isnan(T[:, c]), None, T[:, c]).tolist()})
+    out: dict[str, Any] = {
+        "model": sysm.model.name, "source": sysm.model.source, "options": sysm.options.as_dict(),
+        "operating_point": run.point, "stable": run.stable,
+        "excitation": {"kind": exc.kind, "unit": exc.unit, "description": exc.description,
+                       "direction": exc.direction.tolist(), "amplitude": exc.amplitude.tolist(),
+                       "order": exc.order, **({"rpm": exc.rpm.tolist()} if exc.rpm is not None else {}),
+                       "parameters": exc.parameters},
+        "damping": {"kind": damping_kind(run.lin), "mounts": damping_summary(run.lin)},
+        "dynamic_factor_applied": run.lin.dynamic,
+        "struts": "massless, condensed exactly at each frequency",
+        "mode_frequencies_Hz": list(run.modes_Hz),
+        "frequencies_Hz": r.frequencies_Hz.tolist(),
+        "cg": {"translation_mm": t_amp, "rotation_deg": r_amp, "translation_phase_deg": t_ph,
+               "rotation_phase_deg": r_ph},
+        "mounts": mounts,
+        "phase_convention": "a quantity is amplitude * cos(w t + phase) under the load amplitude * cos(w t)",
+    }
+    if check is not None:
+        out["crosscheck"] = crosscheck_dict(check)
+    return out
+
+
+CSV_CG = [f"cg_{a}_{u}" for a, u in (("x", "mm"), ("y", "mm"), ("z", "mm"), ("rx", "deg"), ("ry", "deg"), ("rz", "deg"))]
+
+
+def frf_csv(run: FrfRun) -> str:
+    """CSV: one row per frequency: frequency_Hz, rpm (empty without), the excitation
+    amplitude, the CG amplitudes and phases, and per mount Fx Fy Fz amplitudes and phases."""
+    r, exc = run.response, run.excitation
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    head = ["frequency_Hz", "rpm", f"excitation_{'N' if exc.unit == 'N' else 'Nm'}"]
+    for col in CSV_CG:
+        head += [col, col.rsplit("_", 1)[0] + "_phase_deg"]
+    for name in run.lin.names:
+        for a in "xyz":
+            head += [f"{name}:F{a}_N", f"{name}:F{a}_phase_deg"]
+    w.writerow(head)
+    cg = np.concatenate([r.cg_translation / units.MM, r.cg_rotation / units.DEG], axis=1)
+    for i, f in enumerate(r.frequencies_Hz):
+        row = [repr(float(f)), "" if exc.rpm is None else repr(float(exc.rpm[i])), repr(float(exc.amplitude[i]))]
+        for v in cg[i]:
+            row += [repr(float(abs(v))), repr(float(np.degrees(np.angle(v))))]
+        for v in r.transmitted[i, :, :3].reshape(-1):
+            row += [repr(float(abs(v))), repr(float(np.degrees(np.angle(v))))]
+        w.writerow(row)
+    return buf.getvalue()
+
+
+def _table(header: list[str], rows: list[list[str]]) -> list[str]:
+    widths = [max(len(r[i]) for r in [header] + rows) for i in range(len(header))]
+    return ["  ".join(c.rjust(w) for c, w in zip(r, widths)).rstrip()
+            for r in [header, ["-" * w for w in widths]] + rows]
+
+
+def peaks(run: FrfRun) -> list[tuple[str, float, float, float]]:
+    """Per mount (name, peak |F| (N, the vector's amplitude sqrt(|Fx|^2 + |Fy|^2 + |Fz|^2)),
+    its frequency Hz, and |F| per unit excitation at the lowest frequency)."""
+    F = np.linalg.norm(np.abs(run.response.transmitted[:, :, :3]), axis=2)
+    out = []
+    a0 = run.excitation.amplitude[0]
+    for c, name in enumerate(run.lin.names):
+        k = int(np.argmax(F[:, c]))
+        out.append((name, float(F[k, c]), float(run.response.frequencies_Hz[k]), float(F[0, c] / a0) if a0 > 0 else math.nan))
+    return out
+
+
+def frf_text(run: FrfRun, check: "FrfCrosscheck | None" = None) -> str:
+    """The tables: the operating point, excitation, damping and modes, the peaks, the CG
+    amplitudes and every mount's transmitted force amplitude per frequency."""
+    s, exc, r = run.system, run.excitation, run.response
+    o = s.options
+    point = "the dead-weight equilibrium" if run.point == STATIC else f"load case '{run.point}'"
+    lines = [f"Model: {s.model.name} ({s.model.source})",
+             f"Frequency response at {point}: kinematics {o.kinematics}, strut {o.strut}, rotational {o.rotational}; "
+             "stiffness: tangent at the operating point" + (" times the mounts' dynamic_factor" if run.lin.dynamic else ""),
+             f"Excitation: {exc.description}",
+             "Struts: massless, condensed exactly at each frequency",
+             f"Damping ({damping_kind(run.lin)}):"]
+    for d in damping_summary(run.lin):
+        parts = []
+        for key in ("translational", "rotational"):
+            g = d[key]
+            vals = g.get("loss_factor", g.get("damping"))
+            unit = "" if "loss_factor" in g else f" {g['unit']}"
+            parts.append(f"{key} {g['kind']} {', '.join(f'{v:.4g}' for v in vals)}{unit}")
+        lines.append(f"  {d['name']}: " + "; ".join(parts))
+    lines.append("Modes (undamped, Hz): " + ", ".join(num(f, 3) for f in run.modes_Hz)
+                 + ("" if run.stable else "  -- UNSTABLE operating point: the response is not meaningful"))
+    unit = "N/N" if exc.unit == "N" else "N/(N m)"
+    lines += ["", f"Peak transmitted force per mount (|F| = sqrt(|Fx|^2 + |Fy|^2 + |Fz|^2)); per unit excitation at "
+                  f"{num(r.frequencies_Hz[0], 3)} Hz ({unit}):"]
+    lines += _table(["mount", "peak |F| (N)", "at (Hz)", "lowest-f |F|/excitation"],
+                    [[n, f"{p:.4g}", num(f, 3), f"{t:.4g}"] for n, p, f, t in peaks(run)])
+    rpm = exc.rpm is not None
+    head = ["f (Hz)"] + (["rpm"] if rpm else []) + [f"excit. ({exc.unit})", "x (mm)", "y (mm)", "z (mm)",
+                                                      "rx (deg)", "ry (deg)", "rz (deg)"]
+    rows = []
+    cg = np.abs(np.concatenate([r.cg_translation / units.MM, r.cg_rotation / units.DEG], axis=1))
+    for i, f in enumerate(r.frequencies_Hz):
+        rows.append([num(f, 3)] + ([num(exc.rpm[i], 1)] if rpm else []) + [f"{exc.amplitude[i]:.4g}"]
+                    + [f"{v:.4g}" for v in cg[i]])
+    lines += ["", "CG response (amplitudes)"] + _table(head, rows)
+    F = np.abs(r.transmitted[:, :, :3])
+    head = ["f (Hz)"] + [f"{n} {a}" for n in run.lin.names for a in ("Fx", "Fy", "Fz")]
+    rows = [[num(f, 3)] + [f"{v:.4g}" for v in F[i].reshape(-1)] for i, f in enumerate(r.frequencies_Hz)]
+    lines += ["", "Transmitted force amplitudes (N, PCS axes, on what each mount is fixed to; damping included)"]
+    lines += _table(head, rows)
+    if check is not None:
+        lines += [""] + crosscheck_lines(check)
+    return "\n".join(lines) + "\n"
+
+
+# -- the MuJoCo cross-check -------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class FrfCheck:
+    """One frequency of the cross-check.
+
+    Attributes:
+        frequency_Hz: Hz.
+        role: where it lies ('below the modes', 'near mode k', 'above the modes', 'given').
+        differences: per quantity (``harmonic.relative_differences``) MuJoCo's amplitude
+            against the frequency response's, relative.
+        phase_deg: the largest phase difference of the quantities compared, deg.
+        strut_inertia: the largest relative difference of the massless struts' answer from
+            the one with MuJoCo's strut mass (information: the strut's own inertia).
+        mujoco: the time run.
+        agree: every difference within tolerances.FRF_REL and the run settled.
+    """
+
+    frequency_Hz: float
+    role: str
+    differences: dict[str, float]
+    phase_deg: float
+    strut_inertia: float
+    mujoco: Any
+    agree: bool
+
+    @property
+    def worst(self) -> tuple[str, float]:
+        """(quantity, its relative difference) of the largest difference."""
+        k = max(self.differences, key=self.differences.get)
+        return k, self.differences[k]
+
+
+@dataclass(frozen=True)
+class FrfCrosscheck:
+    """The cross-check of a frequency response against MuJoCo.
+
+    Attributes:
+        model: the model's name.
+        point: the operating point.
+        options: the analysis options (the analytic side in exact kinematics).
+        strut_mass: MuJoCo's strut mass, kg (the analytic side uses it too; 0 without struts).
+        structural: True when some mount is damped by a loss factor (MuJoCo: eta k / w).
+        rows: one per frequency.
+    """
+
+    model: str
+    point: str
+    options: Options
+    strut_mass: float
+    structural: bool
+    rows: tuple[FrfCheck, ...]
+
+    @property
+    def all_agree(self) -> bool:
+        """Every frequency agrees."""
+        return all(r.agree for r in self.rows)
+
+
+def check_frequencies(modes_hz: Sequence[float], lin: Linearisation, direction: np.ndarray) -> list[tuple[float, str]]:
+    """Three frequencies: half the lowest mode, the mode at which ``direction`` moves the CG
+    most (mm and deg), twice the highest mode."""
+    f = np.array([m for m in modes_hz if m > 0])
+    if not f.size:
+        raise ModelError("cross-check: no mode with a positive frequency (an unstable operating point)")
+    r = solve(lin, f, direction)
+    size = np.linalg.norm(np.abs(np.concatenate([r.cg_translation / units.MM, r.cg_rotation / units.DEG], axis=1)), axis=1)
+    k = int(np.argmax(size))
+    return [(0.5 * float(f.min()), "below the modes"), (float(f[k]), f"near mode {k + 1 + (6 - f.size)}"),
+            (2.0 * float(f.max()), "above the modes")]
+
+
+def _vector(x: np.ndarray, transmitted: np.ndarray) -> np.ndarray:
+    return np.concatenate([x[:6], transmitted.reshape(-1)])
+
+
+def frf_crosscheck(model: Model, options: Options, direction: np.ndarray, case: str | None = None,
+                   frequencies: Sequence[float] | None = None) -> FrfCrosscheck:
+    """MuJoCo's steady harmonic response against the frequency response (exact kinematics,
+    no dynamic factor, the struts with MuJoCo's mass) for the load direction ``direction``
+    ((6,), force and moment at the CG, PCS) at ``frequencies`` (Hz; None: ``check_frequencies``),
+    about the dead weight's equilibrium or ``case``'s.  The load is scaled so that the largest
+    mount deflection amplitude is CHECK_DEFLECTION_M (or the rotation CHECK_ROTATION_RAD),
+    and amplitudes are compared per unit load."""
+    from pms_mujoco.harmonic import harmonic_response, relative_differences
+    from pms_mujoco.system import build_system
+
+    need_inertia(model)
+    exact = options.with_(kinematics="exact")
+    system = analyse(model, [case] if case else [], options=exact)
+    if case and not system.case(case).converged:
+        raise ModelError(f"{model.source}: load case '{case}': the equilibrium did not converge")
+    mj = build_system(model, strut=exact.strut, rotational=exact.rotational, strut_mass=exact.strut_mass)
+    has_struts = system.assembly.n > 6
+    lin_mass = linearise(system, case, dynamic=False, strut_mass=mj.strut_mass if has_struts else None)
+    lin_free = linearise(system, case, dynamic=False)
+    direction = np.asarray(direction, dtype=complex).reshape(6)
+    eta = np.full((len(lin_mass.names), 6), np.nan)
+    for c, d in enumerate(lin_mass.damping):
+        for g in (0, 1):
+            if d.kinds[g] == STRUCTURAL:
+                eta[c, 3 * g:3 * g + 3] = d.loss_factor[3 * g:3 * g + 3]
+    structural = bool(np.isfinite(eta).any())
+    if frequencies is None:
+        modes_hz = operating_modes(system, [case], dynamic=False)[0].frequencies_Hz
+        chosen = check_frequencies(modes_hz, lin_mass, direction)
+    else:
+        chosen = [(float(f), "given") for f in frequencies]
+    rows = []
+    for f, role in chosen:
+        ref = solve(lin_mass, [f], direction)
+        free = solve(lin_free, [f], direction)
+        e = np.abs(np.einsum("cjn,n->cj", lin_mass.D, ref.x[0]))
+        scale = min(CHECK_DEFLECTION_M / max(float(e[:, :3].max()), 1e-300),
+                    CHECK_ROTATION_RAD / max(float(e[:, 3:].max()), 1e-300))
+        h = harmonic_response(mj, f, scale * direction, case, loss_factor=eta if structural else None)
+        a = _vector(ref.x[0], ref.transmitted[0])
+        b = _vector(np.concatenate([h.cg_translation, h.cg_rotation]), h.transmitted) / scale
+        diffs = relative_differences(np.abs(a), np.abs(b), lin_mass.names)
+        keep = relative_differences(a, b, lin_mass.names)  # the same quantities, for the phase
+        phase = 0.0
+        for label, _, sl in _quantities(lin_mass.names):
+            if label in keep:
+                big = np.abs(a[sl]) > 1e-3 * np.abs(a[sl]).max()
+                phase = max(phase, float(np.degrees(np.abs(np.angle(b[sl][big] / a[sl][big]))).max()))
+        inertia = relative_differences(_vector(ref.x[0], ref.transmitted[0]),
+                                       _vector(free.x[0], free.transmitted[0]), lin_mass.names)
+        agree = h.settled and max(diffs.values()) <= tol.FRF_REL
+        rows.append(FrfCheck(f, role, diffs, phase, max(inertia.values()) if inertia else 0.0, h, agree))
+    return FrfCrosscheck(model.name, STATIC if case is None else case, exact, mj.strut_mass if has_struts else 0.0,
+                         structural, tuple(rows))
+
+
+def _quantities(names):
+    from pms_mujoco.harmonic import quantities
+
+    return quantities(names)
+
+
+def crosscheck_dict(check: FrfCrosscheck) -> dict[str, Any]:
+    """The JSON form of the cross-check."""
+    return {"tolerance_relative": tol.FRF_REL, "operating_point": check.point, "kinematics": "exact",
+            "dynamic_factor_applied": False, "strut_mass_kg": check.strut_mass,
+            "structural_damping_as": "viscous eta k / omega at each frequency" if check.structural else None,
+            "all_agree": check.all_agree,
+            "frequencies": [{"frequency_Hz": r.frequency_Hz, "role": r.role, "differences": r.differences,
+                             "worst": {"quantity": r.worst[0], "relative": r.worst[1]}, "phase_deg": r.phase_deg,
+                             "strut_inertia_relative": r.strut_inertia, "agree": r.agree,
+                             "mujoco": {"dt_s": r.mujoco.dt, "steps_per_period": r.mujoco.steps_per_period,
+                                        "steps": r.mujoco.steps, "duration_s": r.mujoco.duration_s,
+                                        "ramp_s": r.mujoco.ramp_s, "settled": r.mujoco.settled,
+                                        "transient_relative": r.mujoco.transient, "wall_s": r.mujoco.wall_s}}
+                            for r in check.rows]}
+
+
+def crosscheck_lines(check: FrfCrosscheck) -> list[str]:
+    """The cross-check as text: one row per frequency."""
+    lines = ["MuJoCo cross-check (time domain, RK4, steady state fitted over whole periods) against this frequency "
+             "response in exact kinematics, no dynamic factor"
+             + (f", struts of MuJoCo's mass {check.strut_mass:.4g} kg" if check.strut_mass else "")
+             + (", loss factors as viscous eta k / w" if check.structural else "")
+             + f"; required: {tol.FRF_REL:g} relative (amplitudes):"]
+    rows = []
+    for r in check.rows:
+        q, d = r.worst
+        inertia = f"{r.strut_inertia:.2e}" if check.strut_mass else "-"
+        rows.append([num(r.frequency_Hz, 3), r.role, f"{d:.2e}", q, f"{r.phase_deg:.3f}", inertia,
+                     f"{r.mujoco.dt:.3g}", str(r.mujoco.steps_per_period), f"{r.mujoco.duration_s:.3g}",
+                     f"{r.mujoco.transient:.1e}", "agree" if r.agree else "DISAGREE"])
+    lines += _table(["f (Hz)", "where", "largest diff.", "in", "phase (deg)", "massless struts", "dt (s)",
+                     "steps/period", "simulated (s)", "transient", "verdict"], rows)
+    return lines
+
+
+# -- the command ------------------------------------------------------------------------------
+
+def cmd_frf(args, fail: Callable[[str], None]) -> int:
+    """``pms frf``; returns the exit status."""
+    from .files import STDOUT, write_output
+
+    model = read_model(args.model)
+    need_inertia(model)
+    exc = excitation_from(args, model, fail)
+    cases = [args.case] if args.case else []
+    system = analyse(model, cases, options=options_from(args))
+    if args.case and not system.case(args.case).converged:
+        print(f"error: {args.model}: load case '{args.case}': the equilibrium did not converge, so there is no "
+              "operating point (pms solve gives the details)", file=sys.stderr)
+        return EXIT_NOT_CONVERGED
+    run = run_frf(system, args.case, exc, dynamic=not args.no_dynamic)
+    check = None
+    if args.crosscheck:
+        check = frf_crosscheck(model, options_from(args), exc.direction, args.case)
+    if args.format == "json":
+        text = json.dumps(frf_dict(run, check), indent=2) + "\n"
+    elif args.format == "csv":
+        text = frf_csv(run)
+    else:
+        text = frf_text(run, check)
+    write_output(STDOUT if args.output is None else args.output, text, inputs=[args.model])
+    if args.plot:
+        write_output(args.plot, plot_png(run), inputs=[args.model])
+    if check is not None and args.format == "csv":
+        print("\n".join(crosscheck_lines(check)), file=sys.stderr)
+    return EXIT_OK if check is None or check.all_agree else EXIT_DISAGREE
+
+
+def plot_png(run: FrfRun, title: str | None = None) -> bytes:
+    """The transmissibility plot of ``run`` (``plots.transmissibility``)."""
+    from . import plots
+
+    exc = run.excitation
+    point = "dead-weight equilibrium" if run.point == STATIC else f"load case '{run.point}'"
+    return plots.transmissibility(run.response.frequencies_Hz, transmissibility(run), list(run.lin.names),
+                                  run.modes_Hz, "N/N" if exc.unit == "N" else "N/(N m)",
+                                  title or f"{run.system.model.name}: {exc.description}; {point}")
