@@ -77,6 +77,7 @@ def build_parser() -> argparse.ArgumentParser:
     __import__("pms.optimize_command", fromlist=["add_command"]).add_command(sub)  # pms optimize
     __import__("pms.fit_command", fromlist=["add_command"]).add_command(sub)  # pms fit-curve
     __import__("pms.frf_command", fromlist=["add_command"]).add_command(sub)  # pms frf
+    __import__("pms.animate_command", fromlist=["add_command"]).add_command(sub)  # pms animate
     return parser
 
 
