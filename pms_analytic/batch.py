@@ -51,6 +51,16 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
+def _matvec(A: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """A v over the last axes: A (..., 3, 3), v (..., 3), broadcast, column by column."""
+    return A[..., 0] * v[..., 0, None] + A[..., 1] * v[..., 1, None] + A[..., 2] * v[..., 2, None]
+
+
+def _tmatvec(A: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """A^T v over the last axes, broadcast, row by row."""
+    return A[..., 0, :] * v[..., 0, None] + A[..., 1, :] * v[..., 1, None] + A[..., 2, :] * v[..., 2, None]
+
+
 def _skew_times(a: np.ndarray, m: np.ndarray) -> np.ndarray:
     """[a~] m for a (..., 3) and m (..., 3, 3): a crossed into every column of m."""
     a0, a1, a2 = a[..., 0, None], a[..., 1, None], a[..., 2, None]
@@ -71,13 +81,14 @@ def _times_skew(m: np.ndarray, a: np.ndarray) -> np.ndarray:
     return out
 
 
-def _congruence(A: np.ndarray, k: np.ndarray) -> np.ndarray:
+def _congruence(A: np.ndarray, k: np.ndarray, outer: np.ndarray | None = None) -> np.ndarray:
     """A^T diag(k) A (..., 3, 3) for A (..., 3, 3) and slopes k (..., 3): the sum of the
-    three rank-one terms k_i a_i a_i^T (a_i the rows of A)."""
-    outer = A[..., :, :, None] * A[..., :, None, :]  # (..., i, 3, 3): a_i a_i^T
-    return np.einsum("...i,...ijk->...jk", k, outer) if outer.shape[0] != k.shape[0] else \
-        (k[..., 0, None, None] * outer[..., 0, :, :] + k[..., 1, None, None] * outer[..., 1, :, :]
-         + k[..., 2, None, None] * outer[..., 2, :, :])
+    three rank-one terms k_i a_i a_i^T (a_i the rows of A; ``outer`` (..., 3, 3, 3) holds
+    them when already at hand)."""
+    if outer is None:
+        outer = A[..., :, :, None] * A[..., :, None, :]  # (..., i, 3, 3): a_i a_i^T
+    return (k[..., 0, None, None] * outer[..., 0, :, :] + k[..., 1, None, None] * outer[..., 1, :, :]
+            + k[..., 2, None, None] * outer[..., 2, :, :])
 
 
 class ScaledSprings:
@@ -305,6 +316,13 @@ class _BatchBase:
                                           (self.ib[c], self.ia[c]), (self.ib[c], self.ib[c]))):
                 if p < self.nb and q < self.nb:
                     self._pairs.setdefault((int(p), int(q)), []).append((blk, c))
+        self.b_moving = np.flatnonzero(self.ib < self.nb)  #: connections whose side B is a body (a strut)
+        # the same pairs for the sparse layout of the paper Jacobian: (aa of every connection,
+        # ab, ba, bb of the b_moving ones only)
+        where = {int(c): i for i, c in enumerate(self.b_moving)}
+        self._sparse_pairs = {}
+        for (p, q), items in self._pairs.items():
+            self._sparse_pairs[(p, q)] = [(blk, c if blk == 0 else where[c]) for blk, c in items]
 
     def _geo(self, d: np.ndarray):
         g = self.geo
@@ -345,6 +363,19 @@ class _BatchBase:
             J[:, p, :, q, :] = acc
         return J.reshape(R, self.n, self.n)
 
+    def _assemble_sparse(self, aa: np.ndarray, rest: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
+        """J (R, n, n) from the aa blocks (R, nc, 6, 6) of every connection and the ab, ba, bb
+        blocks (R, len(b_moving), 6, 6) of those whose side B moves."""
+        R = aa.shape[0]
+        arrays = (aa, *rest)
+        J = np.zeros((R, self.nb, 6, self.nb, 6))
+        for (p, q), items in self._sparse_pairs.items():
+            acc = arrays[items[0][0]][:, items[0][1]].copy()
+            for blk, c in items[1:]:
+                acc += arrays[blk][:, c]
+            J[:, p, :, q, :] = acc
+        return J.reshape(R, self.n, self.n)
+
     def cg(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Powertrain CG translation (m) and rotation (rad) at x (n,)."""
         return x[:3].copy(), x[3:6].copy()
@@ -370,15 +401,15 @@ class BatchPaperKinematics(_BatchBase):
         A, arm_a, arm_b, _ = self._geo(d)
         qp = np.concatenate([x.reshape(R, self.nb, 6), np.zeros((R, 1, 6))], axis=1)
         ta, tha, tb, thb = qp[:, self.ia, :3], qp[:, self.ia, 3:], qp[:, self.ib, :3], qp[:, self.ib, 3:]
-        Ua = ta + cross(tha, arm_a)
-        Ub = tb + cross(thb, arm_b)
+        Ua = ta + _cross(tha, arm_a)
+        Ub = tb + _cross(thb, arm_b)
         e0 = self.e0[d]
-        et = e0[:, :3 * nc].reshape(R, nc, 3) + np.einsum("rcij,rcj->rci", A, Ua - Ub)
-        er = e0[:, 3 * nc:].reshape(R, nc, 3) + np.einsum("rcij,rcj->rci", A, tha - thb)
+        et = e0[:, :3 * nc].reshape(R, nc, 3) + _matvec(A, Ua - Ub)
+        er = e0[:, 3 * nc:].reshape(R, nc, 3) + _matvec(A, tha - thb)
         e = np.concatenate([et.reshape(R, 3 * nc), er.reshape(R, 3 * nc)], axis=1)
         f, k = self._springs(e, d, segments)
-        F = np.einsum("rcji,rcj->rci", A, f[:, :3 * nc].reshape(R, nc, 3))
-        M = np.einsum("rcji,rcj->rci", A, f[:, 3 * nc:].reshape(R, nc, 3))
+        F = _tmatvec(A, f[:, :3 * nc].reshape(R, nc, 3))
+        M = _tmatvec(A, f[:, 3 * nc:].reshape(R, nc, 3))
         return d, A, arm_a, arm_b, Ua, Ub, e, F, M, k
 
     def segments(self, x: np.ndarray) -> np.ndarray:
@@ -396,36 +427,46 @@ class BatchPaperKinematics(_BatchBase):
         r = self._scatter(ca, cb) + self.ext(rows)
         if not jacobian:
             return r, None
-        Kt = _congruence(A, k[:, :3 * nc].reshape(R, nc, 3))  # A^T diag(k) A: dF / d(relative motion)
-        Kr = _congruence(A, k[:, 3 * nc:].reshape(R, nc, 3))
+        outer = A[..., :, :, None] * A[..., :, None, :]  # a_i a_i^T of the rows of A
+        Kt = _congruence(A, k[:, :3 * nc].reshape(R, nc, 3), outer)  # A^T diag(k) A: dF / d(relative motion)
+        Kr = _congruence(A, k[:, 3 * nc:].reshape(R, nc, 3), outer)
         arm_a = np.broadcast_to(arm_a, Ua.shape)
-        arm_b = np.broadcast_to(arm_b, Ub.shape)
-        KSa, KSb = _times_skew(Kt, arm_a), _times_skew(Kt, arm_b)  # Kt [a~], Kt [b~]
-        Ra, Rb = arm_a + Uam, arm_b + Ubm  # the updated arms R* = R + U
-        P = (_skew_times(Ra, Kt), _skew_times(Ra, KSa), _skew_times(Ra, KSb),
-             _skew_times(Rb, Kt), _skew_times(Rb, KSa), _skew_times(Rb, KSb))
-        mdF = self.moving * dF
-        SdF = skew(mdF)
-        SdFa, SdFb = _times_skew(SdF, arm_a), _times_skew(SdF, arm_b)
-        b = np.empty((R, 4, nc, 6, 6))
+        KSa = _times_skew(Kt, arm_a)  # Kt [a~]
+        Ra = arm_a + Uam  # the updated arm R* = R + U
+        SRaKt, SRaKSa = _skew_times(Ra, Kt), _skew_times(Ra, KSa)
+        SdF = skew(self.moving * dF)
         # dF/dx_A = [Kt, -Kt Sa], dF/dx_B = [-Kt, Kt Sb]; side A takes -F, -R*_A x F - M + U_A x F0
-        b[:, 0, :, :3, :3] = -Kt
-        b[:, 0, :, :3, 3:] = KSa
-        b[:, 0, :, 3:, :3] = SdF - P[0]
-        b[:, 0, :, 3:, 3:] = P[1] - SdFa - Kr
-        b[:, 1, :, :3, :3] = Kt
-        b[:, 1, :, :3, 3:] = -KSb
-        b[:, 1, :, 3:, :3] = P[0]
-        b[:, 1, :, 3:, 3:] = Kr - P[2]
-        b[:, 2, :, :3, :3] = Kt
-        b[:, 2, :, :3, 3:] = -KSa
-        b[:, 2, :, 3:, :3] = P[3]
-        b[:, 2, :, 3:, 3:] = Kr - P[4]
-        b[:, 3, :, :3, :3] = -Kt
-        b[:, 3, :, :3, 3:] = KSb
-        b[:, 3, :, 3:, :3] = -P[3] - SdF
-        b[:, 3, :, 3:, 3:] = P[5] + SdFb - Kr
-        return r, self._assemble_jacobian(b)
+        aa = np.empty((R, nc, 6, 6))
+        np.negative(Kt, out=aa[..., :3, :3])
+        aa[..., :3, 3:] = KSa
+        np.subtract(SdF, SRaKt, out=aa[..., 3:, :3])
+        np.subtract(SRaKSa, _times_skew(SdF, arm_a), out=aa[..., 3:, 3:])
+        aa[..., 3:, 3:] -= Kr
+        cb = self.b_moving  # only these connections have blocks on a second body
+        if not cb.size:
+            return r, self._assemble_sparse(aa, ())
+        Ktb, Krb, SdFb = Kt[:, cb], Kr[:, cb], SdF[:, cb]
+        armb = np.broadcast_to(arm_b, Ub.shape)[:, cb]
+        KSb = _times_skew(Ktb, armb)
+        Rb = armb + Ubm[:, cb]
+        SRbKt, SRbKSa, SRbKSb = _skew_times(Rb, Ktb), _skew_times(Rb, KSa[:, cb]), _skew_times(Rb, KSb)
+        m = len(cb)
+        ab, ba, bb = (np.empty((R, m, 6, 6)) for _ in range(3))
+        ab[..., :3, :3] = Ktb
+        np.negative(KSb, out=ab[..., :3, 3:])
+        ab[..., 3:, :3] = SRaKt[:, cb]
+        np.subtract(Krb, _skew_times(Ra[:, cb], KSb), out=ab[..., 3:, 3:])
+        ba[..., :3, :3] = Ktb
+        np.negative(KSa[:, cb], out=ba[..., :3, 3:])
+        ba[..., 3:, :3] = SRbKt
+        np.subtract(Krb, SRbKSa, out=ba[..., 3:, 3:])
+        np.negative(Ktb, out=bb[..., :3, :3])
+        bb[..., :3, 3:] = KSb
+        np.negative(SRbKt, out=bb[..., 3:, :3])
+        bb[..., 3:, :3] -= SdFb
+        np.add(SRbKSb, _times_skew(SdFb, armb), out=bb[..., 3:, 3:])
+        bb[..., 3:, 3:] -= Krb
+        return r, self._assemble_sparse(aa, (ab, ba, bb))
 
     def states(self, X: np.ndarray, rows: np.ndarray):
         """Deflections e (R, 6 nc), reactions on the supported body F, M (R, nc, 3) (PCS, N
