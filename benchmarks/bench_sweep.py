@@ -154,12 +154,18 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         sp = Path(tmp) / "study.toml"
         sp.write_text(study_text(args.designs, True))
+        tiny = Path(tmp) / "tiny.toml"
+        tiny.write_text(study_text(2, True))
+        start = [sys.executable, "-m", "pms.cli", "sweep", str(MODEL), str(tiny), "-o", str(Path(tmp) / "s.parquet")]
+        t_start = median_time(lambda: subprocess.run(start, check=True, capture_output=True), args.repeat)
         for workers in (None, 1):
             cmd = [sys.executable, "-m", "pms.cli", "sweep", str(MODEL), str(sp), "-o", str(Path(tmp) / "t.parquet")]
             cmd += ["--workers", str(workers)] if workers else []
             t = median_time(lambda: subprocess.run(cmd, check=True, capture_output=True), args.repeat)
             rows.append((f"pms sweep end to end, {'default workers' if workers is None else '1 worker'}, Parquet",
                          t / (args.designs * K)))
+            rows.append(("  the same less its start-up (a 2-design sweep: "
+                         f"{t_start:.2f} s)", (t - t_start) / (args.designs * K)))
 
     n = min(args.loop, len(V_geo))
 
