@@ -20,7 +20,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from . import paper, plots, report_modes
+from . import paper, plots, report_modes, report_vibration
 from .paper import CG_QUANTITIES, COMPONENTS, MOUNT_QUANTITIES, UNITS, Entry, PaperTables
 from pms_analytic import tolerances as tol
 from pms_analytic.analysis import analyse
@@ -641,6 +641,7 @@ def figures(run: ModelRun) -> dict[str, bytes]:
                  for x in d], dtype=float).reshape(len(d), 3)
     out[f"{run.stem}_crosscheck.png"] = plots.crosscheck_deviations(names, devs, f"MuJoCo vs the analytic exact answer: {label}")
     out.update(report_modes.figures(run))
+    out.update(report_vibration.figures(run))
     return out
 
 
@@ -652,6 +653,7 @@ FIGURE_TEXT = {
     "paper_vs_exact": "the paper kinematics' difference from the exact kinematics per case",
     "crosscheck": "MuJoCo's deviation from the analytic exact answer, log scale, against the tolerance (dashed red)",
     **report_modes.FIGURE_TEXT,
+    **report_vibration.FIGURE_TEXT,
 }
 
 
@@ -694,6 +696,8 @@ def render(runs: Sequence[ModelRun], mujoco_version: str) -> str:
         lines += [f"### {n}.{sec} Cross-check against MuJoCo", ""] + _crosscheck_table(run)
         sec += 1
         lines += [f"### {n}.{sec} Modes", ""] + report_modes.modes_section(run)
+        sec += 1
+        lines += [f"### {n}.{sec} Vibration: transmissibility and the MuJoCo check", ""] + report_vibration.vibration_section(run)
         sec += 1
         lines += [f"### {n}.{sec} Figures", ""]
         for key, text in FIGURE_TEXT.items():
