@@ -338,6 +338,13 @@ def _amp_phase(values: np.ndarray, scale: float = 1.0) -> tuple[list, list]:
     return (np.abs(values) * scale).tolist(), np.degrees(np.angle(values)).tolist()
 
 
+def struts_text(run: FrfRun) -> str:
+    """How the struts enter: massless bodies condensed at each frequency, or none."""
+    if run.lin.n > 6:
+        return "massless, condensed exactly at each frequency"
+    return "no strut body (the simplified model: one mount per strut)" if run.system.model.struts else "none"
+
+
 def frf_dict(run: FrfRun, check: "FrfCrosscheck | None" = None) -> dict[str, Any]:
     """The JSON form (``pms frf --format json``)."""
     r, exc, sysm = run.response, run.excitation, run.system
@@ -359,7 +366,7 @@ def frf_dict(run: FrfRun, check: "FrfCrosscheck | None" = None) -> dict[str, Any
                        "parameters": exc.parameters},
         "damping": {"kind": damping_kind(run.lin), "mounts": damping_summary(run.lin)},
         "dynamic_factor_applied": run.lin.dynamic,
-        "struts": "massless, condensed exactly at each frequency",
+        "struts": struts_text(run),
         "mode_frequencies_Hz": list(run.modes_Hz),
         "frequencies_Hz": r.frequencies_Hz.tolist(),
         "cg": {"translation_mm": t_amp, "rotation_deg": r_amp, "translation_phase_deg": t_ph,
@@ -427,7 +434,7 @@ def frf_text(run: FrfRun, check: "FrfCrosscheck | None" = None) -> str:
              f"Frequency response at {point}: kinematics {o.kinematics}, strut {o.strut}, rotational {o.rotational}; "
              "stiffness: tangent at the operating point" + (" times the mounts' dynamic_factor" if run.lin.dynamic else ""),
              f"Excitation: {exc.description}",
-             "Struts: massless, condensed exactly at each frequency",
+             f"Struts: {struts_text(run)}",
              f"Damping ({damping_kind(run.lin)}):"]
     for d in damping_summary(run.lin):
         parts = []
