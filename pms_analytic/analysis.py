@@ -214,30 +214,50 @@ def analyse(model: Model, cases: Sequence[str] | None = None, *, options: Option
     outcomes = solve_step(kin, x0, options.method, singular=static.free_modes.shape[1] > 0) if selected else []
     X = np.array([o.x for o in outcomes]).reshape(len(selected), asm.n)
     unstable = _unstable(kin, X, options.kinematics)
-    results = tuple(_case_result(asm, kin, case, out, bool(u), options.kinematics)
-                    for case, out, u in zip(selected, outcomes, unstable))
+    states = _all_states(kin, X)
+    results = tuple(_case_result(asm, kin, case, out, bool(u), options.kinematics, st)
+                    for case, out, u, st in zip(selected, outcomes, unstable, states))
     return SolvedSystem(model, options, _static_result(asm, static), results, asm, static, kin, X, tuple(outcomes))
 
 
 def _unstable(kin: Kinematics, X: np.ndarray, kinematics: str) -> np.ndarray:
-    """Per case: the tangent stiffness at the answer has a negative eigenvalue."""
+    """Per case: the tangent stiffness at the answer has a negative eigenvalue (every case at
+    once: ``modes.is_stable`` is ``is_unstable``'s test on a batch)."""
     if not len(X):
         return np.zeros(0, dtype=bool)
-    J = jacobian(kin, X, np.arange(len(X)))
-    out = []
-    for x, Ji in zip(X, J):
-        K = -Ji if kinematics == "paper" else -Ji @ np.linalg.inv(_rotation_map(x))
-        free = kin.static.free_modes
-        if free.shape[1]:  # a mechanism's zero stiffness is not instability
-            basis = np.linalg.svd(free, full_matrices=True)[0][:, free.shape[1]:]
-            K = basis.T @ K @ basis
-        out.append(is_unstable(K) if np.all(np.isfinite(K)) else False)
-    return np.array(out, dtype=bool)
+    from .modes import is_stable
+
+    K = -jacobian(kin, X, np.arange(len(X)))
+    if kinematics != "paper":  # d/dtheta -> d/d(virtual rotation): K T^-1
+        K = np.array([Ki @ np.linalg.inv(_rotation_map(x)) for Ki, x in zip(K, X)])
+    free = kin.static.free_modes
+    if free.shape[1]:  # a mechanism's zero stiffness is not instability
+        basis = np.linalg.svd(free, full_matrices=True)[0][:, free.shape[1]:]
+        K = basis.T @ K @ basis
+    finite = np.isfinite(K).all(axis=(1, 2))
+    out = np.zeros(len(X), dtype=bool)
+    if finite.any():
+        out[finite] = ~is_stable(K[finite])
+    return out
+
+
+def _all_states(kin: Kinematics, X: np.ndarray) -> list:
+    """Every case's mount states: in one batched evaluation where the kinematics has one
+    (the exact kinematics' ``_batch``), else one by one (``mounts``)."""
+    batch = getattr(kin, "_batch", None)
+    if batch is None or not len(X):
+        return [kin.mounts(x) for x in X]
+    nc = len(kin.asm.conns)
+    e, F, M, j = batch.states(X, np.arange(len(X)))
+    t, r = slice(0, 3 * nc), slice(3 * nc, 6 * nc)
+    return [MountStates(e[i, t].reshape(nc, 3), e[i, r].reshape(nc, 3), F[i], M[i], j[i, t].reshape(nc, 3),
+                        j[i, r].reshape(nc, 3)) for i in range(len(X))]
 
 
 def _case_result(asm: Assembly, kin: Kinematics, case: LoadCase, out: Outcome, unstable: bool,
-                 kinematics: str) -> CaseResult:
-    """One case's printed result, with its flags and warnings."""
+                 kinematics: str, states: MountStates | None = None) -> CaseResult:
+    """One case's printed result, with its flags and warnings (``states``: its mount states,
+    when already evaluated)."""
     warnings = list(kin.warnings)
     turn = _largest_turn_deg(out.x)
     small_angle = kinematics == "paper" and turn > tol.SMALL_ANGLE_LIMIT_DEG
@@ -245,7 +265,7 @@ def _case_result(asm: Assembly, kin: Kinematics, case: LoadCase, out: Outcome, u
         warnings.append(f"a body turns {turn:.1f} deg, beyond the small-angle range of the paper kinematics "
                         f"({tol.SMALL_ANGLE_LIMIT_DEG:g} deg): this root of eq 29 may not be unique or "
                         "physical; use --kinematics exact")
-    states = kin.mounts(out.x)
+    states = kin.mounts(out.x) if states is None else states
     beyond = extrapolation_warnings(asm, states)
     warnings += beyond
     if unstable and out.converged:
