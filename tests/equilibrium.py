@@ -2,10 +2,10 @@
 data (geometry, curves, loads): the checker of the tests and the fuzzing.  Nothing here
 calls the solver's kinematics or residual.
 
-- ``imbalance``: from the reported reactions (force_N, moment_Nm), the static deflections and
-  the powertrain motion it rebuilds each body's balance in the kinematics' own terms; each
-  strut's motion is recovered from its mount 2 deflections (mount 2 joins the strut to the
-  fixed body);
+- ``imbalance`` (``static_imbalance`` for the static step): from the reported reactions
+  (force_N, moment_Nm), the static deflections and the powertrain motion it rebuilds each
+  body's balance in the kinematics' own terms; each strut's motion is recovered from its
+  mount 2 deflections (mount 2 joins the strut to the fixed body);
 - ``curve_error``: every reported reaction is the model's curve at the reported deflection,
   turned into PCS axes (constitutive law, eq 3 and 8-11);
 - ``compatibility_error``: every reported deflection is what the reported motion of the
@@ -53,9 +53,10 @@ def _rot(rotvec):
     return Rotation.from_rotvec(rotvec).as_matrix()
 
 
-def imbalance(model: Model, res, case) -> float:
-    """Largest unbalanced force (N) or moment (N m) of any body in ``case``."""
-    lc = model.case(case.name)
+def imbalance(model: Model, res, case, load=None) -> float:
+    """Largest unbalanced force (N) or moment (N m) of any body in ``case``, under its load
+    case in ``model`` (or ``load``: (force, moment), N and N m, in addition to the weight)."""
+    lc = model.case(case.name) if load is None else SimpleNamespace(force=_vec(load[0]), moment=_vec(load[1]))
     cg = model.powertrain.cg
     kin, strut_model = res.options.kinematics, res.options.strut
     weight = np.array([0.0, 0.0, -model.powertrain.mass * model.gravity])
@@ -117,6 +118,15 @@ def imbalance(model: Model, res, case) -> float:
                        + np.cross(r2, F20) + np.cross(r2 + U2, F2 - F20) + C2)
             worst.append(np.abs(mom).max())
     return float(max(worst))
+
+
+def static_imbalance(model: Model, res) -> float:
+    """Largest unbalanced force (N) or moment (N m) of any body under the weight alone, with
+    the reported static reactions at the reference geometry (the Table 2 arms; the bodies
+    have not moved from it)."""
+    static = SimpleNamespace(name="static", cg_translation_mm=(0.0, 0.0, 0.0), cg_rotation_deg=(0.0, 0.0, 0.0),
+                             mount=res.static.mount)
+    return imbalance(model, res, static, load=(np.zeros(3), np.zeros(3)))
 
 
 def _strut_motion(s, case, res):

@@ -2,6 +2,8 @@
 configuration the issue requires, set III marked ill-posed, and random models."""
 
 import json
+from collections import Counter
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -10,10 +12,11 @@ from pms_analytic import tolerances as tol
 from pms.cli import main
 from pms.crosscheck import DEVIATION_KEYS, crosscheck
 from pms_analytic.model import ModelError
-from pms_analytic.reader import parse_model
+from pms_analytic.reader import parse_model, read_model
 
-from .conftest import PAPER_MODEL
-from .test_fuzz import FUZZ_COUNTS, models
+from .conftest import FUZZ_COUNTS, PAPER_MODEL, models
+
+DATA = Path(__file__).parent / "data"
 
 
 @pytest.mark.parametrize("strut, rotational", [("generic", "all"), ("generic", "strut-mount1"), ("simplified", None)])
@@ -27,9 +30,13 @@ def test_paper_model_agrees_with_mujoco(paper_model, strut, rotational):
             assert max(d.cg_rotation_deg, d.mount_rotation_deg) <= tol.CROSSCHECK_DEG
             assert d.force_N <= tol.CROSSCHECK_N
         assert c.inverse_residual_at_exact <= tol.INVERSE_RESIDUAL
-        assert c.settle.wall_s < 1.0  # a bound against hangs, not the benchmark
-        # the finding: paper kinematics differ from exact by hundredths to tenths of a mm
-        assert 0.003 < c.paper_vs_exact.mount_deflection_mm < 1.5
+        # a bound against hangs, not the benchmark: five times the slowest settle measured
+        # (200 ms, README), so that a slow machine does not fail it and a hang does
+        assert c.settle.wall_s < 1.0
+        # the finding: paper kinematics differ from exact by hundredths to tenths of a mm,
+        # at least three times the cross-check's agreement (CROSSCHECK_MM), and below a gross
+        # error (1.5 mm: a fraction of a tuning range, some 5 mm)
+        assert 3 * tol.CROSSCHECK_MM < c.paper_vs_exact.mount_deflection_mm < 1.5
 
 
 def test_set_iii_is_reported_ill_posed_not_required(capsys):
@@ -57,18 +64,68 @@ def test_disagreement_exits_1(monkeypatch, capsys):
     assert "DISAGREE" in capsys.readouterr().out
 
 
-@settings(max_examples=6, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
-@given(models())
-def test_random_models_agree_with_mujoco(text):
-    model = parse_model(text, "random.toml")
+RANDOM_EXAMPLES = 6  #: random models cross-checked (each one MuJoCo settle and Newton per case)
+
+
+def _newton_agrees(c) -> bool:
+    d = c.newton_vs_exact
+    return (max(d.cg_translation_mm, d.mount_deflection_mm) <= tol.CROSSCHECK_MM
+            and max(d.cg_rotation_deg, d.mount_rotation_deg) <= tol.CROSSCHECK_DEG and d.force_N <= tol.CROSSCHECK_N)
+
+
+def test_random_models_agree_with_mujoco():
+    """Every case of a random model that the analytic exact solver converges on agrees with
+    MuJoCo; where the analytic answer is an unstable equilibrium (flagged so), MuJoCo's
+    settle (dynamics) leaves it and only MuJoCo's Newton, on the same equations, must find
+    it (see test_an_unstable_equilibrium_is_not_a_disagreement).  And the run must have
+    cross-checked something: at least two thirds of the drawn cases (3 per model) compared
+    and agreeing (measured: 18 of 18 and 15 of 15), so that refusing every model or failing
+    every solve cannot pass."""
+    counts: Counter = Counter()
+
+    @settings(max_examples=RANDOM_EXAMPLES, deadline=None, derandomize=True,
+              suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+    @given(models())
+    def check(text):
+        counts["models drawn"] += 1
+        model = parse_model(text, "random.toml")
+        try:
+            cc = crosscheck(model)
+        except ModelError:
+            counts["refused"] += 1
+            return  # refused clearly (tested in test_fuzz)
+        for c in cc.cases:
+            counts["crosschecked against MuJoCo"] += 1
+            if not c.exact_converged:
+                continue
+            if cc.exact.case(c.name).unstable:
+                assert _newton_agrees(c), c
+                counts["unstable: MuJoCo Newton agreed"] += 1
+                continue
+            assert c.agree, c
+            counts["agreed with MuJoCo"] += 1
+
     try:
-        cc = crosscheck(model)
-    except ModelError:
-        return  # refused clearly (tested in test_fuzz)
-    for c in cc.cases:
-        FUZZ_COUNTS["crosschecked against MuJoCo"] += 1
-        if not c.exact_converged:
-            continue
-        assert c.agree, c
-        FUZZ_COUNTS["agreed with MuJoCo"] += 1
+        check()
+    finally:
+        FUZZ_COUNTS.update({f"mujoco: {k}": v for k, v in counts.items()})
+    assert counts["models drawn"] >= RANDOM_EXAMPLES
+    agreed = counts["agreed with MuJoCo"] + counts["unstable: MuJoCo Newton agreed"]
+    assert agreed >= 2 / 3 * 3 * counts["models drawn"], counts
+
+
+@pytest.mark.xfail(strict=True, reason="crosscheck requires MuJoCo's settle to reach an unstable analytic "
+                                       "equilibrium, which a dynamic settle leaves: DISAGREE and exit 1 although "
+                                       "both solvers are right (MuJoCo's Newton agrees to 1e-12 mm)")
+def test_an_unstable_equilibrium_is_not_a_disagreement():
+    """tests/data/unstable_equilibrium.toml: the analytic exact answer of 'lift' is an
+    equilibrium, flagged unstable; MuJoCo's Newton finds it, MuJoCo's settle comes to rest
+    106 mm away.  That is not a disagreement of the solvers: the verdict should not be
+    False (not required, as for an ill-posed case, or agreeing on Newton)."""
+    model = read_model(DATA / "unstable_equilibrium.toml")
+    cc = crosscheck(model)
+    c = cc.cases[0]
+    assert cc.exact.case("lift").converged and cc.exact.case("lift").unstable
+    assert _newton_agrees(c) and c.settle.converged
+    assert c.settle_vs_exact.cg_translation_mm > 50.0  # the settle left it
+    assert c.agree is not False

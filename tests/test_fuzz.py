@@ -1,8 +1,13 @@
 """Property-based tests: random valid models (2 to 6 mounts, 0 to 2 struts, random
-orientations and curves) and loads, written as TOML and read back.  Whatever the solver
-calls converged must balance by the independent check in ``equilibrium``; a case that does
-not converge must say so clearly; newton and range-iteration agree where both converge.
-The counts are collected in FUZZ_COUNTS and printed at the end of the session."""
+orientations and curves; the strategies are in conftest.py) and loads, written as TOML and
+read back.  Whatever the solver calls converged must pass the independent checks of
+``equilibrium`` (balance, curves, compatibility); a case that does not converge must say so
+clearly; newton and range-iteration agree where both converge.
+
+Each property runs its examples inside one test and then checks the run as a whole: enough
+cases were actually solved (a generator or an analysis that refuses every model cannot pass)
+and the share that converged is above a floor.  The counts are in FUZZ_COUNTS, printed in the
+terminal summary."""
 
 from __future__ import annotations
 
@@ -11,150 +16,167 @@ import os
 from collections import Counter
 
 import numpy as np
-import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from scipy.spatial.transform import Rotation
 
+from pms_analytic import tolerances as tol
 from pms_analytic.analysis import analyse
 from pms_analytic.model import ModelError
 from pms_analytic.reader import parse_model
+from pms_analytic.units import deg, mm
 
-from .equilibrium import imbalance
-
-FUZZ_COUNTS: Counter = Counter()
-CHECK_TOL = 1e-5  #: independent re-check of a converged answer, N and N m (solver: 1e-6)
-AGREE_MM = 1e-4  #: newton and range-iteration, where both converge
-
-
-def _fmt(v) -> str:
-    return "[" + ", ".join(repr(float(x)) for x in v) + "]"
-
-
-@st.composite
-def curves(draw, k_lo, k_hi, t_lo, t_hi):
-    """A TOML curve: five-range, linear or tabulated."""
-    kind = draw(st.sampled_from(["five", "five", "linear", "points"]))
-    k3 = draw(st.floats(k_lo, k_hi))
-    if kind == "linear":
-        return f"{{ linear = {k3!r} }}"
-    b = -draw(st.floats(t_lo, t_hi))
-    c = draw(st.floats(t_lo, t_hi))
-    a = b - draw(st.floats(0.5, t_hi))
-    d = c + draw(st.floats(0.5, t_hi))
-    k2, k4 = k3 * draw(st.floats(1.0, 4.0)), k3 * draw(st.floats(1.0, 4.0))
-    k1, k5 = k2 * draw(st.floats(1.0, 3.0)), k4 * draw(st.floats(1.0, 3.0))
-    if kind == "five":
-        return f"{{ stiffness = {_fmt([k1, k2, k3, k4, k5])}, tuning = {_fmt([a, b, c, d])} }}"
-    fa = k3 * b + k2 * (a - b)
-    pts = [[a - 5, fa - 5 * k1], [a, fa], [b, k3 * b], [0.0, 0.0], [c, k3 * c], [d, k3 * c + k4 * (d - c)]]
-    return "{ points = [" + ", ".join(_fmt(p) for p in pts) + "] }"
-
-
-@st.composite
-def orientation(draw):
-    q = draw(st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(lambda v: sum(x * x for x in v) > 0.05))
-    m = Rotation.from_quat(q).as_matrix()
-    return "{ matrix = [" + ", ".join(_fmt(r) for r in m) + "] }"
-
-
-@st.composite
-def mount_body(draw, pos, k_scale=1.0, rot=True):
-    lines = [f"position = {_fmt(pos)}", f"orientation = {draw(orientation())}"]
-    for d in "uvw":
-        lines.append(f"translational.{d} = {draw(curves(100 * k_scale, 500 * k_scale, 4.0, 12.0))}")
-    if rot:
-        for d in "uvw":
-            lines.append(f"rotational.{d} = {draw(curves(0.2, 5.0, 3.0, 15.0))}")
-    return lines
-
-
-@st.composite
-def models(draw):
-    mass = draw(st.floats(40, 250))
-    n_mounts = draw(st.integers(2, 6))
-    n_struts = draw(st.integers(0, 2))
-    text = ["[model]", 'name = "fuzz"', "gravity = 9.81", "[powertrain]", f"mass = {mass!r}", "cg = [0.0, 0.0, 0.0]"]
-    point = st.floats(-500, 500)
-    for i in range(n_mounts):
-        pos = [draw(point), draw(point), draw(st.floats(-200, 300))]
-        text += ["[[mount]]", f'name = "m{i}"'] + draw(mount_body(pos, k_scale=mass / 100, rot=draw(st.booleans())))
-    for j in range(n_struts):
-        p1 = np.array([draw(point), draw(point), draw(st.floats(-300, 100))])
-        direction = Rotation.from_rotvec(draw(st.lists(st.floats(-3, 3), min_size=3, max_size=3))).apply([1.0, 0, 0])
-        p2 = p1 + draw(st.floats(100, 250)) * direction
-        m1 = draw(mount_body(list(p1), k_scale=8.0))  # mount 1 keeps rotational stiffness: set I is well posed
-        m2 = draw(mount_body(list(p2), k_scale=1.5))
-        text += ["[[strut]]", f'name = "s{j}"', "[strut.mount1]"] + m1 + ["[strut.mount2]"] + m2
-        text += ["[strut.simplified]", f"translational.u = {draw(curves(60, 400, 2.0, 8.0))}",
-                 "translational.v = { linear = 15 }", "translational.w = { linear = 15 }"]
-    g = mass * 9.81
-    for k in range(3):
-        f = [draw(st.floats(-3, 3)) * g for _ in range(3)]
-        m = [draw(st.floats(-1000, 1000)) for _ in range(3)]
-        text += ["[[load_case]]", f'name = "c{k}"', f"force = {_fmt(f)}", f"moment = {_fmt(m)}"]
-    return "\n".join(text) + "\n"
-
-
-def _run(text: str, **options):
-    model = parse_model(text, "fuzz.toml")
-    try:
-        return model, analyse(model, **options)
-    except ModelError as exc:  # a mechanism or a static deflection beyond the linear range
-        msg = str(exc)
-        assert msg.startswith("fuzz.toml: ") and "\n" not in msg
-        assert "mechanism" in msg or "linear range" in msg, msg
-        FUZZ_COUNTS["model refused clearly: " + ("mechanism" if "mechanism" in msg else "static deflection")] += 1
-        return model, None
-
-
-def _tally(model, res):
-    for c in res.cases:
-        FUZZ_COUNTS["cases run"] += 1
-        if c.converged:
-            FUZZ_COUNTS["converged"] += 1
-            err = imbalance(model, res, c)
-            if not err < CHECK_TOL:
-                FUZZ_COUNTS["WRONG"] += 1
-            assert err < CHECK_TOL, f"{c.name}: converged but unbalanced by {err:.3g}"
-        else:
-            FUZZ_COUNTS["failed clearly"] += 1
-            assert c.message and math.isfinite(c.max_residual) or "NaN" in c.message
-            assert any(w.startswith("NOT CONVERGED") for w in c.warnings)
-
+from .conftest import FUZZ_COUNTS, models
+from .equilibrium import CHECK_TOL, assert_verified, static_imbalance
 
 #: examples per property; PMS_FUZZ_EXAMPLES raises it for a long run
 EXAMPLES = int(os.environ.get("PMS_FUZZ_EXAMPLES", "60"))
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=True,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+CASES_PER_MODEL = 3  #: load cases of every generated model (conftest.models)
+
+#: Floor of the convergence rate, converged / cases run, per property.  Measured (newton,
+#: the default method): 1067 of 1074 (99.3 %) and 1080 of 1098 (98.4 %) in a 400-example
+#: run of the two properties; 94.7 % to 100 % in sixteen 60-example runs (142 of 150 the
+#: lowest, 97.2 % the next).  The examples of a run change with the modules loaded and
+#: their source (hypothesis draws constants from the project's code), and failures come in
+#: families: hypothesis draws neighbours of a model, and one model with a limit point on
+#: its load path (paper kinematics: the tangent stiffness turns singular at 0.3-0.9 of the
+#: load, where the exact kinematics solve it) can take 5 % of a 60-example run.  Those are
+#: reported as not converged, clearly.  90 % leaves room for such a family and fails an
+#: analysis that gives up on more than one case in ten.
+MIN_CONVERGED = 0.90
+#: Floor of the cases actually solved, as a share of the cases drawn (models x 3): the rest
+#: are models refused clearly (a mechanism; before the static step carried the weight on
+#: the curves, also a static deflection beyond the linear range).  Measured: 89.5 % and
+#: 91.5 % in a 400-example run with both refusals, 87 % to 100 % in 60-example runs since.
+MIN_SOLVED = 2 / 3
 
 
-@FUZZ
-@given(models(), st.sampled_from(["paper", "exact"]), st.sampled_from(["generic", "simplified"]))
-def test_converged_answers_balance(text, kinematics, strut):
-    model, res = _run(text, kinematics=kinematics, strut=strut)
-    if res is not None:
-        _tally(model, res)
+def _run(text: str, counts: Counter, **options):
+    model = parse_model(text, "fuzz.toml")
+    try:
+        return model, analyse(model, **options)
+    except ModelError as exc:  # a mechanism (no mount resists a direction)
+        msg = str(exc)
+        assert msg.startswith("fuzz.toml: ") and "\n" not in msg
+        assert "mechanism" in msg, msg
+        counts["model refused clearly: mechanism"] += 1
+        return model, None
 
 
-@FUZZ
-@given(models())
-def test_newton_and_range_iteration_agree_where_both_converge(text):
-    model, a = _run(text)
-    if a is None:
+def _tally(model, res, counts: Counter):
+    if res.static.converged:  # the weight on the curves: an equilibrium too
+        err = static_imbalance(model, res)
+        assert err < CHECK_TOL, f"the static step converged but is unbalanced by {err:.3g} N or N m"
+    else:
+        counts["static step not converged"] += 1
+        assert any(w.startswith("NOT CONVERGED: the static step") for w in res.static.warnings)
+    for c in res.cases:
+        counts["cases run"] += 1
+        if c.converged:
+            counts["converged"] += 1
+            assert_verified(model, res, c)
+        else:
+            counts["failed clearly"] += 1
+            assert c.message and (math.isfinite(c.max_residual) or "NaN" in c.message)
+            assert any(w.startswith("NOT CONVERGED") for w in c.warnings)
+
+
+def _check_the_run(counts: Counter, key: str):
+    drawn = CASES_PER_MODEL * counts["models drawn"]
+    assert counts["models drawn"] >= EXAMPLES, counts
+    assert counts[key] >= MIN_SOLVED * drawn, f"only {counts[key]} of {drawn} cases were solved: {counts}"
+    assert counts["converged"] >= MIN_CONVERGED * counts[key], (
+        f"{counts['converged']} of {counts[key]} cases converged, below the floor of {MIN_CONVERGED:.0%}: {counts}")
+
+
+def test_converged_answers_balance():
+    counts: Counter = Counter()
+
+    @FUZZ
+    @given(models(), st.sampled_from(["paper", "exact"]), st.sampled_from(["generic", "simplified"]))
+    def check(text, kinematics, strut):
+        counts["models drawn"] += 1
+        model, res = _run(text, counts, kinematics=kinematics, strut=strut)
+        if res is not None:
+            _tally(model, res, counts)
+
+    try:
+        check()
+    finally:
+        FUZZ_COUNTS.update({f"balance: {k}": v for k, v in counts.items()})
+    _check_the_run(counts, "cases run")
+
+
+def _agreement_bound(a, b, name: str) -> tuple[float, float]:
+    """How far two answers of case ``name`` (systems ``a`` and ``b``) that each balance to
+    RESIDUAL_TOL can lie apart, to first order: |dx| <= |K^-1| |dr| <= 2 sqrt(n) RESIDUAL_TOL /
+    s_min(K) (2-norm, m and rad), K the tangent stiffness at either answer; and the
+    deflections (e = e0 + B x in the paper kinematics), |de| <= |B| |dx|.  A soft system
+    (s_min of some 10 N m/rad) allows more than METHODS_AGREE_* (measured in a 400-example
+    run: 1.5e-6 deg apart, with residuals 4e-7 and 1e-9 and s_min = 11.4 N m/rad)."""
+    s_min = min(np.linalg.svd(s.tangent_stiffness(name), compute_uv=False)[-1] for s in (a, b))
+    dx = 2.0 * np.sqrt(a.assembly.n) * tol.RESIDUAL_TOL / s_min
+    return dx, np.linalg.norm(a.assembly.B, 2) * dx
+
+
+def _apart(u, v) -> float:
+    return float(np.abs(np.subtract(u, v)).max())
+
+
+def _compare(a, b, ca, cb, counts: Counter):
+    """Newton's answer ``ca`` (system ``a``) against range iteration's ``cb`` (``b``)."""
+    counts["cases run"] += 1
+    counts["converged"] += ca.converged
+    if not ca.converged:
         return
-    _, b = _run(text, method="range-iteration")
-    for ca, cb in zip(a.cases, b.cases):
-        if ca.converged and cb.converged:
-            FUZZ_COUNTS["newton = range-iteration checked"] += 1
-            assert np.abs(np.subtract(ca.cg_translation_mm, cb.cg_translation_mm)).max() < AGREE_MM
-            for ma, mb in zip(ca.mounts, cb.mounts):
-                assert np.abs(np.subtract(ma.deflection_mm, mb.deflection_mm)).max() < AGREE_MM
-        elif ca.converged:
-            FUZZ_COUNTS["range-iteration failed where newton converged"] += 1
+    if not cb.converged:
+        counts["range-iteration failed where newton converged"] += 1
+        return
+    counts["both converged"] += 1
+    # to the methods' requirement, or as far apart as the residual tolerance lets two
+    # answers be in a soft system
+    dx, de = _agreement_bound(a, b, ca.name)
+    apart = [(_apart(ca.cg_translation_mm, cb.cg_translation_mm), max(tol.METHODS_AGREE_MM, mm(dx)), "CG mm"),
+             (_apart(ca.cg_rotation_deg, cb.cg_rotation_deg), max(tol.METHODS_AGREE_DEG, deg(dx)), "CG deg")]
+    for ma, mb in zip(ca.mounts, cb.mounts):
+        apart += [(_apart(ma.deflection_mm, mb.deflection_mm), max(tol.METHODS_AGREE_MM, mm(de)), ma.name + " mm"),
+                  (_apart(ma.rotation_deg, mb.rotation_deg), max(tol.METHODS_AGREE_DEG, deg(de)), ma.name + " deg")]
+    off = [(what, d, limit) for d, limit, what in apart if not d <= limit]
+    if not off:
+        counts["agreed"] += 1
+        return
+    # two different roots: eq 29 need not have one root where a body turns beyond the small
+    # angles or the equilibrium is unstable (e.g. two unstable roots 60 mm apart, turning the
+    # powertrain 17 and 23 deg), and the result must say so; two clean answers must agree
+    flagged = [c.unstable or c.small_angle_exceeded for c in (ca, cb)]
+    assert any(flagged), f"{ca.name}: newton and range-iteration differ, unflagged: {off[:3]}"
+    counts["different roots, flagged"] += 1
 
 
-@pytest.fixture(scope="module", autouse=True)
-def _report():
-    yield
-    print("\nfuzz counts: " + ", ".join(f"{k}: {v}" for k, v in sorted(FUZZ_COUNTS.items())))
+def test_newton_and_range_iteration_agree_where_both_converge():
+    counts: Counter = Counter()
+
+    @FUZZ
+    @given(models())
+    def check(text):
+        counts["models drawn"] += 1
+        model, a = _run(text, counts)
+        if a is None:
+            return
+        _, b = _run(text, counts, method="range-iteration")
+        for ca, cb in zip(a.cases, b.cases):
+            _compare(a, b, ca, cb, counts)
+
+    try:
+        check()
+    finally:
+        FUZZ_COUNTS.update({f"methods: {k}": v for k, v in counts.items()})
+    _check_the_run(counts, "cases run")
+    # range iteration is the paper's procedure, without globalisation: it may fail where
+    # newton converges (it reports it), but it must not fail everywhere.  Measured: on
+    # 1080 of the 1080 cases where newton converged in 400 examples, 141 of 142 in 60.
+    assert counts["both converged"] >= MIN_CONVERGED * counts["converged"], counts
+    # and where both converge they find the same equilibrium, but for a few flagged ones
+    # (measured: 1080 of 1080 in 400 examples; 1353 of 1354 in eight 60-example runs)
+    assert counts["agreed"] >= MIN_CONVERGED * counts["both converged"], counts
