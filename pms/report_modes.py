@@ -206,8 +206,8 @@ def _measured_note(model) -> str:
     if not any(cv.measured for m in mounts for cv in (*m.translational, *m.rotational)):
         return ""
     return (" On the measured curves (a curve through noisy points) what is left is the truncation of MuJoCo's "
-            "central difference on the curves' pieces: it falls as the square of the step (the analytic side's step "
-            "is 1e-7).")
+            "central difference on the curves' pieces: it falls as the square of the step (the analytic side's "
+            "tangent is the curves' own slope).")
 
 
 def _tra_axes(mr: ModesRun) -> tuple[np.ndarray | None, np.ndarray | None]:

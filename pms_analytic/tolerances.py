@@ -38,8 +38,9 @@ CROSSCHECK_N = 0.05
 INVERSE_RESIDUAL = 1e-3
 
 #: modes: MuJoCo's frequencies (central differences of its own forces, step 1e-6) against the
-#: analytic exact-kinematics ones (central differences, step 1e-7), relative; both are
-#: round-off limited near 1e-10 on the example models
+#: analytic exact-kinematics ones (its analytic Jacobian), relative: measured at most 2.3e-10
+#: on the example models; on measured (pchip) curves the central difference's truncation,
+#: of order h^2, leaves 2.6e-7
 MODES_REL = 1e-6
 #: a free oscillation started in a mode shape rings at the linear frequency to this, relative
 #: (its time step keeps semi-implicit Euler's own shift below 1e-5)

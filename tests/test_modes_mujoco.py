@@ -5,9 +5,9 @@ frequency; the strut's mass, given to both sides, moves the powertrain modes by 
 measured amount and MuJoCo agrees with it; ``pms modes --crosscheck``, ``--strut-mass`` and
 ``--plot`` as a user runs them.
 
-Tolerances (pms_analytic/tolerances.py): MODES_REL = 1e-6 relative for the frequencies (both
-sides are central differences, MuJoCo's of step 1e-6, the analytic one of step 1e-7; measured
-here: at most 1.3e-9); RINGDOWN_REL = 1e-3 for the ringdown (its time step keeps
+Tolerances (pms_analytic/tolerances.py): MODES_REL = 1e-6 relative for the frequencies
+(MuJoCo's side is a central difference of step 1e-6, the analytic side its analytic Jacobian;
+measured here: at most 2.3e-10); RINGDOWN_REL = 1e-3 for the ringdown (its time step keeps
 semi-implicit Euler's own shift, (2/h) asin(w h / 2) against w, below 1e-5; measured: a few
 1e-6, the shift itself).
 """
