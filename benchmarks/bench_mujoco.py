@@ -4,7 +4,7 @@ the cost of a time step of ``simulate`` (mount forces and damping in the callbac
 
     python benchmarks/bench_mujoco.py [--repeat N] [--strut generic|simplified]
 
-Targets (issue 3): settle <= 0.2 s per case, MuJoCo Newton <= 20 ms per case.
+Targets: settle <= 0.2 s per case, MuJoCo Newton <= 20 ms per case.
 """
 
 from __future__ import annotations

@@ -198,7 +198,7 @@ def _line_step(asm: Assembly, q: np.ndarray, dq: np.ndarray, w: np.ndarray) -> f
 
 
 def carry_on_curves(asm: Assembly, q: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, int, float]:
-    """Newton on the static equilibrium sum B^T F(B q) = w on the full curves (method.md
+    """Newton on the static equilibrium sum B^T F(B q) = w on the full curves (docs/method.md
     section 7.1), from q (the k3 solution): the tangent system K_T dq = r solved minimum-norm
     (a strut roll is free in set III), each step cut back to the energy's minimum along it
     (``_line_step``).  Stops when the residual is below ``STATIC_TARGET``, stops falling, or

@@ -1,4 +1,4 @@
-"""The mount law as a MuJoCo passive-force callback (method.md section 5, "exact" kinematics).
+"""The mount law as a MuJoCo passive-force callback (docs/method.md section 5.4, "exact" kinematics).
 
 For each connection, from MuJoCo's site frames (S = site xmat, columns u v w; S_B = R_B A^T):
 

@@ -1,4 +1,4 @@
-"""The static preload (U0, phi0) from MuJoCo's own kinematics (method.md sections 5.1, 7.1).
+"""The static preload (U0, phi0) from MuJoCo's own kinematics (docs/method.md sections 5.1, 7.1).
 
 At the reference pose (``linear.linearize``: the connection kinematics B_c from the site
 Jacobians) with every spring at its slope at the origin, K = sum_c B_c^T diag(k_c) B_c, the
@@ -70,7 +70,7 @@ def _curve_residual(B: np.ndarray, curves, q: np.ndarray, w: np.ndarray) -> tupl
 
 
 def carry_weight(B: np.ndarray, curves, q: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, int, float]:
-    """Newton on the static equilibrium sum_c B_c^T f_c(B_c q) = w on the curves (method.md
+    """Newton on the static equilibrium sum_c B_c^T f_c(B_c q) = w on the curves (docs/method.md
     section 7.1), from q.  Each step solves sum_c B_c^T diag(f_c') B_c dq = r (minimum norm: a
     free strut roll) and is cut back, where it overshoots, to where the slope of the potential
     energy along it, -dq . r(q + t dq), reaches zero (it never falls in t: the curves never

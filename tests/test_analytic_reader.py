@@ -193,7 +193,7 @@ def test_mechanism_of_the_powertrain_names_the_free_direction():
 @pytest.mark.parametrize("kinematics", ["paper", "exact"])
 def test_static_deflection_outside_the_linear_range_is_carried_on_the_curve(kinematics):
     """A soft vertical linear range that the dead weight overruns: once an error, now the
-    static step carries the weight on the curve (method.md 7.1); the static state is an
+    static step carries the weight on the curve (docs/method.md 7.1); the static state is an
     equilibrium on the curves and the load case a verified one."""
     text = BASE.replace("stiffness = [800, 300, 200, 300, 800], tuning = [-14, -9, 2, 5]",
                         "stiffness = [800, 300, 200, 300, 800], tuning = [-4, -0.1, 2, 5]")
