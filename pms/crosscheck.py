@@ -107,7 +107,10 @@ class CaseCheck:
         inverse_residual_at_exact: max |qfrc_inverse| at the analytic answer, N and N m.
         settle_vs_exact, newton_vs_exact: the required agreements.
         paper_vs_exact: the paper kinematics' difference from exact (a finding).
-        agree: every required agreement holds; None for an ill-posed case.
+        agree: every required agreement holds; None for an ill-posed case.  At an unstable
+            equilibrium (the analytic answer flagged so) the settle is not required: the
+            dynamics leave such a point, and MuJoCo's Newton is the check.
+        unstable: the analytic exact answer is an unstable equilibrium.
         settle_cg, newton_cg: MuJoCo's CG translation (mm) and rotation vector (deg).
         extrapolated: a deflection of MuJoCo's settled or Newton answer lies beyond its
             curve's data (the answer rests on no data there).
@@ -128,6 +131,7 @@ class CaseCheck:
     newton_cg: tuple[tuple[float, ...], tuple[float, ...]] = ((), ())
     extrapolated: bool = False
     extrapolation: tuple[str, ...] = ()
+    unstable: bool = False
 
 
 @dataclass(frozen=True)
@@ -211,13 +215,15 @@ def crosscheck(model: Model, cases: Sequence[str] | None = None, *, options: Opt
         inv = float(inverse_residual(system, poses, load))
         ill = ce.ill_posed
         ds, dn = deviation(s, ce), deviation(n, ce)
+        # a dynamic settle leaves an unstable equilibrium: there only MuJoCo's Newton (on the
+        # same equations) and the inverse residual are required to agree
+        settle_ok = ce.unstable or (s.converged and ds.within_tolerance())
         agree = None if ill else bool(
-            ce.converged and s.converged and n.converged and ds.within_tolerance() and dn.within_tolerance()
-            and inv <= tol.INVERSE_RESIDUAL)
+            ce.converged and settle_ok and n.converged and dn.within_tolerance() and inv <= tol.INVERSE_RESIDUAL)
         beyond = tuple(dict.fromkeys(beyond_data_lines(system, s) + beyond_data_lines(system, n)))
         out.append(CaseCheck(ce.name, ill, ce.converged, _info(s), _info(n), inv, ds, dn, deviation(cp, ce), agree,
                              (s.cg_translation_mm, s.cg_rotation_deg), (n.cg_translation_mm, n.cg_rotation_deg),
-                             bool(beyond), beyond))
+                             bool(beyond), beyond, ce.unstable))
     return CrossCheck(model.name, mujoco.__version__, options, tuple(out), exact, paper)
 
 
@@ -234,6 +240,7 @@ def crosscheck_dict(cc: CrossCheck) -> dict:
         "cases": [{
             "name": c.name,
             "ill_posed": c.ill_posed,
+            "unstable": c.unstable,
             "agree": c.agree,
             "exact_converged": c.exact_converged,
             "settle": {"converged": c.settle.converged, "steps": c.settle.steps, "wall_s": c.settle.wall_s,
@@ -276,7 +283,8 @@ def crosscheck_text(cc: CrossCheck) -> str:
     for c in cc.cases:
         def d3(d):
             return f"{max(d.cg_translation_mm, d.mount_deflection_mm):.1e} / {max(d.cg_rotation_deg, d.mount_rotation_deg):.1e} / {d.force_N:.1e}"
-        verdict = "ill-posed (not required)" if c.agree is None else ("agree" if c.agree else "DISAGREE")
+        verdict = "ill-posed (not required)" if c.agree is None else ("DISAGREE" if not c.agree else
+                                                                       "agree (unstable: Newton)" if c.unstable else "agree")
         verdict += " (extrapolated)" if c.extrapolated else ""
         p = c.paper_vs_exact
         rows.append([c.name, str(c.settle.steps), f"{c.settle.wall_s * 1e3:.0f}", str(c.newton.steps),

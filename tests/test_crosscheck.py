@@ -114,9 +114,6 @@ def test_random_models_agree_with_mujoco():
     assert agreed >= 2 / 3 * 3 * counts["models drawn"], counts
 
 
-@pytest.mark.xfail(strict=True, reason="crosscheck requires MuJoCo's settle to reach an unstable analytic "
-                                       "equilibrium, which a dynamic settle leaves: DISAGREE and exit 1 although "
-                                       "both solvers are right (MuJoCo's Newton agrees to 1e-12 mm)")
 def test_an_unstable_equilibrium_is_not_a_disagreement():
     """tests/data/unstable_equilibrium.toml: the analytic exact answer of 'lift' is an
     equilibrium, flagged unstable; MuJoCo's Newton finds it, MuJoCo's settle comes to rest
@@ -128,4 +125,4 @@ def test_an_unstable_equilibrium_is_not_a_disagreement():
     assert cc.exact.case("lift").converged and cc.exact.case("lift").unstable
     assert _newton_agrees(c) and c.settle.converged
     assert c.settle_vs_exact.cg_translation_mm > 50.0  # the settle left it
-    assert c.agree is not False
+    assert c.agree is True and c.unstable
