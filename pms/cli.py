@@ -1,18 +1,20 @@
-"""The ``pms`` command line.
+"""The ``pms`` command line: solve, crosscheck and validate here; every other command is a
+module of its own with ``add_command(sub)``, listed in ``COMMANDS`` (a new command is a new
+module and one entry there).
 
     pms solve MODEL [--case NAME]... [--kinematics paper|exact] [--strut generic|simplified]
               [--rotational all|strut-mount1|none] [--method newton|range-iteration]
               [--format text|json|csv] [-o FILE]
-
-    pms crosscheck MODEL [--case NAME]... [--strut ...] [--rotational ...] [--format text|json]
-    pms mjcf MODEL [--strut ...] [--rotational ...] -o FILE.xml
-    pms simulate MODEL --case NAME [--ramp SECONDS] [--duration SECONDS] [-o FILE.csv]
+    pms crosscheck MODEL [--case NAME]... [--strut ...] [--rotational ...] [--strut-mass KG]
+              [--format text|json] [-o FILE]
     pms validate [--out validation/] [--models models/]
+    pms mjcf | simulate | modes | sweep | optimize | fit-curve | frf | animate ...  (pms CMD --help)
 
-Exit status of solve: 0 every case converged (and met the model's [requirements]); 3 some case
-did not converge (still printed, with converged false); 4 every case converged but a
-requirement fails (printed with its margin).  Of sweep: the same 0, 3 and 4 over every design.  Of crosscheck: 0 all agree, 1 some case does not.  Always: 2 bad input
-or usage (one line on stderr, no traceback).
+Exit status of solve: 0 every case converged (and met the model's [requirements]); 3 some
+case did not converge (still printed, with converged false); 4 every case converged but a
+requirement fails (printed with its margin).  Of sweep: the same 0, 3 and 4 over every
+design.  Of crosscheck: 0 all agree, 1 some case does not.  Always: 2 bad input or usage (one
+line on stderr, no traceback); 130 interrupted.
 """
 
 from __future__ import annotations
@@ -27,8 +29,11 @@ from pms_analytic.model import ModelError
 from . import __version__
 from .arguments import add_model, add_option, options_from
 from .files import emit
-from .modes_command import add_command as add_modes
-from .mujoco_commands import add_commands
+from . import animate_command, fit_command, frf_command, modes_command, mujoco_commands, optimize_command, sweep_command
+
+#: the command modules, each with ``add_command(sub)`` (mujoco_commands: mjcf and simulate)
+COMMANDS = (mujoco_commands, modes_command, sweep_command, optimize_command, fit_command, frf_command,
+            animate_command)
 
 EXIT_OK, EXIT_DISAGREE, EXIT_USAGE, EXIT_NOT_CONVERGED, EXIT_REQUIREMENT = 0, 1, 2, 3, 4
 
@@ -71,13 +76,8 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--out", default="validation", metavar="DIR", help="output folder (default validation/)")
     v.add_argument("--models", default="models", metavar="DIR", help="folder of model files (default models/)")
     v.set_defaults(func=cmd_validate)
-    add_commands(sub)
-    add_modes(sub)
-    __import__("pms.sweep_command", fromlist=["add_command"]).add_command(sub)  # pms sweep
-    __import__("pms.optimize_command", fromlist=["add_command"]).add_command(sub)  # pms optimize
-    __import__("pms.fit_command", fromlist=["add_command"]).add_command(sub)  # pms fit-curve
-    __import__("pms.frf_command", fromlist=["add_command"]).add_command(sub)  # pms frf
-    __import__("pms.animate_command", fromlist=["add_command"]).add_command(sub)  # pms animate
+    for module in COMMANDS:
+        module.add_command(sub)
     return parser
 
 

@@ -68,7 +68,7 @@ def _model_options(p: argparse.ArgumentParser) -> None:
     add_option(p, "strut_mass")
 
 
-def add_commands(sub) -> None:
+def add_command(sub) -> None:
     """Register the MuJoCo subcommands on the ``pms`` parser's subparsers ``sub`` (mjcf takes
     no --case and simulate exactly one, so they add MODEL and the options themselves)."""
     from pms_mujoco.dynamics import MAX_STEPS
