@@ -159,7 +159,9 @@ def newton(kin: Kinematics, x0: np.ndarray, rows: np.ndarray | None = None, *,
     converged = np.zeros(B, dtype=bool)
     messages = [""] * B
     used_lm = np.zeros(B, dtype=bool)
-    spent = np.zeros(B)  # seconds charged to each case (per_case budgets)
+    # per-case budgets: each iteration's time is shared equally by the cases still iterating,
+    # and a case never rejoins them, so every active case has been charged the same: one number
+    spent = 0.0
     clock = time.perf_counter()
 
     def stop(idx, it: int, why: str = "") -> None:
@@ -179,14 +181,15 @@ def newton(kin: Kinematics, x0: np.ndarray, rows: np.ndarray | None = None, *,
         done[ok], converged[ok], iterations[ok] = True, True, it
         stop(np.flatnonzero(~done & ~np.isfinite(worst) & careful), it, "the residual is not finite (NaN or inf)")
         now = time.perf_counter()
-        if per_case and (~done).any():
-            spent[~done] += (now - clock) / np.count_nonzero(~done)
+        n_active = B - int(np.count_nonzero(done))
+        if per_case and n_active:
+            spent += (now - clock) / n_active
         clock = now
         if it == max_iterations:
             stop(np.flatnonzero(~done), it, f"no convergence in {max_iterations} iterations")
         elif per_case:
-            stop(np.flatnonzero(~done & (spent > tol.MAX_SOLVE_SECONDS)), it,
-                 f"time limit of {tol.MAX_SOLVE_SECONDS:g} s reached")
+            if spent > tol.MAX_SOLVE_SECONDS:
+                stop(np.flatnonzero(~done), it, f"time limit of {tol.MAX_SOLVE_SECONDS:g} s reached")
         elif now > deadline:
             stop(np.flatnonzero(~done), it, f"time limit of {tol.MAX_SOLVE_SECONDS:g} s reached")
         active = ~done
