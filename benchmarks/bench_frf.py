@@ -22,12 +22,12 @@ ours and the baseline give the same responses.
 from __future__ import annotations
 
 import argparse
-import platform
-import statistics
 import time
 from pathlib import Path
 
 import numpy as np
+
+from timing import cpu_name, timed
 
 from pms_analytic.analysis import analyse
 from pms_analytic.frf import frequency_response, linearise, solve, transmitted
@@ -38,25 +38,8 @@ TARGET_S = 0.2
 LOAD = np.array([0.0, 0.0, 100.0, 0.0, 10.0, 0.0])
 
 
-def median_time(fn, repeat: int) -> tuple[float, object]:
-    """Median wall time of fn() over ``repeat`` calls (s), and the last result."""
-    times, out = [], None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
 
 
-def cpu_name() -> str:
-    """The CPU's model name (Linux), else what platform says."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def baseline(lin, f: np.ndarray, load: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -88,9 +71,9 @@ def main() -> int:
     t_solve = time.perf_counter() - t0
     f = np.linspace(0.5, 200.0, args.frequencies)
     lin = linearise(system)
-    t_ours, ours = median_time(lambda: frequency_response(system, f, LOAD), args.repeat)
-    t_batch, _ = median_time(lambda: solve(lin, f, LOAD), args.repeat)
-    t_base, (Xb, Tb) = median_time(lambda: baseline(lin, f, LOAD), max(1, args.repeat // 2))
+    t_ours, ours = timed(lambda: frequency_response(system, f, LOAD), args.repeat)
+    t_batch, _ = timed(lambda: solve(lin, f, LOAD), args.repeat)
+    t_base, (Xb, Tb) = timed(lambda: baseline(lin, f, LOAD), max(1, args.repeat // 2))
     err = max(float(np.abs(ours.x - Xb).max() / np.abs(Xb).max()),
               float(np.abs(ours.transmitted - Tb).max() / np.abs(Tb).max()))
     print(f"pms frf benchmark: {MODEL.name}, {args.kinematics} kinematics, {system.assembly.n} unknowns, "

@@ -20,13 +20,13 @@ the same frequencies.
 from __future__ import annotations
 
 import argparse
-import platform
-import statistics
 import time
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+
+from timing import cpu_name, timed
 
 from pms_analytic.analysis import analyse
 from pms_analytic.model import LoadCase
@@ -38,24 +38,8 @@ MODEL = Path(__file__).resolve().parents[1] / "models" / "shangguan2011.toml"
 TARGET_S = 1.0
 
 
-def median_time(fn, repeat: int) -> tuple[float, object]:
-    """Median wall time of fn() over ``repeat`` calls (s), and the last result."""
-    times, out = [], None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
 
 
-def cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def random_cases(model, n: int, seed: int) -> tuple[LoadCase, ...]:
@@ -93,8 +77,8 @@ def main() -> None:
     bad = [c.name for c in system.cases if not c.converged]
     points = [c.name for c in system.cases if c.converged]
 
-    t_ours, ours = median_time(lambda: operating_modes(system, points), args.repeat)
-    t_base, base = median_time(lambda: baseline(system, points), args.repeat)
+    t_ours, ours = timed(lambda: operating_modes(system, points), args.repeat)
+    t_base, base = timed(lambda: baseline(system, points), args.repeat)
     f_ours = np.array([m.frequencies_Hz for m in ours])
     agree = float(np.max(np.abs(f_ours - base) / np.abs(base)))
 

@@ -15,7 +15,8 @@ import time
 import warnings
 from pathlib import Path
 
-from bench_solve import cpu_name, median_time
+
+from timing import cpu_name, median_time
 
 from pms_analytic.analysis import analyse
 from pms_analytic.reader import read_model

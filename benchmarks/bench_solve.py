@@ -14,11 +14,12 @@ from __future__ import annotations
 import argparse
 import platform
 import statistics
-import time
 from pathlib import Path
 
 import numpy as np
 from scipy.optimize import root
+
+from timing import cpu_name, median_time
 
 from pms_analytic.assembly import assemble, static_step
 from pms_analytic.kinematics import PaperKinematics
@@ -28,24 +29,8 @@ from pms_analytic.solver import solve_step
 MODEL = Path(__file__).resolve().parents[1] / "models" / "shangguan2011.toml"
 
 
-def median_time(fn, repeat: int) -> float:
-    """Median wall time of fn() over ``repeat`` calls, s."""
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
-def cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def main() -> None:

@@ -26,14 +26,14 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
+
+from timing import cpu_name, median_time
 
 from pms_analytic.analysis import analyse
 from pms_analytic.batch import solve_designs
@@ -76,24 +76,8 @@ def study_text(n: int, geometry: bool) -> str:
     return f'[study]\nmethod = "lhs"\nsamples = {n}\nseed = 7\n' + SCALES + (POSITION if geometry else "")
 
 
-def median_time(fn, repeat: int) -> float:
-    """Median wall time of fn() over ``repeat`` calls, s."""
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
-def cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 class FiniteDifferenceExact(ExactKinematics):
