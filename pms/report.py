@@ -26,6 +26,7 @@ from pms_analytic import tolerances as tol
 from pms_analytic.analysis import analyse
 from .crosscheck import CrossCheck, crosscheck
 from .files import atomic_write
+from .markdown import f2, f3, sci, table
 from pms_analytic.model import Model, connections
 from pms_analytic.reader import read_model
 from pms_analytic.results import CaseResult
@@ -85,30 +86,6 @@ def run_models(models_dir: Path) -> list[ModelRun]:
 
 
 # -- formatting ---------------------------------------------------------------------------
-
-def f3(v: float) -> str:
-    """Fixed, 3 decimals (mm, deg, N in tables); no '-0.000'."""
-    text = f"{float(v):.3f}"
-    return "0.000" if text == "-0.000" else text
-
-
-def f2(v: float) -> str:
-    """Fixed, 2 decimals; no '-0.00'."""
-    text = f"{float(v):.2f}"
-    return "0.00" if text == "-0.00" else text
-
-
-def sci(v: float) -> str:
-    """Scientific, 2 digits (deviations, residuals)."""
-    return f"{v:.1e}"
-
-
-def table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
-    """A Markdown table."""
-    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    out += ["| " + " | ".join(r) + " |" for r in rows]
-    return out + [""]
-
 
 # -- the paper's published tables (Tables 7-10, 12-19) ------------------------------------
 

@@ -24,6 +24,7 @@ from pms_analytic.model import connections
 from pms_analytic.modes import COORDINATES, Modes, operating_modes
 
 from . import plots
+from .markdown import f1, f3, sci, table
 from .modes_check import ModesCheck, check_solved, mujoco_system, ringdowns
 
 CONFIG = ("generic", "all")  #: the configuration whose modes the report shows
@@ -85,24 +86,6 @@ def modes_run(run) -> ModesRun:
     return out
 
 
-def _f(v: float) -> str:
-    return f"{v:.3f}"
-
-
-def _pct(v: float) -> str:
-    text = f"{v:.1f}"
-    return "0.0" if text == "-0.0" else text
-
-
-def _sci(v: float) -> str:
-    return f"{v:.1e}"
-
-
-def _table(header: list[str], rows: list[list[str]]) -> list[str]:
-    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    return out + ["| " + " | ".join(r) + " |" for r in rows] + [""]
-
-
 def _verdict(agree: bool | None) -> str:
     return "ill-posed (not required)" if agree is None else ("agree" if agree else "**DISAGREE**")
 
@@ -110,10 +93,10 @@ def _verdict(agree: bool | None) -> str:
 def _frequency_rows(mr: ModesRun) -> list[list[str]]:
     rows = []
     for p, e, c in zip(mr.paper, mr.exact, mr.check.points):
-        angle = f"{_f(p.tra.angle_deg)} / {_f(e.tra.angle_deg)}" if e.tra is not None else "-"
-        rows.append([c.name, *(f"{_f(a)} / {_f(b)} / {_f(m)}" for a, b, m in
+        angle = f"{f3(p.tra.angle_deg)} / {f3(e.tra.angle_deg)}" if e.tra is not None else "-"
+        rows.append([c.name, *(f"{f3(a)} / {f3(b)} / {f3(m)}" for a, b, m in
                                zip(p.frequencies_Hz, e.frequencies_Hz, c.mujoco_hz)),
-                     _sci(max(c.relative)), _sci(c.ked_difference), angle,
+                     sci(max(c.relative)), sci(c.ked_difference), angle,
                      "yes" if e.stable else "**NO**", _verdict(c.agree)])
     return rows
 
@@ -123,9 +106,9 @@ def _ked_tables(mr: ModesRun) -> list[str]:
     for p, e, c in zip(mr.paper, mr.exact, mr.check.points):
         lines += [f"KED at {c.name} (%; paper / exact / MuJoCo; dominant coordinate per mode, exact: "
                   + ", ".join(f"{j + 1} {e.dominant[j]}" for j in range(6)) + "):", ""]
-        lines += _table(["", *(f"mode {j + 1}" for j in range(6))],
-                        [[coord, *(f"{_pct(p.ked_percent[i, j])} / {_pct(e.ked_percent[i, j])} / "
-                                   f"{_pct(c.mujoco_ked[i, j])}" for j in range(6))]
+        lines += table(["", *(f"mode {j + 1}" for j in range(6))],
+                        [[coord, *(f"{f1(p.ked_percent[i, j])} / {f1(e.ked_percent[i, j])} / "
+                                   f"{f1(c.mujoco_ked[i, j])}" for j in range(6))]
                          for i, coord in enumerate(COORDINATES)])
     return lines
 
@@ -139,7 +122,7 @@ def _strut_lines(mr: ModesRun) -> list[str]:
         change = 100.0 * (np.array(c.exact.frequencies_Hz) / np.array(massless.frequencies_Hz) - 1.0)
         worst = max(worst, float(np.abs(change).max()))
         rows.append([c.name, " ".join(f"{v:.3f}" for v in change), f"{max(c.exact_struts.strut_share_percent):.2f}",
-                     " ".join(f"{v:.1f}" for v in c.exact_struts.frequencies_Hz), _sci(c.max_relative),
+                     " ".join(f"{v:.1f}" for v in c.exact_struts.frequencies_Hz), sci(c.max_relative),
                      _verdict(c.agree)])
     return ["#### Strut mass", "",
             f"Each strut a rod of {sc.strut_mass_kg * 1e3:.1f} g (the MJCF's default, 1e-3 of the powertrain mass; "
@@ -148,7 +131,7 @@ def _strut_lines(mr: ModesRun) -> list[str]:
             f"massless struts, and the struts' own modes. The strut's mass changes the powertrain modes by at most "
             f"{worst:.2f} % here; MuJoCo with the same mass agrees with the analytic exact kinematics to the "
             "relative difference shown (powertrain and strut modes).", ""] + \
-        _table(["point", "change of modes 1-6 (%)", "largest strut share of a mode's kinetic energy (%)",
+        table(["point", "change of modes 1-6 (%)", "largest strut share of a mode's kinetic energy (%)",
                 "strut modes, exact (Hz)", "MuJoCo vs exact, largest relative", "verdict"], rows)
 
 
@@ -156,8 +139,8 @@ def _ringdown_lines(mr: ModesRun) -> list[str]:
     rows = []
     for k, r in enumerate(mr.ringdowns):
         ok = abs(r.relative_error) <= tol.RINGDOWN_REL
-        rows.append([str(k + 1), f"{r.linear_hz:.4f}", f"{r.measured_hz:.4f}", _sci(abs(r.relative_error)),
-                     _sci(r.shift), f"{r.dt:.1e}", str(r.steps), "agree" if ok else "**DISAGREE**"])
+        rows.append([str(k + 1), f"{r.linear_hz:.4f}", f"{r.measured_hz:.4f}", sci(abs(r.relative_error)),
+                     sci(r.shift), f"{r.dt:.1e}", str(r.steps), "agree" if ok else "**DISAGREE**"])
     steps = ", ".join(sorted({f"{r.dt:.1e}" for r in mr.ringdowns}))
     return ["#### Ringdown at the dead weight (MuJoCo)", "",
             f"Each mode of MuJoCo's own linearisation (struts with their mass) started at rest with an amplitude of "
@@ -166,7 +149,7 @@ def _ringdown_lines(mr: ModesRun) -> list[str]:
             f"stays below 1e-5 relative); the frequency from the zero crossings of the modal coordinate over "
             f"{mr.ringdowns[0].crossings - 1} half periods. Required: within {tol.RINGDOWN_REL:g} of the linear "
             "frequency.", ""] + \
-        _table(["mode", "linear (Hz)", "ringdown (Hz)", "relative difference", "Euler shift at that step",
+        table(["mode", "linear (Hz)", "ringdown (Hz)", "relative difference", "Euler shift at that step",
                 "time step (s)", "steps", "verdict"], rows)
 
 
@@ -186,11 +169,11 @@ def modes_section(run) -> list[str]:
         "own static answer (Newton on its inverse-dynamics residual), the central differences (step 1e-6) of its "
         "own generalized forces with mj_fullM, the strut dofs condensed, its body-frame rotations turned into "
         f"PCS axes. Required: MuJoCo within {tol.MODES_REL:g} of exact, relative, every frequency. "
-        f"Largest relative difference over the points here: {_sci(c.max_relative)}. The largest difference of the "
+        f"Largest relative difference over the points here: {sci(c.max_relative)}. The largest difference of the "
         f"powertrain's mass matrix in PCS axes (MuJoCo's, from its body-frame inertia, against R I R^T): "
-        f"{_sci(max(p.mass_difference for p in c.points))} relative." + _measured_note(run.model), "",
+        f"{sci(max(p.mass_difference for p in c.points))} relative." + _measured_note(run.model), "",
         "Frequencies (Hz; paper / exact / MuJoCo):", ""]
-    lines += _table(["point", *(f"mode {j + 1}" for j in range(6)), "MuJoCo vs exact, largest relative",
+    lines += table(["point", *(f"mode {j + 1}" for j in range(6)), "MuJoCo vs exact, largest relative",
                      "KED difference, MuJoCo vs exact (points)",
                      "TRA-eTRA angle (deg), paper / exact" if crank is not None else "TRA (no crank axis)",
                      "stable", "verdict"], _frequency_rows(mr))

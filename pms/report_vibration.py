@@ -25,6 +25,7 @@ import numpy as np
 from pms_analytic import tolerances as tol
 
 from . import plots
+from .markdown import table
 from .frf_command import (Excitation, FrfCrosscheck, FrfRun, damping_kind, damping_summary, frf_crosscheck,
                           run_frf, transmissibility)
 
@@ -88,11 +89,6 @@ def vibration_run(run) -> VibrationRun:
     return out
 
 
-def _table(header: list[str], rows: list[list[str]]) -> list[str]:
-    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    return out + ["| " + " | ".join(r) + " |" for r in rows] + [""]
-
-
 def _g(v: float) -> str:
     return f"{v:.4g}"
 
@@ -150,7 +146,7 @@ def vibration_section(run) -> list[str]:
         "the moment): at 0 Hz, at its peak, and at the highest frequency:", ""]
     for title, run_ in (("vertical force", fr), ("moment about the crankshaft axis", vr.moment)):
         lines += [f"Under a {title}:", ""]
-        lines += _table(["mount", "0 Hz", "peak", "at (Hz)", f"{F_HIGH:g} Hz"], _peak_rows(run_))
+        lines += table(["mount", "0 Hz", "peak", "at (Hz)", f"{F_HIGH:g} Hz"], _peak_rows(run_))
     g = _ground_sum(fr)
     lines += [f"The forces on the body (the ordinary mounts and each strut's mount 2) add up, at 0 Hz, to "
               f"{g[0]:.9f} of the vertical force (the static limit: the mounts carry the whole load), and to "
@@ -167,7 +163,7 @@ def vibration_section(run) -> list[str]:
               + (", loss factors as the viscous damping eta k / w at each frequency" if c.structural else "")
               + f". Required: {tol.FRF_REL:g} relative, every amplitude of every quantity (CG translation, CG "
                 "rotation, each mount's force and moment) against the quantity's largest.", ""]
-    lines += _table(["where", "f (Hz)", "largest difference", "in", "phase (deg)", "massless struts", "dt (s)",
+    lines += table(["where", "f (Hz)", "largest difference", "in", "phase (deg)", "massless struts", "dt (s)",
                      "steps/period", "simulated (s)", "transient", "verdict"], _check_rows(c))
     return lines
 

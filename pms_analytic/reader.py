@@ -317,13 +317,19 @@ def read_model(path: str | Path) -> Model:
     """Read and check a model file; SI values inside.  A curve's ``file`` is read relative to
     the model file's directory.  Raises ModelError (one line)."""
     path = Path(path)
+    return parse_model(read_text_file(path), str(path))
+
+
+def read_text_file(path: str | Path) -> str:
+    """The text of a model or study file; ModelError (one line naming it) when it cannot be
+    read or is not UTF-8 text."""
+    path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ModelError(f"{path}: cannot read the file: {exc.strerror or exc}") from None
     except UnicodeDecodeError:
         raise ModelError(f"{path}: not a text file (UTF-8)") from None
-    return parse_model(text, str(path))
 
 
 def parse_model(text: str, source: str = "<model>", base: str | Path | None = None) -> Model:

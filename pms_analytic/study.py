@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from .model import Model, ModelError
-from .reader import _join, _Reader, _show, parse_requirements, requirement
+from .reader import _join, _Reader, _show, parse_requirements, read_text_file, requirement
 from .requirements import QUANTITIES, Requirement
 
 METHODS: tuple[str, ...] = ("grid", "lhs", "random", "corners")
@@ -146,13 +146,7 @@ def read_study(path: str | Path, model: Model, sampled: bool = True) -> Study:
     ``sampled`` False for the optimiser, which ignores ``[study] method`` (its parameters
     are bounds).  Raises ModelError (one line naming the file, the key and the value)."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ModelError(f"{path}: cannot read the file: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise ModelError(f"{path}: not a text file (UTF-8)") from None
-    return parse_study(text, model, str(path), sampled)
+    return parse_study(read_text_file(path), model, str(path), sampled)
 
 
 def _positive_int(r: _Reader, value: Any, where: str) -> int:
