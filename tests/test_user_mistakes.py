@@ -197,3 +197,14 @@ def test_tangent_stiffness_and_mass_matrix_of_the_solved_system():
                          "x.toml")
     with pytest.raises(ModelError, match="powertrain.inertia"):
         analyse(nodata, []).mass_matrix()
+
+
+def test_mujoco_commands_do_not_clobber_what_o_names(model_file, tmp_path):
+    path = model_file(PAPER_TEXT)
+    before = path.read_text()
+    rc, _, err = pms("mjcf", path, "-o", path)
+    assert rc == 2 and "is the input file" in err and path.read_text() == before
+    rc, out, _ = pms("mjcf", path, "-o", "-")
+    assert rc == 0 and out.startswith("<mujoco") and not (tmp_path / "-").exists()
+    rc, _, err = pms("simulate", path, "--case", "typical1", "-o", "-")
+    assert rc == 2 and "-o -" in err and not (tmp_path / "-").exists()
