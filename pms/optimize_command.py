@@ -38,14 +38,12 @@ FAILED = 1e12  #: a design whose solve did not converge
 
 def add_command(sub) -> None:
     """Register ``pms optimize`` on the ``pms`` parser's subparsers ``sub``."""
-    from .arguments import add_option, count
+    from .arguments import add_model, add_option, count
 
     p = sub.add_parser("optimize", help="optimise the study's parameters for its objective under its constraints")
-    p.add_argument("model", help="model file (TOML)")
+    add_model(p, cases=False)  # MODEL, --strut, --rotational
     p.add_argument("study", help="study file with [[parameter]] bounds, [objective] and [[constraint]]")
     add_option(p, "kinematics")
-    add_option(p, "strut")
-    add_option(p, "rotational")
     p.add_argument("--workers", type=count, default=None, metavar="N", help="local processes (default: every core)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="evaluate on this Dask scheduler (tcp://HOST:PORT)")
     p.add_argument("--generations", type=count, default=60, metavar="N", help="at most N generations (default 60)")

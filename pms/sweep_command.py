@@ -47,14 +47,12 @@ PERCENTILES = (5, 50, 95)
 
 def add_command(sub) -> None:
     """Register ``pms sweep`` on the ``pms`` parser's subparsers ``sub``."""
-    from .arguments import add_option, count
+    from .arguments import add_model, add_option, count
 
     p = sub.add_parser("sweep", help="solve every design of a study (grid, LHS, random, tolerance corners)")
-    p.add_argument("model", help="model file (TOML)")
+    add_model(p, cases=False)  # MODEL, --strut, --rotational
     p.add_argument("study", help="study file (TOML, docs/study-format.md)")
     add_option(p, "kinematics")
-    add_option(p, "strut")
-    add_option(p, "rotational")
     p.add_argument("-o", "--output", metavar="TABLE", help="the result table: TABLE.csv or TABLE.parquet")
     p.add_argument("--workers", type=count, default=None, metavar="N",
                    help="local processes (default: every core; small sweeps run in this process)")
