@@ -52,8 +52,40 @@ KINDS: tuple[str, ...] = ("five-range", "linear", "tabulated", "pchip")  #: ever
 Points = tuple[tuple[float, float], ...]  #: (deflection, force) pairs
 
 
+class SpringLaw:
+    """What every spring law has in common, from its ``breakpoints`` (segment boundaries),
+    its ``tangent`` and its ``data_range``; each law class derives from it."""
+
+    breakpoints: tuple[float, ...]
+    data_range: tuple[float, float]
+
+    def tangent(self, x: float) -> float:
+        """Slope dF/dx at deflection ``x`` (each law defines it)."""
+        raise NotImplementedError
+
+    def segment(self, x: float) -> int:
+        """0-based segment of deflection ``x`` (0: left of the first breakpoint; segments are
+        half-open on the left)."""
+        return bisect_left(self.breakpoints, x)
+
+    def beyond_data(self, x: float) -> bool:
+        """True when ``x`` lies outside ``data_range`` (the answer rests on no data)."""
+        return x < self.data_range[0] or x > self.data_range[1]
+
+    @property
+    def knots(self) -> tuple[float, ...]:
+        """Deflections where the law changes piece (tuning points, a table's kinks, the data
+        points of a pchip curve)."""
+        return self.breakpoints
+
+    @property
+    def origin_slope(self) -> float:
+        """The slope at zero deflection (k3 of a five-range curve)."""
+        return self.tangent(0.0)
+
+
 @dataclass(frozen=True)
-class Curve:
+class Curve(SpringLaw):
     """A continuous piecewise-linear spring law F(x) = k_j x + D_j on segment j.
 
     Attributes:
@@ -99,24 +131,6 @@ class Curve:
     def tangent(self, x: float) -> float:
         """Slope dF/dx at deflection ``x`` (the segment's k; at a breakpoint, the left one)."""
         return self.slopes[bisect_left(self.breakpoints, x)]
-
-    def segment(self, x: float) -> int:
-        """0-based segment of deflection ``x``."""
-        return bisect_left(self.breakpoints, x)
-
-    def beyond_data(self, x: float) -> bool:
-        """True when ``x`` lies outside ``data_range`` (the answer rests on no data)."""
-        return x < self.data_range[0] or x > self.data_range[1]
-
-    @property
-    def knots(self) -> tuple[float, ...]:
-        """Deflections where the law changes piece (the tuning points; a table's kinks)."""
-        return self.breakpoints
-
-    @property
-    def origin_slope(self) -> float:
-        """Slope of the segment that holds x = 0 (k3 of a five-range curve)."""
-        return self.tangent(0.0)
 
     @property
     def max_slope(self) -> float:
@@ -258,7 +272,7 @@ Cubic = tuple[float, float, float, float]  #: (c3, c2, c1, c0): F = ((c3 t + c2)
 
 
 @dataclass(frozen=True)
-class Pchip:
+class Pchip(SpringLaw):
     """A monotone piecewise-cubic spring law through measured points (PCHIP), straight past
     the first and last point with the end slopes.
 
@@ -312,25 +326,6 @@ class Pchip:
         """Slope dF/dx at ``x`` (continuous; at a knot, from the segment on its left)."""
         _, t, (c3, c2, c1, _) = self._piece(x)
         return (3.0 * c3 * t + 2.0 * c2) * t + c1
-
-    def segment(self, x: float) -> int:
-        """0-based segment of ``x`` (0: left of the first point; j: the interval ending at
-        knot j)."""
-        return bisect_left(self.breakpoints, x)
-
-    def beyond_data(self, x: float) -> bool:
-        """True when ``x`` lies outside the knots (the answer rests on no data)."""
-        return x < self.breakpoints[0] or x > self.breakpoints[-1]
-
-    @property
-    def knots(self) -> tuple[float, ...]:
-        """The data points' deflections."""
-        return self.breakpoints
-
-    @property
-    def origin_slope(self) -> float:
-        """The slope at zero deflection."""
-        return self.tangent(0.0)
 
     @property
     def max_slope(self) -> float:
