@@ -14,9 +14,12 @@ Every law answers, for a deflection x (m or rad inside the package):
 - ``encode()``: the numbers written into the MJCF custom data; ``decode`` reads them back;
 - ``scaled(x_scale, f_scale)``: the same law in other units (the reader converts to SI).
 
-``CurveSet`` evaluates many laws at once with numpy (the solvers' hot path), grouping them
-by kind; each law class supplies its vectorised evaluator (``stack``).  A new law is a new
-class here with these methods, and the reader's code that builds it: nothing else changes.
+``CurveSet`` evaluates many laws at once with numpy (the solvers' hot path) from ONE packed
+form (``PackedLaws``): every law, of whatever class, is a piecewise cubic: breakpoints, and on
+each segment a cubic in t = x - origin (a piecewise-linear law has origin 0 and c3 = c2 = 0).
+Each law class gives its pieces (``pieces()``); the compiled kernels read the same arrays.  A
+new law is a new class here with these methods, and the reader's code that builds it:
+nothing else changes.
 
 Two classes of law:
 
@@ -82,6 +85,12 @@ class SpringLaw:
     def origin_slope(self) -> float:
         """The slope at zero deflection (k3 of a five-range curve)."""
         return self.tangent(0.0)
+
+    def pieces(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple["Cubic", ...]]:
+        """The law as a piecewise cubic (what ``PackedLaws`` packs): its breakpoints, the
+        origin of each of the len(breakpoints) + 1 segments and their cubics (c3, c2, c1, c0),
+        F = ((c3 t + c2) t + c1) t + c0 in t = x - origin (each law defines it)."""
+        raise NotImplementedError
 
 
 @dataclass(frozen=True)
@@ -160,7 +169,11 @@ class Curve(SpringLaw):
         return [float(KINDS.index(self.kind)), float(len(self.breakpoints)), *self.breakpoints, *self.slopes,
                 *self.intercepts, *self.data_range]
 
-    stack = None  # set below: the vectorised evaluator of this class (CurveSet)
+    def pieces(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple["Cubic", ...]]:
+        """Breakpoints, origins (all 0) and cubics (0, 0, k_j, D_j): F = k_j x + D_j exactly
+        (Horner's form of it rounds the same)."""
+        return self.breakpoints, (0.0,) * len(self.slopes), tuple((0.0, 0.0, k, d) for k, d in zip(self.slopes,
+                                                                                                       self.intercepts))
 
 
 def _scale_points(points: Points, x_scale: float, f_scale: float) -> Points:
@@ -233,40 +246,6 @@ def tabulated(points: Sequence[Sequence[float]], measured: Sequence[Sequence[flo
     return Curve(tuple(breaks), tuple(slopes), tuple(intercepts), "tabulated", (x[0], x[-1]),
                  tuple((float(p[0]), float(p[1])) for p in measured))
 
-
-class PiecewiseLinearStack:
-    """Many piecewise-linear laws as padded arrays: row i belongs to law i."""
-
-    def __init__(self, curves: Sequence[Curve]):
-        n = len(curves)
-        m = max((len(c.breakpoints) for c in curves), default=0)
-        self.breakpoints = np.full((n, m), np.inf)
-        self.slopes = np.zeros((n, m + 1))
-        self.intercepts = np.zeros((n, m + 1))
-        for i, c in enumerate(curves):
-            nb = len(c.breakpoints)
-            self.breakpoints[i, :nb] = c.breakpoints
-            self.slopes[i, : nb + 1] = c.slopes
-            self.intercepts[i, : nb + 1] = c.intercepts
-        self._rows = np.arange(n)
-
-    def segments(self, x: np.ndarray) -> np.ndarray:
-        """0-based segment of each deflection x (..., n)."""
-        return np.count_nonzero(x[..., None] > self.breakpoints, axis=-1)
-
-    def evaluate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Forces, slopes and 0-based segments at x (..., n)."""
-        j = self.segments(x)
-        k = self.slopes[self._rows, j]
-        return k * x + self.intercepts[self._rows, j], k, j
-
-    def evaluate_in(self, x: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Forces and slopes with each law held on segment ``j`` (0-based), whatever x is."""
-        k = self.slopes[self._rows, j]
-        return k * x + self.intercepts[self._rows, j], k
-
-
-Curve.stack = PiecewiseLinearStack
 
 Cubic = tuple[float, float, float, float]  #: (c3, c2, c1, c0): F = ((c3 t + c2) t + c1) t + c0
 
@@ -371,7 +350,9 @@ class Pchip(SpringLaw):
         c = v[2 + n:]
         return cls(tuple(v[2:2 + n]), tuple(tuple(c[4 * j:4 * j + 4]) for j in range(n + 1)))
 
-    stack = None  # set below: PchipStack
+    def pieces(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple[Cubic, ...]]:
+        """Knots, segment origins and the cubics, as they are."""
+        return self.breakpoints, self.origins, self.coefficients
 
 
 def pchip(points: Sequence[Sequence[float]], measured: Sequence[Sequence[float]] = ()) -> Pchip:
@@ -394,21 +375,33 @@ def pchip(points: Sequence[Sequence[float]], measured: Sequence[Sequence[float]]
     return Pchip(tuple(float(v) for v in x), (left, *inner, right), tuple((float(p[0]), float(p[1])) for p in measured))
 
 
-class PchipStack:
-    """Many pchip laws as padded arrays: row i belongs to law i (the same arithmetic as
-    ``Pchip.evaluate``, so the numbers are the same)."""
+class PackedLaws:
+    """Many spring laws of any class as one padded piecewise-cubic table: row i is law i.
 
-    def __init__(self, curves: Sequence[Pchip]):
+    The one form the solvers evaluate (numpy here, the compiled kernels the same arrays).
+    Segments are half-open on the left: the segment of x is the number of breakpoints below
+    it.  On segment j of law i, with t = x - origins[i, j] and (c3, c2, c1, c0) =
+    coefficients[i, j], F = ((c3 t + c2) t + c1) t + c0 and dF/dx = (3 c3 t + 2 c2) t + c1.
+
+    Attributes:
+        breakpoints: (n, m) every law's breakpoints, padded with +inf (m the most of any law).
+        origins: (n, m + 1) the t = 0 point of each segment (0 for piecewise-linear laws).
+        coefficients: (n, m + 1, 4) the cubics (c3, c2, c1, c0), padded with zeros.
+        cubic: True when some law has a non-zero c3 or c2 (else the evaluation skips them).
+    """
+
+    def __init__(self, curves: Sequence[SpringLaw]):
         n = len(curves)
-        m = max(len(c.breakpoints) for c in curves)
+        pieces = [c.pieces() for c in curves]
+        m = max((len(bp) for bp, _, _ in pieces), default=0)
         self.breakpoints = np.full((n, m), np.inf)
         self.origins = np.zeros((n, m + 1))
-        self.coefficients = np.zeros((4, n, m + 1))
-        for i, c in enumerate(curves):
-            nb = len(c.breakpoints)
-            self.breakpoints[i, :nb] = c.breakpoints
-            self.origins[i, : nb + 1] = c.origins
-            self.coefficients[:, i, : nb + 1] = np.array(c.coefficients).T
+        self.coefficients = np.zeros((n, m + 1, 4))
+        for i, (bp, origins, cubics) in enumerate(pieces):
+            self.breakpoints[i, :len(bp)] = bp
+            self.origins[i, :len(origins)] = origins
+            self.coefficients[i, :len(cubics)] = cubics
+        self.cubic = bool(np.any(self.coefficients[..., :2] != 0.0))
         self._rows = np.arange(n)
 
     def segments(self, x: np.ndarray) -> np.ndarray:
@@ -416,10 +409,14 @@ class PchipStack:
         return np.count_nonzero(x[..., None] > self.breakpoints, axis=-1)
 
     def evaluate_in(self, x: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Forces and slopes with each law held on segment ``j`` (0-based): the cubic of that
-        interval (or the straight end) continued, whatever x is."""
+        """Forces and slopes with each law held on segment ``j`` (0-based): that segment's
+        cubic (or straight line) continued, whatever x is."""
+        c = self.coefficients[self._rows, j]
+        if not self.cubic:  # every law piecewise linear: F = k x + D, origin 0
+            k = c[..., 2]
+            return k * x + c[..., 3], k
         t = x - self.origins[self._rows, j]
-        c3, c2, c1, c0 = (c[self._rows, j] for c in self.coefficients)
+        c3, c2, c1, c0 = c[..., 0], c[..., 1], c[..., 2], c[..., 3]
         return ((c3 * t + c2) * t + c1) * t + c0, (3.0 * c3 * t + 2.0 * c2) * t + c1
 
     def evaluate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -429,61 +426,41 @@ class PchipStack:
         return f, k, j
 
 
-Pchip.stack = PchipStack
-
-
 class CurveSet:
     """Many spring laws evaluated together: column i of every array belongs to law i.
 
-    Laws are grouped by class; each group is evaluated by its class's ``stack``.  With one
-    class (every law piecewise linear) there is no regrouping at all."""
+    Every law is evaluated from one ``PackedLaws`` table (``packed``), whatever its class.
 
-    def __init__(self, curves: Sequence[Curve]):
+    Attributes:
+        curves: the laws, in column order.
+        packed: their packed piecewise-cubic form.
+        range_base: (n,) the reported index of each law's first segment.
+        origin_slopes: (n,) each law's slope at zero deflection (k3).
+        data_low, data_high: (n,) the deflections each law's data covers.
+    """
+
+    def __init__(self, curves: Sequence[SpringLaw]):
         self.curves = tuple(curves)
         n = len(self.curves)
         self.range_base = np.array([c.range_base for c in self.curves], dtype=int)
         self.origin_slopes = np.array([c.origin_slope for c in self.curves])
         self.data_low = np.array([c.data_range[0] for c in self.curves], dtype=float).reshape(n)
         self.data_high = np.array([c.data_range[1] for c in self.curves], dtype=float).reshape(n)
-        groups: dict[type, list[int]] = {}
-        for i, c in enumerate(self.curves):
-            groups.setdefault(type(c).stack, []).append(i)
-        self._groups = [(np.array(idx), stack([self.curves[i] for i in idx])) for stack, idx in groups.items()]
-        self._single = self._groups[0][1] if len(self._groups) == 1 else None
-
-    def _each(self, method: str, x: np.ndarray, *extra: np.ndarray) -> list[np.ndarray]:
-        """Call ``method`` of every group on its columns and scatter the outputs back."""
-        outs: list[np.ndarray] | None = None
-        for idx, st in self._groups:
-            res = getattr(st, method)(x[..., idx], *(e[..., idx] for e in extra))
-            res = res if isinstance(res, tuple) else (res,)
-            if outs is None:
-                outs = [np.empty(x.shape, dtype=r.dtype) for r in res]
-            for o, r in zip(outs, res):
-                o[..., idx] = r
-        return outs or [np.empty(x.shape)]
+        self.packed = PackedLaws(self.curves)
 
     def segments(self, x: np.ndarray) -> np.ndarray:
         """Segment index (0-based) of each deflection; x is (n,) or a batch (..., n)."""
-        if self._single is not None:
-            return self._single.segments(x)
-        return self._each("segments", x)[0]
+        return self.packed.segments(x)
 
     def evaluate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Forces, slopes and reported indices (Table 1 range or segment) at x (..., n)."""
-        if self._single is not None:
-            f, k, j = self._single.evaluate(x)
-        else:
-            f, k, j = self._each("evaluate", x)
+        f, k, j = self.packed.evaluate(x)
         return f, k, j + self.range_base
 
     def evaluate_in(self, x: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Forces and slopes with each law held on segment ``j`` (0-based), whatever x is:
         the fixed-range system of the paper's range iteration (steps 3 and 6)."""
-        if self._single is not None:
-            return self._single.evaluate_in(x, j)
-        f, k = self._each("evaluate_in", x, j)
-        return f, k
+        return self.packed.evaluate_in(x, j)
 
     def beyond_data(self, x: np.ndarray) -> np.ndarray:
         """True where a deflection x (..., n) lies outside its law's data."""
