@@ -19,6 +19,7 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "strut": ("generic", "simplified"),
     "rotational": ("all", "strut-mount1", "none"),
     "method": ("newton", "range-iteration"),
+    "engine": ("numpy", "compiled"),
 }
 
 HELP: dict[str, str] = {
@@ -31,6 +32,8 @@ HELP: dict[str, str] = {
     "method": "newton: globalised Newton with load stepping as the fallback; range-iteration: the "
               "paper's procedure (section 3.4), for comparison",
     "strut_mass": "mass of each MuJoCo strut body, kg (the analytic struts are massless)",
+    "engine": "numpy: the readable reference implementation; compiled: the numba kernel of the batch "
+              "statics (compiled once, then cached), for many designs or cases",
 }
 
 
@@ -47,6 +50,8 @@ class Options:
         method: 'newton' or 'range-iteration'.
         strut_mass: kg per strut body in MuJoCo, or None for its default (1e-3 of the
             powertrain mass); the analytic struts are massless whatever it is.
+        engine: 'numpy' (the reference implementation) or 'compiled' (the numba kernel of
+            the batch statics); both give the same numbers.
     """
 
     kinematics: str = "paper"
@@ -54,6 +59,7 @@ class Options:
     rotational: str | None = None
     method: str = "newton"
     strut_mass: float | None = None
+    engine: str = "numpy"
 
     def __post_init__(self) -> None:
         if self.rotational is None:
@@ -70,11 +76,13 @@ class Options:
             raise ModelError(f"option strut_mass: must be a positive finite number of kg, got {m!r}")
 
     def with_(self, *, kinematics: str | None = None, strut: str | None = None, rotational: str | None = None,
-              method: str | None = None, strut_mass: float | None = None) -> "Options":
+              method: str | None = None, strut_mass: float | None = None,
+              engine: str | None = None) -> "Options":
         """A copy with the given options changed (validated again); changing the strut model
         without naming a rotational set takes that model's default set."""
         changes = {k: v for k, v in (("kinematics", kinematics), ("strut", strut), ("rotational", rotational),
-                                     ("method", method), ("strut_mass", strut_mass)) if v is not None}
+                                     ("method", method), ("strut_mass", strut_mass), ("engine", engine))
+                   if v is not None}
         if "strut" in changes and "rotational" not in changes:
             changes["rotational"] = None
         return replace(self, **changes)
@@ -82,11 +90,12 @@ class Options:
     @staticmethod
     def resolve(options: "Options | None", *, kinematics: str | None = None, strut: str | None = None,
                 rotational: str | None = None, method: str | None = None,
-                strut_mass: float | None = None) -> "Options":
+                strut_mass: float | None = None, engine: str | None = None) -> "Options":
         """``options`` as given, or built from the options named one by one (a convenience
         of ``analyse`` and ``crosscheck``); giving both is a TypeError."""
         named = {k: v for k, v in (("kinematics", kinematics), ("strut", strut), ("rotational", rotational),
-                                   ("method", method), ("strut_mass", strut_mass)) if v is not None}
+                                   ("method", method), ("strut_mass", strut_mass), ("engine", engine))
+                 if v is not None}
         if options is not None and named:
             raise TypeError(f"give options or {', '.join(named)}, not both")
         return options if options is not None else Options(**named)
