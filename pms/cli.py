@@ -14,12 +14,16 @@ Exit status of solve: 0 every case converged (and met the model's [requirements]
 case did not converge (still printed, with converged false); 4 every case converged but a
 requirement fails (printed with its margin).  Of sweep: the same 0, 3 and 4 over every
 design.  Of crosscheck: 0 all agree, 1 some case does not.  Always: 2 bad input or usage (one
-line on stderr, no traceback); 130 interrupted.
+line on stderr, no traceback); 5 a sweep that stopped before its table was written (``--limit``,
+or its workers failed: the finished chunks are kept and ``--resume`` goes on); 130 interrupted
+(Ctrl-C, SIGTERM or SIGHUP).
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
+import signal
 import sys
 from pathlib import Path
 from typing import Sequence
@@ -28,14 +32,18 @@ from pms_analytic.model import ModelError
 
 from . import __version__
 from .arguments import add_model, add_option, options_from
-from .files import emit
-from . import animate_command, fit_command, frf_command, modes_command, mujoco_commands, optimize_command, sweep_command
+from .files import emit, model_inputs
+from .parallel import WorkerFault
 
-#: the command modules, each with ``add_command(sub)`` (mujoco_commands: mjcf and simulate)
-COMMANDS = (mujoco_commands, modes_command, sweep_command, optimize_command, fit_command, frf_command,
-            animate_command)
+#: the command modules (of this package), each with ``add_command(sub)``, and the commands
+#: each registers (mujoco_commands: mjcf and simulate).  A command line imports only the
+#: module of its command, so that ``pms solve`` never pays for the others' imports.
+COMMANDS: dict[str, tuple[str, ...]] = {
+    "mujoco_commands": ("mjcf", "simulate"), "modes_command": ("modes",), "sweep_command": ("sweep",),
+    "optimize_command": ("optimize",), "fit_command": ("fit-curve",), "frf_command": ("frf",),
+    "animate_command": ("animate",)}
 
-EXIT_OK, EXIT_DISAGREE, EXIT_USAGE, EXIT_NOT_CONVERGED, EXIT_REQUIREMENT = 0, 1, 2, 3, 4
+EXIT_OK, EXIT_DISAGREE, EXIT_USAGE, EXIT_NOT_CONVERGED, EXIT_REQUIREMENT, EXIT_UNFINISHED = 0, 1, 2, 3, 4, 5
 
 
 class UsageError(Exception):
@@ -51,8 +59,15 @@ def _common(p: argparse.ArgumentParser) -> None:
     add_model(p)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``pms``."""
+def command_of(argv: Sequence[str]) -> str | None:
+    """The command a command line names (its first word that is a command), or None."""
+    known = {"solve", "crosscheck", "validate"}.union(*COMMANDS.values())
+    return next((a for a in argv if a in known), None)
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser of ``pms``: every command, or (``command`` given) the built-in
+    ones and the module of ``command`` only (the other modules are not imported)."""
     parser = _Parser(prog="pms", description="Quasi-static powertrain mounting system displacements "
                                              "(Shangguan & Chen 2012), cross-checked against MuJoCo.")
     parser.add_argument("--version", action="version", version=f"pms {__version__}")
@@ -76,8 +91,9 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--out", default="validation", metavar="DIR", help="output folder (default validation/)")
     v.add_argument("--models", default="models", metavar="DIR", help="folder of model files (default models/)")
     v.set_defaults(func=cmd_validate)
-    for module in COMMANDS:
-        module.add_command(sub)
+    for name, commands in COMMANDS.items():
+        if command is None or command in commands:
+            importlib.import_module(f"{__package__}.{name}").add_command(sub)
     return parser
 
 
@@ -102,7 +118,7 @@ def cmd_solve(args) -> int:
             text += "\n" + requirements_text(rows)
         elif args.format == "json":
             text = json.dumps({**json.loads(text), "requirements": rows}, indent=2) + "\n"
-    emit(text, args.output, [args.model])
+    emit(text, args.output, model_inputs(args.model))
     if not res.all_converged:
         return EXIT_NOT_CONVERGED
     return EXIT_REQUIREMENT if failed else EXIT_OK
@@ -118,7 +134,7 @@ def cmd_crosscheck(args) -> int:
 
     cc = crosscheck(read_model(args.model), args.case, options=options_from(args))
     text = json.dumps(crosscheck_dict(cc), indent=2) + "\n" if args.format == "json" else crosscheck_text(cc)
-    emit(text, args.output, [args.model])
+    emit(text, args.output, model_inputs(args.model))
     return EXIT_OK if cc.all_agree else EXIT_DISAGREE
 
 
@@ -135,10 +151,22 @@ def cmd_validate(args) -> int:
     return EXIT_OK
 
 
+def _interrupt(signum, frame) -> None:
+    """SIGTERM and SIGHUP end a command as Ctrl-C does (what it finished is kept)."""
+    raise KeyboardInterrupt
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``pms``; returns the exit status."""
+    for sig in (getattr(signal, "SIGTERM", None), getattr(signal, "SIGHUP", None)):
+        if sig is not None:
+            try:
+                signal.signal(sig, _interrupt)
+            except (ValueError, OSError):  # not the main thread: leave the signal alone
+                pass
     try:
-        args = build_parser().parse_args(argv)
+        argv = sys.argv[1:] if argv is None else list(argv)
+        args = build_parser(command_of(argv)).parse_args(argv)
         return args.func(args)
     except (UsageError, ModelError) as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -146,8 +174,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:
         print(f"error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_USAGE
+    except WorkerFault as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_UNFINISHED
     except KeyboardInterrupt:
-        print("error: interrupted", file=sys.stderr)
+        try:
+            print("error: interrupted", file=sys.stderr)
+        except OSError:  # SIGHUP: the terminal may be gone
+            pass
         return 130
 
 
