@@ -233,7 +233,7 @@ def history_frames(model: Model, options, case: str, duration: float | None, fra
 
 def cmd_animate(args, fail: Callable[[str], None]) -> int:
     """``pms animate``; returns the exit status."""
-    from .files import write_output
+    from .files import model_inputs, write_output
 
     model = read_model(args.model)
     options = options_from(args)
@@ -254,5 +254,5 @@ def cmd_animate(args, fail: Callable[[str], None]) -> int:
         except SimulationUnstable as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 3
-    write_output(args.output, gif_bytes(frames_png(layout, moved, texts, title)), inputs=[args.model])
+    write_output(args.output, gif_bytes(frames_png(layout, moved, texts, title)), inputs=model_inputs(args.model))
     return 0

@@ -4,19 +4,26 @@
 file (or a new one) is replaced atomically (temporary file + rename, keeping the old file's
 mode and, when allowed, its owner); a symlink is followed and its target treated the same
 way (the link stays a link); anything else (a FIFO, a device) is opened and written into, as
-a shell's ``>`` would.  A path that is one of the command's inputs is refused.  Every error
-names the user's path, never the temporary file.
+a shell's ``>`` would.  A path that is one of the command's inputs is refused: every command
+passes what it read (``model_inputs``: the model and every file it names, its CSV curves
+included; the study).  Every error names the user's path, never the temporary file.
+``check_output`` makes the same checks before any work is done, and ``open_output`` is the
+streaming form (a table written chunk by chunk).  A temporary file is named
+``.NAME.<pid>.<random>.tmp`` beside its target; one left by a killed process (its pid gone)
+is removed by the next write to that target.
 """
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import os
+import re
 import stat
 import sys
 import tempfile
 from pathlib import Path
-from typing import Sequence
+from typing import BinaryIO, Iterator, Sequence
 
 #: what ``write_output`` takes for standard output
 STDOUT = "-"
@@ -61,6 +68,63 @@ def write_output(path: str | Path, data: str | bytes, *, inputs: Sequence[str | 
         _write_into(user, data)
 
 
+def model_inputs(model: str | Path, *others: str | Path) -> list[str]:
+    """The files a command reads: the model file, every file it names (a curve's or a
+    dynamic stiffness's ``file``, relative to the model's directory as the reader takes
+    it), and ``others`` (a study file).  Called after the model was read, so a model that
+    cannot be read again simply names itself."""
+    import tomllib
+
+    path = Path(model)
+    out = [os.fspath(model)]
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, RecursionError):
+        data = {}
+    stack: list = [data]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, dict):
+            name = node.get("file")
+            if isinstance(name, str) and name:
+                ref = Path(name).expanduser()
+                out.append(os.fspath(ref if ref.is_absolute() else path.parent / ref))
+            stack.extend(v for v in node.values() if isinstance(v, (dict, list)))
+        elif isinstance(node, list):
+            stack.extend(v for v in node if isinstance(v, (dict, list)))
+    return out + [os.fspath(o) for o in others]
+
+
+def check_output(path: str | Path, inputs: Sequence[str | Path] = ()) -> None:
+    """Raise what ``write_output`` would raise for ``path``, before any work is done: an
+    empty name, one of ``inputs``, a directory, a symlink or path whose directory does not
+    exist (or is no directory, or is not writable).  Standard output passes."""
+    if isinstance(path, str) and path == STDOUT:
+        return
+    user = os.fspath(path)
+    if user == "":
+        raise OutputError(errno.ENOENT, "empty output file name", "''")
+    _refuse_inputs(user, inputs)
+    try:
+        st = os.stat(user)
+    except FileNotFoundError:
+        st = None
+    except OSError as exc:
+        raise _named(exc, user) from None
+    if st is not None and stat.S_ISDIR(st.st_mode):
+        raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), user)
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        return  # a FIFO, a device: written into
+    folder = os.path.dirname(os.path.realpath(user)) or "."
+    if not os.path.isdir(folder):
+        what = "its directory does not exist" if not os.path.exists(folder) else "its directory is not a directory"
+        if os.path.islink(user):
+            what = f"it is a symlink to {os.readlink(user)}, and {what}"
+        raise OutputError(errno.ENOENT, f"{what} ({folder}); pms does not create directories", user)
+    if not os.access(folder, os.W_OK | os.X_OK) or (st is not None and not os.access(user, os.W_OK)):
+        raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), user)
+
+
 def emit(data: str | bytes, output: str | None, inputs: Sequence[str | Path] = ()) -> None:
     """A command's output: to ``-o output``, or standard output when it is None or ``-``;
     refuses an output that is one of ``inputs`` (the files the command read)."""
@@ -75,6 +139,50 @@ def atomic_write(path: str | Path, data: str | bytes) -> None:
     file keeps its mode and, when the process may set it, its owner and group; a new file
     gets ``0666 & ~umask``.  An ``OSError`` names ``path``, not the temporary file."""
     user = os.fspath(path)
+    with _atomic(user) as fh:
+        try:
+            fh.write(data.encode("utf-8") if isinstance(data, str) else data)
+        except OSError as exc:
+            raise _named(exc, user) from None
+
+
+@contextlib.contextmanager
+def open_output(path: str | Path, inputs: Sequence[str | Path] = ()) -> Iterator[BinaryIO]:
+    """A binary stream onto the output ``path``, by the rules of ``write_output``: ``-`` is
+    standard output; a regular or new file is written to a temporary file that replaces it
+    when the block ends without an error (removed otherwise); a FIFO or a device is opened
+    and written into.  Errors name ``path``."""
+    if isinstance(path, str) and path == STDOUT:
+        sys.stdout.flush()
+        yield sys.stdout.buffer
+        sys.stdout.buffer.flush()
+        return
+    user = os.fspath(path)
+    check_output(user, inputs)
+    try:
+        st = os.stat(user)
+    except FileNotFoundError:
+        st = None
+    if st is None or stat.S_ISREG(st.st_mode):
+        with _atomic(user) as fh:
+            yield fh
+        return
+    try:
+        fh = open(user, "wb", buffering=1 << 20)  # no O_CREAT needed: a FIFO or device exists
+    except OSError as exc:
+        raise _named(exc, user) from None
+    try:
+        yield fh
+    finally:
+        try:
+            fh.close()
+        except OSError as exc:
+            raise _named(exc, user) from None
+
+
+@contextlib.contextmanager
+def _atomic(user: str) -> Iterator[BinaryIO]:
+    """The temporary file of an atomic write of ``user`` (see ``atomic_write``)."""
     real = os.path.realpath(user)
     try:
         old = os.stat(real)
@@ -85,13 +193,14 @@ def atomic_write(path: str | Path, data: str | bytes) -> None:
     if old is not None and not os.access(real, os.W_OK):  # as '>' would refuse it
         raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), user)
     target_dir, name = os.path.split(real)
+    clean_stale(target_dir or ".", name)
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=target_dir or ".")
+        fd, tmp = tempfile.mkstemp(prefix=f".{name}.{os.getpid()}.", suffix=".tmp", dir=target_dir or ".")
     except OSError as exc:
         raise _named(exc, user) from None
     try:
         with os.fdopen(fd, "wb") as fh:
-            fh.write(data.encode("utf-8") if isinstance(data, str) else data)
+            yield fh
             fh.flush()
             if old is None:
                 os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
@@ -108,6 +217,43 @@ def atomic_write(path: str | Path, data: str | bytes) -> None:
         if isinstance(exc, OSError):
             raise _named(exc, user) from None
         raise
+
+
+def clean_stale(folder: str | Path, name: str) -> list[str]:
+    """Remove the temporary files of ``name`` in ``folder`` (``.NAME.<pid>.*.tmp``) that a
+    process no longer alive left behind; returns their names."""
+    pattern = re.compile(rf"^\.{re.escape(name)}\.(\d+)\.[^.]+\.tmp$")
+    removed = []
+    try:
+        entries = os.listdir(folder)
+    except OSError:
+        return removed
+    for entry in entries:
+        m = pattern.match(entry)
+        if m and not pid_alive(int(m.group(1))):
+            try:
+                os.unlink(os.path.join(folder, entry))
+                removed.append(entry)
+            except OSError:
+                pass
+    return removed
+
+
+def pid_alive(pid: int) -> bool:
+    """A process ``pid`` exists (on this machine)."""
+    if pid <= 0:
+        return False
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    except OverflowError:
+        return False
+    return True
 
 
 def _refuse_inputs(user: str, inputs: Sequence[str | Path]) -> None:

@@ -648,7 +648,7 @@ def crosscheck_lines(check: FrfCrosscheck) -> list[str]:
 
 def cmd_frf(args, fail: Callable[[str], None]) -> int:
     """``pms frf``; returns the exit status."""
-    from .files import STDOUT, write_output
+    from .files import STDOUT, model_inputs, write_output
 
     model = read_model(args.model)
     need_inertia(model)
@@ -669,9 +669,9 @@ def cmd_frf(args, fail: Callable[[str], None]) -> int:
         text = frf_csv(run)
     else:
         text = frf_text(run, check)
-    write_output(STDOUT if args.output is None else args.output, text, inputs=[args.model])
+    write_output(STDOUT if args.output is None else args.output, text, inputs=model_inputs(args.model))
     if args.plot:
-        write_output(args.plot, plot_png(run), inputs=[args.model])
+        write_output(args.plot, plot_png(run), inputs=model_inputs(args.model))
     if check is not None and args.format == "csv":
         print("\n".join(crosscheck_lines(check)), file=sys.stderr)
     return EXIT_OK if check is None or check.all_agree else EXIT_DISAGREE

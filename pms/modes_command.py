@@ -38,7 +38,7 @@ from pms_analytic.reader import read_model
 from pms_analytic.units import DEG, MM
 
 from .arguments import add_model, add_option, options_from, positive
-from .files import emit, write_output
+from .files import emit, model_inputs, write_output
 
 STATIC = "static"
 
@@ -289,9 +289,9 @@ def cmd_modes(args) -> int:
     else:
         text = modes_text(system, points, dynamic, struts, check)
     if args.plot:
-        write_output(args.plot, plot_shapes(system, points), inputs=[args.model] + ([args.output] if args.output else []))
+        write_output(args.plot, plot_shapes(system, points), inputs=model_inputs(args.model) + ([args.output] if args.output else []))
         print(f"pms modes: mode shapes of {', '.join(m.name for m in points)} written to {args.plot}", file=sys.stderr)
-    emit(text, args.output, [args.model])
+    emit(text, args.output, model_inputs(args.model))
     return 1 if check is not None and not check.all_agree else 0
 
 

@@ -135,12 +135,12 @@ def cmd_mjcf(args) -> int:
     from pms_analytic.reader import read_model
     from pms_mujoco.mjcf import generate
 
-    from .files import write_output
+    from .files import model_inputs, write_output
 
     model = read_model(args.model)
     with _warnings_to(sys.stderr):
         out = generate(model, options_from(args))
-    write_output(args.output, out.xml, inputs=[args.model])
+    write_output(args.output, out.xml, inputs=model_inputs(args.model))
     print(f"{args.output}: timestep {out.timestep:.3g} s (half the largest stable step "
           f"{out.largest_stable_step:.3g} s with the mount damping on)", file=sys.stderr)
     return EXIT_OK
@@ -153,7 +153,7 @@ def cmd_simulate(args) -> int:
     from pms_mujoco import dynamics
     from pms_mujoco.system import build_system
 
-    from .files import STDOUT, write_output
+    from .files import STDOUT, model_inputs, write_output
     from .plots import history_png
 
     if args.output == STDOUT:
@@ -187,10 +187,10 @@ def cmd_simulate(args) -> int:
             progress.close()
     check = dynamics.settle_check(system, hist)
     csv_path = Path(args.output or f"{case.name}.csv")
-    write_output(str(csv_path), dynamics.history_csv(hist, check), inputs=[args.model])
+    write_output(str(csv_path), dynamics.history_csv(hist, check), inputs=model_inputs(args.model))
     write_output(str(csv_path.with_suffix(".png")),
                  history_png(hist, f"{model.name}: {case.name} ({args.strut}, {options_from(args).rotational})"),
-                 inputs=[args.model])
+                 inputs=model_inputs(args.model))
     print(f"{csv_path}: {len(hist.t)} samples, {hist.steps} steps of {hist.dt:.3g} s ({hist.duration_s:.3g} s, "
           f"ramp {hist.ramp_s:g} s) in {hist.wall_s:.2f} s wall; "
           f"final CG {', '.join(f'{x:.4f}' for x in hist.cg_mm[-1])} mm, "

@@ -329,7 +329,7 @@ def cmd_optimize(args) -> int:
     from pms_analytic.study import read_study
 
     from .arguments import options_from
-    from .files import emit
+    from .files import emit, model_inputs
     from .parallel import default_workers
 
     model = read_model(args.model)
@@ -347,18 +347,18 @@ def cmd_optimize(args) -> int:
     out = optimize(model, options, study, workers, args.scheduler, args.generations, args.popsize)
     d = result_dict(study, out)
     text = json.dumps(d, indent=2) + "\n" if args.format == "json" else result_text(model, study, d)
-    emit(text, args.output, [args.model, args.study])
+    emit(text, args.output, model_inputs(args.model, args.study))
     if args.write_model:
         from pms_analytic.writer import model_toml
 
         header = (f"{model.name}, optimised by pms optimize ({args.study}): "
                   + ", ".join(f"{k} = {v:.6g}" for k, v in d["parameters"].items()))
-        emit(model_toml(out["after"]["model"], header), args.write_model, [args.model, args.study])
+        emit(model_toml(out["after"]["model"], header), args.write_model, model_inputs(args.model, args.study))
     if args.figure:
         from .plots import convergence_figure
 
         emit(convergence_figure(d["history"], f"{model.name}: {study.objective.sense} {study.objective.name}",
-                                study.objective.name), args.figure, [args.model, args.study])
+                                study.objective.name), args.figure, model_inputs(args.model, args.study))
     if not d["solved"]:
         return 3
     return 0 if d["feasible"] else 4
