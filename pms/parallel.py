@@ -3,18 +3,43 @@
 ``run_jobs(fn, jobs, workers, scheduler)`` yields ``(index, fn(job))`` as the jobs finish
 (in any order): with a ``scheduler`` address ('tcp://HOST:PORT') on that Dask cluster; with
 ``workers`` > 1 on as many local processes (spawned, each with its BLAS held to one thread:
-the jobs are the parallelism); with 1 in this process.  At most ``2 x workers`` jobs are in
-flight, so that memory stays bounded however many jobs there are.  An interruption
-(KeyboardInterrupt) cancels what has not started and is raised again; what has finished has
-been yielded.
+the jobs are the parallelism); with 1 in this process.  ``jobs`` may be any iterable (a
+generator that makes each job when it is needed): at most ``2 x workers`` jobs are in
+flight, so that memory stays bounded however many jobs there are.
+
+Faults: a local worker process that dies (killed, out of memory) breaks the pool; the pool
+is started again and the jobs that were in flight are submitted again, each at most
+``RETRIES`` more times, after which ``WorkerFault`` says what happened.  A local worker
+dies with this process (a parent-death signal on Linux), ignores Ctrl-C (this process
+handles it) and never outlives a killed caller holding its standard output.  On Dask a job
+whose worker died is retried by the scheduler (``distributed.scheduler.allowed-failures``)
+and then ends in ``WorkerFault``; so do an address that is not one, a scheduler that cannot
+be reached within ``CONNECT_SECONDS``, a scheduler that goes away, and a cluster left
+without workers for ``NO_WORKER_SECONDS`` (said on standard error when it starts waiting).
+An interruption (KeyboardInterrupt) cancels what has not started and is raised again; what
+has finished has been yielded.
 """
 
 from __future__ import annotations
 
 import os
-from typing import Any, Callable, Iterator, Sequence
+import re
+import sys
+import time
+from typing import Any, Callable, Iterable, Iterator
 
 THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+RETRIES = 2  #: a job whose local worker died is submitted again at most this many times
+CONNECT_SECONDS = 10.0  #: the time a Dask scheduler has to answer
+NO_WORKER_SECONDS = 60.0  #: the time a Dask cluster may have no worker before the run stops
+POLL_SECONDS = 0.5  #: how often a Dask run looks at its cluster while it waits
+_ADDRESS = re.compile(r"^(tcp|tls|ws|wss|inproc|ucx)://[^\s/]+$")
+PR_SET_PDEATHSIG = 1  #: prctl option (linux/prctl.h)
+
+
+class WorkerFault(Exception):
+    """The workers could not finish the jobs (a worker kept dying, the cluster went away or
+    cannot be reached); the message is one line that says what happened."""
 
 
 def default_workers() -> int:
@@ -25,18 +50,40 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
-def _one_thread() -> None:
-    """Process initializer: BLAS on one thread (set before numpy is imported in a spawned
-    process; see ``run_jobs``)."""
+def _worker_start(parent: int) -> None:
+    """Process initializer of a local worker: BLAS on one thread (set before numpy is
+    imported in a spawned process; see ``Pool``), Ctrl-C left to the parent, and death
+    with the parent (``prctl(PR_SET_PDEATHSIG, SIGKILL)`` on Linux; if the parent is
+    already gone, exit at once)."""
+    import signal
+
     for v in THREAD_VARIABLES:
         os.environ[v] = "1"
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:  # the parent died before the signal was armed
+        os._exit(1)
 
 
-def run_jobs(fn: Callable[[Any], Any], jobs: Sequence[Any], workers: int = 1,
+def run_jobs(fn: Callable[[Any], Any], jobs: Iterable[Any], workers: int = 1,
              scheduler: str | None = None) -> Iterator[tuple[int, Any]]:
     """Yield (index into ``jobs``, result) as each job finishes (see the module docstring)."""
     with Pool(workers, scheduler) as pool:
         yield from pool.run(fn, jobs)
+
+
+def check_address(address: str) -> None:
+    """Raise ``WorkerFault`` unless ``address`` looks like a Dask scheduler address
+    ('tcp://HOST:PORT')."""
+    if not _ADDRESS.match(address):
+        raise WorkerFault(f"--scheduler {address!r}: not a Dask scheduler address (tcp://HOST:PORT)")
 
 
 class Pool:
@@ -49,6 +96,8 @@ class Pool:
         self._pool = None
         self._client = None
         self._saved: dict = {}
+        if scheduler is not None:
+            check_address(scheduler)
 
     def __enter__(self) -> "Pool":
         return self
@@ -58,102 +107,217 @@ class Pool:
 
     def close(self) -> None:
         """Stop the local processes (or close the connection)."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=exc_free(), cancel_futures=True)
-            self._pool = None
-            for v, old in self._saved.items():
-                if old is None:
-                    os.environ.pop(v, None)
-                else:
-                    os.environ[v] = old
+        self._stop_processes(wait=exc_free())
         if self._client is not None:
-            self._client.close()
+            try:
+                self._client.close(timeout=CONNECT_SECONDS)
+            except Exception:  # a scheduler that went away: nothing left to close
+                pass
             self._client = None
 
-    def run(self, fn: Callable[[Any], Any], jobs: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+    def run(self, fn: Callable[[Any], Any], jobs: Iterable[Any]) -> Iterator[tuple[int, Any]]:
         """Yield (index into ``jobs``, fn(job)) as each job finishes."""
         if self.scheduler is not None:
             yield from self._dask(fn, jobs)
-        elif self.workers <= 1 or len(jobs) <= 1:
+        elif self.workers <= 1:
             for i, job in enumerate(jobs):
                 yield i, fn(job)
         else:
             yield from self._processes(fn, jobs)
 
-    def _processes(self, fn, jobs) -> Iterator[tuple[int, Any]]:
+    # local processes
+
+    def _start_processes(self):
         import multiprocessing
-        from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+        from concurrent.futures import ProcessPoolExecutor
 
         if self._pool is None:
-            self._saved = {v: os.environ.get(v) for v in THREAD_VARIABLES}
+            if not self._saved:
+                self._saved = {v: os.environ.get(v) for v in THREAD_VARIABLES}
             for v in THREAD_VARIABLES:  # the spawned interpreters inherit these before importing numpy
                 os.environ[v] = "1"
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, initializer=_one_thread,
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, initializer=_worker_start,
+                                             initargs=(os.getpid(),),
                                              mp_context=multiprocessing.get_context("spawn"))
-        pool = self._pool
+        return self._pool
 
-        def wait_one(pending):
-            done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
-            fut = next(iter(done))
-            return fut, fut.result()
+    def _stop_processes(self, wait: bool) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=wait, cancel_futures=True)
+            self._pool = None
+        for v, old in self._saved.items():
+            if old is None:
+                os.environ.pop(v, None)
+            else:
+                os.environ[v] = old
+        self._saved = {}
+
+    def _exit_codes(self) -> list[int]:
+        procs = getattr(self._pool, "_processes", None) or {}
+        return [p.exitcode for p in list(procs.values()) if p.exitcode not in (None, 0)]
+
+    def _processes(self, fn, jobs) -> Iterator[tuple[int, Any]]:
+        from concurrent.futures import FIRST_COMPLETED, wait
+        from concurrent.futures.process import BrokenProcessPool
+
+        limit = 2 * self.workers
+        source = iter(enumerate(jobs))
+        pending: dict = {}  # future -> (index, job)
+        attempts: dict[int, int] = {}
+        retry: list = []  # (index, job) to submit again on a fresh pool
+
+        def fill() -> None:
+            pool = self._start_processes()
+            while len(pending) < limit:
+                item = retry.pop(0) if retry else next(source, None)
+                if item is None:
+                    return
+                pending[pool.submit(fn, item[1])] = item
 
         try:
-            yield from _bounded(lambda job: pool.submit(fn, job), jobs, 2 * self.workers, wait_one)
+            fill()
+            while pending:
+                done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
+                broken = False
+                for fut in done:
+                    i, job = pending.pop(fut)
+                    try:
+                        result = fut.result()
+                    except BrokenProcessPool:
+                        broken = True
+                        retry.append((i, job))
+                        continue
+                    yield i, result
+                if broken:
+                    codes = self._exit_codes()
+                    retry.extend(pending.values())
+                    pending.clear()
+                    self._pool.shutdown(wait=True, cancel_futures=True)
+                    self._pool = None
+                    for i, _ in retry:
+                        attempts[i] = attempts.get(i, 0) + 1
+                    worst = max(retry, key=lambda item: attempts[item[0]])[0]
+                    if attempts[worst] > RETRIES:
+                        raise WorkerFault(f"a worker process died ({_how(codes)}) {attempts[worst]} times while "
+                                          f"solving job {worst}; stopped")
+                    print(f"warning: a worker process died ({_how(codes)}); solving its {len(retry)} "
+                          f"job(s) again", file=sys.stderr)
+                    retry.sort(key=lambda item: item[0])
+                fill()
         except BaseException:
-            pool.shutdown(wait=False, cancel_futures=True)
-            self._pool = None
+            self._stop_processes(wait=False)
             raise
+
+    # Dask
+
+    def _connect(self):
+        if self._client is None:
+            from distributed import Client
+
+            try:
+                self._client = Client(self.scheduler, set_as_default=False, timeout=CONNECT_SECONDS)
+            except (OSError, TimeoutError) as exc:
+                raise WorkerFault(f"--scheduler {self.scheduler}: no Dask scheduler answered within "
+                                  f"{CONNECT_SECONDS:g} s ({type(exc).__name__}: {str(exc)[:80] or 'no answer'})") \
+                    from None
+        return self._client
 
     def _dask(self, fn, jobs) -> Iterator[tuple[int, Any]]:
-        from distributed import Client, as_completed
+        from distributed.client import FutureCancelledError
 
-        if self._client is None:
-            self._client = Client(self.scheduler, set_as_default=False)
-        client = self._client
-        futures: list = []
         try:
-            limit = 2 * max(1, sum(client.nthreads().values()))
-            index: dict = {}
-            it = iter(enumerate(jobs))
+            from distributed.scheduler import KilledWorker
+        except ImportError:  # pragma: no cover - older distributed
+            from distributed import KilledWorker
 
-            def submit(i: int, job: Any):
-                fut = client.submit(fn, job, pure=False)
-                index[fut.key] = i
-                futures.append(fut)
-                return fut
+        client = self._connect()
+        futures: dict = {}  # future -> index
+        try:
+            limit = 2 * max(1, sum(client.nthreads().values()), self.workers)
+            source = iter(enumerate(jobs))
 
-            first = [submit(i, job) for i, job in (next(it) for _ in range(min(limit, len(jobs))))]
-            queue = as_completed(first, loop=client.loop, with_results=True)
-            for fut, result in queue:
-                nxt = next(it, None)
-                if nxt is not None:
-                    queue.add(submit(*nxt))
-                yield index[fut.key], result
+            def fill() -> None:
+                while len(futures) < limit:
+                    item = next(source, None)
+                    if item is None:
+                        return
+                    futures[client.submit(fn, item[1], pure=False)] = item[0]
+
+            fill()
+            idle_since, looked = None, time.monotonic()
+            while futures:
+                done = [f for f in futures if f.done()]
+                if not done:
+                    time.sleep(0.01)
+                    if time.monotonic() - looked > POLL_SECONDS:
+                        idle_since, looked = self._watch(client, idle_since), time.monotonic()
+                    continue
+                idle_since = None
+                for fut in done:
+                    i = futures.pop(fut)
+                    if fut.status == "error":
+                        exc = fut.exception()
+                        if isinstance(exc, KilledWorker):
+                            raise WorkerFault(f"job {i}: the Dask workers that ran it died (KilledWorker, after the "
+                                              "scheduler's retries); stopped") from None
+                        fut.result()  # the job's own error, raised here
+                    if fut.status != "finished":
+                        raise WorkerFault(f"job {i} was cancelled: the Dask scheduler {self.scheduler} went away "
+                                          "or dropped it; stopped")
+                    try:
+                        result = fut.result()
+                    except (FutureCancelledError, OSError) as exc:
+                        raise WorkerFault(f"job {i}: lost the Dask scheduler {self.scheduler} "
+                                          f"({type(exc).__name__}); stopped") from None
+                    yield i, result
+                fill()
         except BaseException:
-            client.cancel(futures)
+            try:
+                client.cancel(list(futures))
+            except Exception:
+                pass
             raise
+
+    def _watch(self, client, idle_since: float | None) -> float | None:
+        """While a Dask run waits: stop when the scheduler is gone, and say so (then stop after
+        NO_WORKER_SECONDS) when it has no worker; returns when the cluster went idle."""
+        if client.status not in ("running", "connecting"):
+            raise WorkerFault(f"lost the Dask scheduler {self.scheduler} (client {client.status}); stopped")
+        try:
+            workers = client.scheduler_info().get("workers", {})
+        except Exception:
+            workers = {}
+        if workers:
+            return None
+        now = time.monotonic()
+        if idle_since is None:
+            print(f"warning: the Dask scheduler {self.scheduler} has no workers: waiting up to "
+                  f"{NO_WORKER_SECONDS:g} s for one", file=sys.stderr)
+            return now
+        if now - idle_since > NO_WORKER_SECONDS:
+            raise WorkerFault(f"the Dask scheduler {self.scheduler} has had no workers for {NO_WORKER_SECONDS:g} s; "
+                              "stopped")
+        return idle_since
+
+
+def _how(codes: list[int]) -> str:
+    """How worker processes ended, from their exit codes ('killed by signal 9')."""
+    if not codes:
+        return "it ended abruptly"
+    import signal
+
+    out = []
+    for c in sorted(set(codes)):
+        if c < 0:
+            try:
+                out.append(f"killed by {signal.Signals(-c).name}")
+            except ValueError:
+                out.append(f"killed by signal {-c}")
+        else:
+            out.append(f"exit status {c}")
+    return ", ".join(out)
 
 
 def exc_free() -> bool:
     """True unless an exception is being handled (then the pool is not waited for)."""
-    import sys
-
     return sys.exc_info()[0] is None
-
-
-def _bounded(submit, jobs: Sequence[Any], limit: int, wait_one) -> Iterator[tuple[int, Any]]:
-    """Keep at most ``limit`` jobs in flight; ``wait_one(pending)`` returns a finished
-    (future, index) and its result."""
-    pending: dict = {}
-    it = iter(enumerate(jobs))
-    for i, job in it:
-        pending[submit(job)] = i
-        if len(pending) >= limit:
-            break
-    while pending:
-        fut, result = wait_one(pending)
-        i = pending.pop(fut)
-        nxt = next(it, None)
-        if nxt is not None:
-            pending[submit(nxt[1])] = nxt[0]
-        yield i, result

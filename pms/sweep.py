@@ -8,10 +8,15 @@ requirements ``requirement`` (the governing one for that case), ``margin`` (in i
 ``margin_relative``, ``case_pass`` and ``design_pass``; with modes ``mode<j>_Hz``,
 ``mode<j>_dominant`` and ``mode<j>_decoupling_percent`` for j = 1..6 (the design's, on
 each of its rows).
+
+A chunk's result travels from its worker as buffers: the table already encoded as Parquet
+(``ChunkOutput.table``, bytes, with its SHA-256) and the per-design numbers as numpy arrays,
+never as pickled Python objects per row.
 """
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -23,7 +28,7 @@ from pms_analytic.modes import COORDINATES
 from pms_analytic.options import Options
 from pms_analytic.output import CSV_COLUMNS, FLAGS
 from pms_analytic.requirements import CaseQuantities, Check, Requirement, RowVerdict, check, verdict
-from pms_analytic.study import Parameter
+from pms_analytic.study import DESIGN_COLUMN, RESERVED, Parameter
 
 #: per-design numbers kept for the summary, the figure and the optimiser (besides the
 #: requirements' values): name -> what
@@ -64,7 +69,8 @@ class ChunkOutput:
 
     Attributes:
         index: the chunk's number.
-        table: the chunk's rows (a pyarrow Table in the sweep's layout).
+        table: the chunk's rows in the sweep's layout, encoded as a Parquet file (bytes).
+        table_sha256: the SHA-256 of ``table`` (hex), kept in the sweep's manifest.
         metrics: (Dc, len(DESIGN_METRICS)) per-design numbers (NaN where not computed).
         required: (Dc, len(requirements)) each requirement's governing value per design.
         satisfied: (Dc, len(requirements)) each requirement holds for the design.
@@ -74,7 +80,8 @@ class ChunkOutput:
     """
 
     index: int
-    table: object
+    table: bytes
+    table_sha256: str
     metrics: np.ndarray
     required: np.ndarray
     satisfied: np.ndarray
@@ -131,7 +138,7 @@ def chunk_table(res: DesignResults, parameters: Sequence[Parameter], values: np.
     def design_col(a: np.ndarray) -> np.ndarray:  # (D,) -> one value per row
         return np.repeat(np.asarray(a).reshape(D), per_case)
 
-    cols: dict[str, object] = {"design": design_col(start + np.arange(D))}
+    cols: dict[str, object] = {DESIGN_COLUMN: design_col(start + np.arange(D))}
     for j, p in enumerate(parameters):
         cols[p.name] = design_col(values[:, j])
     cols["case"] = _dictionary(np.tile(np.repeat(np.arange(K), nc), D), res.cases)
@@ -170,7 +177,18 @@ def chunk_table(res: DesignResults, parameters: Sequence[Parameter], values: np.
             cols[f"mode{j + 1}_dominant"] = _dictionary(design_col(np.where(res.dominant[:, j] < 0, 6,
                                                                             res.dominant[:, j])), coords)
             cols[f"mode{j + 1}_decoupling_percent"] = design_col(res.decoupling_percent[:, j])
+    assert set(list(cols)[1 + len(parameters) + len(CSV_COLUMNS):]) <= RESERVED  # the names a parameter may not take
     return pa.table(cols)
+
+
+def parquet_bytes(table) -> bytes:
+    """A pyarrow Table encoded as a Parquet file, in memory."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink)
+    return sink.getvalue().to_pybytes()
 
 
 def evaluate(res: DesignResults, requirements: Sequence[Requirement]) -> tuple[list[Check], RowVerdict | None]:
@@ -201,6 +219,6 @@ def run_chunk(job: ChunkJob) -> ChunkOutput:
         satisfied[:, i] = c.satisfied.all(axis=1)
     converged = res.static_converged & (res.converged.all(axis=1) if res.converged.size else True)
     design_pass = rv.design_pass & converged if rv is not None else converged
-    table = chunk_table(res, job.parameters, job.values, job.start, rv)
-    return ChunkOutput(job.index, table, design_metrics(res), required, satisfied, design_pass, converged,
-                       int((~res.converged).sum()))
+    table = parquet_bytes(chunk_table(res, job.parameters, job.values, job.start, rv))
+    return ChunkOutput(job.index, table, hashlib.sha256(table).hexdigest(), design_metrics(res), required, satisfied,
+                       design_pass, converged, int((~res.converged).sum()))

@@ -23,7 +23,7 @@ A strut's mounts are ``<strut>/mount1`` and ``<strut>/mount2`` (the generic mode
 
 from __future__ import annotations
 
-import itertools
+import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -241,7 +241,15 @@ def _no_duplicates(r: _Reader, params: list[Parameter]) -> None:
 
 
 PARAMETER_KEYS = {"name", "target", "scale", "offset", "angle", "levels"}
-RESERVED = {"design"}  #: column names a parameter may not take
+#: the sweep table's columns besides ``pms solve --format csv``'s: the design number, the
+#: static step, the requirements' and the modes' (docs/study-format.md, "The result table")
+DESIGN_COLUMN = "design"
+STATIC_COLUMNS = ("static_converged",)
+REQUIREMENT_COLUMNS = ("requirement", "margin", "margin_relative", "case_pass", "design_pass")
+MODE_COLUMNS = tuple(f"mode{j}_{what}" for j in range(1, 7) for what in ("Hz", "dominant", "decoupling_percent"))
+RESERVED = {DESIGN_COLUMN, *STATIC_COLUMNS, *REQUIREMENT_COLUMNS, *MODE_COLUMNS}  #: names a parameter may not take
+#: characters a parameter name (a CSV header) may not hold: the separator, the quote, line breaks
+HEADER_UNSAFE = {",", '"', "\n", "\r"}
 
 
 def _parameter(r: _Reader, spec: Any, i: int, model: Model, method: str) -> Parameter:
@@ -252,6 +260,11 @@ def _parameter(r: _Reader, spec: Any, i: int, model: Model, method: str) -> Para
 
     if name in RESERVED or name in CSV_COLUMNS:
         r.fail(_join(where, "name"), f"{name!r} is a column of the result table already; choose another name")
+    bad = sorted(c for c in set(name) if c in HEADER_UNSAFE or not c.isprintable())
+    if not name.strip() or name != name.strip() or bad:
+        why = (f"holds {', '.join(repr(c) for c in bad)}" if bad else "is empty or starts or ends with a space")
+        r.fail(_join(where, "name"), f"{_show(name)} {why}: a column name of the result table (a CSV header) must "
+                                     "be printable, without commas, quotes or spaces at its ends")
     where = f"parameter '{name}'"
     target = r.string(spec["target"], _join(where, "target"))
     fld, mount, group, axis, case = _target(r, target, _join(where, "target"), model)
@@ -334,38 +347,80 @@ def unit_samples(study: Study) -> np.ndarray:
     """The designs in the unit cube, (D, P), each column 0 at its low bound and 1 at its
     high one: grid (every combination of each parameter's levels; the last parameter
     varies fastest), lhs (``scipy.stats.qmc.LatinHypercube``, seeded), random (uniform,
-    numpy's PCG64, seeded) or corners (every combination of the bounds: 2^P designs)."""
-    P = len(study.parameters)
-    if study.method == "corners":
-        return np.array(list(itertools.product((0.0, 1.0), repeat=P)), dtype=float).reshape(-1, P)
-    if study.method == "grid":
-        axes = [np.linspace(0.0, 1.0, p.levels or study.levels) if (p.levels or study.levels) > 1 else
-                np.array([0.5]) for p in study.parameters]
-        return np.array(list(itertools.product(*axes)), dtype=float).reshape(-1, P)
-    rng = np.random.default_rng(study.seed)
-    if study.method == "random":
-        return rng.random((study.samples, P))
-    from scipy.stats import qmc  # here: scipy is slow to import
-
-    try:
-        engine = qmc.LatinHypercube(d=P, rng=rng)
-    except TypeError:  # scipy before 1.15 calls it seed
-        engine = qmc.LatinHypercube(d=P, seed=rng)
-    return engine.random(study.samples)
+    numpy's PCG64, seeded) or corners (every combination of the bounds: 2^P designs).
+    Every design at once: ``Designs`` gives them block by block."""
+    return Designs(study).unit_block(0, design_count(study))
 
 
 def designs(study: Study) -> np.ndarray:
     """The designs (D, P): each parameter's value (the factor, mm or deg), row d = design d."""
-    u = unit_samples(study)
-    lo = np.array([p.low for p in study.parameters])
-    hi = np.array([p.high for p in study.parameters])
-    return lo + u * (hi - lo)
+    return Designs(study).block(0, design_count(study))
 
 
 def design_count(study: Study) -> int:
-    """How many designs the study has (without drawing them)."""
+    """How many designs the study has (without drawing them; a Python int, never overflowing)."""
     if study.method == "corners":
         return 2 ** len(study.parameters)
     if study.method == "grid":
-        return int(np.prod([p.levels or study.levels for p in study.parameters]))
+        return math.prod(p.levels or study.levels for p in study.parameters)
     return int(study.samples)
+
+
+class Designs:
+    """The designs of a study drawn block by block (``block(start, stop)`` is rows
+    start..stop-1 of ``designs(study)``, bit for bit), so that a sweep holds one chunk's
+    designs at a time: a grid's and the corners' from the design number (mixed-radix
+    digits), random ones from the seeded PCG64 stream advanced to the block.  A Latin
+    hypercube stratifies every sample against all the others, so its unit samples are drawn
+    once, by scipy, and kept (``LHS_BYTES`` per sample and parameter)."""
+
+    #: bytes an LHS holds per design and parameter (its unit samples and scipy's work arrays)
+    LHS_BYTES = 24
+
+    def __init__(self, study: Study):
+        self.study = study
+        self.count = design_count(study)
+        self._lhs: np.ndarray | None = None
+        self._lo = np.array([p.low for p in study.parameters], dtype=float)
+        self._hi = np.array([p.high for p in study.parameters], dtype=float)
+
+    def block(self, start: int, stop: int) -> np.ndarray:
+        """(stop - start, P) the designs start..stop-1: each parameter's value."""
+        return self._lo + self.unit_block(start, stop) * (self._hi - self._lo)
+
+    def unit_block(self, start: int, stop: int) -> np.ndarray:
+        """(stop - start, P) the designs start..stop-1 in the unit cube (see ``unit_samples``)."""
+        st, P = self.study, len(self.study.parameters)
+        stop = min(stop, self.count)
+        n = max(0, stop - start)
+        if st.method in ("corners", "grid"):
+            if st.method == "corners":
+                axes = [np.array([0.0, 1.0])] * P
+            else:
+                axes = [np.linspace(0.0, 1.0, lv) if lv > 1 else np.array([0.5])
+                        for lv in (p.levels or st.levels for p in st.parameters)]
+            index = np.arange(start, stop, dtype=np.int64)
+            out = np.empty((n, P))
+            for j in range(P - 1, -1, -1):  # the last parameter varies fastest
+                out[:, j] = axes[j][index % len(axes[j])]
+                index //= len(axes[j])
+            return out
+        if st.method == "random":
+            rng = np.random.default_rng(st.seed)
+            rng.bit_generator.advance(start * P)  # one 64-bit draw per double, row after row
+            return rng.random((n, P))
+        if self._lhs is None:
+            self._lhs = _latin_hypercube(st)
+        return self._lhs[start:stop]
+
+
+def _latin_hypercube(study: Study) -> np.ndarray:
+    """Every unit sample of the study's Latin hypercube (scipy's, seeded)."""
+    from scipy.stats import qmc  # here: scipy is slow to import
+
+    rng = np.random.default_rng(study.seed)
+    try:
+        engine = qmc.LatinHypercube(d=len(study.parameters), rng=rng)
+    except TypeError:  # scipy before 1.15 calls it seed
+        engine = qmc.LatinHypercube(d=len(study.parameters), seed=rng)
+    return engine.random(study.samples)

@@ -257,7 +257,7 @@ def test_an_interrupted_sweep_resumes_without_losing_or_doubling_a_row(tmp_path)
     assert run("sweep", PAPER_MODEL, study, "-o", whole, "--chunk", 3, "--workers", "1")[0] == 0
     part = tmp_path / "part.csv"
     rc, out = run("sweep", PAPER_MODEL, study, "-o", part, "--chunk", 3, "--workers", "1", "--limit", 4)
-    assert rc == 0 and "Not finished: 2 of 4 chunks" in out and not part.exists()
+    assert rc == 5 and "Not finished: 2 of 4 chunks" in out and not part.exists()
     assert sorted(p.name for p in (tmp_path / "part.csv.parts").glob("*.parquet")) == \
         ["chunk-000000.parquet", "chunk-000001.parquet"]
     rc = main(["sweep", str(PAPER_MODEL), str(study), "-o", str(part), "--chunk", "3", "--workers", "1"])
