@@ -23,10 +23,21 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import signal
 import sys
 from pathlib import Path
 from typing import Sequence
+
+
+def _starting(signum, frame) -> None:
+    """Ctrl-C while ``pms`` is still importing: exit 130 with one line, no traceback."""
+    print("error: interrupted", file=sys.stderr)
+    raise SystemExit(130)
+
+
+if __name__ == "__main__" or os.path.basename(sys.argv[0] if sys.argv else "") == "pms":  # run as the program
+    signal.signal(signal.SIGINT, _starting)  # main() puts back Python's KeyboardInterrupt
 
 from pms_analytic.model import ModelError
 
@@ -158,6 +169,8 @@ def _interrupt(signum, frame) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``pms``; returns the exit status."""
+    if signal.getsignal(signal.SIGINT) is _starting:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     for sig in (getattr(signal, "SIGTERM", None), getattr(signal, "SIGHUP", None)):
         if sig is not None:
             try:

@@ -329,8 +329,8 @@ def cmd_optimize(args) -> int:
     from pms_analytic.study import read_study
 
     from .arguments import options_from
-    from .files import emit, model_inputs
-    from .parallel import default_workers
+    from .files import check_output, emit, model_inputs
+    from .parallel import address_problem, default_workers
 
     model = read_model(args.model)
     study = read_study(args.study, model, sampled=False)
@@ -343,22 +343,28 @@ def cmd_optimize(args) -> int:
     if idle:
         raise ModelError(f"{args.study}: parameter '{idle[0].name}' target: {idle[0].target!r}: the {options.strut} "
                          f"strut model has no mount {idle[0].mount!r}")
+    inputs = model_inputs(args.model, args.study)
+    for path in (args.output, args.write_model, args.figure):  # before the search, not after it
+        if path is not None:
+            check_output(path, inputs)
+    if args.scheduler is not None and address_problem(args.scheduler):
+        raise ModelError(address_problem(args.scheduler))
     workers = args.workers or default_workers()
     out = optimize(model, options, study, workers, args.scheduler, args.generations, args.popsize)
     d = result_dict(study, out)
     text = json.dumps(d, indent=2) + "\n" if args.format == "json" else result_text(model, study, d)
-    emit(text, args.output, model_inputs(args.model, args.study))
+    emit(text, args.output, inputs)
     if args.write_model:
         from pms_analytic.writer import model_toml
 
         header = (f"{model.name}, optimised by pms optimize ({args.study}): "
                   + ", ".join(f"{k} = {v:.6g}" for k, v in d["parameters"].items()))
-        emit(model_toml(out["after"]["model"], header), args.write_model, model_inputs(args.model, args.study))
+        emit(model_toml(out["after"]["model"], header), args.write_model, inputs)
     if args.figure:
         from .plots import convergence_figure
 
         emit(convergence_figure(d["history"], f"{model.name}: {study.objective.sense} {study.objective.name}",
-                                study.objective.name), args.figure, model_inputs(args.model, args.study))
+                                study.objective.name), args.figure, inputs)
     if not d["solved"]:
         return 3
     return 0 if d["feasible"] else 4

@@ -15,7 +15,9 @@ handles it) and never outlives a killed caller holding its standard output.  On 
 whose worker died is retried by the scheduler (``distributed.scheduler.allowed-failures``)
 and then ends in ``WorkerFault``; so do an address that is not one, a scheduler that cannot
 be reached within ``CONNECT_SECONDS``, a scheduler that goes away, and a cluster left
-without workers for ``NO_WORKER_SECONDS`` (said on standard error when it starts waiting).
+without workers for ``NO_WORKER_SECONDS`` (said on standard error when it starts waiting);
+the environment variables PMS_DASK_CONNECT_SECONDS and PMS_DASK_NO_WORKER_SECONDS change
+those two times.
 An interruption (KeyboardInterrupt) cancels what has not started and is raised again; what
 has finished has been yielded.
 """
@@ -30,8 +32,8 @@ from typing import Any, Callable, Iterable, Iterator
 
 THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 RETRIES = 2  #: a job whose local worker died is submitted again at most this many times
-CONNECT_SECONDS = 10.0  #: the time a Dask scheduler has to answer
-NO_WORKER_SECONDS = 60.0  #: the time a Dask cluster may have no worker before the run stops
+CONNECT_SECONDS = 10.0  #: the time a Dask scheduler has to answer (env PMS_DASK_CONNECT_SECONDS)
+NO_WORKER_SECONDS = 60.0  #: the time a Dask cluster may be without workers (env PMS_DASK_NO_WORKER_SECONDS)
 POLL_SECONDS = 0.5  #: how often a Dask run looks at its cluster while it waits
 _ADDRESS = re.compile(r"^(tcp|tls|ws|wss|inproc|ucx)://[^\s/]+$")
 PR_SET_PDEATHSIG = 1  #: prctl option (linux/prctl.h)
@@ -79,11 +81,20 @@ def run_jobs(fn: Callable[[Any], Any], jobs: Iterable[Any], workers: int = 1,
         yield from pool.run(fn, jobs)
 
 
-def check_address(address: str) -> None:
-    """Raise ``WorkerFault`` unless ``address`` looks like a Dask scheduler address
-    ('tcp://HOST:PORT')."""
+def address_problem(address: str) -> str | None:
+    """What is wrong with a Dask scheduler address ('tcp://HOST:PORT'), or None."""
     if not _ADDRESS.match(address):
-        raise WorkerFault(f"--scheduler {address!r}: not a Dask scheduler address (tcp://HOST:PORT)")
+        return f"--scheduler {address!r}: not a Dask scheduler address (tcp://HOST:PORT)"
+    return None
+
+
+def _seconds(variable: str, default: float) -> float:
+    """A time limit from the environment variable ``variable`` (seconds > 0), else ``default``."""
+    try:
+        value = float(os.environ.get(variable, ""))
+    except ValueError:
+        return default
+    return value if value > 0 and value == value else default
 
 
 class Pool:
@@ -96,8 +107,10 @@ class Pool:
         self._pool = None
         self._client = None
         self._saved: dict = {}
-        if scheduler is not None:
-            check_address(scheduler)
+        if scheduler is not None and address_problem(scheduler):
+            raise WorkerFault(address_problem(scheduler))
+        self.connect_seconds = _seconds("PMS_DASK_CONNECT_SECONDS", CONNECT_SECONDS)
+        self.no_worker_seconds = _seconds("PMS_DASK_NO_WORKER_SECONDS", NO_WORKER_SECONDS)
 
     def __enter__(self) -> "Pool":
         return self
@@ -110,7 +123,7 @@ class Pool:
         self._stop_processes(wait=exc_free())
         if self._client is not None:
             try:
-                self._client.close(timeout=CONNECT_SECONDS)
+                self._client.close(timeout=self.connect_seconds)
             except Exception:  # a scheduler that went away: nothing left to close
                 pass
             self._client = None
@@ -172,38 +185,44 @@ class Pool:
                 item = retry.pop(0) if retry else next(source, None)
                 if item is None:
                     return
-                pending[pool.submit(fn, item[1])] = item
+                try:
+                    pending[pool.submit(fn, item[1])] = item
+                except BrokenProcessPool:  # it broke since the last wait: the item goes with the others
+                    retry.insert(0, item)
+                    raise
+
+        def recover() -> None:
+            """A worker died: a fresh pool, and every job in flight counted and queued again."""
+            codes = self._exit_codes()
+            retry.extend(pending.values())
+            pending.clear()
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+            for i, _ in retry:
+                attempts[i] = attempts.get(i, 0) + 1
+            worst = max(retry, key=lambda item: attempts[item[0]])[0]
+            if attempts[worst] > RETRIES:
+                raise WorkerFault(f"a worker process died ({_how(codes)}) {attempts[worst]} times while solving "
+                                  f"job {worst}; stopped")
+            print(f"warning: a worker process died ({_how(codes)}); solving its {len(retry)} job(s) again",
+                  file=sys.stderr)
+            retry.sort(key=lambda item: item[0])
 
         try:
-            fill()
-            while pending:
-                done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
-                broken = False
-                for fut in done:
-                    i, job = pending.pop(fut)
-                    try:
-                        result = fut.result()
-                    except BrokenProcessPool:
-                        broken = True
-                        retry.append((i, job))
-                        continue
-                    yield i, result
-                if broken:
-                    codes = self._exit_codes()
-                    retry.extend(pending.values())
-                    pending.clear()
-                    self._pool.shutdown(wait=True, cancel_futures=True)
-                    self._pool = None
-                    for i, _ in retry:
-                        attempts[i] = attempts.get(i, 0) + 1
-                    worst = max(retry, key=lambda item: attempts[item[0]])[0]
-                    if attempts[worst] > RETRIES:
-                        raise WorkerFault(f"a worker process died ({_how(codes)}) {attempts[worst]} times while "
-                                          f"solving job {worst}; stopped")
-                    print(f"warning: a worker process died ({_how(codes)}); solving its {len(retry)} "
-                          f"job(s) again", file=sys.stderr)
-                    retry.sort(key=lambda item: item[0])
-                fill()
+            while True:
+                try:
+                    fill()
+                    if not pending:
+                        return
+                    done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
+                    for fut in done:
+                        exc = fut.exception()
+                        if isinstance(exc, BrokenProcessPool):
+                            raise exc
+                        i, _ = pending.pop(fut)
+                        yield i, fut.result()
+                except BrokenProcessPool:
+                    recover()
         except BaseException:
             self._stop_processes(wait=False)
             raise
@@ -212,13 +231,20 @@ class Pool:
 
     def _connect(self):
         if self._client is None:
+            import logging
+
             from distributed import Client
 
+            # the faults are reported here, each in one line: not as distributed's logged tracebacks
+            for name in ["tornado", "asyncio", *(n for n in list(logging.root.manager.loggerDict)
+                                                 if n.split(".")[0] == "distributed")]:
+                logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+
             try:
-                self._client = Client(self.scheduler, set_as_default=False, timeout=CONNECT_SECONDS)
+                self._client = Client(self.scheduler, set_as_default=False, timeout=self.connect_seconds)
             except (OSError, TimeoutError) as exc:
                 raise WorkerFault(f"--scheduler {self.scheduler}: no Dask scheduler answered within "
-                                  f"{CONNECT_SECONDS:g} s ({type(exc).__name__}: {str(exc)[:80] or 'no answer'})") \
+                                  f"{self.connect_seconds:g} s ({type(exc).__name__}: {str(exc)[:80] or 'no answer'})") \
                     from None
         return self._client
 
@@ -292,10 +318,11 @@ class Pool:
         now = time.monotonic()
         if idle_since is None:
             print(f"warning: the Dask scheduler {self.scheduler} has no workers: waiting up to "
-                  f"{NO_WORKER_SECONDS:g} s for one", file=sys.stderr)
+                  f"{self.no_worker_seconds:g} s for one", file=sys.stderr)
             return now
-        if now - idle_since > NO_WORKER_SECONDS:
-            raise WorkerFault(f"the Dask scheduler {self.scheduler} has had no workers for {NO_WORKER_SECONDS:g} s; "
+        if now - idle_since > self.no_worker_seconds:
+            raise WorkerFault(f"the Dask scheduler {self.scheduler} has had no workers for "
+                              f"{self.no_worker_seconds:g} s; "
                               "stopped")
         return idle_since
 

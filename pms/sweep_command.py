@@ -49,7 +49,7 @@ from pms_analytic.model import ModelError
 from pms_analytic.study import Designs, design_count
 
 from .files import atomic_write, check_output, clean_stale, emit, model_inputs, open_output, pid_alive
-from .parallel import WorkerFault, check_address, default_workers, run_jobs
+from .parallel import WorkerFault, address_problem, default_workers, run_jobs
 
 EXIT_OK, EXIT_USAGE, EXIT_NOT_CONVERGED, EXIT_REQUIREMENT, EXIT_UNFINISHED, EXIT_INTERRUPTED = 0, 2, 3, 4, 5, 130
 PARTS_FORMAT = "pms-sweep-parts 2"
@@ -79,7 +79,7 @@ def add_command(sub) -> None:
     add_option(p, "kinematics")
     p.add_argument("-o", "--output", metavar="TABLE", help="the result table: TABLE.csv or TABLE.parquet")
     p.add_argument("--workers", type=count, default=None, metavar="N",
-                   help="local processes (default: every core; small sweeps run in this process)")
+                   help="local processes (default: every core, and a sweep estimated under 2 s runs in this process)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run the chunks on this Dask scheduler (tcp://HOST:PORT)")
     p.add_argument("--chunk", type=count, default=None, metavar="N", help="designs per chunk")
     p.add_argument("--resume", action="store_true", help="go on with an interrupted sweep into the same -o TABLE")
@@ -563,8 +563,8 @@ def cmd_sweep(args) -> int:
         check_output(args.figure, inputs + ([out_path] if out_path else []))
     if args.resume and out_path is None:
         raise ModelError("--resume needs -o TABLE (the table the interrupted sweep was writing)")
-    if args.scheduler is not None:
-        check_address(args.scheduler)
+    if args.scheduler is not None and address_problem(args.scheduler):
+        raise ModelError(address_problem(args.scheduler))
     D, K = design_count(study), len(model.load_cases)
     reqs = tuple(model.requirements) + tuple(study.requirements)
     with_modes = study.needs_modes or any(r.per_mode for r in reqs)
@@ -619,9 +619,9 @@ def _run(args, model, study, options, mounts: int, reqs, with_modes: bool, D: in
     if args.limit is not None:
         todo = [i for i in todo if i * C < args.limit]
     workers = args.workers or default_workers()
-    if args.scheduler is None and sum(min(C, D - i * C) for i in todo) * design_seconds(K, options, with_modes) \
+    if args.workers is None and sum(min(C, D - i * C) for i in todo) * design_seconds(K, options, with_modes) \
             < IN_PROCESS_SECONDS:
-        workers = 1
+        workers = 1  # by default a small sweep runs here: workers would cost more to start than they save
     workers = min(workers, max(1, len(todo)))
 
     def jobs() -> Iterator:
