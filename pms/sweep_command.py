@@ -529,9 +529,17 @@ def assemble_table(parts: Path, nchunks: int, output: str, inputs: Sequence[str]
                     else:
                         writer = pacsv.CSVWriter(fh, t.schema, write_options=pacsv.WriteOptions(quoting_header="none"))
                 writer.write_table(t)
+            if writer is not None:
+                w, writer = writer, None
+                w.close()
+        except OSError as exc:  # a full disk, a closed FIFO: name the user's table, not a library's stream
+            raise OSError(exc.errno, exc.strerror or str(exc).split(". Detail")[0], output) from None
         finally:
             if writer is not None:
-                writer.close()
+                try:
+                    writer.close()
+                except OSError:
+                    pass
 
 
 def cmd_sweep(args) -> int:
