@@ -464,7 +464,7 @@ class Parts:
         return data
 
 
-def open_parts(table: str, want: dict, resume: bool, given_chunk: bool) -> Parts:
+def open_parts(table: str, want: dict, resume: bool, given_chunk: bool, model_path: str, study_path: str) -> Parts:
     """The sweep's ``Parts``, checked against an interrupted run's (see the module docstring):
     refuses a folder left by an interrupted sweep without ``--resume`` and a resume whose
     inputs differ (naming the keys); a resume with no usable manifest starts afresh, saying so."""
@@ -502,7 +502,7 @@ def open_parts(table: str, want: dict, resume: bool, given_chunk: bool) -> Parts
         return parts
     if not given_chunk and isinstance(have.get("chunk"), int) and have["chunk"] >= 1:
         want["chunk"] = have["chunk"]  # the interrupted run's chunking (it may have been chosen otherwise)
-    diff = differences(have, want, want.get("_model_path", ""), want.get("_study_path", ""))
+    diff = differences(have, want, model_path, study_path)
     if diff:
         raise ModelError(f"{table}: --resume: the interrupted sweep was run on other inputs: " + "; ".join(diff)
                          + f" (run without --resume after removing {parts.dir}, or restore them)")
@@ -587,12 +587,8 @@ def cmd_sweep(args) -> int:
         if out_path is not None:
             clean_stale(os.path.dirname(os.path.realpath(out_path)) or ".", os.path.basename(os.path.realpath(out_path)))
             want = fingerprint(args.model, args.study, inputs, options, D, C)
-            want["_model_path"], want["_study_path"] = args.model, args.study
-            try:
-                parts = open_parts(out_path, want, args.resume, bool(given))
-            finally:
-                want.pop("_model_path", None), want.pop("_study_path", None)
-            C = want["chunk"]
+            parts = open_parts(out_path, want, args.resume, bool(given), args.model, args.study)
+            C = want["chunk"]  # an interrupted run's, when it chose another
         return _run(args, model, study, options, len(conns), reqs, with_modes, D, C, parts, inputs)
     finally:
         if lock is not None:

@@ -481,6 +481,8 @@ def test_a_limit_run_without_requirements_says_no_table_and_exits_5(tmp_path, re
     study.write_text(reference[0])
     p = pms("sweep", PAPER_MODEL, study, "-o", tmp_path / "t.csv", "--chunk", 3, "--workers", 1, "--limit", 3)
     assert p.returncode == 5 and "no table was written" in p.stderr and "--resume" in p.stderr
+    p = pms("sweep", PAPER_MODEL, study, "-o", tmp_path / "t.csv", "--workers", 1, "--resume")  # its chunks kept
+    assert p.returncode == 0 and (tmp_path / "t.csv").read_bytes() == reference[1]
     p = pms("sweep", PAPER_MODEL, study, "--chunk", 3, "--workers", 1, "--limit", 3)
     assert p.returncode == 5 and "Not finished: 1 of 4 chunks" in p.stdout
 
