@@ -107,6 +107,7 @@ class Pool:
         self._pool = None
         self._client = None
         self._saved: dict = {}
+        self._lost: float | None = None  # when the Dask client began reconnecting
         if scheduler is not None and address_problem(scheduler):
             raise WorkerFault(address_problem(scheduler))
         self.connect_seconds = _seconds("PMS_DASK_CONNECT_SECONDS", CONNECT_SECONDS)
@@ -309,6 +310,14 @@ class Pool:
         NO_WORKER_SECONDS) when it has no worker; returns when the cluster went idle."""
         if client.status not in ("running", "connecting"):
             raise WorkerFault(f"lost the Dask scheduler {self.scheduler} (client {client.status}); stopped")
+        if client.status == "connecting":  # reconnecting: the workers it last saw say nothing now
+            now = time.monotonic()
+            self._lost = self._lost or now
+            if now - self._lost > self.connect_seconds:
+                raise WorkerFault(f"lost the Dask scheduler {self.scheduler}: no answer for {self.connect_seconds:g} s; "
+                                  "stopped")
+            return idle_since
+        self._lost = None
         try:
             workers = client.scheduler_info().get("workers", {})
         except Exception:
