@@ -222,7 +222,8 @@ def _atomic(user: str) -> Iterator[BinaryIO]:
 def clean_stale(folder: str | Path, name: str) -> list[str]:
     """Remove the temporary files of ``name`` in ``folder`` (``.NAME.<pid>.*.tmp``) that a
     process no longer alive left behind; returns their names."""
-    pattern = re.compile(rf"^\.{re.escape(name)}\.(\d+)\.[^.]+\.tmp$")
+    # this module's names, and the `.NAME.tmp<pid>` of earlier versions of pms sweep
+    pattern = re.compile(rf"^\.{re.escape(name)}\.(?:(\d+)\.[^.]+\.tmp|tmp(\d+))$")
     removed = []
     try:
         entries = os.listdir(folder)
@@ -230,7 +231,7 @@ def clean_stale(folder: str | Path, name: str) -> list[str]:
         return removed
     for entry in entries:
         m = pattern.match(entry)
-        if m and not pid_alive(int(m.group(1))):
+        if m and not pid_alive(int(m.group(1) or m.group(2))):
             try:
                 os.unlink(os.path.join(folder, entry))
                 removed.append(entry)

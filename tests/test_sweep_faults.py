@@ -588,3 +588,15 @@ def test_pms_solve_imports_no_other_command_nor_numba_mujoco_scipy_dask_or_pyarr
                 "pms.modes_command", "pms.mujoco_commands", "pms_mujoco.dynamics", "numba", "mujoco", "scipy",
                 "dask", "distributed", "pyarrow", "matplotlib"):
         assert mod not in loaded, mod
+
+
+def test_temporary_files_of_dead_writers_are_removed_and_a_live_ones_kept(tmp_path):
+    from pms.files import atomic_write
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    names = [f".t.csv.{dead.pid}.k2_x.tmp", f".t.csv.tmp{dead.pid}", f".t.csv.{os.getpid()}.abc.tmp", ".u.csv.1.a.tmp"]
+    for n in names:
+        (tmp_path / n).write_text("x")
+    atomic_write(tmp_path / "t.csv", "new\n")  # the next write to t.csv cleans its dead writers' files
+    assert sorted(os.listdir(tmp_path)) == sorted(names[2:] + ["t.csv"])
