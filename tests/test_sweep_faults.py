@@ -309,7 +309,7 @@ def test_a_worker_that_keeps_dying_stops_the_run_with_one_line(tmp_path):
             for c in children(proc.pid):
                 if "multiprocessing" in " ".join(c.cmdline()) and "resource_tracker" not in " ".join(c.cmdline()):
                     try:
-                        if time.time() - c.create_time() > 0.5:
+                        if time.time() - c.create_time() > 0.1:  # before it can finish a chunk
                             c.kill()
                     except psutil.NoSuchProcess:
                         pass
