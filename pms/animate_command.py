@@ -39,6 +39,10 @@ from .arguments import add_model, add_option, count, options_from, positive
 DRAWN_FRACTION = 0.10  #: the largest displacement is drawn as this fraction of the layout's size
 STILL_M = 1e-9  #: m: a largest displacement below this is drawn unscaled (nothing moves)
 FRAMES = 36  #: frames by default (one period of a mode; evenly in time for a history)
+MAX_FRAMES = 1000  #: more frames are refused unless --max-frames raises the limit
+#: what a frame costs, measured (paper model, 2 cores at load 0.4: 100 frames in 44 s, 111 MB
+#: peak against 85 MB for 10): the figures the refusal names
+FRAME_SECONDS, FRAME_MB = 0.4, 0.3
 FRAME_MS = 70  #: ms per frame
 FIGSIZE = (4.8, 4.2)  #: inches
 DPI = 72
@@ -56,6 +60,9 @@ def add_command(sub) -> None:
     p.add_argument("--duration", type=positive, metavar="SECONDS",
                    help="with --case: the simulated time (default: pms simulate's, the ramp plus the decay)")
     p.add_argument("--frames", type=count, default=FRAMES, metavar="K", help=f"frames (default {FRAMES})")
+    p.add_argument("--max-frames", type=count, default=MAX_FRAMES, metavar="N",
+                   help=f"refuse more --frames than this (default {MAX_FRAMES}: about "
+                        f"{MAX_FRAMES * FRAME_SECONDS / 60:.0f} min and {MAX_FRAMES * FRAME_MB:.0f} MB)")
     p.add_argument("-o", "--output", required=True, metavar="FILE.gif", help="the GIF to write")
     p.set_defaults(func=functools.partial(cmd_animate, fail=p.error))
 
@@ -231,10 +238,22 @@ def history_frames(model: Model, options, case: str, duration: float | None, fra
     return layout, moved, texts, title
 
 
+def _duration(seconds: float) -> str:
+    """``seconds`` in words: '40 s', '7 min', '3 h', '5 days'."""
+    for unit, size in (("days", 86400.0), ("h", 3600.0), ("min", 60.0)):
+        if seconds >= 2 * size:
+            return f"{seconds / size:.0f} {unit}"
+    return f"{seconds:.0f} s"
+
+
 def cmd_animate(args, fail: Callable[[str], None]) -> int:
     """``pms animate``; returns the exit status."""
     from .files import write_output
 
+    if args.frames > args.max_frames:
+        fail(f"--frames {args.frames}: would take about {_duration(args.frames * FRAME_SECONDS)} to draw "
+             f"({FRAME_SECONDS:g} s a frame) and about {args.frames * FRAME_MB / 1000:.3g} GB of memory; the limit is "
+             f"{args.max_frames} frames (--max-frames N raises it)")
     model = read_model(args.model)
     options = options_from(args)
     if args.mode is not None:

@@ -6,12 +6,14 @@ from __future__ import annotations
 import argparse
 import math
 
+from pms_analytic.model import LIMITS
 from pms_analytic.options import CHOICES, DEFAULTS, HELP, Options
 
 
-def number(text: str, *, positive: bool = False, nonneg: bool = False) -> float:
+def number(text: str, *, positive: bool = False, nonneg: bool = False, quantity: str | None = None) -> float:
     """``text`` as a finite float (argparse.ArgumentTypeError otherwise), > 0 or >= 0 when
-    asked."""
+    asked, and inside the physical range ``pms_analytic.model.LIMITS[quantity]`` when a
+    quantity is named."""
     try:
         x = float(text)
     except ValueError:
@@ -19,7 +21,16 @@ def number(text: str, *, positive: bool = False, nonneg: bool = False) -> float:
     if not math.isfinite(x) or (positive and not x > 0) or (nonneg and not x >= 0):
         what = "a positive" if positive else "a non-negative" if nonneg else "a finite"
         raise argparse.ArgumentTypeError(f"must be {what} finite number, got '{text}'")
+    if quantity is not None:
+        problem = LIMITS[quantity].problem(x, zero_allowed=not positive)
+        if problem:
+            raise argparse.ArgumentTypeError(f"{problem} (the physical range of a {quantity})")
     return x
+
+
+def strut_mass(text: str) -> float:
+    """argparse type: a strut's mass, kg: positive, inside ``LIMITS['strut mass']``."""
+    return number(text, positive=True, quantity="strut mass")
 
 
 def positive(text: str) -> float:
@@ -48,7 +59,7 @@ def add_option(p: argparse.ArgumentParser, name: str) -> None:
     from ``pms_analytic.options``."""
     flag = "--" + name.replace("_", "-")
     if name == "strut_mass":
-        p.add_argument(flag, type=positive, metavar="KG", default=None,
+        p.add_argument(flag, type=strut_mass, metavar="KG", default=None,
                        help=HELP[name] + " (default: 1e-3 x the powertrain mass)")
         return
     default = getattr(DEFAULTS, name) if name != "rotational" else None

@@ -12,7 +12,9 @@ module and one entry there).
 
 Exit status of solve: 0 every case converged (and met the model's [requirements]); 3 some
 case did not converge (still printed, with converged false); 4 every case converged but a
-requirement fails (printed with its margin).  Of sweep: the same 0, 3 and 4 over every
+requirement fails (printed with its margin); 5 every case converged but some answer of the
+paper kinematics turns a body more than 10x its small-angle range (printed and said on
+stderr: the answer is not meaningful there).  Of sweep: the same 0, 3 and 4 over every
 design.  Of crosscheck: 0 all agree, 1 some case does not.  Always: 2 bad input or usage (one
 line on stderr, no traceback); 130 interrupted.
 """
@@ -35,7 +37,8 @@ from . import animate_command, fit_command, frf_command, modes_command, mujoco_c
 COMMANDS = (mujoco_commands, modes_command, sweep_command, optimize_command, fit_command, frf_command,
             animate_command)
 
-EXIT_OK, EXIT_DISAGREE, EXIT_USAGE, EXIT_NOT_CONVERGED, EXIT_REQUIREMENT = 0, 1, 2, 3, 4
+EXIT_OK, EXIT_DISAGREE, EXIT_USAGE, EXIT_NOT_CONVERGED, EXIT_REQUIREMENT, EXIT_SMALL_ANGLE = 0, 1, 2, 3, 4, 5
+SMALL_ANGLE_BROKEN = 10.0  #: a paper-kinematics answer that turns a body this many times its small-angle range
 
 
 class UsageError(Exception):
@@ -105,7 +108,29 @@ def cmd_solve(args) -> int:
     emit(text, args.output, [args.model])
     if not res.all_converged:
         return EXIT_NOT_CONVERGED
+    broken = far_beyond_small_angles(res.cases)
+    for name, turn in broken:
+        print(f"warning: {args.model}: load case '{name}': a body turns {turn:.1f} deg, more than {SMALL_ANGLE_BROKEN:g} "
+              f"times the small-angle range of the paper kinematics: the answer is not meaningful; use --kinematics "
+              f"exact (exit status {EXIT_SMALL_ANGLE})", file=sys.stderr)
+    if broken:
+        return EXIT_SMALL_ANGLE
     return EXIT_REQUIREMENT if failed else EXIT_OK
+
+
+def far_beyond_small_angles(cases) -> list[tuple[str, float]]:
+    """(name, largest turn deg) of every case (``CaseResult``) flagged ``small_angle_exceeded``
+    whose bodies turn more than SMALL_ANGLE_BROKEN x tolerances.SMALL_ANGLE_LIMIT_DEG."""
+    import math
+
+    from pms_analytic.tolerances import SMALL_ANGLE_LIMIT_DEG
+
+    out = []
+    for c in cases:
+        turn = max((math.hypot(*b.rotation_deg) for b in c.bodies), default=math.hypot(*c.cg_rotation_deg))
+        if c.small_angle_exceeded and turn > SMALL_ANGLE_BROKEN * SMALL_ANGLE_LIMIT_DEG:
+            out.append((c.name, turn))
+    return out
 
 
 def cmd_crosscheck(args) -> int:

@@ -41,6 +41,7 @@ from .arguments import add_model, add_option, options_from
 
 EXIT_OK, EXIT_DISAGREE, EXIT_USAGE, EXIT_NOT_CONVERGED = 0, 1, 2, 3
 MAX_FREQUENCIES = 100_000  #: a longer list is refused (a typo in the step)
+MAX_FREQUENCY_HZ = 1e6  #: a higher frequency is refused: far above any mount model, and (w^2 M) stays finite
 CHECK_DEFLECTION_M = 1e-5  #: cross-check load: the largest mount deflection amplitude, m (0.01 mm) ...
 CHECK_ROTATION_RAD = 0.01 * units.DEG  #: ... and rotation (0.01 deg): on the linear part of the curves
 
@@ -79,14 +80,16 @@ def add_command(sub) -> None:
     add_option(p, "kinematics")
     add_option(p, "strut_mass")
     load = p.add_mutually_exclusive_group(required=True)
-    load.add_argument("--force", nargs=3, type=_finite, metavar=("FX", "FY", "FZ"),
+    load.add_argument("--force", nargs=3, type=functools.partial(_finite, quantity="force"), metavar=("FX", "FY", "FZ"),
                       help="harmonic force amplitude at the CG, N, PCS axes")
-    load.add_argument("--moment", nargs=3, type=_finite, metavar=("MX", "MY", "MZ"),
-                      help="harmonic moment amplitude at the CG, N m, PCS axes")
-    load.add_argument("--inline4", nargs=3, type=_finite, metavar=("M_REC_KG", "CRANK_MM", "ROD_MM"),
+    load.add_argument("--moment", nargs=3, type=functools.partial(_finite, quantity="moment"),
+                      metavar=("MX", "MY", "MZ"), help="harmonic moment amplitude at the CG, N m, PCS axes")
+    load.add_argument("--inline4", nargs=3, type=functools.partial(_finite, quantity="length"),
+                      metavar=("M_REC_KG", "CRANK_MM", "ROD_MM"),
                       help="an inline four's second-order force: reciprocating mass per cylinder (kg), crank "
                            "radius (mm), connecting-rod length (mm)")
-    load.add_argument("--torque-pulse", nargs=2, type=_finite, metavar=("MEAN_NM", "RATIO"),
+    load.add_argument("--torque-pulse", nargs=2, type=functools.partial(_finite, quantity="moment"),
+                      metavar=("MEAN_NM", "RATIO"),
                       help="engine torque pulses: mean torque (N m) and the order's amplitude ratio")
     p.add_argument("--cylinder-axis", nargs=3, type=_finite, metavar=("X", "Y", "Z"),
                    help="with --inline4: the cylinders' axis, PCS (default 0 0 1)")
@@ -112,10 +115,10 @@ def _raw():
     return argparse.RawDescriptionHelpFormatter
 
 
-def _finite(text: str) -> float:
+def _finite(text: str, quantity: str | None = None) -> float:
     from .arguments import number
 
-    return number(text)
+    return number(text, quantity=quantity)
 
 
 def _positive(text: str) -> float:
@@ -145,10 +148,13 @@ def value_list(text: str, what: str = "value") -> np.ndarray:
         start, stop, step = (one(p) for p in parts)
         if not step > 0 or stop < start:
             raise argparse.ArgumentTypeError(f"a range needs STEP > 0 and STOP >= START, got '{text}'")
-        count = int(math.floor((stop - start) / step * (1 + 1e-12) + 1e-9)) + 1
-        if count > MAX_FREQUENCIES:
-            raise argparse.ArgumentTypeError(f"'{text}' gives {count} values (at most {MAX_FREQUENCIES})")
-        return start + step * np.arange(count)
+        steps = (stop - start) / step * (1 + 1e-12) + 1e-9
+        if not steps < MAX_FREQUENCIES:  # also inf: a step far below the span
+            many = f"{steps + 1:.3g}" if math.isfinite(steps) else "more than"
+            raise argparse.ArgumentTypeError(f"'{text}' gives {many} {MAX_FREQUENCIES if many == 'more than' else ''}"
+                                             f"values (at most {MAX_FREQUENCIES}: a larger STEP or a shorter range)"
+                                             .replace("  ", " "))
+        return start + step * np.arange(int(math.floor(steps)) + 1)
     values = [one(s) for s in text.split(",") if s.strip()]
     if not values:
         raise argparse.ArgumentTypeError(f"no {what} in '{text}'")
@@ -220,6 +226,9 @@ def excitation_from(args, model: Model, fail: Callable[[str], None]) -> Excitati
     if args.inline4 is not None or args.torque_pulse is not None:
         if rpm is not None and not np.all(rpm > 0):
             fail("an engine excitation needs engine speeds > 0")
+    if not np.all(f <= MAX_FREQUENCY_HZ):
+        fail(f"a frequency of {float(np.max(f)):.3g} Hz is above {MAX_FREQUENCY_HZ:g} Hz, the highest this command "
+             "takes (far beyond any mount model)")
     nf = f.size
     z3 = np.zeros(3)
     if args.force is not None:
@@ -302,6 +311,20 @@ def run_frf(system: SolvedSystem, point: str | None, exc: Excitation, *, dynamic
     response = solve(lin, exc.frequencies_Hz, exc.load)
     m = operating_modes(system, [point], dynamic=dynamic)[0]
     return FrfRun(system, lin.point, exc, lin, response, tuple(m.frequencies_Hz), m.stable)
+
+
+def not_finite(run: FrfRun) -> str | None:
+    """Where the response of ``run`` is not finite (NaN or inf: an undamped resonance hit
+    exactly, or a load beyond double precision), in words; None when every number is."""
+    r = run.response
+    parts = [r.cg_translation, r.cg_rotation, r.transmitted.reshape(len(r.frequencies_Hz), -1)]
+    good = np.all(np.isfinite(np.concatenate([np.abs(p).reshape(len(r.frequencies_Hz), -1) for p in parts], axis=1)),
+                  axis=1) & np.isfinite(run.excitation.amplitude)
+    if good.all():
+        return None
+    first = float(r.frequencies_Hz[int(np.argmin(good))])
+    return (f"the frequency response is not finite (NaN or inf) at {int((~good).sum())} of {good.size} frequencies, "
+            f"the first {first:g} Hz: an undamped resonance hit exactly, or a load beyond double precision")
 
 
 def transmissibility(run: FrfRun) -> np.ndarray:
@@ -660,6 +683,10 @@ def cmd_frf(args, fail: Callable[[str], None]) -> int:
               "operating point (pms solve gives the details)", file=sys.stderr)
         return EXIT_NOT_CONVERGED
     run = run_frf(system, args.case, exc, dynamic=not args.no_dynamic)
+    bad = not_finite(run)
+    if bad:
+        print(f"error: {args.model}: {bad}; nothing written", file=sys.stderr)
+        return EXIT_USAGE
     check = None
     if args.crosscheck:
         check = frf_crosscheck(model, options_from(args), exc.direction, args.case)

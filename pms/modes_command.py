@@ -37,10 +37,15 @@ from pms_analytic.output import csv_bool, num
 from pms_analytic.reader import read_model
 from pms_analytic.units import DEG, MM
 
-from .arguments import add_model, add_option, options_from, positive
+from .arguments import add_model, add_option, options_from, strut_mass
 from .files import emit, write_output
 
 STATIC = "static"
+#: --strut-mass below this fraction of the powertrain's mass is refused: the struts' own modes
+#: would lie so far above the powertrain's that the full eigenproblem loses the powertrain
+#: modes' digits (measured on the paper's model: 5e-8 relative at 1e-7 of the mass, 7e-7 at
+#: 1.5e-11, 4 % at 1.5e-14)
+STRUT_MASS_MIN_FRACTION = 1e-7
 
 
 def add_command(sub) -> None:
@@ -56,7 +61,7 @@ def add_command(sub) -> None:
                    help="text: the tables of a report; json: every number; csv: one row per operating point "
                         "and mode (default: text)")
     p.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of standard output")
-    p.add_argument("--strut-mass", type=positive, metavar="KG", default=None,
+    p.add_argument("--strut-mass", type=strut_mass, metavar="KG", default=None,
                    help="give every strut this mass, kg (a rod, the inertia MuJoCo gives it): the six powertrain "
                         "modes from the full eigenproblem and the struts' own modes listed (default: massless "
                         "struts, condensed statically)")
@@ -270,6 +275,11 @@ def plot_shapes(system: SolvedSystem, points: list[Modes]) -> bytes:
 def cmd_modes(args) -> int:
     """``pms modes``; returns the exit status."""
     system, names = solve_points(args.model, args.case, options_from(args))
+    pt_mass = system.model.powertrain.mass
+    if args.strut_mass is not None and args.strut_mass < STRUT_MASS_MIN_FRACTION * pt_mass:
+        raise ModelError(f"pms modes: argument --strut-mass: {args.strut_mass:g} kg is below {STRUT_MASS_MIN_FRACTION:g} "
+                         f"of the powertrain's mass ({pt_mass:g} kg in {args.model}): the eigenproblem would lose the "
+                         "powertrain modes' digits; leave --strut-mass out for massless struts")
     bad = [c.name for c in system.cases if not c.converged]
     if bad:
         print(f"error: {args.model}: load case {', '.join(bad)}: the equilibrium did not converge, so it has no "

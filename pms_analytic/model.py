@@ -284,3 +284,53 @@ def damping_rows(model: Model, conns: Sequence[Connection], inertia: np.ndarray,
     ``default_damping`` with ``damping_reference`` (what the MJCF carries)."""
     rows = [np.concatenate(default_damping(c, *damping_reference(model, c, inertia, strut_mass))) for c in conns]
     return np.array(rows, dtype=float).reshape(len(conns), 6)
+
+
+# -- the physical range of the inputs -------------------------------------------------------
+
+@dataclass(frozen=True)
+class Range:
+    """The magnitudes a quantity of a model file may have, in the file's unit: at most
+    ``largest``; a nonzero magnitude below ``smallest`` is refused too (0 itself only where
+    the key allows it).  Far beyond any powertrain, and narrow enough that the squares and
+    products the solvers form stay finite in double precision (docs/model-format.md,
+    "Physical range").
+
+    Attributes:
+        unit: the file's unit ('' for a ratio).
+        largest: the largest magnitude accepted.
+        smallest: the smallest nonzero magnitude accepted (0: no lower bound).
+    """
+
+    unit: str
+    largest: float
+    smallest: float = 0.0
+
+    def problem(self, value: float, zero_allowed: bool = True) -> str | None:
+        """Why ``value`` lies outside the range (one phrase), or None when it is inside
+        (``zero_allowed``: the phrase offers 0 as well)."""
+        unit = f" {self.unit}" if self.unit else ""
+        if abs(value) > self.largest:
+            return f"must be at most {self.largest:g}{unit} in magnitude, got {value:g}"
+        if value != 0 and abs(value) < self.smallest:
+            return f"must be {'0 or ' if zero_allowed else ''}at least {self.smallest:g}{unit} in magnitude, got {value:g}"
+        return None
+
+
+#: the physical range of each quantity a model file (or a command line) gives
+LIMITS: dict[str, Range] = {
+    "mass": Range("kg", 1e6, 1e-3),
+    "strut mass": Range("kg", 1e6, 1e-6),
+    "inertia": Range("kg m^2", 1e6, 1e-9),  # components; the principal moments at least `smallest`
+    "gravity": Range("m/s^2", 1e3, 1e-3),
+    "length": Range("mm", 1e5),  # positions, tuning points, measured deflections
+    "angle": Range("deg", 1e4),  # rotational tuning points and deflections, direction angles
+    "force": Range("N", 1e9),  # loads, measured forces
+    "moment": Range("N m", 1e9),
+    "stiffness": Range("N/mm", 1e9, 1e-9),  # also every slope of a measured curve
+    "rotational stiffness": Range("N m/deg", 1e9, 1e-9),
+    "damping": Range("N s/mm", 1e9, 1e-12),
+    "rotational damping": Range("N m s/deg", 1e9, 1e-12),
+    "loss factor": Range("", 10.0, 1e-9),
+    "dynamic factor": Range("", 1e3, 1e-3),
+}

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import difflib
 import math
+import os
+import stat
 import tomllib
 from pathlib import Path
 from typing import Any, Sequence
@@ -20,7 +22,7 @@ import numpy as np
 from . import units
 from .curves import ZERO, Curve, Pchip, five_range, linear, pchip, tabulated
 from .measured import BRANCHES, CurveDataError, Row, curve_points, parse_csv, rows_from_points
-from .model import LoadCase, Model, ModelError, Mount, Powertrain, Strut
+from .model import LIMITS, LoadCase, Model, ModelError, Mount, Powertrain, Strut
 from .requirements import CG_COMPONENTS, DIRECTIONS as REQ_DIRECTIONS, FORCE_COMPONENTS, QUANTITIES, TABLES, Requirement
 
 ORTHONORMAL_TOL = 1e-6  #: rows of an orientation: unit length and orthogonal within this
@@ -32,6 +34,8 @@ MEASURED_KEYS = ("interpolation", "zero", "branch")  #: go only with `points` or
 INTERPOLATIONS = {"linear": tabulated, "pchip": pchip}  #: `interpolation` -> the law through the points
 ZERO_MODES = ("strict", "subtract")  #: `zero`: the curve must pass through 0, or F(x) - F(0) is used
 ORIGIN_TOL = 1e-9  #: |F(0)| up to this times the largest |force| counts as passing through the origin
+MAX_TEXT_BYTES = 32 * 2**20  #: a model, study or curve file larger than this is refused before it is read
+MAX_NAME_CHARS = 100  #: the longest name of a mount, strut or load case
 MOUNT_KEYS = {"name", "position", "orientation", "translational", "rotational", "damping", "dynamic_factor",
               "loss_factor"}
 
@@ -60,17 +64,44 @@ class _Reader:
                 self.fail(_join(where, key), "required key is missing")
         return value
 
-    def number(self, value: Any, where: str, *, positive: bool = False, nonneg: bool = False) -> float:
+    def number(self, value: Any, where: str, *, positive: bool = False, nonneg: bool = False,
+               quantity: str | None = None) -> float:
+        """``value`` as a finite float (> 0 or >= 0 when asked, inside ``LIMITS[quantity]``
+        when a quantity is named)."""
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             self.fail(where, f"must be a number, got {_show(value)}")
-        x = float(value)
+        try:
+            x = float(value)
+        except OverflowError:  # an integer beyond double precision
+            self.fail(where, f"must be finite, got {_show(value)}")
         if not math.isfinite(x):
             self.fail(where, f"must be finite, got {value}")
         if positive and not x > 0:
             self.fail(where, f"must be positive, got {value}")
         if nonneg and x < 0:
             self.fail(where, f"must not be negative, got {value}")
+        if quantity is not None:
+            self.in_range(x, where, quantity, zero_allowed=not positive)
         return x
+
+    def in_range(self, x: float, where: str, quantity: str, zero_allowed: bool = True) -> None:
+        """Fail unless ``x`` lies in the physical range of ``quantity`` (``LIMITS``)."""
+        problem = LIMITS[quantity].problem(x, zero_allowed=zero_allowed)
+        if problem:
+            self.fail(where, f"{problem}: outside the physical range of a {quantity} (docs/model-format.md)")
+
+    def name(self, value: Any, where: str, *, mount: bool = False) -> str:
+        """A name of a mount, strut (``mount``: no '/') or load case: a non-empty string of
+        at most MAX_NAME_CHARS characters, no control characters."""
+        name = self.string(value, where)
+        if len(name) > MAX_NAME_CHARS:
+            self.fail(where, f"must be at most {MAX_NAME_CHARS} characters, got {len(name)}")
+        if any(ord(ch) < 32 or ord(ch) == 127 for ch in name):
+            self.fail(where, f"must not hold a control character (a line break, a tab), got {_show(name)}")
+        if mount and "/" in name:
+            self.fail(where, f"'/' is kept for a strut's mounts ('<strut>/mount1', '<strut>/mount2'): "
+                             f"name a mount or strut without it, got {_show(name)}")
+        return name
 
     def vector(self, value: Any, where: str, n: int, **kw) -> list[float]:
         if not isinstance(value, list) or len(value) != n:
@@ -102,17 +133,22 @@ class _Reader:
             if key in spec and forms[0] not in ("points", "file"):
                 self.fail(_join(where, key), "goes only with `points` or `file` (measured data)")
         f_unit = x_unit * k_unit
+        translational = x_unit == units.MM
+        k_q = "stiffness" if translational else "rotational stiffness"
+        x_q = "length" if translational else "angle"
         if forms == ["linear"]:
-            return linear(self.number(spec["linear"], _join(where, "linear"), nonneg=True) * k_unit)
+            return linear(self.number(spec["linear"], _join(where, "linear"), nonneg=True, quantity=k_q) * k_unit)
         if forms[0] in ("points", "file"):
-            units_shown = ("mm", "N") if x_unit == units.MM else ("deg", "N m")
+            units_shown = ("mm", "N") if translational else ("deg", "N m")
             return self._measured(spec, forms[0], where, units_shown).scaled(x_unit, f_unit)
         if "tuning" not in spec:
             self.fail(_join(where, "tuning"), "required key is missing (it goes with `stiffness`)")
         k = self.vector(spec["stiffness"], _join(where, "stiffness"), 5)
-        t = self.vector(spec["tuning"], _join(where, "tuning"), 4)
+        t = self.vector(spec["tuning"], _join(where, "tuning"), 4, quantity=x_q)
         if any(ki < 0 for ki in k):
             self.fail(_join(where, "stiffness"), f"stiffness must not be negative: {_fmt(spec['stiffness'])}")
+        for i, ki in enumerate(k):
+            self.in_range(ki, f"{_join(where, 'stiffness')}[{i}]", k_q)
         if not (t[0] < t[1] < t[2] < t[3]):
             self.fail(where, f"tuning points must increase: {_fmt(spec['tuning'])}")
         if not (t[1] <= 0 <= t[2]):
@@ -143,6 +179,7 @@ class _Reader:
             pts = curve_points(rows, branch)
         except CurveDataError as exc:
             self.fail(_join(where, exc.key) if exc.key else at, f"{label}{exc}")
+        self._measured_range(pts, at, label, shown)
         xs = [p[0] for p in pts]
         if not xs[0] <= 0 <= xs[-1]:
             span = _fmt(xs) if form == "points" else f"from {xs[0]:g} to {xs[-1]:g} {shown[0]}"
@@ -157,6 +194,25 @@ class _Reader:
             self.fail(at, f"{label}the curve must pass through the origin; it gives {offset:g} at 0{hint}")
         return curve
 
+    def _measured_range(self, pts: Sequence[tuple[float, float]], at: str, label: str, shown: tuple[str, str]) -> None:
+        """Fail where a measured point or the slope between two lies outside the physical
+        range (``LIMITS``: a length or angle, a force or moment, a stiffness)."""
+        rotational = shown[0] == "deg"
+        x_q, f_q = ("angle", "moment") if rotational else ("length", "force")
+        k_q = "rotational stiffness" if rotational else "stiffness"
+        for x, f in pts:
+            for value, q, what in ((x, x_q, "deflection"), (f, f_q, "force")):
+                problem = LIMITS[q].problem(value)
+                if problem:
+                    self.fail(at, f"{label}the {what} at the point ({x:g}, {f:g}) {problem}: outside the physical "
+                                  f"range of a {q} (docs/model-format.md)")
+        largest = LIMITS[k_q].largest
+        for (x0, f0), (x1, f1) in zip(pts, pts[1:]):
+            if x1 > x0 and abs(f1 - f0) > largest * (x1 - x0):
+                self.fail(at, f"{label}the slope between deflections {x0:g} and {x1:g} {shown[0]} exceeds "
+                              f"{largest:g} {shown[1]}/{shown[0]}: outside the physical range of a {k_q} "
+                              "(docs/model-format.md)")
+
     def _point_rows(self, value: Any, where: str) -> list[Row]:
         """Inline [[deflection, force], ...] as measured rows (at least two, numbers)."""
         if not isinstance(value, list) or len(value) < 2:
@@ -170,11 +226,9 @@ class _Reader:
         path = Path(name).expanduser()
         path = path if path.is_absolute() else self.base / path
         try:
-            text = path.read_text(encoding="utf-8")
-        except UnicodeDecodeError:
-            self.fail(where, f"{name}: not a text file (UTF-8)")
-        except OSError as exc:
-            self.fail(where, f"{name}: cannot read the file ({path}): {exc.strerror or exc}")
+            text = _regular_text(path)
+        except _Unreadable as exc:
+            self.fail(where, f"{name}: cannot read the file ({path}): {exc}" if exc.os_error else f"{name}: {exc}")
         try:
             return parse_csv(text), f"{name}: "
         except CurveDataError as exc:
@@ -188,7 +242,8 @@ class _Reader:
         at = _join(where, form)
         if not isinstance(rows, list) or len(rows) != 3:
             self.fail(at, f"must be three rows (u, v, w) of three numbers, got {_show(rows)}")
-        m = np.array([self.vector(r, f"{at}[{i}]", 3) for i, r in enumerate(rows)])
+        m = np.array([self.vector(r, f"{at}[{i}]", 3, **({"quantity": "angle"} if form == "direction_angles" else {}))
+                      for i, r in enumerate(rows)])
         if form == "direction_angles":
             m = np.cos(m * units.DEG)
         err = np.abs(m @ m.T - np.eye(3)).max()
@@ -203,11 +258,11 @@ class _Reader:
         allowed = MOUNT_KEYS if named else MOUNT_KEYS - {"name"}
         required = ("name", "position") if named else (() if defaults else ("position",))
         if named and isinstance(value, dict) and "name" in value:
-            name = self.string(value["name"], _join(where, "name"))
+            name = self.name(value["name"], _join(where, "name"), mount=True)
             where = f"mount '{name}'"  # from here on the mount is named by its name
         spec = self.table(value, where, allowed, required)
         if "position" in spec:
-            position = np.array(self.vector(spec["position"], _join(where, "position"), 3)) * units.MM
+            position = np.array(self.vector(spec["position"], _join(where, "position"), 3, quantity="length")) * units.MM
         else:
             position = defaults.position
         if "orientation" in spec:
@@ -218,7 +273,8 @@ class _Reader:
         rot = self._directions(spec.get("rotational", {}), _join(where, "rotational"), units.DEG, units.NM_PER_DEG)
         dt, dr = self._damping(spec.get("damping"), _join(where, "damping"))
         dyn = self._dynamic_factor(spec.get("dynamic_factor"), _join(where, "dynamic_factor"))
-        lt, lr = self._damping(spec.get("loss_factor"), _join(where, "loss_factor"), (1.0, 1.0))
+        lt, lr = self._damping(spec.get("loss_factor"), _join(where, "loss_factor"), (1.0, 1.0),
+                               ("loss factor", "loss factor"))
         return Mount(name or "", position, orientation, trans, rot, dt, dr, dyn,
                      loss_factor_translational=lt, loss_factor_rotational=lr)
 
@@ -232,8 +288,8 @@ class _Reader:
         for key in ("translational", "rotational"):
             v = spec.get(key, 1.0)
             at = _join(where, key)
-            out += [self.number(v, at, positive=True)] * 3 if not isinstance(v, list) else \
-                self.vector(v, at, 3, positive=True)
+            out += [self.number(v, at, positive=True, quantity="dynamic factor")] * 3 if not isinstance(v, list) else \
+                self.vector(v, at, 3, positive=True, quantity="dynamic factor")
         return tuple(out)
 
     def _directions(self, value: Any, where: str, x_unit: float, k_unit: float) -> tuple[Curve, Curve, Curve]:
@@ -242,36 +298,40 @@ class _Reader:
             self.curve(spec[d], _join(where, d), x_unit, k_unit) if d in spec else ZERO for d in DIRECTIONS
         )
 
-    def _damping(self, value: Any, where: str, scale: tuple[float, float] = (units.N_PER_MM, units.NM_PER_DEG)):
+    def _damping(self, value: Any, where: str, scale: tuple[float, float] = (units.N_PER_MM, units.NM_PER_DEG),
+                 quantities: tuple[str, str] = ("damping", "rotational damping")):
         """Viscous mount damping, N s/mm along u v w and N m s/deg about them (scalar or 3);
         with ``scale`` (1, 1) the loss factors (dimensionless) of the same layout."""
         if value is None:
             return None, None
         spec = self.table(value, where, {"translational", "rotational"})
         out = []
-        for key, unit in zip(("translational", "rotational"), scale):
+        for key, unit, q in zip(("translational", "rotational"), scale, quantities):
             if key not in spec:
                 out.append(None)
                 continue
             v = spec[key]
-            vals = [self.number(v, _join(where, key), nonneg=True)] * 3 if not isinstance(v, list) else \
-                self.vector(v, _join(where, key), 3, nonneg=True)
+            vals = [self.number(v, _join(where, key), nonneg=True, quantity=q)] * 3 if not isinstance(v, list) else \
+                self.vector(v, _join(where, key), 3, nonneg=True, quantity=q)
             out.append(tuple(x * unit for x in vals))
         return out[0], out[1]
 
     def powertrain(self, value: Any) -> Powertrain:
         spec = self.table(value, "powertrain", {"mass", "cg", "inertia", "inertia_assumed", "crank_axis"},
                           ("mass", "cg"))
-        mass = self.number(spec["mass"], "powertrain.mass", positive=True)
-        cg = np.array(self.vector(spec["cg"], "powertrain.cg", 3)) * units.MM
+        mass = self.number(spec["mass"], "powertrain.mass", positive=True, quantity="mass")
+        cg = np.array(self.vector(spec["cg"], "powertrain.cg", 3, quantity="length")) * units.MM
         inertia = None
         if "inertia" in spec:
-            ixx, iyy, izz, ixy, ixz, iyz = self.vector(spec["inertia"], "powertrain.inertia", 6)
+            ixx, iyy, izz, ixy, ixz, iyz = self.vector(spec["inertia"], "powertrain.inertia", 6, quantity="inertia")
             inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
             ev = np.linalg.eigvalsh(inertia)
             if ev.min() <= 0:
                 self.fail("powertrain.inertia", f"must be positive definite (principal moments {_fmt(ev)}): {_fmt(spec['inertia'])}")
             p = np.sort(ev)
+            if p[0] < LIMITS["inertia"].smallest:
+                self.fail("powertrain.inertia", f"the smallest principal moment {p[0]:g} kg m^2 is below "
+                          f"{LIMITS['inertia'].smallest:g}: outside the physical range of an inertia (docs/model-format.md)")
             if p[0] + p[1] < p[2] * (1 - 1e-9):
                 self.fail("powertrain.inertia", f"principal moments {_fmt(p)} violate the triangle inequality (no real body has them)")
         assumed = self.boolean(spec.get("inertia_assumed", False), "powertrain.inertia_assumed")
@@ -280,15 +340,16 @@ class _Reader:
         crank = None
         if "crank_axis" in spec:
             crank = np.array(self.vector(spec["crank_axis"], "powertrain.crank_axis", 3))
-            if not np.linalg.norm(crank) > 0:
+            if not np.abs(crank).max() > 0:
                 self.fail("powertrain.crank_axis", f"must not be the zero vector: {_fmt(spec['crank_axis'])}")
+            crank = crank / np.abs(crank).max()  # first to the largest component: no overflow or underflow
             crank = crank / np.linalg.norm(crank)
         return Powertrain(mass, cg, inertia, assumed, crank)
 
     def strut(self, value: Any, i: int) -> Strut:
         where = f"strut[{i}]"
         spec = self.table(value, where, {"name", "mount1", "mount2", "simplified"}, ("name", "mount1", "mount2"))
-        name = self.string(spec["name"], _join(where, "name"))
+        name = self.name(spec["name"], _join(where, "name"), mount=True)
         where = f"strut '{name}'"
         m1 = self.mount(spec["mount1"], _join(where, "mount1"), f"{name}/mount1", named=False)
         m2 = self.mount(spec["mount2"], _join(where, "mount2"), f"{name}/mount2", named=False)
@@ -305,10 +366,10 @@ class _Reader:
     def load_case(self, value: Any, i: int) -> LoadCase:
         where = f"load_case[{i}]"
         spec = self.table(value, where, {"name", "force", "moment", "description"}, ("name",))
-        name = self.string(spec["name"], _join(where, "name"))
+        name = self.name(spec["name"], _join(where, "name"))
         where = f"load_case '{name}'"
-        force = np.array(self.vector(spec.get("force", [0, 0, 0]), _join(where, "force"), 3))
-        moment = np.array(self.vector(spec.get("moment", [0, 0, 0]), _join(where, "moment"), 3))
+        force = np.array(self.vector(spec.get("force", [0, 0, 0]), _join(where, "force"), 3, quantity="force"))
+        moment = np.array(self.vector(spec.get("moment", [0, 0, 0]), _join(where, "moment"), 3, quantity="moment"))
         desc = self.string(spec["description"], _join(where, "description")) if "description" in spec else ""
         return LoadCase(name, force, moment, desc)
 
@@ -321,15 +382,72 @@ def read_model(path: str | Path) -> Model:
 
 
 def read_text_file(path: str | Path) -> str:
-    """The text of a model or study file; ModelError (one line naming it) when it cannot be
-    read or is not UTF-8 text."""
+    """The text of a model, study or curve file; ModelError (one line naming it) when it
+    cannot be read, is not a regular file (a FIFO, a device: never waited on), is larger than
+    MAX_TEXT_BYTES or is not UTF-8 text."""
     path = Path(path)
     try:
-        return path.read_text(encoding="utf-8")
+        return _regular_text(path)
+    except _Unreadable as exc:
+        raise ModelError(f"{path}: cannot read the file: {exc}" if exc.os_error else f"{path}: {exc}") from None
+
+
+class _Unreadable(Exception):
+    """Why a file cannot be read as text (``os_error``: the system's reason, e.g. 'No such
+    file or directory')."""
+
+    def __init__(self, message: str, os_error: bool = False):
+        super().__init__(message)
+        self.os_error = os_error
+
+
+_KINDS = ((stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+          (stat.S_ISSOCK, "a socket"))
+
+
+def _regular_text(path: Path) -> str:
+    """The UTF-8 text of the regular file ``path``, read whole; _Unreadable otherwise.  Opened
+    without blocking (a FIFO with no writer does not wait) and checked before it is read."""
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
     except OSError as exc:
-        raise ModelError(f"{path}: cannot read the file: {exc.strerror or exc}") from None
+        raise _Unreadable(exc.strerror or str(exc), os_error=True) from None
+    info = os.fstat(fd)
+    mode, size = info.st_mode, info.st_size
+    too_big = f"is larger than {MAX_TEXT_BYTES // 2**20} MiB, the limit of a model, study or curve file"
+    problem = None
+    if stat.S_ISDIR(mode):
+        problem = _Unreadable("Is a directory", os_error=True)
+    elif not stat.S_ISREG(mode):
+        kind = next((name for test, name in _KINDS if test(mode)), "not a file")
+        problem = _Unreadable(f"not a regular file ({kind}); give the path of a file")
+    elif size > MAX_TEXT_BYTES:
+        problem = _Unreadable(f"{size / 2**20:.1f} MiB {too_big}")
+    if problem is not None:
+        os.close(fd)
+        raise problem
+    with os.fdopen(fd, "rb") as fh:
+        try:
+            data = fh.read(MAX_TEXT_BYTES + 1)
+        except OSError as exc:
+            raise _Unreadable(exc.strerror or str(exc), os_error=True) from None
+    if len(data) > MAX_TEXT_BYTES:  # grew while it was read, or a special file that reports size 0
+        raise _Unreadable(f"it {too_big}")
+    try:
+        return data.decode("utf-8")
     except UnicodeDecodeError:
-        raise ModelError(f"{path}: not a text file (UTF-8)") from None
+        raise _Unreadable("not a text file (UTF-8)") from None
+
+
+def load_toml(text: str, source: str) -> dict:
+    """The TOML ``text`` as a dict; ModelError naming ``source`` when it is malformed or
+    nested too deeply for the parser."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelError(f"{source}: malformed TOML: {exc}") from None
+    except RecursionError:
+        raise ModelError(f"{source}: malformed TOML: arrays or tables nested too deeply (hundreds of levels)") from None
 
 
 def parse_model(text: str, source: str = "<model>", base: str | Path | None = None) -> Model:
@@ -337,14 +455,11 @@ def parse_model(text: str, source: str = "<model>", base: str | Path | None = No
     ``file`` is read relative to ``base`` (default: the directory of ``source``, the current
     directory for a source that is not a path)."""
     r = _Reader(source, Path(base) if base is not None else None)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelError(f"{source}: malformed TOML: {exc}") from None
+    data = load_toml(text, source)
     r.table(data, "", {"model", "powertrain", "mount", "strut", "load_case", "requirements"}, ("powertrain",))
     head = r.table(data.get("model", {}), "model", {"name", "gravity", "description"})
     name = r.string(head["name"], "model.name") if "name" in head else Path(source).stem
-    gravity = r.number(head.get("gravity", 9.80665), "model.gravity", positive=True)
+    gravity = r.number(head.get("gravity", 9.80665), "model.gravity", positive=True, quantity="gravity")
     if "description" in head:
         r.string(head["description"], "model.description")
     powertrain = r.powertrain(data["powertrain"])
@@ -481,11 +596,18 @@ def _fmt(values) -> str:
     return "[" + ", ".join(f"{float(v):g}" if not isinstance(v, list) else _fmt(v) for v in values) + "]"
 
 
+SHOWN_CHARS = 60  #: a value quoted in a message is cut to about this many characters
+
+
 def _show(value: Any) -> str:
-    if isinstance(value, str):
-        return repr(value)
     if isinstance(value, dict):
         return "a table"
     if isinstance(value, bool):
         return str(value).lower()
-    return str(value)
+    if isinstance(value, list) and len(value) > 12:
+        return f"a list of {len(value)} values"
+    try:
+        text = repr(value) if isinstance(value, str) else str(value)
+    except (RecursionError, ValueError):  # nested lists hundreds deep; an integer of thousands of digits
+        return "a nested list" if isinstance(value, list) else f"a {type(value).__name__}"
+    return text if len(text) <= SHOWN_CHARS else text[:SHOWN_CHARS - 3] + "..."

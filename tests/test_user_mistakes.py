@@ -127,7 +127,8 @@ def test_an_absurd_mass_is_one_clear_line(model_file):
     path = model_file(PAPER_TEXT.replace("mass = 66.48", "mass = 1e308"))
     rc, out, err = pms("solve", path)
     assert rc == 2 and out == "" and err.count("\n") == 1
-    assert "m.toml: powertrain: the static step gives a non-finite" in err
+    # refused by the reader's physical range, before the static step could overflow
+    assert "m.toml: powertrain.mass: must be at most 1e+06 kg in magnitude, got 1e+308" in err
 
 
 def test_crosscheck_counts_what_it_could_not_compare():
