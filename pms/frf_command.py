@@ -150,10 +150,9 @@ def value_list(text: str, what: str = "value") -> np.ndarray:
             raise argparse.ArgumentTypeError(f"a range needs STEP > 0 and STOP >= START, got '{text}'")
         steps = (stop - start) / step * (1 + 1e-12) + 1e-9
         if not steps < MAX_FREQUENCIES:  # also inf: a step far below the span
-            many = f"{steps + 1:.3g}" if math.isfinite(steps) else "more than"
-            raise argparse.ArgumentTypeError(f"'{text}' gives {many} {MAX_FREQUENCIES if many == 'more than' else ''}"
-                                             f"values (at most {MAX_FREQUENCIES}: a larger STEP or a shorter range)"
-                                             .replace("  ", " "))
+            many = f"{steps + 1:.3g}" if math.isfinite(steps) else f"more than {MAX_FREQUENCIES}"
+            raise argparse.ArgumentTypeError(f"'{text}' gives {many} values (at most {MAX_FREQUENCIES}: a larger STEP "
+                                             "or a shorter range)")
         return start + step * np.arange(int(math.floor(steps)) + 1)
     values = [one(s) for s in text.split(",") if s.strip()]
     if not values:
