@@ -257,3 +257,36 @@ def test_the_small_angle_exit_status_starts_at_ten_times_the_range(tmp_path, cap
     rc, _, err = run(capsys, "solve", write(tmp_path, ONE_MOUNT.replace("MOMENT", moment)))
     assert rc == status, err
     assert ("more than 10 times the small-angle range" in err) == (status == 5)
+
+
+# -- found by the fuzz in files of other parts: the fixes are elsewhere ---------------------------------------
+
+@pytest.mark.xfail(strict=True, reason="item 9: pms_analytic/study.py parses with tomllib directly; "
+                                       "reader.load_toml turns the RecursionError into one line")
+def test_a_study_nested_1000_deep_is_malformed_toml(tmp_path, capsys):
+    study = write(tmp_path, '[study]\nmethod = "lhs"\nsamples = 3\nx = ' + "[" * 1000 + "]" * 1000 + "\n", "s.toml")
+    rc, _, err = run(capsys, "sweep", PAPER, study, "-o", tmp_path / "t.csv")
+    assert one_line(rc, err) == f"error: {study}: malformed TOML: arrays or tables nested too deeply (hundreds of levels)\n"
+
+
+def _capped_pms(*argv, timeout: float) -> subprocess.CompletedProcess:
+    import resource
+
+    def cap():  # 1 GiB of address space: a read without end fails instead of filling the machine
+        resource.setrlimit(resource.RLIMIT_AS, (1 << 30, 1 << 30))
+
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run([sys.executable, "-m", "pms.cli", *map(str, argv)], capture_output=True, text=True,
+                          timeout=timeout, env=env, cwd=ROOT, preexec_fn=cap)
+
+
+@pytest.mark.xfail(strict=True, raises=(AssertionError, subprocess.TimeoutExpired),
+                   reason="item 7: pms/fit_command.py reads the CSV with Path.read_text, not reader.read_text_file "
+                          "(blocks on a FIFO, reads /dev/zero without end)")
+@pytest.mark.parametrize("special", ["fifo", "/dev/zero"])
+def test_fit_curve_refuses_a_special_file(tmp_path, special):
+    path = tmp_path / "w.csv" if special == "fifo" else Path(special)
+    if special == "fifo":
+        os.mkfifo(path)
+    r = _capped_pms("fit-curve", path, timeout=4)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "not a regular file" in r.stderr, r.stderr[-300:]
