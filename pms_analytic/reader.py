@@ -96,7 +96,7 @@ class _Reader:
         name = self.string(value, where)
         if len(name) > MAX_NAME_CHARS:
             self.fail(where, f"must be at most {MAX_NAME_CHARS} characters, got {len(name)}")
-        if any(ord(ch) < 32 or ord(ch) == 127 for ch in name):
+        if not name.isprintable():  # also U+0085 and U+2028, which end a line as well
             self.fail(where, f"must not hold a control character (a line break, a tab), got {_show(name)}")
         if mount and "/" in name:
             self.fail(where, f"'/' is kept for a strut's mounts ('<strut>/mount1', '<strut>/mount2'): "

@@ -226,6 +226,8 @@ def test_the_largest_accepted_moment_gives_finite_numbers(capsys):
                             "name a mount or strut without it, got 'torque_strut/mount1'"),
     ("a/b", "mount[0].name: '/' is kept for a strut's mounts"),
     ("two\\nlines", "mount[0].name: must not hold a control character (a line break, a tab), got 'two\\nlines'"),
+    ("next\\u0085line", "mount[0].name: must not hold a control character (a line break, a tab), got 'next\\x85line'"),
+    ("para\\u2029graph", "mount[0].name: must not hold a control character (a line break, a tab), got"),
     ("x" * 101, "mount[0].name: must be at most 100 characters, got 101"),
 ])
 def test_an_ordinary_mount_may_not_be_named_like_a_strut_mount(tmp_path, capsys, name, message):
@@ -267,6 +269,15 @@ def test_a_study_nested_1000_deep_is_malformed_toml(tmp_path, capsys):
     study = write(tmp_path, '[study]\nmethod = "lhs"\nsamples = 3\nx = ' + "[" * 1000 + "]" * 1000 + "\n", "s.toml")
     rc, _, err = run(capsys, "sweep", PAPER, study, "-o", tmp_path / "t.csv")
     assert one_line(rc, err) == f"error: {study}: malformed TOML: arrays or tables nested too deeply (hundreds of levels)\n"
+
+
+@pytest.mark.xfail(strict=True, reason="item 2/8: pms_analytic/study.py takes any parameter name and prints it "
+                                       "unquoted: U+0085 ends the line of its error message")
+def test_a_parameter_name_with_a_line_break_is_refused_in_one_line(tmp_path, capsys):
+    study = write(tmp_path, '[study]\nmethod = "corners"\n[[parameter]]\nname = "a\\u0085b"\n'
+                            'target = "engine.translational.u"\nangle = [-5.0, 5.0]\n', "s.toml")
+    rc, _, err = run(capsys, "sweep", PAPER, study, "-o", tmp_path / "t.csv")
+    assert len(err.splitlines()) == 1 and rc == 2, err
 
 
 def _capped_pms(*argv, timeout: float) -> subprocess.CompletedProcess:

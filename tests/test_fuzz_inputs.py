@@ -300,8 +300,11 @@ def _workdir():
 def test_fuzzed_model_files_fail_cleanly_or_give_checked_answers():
     tally = Tally("models")
 
+    with_inertia = models().map(lambda t: t.replace("cg = [0.0, 0.0, 0.0]", "cg = [0.0, 0.0, 0.0]\n"
+                                                    "inertia = [3.0, 4.0, 5.0, 0.1, 0.0, 0.0]", 1))  # for modes
+
     @FUZZ
-    @given(st.one_of(models(), st.sampled_from([PAPER_TEXT, MEASURED_TEXT])).flatmap(mutated),
+    @given(st.one_of(with_inertia, st.sampled_from([PAPER_TEXT, MEASURED_TEXT])).flatmap(mutated),
            st.sampled_from(["paper", "exact"]), st.sampled_from(["solve", "solve", "modes"]))
     def check(data, kinematics, command):
         d, work = _workdir()
@@ -451,7 +454,11 @@ def study_files(draw) -> bytes:
     data = draw(mutated(text))
     # Counts of designs far above what a test can run are item-7 material of the sweep
     # (streaming the designs); kept small here until the sweep bounds them itself.
-    return re.sub(rb"(samples|levels)\s*=\s*[-+0-9_.eE]{3,}", rb"\1 = 7", data)
+    data = re.sub(rb"(samples|levels)\s*=\s*[-+0-9_.eE]{3,}", rb"\1 = 7", data)
+    # Nesting 1000 deep ends in a RecursionError in the study reader (its own tomllib call):
+    # test_bounded_inputs.py::test_a_study_nested_1000_deep_is_malformed_toml holds it (xfail)
+    # until the study reader uses reader.load_toml; then this line goes.
+    return re.sub(rb"\[{400,}", b"[" * 300, re.sub(rb"\]{400,}", b"]" * 300, data))
 
 
 def test_fuzzed_study_files_fail_cleanly_or_give_checked_answers():
