@@ -196,22 +196,10 @@ class _Reader:
 
     def _measured_range(self, pts: Sequence[tuple[float, float]], at: str, label: str, shown: tuple[str, str]) -> None:
         """Fail where a measured point or the slope between two lies outside the physical
-        range (``LIMITS``: a length or angle, a force or moment, a stiffness)."""
-        rotational = shown[0] == "deg"
-        x_q, f_q = ("angle", "moment") if rotational else ("length", "force")
-        k_q = "rotational stiffness" if rotational else "stiffness"
-        for x, f in pts:
-            for value, q, what in ((x, x_q, "deflection"), (f, f_q, "force")):
-                problem = LIMITS[q].problem(value)
-                if problem:
-                    self.fail(at, f"{label}the {what} at the point ({x:g}, {f:g}) {problem}: outside the physical "
-                                  f"range of a {q} (docs/model-format.md)")
-        largest = LIMITS[k_q].largest
-        for (x0, f0), (x1, f1) in zip(pts, pts[1:]):
-            if x1 > x0 and abs(f1 - f0) > largest * (x1 - x0):
-                self.fail(at, f"{label}the slope between deflections {x0:g} and {x1:g} {shown[0]} exceeds "
-                              f"{largest:g} {shown[1]}/{shown[0]}: outside the physical range of a {k_q} "
-                              "(docs/model-format.md)")
+        range (``measured_range_problem``)."""
+        problem = measured_range_problem(pts, rotational=shown[0] == "deg")
+        if problem:
+            self.fail(at, f"{label}{problem}")
 
     def _point_rows(self, value: Any, where: str) -> list[Row]:
         """Inline [[deflection, force], ...] as measured rows (at least two, numbers)."""
@@ -372,6 +360,26 @@ class _Reader:
         moment = np.array(self.vector(spec.get("moment", [0, 0, 0]), _join(where, "moment"), 3, quantity="moment"))
         desc = self.string(spec["description"], _join(where, "description")) if "description" in spec else ""
         return LoadCase(name, force, moment, desc)
+
+
+def measured_range_problem(points: Sequence[tuple[float, float]], rotational: bool = False) -> str | None:
+    """Why measured (deflection, force) ``points`` (mm and N, or deg and N m when
+    ``rotational``) lie outside the physical range (``LIMITS``: a length or angle, a force or
+    moment, and the slope between neighbours a stiffness), in words; None when they do not."""
+    x_q, f_q, k_q = ("angle", "moment", "rotational stiffness") if rotational else ("length", "force", "stiffness")
+    xu, fu = ("deg", "N m") if rotational else ("mm", "N")
+    for x, f in points:
+        for value, q, what in ((x, x_q, "deflection"), (f, f_q, "force")):
+            problem = LIMITS[q].problem(value)
+            if problem:
+                return f"the {what} at the point ({x:g}, {f:g}) {problem}: outside the physical range of a {q} " \
+                       "(docs/model-format.md)"
+    largest = LIMITS[k_q].largest
+    for (x0, f0), (x1, f1) in zip(points, points[1:]):
+        if x1 > x0 and abs(f1 - f0) > largest * (x1 - x0):
+            return (f"the slope between deflections {x0:g} and {x1:g} {xu} exceeds {largest:g} {fu}/{xu}: outside the "
+                    f"physical range of a {k_q} (docs/model-format.md)")
+    return None
 
 
 def read_model(path: str | Path) -> Model:

@@ -301,3 +301,24 @@ def test_fit_curve_refuses_a_special_file(tmp_path, special):
         os.mkfifo(path)
     r = _capped_pms("fit-curve", path, timeout=4)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "not a regular file" in r.stderr, r.stderr[-300:]
+
+
+@pytest.mark.xfail(strict=True, raises=(AssertionError, TimeoutError),
+                   reason="item 9: pms/fit_command.py fits any finite CSV: forces of 1e302 take a minute and print "
+                          "'RMS force error inf N' with exit 0; reader.measured_range_problem gives the reader's "
+                          "one-line refusal")
+def test_fit_curve_refuses_forces_outside_the_physical_range(tmp_path, capsys):
+    import signal
+
+    def ring(signum, frame):
+        raise TimeoutError("fit-curve took more than 3 s")
+
+    csv = write(tmp_path, "deflection,force\n-20,-1e+302\n-5,-6e+300\n0,0\n5,7e+300\n20,1e+302\n", "w.csv")
+    old = signal.signal(signal.SIGALRM, ring)
+    signal.alarm(3)
+    try:
+        rc, out, err = run(capsys, "fit-curve", csv)
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+    assert "the force at the point (-20, -1e+302) must be at most 1e+09 N" in one_line(rc, err)
