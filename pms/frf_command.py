@@ -31,7 +31,7 @@ from pms_analytic import excitation, units
 from pms_analytic import tolerances as tol
 from pms_analytic.analysis import STATIC, SolvedSystem, analyse
 from pms_analytic.frf import STRUCTURAL, Linearisation, Response, linearise, solve
-from pms_analytic.model import Model, ModelError
+from pms_analytic.model import LIMITS, Model, ModelError
 from pms_analytic.modes import operating_modes
 from pms_analytic.options import Options
 from pms_analytic.output import num
@@ -84,8 +84,7 @@ def add_command(sub) -> None:
                       help="harmonic force amplitude at the CG, N, PCS axes")
     load.add_argument("--moment", nargs=3, type=functools.partial(_finite, quantity="moment"),
                       metavar=("MX", "MY", "MZ"), help="harmonic moment amplitude at the CG, N m, PCS axes")
-    load.add_argument("--inline4", nargs=3, type=functools.partial(_finite, quantity="length"),
-                      metavar=("M_REC_KG", "CRANK_MM", "ROD_MM"),
+    load.add_argument("--inline4", nargs=3, type=_finite, metavar=("M_REC_KG", "CRANK_MM", "ROD_MM"),
                       help="an inline four's second-order force: reciprocating mass per cylinder (kg), crank "
                            "radius (mm), connecting-rod length (mm)")
     load.add_argument("--torque-pulse", nargs=2, type=functools.partial(_finite, quantity="moment"),
@@ -244,6 +243,10 @@ def excitation_from(args, model: Model, fail: Callable[[str], None]) -> Excitati
                           {"moment_Nm": list(args.moment)})
     if args.inline4 is not None:
         m_rec, r_mm, l_mm = args.inline4
+        for value, quantity, what in ((m_rec, "mass", "M_REC_KG"), (r_mm, "length", "CRANK_MM"), (l_mm, "length", "ROD_MM")):
+            problem = LIMITS[quantity].problem(value)
+            if problem:
+                fail(f"argument --inline4: {what} {problem} (the physical range of a {quantity})")
         axis = _unit(args.cylinder_axis if args.cylinder_axis is not None else (0.0, 0.0, 1.0), "--cylinder-axis", fail)
         speeds = rpm if rpm is not None else 60.0 * f / order
         try:

@@ -205,8 +205,10 @@ def test_the_limits_are_those_documented():
      "argument --moment: must be at most 1e+09 N m in magnitude, got 1e+308"),
     (["frf", PAPER, "--torque-pulse", "100", "1", "--rpm", "1e300", "--order", "2"],
      "a frequency of 3.33e+298 Hz is above 1e+06 Hz"),
+    (["frf", PAPER, "--inline4", "1e300", "40", "140", "--rpm", "1000"],
+     "argument --inline4: M_REC_KG must be at most 1e+06 kg in magnitude, got 1e+300"),
 ], ids=["strut mass 1e-308", "strut mass vs powertrain", "step 1e-300", "count 1e300", "frequency 1e300",
-        "moment 1e308", "rpm 1e300"])
+        "moment 1e308", "rpm 1e300", "inline4 mass"])
 def test_extreme_command_line_numbers_are_one_line(capsys, argv, message):
     rc, out, err = run(capsys, *argv)
     assert message in one_line(rc, err) and out == ""
