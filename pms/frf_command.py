@@ -205,7 +205,16 @@ def _unit(v: Sequence[float], what: str, fail: Callable[[str], None]) -> np.ndar
 
 def excitation_from(args, model: Model, fail: Callable[[str], None]) -> Excitation:
     """The excitation and the frequencies named on the command line (``fail(message)`` for a
-    usage mistake: one line, exit 2)."""
+    usage mistake: one line, exit 2; also for an excitation that is zero at every frequency:
+    there is no response to report, and no transmissibility)."""
+    exc = _excitation(args, model, fail)
+    if not np.any(exc.amplitude > 0):
+        flag = "--" + exc.kind.replace("_", "-")
+        fail(f"{flag}: the excitation is zero at every frequency ({exc.description}): nothing to respond to")
+    return exc
+
+
+def _excitation(args, model: Model, fail: Callable[[str], None]) -> Excitation:
     order = args.order
     if args.inline4 is not None:
         if order is not None and order != excitation.INLINE4_ORDER:

@@ -207,8 +207,12 @@ def test_the_limits_are_those_documented():
      "a frequency of 3.33e+298 Hz is above 1e+06 Hz"),
     (["frf", PAPER, "--inline4", "1e300", "40", "140", "--rpm", "1000"],
      "argument --inline4: M_REC_KG must be at most 1e+06 kg in magnitude, got 1e+300"),
+    (["frf", ROOT / "models" / "longitudinal_4mount.toml", "--torque-pulse", "0", "0", "--frequencies", "236.9"],
+     "--torque-pulse: the excitation is zero at every frequency (torque pulse 0 x 0 N m = 0 N m about the crank axis"),
+    (["frf", PAPER, "--inline4", "0", "40", "140", "--rpm", "1000"], "--inline4: inline four: need a reciprocating mass > 0"),
 ], ids=["strut mass 1e-308", "strut mass vs powertrain", "step 1e-300", "count 1e300", "frequency 1e300",
-        "moment 1e308", "rpm 1e300", "inline4 mass"])
+        "moment 1e308", "rpm 1e300", "inline4 mass", "zero torque pulse (found by the fuzz: nan printed)",
+        "zero inline4"])
 def test_extreme_command_line_numbers_are_one_line(capsys, argv, message):
     rc, out, err = run(capsys, *argv)
     assert message in one_line(rc, err) and out == ""
