@@ -64,7 +64,7 @@ def write(tmp_path: Path, text: str, name: str = "m.toml") -> Path:
 def _pms(*argv, timeout: float = 60) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     return subprocess.run([sys.executable, "-m", "pms.cli", *map(str, argv)], capture_output=True, text=True,
-                          timeout=timeout, env=env, cwd=ROOT)
+                          timeout=timeout, env=env, cwd=ROOT, check=False)
 
 
 def test_a_model_that_is_a_fifo_is_refused_without_waiting(tmp_path):
@@ -90,7 +90,7 @@ def test_a_curve_file_that_is_a_fifo_or_dev_zero_is_refused(tmp_path):
 
 
 def test_a_study_file_that_is_a_device_is_refused(capsys):
-    rc, out, err = run(capsys, "sweep", PAPER, "/dev/zero", "--limit", "1")
+    rc, _, err = run(capsys, "sweep", PAPER, "/dev/zero", "--limit", "1")
     assert one_line(rc, err) == "error: /dev/zero: not a regular file (a character device); give the path of a file\n"
 
 
@@ -228,8 +228,8 @@ def test_the_largest_accepted_moment_gives_finite_numbers(capsys):
 # -- item 11: names ----------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("name, message", [
-    ("torque_strut/mount1", "mount[0].name: '/' is kept for a strut's mounts ('<strut>/mount1', '<strut>/mount2'): "
-                            "name a mount or strut without it, got 'torque_strut/mount1'"),
+    ("torque_strut/mount1", ("mount[0].name: '/' is kept for a strut's mounts ('<strut>/mount1', '<strut>/mount2'): "
+                             "name a mount or strut without it, got 'torque_strut/mount1'")),
     ("a/b", "mount[0].name: '/' is kept for a strut's mounts"),
     ("two\\nlines", "mount[0].name: must not hold a control character (a line break, a tab), got 'two\\nlines'"),
     ("next\\u0085line", "mount[0].name: must not hold a control character (a line break, a tab), got 'next\\x85line'"),
@@ -294,7 +294,7 @@ def _capped_pms(*argv, timeout: float) -> subprocess.CompletedProcess:
 
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     return subprocess.run([sys.executable, "-m", "pms.cli", *map(str, argv)], capture_output=True, text=True,
-                          timeout=timeout, env=env, cwd=ROOT, preexec_fn=cap)
+                          timeout=timeout, env=env, cwd=ROOT, preexec_fn=cap, check=False)
 
 
 @pytest.mark.xfail(strict=True, raises=(AssertionError, subprocess.TimeoutExpired),
@@ -323,7 +323,7 @@ def test_fit_curve_refuses_forces_outside_the_physical_range(tmp_path, capsys):
     old = signal.signal(signal.SIGALRM, ring)
     signal.alarm(3)
     try:
-        rc, out, err = run(capsys, "fit-curve", csv)
+        rc, _, err = run(capsys, "fit-curve", csv)
     finally:
         signal.alarm(0)
         signal.signal(signal.SIGALRM, old)
