@@ -88,24 +88,79 @@ def cmd_solve(args) -> int:
     from pms_analytic.reader import read_model
 
     model = read_model(args.model)
-    res = analyse(model, args.case, options=options_from(args))
+    options = options_from(args)
+    res = analyse(model, args.case, options=options)
     text = render(res, args.format, {c.name: c.description for c in model.load_cases})
     failed = False
+    extra: dict = {}
+    notes: list[str] = []
+    if options.kinematics == "paper" and args.format != "csv":  # the kinematics MuJoCo checks, beside
+        extra["kinematics_check"], lines = _exact_check(model, res, args.case, options)
+        notes += lines
     if model.requirements:  # pass or fail per case, with the margin (text and json; csv keeps its layout)
-        import json
+        from pms_analytic.requirements import on_mounts
 
         from .requirements_report import check_rows, check_solved, requirements_text
 
-        rows = check_rows(check_solved(res, model.requirements), [c.name for c in res.cases])
+        names = {m.name for m in res.cases[0].mounts} if res.cases else set(res.assembly.names)
+        reqs, absent = on_mounts(model.requirements, names)
+        rows = check_rows(check_solved(res, reqs), [c.name for c in res.cases])
         failed = not all(r["satisfied"] for r in rows)
+        extra["requirements"] = rows
+        if absent:
+            extra["requirements_not_applicable"] = [r.label for r in absent]
         if args.format == "text":
-            text += "\n" + requirements_text(rows)
-        elif args.format == "json":
-            text = json.dumps({**json.loads(text), "requirements": rows}, indent=2) + "\n"
+            notes += ["", requirements_text(rows).rstrip("\n")] if rows else []
+            if absent:
+                notes.append(f"Not checked under --strut {options.strut} (the {options.strut} strut model has no such "
+                             "mount; the exit status is as if they were absent): "
+                             + "; ".join(r.label for r in absent))
+    if args.format == "json":
+        import json
+
+        text = json.dumps({**json.loads(text), **extra}, indent=2) + "\n"
+    elif notes:
+        text += "\n".join(notes) + "\n"
     emit(text, args.output, [args.model])
     if not res.all_converged:
         return EXIT_NOT_CONVERGED
     return EXIT_REQUIREMENT if failed else EXIT_OK
+
+
+def _exact_check(model, res, cases, options) -> tuple[dict, list[str]]:
+    """The paper-kinematics answers ``res`` beside the exact kinematics' (solved here, in
+    milliseconds): the JSON entry and the text lines naming each case that differs by more
+    than ``tolerances.PAPER_EXACT_MM`` / ``PAPER_EXACT_DEG``."""
+    from pms_analytic import tolerances as tol
+    from pms_analytic.analysis import analyse
+
+    from .crosscheck import largest
+
+    exact = analyse(model, cases, options=options.with_(kinematics="exact"))
+    rows, beyond, unsolved = [], [], []
+    for cp, ce in zip(res.cases, exact.cases):
+        if not (cp.converged and ce.converged):
+            unsolved.append(cp.name)
+            rows.append({"case": cp.name, "compared": False})
+            continue
+        d = largest(cp, ce)
+        over = d.exceeds(tol.PAPER_EXACT_MM, tol.PAPER_EXACT_DEG)
+        rows.append({"case": cp.name, "compared": True, "max_mm": d.mm, "max_mm_in": d.mm_where, "max_deg": d.deg,
+                     "max_deg_in": d.deg_where, "exceeds": over})
+        if over:
+            beyond.append(f"{cp.name} ({d.mm:.3g} mm in {d.mm_where}, {d.deg:.3g} deg in {d.deg_where})")
+    limits = f"{tol.PAPER_EXACT_MM:g} mm / {tol.PAPER_EXACT_DEG:g} deg"
+    lines = [""]
+    if beyond:
+        lines.append(f"Kinematics: the exact kinematics (finite rotations, what MuJoCo checks) differ from these paper-"
+                     f"kinematics answers by more than {limits} in: " + "; ".join(beyond)
+                     + ". Solve with --kinematics exact for those cases.")
+    elif len(unsolved) < len(res.cases):
+        lines.append(f"Kinematics: the exact kinematics (what MuJoCo checks) agree with these paper-kinematics answers "
+                     f"within {limits} in every compared case.")
+    if unsolved:
+        lines.append("Kinematics: not compared (a kinematics did not converge): " + ", ".join(unsolved))
+    return {"tolerance_mm": tol.PAPER_EXACT_MM, "tolerance_deg": tol.PAPER_EXACT_DEG, "cases": rows}, lines
 
 
 def cmd_crosscheck(args) -> int:

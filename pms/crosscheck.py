@@ -76,6 +76,41 @@ def deviation(a, b) -> Deviation:
 
 
 @dataclass(frozen=True)
+class Largest:
+    """The largest difference between two answers of one case, and what it is in.
+
+    Attributes:
+        mm: the largest translation difference (CG translation or a mount deflection), mm.
+        mm_where: its quantity in words ('CG zp', 'rear_strut/mount2 u').
+        deg: the largest rotation difference (CG rotation or a mount rotation), deg.
+        deg_where: its quantity in words ('CG beta', 'engine rv').
+    """
+
+    mm: float
+    mm_where: str
+    deg: float
+    deg_where: str
+
+    def exceeds(self, mm: float, deg: float) -> bool:
+        """True when either difference is above its limit (mm, deg)."""
+        return self.mm > mm or self.deg > deg
+
+
+def largest(a, b) -> Largest:
+    """``Largest`` between two answers (as ``deviation``: CG and ``mounts`` by name)."""
+    mb = {m.name: m for m in b.mounts}
+    lin = [(abs(float(x - y)), f"CG {n}") for x, y, n in zip(a.cg_translation_mm, b.cg_translation_mm, ("xp", "yp", "zp"))]
+    rot = [(abs(float(x - y)), f"CG {n}") for x, y, n in zip(a.cg_rotation_deg, b.cg_rotation_deg,
+                                                            ("alpha", "beta", "gamma"))]
+    for m in a.mounts:
+        o = mb[m.name]
+        lin += [(abs(float(x - y)), f"{m.name} {d}") for x, y, d in zip(m.deflection_mm, o.deflection_mm, "uvw")]
+        rot += [(abs(float(x - y)), f"{m.name} r{d}") for x, y, d in zip(m.rotation_deg, o.rotation_deg, "uvw")]
+    (mm, mw), (dg, dw) = max(lin), max(rot)
+    return Largest(mm, mw, dg, dw)
+
+
+@dataclass(frozen=True)
 class SolveInfo:
     """How one MuJoCo answer was reached.
 
@@ -277,8 +312,8 @@ def crosscheck_text(cc: CrossCheck) -> str:
     lines = [f"Cross-check of {cc.model} against MuJoCo {cc.mujoco_version} (strut {o.strut}, "
              f"rotational {o.rotational}); required: <= {tol.CROSSCHECK_MM:g} mm, <= {tol.CROSSCHECK_DEG:g} deg, "
              f"<= {tol.CROSSCHECK_N:g} N, inverse residual <= {tol.INVERSE_RESIDUAL:g}", ""]
-    head = ["case", "settle steps", "settle ms", "newton it", "newton ms", "inverse at exact",
-            "settle-exact mm/deg/N", "newton-exact mm/deg/N", "paper-exact mm/deg", "verdict"]
+    head = ["case", "settle steps", "settle ms", "newton it", "newton ms", "inverse at exact N, N m",
+            "settle-exact mm/deg/N", "newton-exact mm/deg/N", "paper-exact mm (where) / deg (where)", "verdict"]
     rows = []
     for c in cc.cases:
         def d3(d):
@@ -286,15 +321,18 @@ def crosscheck_text(cc: CrossCheck) -> str:
         verdict = "ill-posed (not required)" if c.agree is None else ("DISAGREE" if not c.agree else
                                                                        "agree (unstable: Newton)" if c.unstable else "agree")
         verdict += " (extrapolated)" if c.extrapolated else ""
-        p = c.paper_vs_exact
+        p = largest(cc.paper.case(c.name), cc.exact.case(c.name)) if cc.paper is not None else None
         rows.append([c.name, str(c.settle.steps), f"{c.settle.wall_s * 1e3:.0f}", str(c.newton.steps),
                      f"{c.newton.wall_s * 1e3:.1f}", f"{c.inverse_residual_at_exact:.1e}", d3(c.settle_vs_exact),
-                     d3(c.newton_vs_exact), f"{max(p.cg_translation_mm, p.mount_deflection_mm):.3f} / "
-                                            f"{max(p.cg_rotation_deg, p.mount_rotation_deg):.3f}", verdict])
+                     d3(c.newton_vs_exact), f"{p.mm:.3f} ({p.mm_where}) / {p.deg:.3f} ({p.deg_where})"
+                     if p is not None else "", verdict])
     widths = [max(len(r[i]) for r in [head] + rows) for i in range(len(head))]
     for r in [head, ["-" * w for w in widths]] + rows:
         lines.append("  ".join(x.ljust(w) if i in (0, 9) else x.rjust(w) for i, (x, w) in enumerate(zip(r, widths))).rstrip())
     lines.append("")
+    lines.append("inverse at exact: MuJoCo's largest inverse-dynamics residual (N, N m) at the analytic answer; "
+                 "paper-exact: the paper kinematics' largest difference from exact, translations (mm) and rotations "
+                 "(deg), each with the quantity it is in (a finding, not a check)")
     lines.append(verdict_line(cc))
     for c in cc.cases:
         lines += [f"{c.name}: MuJoCo: {w}" for w in c.extrapolation]

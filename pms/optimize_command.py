@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -321,6 +322,31 @@ def result_text(model: Model, study: Study, d: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def written_model(edited: Model, model: Model, model_path: str, output: str, header: str) -> tuple[str, list[str]]:
+    """The text of ``--write-model``: the edited model, with what the design left unchanged
+    written as the model file ``model_path`` wrote it (``writer.Original``), its curve files
+    referenced relative to the folder of ``output`` (absolute when no relative path reaches
+    them); and the curve files' paths (inputs never to be overwritten)."""
+    import os
+    import tomllib
+
+    from pms_analytic.reader import read_text_file
+    from pms_analytic.writer import Original, curve_files, model_toml
+
+    raw = tomllib.loads(read_text_file(model_path))
+    base = Path(model_path).parent
+    out_dir = Path(output).parent if output not in ("-", "") else Path(".")
+    files, paths = {}, []
+    for name in curve_files(raw):
+        target = Path(name).expanduser()
+        target = target if target.is_absolute() else base / target
+        paths.append(str(target))
+        real = os.path.realpath(target)
+        rel = os.path.relpath(real, os.path.realpath(out_dir))
+        files[name] = rel if os.path.realpath(out_dir / rel) == real else real
+    return model_toml(edited, header, Original(model, raw, files)), paths
+
+
 def cmd_optimize(args) -> int:
     """``pms optimize``; returns the exit status."""
     from pms_analytic.design import unused
@@ -349,11 +375,10 @@ def cmd_optimize(args) -> int:
     text = json.dumps(d, indent=2) + "\n" if args.format == "json" else result_text(model, study, d)
     emit(text, args.output, [args.model, args.study])
     if args.write_model:
-        from pms_analytic.writer import model_toml
-
         header = (f"{model.name}, optimised by pms optimize ({args.study}): "
                   + ", ".join(f"{k} = {v:.6g}" for k, v in d["parameters"].items()))
-        emit(model_toml(out["after"]["model"], header), args.write_model, [args.model, args.study])
+        text, curves = written_model(out["after"]["model"], model, args.model, args.write_model, header)
+        emit(text, args.write_model, [args.model, args.study, *curves])
     if args.figure:
         from .plots import convergence_figure
 

@@ -114,14 +114,19 @@ def mount_curves(conns: Sequence[Connection], static: np.ndarray, points: dict[s
     return _png(fig)
 
 
-def curve_fit(x: np.ndarray, f: np.ndarray, fitted, title: str, x_unit: str = "mm", f_unit: str = "N") -> bytes:
-    """Measured points beside a fitted curve: the points (x, f in the file's units) and the
-    fitted law's force above, the force error (fit minus data) below."""
+def curve_fit(x: np.ndarray, f: np.ndarray, fitted, title: str, x_unit: str = "mm", f_unit: str = "N",
+              branches: dict[str, np.ndarray] | None = None, label: str = "measured points") -> bytes:
+    """Measured points beside a fitted curve: the points (x, f in the file's units, named
+    ``label``) and the fitted law's force above, the force error (fit minus data) below;
+    ``branches`` (name -> (n, 2) points) are drawn too (a loop's two branches beside their
+    mean)."""
     plt = _pyplot()
     fig, (top, low) = plt.subplots(2, 1, figsize=(7.5, 6.5), sharex=True, gridspec_kw={"height_ratios": [3, 1.3]})
     x, f = np.asarray(x, float), np.asarray(f, float)
     grid = np.linspace(x.min() - 0.1 * np.ptp(x), x.max() + 0.1 * np.ptp(x), 600)
-    top.plot(x, f, ".", color="0.45", ms=4, label="measured points")
+    for (name, pts), colour in zip((branches or {}).items(), ("#1f77b4", "#ff7f0e")):
+        top.plot(pts[:, 0], pts[:, 1], "-", color=colour, lw=0.9, alpha=0.8, label=name)
+    top.plot(x, f, ".", color="0.45", ms=4, label=label)
     top.plot(grid, [fitted.force(g) for g in grid], color="black", lw=1.3, label="five-range fit")
     for b in fitted.knots:
         top.axvline(b, color="grey", lw=0.6, ls=":")

@@ -167,6 +167,9 @@ def summary_text(s: Summary, study, options, D: int, K: int, names: Sequence[str
     widths = [max(len(r[j]) for r in [header] + rows) for j in range(len(header))]
     for r in [header, ["-" * w for w in widths]] + rows:
         lines.append("  ".join(c.ljust(w) if j == 0 else c.rjust(w) for j, (c, w) in enumerate(zip(r, widths))))
+    from .sweep import summary_notes
+
+    lines += summary_notes(s.metric_names, s.high)
     return "\n".join(lines) + "\n"
 
 

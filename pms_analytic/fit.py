@@ -13,6 +13,12 @@ range, coordinate descent over the data's deflections from the best grid points,
 Nelder-Mead (``scipy.optimize.minimize``), each evaluation solving for k.  The curve passes through the origin and is continuous by its form.
 A range that holds no data point takes the stiffness of its neighbour towards the origin.
 
+The law passes through the origin by its form; the data need not (noise): the fit is a least-squares
+fit to the data as measured.  ``zero_offset`` estimates the data's own F(0) from a local fit around
+zero, with its standard error from that fit's residual scatter, so that a command can tell a rig's zero
+offset (to remove) from noise (to fit through).  ``range_points`` counts the points each range of a fit
+holds: a range with fewer than ``MIN_RANGE_POINTS`` is not determined by the data.
+
 Units: whatever the points are in (mm and N, or deg and N m); the results are in the same.
 scipy is imported when a fit runs, not with this module.
 """
@@ -33,6 +39,18 @@ STARTS = 4  #: coordinate descents (each polished by Nelder-Mead), from the best
 REFINE_TOL = 1e-9  #: Nelder-Mead stops at this change of its parameters (logistic shares) and
 #: of the squared error relative to sum f^2
 MAX_ITER = 2000  #: Nelder-Mead iterations per start
+#: the local fit of F(0) (``zero_offset``) uses at most this many points nearest to deflection 0,
+#: those inside a window where a first fit's law has no kink (but at least ``MIN_NEAR_ZERO``)
+NEAR_ZERO_POINTS = 20
+MIN_NEAR_ZERO = 8
+#: an F(0) of the data more than this many standard errors of ``zero_offset`` from zero is an
+#: offset the noise cannot explain: on noisy samples of five-range and progressive curves
+#: (uniform and normal noise, 0.1-1 mm apart) noise alone never passed it in 75,000 files, and
+#: Student's t with 15 degrees of freedom gives 2e-5
+OFFSET_SIGMAS = 6.0
+#: a range of a fit holding fewer points than this is not determined by the data (two points
+#: fix its slope exactly, with nothing left to check it against)
+MIN_RANGE_POINTS = 3
 MIN_GAP = 1e-3  #: smallest gap between tuning points, relative to the data's span (so that tuning
 #: points printed to 1e-4 mm or deg stay apart)
 
@@ -61,6 +79,68 @@ class FiveRangeFit:
     def curve(self) -> Curve:
         """The fitted five-range law (the points' units)."""
         return five_range(self.stiffness, self.tuning)
+
+
+@dataclass(frozen=True)
+class ZeroOffset:
+    """The data's force at deflection 0, from a local fit.
+
+    Attributes:
+        value: F(0) (force).
+        standard_error: its standard error from the local fit's residual scatter (force); NaN
+            when the local fit has no degree of freedom left (too few points).
+        points: how many points the local fit used.
+        window: (first, last) deflection of those points.
+    """
+
+    value: float
+    standard_error: float
+    points: int
+    window: tuple[float, float]
+
+    def explained_by_noise(self, floor: float) -> bool:
+        """True when |value| is within OFFSET_SIGMAS standard errors of zero, or within
+        ``floor`` (force: the round-off of exact data); with no standard error, only ``floor``."""
+        limit = max(OFFSET_SIGMAS * self.standard_error, floor) if math.isfinite(self.standard_error) else floor
+        return abs(self.value) <= limit
+
+
+def zero_offset(x: np.ndarray, f: np.ndarray, window: tuple[float, float] | None = None) -> ZeroOffset:
+    """F(0) of measured points (x, f) from a least-squares fit, to the NEAR_ZERO_POINTS points
+    nearest deflection 0 that lie inside ``window`` (deflections between which a first fit's
+    law has no kink but at 0; None: no limit; the MIN_NEAR_ZERO nearest points when it holds
+    fewer), of a quadratic on each side of zero through a common F(0)
+    (F = F0 + k- x- + k+ x+ + q- x-^2 + q+ x+^2, x- = min(x, 0), x+ = max(x, 0): a kink at 0
+    allowed, as the five-range law allows, and the curvature of a progressive mount followed),
+    with the standard error of F0 from the residual scatter, s^2 (A^T A)^-1, s^2 the residual
+    sum of squares over n - p.  Not one point: the noise of every point near zero averages
+    out.  A kink inside the window inflates s (the estimate then errs towards "explained by
+    noise"): give the window of a first fit's tuning points."""
+    x, f = np.asarray(x, dtype=float), np.asarray(f, dtype=float)
+    order = np.argsort(np.abs(x), kind="stable")
+    near = order[:NEAR_ZERO_POINTS]
+    if window is not None:
+        near = near[(x[near] > window[0]) & (x[near] < window[1])]
+        if near.size < MIN_NEAR_ZERO:
+            near = order[:MIN_NEAR_ZERO]
+    xs, fs = x[near], f[near]
+    lo, hi = np.minimum(xs, 0.0), np.maximum(xs, 0.0)
+    A = np.column_stack([np.ones_like(xs), lo, hi, lo * lo, hi * hi])
+    A = A[:, np.any(A != 0.0, axis=0)]  # a side with no point has no slope
+    coef, _, p, _ = np.linalg.lstsq(A, fs, rcond=None)
+    n = A.shape[0]
+    se = math.nan
+    if n > p:
+        r = A @ coef - fs
+        se = float(math.sqrt(max(float(r @ r) / (n - p) * float(np.linalg.pinv(A.T @ A)[0, 0]), 0.0)))
+    return ZeroOffset(float(coef[0]), se, int(n), (float(xs.min()), float(xs.max())))
+
+
+def range_points(x: np.ndarray, tuning: Sequence[float]) -> tuple[int, int, int, int, int]:
+    """How many of the deflections ``x`` lie in each Table 1 range of ``tuning`` (range 1 is
+    (-inf, a], range 2 (a, b], ... range 5 (d, inf))."""
+    idx = np.searchsorted(np.asarray(tuning, dtype=float), np.asarray(x, dtype=float), side="left")
+    return tuple(int(n) for n in np.bincount(idx, minlength=5))  # type: ignore[return-value]
 
 
 def basis(x: np.ndarray, tuning: Sequence[float]) -> np.ndarray:

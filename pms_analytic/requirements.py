@@ -289,3 +289,12 @@ def verdict(checks: list[Check], converged: np.ndarray) -> RowVerdict:
     rel_out = np.where(np.isinf(best_rel) & (best_rel > 0), np.nan, best_rel)
     rel_out = np.where(np.isneginf(rel_out), np.nan, rel_out)
     return RowVerdict(labels, best_abs, rel_out, case_pass, case_pass.all(axis=1))
+
+
+def on_mounts(reqs: tuple[Requirement, ...] | list[Requirement],
+              mounts: set[str] | frozenset[str]) -> tuple[tuple[Requirement, ...], tuple[Requirement, ...]]:
+    """(the requirements that apply to a system with the mounts named ``mounts``, those on a
+    mount it does not have): a strut's mounts under the simplified strut model (where the
+    strut is one mount named after it), or its simplified mount under the generic one."""
+    keep = tuple(r for r in reqs if r.mount is None or r.mount in mounts)
+    return keep, tuple(r for r in reqs if r.mount is not None and r.mount not in mounts)

@@ -52,3 +52,11 @@ RINGDOWN_REL = 1e-3
 #: (< 1e-4) and the small amplitude's nonlinearity (0.01 mm) take up well under it (measured
 #: 1e-5 to 1e-4 on the example models)
 FRF_REL = 5e-3
+
+#: ``pms solve`` in paper kinematics also solves the exact kinematics (what MuJoCo checks) and
+#: names each case whose answers differ by more than this (mm of CG translation or mount
+#: deflection, deg of rotation): the engineering tolerance of a mount layout (rig curves and
+#: snubber clearances are given to about 0.1 mm, and 0.1 deg moves a mount 300 mm from the CG by
+#: 0.5 mm), below which the choice of kinematics changes no design decision
+PAPER_EXACT_MM = 0.1
+PAPER_EXACT_DEG = 0.1

@@ -93,7 +93,7 @@ def test_pms_fit_curve_prints_a_line_the_reader_takes(tmp_path):
 
 def test_pms_fit_curve_takes_a_branch_of_a_loop_and_rotational_units(tmp_path):
     rc, out, err = pms("fit-curve", LOOP_CSV, "--zero", "subtract")
-    assert rc == 2 and "loading/unloading loop" in err and "--branch" in err and len(err.splitlines()) == 1
+    assert rc == 2 and "a loop (a rising and a falling branch)" in err and "--branch" in err and len(err.splitlines()) == 1
     rc, out, err = pms("fit-curve", LOOP_CSV, "--zero", "subtract", "--branch", "mean")
     assert rc == 0 and "57 points" in out
     rot = tmp_path / "rot.csv"

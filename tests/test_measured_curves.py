@@ -170,13 +170,13 @@ def test_loops_and_their_branches_by_hand():
     by_hand = [(-1, (-20 - 25) / 2), (0, (0 - 7.5) / 2), (1, (15 + 10) / 2), (2, (30 + 30) / 2),
                (3, (55 + 50) / 2), (4, (80 + 80) / 2)]
     np.testing.assert_allclose(mean, by_hand, rtol=1e-15)
-    with pytest.raises(CurveDataError, match="loading/unloading loop.*branch") as e:
+    with pytest.raises(CurveDataError, match="a loop .*branch") as e:
         curve_points(rows, None)
     assert e.value.key is None
     with pytest.raises(CurveDataError, match="not a loop") as e:
         curve_points(rows_from_points([(0, 0), (1, 1)]), "mean")
     assert e.value.key == "branch"
-    with pytest.raises(CurveDataError, match=r"points\[3\]: the deflection 1.5 rises again after falling from 2 \(points\[1\]\)"):
+    with pytest.raises(CurveDataError, match=r"points\[3\]: the deflection 1.5 rises again after turning at 2 \(points\[1\]\)"):
         curve_points(rows_from_points([(0, 0), (2, 1), (1, 0.5), (1.5, 0.7)]), "loading")
 
 
