@@ -182,8 +182,8 @@ def _check_spacing(rows: Sequence[Row], span: float) -> None:
     """Consecutive deflections (increasing) at least DEFLECTION_RESOLUTION x span apart."""
     for lower, upper in zip(rows, rows[1:]):
         if upper.deflection - lower.deflection <= DEFLECTION_RESOLUTION * span:
-            raise CurveDataError(f"{upper.where}: the deflection {upper.deflection:.17g} is closer to "
-                                 f"{lower.deflection:.17g} ({lower.where}) than {DEFLECTION_RESOLUTION:g} of the data's "
+            raise CurveDataError(f"{upper.where}: the deflection {upper.deflection!r} is closer to "
+                                 f"{lower.deflection!r} ({lower.where}) than {DEFLECTION_RESOLUTION:g} of the data's "
                                  f"span ({span:g}): a rig does not resolve that; remove one of the two points")
 
 
