@@ -218,4 +218,4 @@ def summary_notes(metric_names: Sequence[str], high: np.ndarray | None) -> list[
         return []
     return [f"Note: {', '.join(over)} above 100 %: with products of inertia the kinetic-energy distribution "
             "has negative entries beside the dominant one (each mode's shares still sum to 100 %), so a dominant "
-            "share can exceed 100 %; it is not an error (docs/method.md, modes)."]
+            "share can exceed 100 %; it is not an error (docs/method.md section 7.2)."]
