@@ -137,10 +137,10 @@ def _exact_check(model, res, cases, options) -> tuple[dict, list[str]]:
     from .crosscheck import largest
 
     exact = analyse(model, cases, options=options.with_(kinematics="exact"))
-    rows, beyond, unsolved = [], [], []
+    rows, beyond, unsolved, ill = [], [], [], []
     for cp, ce in zip(res.cases, exact.cases):
-        if not (cp.converged and ce.converged):
-            unsolved.append(cp.name)
+        if not (cp.converged and ce.converged) or ce.ill_posed:
+            (ill if ce.ill_posed else unsolved).append(cp.name)
             rows.append({"case": cp.name, "compared": False})
             continue
         d = largest(cp, ce)
@@ -155,11 +155,14 @@ def _exact_check(model, res, cases, options) -> tuple[dict, list[str]]:
         lines.append(f"Kinematics: the exact kinematics (finite rotations, what MuJoCo checks) differ from these paper-"
                      f"kinematics answers by more than {limits} in: " + "; ".join(beyond)
                      + ". Solve with --kinematics exact for those cases.")
-    elif len(unsolved) < len(res.cases):
+    elif len(unsolved) + len(ill) < len(res.cases):
         lines.append(f"Kinematics: the exact kinematics (what MuJoCo checks) agree with these paper-kinematics answers "
                      f"within {limits} in every compared case.")
     if unsolved:
         lines.append("Kinematics: not compared (a kinematics did not converge): " + ", ".join(unsolved))
+    if ill:
+        lines.append("Kinematics: not compared (ill-posed in exact kinematics: a strut's roll is not determined): "
+                     + ", ".join(ill))
     return {"tolerance_mm": tol.PAPER_EXACT_MM, "tolerance_deg": tol.PAPER_EXACT_DEG, "cases": rows}, lines
 
 

@@ -9,8 +9,8 @@ c, d by least squares (``pms_analytic.fit``) to the data as measured (the law pa
 the origin, the noisy data need not) and prints the TOML to paste into a model file, in mm
 and N/mm (rotational: deg and N m/deg), with the RMS and the largest force error of exactly
 the numbers printed.  The data's F(0) comes from a local fit around zero
-(``fit.zero_offset``): ``--zero strict`` refuses an F(0) more than ``fit.OFFSET_SIGMAS``
-standard errors from zero (an offset the noise cannot explain), ``--zero subtract`` removes
+(``fit.zero_offset``): ``--zero strict`` refuses an F(0) further from zero than noise alone
+puts it in a fraction ``fit.FALSE_REFUSAL`` of files (an offset the noise cannot explain), ``--zero subtract`` removes
 it.  A range of the fit that holds fewer than ``fit.MIN_RANGE_POINTS`` points is warned
 about on stderr.  ``--plot`` writes a PNG of the data beside the fit (a loop: both branches
 and their mean).  Bad input: one line, exit 2.
@@ -78,7 +78,7 @@ def fit_points(text: str, name: str, zero: str, branch: str | None, force_unit: 
     data or an F(0) the noise cannot explain."""
     import numpy as np
 
-    from pms_analytic.fit import OFFSET_SIGMAS, fit_five_range, zero_offset
+    from pms_analytic.fit import FALSE_REFUSAL, fit_five_range, zero_offset
     from pms_analytic.measured import CurveDataError, curve_points, parse_csv, split_loop
 
     try:
@@ -99,8 +99,9 @@ def fit_points(text: str, name: str, zero: str, branch: str | None, force_unit: 
     if zero == "strict" and not off.explained_by_noise(ORIGIN_TOL * (np.abs(f).max() or 1.0)):
         if np.isfinite(off.standard_error):
             why = (f"F(0) = {off.value:.4g} +- {off.standard_error:.2g} {force_unit} (a local fit of the "
-                   f"{off.points} points nearest 0), more than {OFFSET_SIGMAS:g} standard errors from 0: an "
-                   "offset the noise cannot explain")
+                   f"{off.points} points nearest 0), more than {off.sigmas:.3g} standard errors from 0 (noise "
+                   f"alone goes that far in {FALSE_REFUSAL:g} of files: Student's t, {off.dof} degrees of freedom): "
+                   "an offset the noise cannot explain")
         else:
             why = (f"it gives {off.value:.4g} at 0 (too few points near 0, {off.points}, to tell an offset from "
                    "noise)")
@@ -167,8 +168,8 @@ def cmd_fit_curve(args: argparse.Namespace) -> int:
     shown = summarise(x, f, printed_k, printed_t)
     off = data.offset
     est = (f"{off.value:.4g} +- {off.standard_error:.2g} {fu}" if np.isfinite(off.standard_error)
-           else f"{off.value:.4g} {fu}") + f" (a local fit of the {off.points} points nearest 0, {off.window[0]:g} to " \
-        f"{off.window[1]:g} {xu})"
+           else f"{off.value:.4g} {fu}")
+    est += f" (a local fit of the {off.points} points nearest 0, {off.window[0]:g} to {off.window[1]:g} {xu})"
     out = [f"# {path}: {shown.points} points from {x.min():g} to {x.max():g} {xu}, five-range least-squares fit "
            f"({args.direction}: stiffness in {ku}, tuning points in {xu})",
            f"# zero offset removed: F(0) = {est}" if data.subtracted else

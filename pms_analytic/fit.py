@@ -43,11 +43,12 @@ MAX_ITER = 2000  #: Nelder-Mead iterations per start
 #: those inside a window where a first fit's law has no kink (but at least ``MIN_NEAR_ZERO``)
 NEAR_ZERO_POINTS = 20
 MIN_NEAR_ZERO = 8
-#: an F(0) of the data more than this many standard errors of ``zero_offset`` from zero is an
-#: offset the noise cannot explain: on noisy samples of five-range and progressive curves
-#: (uniform and normal noise, 0.1-1 mm apart) noise alone never passed it in 75,000 files, and
-#: Student's t with 15 degrees of freedom gives 2e-5
-OFFSET_SIGMAS = 6.0
+#: an F(0) of the data further from zero than noise alone would put it in this fraction of
+#: files is an offset the noise cannot explain: the limit is the Student's t quantile of the
+#: local fit's degrees of freedom times its standard error (about 5.2 standard errors with 15
+#: degrees of freedom, 11 with 5); measured on 90,000 noisy samples of five-range and
+#: progressive curves (uniform and normal noise, points 0.1-1 mm apart) noise alone passed it 3 times
+FALSE_REFUSAL = 1e-4
 #: a range of a fit holding fewer points than this is not determined by the data (two points
 #: fix its slope exactly, with nothing left to check it against)
 MIN_RANGE_POINTS = 3
@@ -89,19 +90,31 @@ class ZeroOffset:
         value: F(0) (force).
         standard_error: its standard error from the local fit's residual scatter (force); NaN
             when the local fit has no degree of freedom left (too few points).
+        dof: the local fit's degrees of freedom (points less fitted parameters).
         points: how many points the local fit used.
         window: (first, last) deflection of those points.
     """
 
     value: float
     standard_error: float
+    dof: int
     points: int
     window: tuple[float, float]
 
+    @property
+    def sigmas(self) -> float:
+        """How many standard errors noise alone exceeds in a fraction FALSE_REFUSAL of files
+        (two-sided Student's t quantile at ``dof``); NaN without a standard error."""
+        if not math.isfinite(self.standard_error):
+            return math.nan
+        from scipy.stats import t
+
+        return float(t.ppf(1.0 - FALSE_REFUSAL / 2.0, self.dof))
+
     def explained_by_noise(self, floor: float) -> bool:
-        """True when |value| is within OFFSET_SIGMAS standard errors of zero, or within
-        ``floor`` (force: the round-off of exact data); with no standard error, only ``floor``."""
-        limit = max(OFFSET_SIGMAS * self.standard_error, floor) if math.isfinite(self.standard_error) else floor
+        """True when |value| is within ``sigmas`` standard errors of zero, or within ``floor``
+        (force: the round-off of exact data); with no standard error, only ``floor``."""
+        limit = max(self.sigmas * self.standard_error, floor) if math.isfinite(self.standard_error) else floor
         return abs(self.value) <= limit
 
 
@@ -133,7 +146,7 @@ def zero_offset(x: np.ndarray, f: np.ndarray, window: tuple[float, float] | None
     if n > p:
         r = A @ coef - fs
         se = float(math.sqrt(max(float(r @ r) / (n - p) * float(np.linalg.pinv(A.T @ A)[0, 0]), 0.0)))
-    return ZeroOffset(float(coef[0]), se, int(n), (float(xs.min()), float(xs.max())))
+    return ZeroOffset(float(coef[0]), se, int(n - p), int(n), (float(xs.min()), float(xs.max())))
 
 
 def range_points(x: np.ndarray, tuning: Sequence[float]) -> tuple[int, int, int, int, int]:

@@ -123,9 +123,16 @@ def test_write_model_keeps_every_key_and_reads_back_to_the_edited_model(user, tm
     assert_same(back.mounts[1], edited.mounts[1], "transmission")
     assert_same(back.mounts[0].translational[1:], edited.mounts[0].translational[1:], "engine v, w")
     assert_same_answers(back, edited, rel=1e-9)
-    rc, frf, err = pms("frf", out, "--force", 0, 0, 100, "--frequencies", "10,20")
-    assert rc == 0, err
-    assert "default" not in [line.split()[-1] for line in frf.splitlines() if line.startswith("engine")]
+    def damping(model):  # pms frf's "Damping" block: which damping each mount uses
+        rc, frf, err = pms("frf", model, "--force", 0, 0, 100, "--frequencies", "10,20")
+        assert rc == 0, err
+        lines = frf.splitlines()
+        start = next(i for i, line in enumerate(lines) if line.startswith("Damping"))
+        return lines[start: next(i for i in range(start, len(lines)) if lines[i].startswith("Modes"))]
+
+    used = damping(out)
+    assert sum("translational structural (loss factor)" in line for line in used) == 4
+    assert used == damping(user)  # the written model's frf damps as the user's
 
 
 def test_write_model_says_when_the_design_changed_a_measured_curve(user, tmp_path):
@@ -196,7 +203,7 @@ def test_fit_curve_on_noisy_data_fits_through_the_noise(tmp_path):
     np.testing.assert_allclose(k, LAW.slopes, rtol=5e-3)
     np.testing.assert_allclose(t, LAW.breakpoints, atol=0.02)
     v, se = map(float, re.search(r"F\(0\) of the data: (\S+) \+- (\S+) N", out).groups())
-    assert abs(v) < 6 * se and se < 0.5  # noise, not an offset
+    assert abs(v) < 5 * se and se < 0.5  # noise, not an offset
     # European exports: ';' with decimal commas, and tabs, read as the same numbers
     for name, sep, comma in (("semi.csv", ";", True), ("tab.csv", "\t", True), ("tabdot.csv", "\t", False)):
         rc, other, err = pms("fit-curve", noisy_file(tmp_path / name, sep=sep, comma=comma))
@@ -207,7 +214,9 @@ def test_an_offset_the_noise_cannot_explain_is_refused_and_subtracted_from_a_loc
     path = noisy_file(tmp_path / "off.csv", offset=3.0)
     rc, out, err = pms("fit-curve", path)
     assert rc == 2 and len(err.splitlines()) == 1
-    assert "more than 6 standard errors from 0: an offset the noise cannot explain" in err and "--zero subtract" in err
+    assert re.search(r"more than 5\.\d+ standard errors from 0 \(noise alone goes that far in 0\.0001 of files: "
+                     r"Student's t, 15 degrees of freedom\): an offset the noise cannot explain", err), err
+    assert "--zero subtract" in err
     rc, out, err = pms("fit-curve", path, "--zero", "subtract")
     assert rc == 0, err
     v, se = map(float, re.search(r"zero offset removed: F\(0\) = (\S+) \+- (\S+) N \(a local fit of the (\d+)", out)
