@@ -188,7 +188,7 @@ def cmd_validate(args) -> int:
     models = Path(args.models)
     if not models.is_dir() or not any(models.glob("*.toml")):
         raise UsageError(f"pms validate: --models {models}: no model files (*.toml) there")
-    written = generate(models, Path(args.out))
+    written = generate(models, Path(args.out), args.models)
     print(f"wrote {len(written)} files to {args.out}/")
     return EXIT_OK
 

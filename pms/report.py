@@ -685,9 +685,12 @@ def render(runs: Sequence[ModelRun], mujoco_version: str, models_dir: str = "mod
     return "\n".join(lines).rstrip() + "\n"
 
 
-def generate(models_dir: Path, out_dir: Path) -> list[Path]:
+def generate(models_dir: Path, out_dir: Path, label: str | None = None) -> list[Path]:
     """Solve every model, write ``report.md`` and the figures into ``out_dir``; returns the
-    files written (each written whole or not at all)."""
+    files written (each written whole or not at all).  ``label`` names the models' folder in
+    the report (``pms validate`` passes ``--models`` as typed); by default ``models_dir``
+    relative to the current folder when it lies inside it, else as given."""
+    import os
     import mujoco
 
     runs = run_models(models_dir)
@@ -698,6 +701,9 @@ def generate(models_dir: Path, out_dir: Path) -> list[Path]:
         for name, png in figures(run).items():
             atomic_write(out_dir / name, png)
             written.append(out_dir / name)
-    atomic_write(out_dir / "report.md", render(runs, mujoco.__version__, str(models_dir)))
+    if label is None:
+        rel = os.path.relpath(models_dir)
+        label = str(models_dir) if rel == ".." or rel.startswith(".." + os.sep) else rel
+    atomic_write(out_dir / "report.md", render(runs, mujoco.__version__, label))
     written.append(out_dir / "report.md")
     return written

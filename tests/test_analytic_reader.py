@@ -120,7 +120,7 @@ BAD = [
     ("force = [0, 0, 2943]", "force = [0, 0, true]", ["load_case 'bump' force[2]", "must be a number", "true"]),
     ('mount2 = { position = [-450, 0, 0]', 'mount2 = { position = [-300, 0, 0]', ["strut 'rod' mount2.position", "coincides"]),
     ("[[-10, -3000], [0, 0], [10, 2500]]", "[[-10, -3000], [1, 100], [10, 2500]]", ["mount 'right' translational.w.points", "origin"]),
-    ("[[-10, -3000], [0, 0], [10, 2500]]", "[[-10, -3000], [0, 0], [-1, 2500]]", ["translational.w.points", "deflections must increase"]),
+    ("[[-10, -3000], [0, 0], [10, 2500]]", "[[-10, -3000], [0, 0], [-1, 2500]]", ["translational.w.points", "a loop (a rising and a falling branch), not one curve"]),
     ("[[-10, -3000], [0, 0], [10, 2500]]", "[[-10, 3000], [0, 0], [10, 2500]]", ["translational.w.points", "negative stiffness"]),
     ("translational.v = { linear = 100 }\ntranslational.w = { points", "translational.v = { linear = 100, tuning = [1, 2, 3, 4] }\ntranslational.w = { points", ["mount 'right' translational.v.tuning", "goes only with"]),
     ("gravity = 9.8", "gravity = 0", ["model.gravity", "must be positive"]),
