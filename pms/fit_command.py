@@ -10,8 +10,8 @@ the origin, the noisy data need not) and prints the TOML to paste into a model f
 and N/mm (rotational: deg and N m/deg), with the RMS and the largest force error of exactly
 the numbers printed.  The data's F(0) comes from a local fit around zero
 (``fit.zero_offset``): ``--zero strict`` refuses an F(0) further from zero than noise alone
-puts it in a fraction ``fit.FALSE_REFUSAL`` of files (an offset the noise cannot explain), ``--zero subtract`` removes
-it.  A range of the fit that holds fewer than ``fit.MIN_RANGE_POINTS`` points is warned
+puts it in a fraction ``fit.FALSE_REFUSAL`` of files (an offset the noise cannot explain),
+``--zero subtract`` removes it.  A range of the fit that holds fewer than ``fit.MIN_RANGE_POINTS`` points is warned
 about on stderr.  ``--plot`` writes a PNG of the data beside the fit (a loop: both branches
 and their mean).  Bad input: one line, exit 2.
 """
@@ -112,7 +112,7 @@ def fit_points(text: str, name: str, zero: str, branch: str | None, force_unit: 
     if falling is not None:
         branches = {part: [(r.deflection, r.force - shift) for r in rs] for part, rs in
                     (("rising", rising), ("falling", falling))}
-    return FitData([(float(a), float(b - shift)) for a, b in zip(x, f)], first, off, zero == "subtract", branches)
+    return FitData([(float(xi), float(fi - shift)) for xi, fi in zip(x, f)], first, off, zero == "subtract", branches)
 
 
 def rounded(stiffness, tuning) -> tuple[list[float], list[float]]:
