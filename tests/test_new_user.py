@@ -321,6 +321,18 @@ def test_the_sweep_summary_explains_decoupling_above_100_percent():
     high[DESIGN_METRICS.index("decoupling_mode5_percent")] = 100.6
     (note,) = summary_notes(DESIGN_METRICS, high)
     assert note.startswith("Note: decoupling_mode5_percent above 100 %: with products of inertia")
+    # where it is printed: under the summary's table of outputs
+    from types import SimpleNamespace
+
+    from pms.sweep_command import Summary, summary_text
+
+    s = Summary(list(DESIGN_METRICS), [], 1)
+    s.add(0, np.zeros((2, 1)), np.vstack([high, high - 1.0]), np.zeros((2, 0), bool), np.ones(2, bool),
+          np.ones(2, bool), 0)
+    text = summary_text(s, SimpleNamespace(method="grid", seed=0, parameters=[]), Options(), 2, 1, [])
+    lines = text.splitlines()
+    row = next(i for i, line in enumerate(lines) if line.startswith("decoupling_mode5_percent"))
+    assert "100.6" in lines[row] and lines[-1] == note and row < len(lines) - 1
 
 
 def test_validate_names_the_folders_given(user, tmp_path, monkeypatch):
