@@ -2,14 +2,25 @@
 
 At each operating point (the dead weight, then each load case) MuJoCo solves its own static
 equilibrium (``pms_mujoco.statics.newton_static``; at the dead weight that is the reference
-pose), and ``pms_mujoco.modal`` linearises its forces there and solves K phi = w^2 M phi.  The
-analytic side is the exact kinematics with the static tangent stiffness (MuJoCo's forces carry
-no ``dynamic_factor``, so the check leaves it out on both sides).  Struts massless (the
-default): MuJoCo's strut dofs are condensed, their mass ignored; with a strut mass both sides
-keep the struts' mass and inertia (``model.strut_inertia``) and the struts' own modes are
-compared too.  Required: every frequency to ``tolerances.MODES_REL`` relative.  An exact
-equilibrium that is ill-posed (no rotational stiffness at a strut) is reported, not required
-to agree; nor is a point whose MuJoCo or analytic solve did not converge (that one fails).
+pose), and ``pms_mujoco.modal`` linearises its forces there and solves K phi = w^2 M phi.
+
+What is compared is the configuration of the printed table, as far as MuJoCo can have it:
+
+- kinematics: MuJoCo is exact (it has no small-angle form), so the analytic side is the exact
+  kinematics.  When the printed table is the paper kinematics, the check's own table gives
+  the exact-kinematics frequencies it compared, and how far the printed paper ones are from
+  them (a statement of the difference, not a test: the two kinematics are different models);
+- dynamic factor: a slope scaling at the operating point, which MuJoCo applies as well: its
+  laws become F(x_ref) + s (F(x) - F(x_ref)) about its own operating deflections
+  (``pms_mujoco.forces.scaled_slopes``) before it linearises, so both sides carry the
+  mounts' ``dynamic_factor`` (or neither, ``dynamic=False``);
+- strut mass: massless struts (the default) are condensed on both sides (MuJoCo's strut dofs
+  condensed, their mass ignored); with a strut mass both sides keep the struts' mass and
+  inertia (``model.strut_inertia``) and the struts' own modes are compared too.
+
+Required: every frequency to ``tolerances.MODES_REL`` relative.  An exact equilibrium that is
+ill-posed (no rotational stiffness at a strut) is reported, not required to agree; nor is a
+point whose MuJoCo or analytic solve did not converge (that one fails).
 
 ``ringdowns`` rings each of MuJoCo's modes at one operating point (``pms_mujoco.modal.ringdown``):
 the free oscillation's frequency must be within ``tolerances.RINGDOWN_REL`` of the linear one.
@@ -17,6 +28,7 @@ the free oscillation's frequency must be within ``tolerances.RINGDOWN_REL`` of t
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 from typing import Sequence
@@ -85,6 +97,11 @@ class ModesCheck:
         strut_mass_kg: the struts' mass on both sides, kg, or None (massless: condensed).
         mujoco_strut_mass_kg: the MJCF's strut body mass, kg (ignored when massless).
         points: one PointCheck per operating point, the dead weight first.
+        dynamic: both sides carry the mounts' dynamic factors (False: static tangents).
+        printed_kinematics: the kinematics of the printed table ('exact': the check compared
+            the printed numbers themselves; 'paper': see ``printed_hz``).
+        printed_hz: per point the printed (paper-kinematics) frequencies, Hz, when they are
+            not the ones checked; empty when the printed ones were checked.
     """
 
     model: str
@@ -93,6 +110,25 @@ class ModesCheck:
     strut_mass_kg: float | None
     mujoco_strut_mass_kg: float
     points: tuple[PointCheck, ...]
+    dynamic: bool = False
+    printed_kinematics: str = "exact"
+    printed_hz: tuple[tuple[float, ...], ...] = ()
+
+    @property
+    def printed_checked(self) -> bool:
+        """The printed frequencies are the ones MuJoCo checked."""
+        return not self.printed_hz
+
+    def printed_difference(self) -> tuple[float, str, int]:
+        """(largest |f_printed / f_exact - 1|, its point, its mode 1..6) when the printed
+        frequencies are not the checked ones; (0, '', 0) when they are."""
+        best = (0.0, "", 0)
+        for p, printed in zip(self.points, self.printed_hz):
+            for j, (a, b) in enumerate(zip(printed, p.exact.frequencies_Hz)):
+                r = abs(a / b - 1.0) if b else math.inf
+                if r > best[0]:
+                    best = (r, p.name, j + 1)
+        return best
 
     @property
     def all_agree(self) -> bool:
@@ -115,15 +151,26 @@ def mujoco_system(model: Model, options: Options, strut_mass: float | None = Non
         return build_system(model, strut=options.strut, rotational=options.rotational, strut_mass=strut_mass)
 
 
-def mujoco_point(mj, name: str):
+def slope_factors(system: SolvedSystem, mj) -> np.ndarray:
+    """(nc, 6) the mounts' dynamic factors in the order of MuJoCo's connections ``mj``
+    (matched by name): translational u v w, rotational u v w."""
+    by_name = {c.name: c.mount.dynamic_factor for c in system.assembly.conns}
+    return np.array([by_name[c.name] for c in mj.connections], dtype=float).reshape(len(mj.connections), 6)
+
+
+def mujoco_point(mj, name: str, factors: np.ndarray | None = None):
     """MuJoCo's static answer and linearisation at the operating point ``name`` ('static':
-    the dead weight): (MjStatic, MjLinearization)."""
+    the dead weight): (MjStatic, MjLinearization); with ``factors`` (nc, 6) its laws' slopes
+    scaled by them about its operating deflections (``forces.scaled_slopes``) first."""
+    from pms_mujoco.forces import scaled_slopes
     from pms_mujoco.modal import linearize_at
     from pms_mujoco.statics import newton_static
 
     load = None if name == STATIC else name
     static = newton_static(mj, load)
-    return static, linearize_at(mj, mj.qpos_from_poses(static.poses), load)
+    qpos = mj.qpos_from_poses(static.poses)
+    lin_system = mj if factors is None or np.all(factors == 1.0) else scaled_slopes(mj, qpos, factors)
+    return static, linearize_at(lin_system, qpos, load)
 
 
 def _ked(shapes: np.ndarray, M: np.ndarray) -> np.ndarray:
@@ -134,12 +181,13 @@ def _ked(shapes: np.ndarray, M: np.ndarray) -> np.ndarray:
 
 
 def check_point(exact: SolvedSystem, mj, name: str, exact_modes: Modes, exact_struts: StrutModes | None,
-                ill_posed: bool, converged: bool) -> PointCheck:
+                ill_posed: bool, converged: bool, factors: np.ndarray | None = None) -> PointCheck:
     """Compare ``exact_modes`` (and ``exact_struts``) of ``exact`` at ``name`` with MuJoCo's
-    (``mj``: the compiled system; struts massless when ``exact_struts`` is None)."""
+    (``mj``: the compiled system; struts massless when ``exact_struts`` is None; ``factors``:
+    the dynamic factors MuJoCo scales its slopes by, as ``exact_modes`` were computed)."""
     from pms_mujoco.modal import modes_of
 
-    static, lin = mujoco_point(mj, name)
+    static, lin = mujoco_point(mj, name, factors)
     massless = exact_struts is None
     mm = modes_of(lin, massless=massless)
     pt, rest = mm.powertrain_modes(), mm.strut_modes()
@@ -163,34 +211,53 @@ def check_point(exact: SolvedSystem, mj, name: str, exact_modes: Modes, exact_st
                       bool(static.converged), ill_posed, None if ill_posed else ok)
 
 
-def check_solved(exact: SolvedSystem, mj, strut_mass: float | None = None) -> ModesCheck:
+def check_solved(exact: SolvedSystem, mj, strut_mass: float | None = None, *, dynamic: bool = False,
+                 printed: Sequence[Modes] | None = None, printed_struts: Sequence[StrutModes] | None = None,
+                 printed_kinematics: str = "exact") -> ModesCheck:
     """The modes cross-check of a solved exact-kinematics system against the compiled MuJoCo
     model ``mj`` of the same model and options, at the dead weight and every solved case;
-    ``strut_mass`` kg on both sides (None: massless, MuJoCo's strut dofs condensed)."""
+    ``strut_mass`` kg on both sides (None: massless, MuJoCo's strut dofs condensed);
+    ``dynamic``: the mounts' dynamic factors on both sides.  ``printed`` (and
+    ``printed_struts``): the modes the command printed, when they are ``exact``'s with the
+    same ``dynamic`` and ``strut_mass`` (they are then the ones compared, not computed again);
+    ``printed_kinematics`` 'paper' with ``printed`` the paper-kinematics modes: the exact
+    ones are computed and compared, and the printed ones kept to say how far they are."""
     import mujoco
 
     points = [STATIC] + [c.name for c in exact.cases]
-    if strut_mass is None:
-        ex, struts = operating_modes(exact, points, dynamic=False), [None] * len(points)
+    if printed is not None and printed_kinematics == "exact":
+        ex = list(printed)
+        struts = list(printed_struts) if strut_mass is not None else [None] * len(points)
+    elif strut_mass is None:
+        ex, struts = operating_modes(exact, points, dynamic=dynamic), [None] * len(points)
     else:
-        ex, struts = operating_modes_with_struts(exact, points, strut_mass, dynamic=False)
+        ex, struts = operating_modes_with_struts(exact, points, strut_mass, dynamic=dynamic)
+    factors = slope_factors(exact, mj) if dynamic else None
     ill = {c.name: c.ill_posed for c in exact.cases}
     conv = {c.name: c.converged for c in exact.cases}
     static_ill = bool(exact.kinematics.ill_posed)
-    out = tuple(check_point(exact, mj, p, e, s, ill.get(p, static_ill), conv.get(p, exact.static.converged))
+    out = tuple(check_point(exact, mj, p, e, s, ill.get(p, static_ill), conv.get(p, exact.static.converged), factors)
                 for p, e, s in zip(points, ex, struts))
-    return ModesCheck(exact.model.name, mujoco.__version__, exact.options, strut_mass, float(mj.strut_mass), out)
+    shown = (tuple(tuple(m.frequencies_Hz) for m in printed)
+             if printed is not None and printed_kinematics != "exact" else ())
+    return ModesCheck(exact.model.name, mujoco.__version__, exact.options, strut_mass, float(mj.strut_mass), out,
+                      bool(dynamic), printed_kinematics, shown)
 
 
 def modes_crosscheck(model: Model, cases: Sequence[str] | None = None, *, options: Options | None = None,
-                     strut_mass: float | None = None) -> ModesCheck:
+                     strut_mass: float | None = None, dynamic: bool = False,
+                     printed: Sequence[Modes] | None = None) -> ModesCheck:
     """The modes of ``model`` at the dead weight and at its load cases (all, or those named):
     analytic exact kinematics against MuJoCo, under ``options`` (strut model, rotational set;
     its kinematics are exact here), with ``strut_mass`` kg struts on both sides (None:
-    massless; MuJoCo's struts then keep the MJCF's default mass, condensed)."""
+    massless; MuJoCo's struts then keep the MJCF's default mass, condensed) and the dynamic
+    factors on both sides (``dynamic``).  ``printed``: the paper-kinematics modes the command
+    printed (their difference from the checked exact ones is reported)."""
+    given = (options or Options()).kinematics
     options = (options or Options()).with_(kinematics="exact", method="newton")
     exact = analyse(model, cases, options=options)
-    return check_solved(exact, mujoco_system(model, options, strut_mass), strut_mass)
+    return check_solved(exact, mujoco_system(model, options, strut_mass), strut_mass, dynamic=dynamic,
+                        printed=printed, printed_kinematics=given if printed is not None else "exact")
 
 
 def ringdowns(mj, name: str = STATIC) -> tuple:

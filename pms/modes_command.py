@@ -116,10 +116,18 @@ def _struts_said(struts: list[StrutModes] | None) -> str:
 
 def check_dict(check) -> dict[str, Any]:
     """The JSON form of a ``modes_check.ModesCheck``."""
-    return {"mujoco_version": check.mujoco_version, "kinematics": "exact", "stiffness": "static tangent",
+    printed = dict(zip([p.name for p in check.points], check.printed_hz))
+    r, name, mode = check.printed_difference()
+    return {"mujoco_version": check.mujoco_version, "kinematics": "exact",
+            "stiffness": "tangent times the dynamic_factor" if check.dynamic else "static tangent",
+            "dynamic_factor_applied": check.dynamic, "printed_kinematics": check.printed_kinematics,
+            "checks_printed_frequencies": check.printed_checked,
+            "printed_vs_exact_largest_relative": None if check.printed_checked else
+            {"relative": r, "operating_point": name, "mode": mode},
             "strut_mass_kg": check.strut_mass_kg, "required_relative": tol.MODES_REL,
             "all_agree": check.all_agree, "max_relative_difference": check.max_relative,
             "operating_points": [{"name": p.name, "agree": p.agree, "ill_posed": p.ill_posed,
+                                  **({"printed_frequencies_Hz": list(printed[p.name])} if printed else {}),
                                   "exact_frequencies_Hz": list(p.exact.frequencies_Hz),
                                   "mujoco_frequencies_Hz": list(p.mujoco_hz),
                                   "relative_difference": list(p.relative),
@@ -184,7 +192,10 @@ def modes_text(system: SolvedSystem, points: list[Modes], dynamic: bool,
              f"Modes: kinematics {o.kinematics}, strut {o.strut}, rotational {o.rotational}; {said}"
              f"; stiffness: tangent at each operating point"
              + (", times the mounts' dynamic_factor" if dynamic and _has_dynamic(system) else
-                " (static; no dynamic_factor applied)"), ""]
+                " (static; no dynamic_factor applied)")]
+    if check is not None:
+        lines.append(check_said(check))
+    lines.append("")
     for m in points:
         lines.append(f"Operating point {m.name}: {'stable' if m.stable else 'UNSTABLE (negative stiffness)'}")
         lines += _table(["mode", "f (Hz)", "dominant", "decoupling (%)"],
@@ -217,20 +228,33 @@ def modes_text(system: SolvedSystem, points: list[Modes], dynamic: bool,
 
 
 def check_text(check) -> list[str]:
-    """The MuJoCo check as text lines: per operating point and mode, exact and MuJoCo
-    frequencies and their relative difference, then the verdict."""
+    """The MuJoCo check as text lines: per operating point and mode, the exact and MuJoCo
+    frequencies and their relative difference (and the printed paper-kinematics frequency
+    beside them when that is not the one checked), then the verdict."""
     mass = ("struts massless (MuJoCo's strut dofs condensed)" if check.strut_mass_kg is None
             else f"struts {check.strut_mass_kg:g} kg on both sides")
-    lines = [f"MuJoCo check (MuJoCo {check.mujoco_version}): exact kinematics against MuJoCo's linearisation of its "
-             f"own forces at its own static answer; static tangent stiffness (MuJoCo's forces carry no "
-             f"dynamic_factor); {mass}; required: every frequency within {tol.MODES_REL:g} relative"]
+    dyn = ("the mounts' dynamic_factor on both sides (MuJoCo's slopes scaled by it about its own operating "
+           "deflections)" if check.dynamic else "static tangent stiffness on both sides")
+    what = ("the printed frequencies" if check.printed_checked else
+            f"the exact-kinematics frequencies below, not the printed {check.printed_kinematics}-kinematics ones "
+            "(column 'printed'; MuJoCo has no small-angle form)")
+    lines = [f"MuJoCo check (MuJoCo {check.mujoco_version}) of {what}: exact kinematics against MuJoCo's "
+             f"linearisation of its own forces at its own static answer; {dyn}; {mass}; required: every frequency "
+             f"within {tol.MODES_REL:g} relative"]
     rows = []
+    printed = dict(zip([p.name for p in check.points], check.printed_hz))
     for p in check.points:
         verdict = "ill-posed (not required)" if p.agree is None else ("agree" if p.agree else "DISAGREE")
         for j in range(6):
-            rows.append([p.name if j == 0 else "", str(j + 1), num(p.exact.frequencies_Hz[j], 6),
+            extra = []
+            if printed:
+                f_p = printed[p.name][j]
+                extra = [num(f_p, 6), f"{f_p / p.exact.frequencies_Hz[j] - 1.0:+.2e}"]
+            rows.append([p.name if j == 0 else "", str(j + 1), *extra, num(p.exact.frequencies_Hz[j], 6),
                          num(p.mujoco_hz[j], 6), f"{p.relative[j]:.1e}", verdict if j == 0 else ""])
-    lines += _table(["point", "mode", "exact (Hz)", "MuJoCo (Hz)", "relative difference", "verdict"], rows)
+    head = ["point", "mode", *(["printed (Hz)", "printed/exact - 1"] if printed else []), "exact (Hz)",
+            "MuJoCo (Hz)", "relative difference", "verdict"]
+    lines += _table(head, rows)
     for p in check.points:
         if p.exact_struts is not None and p.mujoco_strut_hz:
             lines.append(f"{p.name}: strut modes, exact {', '.join(num(f, 1) for f in p.exact_struts.frequencies_Hz)} "
@@ -243,7 +267,14 @@ def check_text(check) -> list[str]:
     else:
         verdict = (("all agree" if check.all_agree else "SOME DISAGREE")
                    + f" (largest relative difference {check.max_relative:.1e})")
-    lines += ["", head + verdict, ""]
+    lines += ["", head + verdict]
+    if not check.printed_checked:
+        r, name, mode = check.printed_difference()
+        lines.append(f"The printed {check.printed_kinematics}-kinematics frequencies are not checked by MuJoCo; they "
+                     f"differ from the checked exact ones by up to {100 * r:.3g} % (mode {mode}, {name}): the "
+                     "difference of the two kinematics, not an error (pms modes --kinematics exact prints the "
+                     "checked ones)")
+    lines.append("")
     return lines
 
 
@@ -281,7 +312,7 @@ def cmd_modes(args) -> int:
         points, struts = operating_modes_with_struts(system, names, args.strut_mass, dynamic=dynamic)
     else:
         points = operating_modes(system, names, dynamic=dynamic)
-    check = _crosscheck(system, args.strut_mass) if args.crosscheck else None
+    check = _crosscheck(system, args.strut_mass, dynamic, points, struts) if args.crosscheck else None
     if args.format == "json":
         text = json.dumps(modes_dict(system, points, dynamic, struts, check), indent=2) + "\n"
     elif args.format == "csv":
@@ -295,12 +326,29 @@ def cmd_modes(args) -> int:
     return 1 if check is not None and not check.all_agree else 0
 
 
-def _crosscheck(system: SolvedSystem, strut_mass: float | None):
-    """The modes check against MuJoCo of the system's model, options and cases (exact
-    kinematics: the system itself when it is exact, else solved again)."""
+def _crosscheck(system: SolvedSystem, strut_mass: float | None, dynamic: bool, points: list[Modes],
+                struts: list[StrutModes] | None):
+    """The modes check against MuJoCo of the printed configuration (``modes_check``): the
+    same dynamic factors and strut mass; exact kinematics (the printed modes themselves when
+    they are exact, else the exact ones, with the printed paper ones kept to say how far)."""
     from .modes_check import check_solved, modes_crosscheck, mujoco_system
 
+    dynamic = dynamic and _has_dynamic(system)
     if system.options.kinematics == "exact":
-        return check_solved(system, mujoco_system(system.model, system.options, strut_mass), strut_mass)
+        return check_solved(system, mujoco_system(system.model, system.options, strut_mass), strut_mass,
+                            dynamic=dynamic, printed=points, printed_struts=struts)
     return modes_crosscheck(system.model, [c.name for c in system.cases], options=system.options,
-                            strut_mass=strut_mass)
+                            strut_mass=strut_mass, dynamic=dynamic, printed=points)
+
+
+def check_said(check) -> str:
+    """In words, what the MuJoCo check compared (the line above the main table)."""
+    dyn = "with the mounts' dynamic_factor on both sides" if check.dynamic else "static tangent stiffness"
+    mass = ("struts massless (MuJoCo's strut dofs condensed)" if check.strut_mass_kg is None
+            else f"struts {check.strut_mass_kg:g} kg on both sides")
+    if check.printed_checked:
+        return f"MuJoCo check (at the end): these frequencies themselves (exact kinematics, {dyn}, {mass})"
+    r, name, mode = check.printed_difference()
+    return (f"MuJoCo check (at the end): not these {check.printed_kinematics}-kinematics frequencies but the exact-"
+            f"kinematics ones ({dyn}, {mass}), listed there: MuJoCo has no small-angle form; these differ from the "
+            f"checked exact ones by up to {100 * r:.3g} % (mode {mode}, {name})")

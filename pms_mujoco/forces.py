@@ -20,7 +20,9 @@ a model other than the one it was installed for.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
+from dataclasses import dataclass
 from typing import Iterator, Sequence
 
 import numpy as np
@@ -67,6 +69,81 @@ def spring_law(sa: Sequence[float], sb: Sequence[float], pa: Sequence[float], pb
          sb[3] * f[3] + sb[4] * f[4] + sb[5] * f[5],
          sb[6] * f[3] + sb[7] * f[4] + sb[8] * f[5]]
     return e, f, F, M
+
+
+@dataclass(frozen=True)
+class ScaledSlope:
+    """A spring law whose slope is multiplied by ``factor`` about the deflection ``reference``:
+    F'(x) = F(x_ref) + s (F(x) - F(x_ref)).  The force at the reference is unchanged and the
+    tangent there is s times the law's: the mounts' dynamic factor at an operating point (the
+    geometric stiffness of the forces is unchanged with it).
+
+    Attributes:
+        base: the law (``force``, ``tangent``, ``is_zero``, ``max_slope`` as ``curves.Curve``).
+        reference: x_ref, m or rad.
+        factor: s (> 0).
+        f_ref: F(x_ref), N or N m.
+    """
+
+    base: Curve
+    reference: float
+    factor: float
+    f_ref: float
+
+    def force(self, x: float) -> float:
+        """F'(x) = F(x_ref) + s (F(x) - F(x_ref))."""
+        return self.f_ref + self.factor * (self.base.force(x) - self.f_ref)
+
+    def tangent(self, x: float) -> float:
+        """s F'(x)."""
+        return self.factor * self.base.tangent(x)
+
+    @property
+    def is_zero(self) -> bool:
+        """True when the law carries no force anywhere."""
+        return self.base.is_zero
+
+    @property
+    def origin_slope(self) -> float:
+        """The slope at zero deflection, s times the law's."""
+        return self.factor * self.base.tangent(0.0)
+
+    @property
+    def max_slope(self) -> float:
+        """The largest slope, s times the law's."""
+        return self.factor * self.base.max_slope
+
+
+def deflections(system: MjSystem, qpos: np.ndarray) -> np.ndarray:
+    """(nc, 6) deflections (m, rad; the preload included) of every connection at ``qpos``
+    (``spring_law``; the system's scratch MjData is used)."""
+    import mujoco
+
+    m, d = system.model, system.data
+    d.qpos[:] = qpos
+    mujoco.mj_kinematics(m, d)
+    xpos, xmat = d.site_xpos.tolist(), d.site_xmat.tolist()
+    return np.array([spring_law(xmat[c.site_a], xmat[c.site_b], xpos[c.site_a], xpos[c.site_b],
+                                (*c.translational, *c.rotational), c.preload, True)[0]
+                     for c in system.connections]).reshape(len(system.connections), 6)
+
+
+def scaled_slopes(system: MjSystem, qpos: np.ndarray, factors: np.ndarray) -> MjSystem:
+    """``system`` with every connection's six laws turned into ``ScaledSlope`` about their
+    deflections at ``qpos`` (``deflections``) by ``factors`` (nc, 6; a factor of 1 leaves
+    the law as it is).  The MuJoCo model is the same object (the callback accepts it)."""
+    f = np.asarray(factors, dtype=float).reshape(len(system.connections), 6)
+    if not np.all(np.isfinite(f) & (f > 0)):
+        raise ValueError(f"slope factors must be positive and finite: {f.tolist()}")
+    e = deflections(system, qpos)
+    conns = []
+    for i, c in enumerate(system.connections):
+        laws = []
+        for j, law in enumerate((*c.translational, *c.rotational)):
+            s = float(f[i, j])
+            laws.append(law if s == 1.0 else ScaledSlope(law, float(e[i, j]), s, float(law.force(e[i, j]))))
+        conns.append(dataclasses.replace(c, translational=tuple(laws[:3]), rotational=tuple(laws[3:])))
+    return dataclasses.replace(system, connections=tuple(conns))
 
 
 class MountForces:

@@ -246,3 +246,62 @@ def test_cli_plot_writes_a_png(tmp_path):
     assert "mode shapes" in err.lower() and str(png) in err
     rc, _, err = pms("modes", PAPER_MODEL, "--plot", PAPER_MODEL)
     assert rc == 2 and "error:" in err
+
+
+USER_MODEL = ROOT / "tests" / "data" / "transverse_i4_user.toml"
+
+
+def test_cli_crosscheck_checks_the_printed_frequencies_in_exact_kinematics(tmp_path):
+    """A model with dynamic factors and a strut mass: in exact kinematics the check's exact
+    column is the printed table itself (dynamic factor and strut mass on both sides, MuJoCo
+    scaling its own slopes), and the line beside the main table says so."""
+    rc, out, err = pms("modes", USER_MODEL, "--kinematics", "exact", "--strut-mass", "0.16", "--case", "drive_max",
+                       "--crosscheck", "--format", "json")
+    assert rc == 0, err
+    data = json.loads(out)
+    mj = data["mujoco_check"]
+    assert data["dynamic_factor_applied"] is True and mj["dynamic_factor_applied"] is True
+    assert mj["checks_printed_frequencies"] is True and mj["strut_mass_kg"] == 0.16 and mj["all_agree"] is True
+    for printed, checked in zip(data["operating_points"], mj["operating_points"]):
+        assert printed["frequencies_Hz"] == checked["exact_frequencies_Hz"]
+        assert printed["strut_modes_Hz"] == checked["exact_strut_modes_Hz"]
+        assert max(checked["relative_difference"]) <= tol.MODES_REL
+    rc, out, err = pms("modes", USER_MODEL, "--kinematics", "exact", "--strut-mass", "0.16", "--crosscheck")
+    assert rc == 0, err
+    assert out.splitlines()[2].startswith("MuJoCo check (at the end): these frequencies themselves (exact kinematics, "
+                                          "with the mounts' dynamic_factor on both sides, struts 0.16 kg on both sides)")
+
+
+def test_cli_crosscheck_of_a_paper_table_says_what_it_checked_and_how_far_the_printed_ones_are():
+    """Paper kinematics printed: the check compares the exact-kinematics frequencies (same
+    dynamic factor and strut mass) and prints them beside the printed ones with their
+    difference, in words above the main table too; the dynamic factor moves the modes by far
+    more than the tolerance, so a check without it on one side would fail."""
+    rc, out, err = pms("modes", USER_MODEL, "--strut-mass", "0.16", "--crosscheck", "--format", "json")
+    assert rc == 0, err
+    data = json.loads(out)
+    mj = data["mujoco_check"]
+    assert mj["checks_printed_frequencies"] is False and mj["printed_kinematics"] == "paper"
+    point, checked = data["operating_points"][0], mj["operating_points"][0]
+    assert checked["printed_frequencies_Hz"] == point["frequencies_Hz"]
+    rel = [abs(a / b - 1) for a, b in zip(point["frequencies_Hz"], checked["exact_frequencies_Hz"])]
+    assert mj["printed_vs_exact_largest_relative"]["relative"] == pytest.approx(max(rel), rel=1e-12)
+    assert max(rel) < 0.01 and max(checked["relative_difference"]) <= tol.MODES_REL
+    exact = analyse(read_model(USER_MODEL), [], options=Options(kinematics="exact"))
+    static_only = operating_modes_with_struts(exact, ["static"], 0.16, dynamic=False)[0][0].frequencies_Hz
+    assert max(abs(a / b - 1) for a, b in zip(static_only, checked["exact_frequencies_Hz"])) > 100 * tol.MODES_REL
+    rc, out, err = pms("modes", USER_MODEL, "--strut-mass", "0.16", "--crosscheck")
+    assert rc == 0, err
+    said = out.splitlines()[2]
+    assert said.startswith("MuJoCo check (at the end): not these paper-kinematics frequencies but the exact-kinematics "
+                           "ones (with the mounts' dynamic_factor on both sides, struts 0.16 kg on both sides)")
+    assert "printed (Hz)" in out and "are not checked by MuJoCo" in out
+
+
+def test_cli_crosscheck_no_dynamic_checks_the_static_tangents():
+    rc, out, err = pms("modes", USER_MODEL, "--kinematics", "exact", "--no-dynamic", "--crosscheck", "--format", "json")
+    assert rc == 0, err
+    data = json.loads(out)
+    mj = data["mujoco_check"]
+    assert mj["dynamic_factor_applied"] is False and mj["stiffness"] == "static tangent"
+    assert data["operating_points"][0]["frequencies_Hz"] == mj["operating_points"][0]["exact_frequencies_Hz"]
