@@ -60,10 +60,13 @@ loss_factor (structural, k (1 + i eta)) where the model gives one, else its visc
 given or the default the MJCF uses; the output says which. Stiffness: the tangent at the
 operating point times each mount's dynamic_factor (--no-dynamic: without).
 
---crosscheck: MuJoCo forced harmonically at three frequencies (half the lowest mode, the
-mode that responds most, twice the highest), run to steady state (RK4, at least 100 steps a
-period), amplitudes fitted over whole periods, against this frequency response (exact
-kinematics, no dynamic factor, the struts with MuJoCo's strut mass) within 0.5 %.
+--crosscheck: MuJoCo forced harmonically at three frequencies of the band asked for (the
+lowest, the one of the largest response per unit load, the highest), run to steady state
+(RK4, at least 50 steps a period; its own free modes fitted alongside so that a transient is
+not taken for the response), against this frequency response in exact kinematics (MuJoCo
+has no small-angle form), the dynamic factor as printed (MuJoCo scales its slopes by it),
+the struts with MuJoCo's strut mass, within 0.5 %. The line above the tables and the check's
+own table say how far the printed response is from the checked one. Progress on stderr.
 
 Exit status: 0; 1 the cross-check disagrees; 2 bad input; 3 the operating point did not
 converge."""
@@ -102,7 +105,7 @@ def add_command(sub) -> None:
     p.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of standard output")
     p.add_argument("--plot", metavar="FILE.png", help="also write the transmissibility plot (log-log)")
     p.add_argument("--crosscheck", action="store_true",
-                   help="check against MuJoCo in the time domain at three frequencies (slow: seconds to minutes)")
+                   help="check against MuJoCo in the time domain at three frequencies of the band (seconds; progress on stderr)")
     p.set_defaults(func=functools.partial(cmd_frf, fail=p.error))
 
 
@@ -446,6 +449,8 @@ def frf_text(run: FrfRun, check: "FrfCrosscheck | None" = None) -> str:
         lines.append(f"  {d['name']}: " + "; ".join(parts))
     lines.append("Modes (undamped, Hz): " + ", ".join(num(f, 3) for f in run.modes_Hz)
                  + ("" if run.stable else "  -- UNSTABLE operating point: the response is not meaningful"))
+    if check is not None:
+        lines.append(crosscheck_said(check))
     unit = "N/N" if exc.unit == "N" else "N/(N m)"
     lines += ["", f"Peak transmitted force per mount (|F| = sqrt(|Fx|^2 + |Fy|^2 + |Fz|^2)); per unit excitation at "
                   f"{num(r.frequencies_Hz[0], 3)} Hz ({unit}):"]
@@ -486,6 +491,10 @@ class FrfCheck:
             the one with MuJoCo's strut mass (information: the strut's own inertia).
         mujoco: the time run.
         agree: every difference within tolerances.FRF_REL and the run settled.
+        printed: the largest relative difference (amplitudes, ``harmonic.relative_differences``)
+            of the printed response at this frequency from the checked one, when the printed
+            configuration is not the checked one (paper kinematics, massless struts); None
+            when nothing printed was given.
     """
 
     frequency_Hz: float
@@ -495,6 +504,7 @@ class FrfCheck:
     strut_inertia: float
     mujoco: Any
     agree: bool
+    printed: float | None = None
 
     @property
     def worst(self) -> tuple[str, float]:
@@ -514,6 +524,9 @@ class FrfCrosscheck:
         strut_mass: MuJoCo's strut mass, kg (the analytic side uses it too; 0 without struts).
         structural: True when some mount is damped by a loss factor (MuJoCo: eta k / w).
         rows: one per frequency.
+        dynamic: both sides carry the mounts' dynamic factors (MuJoCo: its slopes scaled by
+            them about its operating deflections).
+        printed_kinematics: the kinematics of the printed response ('' when none was given).
     """
 
     model: str
@@ -522,6 +535,8 @@ class FrfCrosscheck:
     strut_mass: float
     structural: bool
     rows: tuple[FrfCheck, ...]
+    dynamic: bool = False
+    printed_kinematics: str = ""
 
     @property
     def all_agree(self) -> bool:
@@ -542,20 +557,62 @@ def check_frequencies(modes_hz: Sequence[float], lin: Linearisation, direction: 
             (2.0 * float(f.max()), "above the modes")]
 
 
+def band_frequencies(run: FrfRun) -> list[tuple[float, str]]:
+    """The frequencies the cross-check of ``run`` checks, from those it printed (above 0 Hz):
+    the lowest, the highest, and between them the one of the largest CG response per unit
+    load (mm and deg) when that is a peak (larger than both its neighbours: a resonance in
+    the band), else the one nearest the band's geometric middle (no peak inside it); fewer
+    when the band has fewer."""
+    f = np.asarray(run.response.frequencies_Hz, dtype=float)
+    a = np.asarray(run.excitation.amplitude, dtype=float)
+    idx = np.flatnonzero(f > 0)
+    if not idx.size:
+        raise ModelError("cross-check: no frequency above 0 Hz to force MuJoCo at")
+    lo, hi = int(idx[np.argmin(f[idx])]), int(idx[np.argmax(f[idx])])
+    out = [(float(f[lo]), "lowest of the band")]
+    inner = [i for i in idx if f[i] not in (f[lo], f[hi])]
+    if inner:
+        r = run.response
+        size = np.linalg.norm(np.abs(np.concatenate([r.cg_translation / units.MM, r.cg_rotation / units.DEG],
+                                                    axis=1)), axis=1) / np.where(a > 0, a, np.inf)
+        order = idx[np.argsort(f[idx], kind="stable")]
+        k = inner[int(np.argmax(size[inner]))]
+        at = int(np.flatnonzero(order == k)[0])
+        if size[order[at - 1]] < size[k] > size[order[at + 1]]:
+            out.append((float(f[k]), "the band's largest peak"))
+        else:
+            middle = math.sqrt(f[lo] * f[hi])
+            k = inner[int(np.argmin(np.abs(np.log(f[inner] / middle))))]
+            out.append((float(f[k]), "middle of the band (no peak inside)"))
+    if f[hi] != f[lo]:
+        out.append((float(f[hi]), "highest of the band"))
+    return out
+
+
 def _vector(x: np.ndarray, transmitted: np.ndarray) -> np.ndarray:
     return np.concatenate([x[:6], transmitted.reshape(-1)])
 
 
 def frf_crosscheck(model: Model, options: Options, direction: np.ndarray, case: str | None = None,
-                   frequencies: Sequence[float] | None = None) -> FrfCrosscheck:
+                   frequencies: Sequence[float] | Sequence[tuple[float, str]] | None = None, *,
+                   dynamic: bool = False, printed: FrfRun | None = None,
+                   progress: Callable[[str], None] | None = None) -> FrfCrosscheck:
     """MuJoCo's steady harmonic response against the frequency response (exact kinematics,
-    no dynamic factor, the struts with MuJoCo's mass) for the load direction ``direction``
-    ((6,), force and moment at the CG, PCS) at ``frequencies`` (Hz; None: ``check_frequencies``),
-    about the dead weight's equilibrium or ``case``'s.  The load is scaled so that the largest
-    mount deflection amplitude is CHECK_DEFLECTION_M (or the rotation CHECK_ROTATION_RAD),
-    and amplitudes are compared per unit load."""
+    the struts with MuJoCo's mass; ``dynamic``: the mounts' dynamic factors on both sides,
+    MuJoCo's slopes scaled by them about its operating deflections) for the load direction
+    ``direction`` ((6,), force and moment at the CG, PCS) at ``frequencies`` (Hz, or (Hz,
+    role) pairs, e.g. ``band_frequencies``; None: ``check_frequencies``), about the dead
+    weight's equilibrium or ``case``'s.  The load is scaled so that the largest mount
+    deflection amplitude is CHECK_DEFLECTION_M (or the rotation CHECK_ROTATION_RAD), and
+    amplitudes are compared per unit load.  ``printed``: the run the command printed (its
+    frequencies must include those checked): how far it is from the checked configuration is
+    reported per frequency.  ``progress(line)``: told what runs (for stderr)."""
+    import time
+
     from pms_mujoco.harmonic import harmonic_response, relative_differences
     from pms_mujoco.system import build_system
+
+    from .modes_check import slope_factors
 
     need_inertia(model)
     exact = options.with_(kinematics="exact")
@@ -564,8 +621,10 @@ def frf_crosscheck(model: Model, options: Options, direction: np.ndarray, case: 
         raise ModelError(f"{model.source}: load case '{case}': the equilibrium did not converge")
     mj = build_system(model, strut=exact.strut, rotational=exact.rotational, strut_mass=exact.strut_mass)
     has_struts = system.assembly.n > 6
-    lin_mass = linearise(system, case, dynamic=False, strut_mass=mj.strut_mass if has_struts else None)
-    lin_free = linearise(system, case, dynamic=False)
+    lin_mass = linearise(system, case, dynamic=dynamic, strut_mass=mj.strut_mass if has_struts else None)
+    lin_free = linearise(system, case, dynamic=dynamic)
+    dynamic = bool(lin_mass.dynamic)
+    factors = slope_factors(system, mj) if dynamic else None
     direction = np.asarray(direction, dtype=complex).reshape(6)
     eta = np.full((len(lin_mass.names), 6), np.nan)
     for c, d in enumerate(lin_mass.damping):
@@ -574,18 +633,24 @@ def frf_crosscheck(model: Model, options: Options, direction: np.ndarray, case: 
                 eta[c, 3 * g:3 * g + 3] = d.loss_factor[3 * g:3 * g + 3]
     structural = bool(np.isfinite(eta).any())
     if frequencies is None:
-        modes_hz = operating_modes(system, [case], dynamic=False)[0].frequencies_Hz
+        modes_hz = operating_modes(system, [case], dynamic=dynamic)[0].frequencies_Hz
         chosen = check_frequencies(modes_hz, lin_mass, direction)
     else:
-        chosen = [(float(f), "given") for f in frequencies]
+        chosen = [(float(f[0]), str(f[1])) if isinstance(f, tuple) else (float(f), "given") for f in frequencies]
     rows = []
-    for f, role in chosen:
+    for i, (f, role) in enumerate(chosen):
+        if progress is not None:
+            progress(f"pms frf --crosscheck: MuJoCo at {f:.4g} Hz ({i + 1} of {len(chosen)}, {role}) ...")
+        t0 = time.perf_counter()
         ref = solve(lin_mass, [f], direction)
         free = solve(lin_free, [f], direction)
         e = np.abs(np.einsum("cjn,n->cj", lin_mass.D, ref.x[0]))
         scale = min(CHECK_DEFLECTION_M / max(float(e[:, :3].max()), 1e-300),
                     CHECK_ROTATION_RAD / max(float(e[:, 3:].max()), 1e-300))
-        h = harmonic_response(mj, f, scale * direction, case, loss_factor=eta if structural else None)
+        report = None if progress is None else (
+            lambda t, longest, f=f: progress(f"  {f:.4g} Hz: {t:.3g} s simulated (at most {longest:.3g} s)"))
+        h = harmonic_response(mj, f, scale * direction, case, loss_factor=eta if structural else None,
+                              slope_factors=factors, progress=report)
         a = _vector(ref.x[0], ref.transmitted[0])
         b = _vector(np.concatenate([h.cg_translation, h.cg_rotation]), h.transmitted) / scale
         diffs = relative_differences(np.abs(a), np.abs(b), lin_mass.names)
@@ -598,9 +663,21 @@ def frf_crosscheck(model: Model, options: Options, direction: np.ndarray, case: 
         inertia = relative_differences(_vector(ref.x[0], ref.transmitted[0]),
                                        _vector(free.x[0], free.transmitted[0]), lin_mass.names)
         agree = h.settled and max(diffs.values()) <= tol.FRF_REL
-        rows.append(FrfCheck(f, role, diffs, phase, max(inertia.values()) if inertia else 0.0, h, agree))
+        shown = None
+        if printed is not None:
+            k = int(np.argmin(np.abs(printed.response.frequencies_Hz - f)))
+            p = printed.response
+            amp = float(printed.excitation.amplitude[k])
+            pv = _vector(np.concatenate([p.cg_translation[k], p.cg_rotation[k]]), p.transmitted[k]) / amp
+            shown = max(relative_differences(np.abs(a), np.abs(pv), lin_mass.names).values())
+        rows.append(FrfCheck(f, role, diffs, phase, max(inertia.values()) if inertia else 0.0, h, agree, shown))
+        if progress is not None:
+            progress(f"pms frf --crosscheck: {f:.4g} Hz {'settled' if h.settled else 'NOT settled'} after "
+                     f"{h.duration_s:.3g} s simulated ({h.steps} steps of {h.dt:.3g} s) in {time.perf_counter() - t0:.3g} s"
+                     f": largest difference {max(diffs.values()):.2e} ({'agree' if agree else 'DISAGREE'})")
     return FrfCrosscheck(model.name, STATIC if case is None else case, exact, mj.strut_mass if has_struts else 0.0,
-                         structural, tuple(rows))
+                         structural, tuple(rows), dynamic,
+                         printed.system.options.kinematics if printed is not None else "")
 
 
 def _quantities(names):
@@ -612,12 +689,14 @@ def _quantities(names):
 def crosscheck_dict(check: FrfCrosscheck) -> dict[str, Any]:
     """The JSON form of the cross-check."""
     return {"tolerance_relative": tol.FRF_REL, "operating_point": check.point, "kinematics": "exact",
-            "dynamic_factor_applied": False, "strut_mass_kg": check.strut_mass,
+            "dynamic_factor_applied": check.dynamic, "strut_mass_kg": check.strut_mass,
+            "printed_kinematics": check.printed_kinematics or None, "configuration": checked_said(check),
             "structural_damping_as": "viscous eta k / omega at each frequency" if check.structural else None,
             "all_agree": check.all_agree,
             "frequencies": [{"frequency_Hz": r.frequency_Hz, "role": r.role, "differences": r.differences,
                              "worst": {"quantity": r.worst[0], "relative": r.worst[1]}, "phase_deg": r.phase_deg,
                              "strut_inertia_relative": r.strut_inertia, "agree": r.agree,
+                             "printed_vs_checked_relative": r.printed,
                              "mujoco": {"dt_s": r.mujoco.dt, "steps_per_period": r.mujoco.steps_per_period,
                                         "steps": r.mujoco.steps, "duration_s": r.mujoco.duration_s,
                                         "ramp_s": r.mujoco.ramp_s, "settled": r.mujoco.settled,
@@ -625,21 +704,45 @@ def crosscheck_dict(check: FrfCrosscheck) -> dict[str, Any]:
                             for r in check.rows]}
 
 
+def checked_said(check: FrfCrosscheck) -> str:
+    """In words, which configuration MuJoCo checked and how it differs from the printed one."""
+    said = ("exact kinematics" + (f" (printed: {check.printed_kinematics}; MuJoCo has no small-angle form)"
+                                  if check.printed_kinematics and check.printed_kinematics != "exact" else "")
+            + (", the mounts' dynamic_factor on both sides (MuJoCo's slopes scaled by it about its operating "
+               "deflections)" if check.dynamic else ", no dynamic factor")
+            + (f", struts of MuJoCo's mass {check.strut_mass:.4g} kg on both sides (MuJoCo's struts need a mass; "
+               "the printed ones are massless)" if check.strut_mass else "")
+            + (", loss factors as viscous eta k / w" if check.structural else ""))
+    return said
+
+
+def crosscheck_said(check: FrfCrosscheck) -> str:
+    """The line beside the main tables: which frequencies and configuration were checked, and
+    how far the printed response is from the checked one there."""
+    freqs = ", ".join(f"{r.frequency_Hz:.4g}" for r in check.rows)
+    line = f"MuJoCo check (at the end): at {freqs} Hz of the band asked for; {checked_said(check)}"
+    shown = [r.printed for r in check.rows if r.printed is not None]
+    if shown:
+        line += (f"; the printed response differs from the checked one there by up to {100 * max(shown):.3g} % "
+                 "(what the printed configuration leaves out: column 'printed vs checked' of the check)")
+    return line
+
+
 def crosscheck_lines(check: FrfCrosscheck) -> list[str]:
     """The cross-check as text: one row per frequency."""
     lines = ["MuJoCo cross-check (time domain, RK4, steady state fitted over whole periods) against this frequency "
-             "response in exact kinematics, no dynamic factor"
-             + (f", struts of MuJoCo's mass {check.strut_mass:.4g} kg" if check.strut_mass else "")
-             + (", loss factors as viscous eta k / w" if check.structural else "")
-             + f"; required: {tol.FRF_REL:g} relative (amplitudes):"]
+             f"response in {checked_said(check)}; required: {tol.FRF_REL:g} relative (amplitudes):"]
     rows = []
+    printed = any(r.printed is not None for r in check.rows)
     for r in check.rows:
         q, d = r.worst
         inertia = f"{r.strut_inertia:.2e}" if check.strut_mass else "-"
         rows.append([num(r.frequency_Hz, 3), r.role, f"{d:.2e}", q, f"{r.phase_deg:.3f}", inertia,
+                     *([f"{r.printed:.2e}"] if printed else []),
                      f"{r.mujoco.dt:.3g}", str(r.mujoco.steps_per_period), f"{r.mujoco.duration_s:.3g}",
                      f"{r.mujoco.transient:.1e}", "agree" if r.agree else "DISAGREE"])
-    lines += _table(["f (Hz)", "where", "largest diff.", "in", "phase (deg)", "massless struts", "dt (s)",
+    lines += _table(["f (Hz)", "where", "largest diff.", "in", "phase (deg)", "massless struts",
+                     *(["printed vs checked"] if printed else []), "dt (s)",
                      "steps/period", "simulated (s)", "transient", "verdict"], rows)
     return lines
 
@@ -662,7 +765,9 @@ def cmd_frf(args, fail: Callable[[str], None]) -> int:
     run = run_frf(system, args.case, exc, dynamic=not args.no_dynamic)
     check = None
     if args.crosscheck:
-        check = frf_crosscheck(model, options_from(args), exc.direction, args.case)
+        check = frf_crosscheck(model, options_from(args), exc.direction, args.case, band_frequencies(run),
+                               dynamic=not args.no_dynamic, printed=run,
+                               progress=lambda line: print(line, file=sys.stderr, flush=True))
     if args.format == "json":
         text = json.dumps(frf_dict(run, check), indent=2) + "\n"
     elif args.format == "csv":

@@ -15,6 +15,9 @@ evaluated; s(t) = sin^2(pi t / 2 T_r) rises smoothly from 0 to 1 over T_r (RAMP_
 periods of the lowest mode, in whole periods of the load), so that the start excites little
 free vibration away from the load's frequency.
 
+The mount forces come from the compiled callback (``compiled_forces``) by default, or the
+Python one (``forces.MountForces``, ``callback='python'``): the same forces to round-off.
+
 Integrator and time step.  MuJoCo's RK4 (the callback runs at each of its four stages, at
 t, t + h/2, t + h/2, t + h).  Semi-implicit Euler, MuJoCo's default, evaluates the dampers
 with a velocity half a step behind the position, which changes the response by about
@@ -38,14 +41,20 @@ rounded up so that N is a multiple of the sampling interval (SAMPLES_PER_PERIOD 
 period).
 
 Settling and the fit.  After the ramp the response is fitted window by window: a window is
-W whole periods (W = WINDOW_S x f, at least one), and in each one the least-squares fit of
-a0 + a cos(w t) + b sin(w t) to every sample gives the complex amplitude A = a - i b
-(the quantity is Re(A e^{i w t})).  A transient decays at least as fast as the slowest mode
-of the linearisation, exp(-sigma t); between two windows it falls by q = exp(-sigma T_w), so
-what is left in the latest window is at most q / (1 - q) times the change of the fit between
-the two.  The run stops when that, relative to the largest amplitude of each quantity, is
-below SETTLE_TOL (1e-4), or at the latest after T_r + ln(1 / DECAY_FRACTION) / sigma (the
-slowest mode decayed to 1e-4) plus two windows; ``settled`` says which.
+W whole periods (at least WINDOW_S, at least WINDOW_LOW_PERIODS periods of the lowest mode,
+at least one period), and in each one the least-squares fit of a0 + a cos(w t) + b sin(w t)
+to every sample gives the complex amplitude A = a - i b (the quantity is Re(A e^{i w t})).
+MuJoCo's own free modes about the operating pose (``operating_poles``: K and C by central
+differences of its forces, M from ``mj_fullM``) are fitted alongside, each as
+e^{Re lambda tau} (cos, sin)(Im lambda tau) in the window's time tau (``transient_basis``:
+those that have not died out within a window and lie more than RESONANCE_BINS / T_w from the
+load's frequency), so that a transient still ringing is not taken for the response.  What
+is left decays at least as fast as the slowest pole, exp(-sigma t); between two windows it
+falls by q = exp(-sigma T_w), so what is left in the latest window is at most q / (1 - q)
+times the change of the fit between the two.  The run stops when that, relative to the
+largest amplitude of each quantity, is below SETTLE_TOL (1e-4), or at the latest after
+T_r + ln(1 / DECAY_FRACTION) / sigma (the slowest mode decayed to 1e-4) plus two windows, or
+``max_steps`` steps; ``settled`` says which.
 
 Fitted quantities: the CG translation from the operating pose (m), the small rotation of the
 powertrain from it (rad, world axes: log(R R_op^T)), and per connection the force and moment
@@ -59,18 +68,20 @@ operating deflection).
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import math
 import time
 from dataclasses import dataclass, replace
+from typing import Callable
 
 import numpy as np
 
 from pms_analytic import units
 from pms_analytic.model import ModelError
 
-from .dynamics import DECAY_FRACTION, MAX_STEPS, dynamic_matrices
-from .forces import load_vector, mount_forces, spring_law
-from .linear import damped_modes
+from .dynamics import DECAY_FRACTION, MAX_STEPS
+from .forces import deflections, load_vector, mount_forces, scaled_slopes, spring_law
 from .rotations import rotvec_from_matrix
 from .system import MjSystem, damping_coefficients, reference_linearization
 
@@ -80,6 +91,12 @@ RK4_SAFETY = 0.8  #: the step is at most this x the largest stable RK4 step
 WINDOW_S = 0.1  #: s: a fit window lasts about this (whole periods, at least one)
 RAMP_CYCLES = 2.0  #: the load's ramp lasts this many periods of the lowest mode
 SETTLE_TOL = 1e-4  #: the transient left, relative to the largest amplitude of a quantity
+VELOCITY_STEP = 1e-3  #: m/s or rad/s: the central-difference step of the damping matrix
+TRANSIENT_DEAD = 50.0  #: a free mode decayed by e^-50 within a window is not fitted
+RESONANCE_BINS = 1.0  #: a free mode within this many 1 / T_w of the load's frequency is not fitted
+WINDOW_LOW_PERIODS = 2.0  #: a fit window lasts at least this many periods of the lowest mode
+FIT_RCOND = 1e-12  #: relative cut-off of the fit's singular values
+PROGRESS_S = 2.0  #: s of wall time between progress reports
 
 
 @dataclass(frozen=True)
@@ -168,16 +185,9 @@ def operating_qpos(system: MjSystem, case: str | None) -> np.ndarray:
 
 
 def operating_deflections(system: MjSystem, qpos: np.ndarray) -> np.ndarray:
-    """(nc, 6) deflections (m, rad; the preload included) of every connection at ``qpos``."""
-    import mujoco
-
-    m, d = system.model, system.data
-    d.qpos[:] = qpos
-    mujoco.mj_kinematics(m, d)
-    xpos, xmat = d.site_xpos.tolist(), d.site_xmat.tolist()
-    return np.array([spring_law(xmat[c.site_a], xmat[c.site_b], xpos[c.site_a], xpos[c.site_b],
-                                (*c.translational, *c.rotational), c.preload, True)[0]
-                     for c in system.connections]).reshape(len(system.connections), 6)
+    """(nc, 6) deflections (m, rad; the preload included) of every connection at ``qpos``
+    (``forces.deflections``)."""
+    return deflections(system, qpos)
 
 
 def equivalent_damping(system: MjSystem, loss_factor: np.ndarray | None, omega: float,
@@ -213,14 +223,64 @@ def timestep(system: MjSystem, frequency_hz: float, qpos: np.ndarray | None = No
     return period / n, n, every
 
 
+def operating_poles(system: MjSystem, qpos: np.ndarray, load=None) -> np.ndarray:
+    """The poles of MuJoCo's linearisation about ``qpos`` under ``load`` (the damping on):
+    the eigenvalues lambda of x' = [[0, I], [-M^-1 K, -M^-1 C]] x with K = -dQ/dq
+    (``modal.linearize_at``), C = -dQ/dv (central differences of its own generalized forces
+    Q = qfrc_passive - qfrc_bias in qvel, step VELOCITY_STEP: the damping forces are linear in
+    the velocity and the velocity-squared terms of qfrc_bias cancel) and M (``mj_fullM``);
+    one of each complex-conjugate pair (Im >= 0) and every real one."""
+    import mujoco
+
+    from .modal import linearize_at
+
+    lin = linearize_at(system, qpos, load)
+    m = system.model
+    d = mujoco.MjData(m)
+    nv = m.nv
+    C = np.zeros((nv, nv))
+    with mount_forces(system, load, damping=True):
+        for j in range(nv):
+            out = []
+            for sign in (1.0, -1.0):
+                d.qpos[:] = qpos
+                d.qvel[:] = 0.0
+                d.qvel[j] = sign * VELOCITY_STEP
+                mujoco.mj_forward(m, d)
+                out.append(d.qfrc_passive - d.qfrc_bias)
+            C[:, j] = -(out[0] - out[1]) / (2.0 * VELOCITY_STEP)
+    a = np.linalg.solve(lin.mass, np.hstack([lin.stiffness, C]))
+    lam = np.linalg.eigvals(np.block([[np.zeros((nv, nv)), np.eye(nv)], [-a[:, :nv], -a[:, nv:]]]))
+    big = float(np.abs(lam).max())
+    return lam[lam.imag >= -1e-12 * big]
+
+
+def transient_basis(poles: np.ndarray, omega: float, window_s: float) -> np.ndarray:
+    """The poles a fit window models (``fit_harmonic``): those that have not died out within
+    a window (Re lambda T_w > -TRANSIENT_DEAD) and whose frequency is not within
+    RESONANCE_BINS / T_w (rad/s: 2 pi x that) of the load's, where the two cannot be told
+    apart in one window (that mode's transient is left to decay)."""
+    keep = (poles.real * window_s > -TRANSIENT_DEAD) & (
+        np.abs(np.abs(poles.imag) - omega) * window_s > 2.0 * math.pi * RESONANCE_BINS)
+    return poles[keep]
+
+
 def harmonic_response(system: MjSystem, frequency_hz: float, load, case: str | None = None, *,
-                      loss_factor: np.ndarray | None = None, steps_per_period: int = STEPS_PER_PERIOD,
-                      max_steps: int = MAX_STEPS) -> HarmonicResponse:
+                      loss_factor: np.ndarray | None = None, slope_factors: np.ndarray | None = None,
+                      steps_per_period: int = STEPS_PER_PERIOD, max_steps: int = MAX_STEPS,
+                      callback: str = "compiled",
+                      progress: Callable[[float, float], None] | None = None) -> HarmonicResponse:
     """MuJoCo's steady response to the harmonic load ``load`` ((6,) force N and moment N m at
     the CG, PCS; complex for phases) at ``frequency_hz`` (> 0) about the operating point
     ``case`` (None: the reference pose, the dead weight's), the mount damping on (structural
     damping through ``equivalent_damping`` of ``loss_factor``).  See the module docstring.
-    ModelError for a frequency that is not positive or a run of more than ``max_steps``."""
+    ``slope_factors`` (nc, 6): the laws' slopes scaled by them about the operating
+    deflections (``forces.scaled_slopes``: the mounts' dynamic factors), the loss factors'
+    k with them.  ``callback``: 'compiled' (``compiled_forces``, the default where the system
+    allows it) or 'python' (``forces.MountForces``): the same forces, to round-off.
+    ``progress(simulated s, longest s)`` is called about every PROGRESS_S of wall time.  A
+    run stops unsettled after ``max_steps`` steps.  ModelError for a frequency that is not
+    positive."""
     import mujoco
 
     t0 = time.perf_counter()
@@ -231,25 +291,27 @@ def harmonic_response(system: MjSystem, frequency_hz: float, load, case: str | N
     w = 2.0 * math.pi * f
     qpos_op = operating_qpos(system, case)
     mean_f, mean_m = load_vector(system.case(case) if case is not None else None)
+    if slope_factors is not None:
+        system = scaled_slopes(system, qpos_op, slope_factors)
     damping = equivalent_damping(system, loss_factor, w, qpos_op)
     sysd = replace(system, connections=tuple(replace(c, damping=tuple(float(v) for v in row))
                                              for c, row in zip(system.connections, damping)))
-    lin = damped_modes(*dynamic_matrices(sysd, "origin"))
-    sigma = lin.slowest_decay
+    poles = operating_poles(sysd, qpos_op, (mean_f, mean_m))
+    sigma = float(-poles.real.max())
     if not (sigma > 0 and math.isfinite(sigma)):
         raise ModelError(f"harmonic response: a mode of '{system.name}' has no damping (decay rate {sigma:.3g} "
                          "1/s): it never settles")
     h, n, every = timestep(sysd, f, qpos_op, steps_per_period)
-    f_low = float(lin.frequency_hz[lin.frequency_hz > 0].min()) if np.any(lin.frequency_hz > 0) else f
+    oscillating = np.abs(poles.imag[poles.imag > 0])
+    f_low = float(oscillating.min()) / (2.0 * math.pi) if oscillating.size else f
     ramp_periods = int(math.ceil(RAMP_CYCLES * f / f_low))
     ramp_s = ramp_periods / f
-    window = max(1, int(round(WINDOW_S * f)))
+    window = max(1, int(round(WINDOW_S * f)), int(math.ceil(WINDOW_LOW_PERIODS * f / f_low)))
+    basis = transient_basis(poles, w, window / f)
     longest = ramp_s + math.log(1.0 / DECAY_FRACTION) / sigma + 2 * window / f
-    total = int(math.ceil(longest * f / window)) * window * n  # whole windows
-    if total > max_steps:
-        raise ModelError(f"harmonic response: up to {total} steps (dt = {h:.3g} s for {longest:.3g} s) exceed the "
-                         f"limit of {max_steps}")
+    total = min(int(math.ceil(longest * f / window)) * window * n, max(int(max_steps) // (window * n), 2) * window * n)
     q = math.exp(-sigma * window / f)
+    next_report = time.perf_counter() + PROGRESS_S
     m, d = sysd.model, mujoco.MjData(sysd.model)
     saved = (m.opt.timestep, m.opt.integrator, m.dof_damping.copy())
     pt = sysd.body_ids[0]
@@ -265,20 +327,22 @@ def harmonic_response(system: MjSystem, frequency_hz: float, load, case: str | N
         x_op = d.xpos[pt].copy()
         ramp_steps = ramp_periods * n
         per_window = window * n
-        with mount_forces(sysd, (mean_f, mean_m), damping=True) as cb:
-            mujoco.set_mjcb_passive(_staged(cb, F, w, ramp_s, mean_f, mean_m))  # removed by mount_forces
+        with _forces(sysd, d, (mean_f, mean_m), (F, w, ramp_s), callback) as (_, sample):
             samples, times = [], []
             while steps < total:
                 mujoco.mj_step(m, d)
                 steps += 1
-                if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-                    raise ModelError(f"harmonic response: unstable at t = {steps * h:.4g} s with dt = {h:.3g} s")
                 if steps <= ramp_steps or (steps - ramp_steps) % every:
                     continue
-                samples.append(_sample(sysd, cb, m, d, pt, x_op, R_op))
+                if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):  # a NaN stays
+                    raise ModelError(f"harmonic response: unstable at t = {steps * h:.4g} s with dt = {h:.3g} s")
+                samples.append(sample(m, d, pt, x_op, R_op))
                 times.append(steps * h)
                 if (steps - ramp_steps) % per_window == 0:
-                    fits.append(fit_harmonic(np.array(times), np.array(samples), w))
+                    fits.append(fit_harmonic(np.array(times), np.array(samples), w, basis))
+                    if progress is not None and time.perf_counter() > next_report:
+                        progress(steps * h, total * h)
+                        next_report = time.perf_counter() + PROGRESS_S
                     samples, times = [], []
                     if len(fits) >= 2:
                         transient = _transient(fits[-2], fits[-1], sysd, q)
@@ -293,6 +357,36 @@ def harmonic_response(system: MjSystem, frequency_hz: float, load, case: str | N
     return HarmonicResponse(f, F, tuple(c.name for c in sysd.connections), a[:3], a[3:6], a[6:].reshape(nc, 6),
                             damping, h, n, steps, steps * h, ramp_s, window, settled, transient, sigma,
                             time.perf_counter() - t0)
+
+
+@contextlib.contextmanager
+def _forces(system: MjSystem, d, mean, harmonic, callback: str):
+    """The mount forces with the staged harmonic load installed for the block, and the
+    sampler: (callback state, sample(m, d, pt, x_op, R_op)); compiled or in Python."""
+    import mujoco
+
+    if callback not in ("compiled", "python"):
+        raise ValueError(f"callback must be 'compiled' or 'python', got {callback!r}")
+    if callback == "compiled":
+        from .compiled_forces import compiled_mount_forces, supported
+
+        if supported(system):
+            with compiled_mount_forces(system, d, mean, damping=True, harmonic=harmonic) as cb:
+                yield cb, functools.partial(_sample_compiled, cb)
+            return
+    with mount_forces(system, mean, damping=True) as cb:
+        mujoco.set_mjcb_passive(_staged(cb, *harmonic, *mean))  # removed by mount_forces
+        yield cb, functools.partial(_sample, system, cb)
+
+
+def _sample_compiled(cb, m, d, pt: int, x_op: np.ndarray, R_op: np.ndarray) -> np.ndarray:
+    """``_sample`` with the connections' forces from the compiled kernel (``cb.sample``)."""
+    import mujoco
+
+    mujoco.mj_kinematics(m, d)
+    R = d.xmat[pt].reshape(3, 3)
+    return np.concatenate([d.xpos[pt] - x_op, rotvec_from_matrix((R @ R_op.T).ravel().tolist()),
+                           cb.sample(d).reshape(-1)])
 
 
 def _staged(cb, F: np.ndarray, w: float, ramp_s: float, mean_f: list[float], mean_m: list[float]):
@@ -330,11 +424,26 @@ def _sample(system: MjSystem, cb, m, d, pt: int, x_op: np.ndarray, R_op: np.ndar
     return np.array(out, dtype=float)
 
 
-def fit_harmonic(t: np.ndarray, y: np.ndarray, omega: float) -> np.ndarray:
+def fit_harmonic(t: np.ndarray, y: np.ndarray, omega: float, poles: np.ndarray | None = None) -> np.ndarray:
     """Complex amplitudes A (q,) of samples y (S, q) at times t (S,) s: the least-squares fit
-    a0 + a cos(w t) + b sin(w t) of each column, A = a - i b (y ~ a0 + Re(A e^{i w t}))."""
-    basis = np.column_stack([np.ones_like(t), np.cos(omega * t), np.sin(omega * t)])
-    coef = np.linalg.lstsq(basis, y, rcond=None)[0]
+    a0 + a cos(w t) + b sin(w t) of each column, A = a - i b (y ~ a0 + Re(A e^{i w t})),
+    with, for each of ``poles`` (the free modes' eigenvalues lambda, ``transient_basis``),
+    the decaying free oscillation e^{Re lambda tau} (cos, sin)(Im lambda tau), tau = t - t[0]
+    (one column for a real lambda), fitted alongside so that a transient that has not died
+    out is not taken for the steady response (columns scaled to a largest value 1; singular
+    values below FIT_RCOND of the largest dropped)."""
+    cols = [np.ones_like(t), np.cos(omega * t), np.sin(omega * t)]
+    if poles is not None and poles.size:
+        tau = t - t[0]
+        for lam in poles:
+            env = np.exp(lam.real * tau)
+            if lam.imag > 0:
+                cols += [env * np.cos(lam.imag * tau), env * np.sin(lam.imag * tau)]
+            else:
+                cols.append(env)
+    basis = np.column_stack(cols)
+    scale = np.abs(basis).max(axis=0)
+    coef = np.linalg.lstsq(basis / scale, y, rcond=FIT_RCOND)[0] / scale[:, None]
     return coef[1] - 1j * coef[2]
 
 

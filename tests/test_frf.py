@@ -36,7 +36,7 @@ from pms_analytic.model import LoadCase, connections
 from pms_analytic.options import Options
 from pms_analytic.reader import parse_model
 from pms_analytic.rotations import expmap, logmap
-from tests.conftest import PAPER_MODEL
+from tests.conftest import PAPER_MODEL, ROOT
 
 N_PER_MM = 1.0e3  #: N/m per N/mm (and N s/m per N s/mm)
 NM_PER_DEG = 180.0 / math.pi  #: N m/rad per N m/deg
@@ -370,3 +370,59 @@ def test_mujoco_forced_harmonically_agrees_with_the_frequency_response():
         assert r.phase_deg < 0.1
         assert r.mujoco.steps_per_period >= 50
     assert check.all_agree
+
+
+USER_MODEL = ROOT / "tests" / "data" / "transverse_i4_user.toml"
+
+
+def test_pms_frf_crosscheck_checks_the_band_asked_for(tmp_path):
+    """As the user ran it: an inline four's second order over 700-6500 rpm (23-217 Hz) on a
+    transverse four with a strut of 0.16 kg, loss factors and dynamic factors.  MuJoCo is
+    forced at the band's lowest and highest frequencies and one between (no resonance inside:
+    the band's middle), all within FRF_REL, with the dynamic factor as printed; the output
+    says beside the tables which configuration was checked; stderr says what runs."""
+    out = tmp_path / "frf.json"
+    p = _pms("frf", USER_MODEL, "--inline4", 0.5, 43, 140, "--rpm", "700:6500:50", "--strut-mass", 0.16,
+             "--crosscheck", "--format", "json", "-o", out, cwd=tmp_path)
+    assert p.returncode == 0 and "Traceback" not in p.stderr, p.stderr
+    d = json.loads(out.read_text())
+    band = d["frequencies_Hz"]
+    c = d["crosscheck"]
+    checked = [r["frequency_Hz"] for r in c["frequencies"]]
+    assert checked[0] == min(band) and checked[-1] == max(band) and len(checked) == 3
+    assert min(band) < checked[1] < max(band) and checked[1] in band
+    assert [r["role"] for r in c["frequencies"]] == ["lowest of the band", "middle of the band (no peak inside)",
+                                                     "highest of the band"]
+    assert c["dynamic_factor_applied"] is True and d["dynamic_factor_applied"] is True
+    assert c["strut_mass_kg"] == 0.16 and c["printed_kinematics"] == "paper" and c["all_agree"] is True
+    for r in c["frequencies"]:
+        assert r["agree"] and r["mujoco"]["settled"] and r["worst"]["relative"] <= tol.FRF_REL
+        assert r["printed_vs_checked_relative"] > 0  # paper kinematics and massless struts printed
+    lines = p.stderr.splitlines()
+    assert len(lines) >= 6 and lines[0].startswith("pms frf --crosscheck: MuJoCo at 23.33")
+    assert sum("settled after" in line for line in lines) == 3
+    p = _pms("frf", USER_MODEL, "--inline4", 0.5, 43, 140, "--rpm", "700:6500:50", "--strut-mass", 0.16,
+             "--no-dynamic", "--kinematics", "exact", "--crosscheck", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    said = [line for line in p.stdout.splitlines() if line.startswith("MuJoCo check (at the end)")]
+    assert len(said) == 1 and "at 23.33, " in said[0] and ", 216.7 Hz of the band asked for; exact kinematics, no " \
+        "dynamic factor, struts of MuJoCo's mass 0.16 kg on both sides" in said[0]
+
+
+def test_the_band_check_takes_the_peak_inside_the_band(paper_model):
+    """A band around the modes: the middle frequency checked is the band's largest peak of the
+    CG response per unit load (a local maximum), not an end."""
+    from pms.frf_command import band_frequencies, run_frf
+    from types import SimpleNamespace
+
+    system = analyse(paper_model, [], options=Options())
+    f = np.arange(2.0, 30.01, 0.25)
+    exc = SimpleNamespace(amplitude=np.ones(f.size), direction=np.array([0, 0, 1.0, 0, 0, 0]), frequencies_Hz=f,
+                          load=np.outer(np.ones(f.size), [0, 0, 1.0, 0, 0, 0]))
+    run = run_frf(system, None, exc)
+    chosen = band_frequencies(run)
+    assert [r for _, r in chosen] == ["lowest of the band", "the band's largest peak", "highest of the band"]
+    r = run.response
+    size = np.linalg.norm(np.abs(np.concatenate([r.cg_translation / 1e-3, r.cg_rotation * (180 / math.pi)], axis=1)), axis=1)
+    k = int(np.argmax(size))
+    assert 0 < k < f.size - 1 and chosen[1][0] == f[k] and min(run.modes_Hz) <= f[k] <= max(run.modes_Hz)
