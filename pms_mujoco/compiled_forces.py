@@ -25,9 +25,10 @@ The kernel reads MjData through its pointer: the offsets of ``time`` and of the 
 (qvel, xpos, xmat, xipos, site_xpos, site_xmat, qfrc_passive) inside the mjData struct are
 found once per process by looking for their known values in a fresh MjData
 (``_data_offsets``).  The parameters live in two arrays whose addresses a module-level slot
-holds while the callback is installed (``compiled_mount_forces``); a call for another MjData
-than the one installed for adds nothing and is counted (``wrong_data``), and the context
-raises.  tests/test_compiled_forces.py holds the kernel equal to ``MountForces`` (qfrc_passive
+holds while the callback is installed (``compiled_mount_forces``), with those offsets; the
+compiled code finds the slot through an external symbol (``llvm.add_symbol``), so it has no
+constants of the process and numba caches it on disk like the kernels.  A call for another
+MjData than the one installed for adds nothing and is counted, and the context raises.  tests/test_compiled_forces.py holds the kernel equal to ``MountForces`` (qfrc_passive
 to round-off over random poses and velocities of the example models).
 
 numba is imported here only, and this module only when a compiled callback is used.
@@ -41,6 +42,8 @@ import math
 from typing import Iterator
 
 import numpy as np
+import llvmlite.binding as llvm
+from llvmlite import ir
 from numba import carray, cfunc, njit, types
 from numba.core.extending import intrinsic
 
@@ -57,9 +60,29 @@ HEADER_FLOATS = 20
 CONN_FLOATS = 12  #: preload (6), damping (6)
 _FIELDS = ("qvel", "xpos", "xmat", "xipos", "site_xpos", "site_xmat", "qfrc_passive")
 
-_SLOT = np.zeros(6, dtype=np.int64)  #: P address, I address, MjData address, calls, wrong data, spare
-_COMPILED = None  #: (ctypes pointer, offsets) once compiled
+# the slot: where the installed callback's parameters are, and MjData's field offsets
+FLOATS, INTS, DATA, CALLS, WRONG, OFFSETS = 0, 1, 2, 3, 4, 5  #: OFFSETS: time, then _FIELDS
+SLOT_SIZE = OFFSETS + 1 + len(_FIELDS)
+_SLOT = np.zeros(SLOT_SIZE, dtype=np.int64)
+_SLOT_SYMBOL = "pms_mujoco_compiled_forces_slot"
+llvm.add_symbol(_SLOT_SYMBOL, _SLOT.ctypes.data)  # the compiled code finds the slot by name: cacheable
+_POINTER = None  #: the ctypes pointer of ``_passive``, once its offsets are known
 _ACTIVE = None
+
+
+@intrinsic
+def _slot_address(typingctx):
+    """The address of ``_SLOT`` (an external symbol of the compiled code, ``llvm.add_symbol``)."""
+    sig = types.intp()
+
+    def codegen(context, builder, signature, args):
+        gv = builder.module.globals.get(_SLOT_SYMBOL)
+        if gv is None:
+            gv = ir.GlobalVariable(builder.module, ir.IntType(64), name=_SLOT_SYMBOL)
+            gv.linkage = "external"
+        return builder.ptrtoint(gv, context.get_value_type(types.intp))
+
+    return sig, codegen
 
 
 @intrinsic
@@ -292,42 +315,40 @@ def _data_offsets() -> dict[str, int]:
     return found
 
 
-def _compile():
-    """The cfunc (compiled once per process: the offsets and the slot's address are its
-    constants) and the offsets."""
-    global _COMPILED
-    if _COMPILED is not None:
-        return _COMPILED
-    off = _data_offsets()
-    slot = int(_SLOT.ctypes.data)
-    o_time, o_qvel, o_xpos, o_xmat = off["time"], off["qvel"], off["xpos"], off["xmat"]
-    o_xipos, o_sxpos, o_sxmat, o_qfrc = off["xipos"], off["site_xpos"], off["site_xmat"], off["qfrc_passive"]
+@cfunc(types.void(types.voidptr, types.voidptr), cache=True)
+def _passive(m, d):  # pragma: no cover - runs inside MuJoCo
+    """The callback MuJoCo calls: the slot says where the parameters and MjData's fields are."""
+    s = carray(_i64(_slot_address()), SLOT_SIZE)
+    a = _address(d)
+    if a != s[DATA]:
+        s[WRONG] += 1
+        return
+    s[CALLS] += 1
+    ni = carray(_i64(s[INTS]), HEADER_INTS)
+    tail = carray(_i64(s[INTS] + 8 * (HEADER_INTS + CONN_INTS * ni[N_CONN])), 2)  # size of P; nv, nbody, nsite
+    P = carray(_f64(s[FLOATS]), tail[0])
+    I = carray(_i64(s[INTS]), HEADER_INTS + CONN_INTS * ni[N_CONN] + 2)
+    nv, nbody, nsite = tail[1] & 0xFFFF, (tail[1] >> 16) & 0xFFFF, tail[1] >> 32
+    qvel = carray(_f64(carray(_i64(a + s[OFFSETS + 1]), 1)[0]), nv)
+    xpos = carray(_f64(carray(_i64(a + s[OFFSETS + 2]), 1)[0]), 3 * nbody)
+    xmat = carray(_f64(carray(_i64(a + s[OFFSETS + 3]), 1)[0]), 9 * nbody)
+    xipos = carray(_f64(carray(_i64(a + s[OFFSETS + 4]), 1)[0]), 3 * nbody)
+    sxpos = carray(_f64(carray(_i64(a + s[OFFSETS + 5]), 1)[0]), 3 * nsite)
+    sxmat = carray(_f64(carray(_i64(a + s[OFFSETS + 6]), 1)[0]), 9 * nsite)
+    qfrc = carray(_f64(carray(_i64(a + s[OFFSETS + 7]), 1)[0]), nv)
+    time = carray(_f64(a + s[OFFSETS]), 1)[0]
+    _evaluate(P, I, qvel, xpos, xmat, xipos, sxpos, sxmat, time, qfrc, np.empty(0))
 
-    @cfunc(types.void(types.voidptr, types.voidptr))
-    def passive(m, d):  # pragma: no cover - runs inside MuJoCo
-        s = carray(_i64(slot), 6)
-        a = _address(d)
-        if a != s[2]:
-            s[4] += 1
-            return
-        s[3] += 1
-        ni = carray(_i64(s[1]), HEADER_INTS)
-        nf = carray(_i64(s[1] + 8 * (HEADER_INTS + CONN_INTS * ni[N_CONN])), 2)  # sizes of P, and nq/nv
-        P = carray(_f64(s[0]), nf[0])
-        I = carray(_i64(s[1]), HEADER_INTS + CONN_INTS * ni[N_CONN] + 2)
-        nv, nbody, nsite = nf[1] & 0xFFFF, (nf[1] >> 16) & 0xFFFF, nf[1] >> 32
-        qvel = carray(_f64(carray(_i64(a + o_qvel), 1)[0]), nv)
-        xpos = carray(_f64(carray(_i64(a + o_xpos), 1)[0]), 3 * nbody)
-        xmat = carray(_f64(carray(_i64(a + o_xmat), 1)[0]), 9 * nbody)
-        xipos = carray(_f64(carray(_i64(a + o_xipos), 1)[0]), 3 * nbody)
-        sxpos = carray(_f64(carray(_i64(a + o_sxpos), 1)[0]), 3 * nsite)
-        sxmat = carray(_f64(carray(_i64(a + o_sxmat), 1)[0]), 9 * nsite)
-        qfrc = carray(_f64(carray(_i64(a + o_qfrc), 1)[0]), nv)
-        time = carray(_f64(a + o_time), 1)[0]
-        _evaluate(P, I, qvel, xpos, xmat, xipos, sxpos, sxmat, time, qfrc, np.empty(0))
 
-    _COMPILED = (ctypes.cast(passive.address, ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)), off)
-    return _COMPILED
+def _pointer():
+    """The callback as a ctypes function pointer, and MjData's field offsets in the slot
+    (found once per process)."""
+    global _POINTER
+    if _POINTER is None:
+        off = _data_offsets()
+        _SLOT[OFFSETS:OFFSETS + 1 + len(_FIELDS)] = [off["time"], *(off[n] for n in _FIELDS)]
+        _POINTER = ctypes.cast(_passive.address, ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p))
+    return _POINTER
 
 
 def supported(system: MjSystem) -> bool:
@@ -401,7 +422,7 @@ class CompiledMountForces:
     @property
     def calls(self) -> int:
         """Callback calls for the installed MjData so far."""
-        return int(_SLOT[3])
+        return int(_SLOT[CALLS])
 
     def sample(self, d) -> np.ndarray:
         """(nc, 6) each connection's force and moment on B (world, N and N m, damping
@@ -442,20 +463,20 @@ def compiled_mount_forces(system: MjSystem, data, load=None, *, damping: bool = 
                            "nested or concurrent use is not supported")
     if not supported(system):
         raise RuntimeError(f"compiled_mount_forces: '{system.name}' has a body that is not a free body of the world")
-    pointer, _ = _compile()
+    pointer = _pointer()
     cb = CompiledMountForces(system, data, load, damping, harmonic)
     previous_warning = mujoco.get_mju_user_warning()
-    _SLOT[:] = (cb.P.ctypes.data, cb.I.ctypes.data, int(data._address), 0, 0, 0)
+    _SLOT[:OFFSETS] = (cb.P.ctypes.data, cb.I.ctypes.data, int(data._address), 0, 0)
     _ACTIVE = cb
     try:
         mujoco.set_mju_user_warning(cb.mujoco_warnings.append)
         mujoco.set_mjcb_passive(pointer)
         yield cb
-        if _SLOT[4]:
-            raise RuntimeError(f"compiled mount forces: called {int(_SLOT[4])} times for an MjData it was not "
+        if _SLOT[WRONG]:
+            raise RuntimeError(f"compiled mount forces: called {int(_SLOT[WRONG])} times for an MjData it was not "
                                "installed for (those calls added no force)")
     finally:
         mujoco.set_mjcb_passive(None)
         mujoco.set_mju_user_warning(previous_warning)
-        _SLOT[:] = 0
+        _SLOT[:OFFSETS] = 0
         _ACTIVE = None
