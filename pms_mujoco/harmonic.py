@@ -309,7 +309,10 @@ def harmonic_response(system: MjSystem, frequency_hz: float, load, case: str | N
     window = max(1, int(round(WINDOW_S * f)), int(math.ceil(WINDOW_LOW_PERIODS * f / f_low)))
     basis = transient_basis(poles, w, window / f)
     longest = ramp_s + math.log(1.0 / DECAY_FRACTION) / sigma + 2 * window / f
-    total = min(int(math.ceil(longest * f / window)) * window * n, max(int(max_steps) // (window * n), 2) * window * n)
+    ramp_steps, per_window = ramp_periods * n, window * n
+    windows = min(max(2, math.ceil((longest - ramp_s) * f / window)),
+                  max(2, (int(max_steps) - ramp_steps) // per_window))
+    total = ramp_steps + windows * per_window  # the ramp, then whole windows (at least two)
     q = math.exp(-sigma * window / f)
     next_report = time.perf_counter() + PROGRESS_S
     m, d = sysd.model, mujoco.MjData(sysd.model)
@@ -325,8 +328,6 @@ def harmonic_response(system: MjSystem, frequency_hz: float, load, case: str | N
         mujoco.mj_kinematics(m, d)
         R_op = d.xmat[pt].reshape(3, 3).copy()
         x_op = d.xpos[pt].copy()
-        ramp_steps = ramp_periods * n
-        per_window = window * n
         with _forces(sysd, d, (mean_f, mean_m), (F, w, ramp_s), callback) as (_, sample):
             samples, times = [], []
             while steps < total:
