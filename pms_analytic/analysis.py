@@ -6,43 +6,46 @@
     system.tangent_stiffness("typical1")             # K_T at that equilibrium, SI
     system.mass_matrix()                             # the powertrain's mass matrix, SI
 
-``analyse`` keeps its working state: the assembled system, the static state, the kinematics
+``analyse`` is the statics pipeline of ``batch`` (geometry, static step, kinematics, Newton,
+final residual check, stability) for one design, the model as it is, and its selected load
+cases; it keeps its working state: the assembled system, the static state, the kinematics
 of the solved cases and every case's SI solution, so that modes and design studies go on
 from it without reading or solving anything again.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
-from functools import cached_property
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
 from . import tolerances as tol
-from .assembly import Assembly, StaticState, assemble, static_step
-from .curves import TangentScaled
-from .exact import ExactKinematics
-from .kinematics import Kinematics, PaperKinematics
+from .assembly import Assembly, StaticState, assemble, check_static, geometry, static_steps
+from .batch import KINEMATICS, RowSolution, solve_rows, stiffness_at
+from .design import unedited
+from .kinematics import Kinematics
 from .model import LoadCase, Model, ModelError
 from .options import Options
 from .results import (CaseResult, ModelResult, MountStates, StaticResult, body_poses, cg_result,
                       mount_results)
-from .rotations import expmap, left_jacobian
-from .solver import Outcome, numerical_jacobian, solve_step
+from .rotations import expmap
+from .solver import Outcome
 from .units import deg, mm
 
-KINEMATICS: dict[str, type] = {"paper": PaperKinematics, "exact": ExactKinematics}
 STATIC = "static"  #: the name of the dead-weight operating point
 
 
-def _check_finite(asm: Assembly, static: StaticState) -> None:
-    """A static state with NaN or inf in it (e.g. from an absurd mass) is refused, naming it."""
-    for what, values in (("deflection", static.e0_t), ("rotation", static.e0_r), ("force", static.f0_t)):
-        if not np.all(np.isfinite(values)):
-            src = asm.model.source or asm.model.name
-            raise ModelError(f"{src}: powertrain: the static step gives a non-finite {what} (NaN or inf): "
-                             "the mass, gravity or stiffness values are out of any usable range")
+def case_kinematics(asm: Assembly, cases: Sequence[LoadCase], kinematics: str = "paper") -> Kinematics:
+    """The kinematics (``batch.KINEMATICS``) of the load cases ``cases`` of the model of ``asm``
+    as it is: one design, no edits, its static step solved (``assembly.static_steps``;
+    ModelError when it fails outright), one row per case."""
+    eff = unedited(len(asm.conns), len(cases))
+    geo = geometry(asm, eff)
+    static = static_steps(asm, geo, eff, asm.model.gravity)
+    check_static(asm, static)
+    loads = np.array([np.concatenate([c.force, c.moment]) for c in cases]).reshape(len(cases), 6)
+    return KINEMATICS[kinematics](asm, geo, static, eff, loads, np.zeros(len(cases), dtype=int))
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,46 +97,32 @@ class SolvedSystem(ModelResult):
 
     def tangent_stiffnesses(self, cases: Sequence[str | None], *, dynamic: bool = False) -> np.ndarray:
         """``tangent_stiffness`` of several operating points at once: (len(cases), n, n)."""
-        index = {c.name: i for i, c in enumerate(self.cases)}  # one look-up per point, not a search
+        kin, X = self.operating_kinematics(cases, dynamic=dynamic)
+        return stiffness_at(kin, X, np.arange(len(X)))
 
-        def row(case: str) -> int:
+    def operating_kinematics(self, cases: Sequence[str | None], *,
+                             dynamic: bool = False) -> tuple[Kinematics, np.ndarray]:
+        """(kinematics with one row per operating point of ``cases`` (None or 'static': the
+        dead weight's; else a solved case's), their unknowns X (len(cases), n)): the
+        kinematics of the solved system, with every spring's slope multiplied by its mount's
+        ``dynamic_factor`` about the operating deflections when ``dynamic`` (the forces at
+        the operating points unchanged)."""
+        index = {c.name: i for i, c in enumerate(self.cases)}  # one look-up per point, not a search
+        X = np.zeros((len(cases), self.assembly.n))  # the dead weight's: the reference, zeros
+        loads = np.zeros((len(cases), 6))
+        for i, case in enumerate(cases):
+            if case is None or case == STATIC:
+                continue
             if case not in index:
                 self.case(case)  # UnknownName listing the cases
-            return index[case]
-
-        static = [c is None or c == STATIC for c in cases]
-        rows = np.array([0 if s else row(c) for c, s in zip(cases, static)], dtype=int)
-        X = np.zeros((len(cases), self.assembly.n))  # the dead weight's: the reference, zeros
-        moving = ~np.array(static, dtype=bool)
-        X[moving] = self.solutions[rows[moving]]
-        factors = np.array([f for c in self.assembly.conns for f in c.mount.dynamic_factor[:3]]
-                           + [f for c in self.assembly.conns for f in c.mount.dynamic_factor[3:]])
-        if dynamic and np.any(factors != 1.0):
-            J = np.array([self._dynamic_jacobian(c, x, factors) for c, x in zip(cases, X)])
-        else:
-            J = np.empty((len(cases), self.assembly.n, self.assembly.n))
-            if any(static):
-                idx = np.flatnonzero(static)
-                J[idx] = jacobian(self._static_kinematics, X[idx], np.zeros(idx.size, dtype=int))
-            if not all(static):
-                idx = np.flatnonzero(~np.array(static))
-                J[idx] = jacobian(self.kinematics, X[idx], rows[idx])
-        K = -J
-        if self.options.kinematics == "exact":  # d/dtheta -> d/d(virtual rotation): K T^-1
-            K = np.array([Ki @ np.linalg.inv(_rotation_map(x)) for Ki, x in zip(K, X)])
-        return K
-
-    def _dynamic_jacobian(self, case: str | None, x: np.ndarray, factors: np.ndarray) -> np.ndarray:
-        """dr/dx at x with every spring's slope scaled by ``factors`` about its operating
-        deflection."""
-        kin = self._static_kinematics if case is None or case == STATIC else self.kinematics
-        states = kin.mounts(x)
-        e = np.concatenate([states.deflection.reshape(-1), states.rotation.reshape(-1)])
-        asm = replace(self.assembly, springs=TangentScaled(self.assembly.springs, e, factors))
-        load = [LoadCase(STATIC, np.zeros(3), np.zeros(3))] if kin is self._static_kinematics else \
-            [self.model.case(case)]
-        one = KINEMATICS[self.options.kinematics](asm, self.static_state, load)
-        return jacobian(one, x[None], np.array([0]))[0]
+            X[i] = self.solutions[index[case]]
+            c = self.model.case(case)
+            loads[i] = np.concatenate([c.force, c.moment])
+        kin = self.kinematics
+        tangent = self.assembly.dynamic_factors if dynamic else None
+        one = KINEMATICS[self.options.kinematics](kin.asm, kin.geo, kin.static, kin.eff, loads, np.zeros(len(cases), dtype=int),
+                        tangent=tangent, operating=X if tangent is not None else None)
+        return one, X
 
     def operating_pose(self, case: str | None = None) -> np.ndarray:
         """R (3, 3): the powertrain's rotation at the operating point (identity in paper
@@ -141,12 +130,6 @@ class SolvedSystem(ModelResult):
         if self.options.kinematics != "exact":
             return np.eye(3)
         return expmap(self.solution(case)[3:6])
-
-    @cached_property
-    def _static_kinematics(self) -> Kinematics:
-        """The kinematics with one unloaded case: the dead-weight operating point."""
-        unloaded = LoadCase(STATIC, np.zeros(3), np.zeros(3))
-        return KINEMATICS[self.options.kinematics](self.assembly, self.static_state, [unloaded])
 
     def mass_matrix(self, case: str | None = None) -> np.ndarray:
         """M (n, n), SI (kg, kg m^2): blkdiag(m I3, I_cg) of the powertrain at its CG in PCS
@@ -164,33 +147,6 @@ class SolvedSystem(ModelResult):
         return M
 
 
-def jacobian(kin: Kinematics, X: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    """dr/dx (B, n, n) of the residual at X (B, n) of the cases ``rows``: the kinematics' own
-    (paper: analytic), else central differences."""
-    _, J = kin.residual(X, rows, jacobian=True)
-    return J if J is not None else numerical_jacobian(kin, X, rows, central=True)
-
-
-def _rotation_map(x: np.ndarray) -> np.ndarray:
-    """T (n, n) with d(virtual rotation) = T d(theta) per body: the left Jacobian of SO(3)
-    on each body's rotation vector, identity on the translations."""
-    n = x.size
-    T = np.eye(n)
-    for b in range(n // 6):
-        T[6 * b + 3:6 * b + 6, 6 * b + 3:6 * b + 6] = left_jacobian(x[6 * b + 3:6 * b + 6])
-    return T
-
-
-def is_unstable(K: np.ndarray, rcond: float = tol.STABILITY_TOL) -> bool:
-    """True when the symmetric part of the stiffness K has an eigenvalue below -rcond, scaled
-    to a unit diagonal (so free of units; its sign is that of sym(K)'s by Sylvester's law)."""
-    Ks = 0.5 * (K + K.T)
-    dg = np.abs(np.diag(Ks))
-    dg = np.maximum(dg, 1e-12 * max(float(dg.max()), 1e-300))
-    s = 1.0 / np.sqrt(dg)
-    return bool(np.linalg.eigvalsh(s[:, None] * Ks * s[None, :]).min() < -rcond)
-
-
 def analyse(model: Model, cases: Sequence[str] | None = None, *, options: Options | None = None,
             kinematics: str | None = None, strut: str | None = None, rotational: str | None = None,
             method: str | None = None) -> SolvedSystem:
@@ -206,69 +162,31 @@ def analyse(model: Model, cases: Sequence[str] | None = None, *, options: Option
     """
     options = Options.resolve(options, kinematics=kinematics, strut=strut, rotational=rotational, method=method)
     asm = assemble(model, options.strut, options.rotational)
-    static = static_step(asm)
-    _check_finite(asm, static)
     selected = list(model.load_cases) if cases is None else [model.case(name) for name in cases]
-    kin: Kinematics = KINEMATICS[options.kinematics](asm, static, selected)
-    x0 = np.zeros((len(selected), asm.n))
-    outcomes = solve_step(kin, x0, options.method, singular=static.free_modes.shape[1] > 0) if selected else []
-    X = np.array([o.x for o in outcomes]).reshape(len(selected), asm.n)
-    unstable = _unstable(kin, X, options.kinematics)
-    states = _all_states(kin, X)
-    results = tuple(_case_result(asm, kin, case, out, bool(u), options.kinematics, st)
-                    for case, out, u, st in zip(selected, outcomes, unstable, states))
-    return SolvedSystem(model, options, _static_result(asm, static), results, asm, static, kin, X, tuple(outcomes))
+    kin = case_kinematics(asm, selected, options.kinematics)
+    static = kin.static.state(0, asm, kin.geo)
+    sol = solve_rows(kin, options.method, singular=static.free_modes.shape[1] > 0)
+    results = tuple(_case_result(asm, kin, case, sol, i) for i, case in enumerate(selected))
+    return SolvedSystem(model, options, _static_result(asm, static), results, asm, static, kin, sol.X,
+                        tuple(sol.outcomes))
 
 
-def _unstable(kin: Kinematics, X: np.ndarray, kinematics: str) -> np.ndarray:
-    """Per case: the tangent stiffness at the answer has a negative eigenvalue (every case at
-    once: ``modes.is_stable`` is ``is_unstable``'s test on a batch)."""
-    if not len(X):
-        return np.zeros(0, dtype=bool)
-    from .modes import is_stable
-
-    K = -jacobian(kin, X, np.arange(len(X)))
-    if kinematics != "paper":  # d/dtheta -> d/d(virtual rotation): K T^-1
-        K = np.array([Ki @ np.linalg.inv(_rotation_map(x)) for Ki, x in zip(K, X)])
-    free = kin.static.free_modes
-    if free.shape[1]:  # a mechanism's zero stiffness is not instability
-        basis = np.linalg.svd(free, full_matrices=True)[0][:, free.shape[1]:]
-        K = basis.T @ K @ basis
-    finite = np.isfinite(K).all(axis=(1, 2))
-    out = np.zeros(len(X), dtype=bool)
-    if finite.any():
-        out[finite] = ~is_stable(K[finite])
-    return out
-
-
-def _all_states(kin: Kinematics, X: np.ndarray) -> list:
-    """Every case's mount states: in one batched evaluation where the kinematics has one
-    (the exact kinematics' ``_batch``), else one by one (``mounts``)."""
-    batch = getattr(kin, "_batch", None)
-    if batch is None or not len(X):
-        return [kin.mounts(x) for x in X]
-    nc = len(kin.asm.conns)
-    e, F, M, j = batch.states(X, np.arange(len(X)))
+def _case_result(asm: Assembly, kin: Kinematics, case: LoadCase, sol: RowSolution, i: int) -> CaseResult:
+    """Row i's printed result (load case ``case``), with its flags and warnings."""
+    nc = len(asm.conns)
+    out, e, unstable = sol.outcomes[i], sol.e[i], bool(sol.unstable[i])
     t, r = slice(0, 3 * nc), slice(3 * nc, 6 * nc)
-    return [MountStates(e[i, t].reshape(nc, 3), e[i, r].reshape(nc, 3), F[i], M[i], j[i, t].reshape(nc, 3),
-                        j[i, r].reshape(nc, 3)) for i in range(len(X))]
-
-
-def _case_result(asm: Assembly, kin: Kinematics, case: LoadCase, out: Outcome, unstable: bool,
-                 kinematics: str, states: MountStates | None = None) -> CaseResult:
-    """One case's printed result, with its flags and warnings (``states``: its mount states,
-    when already evaluated)."""
+    states = MountStates(e[t].reshape(nc, 3), e[r].reshape(nc, 3), sol.F[i], sol.M[i],
+                         sol.index[i, t].reshape(nc, 3), sol.index[i, r].reshape(nc, 3))
     warnings = list(kin.warnings)
-    turn = _largest_turn_deg(out.x)
-    small_angle = kinematics == "paper" and turn > tol.SMALL_ANGLE_LIMIT_DEG
+    small_angle = bool(sol.small_angle_exceeded[i])
     if small_angle:
-        warnings.append(f"a body turns {turn:.1f} deg, beyond the small-angle range of the paper kinematics "
-                        f"({tol.SMALL_ANGLE_LIMIT_DEG:g} deg): this root of eq 29 may not be unique or "
+        warnings.append(f"a body turns {sol.turn_deg[i]:.1f} deg, beyond the small-angle range of the paper "
+                        f"kinematics ({tol.SMALL_ANGLE_LIMIT_DEG:g} deg): this root of eq 29 may not be unique or "
                         "physical; use --kinematics exact")
-    states = kin.mounts(out.x) if states is None else states
     beyond = extrapolation_warnings(asm, states)
     warnings += beyond
-    if unstable and out.converged:
+    if unstable:
         warnings.append("UNSTABLE equilibrium: the tangent stiffness at this answer has a negative eigenvalue "
                         "(a buckled strut or a snap-through); a small disturbance leaves it")
     if not out.converged:
@@ -277,7 +195,7 @@ def _case_result(asm: Assembly, kin: Kinematics, case: LoadCase, out: Outcome, u
     return CaseResult(case.name, out.converged, out.iterations, out.max_residual, t, r,
                       mount_results(asm.names, states, _index_kinds(asm)), tuple(warnings), out.message,
                       out.strategy, body_poses(["powertrain"] + asm.strut_names, out.x),
-                      ill_posed=kin.ill_posed, unstable=unstable and out.converged,
+                      ill_posed=kin.ill_posed, unstable=unstable,
                       extrapolated=bool(beyond), small_angle_exceeded=small_angle)
 
 
@@ -302,11 +220,6 @@ def extrapolation_warnings(asm: Assembly, states: MountStates) -> list[str]:
                    f"deflection {conv(e[i]):.4g} {unit} lies beyond the curve's data (its "
                    f"{'last' if e[i] > hi else 'first'} point is at {conv(end):.4g} {unit}): extrapolated")
     return out
-
-
-def _largest_turn_deg(x: np.ndarray) -> float:
-    """Largest rotation of any body in x (n,), deg."""
-    return float(deg(np.linalg.norm(x.reshape(-1, 6)[:, 3:], axis=1).max()))
 
 
 def _static_result(asm: Assembly, static: StaticState) -> StaticResult:

@@ -1,5 +1,7 @@
 """The system in arrays: per-connection geometry, small-angle point kinematics, and the static
-step (docs/method.md sections 5.1 and 7.1) that both kinematics start from.
+step (docs/method.md sections 5.1 and 7.1) that both kinematics start from, for one model
+(``Assembly``) and for the D designs of a study (``Geometry``, ``BatchStatic``: one model is
+D = 1 design with no edits; ``static_step`` is that design's).
 
 Unknowns are stacked body by body: x[6 b : 6 b + 6] = (t, theta) of body b, b = 0 the
 powertrain (at its CG, PCS) and b = j + 1 strut j (at its centre, SCS).  SI throughout.
@@ -7,12 +9,13 @@ powertrain (at its CG, PCS) and b = j + 1 strut j (at its centre, SCS).  SI thro
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from . import tolerances as tol
-from .curves import CurveSet
+from .curves import CurveSet, ScaledCurves
+from .design import Effects, unedited
 from .model import GROUND, Connection, Model, ModelError, body_origins, connections
 
 MECHANISM_RCOND = 1e-9  #: singular values below this (relative) mark a mechanism
@@ -28,22 +31,23 @@ def skew(r: np.ndarray) -> np.ndarray:
     )
 
 
-def point_motion(r: np.ndarray, body: int, n: int) -> np.ndarray:
-    """G (3, n): small-angle displacement U = t - [r~] theta of a point at arm r on ``body``
-    (eq 4); zero for the ground."""
-    g = np.zeros((3, n))
-    if body != GROUND:
-        g[:, 6 * body : 6 * body + 3] = np.eye(3)
-        g[:, 6 * body + 3 : 6 * body + 6] = -skew(r)
-    return g
-
-
-def body_rotation(body: int, n: int) -> np.ndarray:
-    """H (3, n): the rotation phi = theta of ``body`` (eq 4); zero for the ground."""
-    h = np.zeros((3, n))
-    if body != GROUND:
-        h[:, 6 * body + 3 : 6 * body + 6] = np.eye(3)
-    return h
+def deflection_maps(A: np.ndarray, arm_a: np.ndarray, arm_b: np.ndarray, body_a: np.ndarray,
+                    body_b: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The small-angle maps of G geometries (A (G, nc, 3, 3), arms (G, nc, 3)): the motion of
+    each mount point on side A and side B, U = t - [r~] theta of its body (eq 4; zero for
+    the ground), Ga, Gb (G, nc, 3, n), and the deflections e = B x, Bt = A (Ga - Gb) (eq 7,
+    14-15 for strut mount 1, 25 for mount 2) and Br = A (theta_A - theta_B), (G, nc, 3, n)."""
+    G, nc = A.shape[0], A.shape[1]
+    Ga, Gb, Ha, Hb = (np.zeros((G, nc, 3, n)) for _ in range(4))
+    for c in range(nc):
+        for body, arm, Gs, Hs in ((body_a[c], arm_a[:, c], Ga, Ha), (body_b[c], arm_b[:, c], Gb, Hb)):
+            if body == GROUND:
+                continue
+            o = 6 * body
+            Gs[:, c, :, o:o + 3] = np.eye(3)
+            Gs[:, c, :, o + 3:o + 6] = -skew(arm)
+            Hs[:, c, :, o + 3:o + 6] = np.eye(3)
+    return Ga, Gb, A @ (Ga - Gb), A @ (Ha - Hb)
 
 
 @dataclass
@@ -95,6 +99,14 @@ class Assembly:
         return [c.name for c in self.conns]
 
     @property
+    def dynamic_factors(self) -> np.ndarray | None:
+        """(6 nc,) every spring's ``dynamic_factor`` in the springs' order (the slopes' factor
+        of modes and frequency responses), or None when every factor is 1."""
+        f = np.array([x for c in self.conns for x in c.mount.dynamic_factor[:3]]
+                     + [x for c in self.conns for x in c.mount.dynamic_factor[3:]], dtype=float)
+        return f if np.any(f != 1.0) else None
+
+    @property
     def strut_names(self) -> list[str]:
         """Names of the strut bodies (body j + 1)."""
         return [s.name for s in self.model.struts] if self.strut == "generic" else []
@@ -112,12 +124,7 @@ def assemble(model: Model, strut: str = "generic", rotational: str = "all") -> A
     bb = np.array([c.body_b for c in conns], dtype=int)
     arm_a = np.array([c.position - origins[c.body_a] for c in conns]).reshape(nc, 3)
     arm_b = np.array([c.position - (origins[c.body_b] if c.body_b != GROUND else 0.0) for c in conns]).reshape(nc, 3)
-    Ga = np.array([point_motion(arm_a[i], ba[i], n) for i in range(nc)]).reshape(nc, 3, n)
-    Gb = np.array([point_motion(arm_b[i], bb[i], n) for i in range(nc)]).reshape(nc, 3, n)
-    Ha = np.array([body_rotation(ba[i], n) for i in range(nc)]).reshape(nc, 3, n)
-    Hb = np.array([body_rotation(bb[i], n) for i in range(nc)]).reshape(nc, 3, n)
-    Bt = A @ (Ga - Gb)  # eq 7 (ordinary mounts), eq 14-15 (strut mount 1), eq 25 (mount 2)
-    Br = A @ (Ha - Hb)
+    Ga, Gb, Bt, Br = (m[0] for m in deflection_maps(A[None], arm_a[None], arm_b[None], ba, bb, n))
     springs = CurveSet([k for c in conns for k in c.mount.translational] + [k for c in conns for k in c.mount.rotational])
     Bflat = np.concatenate([Bt.reshape(3 * nc, n), Br.reshape(3 * nc, n)])
     fixed = np.array([1.0 if c.fixed_arm else 0.0 for c in conns])
@@ -224,50 +231,199 @@ STATIC_STALL = 3  #: Newton steps allowed without a new lowest residual (round-o
 STATIC_BISECTIONS = 60  #: bisections of the line step (relative accuracy 2^-60)
 
 
-def static_step(asm: Assembly) -> StaticState:
-    """Solve under the weight alone (section 5, step 1, on the full curves: section 7.1).
+@dataclass
+class Geometry:
+    """The connections of G designs (G = D, or 1 when they all share the model's), SI.
 
-    First the paper's step, every spring at its slope at zero (k3), K q = W; then Newton on
-    the curves themselves from there (``carry_on_curves``).  Where every static deflection
-    lies in the linear range, the k3 solution is already the equilibrium and is returned
-    unchanged (the paper's static step exactly).  A direction of the powertrain that no mount
-    resists raises ModelError naming it; a strut mechanism (set III roll) is returned in
-    ``free_modes`` and solved minimum-norm.  ``converged`` says whether the residual is
-    below RESIDUAL_TOL."""
-    k0 = asm.springs.origin_slopes
-    # K = sum B^T diag(k3) B (eq 8-11 with fixed arms), the generalized weight on the powertrain
-    K = stiffness_matrix(asm, k0)
-    w = np.zeros(asm.n)
-    w[:3] = asm.weight
+    Attributes:
+        A: (G, nc, 3, 3) PCS to LCS of every connection.
+        arm_a, arm_b: (G, nc, 3) the mount point relative to side A's / side B's reference
+            point (the ground's is the PCS origin), m.
+        origins: (G, nb, 3) body reference points in PCS (the CG, strut centres), m.
+        Bt, Br: (G, nc, 3, n) small-angle deflection maps (eq 7, 14-15, 25).
+        B: (G, 6 nc, n) both, flat (the assembly's order).
+        Ga, Gb: (G, nc, 3, n) small-angle motion of the mount point on side A / B (eq 4).
+    """
+
+    A: np.ndarray
+    arm_a: np.ndarray
+    arm_b: np.ndarray
+    origins: np.ndarray
+    Bt: np.ndarray
+    Br: np.ndarray
+    B: np.ndarray
+    Ga: np.ndarray
+    Gb: np.ndarray
+
+
+def geometry(asm: Assembly, eff: Effects) -> Geometry:
+    """The stacked geometry of the designs of ``eff`` (one shared geometry, the assembly's,
+    when no design moves or turns a mount or the CG)."""
+    nc, n, nb = len(asm.conns), asm.n, asm.n // 6
+    if not eff.geometry:
+        return Geometry(asm.A[None], asm.arm_a[None], asm.arm_b[None], asm.origins[None], asm.Bt[None],
+                        asm.Br[None], asm.B[None], asm.Ga[None], asm.Gb[None])
+    p0 = np.array([c.position for c in asm.conns]).reshape(1, nc, 3)
+    A = eff.rotation @ asm.A[None]
+    pos = p0 + eff.position - eff.cg[:, None, :]
+    G = A.shape[0]
+    origins = np.broadcast_to(asm.origins[None], (G, nb, 3)).copy()
+    for j in range(1, nb):  # a strut's centre: the midpoint of its two mounts
+        m1 = int(np.flatnonzero(asm.body_b == j)[0])
+        m2 = int(np.flatnonzero(asm.body_a == j)[0])
+        origins[:, j] += 0.5 * (eff.position[:, m1] + eff.position[:, m2]) - eff.cg
+    pad = np.concatenate([origins, np.zeros((G, 1, 3))], axis=1)  # the ground: the PCS origin
+    arm_a = pos - pad[:, np.where(asm.body_a == GROUND, nb, asm.body_a)]
+    arm_b = pos - pad[:, np.where(asm.body_b == GROUND, nb, asm.body_b)]
+    Ga, Gb, Bt, Br = deflection_maps(A, arm_a, arm_b, asm.body_a, asm.body_b, n)
+    B = np.concatenate([Bt.reshape(G, 3 * nc, n), Br.reshape(G, 3 * nc, n)], axis=1)
+    return Geometry(A, arm_a, arm_b, origins, Bt, Br, B, Ga, Gb)
+
+
+@dataclass
+class BatchStatic:
+    """The static step of D designs (``StaticState`` is one design's).
+
+    Attributes:
+        q: (D, n) body displacements under the weight alone, SI.
+        e0: (D, 6 nc) static deflections (translational, then rotational), m and rad.
+        f0: (D, 6 nc) static spring forces on the (scaled) curves, N and N m.
+        k0: (D, 6 nc) the curves' slopes there.
+        weight: (D, 3) the powertrain weight, N.
+        free: (D,) number of mechanism modes (a set III strut roll: min-norm steps).
+        converged: (D,) the static residual is below RESIDUAL_TOL.
+        max_residual: (D,) that residual, N or N m.
+        iterations: (D,) Newton iterations on the curves after the k3 solution.
+        valid: (D,) False where the static step failed outright (a powertrain mechanism, a
+            non-finite state): that design's cases are not solved (converged false).
+        free_basis: per design, (n, k) orthonormal mechanism modes (k = free[d]; for a
+            design whose powertrain is a mechanism, those modes).
+        mechanism: (D,) the powertrain itself is a mechanism (no mount resists some
+            direction of it; not valid).
+    """
+
+    q: np.ndarray
+    e0: np.ndarray
+    f0: np.ndarray
+    k0: np.ndarray
+    weight: np.ndarray
+    free: np.ndarray
+    converged: np.ndarray
+    max_residual: np.ndarray
+    iterations: np.ndarray
+    valid: np.ndarray
+    free_basis: list
+    mechanism: np.ndarray
+
+    def state(self, d: int, asm: Assembly, geo: Geometry) -> StaticState:
+        """Design d's static step as a ``StaticState`` (its tangent stiffness K_T at e0 with
+        fixed arms, ``stiffness_matrix`` on that design's geometry)."""
+        nc, g = len(asm.conns), d if geo.B.shape[0] > 1 else 0
+        e0, f0 = self.e0[d].reshape(2, nc, 3), self.f0[d].reshape(2, nc, 3)
+        K = stiffness_matrix(replace(asm, Bt=geo.Bt[g], Br=geo.Br[g]), self.k0[d])
+        return StaticState(self.q[d], e0[0], e0[1], f0[0], f0[1], K, self.free_basis[d], bool(self.converged[d]),
+                           float(self.max_residual[d]), int(self.iterations[d]))
+
+
+def static_steps(asm: Assembly, geo: Geometry, eff: Effects, gravity: float) -> BatchStatic:
+    """Solve every design under the weight alone (section 5, step 1, on the full curves:
+    section 7.1), all at once.
+
+    First the paper's step, every spring at its slope at zero (k3), K q = W (minimum norm:
+    a strut mechanism, the set III roll, takes no part); then, for a design whose k3
+    solution is not an equilibrium on its curves (a static deflection outside the linear
+    range), Newton on the curves themselves from there (``carry_on_curves``).  Where every
+    static deflection lies in the linear range, the k3 solution is the equilibrium (the
+    paper's static step exactly).  A design whose powertrain is a mechanism, or whose state
+    is not finite, is marked not ``valid`` (its NaN and inf raise no warnings: they are
+    reported so)."""
+    with np.errstate(all="ignore"):
+        return _static_steps(asm, geo, eff, gravity)
+
+
+def _static_steps(asm: Assembly, geo: Geometry, eff: Effects, gravity: float) -> BatchStatic:
+    D = eff.spring_scale.shape[0]
+    n = asm.n
+    G = geo.B.shape[0]
+    gi = np.arange(D) if G > 1 else np.zeros(D, dtype=int)
+    k3 = asm.springs.origin_slopes * eff.spring_scale  # (D, 6 nc)
+    B = geo.B[gi] if G > 1 else np.broadcast_to(geo.B, (D,) + geo.B.shape[1:])
+    K = np.einsum("dim,di,din->dmn", B, k3, B)  # eq 8-11 with fixed arms: sum B^T diag(k3) B
+    weight = np.zeros((D, 3))
+    weight[:, 2] = -asm.model.powertrain.mass * eff.mass_scale * gravity
+    w = np.zeros((D, n))
+    w[:, :3] = weight
     u, s, vt = np.linalg.svd(K)
-    null = vt[s < MECHANISM_RCOND * s[0]].T if s[0] > 0 else np.eye(asm.n)
-    if null.shape[1]:
-        pt = null[:6]  # the powertrain part of each mode
-        if np.linalg.norm(pt) > 1e-6:
+    cut = MECHANISM_RCOND * s[:, :1]
+    nullmask = s < cut
+    free = nullmask.sum(axis=1)
+    valid = np.isfinite(s).all(axis=1) & (s[:, 0] > 0)
+    mechanism = ~(s[:, 0] > 0)  # no stiffness at all
+    bases = []
+    for d in range(D):
+        null = vt[d][nullmask[d]].T if free[d] else np.zeros((n, 0))
+        if null.shape[1] and np.linalg.norm(null[:6]) > 1e-6:
+            mechanism[d] = True  # the powertrain itself is a mechanism
+        bases.append(null)
+    valid &= ~mechanism
+    inv_s = np.where(nullmask, 0.0, 1.0 / np.where(s == 0, 1.0, s))
+    q = np.einsum("dji,dj,dkj,dk->di", vt, inv_s, u, w)  # the minimum-norm solution
+    f, k, _ = asm.springs.evaluate(np.einsum("dim,dm->di", B, q))
+    f, k = f * eff.spring_scale, k * eff.spring_scale
+    r = w - np.einsum("dim,di->dm", B, f)
+    worst = np.max(np.abs(r), axis=1)
+    iterations = np.zeros(D, dtype=int)
+    for d in np.flatnonzero(valid & ~(worst <= STATIC_TARGET)):
+        g = int(gi[d])
+        one = replace(asm, A=geo.A[g], Bt=geo.Bt[g], Br=geo.Br[g], B=geo.B[g], arm_a=geo.arm_a[g],
+                      arm_b=geo.arm_b[g], springs=ScaledCurves(asm.springs, eff.spring_scale[d]), weight=weight[d])
+        q[d], iterations[d], worst[d] = carry_on_curves(one, q[d], w[d])
+    e0 = np.einsum("dim,dm->di", B, q)
+    f0, k0, _ = asm.springs.evaluate(e0)
+    f0, k0 = f0 * eff.spring_scale, k0 * eff.spring_scale
+    valid &= np.isfinite(e0).all(axis=1) & np.isfinite(f0).all(axis=1)
+    converged = valid & (worst < tol.RESIDUAL_TOL)
+    return BatchStatic(q, e0, f0, k0, weight, free, converged, worst, iterations, valid, bases, mechanism)
+
+
+def static_step(asm: Assembly) -> StaticState:
+    """The static step of the model as it is (``static_steps`` of its one unedited design).
+    A direction of the powertrain that no mount resists raises ModelError naming it; a
+    static state with NaN or inf in it (e.g. from an absurd mass) raises ModelError."""
+    eff = unedited(len(asm.conns), 0)
+    geo = geometry(asm, eff)
+    static = static_steps(asm, geo, eff, asm.model.gravity)
+    check_static(asm, static)
+    return static.state(0, asm, geo)
+
+
+def check_static(asm: Assembly, static: BatchStatic) -> None:
+    """ModelError for the first design whose static step failed outright: its powertrain is a
+    mechanism (naming the direction no mount resists) or its state is not finite."""
+    src = asm.model.source or asm.model.name
+    nc = len(asm.conns)
+    for d in np.flatnonzero(~static.valid):
+        if static.mechanism[d]:
+            null = static.free_basis[d]
+            pt = null[:6] if np.linalg.norm(null[:6]) > 1e-6 else np.eye(asm.n)[:6]  # the powertrain part of each mode
             v = pt[:, np.argmax(np.linalg.norm(pt, axis=0))]
             k = int(np.argmax(np.abs(v)))
-            src = asm.model.source or asm.model.name
-            raise ModelError(
-                f"{src}: mount: the powertrain is a mechanism: no mount resists its "
-                f"{DIRECTION_NAMES[k]} (the static stiffness matrix is singular)"
-            )
-    q = np.linalg.lstsq(K, w, rcond=MECHANISM_RCOND)[0]
-    q, iterations, worst = carry_on_curves(asm, q, w)
-    e0_t = np.einsum("cin,n->ci", asm.Bt, q)
-    e0_r = np.einsum("cin,n->ci", asm.Br, q)
-    nc = len(asm.conns)
-    f, k, _ = asm.springs.evaluate(np.concatenate([e0_t.reshape(-1), e0_r.reshape(-1)]))
-    f2 = f.reshape(2, nc, 3)
-    return StaticState(q, e0_t, e0_r, f2[0], f2[1], stiffness_matrix(asm, k), null,
-                       bool(worst < tol.RESIDUAL_TOL), worst, iterations)
+            raise ModelError(f"{src}: mount: the powertrain is a mechanism: no mount resists its "
+                             f"{DIRECTION_NAMES[k]} (the static stiffness matrix is singular)")
+        for what, values in (("deflection", static.e0[d, :3 * nc]), ("rotation", static.e0[d, 3 * nc:]),
+                             ("force", static.f0[d, :3 * nc])):
+            if not np.all(np.isfinite(values)):
+                raise ModelError(f"{src}: powertrain: the static step gives a non-finite {what} (NaN or inf): "
+                                 "the mass, gravity or stiffness values are out of any usable range")
+        raise ModelError(f"{src}: powertrain: the static step failed")
 
 
-def free_struts(asm: Assembly, static: StaticState) -> list[str]:
-    """Names of the struts that take part in a mechanism of the static step (set III: a strut
-    that no rotational stiffness holds can spin about P1P2)."""
+def free_struts(asm: Assembly, free_modes: np.ndarray) -> list[str]:
+    """Names of the struts that take part in the mechanism modes ``free_modes`` (n, k) of a
+    static step (set III: a strut that no rotational stiffness holds can spin about P1P2)."""
     out = []
     for j, name in enumerate(asm.strut_names):
-        block = static.free_modes[6 * (j + 1) : 6 * (j + 2)]
+        block = free_modes[6 * (j + 1) : 6 * (j + 2)]
         if block.size and np.linalg.norm(block) > 1e-6:
             out.append(name)
     return out

@@ -467,34 +467,49 @@ class CurveSet:
         return (x < self.data_low) | (x > self.data_high)
 
 
-class TangentScaled:
-    """A ``CurveSet`` whose slopes are multiplied by ``factors`` about the deflections
-    ``reference``: F'(x) = F(x_ref) + s (F(x) - F(x_ref)), so the force at the reference is
-    the same and the tangent there is s times the curve's (the dynamic stiffness of rubber,
-    for modes)."""
+def scale_forces(f: np.ndarray, k: np.ndarray, force: np.ndarray | float = 1.0, tangent: np.ndarray | None = None,
+                 reference: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The one scaling of spring forces f and slopes k (..., n): every force and slope times
+    ``force`` (what scaling a curve's forces in the file does: F' = c F), then, with
+    ``tangent``, every slope times that factor about the forces ``reference`` at an operating
+    point: F'' = F_ref + s (F' - F_ref), k'' = s k' (the dynamic stiffness of rubber, for
+    modes: at the operating point the force is unchanged and the tangent is s times the
+    curve's).  Arrays broadcast over the leading axes."""
+    if not (isinstance(force, float) and force == 1.0):
+        f, k = f * force, k * force
+    if tangent is not None:
+        f, k = reference + tangent * (f - reference), k * tangent
+    return f, k
 
-    def __init__(self, base: CurveSet, reference: np.ndarray, factors: np.ndarray):
+
+class ScaledCurves:
+    """A ``CurveSet`` seen through ``scale_forces``: its forces times ``force`` (n,), and,
+    with ``tangent`` (n,), its slopes times that factor about the forces ``reference`` (n,).
+    Segments, indices and data ranges are the base set's (the breakpoints do not move)."""
+
+    def __init__(self, base: CurveSet, force: np.ndarray | float = 1.0, tangent: np.ndarray | None = None,
+                 reference: np.ndarray | None = None):
         self.base = base
         self.curves = base.curves
         self.range_base = base.range_base
-        self.origin_slopes = base.origin_slopes
-        self.reference = np.asarray(reference, dtype=float)
-        self.factors = np.asarray(factors, dtype=float)
-        self.f_ref = base.evaluate(self.reference)[0]
+        self.force = np.asarray(force, dtype=float)
+        self.tangent = None if tangent is None else np.asarray(tangent, dtype=float)
+        self.reference = None if reference is None else np.asarray(reference, dtype=float)
+        self.origin_slopes = scale_forces(np.zeros_like(base.origin_slopes), base.origin_slopes, self.force)[1]
 
     def segments(self, x: np.ndarray) -> np.ndarray:
         """As ``CurveSet.segments``."""
         return self.base.segments(x)
 
     def evaluate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Forces, scaled slopes and indices at x (..., n)."""
+        """Forces, slopes and reported indices at x (..., n), scaled."""
         f, k, j = self.base.evaluate(x)
-        return self.f_ref + self.factors * (f - self.f_ref), self.factors * k, j
+        return (*scale_forces(f, k, self.force, self.tangent, self.reference), j)
 
     def evaluate_in(self, x: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """As ``CurveSet.evaluate_in``, scaled."""
         f, k = self.base.evaluate_in(x, j)
-        return self.f_ref + self.factors * (f - self.f_ref), self.factors * k
+        return scale_forces(f, k, self.force, self.tangent, self.reference)
 
     def beyond_data(self, x: np.ndarray) -> np.ndarray:
         """As ``CurveSet.beyond_data``."""

@@ -123,6 +123,13 @@ class Effects:
     geometry: bool
 
 
+def unedited(nc: int, ncases: int) -> Effects:
+    """The effects of one design that edits nothing (the model as it is): ``nc``
+    connections, ``ncases`` load cases."""
+    return Effects(np.ones((1, 6 * nc)), np.zeros((1, nc, 3)), np.broadcast_to(np.eye(3), (1, nc, 3, 3)).copy(),
+                   np.ones(1), np.ones(1), np.zeros((1, 3)), np.ones((1, ncases)), False)
+
+
 def effects(parameters: Sequence[Parameter], values: np.ndarray, conns: Sequence[Connection],
             strut_names: Sequence[str], case_names: Sequence[str]) -> Effects:
     """The edits of the designs ``values`` (D, P) as arrays over ``conns`` (the assembly's

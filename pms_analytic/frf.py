@@ -41,16 +41,15 @@ Everything here is SI; the command line converts at its edge.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
-from .analysis import KINEMATICS, STATIC, SolvedSystem
-from .curves import TangentScaled
-from .model import GROUND, STRUT_MASS_FRACTION, LoadCase, ModelError, damping_reference, default_damping
+from .analysis import STATIC, SolvedSystem
+from .model import GROUND, STRUT_MASS_FRACTION, ModelError, damping_reference, default_damping
 from .modes import NP, strut_mass_matrix
-from .rotations import expmap, left_jacobian
+from .rotations import expmap, virtual_rotation_columns
 from .solver import FD_STEP
 
 VISCOUS_GIVEN = "viscous (given)"
@@ -190,12 +189,11 @@ def linearise(system: SolvedSystem, point: str | None = None, *, dynamic: bool =
     damping = mount_damping(system)
     M = system.mass_matrix(point) if strut_mass is None else strut_mass_matrix(system, point, strut_mass)
     K = system.tangent_stiffness(point, dynamic=dynamic)
-    kin, x = _operating_kinematics(system, point, dynamic)
+    kin, X = system.operating_kinematics([point], dynamic=dynamic)
+    x = X[0]
     asm = system.assembly
     nc, n = len(asm.conns), asm.n
-    states = kin.mounts(x)
-    e = np.concatenate([states.deflection.reshape(-1), states.rotation.reshape(-1)])
-    slopes = kin.asm.springs.evaluate(e)[1].reshape(2, nc, 3).transpose(1, 0, 2).reshape(nc, 6)
+    slopes = kin.slopes(X, np.array([0]))[0].reshape(2, nc, 3).transpose(1, 0, 2).reshape(nc, 6)
     AT = np.transpose(asm.A, (0, 2, 1))
     if system.options.kinematics == "paper":
         D = np.concatenate([asm.Bt, asm.Br], axis=1)  # (nc, 6, n): e = e0 + B x
@@ -215,25 +213,6 @@ def linearise(system: SolvedSystem, point: str | None = None, *, dynamic: bool =
                          strut_mass)
 
 
-def _operating_kinematics(system: SolvedSystem, point: str | None, dynamic: bool):
-    """(kinematics of the one operating point, its unknowns x): the springs' slopes scaled by
-    the dynamic factors about the operating deflections when ``dynamic`` (as the tangent
-    stiffness has them)."""
-    asm = system.assembly
-    static = point is None or point == STATIC
-    load = LoadCase(STATIC, np.zeros(3), np.zeros(3)) if static else system.model.case(point)
-    x = system.solution(point)
-    kind = KINEMATICS[system.options.kinematics]
-    kin = kind(asm, system.static_state, [load])
-    factors = np.array([f for c in asm.conns for f in c.mount.dynamic_factor[:3]]
-                       + [f for c in asm.conns for f in c.mount.dynamic_factor[3:]])
-    if dynamic and np.any(factors != 1.0):
-        states = kin.mounts(x)
-        e = np.concatenate([states.deflection.reshape(-1), states.rotation.reshape(-1)])
-        kin = kind(replace(asm, springs=TangentScaled(asm.springs, e, factors)), system.static_state, [load])
-    return kin, x
-
-
 def _exact_maps(kin, x: np.ndarray, nc: int, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Exact kinematics: (D, G) (nc, 6, n) by central differences of the deflections and of
     the force and moment on side B (-reaction on A) at x, mapped to small rotations about the
@@ -250,17 +229,7 @@ def _exact_maps(kin, x: np.ndarray, nc: int, n: int) -> tuple[np.ndarray, np.nda
             sides.append((np.concatenate([s.deflection, s.rotation], axis=1), -np.concatenate([s.force, s.moment], axis=1)))
         D[:, :, j] = (sides[0][0] - sides[1][0]) / (2 * h[j])
         G[:, :, j] = (sides[0][1] - sides[1][1]) / (2 * h[j])
-    Tinv = np.linalg.inv(_rotation_map(x))
-    return D @ Tinv, G @ Tinv
-
-
-def _rotation_map(x: np.ndarray) -> np.ndarray:
-    """T (n, n): d(small rotation) = T d(rotation vector) per body (the left Jacobian),
-    identity on the translations."""
-    T = np.eye(x.size)
-    for b in range(x.size // NP):
-        T[NP * b + 3:NP * b + 6, NP * b + 3:NP * b + 6] = left_jacobian(x[NP * b + 3:NP * b + 6])
-    return T
+    return virtual_rotation_columns(D, x), virtual_rotation_columns(G, x)
 
 
 def dynamic_stiffness(lin: Linearisation, omega: np.ndarray) -> np.ndarray:

@@ -1,82 +1,103 @@
-"""Kinematics: from the bodies' displacements to mount deflections, forces and the residual.
+"""Kinematics: from the bodies' displacements to mount deflections, forces and the residual,
+for R rows of a batch: row i is one load case of one design (``design[i]``; one model is
+one design).
 
-Both kinematics offer the same small interface (``Kinematics``), which the solver uses.  A
-kinematics object holds a batch of B load cases on one assembly; unknowns are x (B, n):
+Both kinematics (``PaperKinematics`` here, ``exact.ExactKinematics``) offer the same small
+interface (``Kinematics``), which the solver uses; unknowns are x (R, n):
 
 - ``residual(x, rows, segments=None, jacobian=True)`` -> (r, J): the equilibrium residual of
-  every body (B, n) in N and N m, and its Jacobian (B, n, n), or None when not asked for or
-  not available (the solver then differentiates numerically).  ``rows`` picks the load cases
-  that the rows of x belong to; with ``segments`` (B, 6 nc) every spring is held on the given
-  curve segment (the fixed-range systems of the range iteration);
-- ``segments(x)``: the curve segment of every spring (B, 6 nc);
-- ``mounts(x)``: the mount states for the results, for one case (x of shape (n,));
-- ``cg(x)``: the powertrain CG displacement (translation m, rotation rad), one case.
+  every body (R, n) in N and N m, and its analytic Jacobian (R, n, n), or None when not asked
+  for.  ``rows`` picks the rows (design and load case) that the rows of x belong to; with
+  ``segments`` (R, 6 nc) every spring is held on the given curve segment (the fixed-range
+  systems of the range iteration);
+- ``segments(x)``: the curve segment of every spring (R, 6 nc);
+- ``states(X, rows)``: deflections, reactions and ranges for the results; ``mounts(x)`` the
+  same for one row as ``MountStates``; ``slopes(X, rows)`` the springs' slopes;
+- ``cg(x)``: the powertrain CG displacement (translation m, rotation rad), one row.
 
-``PaperKinematics`` is the reading of docs/method.md section 5 that reproduces the paper's tables:
-small-angle kinematics about the Table 2 geometry on the increments from the static
+The springs are the model's curves seen through ``curves.scale_forces``: each design's force
+factors (a study's curve scales), and, for a linearisation at operating points (modes,
+frequency response), the mounts' dynamic factors on the slopes about those points
+(``tangent``, ``operating``): given at construction, never changed afterwards.
+
+``PaperKinematics`` is the reading of docs/method.md section 5 that reproduces the paper's
+tables: small-angle kinematics about the Table 2 geometry on the increments from the static
 equilibrium, absolute curves, and the R* = R + U arms on the increment of each reaction.
 """
 
 from __future__ import annotations
 
-from typing import Protocol, Sequence
+from typing import Protocol
 
 import numpy as np
 
-from .assembly import Assembly, StaticState, free_struts, skew
-from .model import LoadCase
+from .assembly import Assembly, BatchStatic, Geometry, free_struts, skew
+from .curves import scale_forces
+from .design import Effects
 from .results import MountStates
 
 
 class Kinematics(Protocol):
-    """What the solver needs of a kinematics (see the module docstring)."""
+    """What the solver and the pipeline need of a kinematics (see the module docstring)."""
 
     name: str
     asm: Assembly
-    static: StaticState
+    geo: Geometry
+    static: BatchStatic
+    eff: Effects
+    design: np.ndarray
     n: int
     warnings: list[str]
     ill_posed: bool
     ext: ExternalLoads
+    analytic_jacobian: bool  #: residual(..., jacobian=True) returns the Jacobian (never None)
 
     def residual(self, x: np.ndarray, rows: np.ndarray, segments: np.ndarray | None = None,
                  jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
-        """Equilibrium residual r (B, n) of every body, N and N m, at unknowns x (B, n) of the
-        load cases ``rows``, and its Jacobian (B, n, n) or None; ``segments`` (B, 6 nc) holds
-        the springs on fixed curve segments."""
+        """Equilibrium residual r (R, n) of every body, N and N m, at unknowns x (R, n) of the
+        rows ``rows``, and its Jacobian (R, n, n) or None; ``segments`` (R, 6 nc) holds the
+        springs on fixed curve segments."""
         ...
 
     def segments(self, x: np.ndarray) -> np.ndarray:
-        """Curve segment (0-based) of every spring at x (B, n): (B, 6 nc), translational
-        springs first."""
+        """Curve segment (0-based) of every spring at x (R, n) of rows 0..R-1: (R, 6 nc),
+        translational springs first."""
         ...
 
-    def mounts(self, x: np.ndarray) -> MountStates:
-        """Deflections, reactions and ranges of every connection at x (n,) of one case (SI)."""
+    def states(self, X: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Deflections e (R, 6 nc), reactions on the supported body F, M (R, nc, 3) (PCS, N
+        and N m) and the reported range or segment (R, 6 nc) at X (R, n) of ``rows``."""
+        ...
+
+    def slopes(self, X: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """The springs' slopes (R, 6 nc) at X (R, n) of ``rows`` (scaled as the forces)."""
+        ...
+
+    def mounts(self, x: np.ndarray, row: int = 0) -> MountStates:
+        """Deflections, reactions and ranges of every connection at x (n,) of one row (SI)."""
         ...
 
     def cg(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Powertrain CG translation (m) and rotation (rad) at x (n,) of one case."""
+        """Powertrain CG translation (m) and rotation (rad) at x (n,) of one row."""
         ...
 
 
 class ExternalLoads:
-    """Generalized loads of a batch of cases (n per case): the weight, always fully on, plus
-    each case's force and moment at the powertrain CG times its load factor ``scale`` (1 by
-    default; the solver's load stepping lowers it).  Nothing acts on the struts (massless)."""
+    """The generalized loads of R rows (n per row): the weight of each row's design, always
+    fully on, plus its case's force and moment at the powertrain CG times its load factor
+    ``scale`` (1 by default; the solver's load stepping lowers it).  Nothing acts on the
+    struts (massless)."""
 
-    def __init__(self, asm: Assembly, cases: Sequence[LoadCase]):
-        self.weight = np.zeros(asm.n)
-        self.weight[:3] = asm.weight
-        self.load = np.zeros((len(cases), asm.n))
-        for i, case in enumerate(cases):
-            self.load[i, :3] = case.force
-            self.load[i, 3:6] = case.moment
-        self.scale = np.ones(len(cases))
+    def __init__(self, weight: np.ndarray, load: np.ndarray, n: int):
+        self.base = np.zeros((len(load), n))
+        self.base[:, :3] = weight
+        self.load = np.zeros((len(load), n))
+        self.load[:, :6] = load
+        self.scale = np.ones(len(load))
 
     def __call__(self, rows: np.ndarray) -> np.ndarray:
-        """Loads (len(rows), n) of the cases ``rows``, N and N m."""
-        return self.weight + self.scale[rows, None] * self.load[rows]
+        """Loads (len(rows), n) of the rows ``rows``, N and N m."""
+        return self.base[rows] + self.scale[rows, None] * self.load[rows]
 
 
 #: the Levi-Civita symbol as a (9, 3) matrix: (a x b)_i = sum_jk eps_ijk a_j b_k = (a b^T).flat @ EPS9
@@ -88,7 +109,8 @@ for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b over the last axis, for stacks (..., 3): one outer product and one matmul (few
-    numpy calls: cheaper than np.cross on small stacks)."""
+    numpy calls: cheaper than np.cross on small stacks; each component has two non-zero
+    terms, so it is rounded once, whatever the batch)."""
     outer = a[..., :, None] * b[..., None, :]
     return outer.reshape(*outer.shape[:-2], 9) @ EPS9
 
@@ -99,21 +121,98 @@ def cross_columns(a: np.ndarray, m: np.ndarray) -> np.ndarray:
     return EPS9.T @ outer.reshape(*outer.shape[:-3], 9, outer.shape[-1])
 
 
-def spring_forces(curves, e: np.ndarray, segments: np.ndarray | None):
-    """Forces and slopes of a curve set at deflections e (B, 3 nc), free or held on segments."""
-    if segments is None:
-        f, k, _ = curves.evaluate(e)
-    else:
-        f, k = curves.evaluate_in(e, segments)
-    return f, k
+def per_row(M: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """M v for every row: v (R, k) and M (m, k), one map for all rows, or (R, m, k), one per
+    row -> (R, m).  Row by row (a stacked product), so that a row's result does not depend on
+    the other rows of the batch (a matrix product over all rows at once may round a row
+    differently with the batch's size: a sweep's table would then depend on its chunks)."""
+    return (M @ v[..., None])[..., 0]
 
 
-class PaperKinematics(Kinematics):
+class RowsBase:
+    """What both kinematics share: R rows (design, load case), each row's design data
+    gathered by ``rows``, the scaled springs, and the results' views."""
+
+    name = "rows"
+    analytic_jacobian = True
+    ill_posed = False
+
+    def __init__(self, asm: Assembly, geo: Geometry, static: BatchStatic, eff: Effects, loads: np.ndarray,
+                 design: np.ndarray, *, tangent: np.ndarray | None = None, operating: np.ndarray | None = None):
+        """``loads`` (R, 6): each row's force and moment at the CG; ``design`` (R,): its
+        design.  ``tangent`` (6 nc,): the slopes times these factors about each row's
+        operating point ``operating`` (R, n) (default: the static equilibrium, x = 0)."""
+        self.asm = asm
+        self.geo = geo
+        self.static = static
+        self.eff = eff
+        self.n = asm.n
+        self.nb = asm.n // 6
+        self.nc = len(asm.conns)
+        self.design = np.asarray(design, dtype=int)
+        self.shared = geo.A.shape[0] == 1  #: one geometry for every design
+        self.single = static.e0.shape[0] == 1  #: one design: its arrays broadcast over the rows
+        self.scale = None if np.all(eff.spring_scale == 1.0) else eff.spring_scale  #: None: no force scale
+        self.e0 = static.e0
+        self.ext = ExternalLoads(static.weight[self.design], loads, asm.n)
+        designs = np.unique(self.design)
+        self.free_struts = sorted({s for d in designs for s in free_struts(asm, static.free_basis[d])})
+        self.warnings: list[str] = []
+        self.tangent = None if tangent is None else np.asarray(tangent, dtype=float)
+        self._reference = None
+        if self.tangent is not None:  # the forces at the operating points, unscaled by the tangent
+            X = np.zeros((len(self.design), self.n)) if operating is None else np.asarray(operating, dtype=float)
+            tangent, self.tangent = self.tangent, None
+            e = self.states(X, np.arange(len(X)))[0]
+            self._reference = self._springs(e, self.design, np.arange(len(X)), None)[0]
+            self.tangent = tangent
+
+    def _springs(self, e: np.ndarray, d: np.ndarray, rows: np.ndarray, segments: np.ndarray | None):
+        """Forces and slopes (R, 6 nc) at deflections e of rows ``rows`` (designs d)."""
+        springs = self.asm.springs
+        if segments is None:
+            f, k, _ = springs.evaluate(e)
+        else:
+            f, k = springs.evaluate_in(e, segments)
+        force = 1.0 if self.scale is None else self.of(self.scale, d)
+        return scale_forces(f, k, force, self.tangent, None if self._reference is None else self._reference[rows])
+
+    def of(self, a: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """The rows of designs d of a per-design array a (D, ...): a itself when there is one
+        design (it broadcasts), else gathered."""
+        return a if self.single else a[d]
+
+    def slopes(self, X: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """The springs' slopes (R, 6 nc) at X (R, n) of ``rows``."""
+        e = self.states(X, rows)[0]
+        return self._springs(e, self.design[rows], rows, None)[1]
+
+    def states(self, X: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Deflections, reactions and ranges at X (R, n) of ``rows`` (the kinematics' own)."""
+        raise NotImplementedError
+
+    def segments(self, x: np.ndarray) -> np.ndarray:
+        """Curve segment (0-based) of every spring at x (R, n) of rows 0..R-1."""
+        return self.asm.springs.segments(self.states(x, np.arange(x.shape[0]))[0])
+
+    def mounts(self, x: np.ndarray, row: int = 0) -> MountStates:
+        """Deflections, reactions and ranges of every connection at x (n,) of row ``row``."""
+        nc = self.nc
+        e, F, M, j = (a[0] for a in self.states(np.asarray(x, dtype=float)[None], np.array([row])))
+        t, r = slice(0, 3 * nc), slice(3 * nc, 6 * nc)
+        return MountStates(e[t].reshape(nc, 3), e[r].reshape(nc, 3), F, M, j[t].reshape(nc, 3), j[r].reshape(nc, 3))
+
+    def cg(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Powertrain CG translation (m) and rotation (rad) at x (n,)."""
+        return x[:3].copy(), x[3:6].copy()
+
+
+class PaperKinematics(RowsBase):
     """The paper's kinematics (docs/method.md section 5, "paper"); unknowns are the increments dq
-    of every body from the static equilibrium, about the Table 2 geometry.
+    of every body from its design's static equilibrium, about the Table 2 geometry.
 
-    The residual is written as two constant linear maps and one bilinear term, so that a batch
-    of cases costs a handful of array operations:
+    The residual is written as two linear maps per geometry and one bilinear term, so that a
+    batch of rows costs a handful of array operations:
 
         e  = e0 + B dq                          eq 4, 7, 14-15, 25 (deflections, LCS)
         f  = curve(e)                           eq 3, Table 1 (absolute curves)
@@ -122,78 +221,84 @@ class PaperKinematics(Kinematics):
 
     P1 applies each spring force F at its Table 2 arm R (-F and -R x F - M on side A, the
     opposite on side B); the second term adds U x (F - F0), the update of the arm to
-    R* = R + U (eq 12, 19, 23) acting on the increment of the reaction only.
+    R* = R + U (eq 12, 19, 23) acting on the increment of the reaction only (the
+    conventional strut model keeps the Table 2 arm: no U term).  The maps are one array for
+    all rows when the designs share one geometry, else one per row's design.
     """
 
     name = "paper"
-    analytic_jacobian = True
-    ill_posed = False  #: the paper kinematics stay consistent with a strut mechanism (min-norm step)
 
-    def __init__(self, asm: Assembly, static: StaticState, cases: Sequence[LoadCase]):
-        self.asm = asm
-        self.static = static
-        self.n = n = asm.n
-        self.warnings = [
-            f"strut '{name}' can spin freely about P1P2 (no rotational stiffness holds it): a mechanism "
-            "that carries no load; solved with a minimum-norm step (no roll)" for name in free_struts(asm, static)]
-        self.ext = ExternalLoads(asm, cases)
-        self.nc = nc = len(asm.conns)
-        AT = np.transpose(asm.A, (0, 2, 1))
-        self.AT = np.zeros((6 * nc, 6 * nc))  # block diagonal A_i^T: LCS to PCS (eq 8-11)
+    def __init__(self, asm: Assembly, geo: Geometry, static: BatchStatic, eff: Effects, loads: np.ndarray,
+                 design: np.ndarray, *, tangent: np.ndarray | None = None, operating: np.ndarray | None = None):
+        nc, n, G = len(asm.conns), asm.n, geo.A.shape[0]
+        AT = np.swapaxes(geo.A, -1, -2)
+        self._AT = np.zeros((G, 6 * nc, 6 * nc))  # block diagonal A_i^T: LCS to PCS (eq 8-11)
         for i in range(2 * nc):
-            self.AT[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = AT[i % nc]
-        self.e0 = np.concatenate([static.e0_t.reshape(-1), static.e0_r.reshape(-1)])
-        self.F0 = (self.AT[: 3 * nc, : 3 * nc] @ static.f0_t.reshape(-1)).reshape(nc, 3)
-        moving = (1.0 - asm.fixed_arm)[:, None, None]  # 0 where the arm keeps its Table 2 value
-        G = np.concatenate([asm.Ga * moving, asm.Gb * moving])  # (2 nc, 3, n): U of each side
-        self.G = G.reshape(2, nc, 3, n)
-        self.G_flat = G.reshape(6 * nc, n)
-        self.P1 = np.zeros((6 * nc, n))
-        self.P2 = np.zeros((6 * nc, n))
+            self._AT[:, 3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = AT[:, i % nc]
+        moving = (1.0 - asm.fixed_arm)[None, :, None, None]  # 0 where the arm keeps its Table 2 value
+        Gm = np.concatenate([geo.Ga * moving, geo.Gb * moving], axis=1)  # (G, 2 nc, 3, n): U of each side
+        self._G = Gm.reshape(G, 2, nc, 3, n)
+        self._G_flat = Gm.reshape(G, 6 * nc, n)
+        self._P1T = np.zeros((G, n, 6 * nc))
+        self._P2 = np.zeros((6 * nc, n))
         for c in range(nc):
             rows_f = slice(3 * c, 3 * c + 3)
             rows_m = slice(3 * nc + 3 * c, 3 * nc + 3 * c + 3)
-            for body, arm, sign, urows in ((asm.body_a[c], asm.arm_a[c], -1.0, rows_f),
-                                           (asm.body_b[c], asm.arm_b[c], 1.0, slice(3 * nc + 3 * c, 3 * nc + 3 * c + 3))):
+            for body, arm, sign, urows in ((asm.body_a[c], geo.arm_a[:, c], -1.0, rows_f),
+                                           (asm.body_b[c], geo.arm_b[:, c], 1.0, rows_m)):
                 if body < 0:
                     continue
                 fo, mo = 6 * body, 6 * body + 3
-                self.P1[rows_f, fo : fo + 3] = sign * np.eye(3)  # the force on the body
-                self.P1[rows_f, mo : mo + 3] = sign * skew(arm).T  # its moment R x F (fixed arm)
-                self.P1[rows_m, mo : mo + 3] = sign * np.eye(3)  # the spring moment
-                self.P2[urows, mo : mo + 3] = sign * np.eye(3)  # U x (F - F0): the arm update
+                self._P1T[:, fo : fo + 3, rows_f] = sign * np.eye(3)  # the force on the body
+                self._P1T[:, mo : mo + 3, rows_f] = sign * skew(arm)  # its moment R x F (fixed arm)
+                self._P1T[:, mo : mo + 3, rows_m] = sign * np.eye(3)  # the spring moment
+                self._P2[urows, mo : mo + 3] = sign * np.eye(3)  # U x (F - F0): the arm update
+        self._B = geo.B
+        if G == 1:  # one map for every row
+            self._AT, self._G, self._G_flat, self._P1T, self._B = (a[0] for a in (self._AT, self._G, self._G_flat,
+                                                                                 self._P1T, self._B))
+        gd = np.zeros(static.f0.shape[0], dtype=int) if G == 1 else np.arange(static.f0.shape[0])
+        AT_t = self._AT[..., : 3 * nc, : 3 * nc] if G == 1 else self._AT[gd, : 3 * nc, : 3 * nc]
+        self._F0 = per_row(AT_t, static.f0[:, : 3 * nc]).reshape(-1, 1, nc, 3)  # (D, 1, nc, 3)
+        super().__init__(asm, geo, static, eff, loads, design, tangent=tangent, operating=operating)
+        self.warnings = [
+            f"strut '{name}' can spin freely about P1P2 (no rotational stiffness holds it): a mechanism "
+            "that carries no load; solved with a minimum-norm step (no roll)" for name in self.free_struts]
 
-    def _deflections(self, x: np.ndarray) -> np.ndarray:
-        return self.e0 + x @ self.asm.B.T  # eq 4 and 7, 14-15 (strut mount 1), 25 (mount 2)
+    def _maps(self, d: np.ndarray):
+        """(B, A^T, P1^T, G, G flat) of rows of designs d: shared arrays, or gathered."""
+        if self.shared:
+            return self._B, self._AT, self._P1T, self._G, self._G_flat
+        return self._B[d], self._AT[d], self._P1T[d], self._G[d], self._G_flat[d]
 
-    def segments(self, x: np.ndarray) -> np.ndarray:
-        return self.asm.springs.segments(self._deflections(x))
+    def _forces(self, x: np.ndarray, rows: np.ndarray, segments: np.ndarray | None):
+        d = self.design[rows]
+        B, AT, P1T, G, G_flat = self._maps(d)
+        e = self.of(self.e0, d) + per_row(B, x)  # eq 4 and 7, 14-15 (strut mount 1), 25 (mount 2)
+        f, k = self._springs(e, d, rows, segments)
+        return d, e, f, k, per_row(AT, f), (B, AT, P1T, G, G_flat)  # FM: eq 8-11
 
     def residual(self, x, rows, segments=None, jacobian=True):
+        """Equilibrium residual (R, n), N and N m, and its analytic Jacobian (R, n, n)."""
         nc, n = self.nc, self.n
-        Bn = x.shape[0]
-        f, k = spring_forces(self.asm.springs, self._deflections(x), segments)
-        FM = f @ self.AT.T  # eq 8-11
-        dF = FM[:, : 3 * nc].reshape(Bn, 1, nc, 3) - self.F0
-        U = (x @ self.G_flat.T).reshape(Bn, 2, nc, 3)  # eq 12, 19, 23: R* - R = U
+        R = x.shape[0]
+        d, e, f, k, FM, (B, AT, P1T, G, G_flat) = self._forces(x, rows, segments)
+        dF = FM[:, : 3 * nc].reshape(R, 1, nc, 3) - self.of(self._F0, d)
+        U = per_row(G_flat, x).reshape(R, 2, nc, 3)  # eq 12, 19, 23: R* - R = U
         C = cross(U, dF)
-        r = FM @ self.P1 + C.reshape(Bn, 6 * nc) @ self.P2 + self.ext(rows)  # eq 21, 28, 29
+        r = per_row(P1T, FM) + per_row(self._P2.T, C.reshape(R, 6 * nc)) + self.ext(rows)  # eq 21, 28, 29
         if not jacobian:
             return r, None
-        dFM = self.AT @ (k[:, :, None] * self.asm.B)  # (Bn, 6 nc, n), current segments' slopes
-        ddF = dFM[:, None, : 3 * nc].reshape(Bn, 1, nc, 3, n)
-        dC = cross_columns(U, ddF) - cross_columns(dF, self.G)
-        J = self.P1.T @ dFM + self.P2.T @ dC.reshape(Bn, 6 * nc, n)
+        dFM = AT @ (k[:, :, None] * B)  # (R, 6 nc, n), current segments' slopes
+        ddF = dFM[:, None, : 3 * nc].reshape(R, 1, nc, 3, n)
+        dC = cross_columns(U, ddF) - cross_columns(dF, G)
+        J = P1T @ dFM + self._P2.T @ dC.reshape(R, 6 * nc, n)
         return r, J
 
-    def mounts(self, x: np.ndarray) -> MountStates:
-        nc = self.nc
-        e = self._deflections(x)
-        f, _, rng = self.asm.springs.evaluate(e)
-        FM = self.AT @ f
-        t, rr = slice(0, 3 * nc), slice(3 * nc, 6 * nc)
-        return MountStates(e[t].reshape(nc, 3), e[rr].reshape(nc, 3), -FM[t].reshape(nc, 3),
-                           -FM[rr].reshape(nc, 3), rng[t].reshape(nc, 3), rng[rr].reshape(nc, 3))
-
-    def cg(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return x[:3].copy(), x[3:6].copy()
+    def states(self, X: np.ndarray, rows: np.ndarray):
+        """Deflections e (R, 6 nc), reactions on the supported body F, M (R, nc, 3) (PCS, N
+        and N m) and the reported range or segment (R, 6 nc) at X (R, n) of ``rows``."""
+        nc, R = self.nc, X.shape[0]
+        _, e, _, _, FM, _ = self._forces(X, rows, None)
+        j = self.asm.springs.segments(e) + self.asm.springs.range_base
+        return e, -FM[:, : 3 * nc].reshape(R, nc, 3), -FM[:, 3 * nc :].reshape(R, nc, 3), j

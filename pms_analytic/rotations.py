@@ -34,17 +34,54 @@ def logmap(R: np.ndarray) -> np.ndarray:
     return factor[..., None] * v
 
 
+def _skew(theta: np.ndarray) -> np.ndarray:
+    """[theta~] (..., 3, 3) of vectors (..., 3)."""
+    x, y, z = theta[..., 0], theta[..., 1], theta[..., 2]
+    zero = np.zeros_like(x)
+    return np.stack([np.stack([zero, -z, y], -1), np.stack([z, zero, -x], -1), np.stack([-y, x, zero], -1)], -2)
+
+
 def left_jacobian(theta: np.ndarray) -> np.ndarray:
-    """J_l (3, 3) of SO(3) at the rotation vector theta (rad): the small rotation (world axes)
-    of exp([theta~]) when theta changes by d theta is J_l d theta,
+    """J_l (..., 3, 3) of SO(3) at rotation vectors theta (..., 3), rad: the small rotation
+    (world axes) of exp([theta~]) when theta changes by d theta is J_l d theta,
     J_l = I + (1 - cos a) / a^2 [theta~] + (a - sin a) / a^3 [theta~]^2, a = |theta|."""
     theta = np.asarray(theta, dtype=float)
-    a2 = float(theta @ theta)
+    flat = theta.reshape(-1, 3)
+    a2 = np.einsum("mi,mi->m", flat, flat)
     a = np.sqrt(a2)
-    if a < SMALL_ANGLE:
-        c1, c2 = 0.5 - a2 / 24.0, 1.0 / 6.0 - a2 / 120.0
-    else:
-        c1, c2 = (1.0 - np.cos(a)) / a2, (a - np.sin(a)) / (a2 * a)
-    x, y, z = theta
-    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    return np.eye(3) + c1 * K + c2 * (K @ K)
+    small = a < SMALL_ANGLE
+    safe = np.where(small, 1.0, a)
+    c1 = np.where(small, 0.5 - a2 / 24.0, (1.0 - np.cos(safe)) / (safe * safe))
+    c2 = np.where(small, 1.0 / 6.0 - a2 / 120.0, (safe - np.sin(safe)) / (safe ** 3))
+    K = _skew(flat)
+    out = np.eye(3) + c1[:, None, None] * K + c2[:, None, None] * (K @ K)
+    return out.reshape(theta.shape + (3,))
+
+
+def left_jacobian_inverse(theta: np.ndarray) -> np.ndarray:
+    """J_l^-1 (..., 3, 3) at rotation vectors theta (..., 3): d(log Q) = J_l(log Q)^-1 (dQ Q^T)^v,
+    J_l^-1 = I - [theta~]/2 + (1/a^2 - (1 + cos a) / (2 a sin a)) [theta~]^2."""
+    theta = np.asarray(theta, dtype=float)
+    flat = theta.reshape(-1, 3)
+    a2 = np.einsum("mi,mi->m", flat, flat)
+    a = np.sqrt(a2)
+    small = a < SMALL_ANGLE
+    safe = np.where(small, 1.0, a)
+    coef = np.where(small, 1.0 / 12.0 + a2 / 720.0,
+                    1.0 / (safe * safe) - (1.0 + np.cos(safe)) / (2.0 * safe * np.sin(safe)))
+    K = _skew(flat)
+    out = np.eye(3) - 0.5 * K + coef[:, None, None] * (K @ K)
+    return out.reshape(theta.shape + (3,))
+
+
+def virtual_rotation_columns(M: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """M T^-1 for M (..., m, n) of derivatives by the unknowns x (..., n) (per body a
+    translation and a rotation vector): each body's rotation columns mapped from d/d(theta)
+    to d/d(small rotation about the current pose), T = blkdiag(I, J_l(theta_b)) per body
+    (the coordinates of the exact kinematics' tangent stiffness)."""
+    n = x.shape[-1]
+    nb = n // 6
+    Ti = np.linalg.inv(left_jacobian(x.reshape(x.shape[:-1] + (nb, 6))[..., 3:]))  # (..., nb, 3, 3)
+    out = M.reshape(M.shape[:-1] + (nb, 6)).copy()
+    out[..., 3:] = np.einsum("...mbi,...bij->...mbj", out[..., 3:], Ti)
+    return out.reshape(M.shape)

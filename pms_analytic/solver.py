@@ -144,7 +144,7 @@ def newton(kin: Kinematics, x0: np.ndarray, rows: np.ndarray | None = None, *,
     x = np.array(x0, dtype=float, ndmin=2)
     B = x.shape[0]
     rows = np.arange(B) if rows is None else np.asarray(rows)
-    analytic = getattr(kin, "analytic_jacobian", False)
+    analytic = kin.analytic_jacobian
 
     def seg(idx):
         return None if segments is None else segments[idx]

@@ -25,9 +25,8 @@ import pytest
 from scipy.optimize import root
 
 from pms_analytic import tolerances as tol
-from pms_analytic.assembly import assemble, static_step
-from pms_analytic.exact import ExactKinematics
-from pms_analytic.kinematics import PaperKinematics
+from pms_analytic.analysis import case_kinematics
+from pms_analytic.assembly import assemble
 from pms_analytic.reader import parse_model, read_model
 from pms_analytic.solver import MIN_LOAD_STEP, load_stepping, newton, range_iteration
 from pms_analytic.units import DEG, MM, N_PER_MM, deg, mm
@@ -36,7 +35,6 @@ from .equilibrium import CHECK_TOL, ROUND_OFF_MM, ROUND_OFF_N, assert_verified, 
     curve_error, from_solution, imbalance
 
 DATA = Path(__file__).parent / "data"
-KINEMATICS = {"paper": PaperKinematics, "exact": ExactKinematics}
 G = 9.81
 
 
@@ -66,8 +64,7 @@ rotational.w = {{ linear = 10 }}
 
 
 def kinematics(model, name="paper"):
-    asm = assemble(model)
-    return KINEMATICS[name](asm, static_step(asm), list(model.load_cases))
+    return case_kinematics(assemble(model), list(model.load_cases), name)
 
 
 def table1(k, t):
@@ -245,8 +242,7 @@ def test_load_stepping_on_a_random_model_agrees_with_an_independent_continuation
     42 deg (exact kinematics): Newton at the full load does not converge in its 50
     iterations (residual 3.3e3 N); load stepping does, in 8 increments."""
     model = read_model(DATA / "hard_random.toml")
-    asm = assemble(model)
-    kin = ExactKinematics(asm, static_step(asm), [model.case("c1")])
+    kin = case_kinematics(assemble(model), [model.case("c1")], "exact")
     x0 = np.zeros(kin.n)
     assert not newton(kin, x0[None])[0].converged, "newton now solves c1 at the full load"
     out = load_stepping(kin, x0, 0)

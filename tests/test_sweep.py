@@ -506,15 +506,15 @@ def test_every_case_of_a_large_batch_has_its_own_time_budget(monkeypatch):
     stop the whole batch after a few iterations; per-case budgets share each second among the
     cases still iterating."""
     import pms_analytic.solver as solver
-    from pms_analytic.assembly import assemble, static_step
-    from pms_analytic.kinematics import PaperKinematics
+    from pms_analytic.analysis import case_kinematics
+    from pms_analytic.assembly import assemble
     from pms_analytic.model import LoadCase
 
     paper = read_model(PAPER_MODEL)
     asm = assemble(paper)
     cases = [LoadCase(f"c{i}", c.force * (0.5 + i / 200), c.moment * (0.5 + i / 200))
              for i, c in enumerate(paper.load_cases * 20)]
-    kin = PaperKinematics(asm, static_step(asm), cases)
+    kin = case_kinematics(asm, cases)
     ticks = iter(range(10**6))
     monkeypatch.setattr(solver.time, "perf_counter", lambda: float(next(ticks)))
     outs = solver.newton(kin, np.zeros((len(cases), asm.n)))
