@@ -21,8 +21,8 @@ from scipy.optimize import root
 
 from timing import cpu_name, median_time
 
+from pms_analytic.analysis import case_kinematics
 from pms_analytic.assembly import assemble, static_step
-from pms_analytic.kinematics import PaperKinematics
 from pms_analytic.reader import read_model
 from pms_analytic.solver import solve_step
 
@@ -43,9 +43,8 @@ def main() -> None:
 
     t_setup = median_time(lambda: static_step(assemble(model)), args.repeat)
     asm = assemble(model)
-    static = static_step(asm)
-    batch = PaperKinematics(asm, static, cases)
-    singles = [PaperKinematics(asm, static, [c]) for c in cases]
+    batch = case_kinematics(asm, cases)
+    singles = [case_kinematics(asm, [c]) for c in cases]
     x0 = np.zeros((nb, asm.n))
 
     ours = solve_step(batch, x0)

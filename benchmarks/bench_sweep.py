@@ -87,7 +87,7 @@ class FiniteDifferenceExact(ExactKinematics):
     analytic_jacobian = False
 
     def residual(self, x, rows, segments=None, jacobian=True):
-        return self._residual_reference(x, rows, segments), None
+        return super().residual(x, rows, segments, jacobian=False)[0], None
 
 
 def random_cases(model, n: int, seed: int = 1) -> tuple[LoadCase, ...]:
@@ -176,15 +176,15 @@ def main() -> None:
 
     cases = random_cases(model, args.exact_cases)
     rmodel = type(model)(model.name, model.source, model.gravity, model.powertrain, model.mounts, model.struts, cases)
-    import pms_analytic.analysis as analysis
+    import pms_analytic.batch as batch
 
     def exact_with(cls):
-        saved = analysis.KINEMATICS["exact"]
-        analysis.KINEMATICS["exact"] = cls
+        saved = batch.KINEMATICS["exact"]
+        batch.KINEMATICS["exact"] = cls
         try:
             return analyse(rmodel, options=Options(kinematics="exact"))
         finally:
-            analysis.KINEMATICS["exact"] = saved
+            batch.KINEMATICS["exact"] = saved
 
     new = exact_with(ExactKinematics)
     old = exact_with(FiniteDifferenceExact)

@@ -80,6 +80,42 @@ def violations(graph: dict[str, set[str]]) -> list[str]:
     return bad
 
 
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Every import cycle among the modules of ``graph`` (its strongly connected components
+    of more than one module, each sorted; an import inside a function counts the same)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    out: list[list[str]] = []
+
+    def visit(v: str) -> None:  # Tarjan's algorithm
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                out.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return sorted(out)
+
+
 def main() -> int:
     """Print the package graph, the cross-package module imports, and any violation."""
     graph = import_graph()
@@ -90,7 +126,7 @@ def main() -> int:
         other = sorted(d for d in deps if d.split(".")[0] != mod.split(".")[0])
         if other:
             print(f"  {mod}: {', '.join(other)}")
-    bad = violations(graph)
+    bad = violations(graph) + [f"import cycle: {' -> '.join(c)}" for c in cycles(graph)]
     for line in bad:
         print(f"violation: {line}")
     return 1 if bad else 0

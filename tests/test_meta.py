@@ -14,7 +14,7 @@ import pytest
 import pms
 import pms_analytic
 import pms_mujoco
-from pms.layers import import_graph, package_graph, violations
+from pms.layers import cycles, import_graph, package_graph, violations
 
 PACKAGES = [pms_analytic, pms_mujoco, pms]
 
@@ -65,6 +65,7 @@ def test_a_public_function_really_rejects_an_unknown_keyword(paper_model):
 def test_the_layers_hold():
     graph = import_graph()
     assert violations(graph) == []
+    assert cycles(graph) == []  # no module imports, at any depth, one that imports it back
     assert package_graph(graph) == {"pms_analytic": set(), "pms_mujoco": {"pms_analytic"},
                                     "pms": {"pms_analytic", "pms_mujoco"}}
 
@@ -77,6 +78,16 @@ def test_the_layer_check_sees_an_import_inside_a_function(tmp_path):
     (tmp_path / "pms_analytic" / "solver.py").write_text("")
     bad = violations(import_graph(tmp_path))
     assert len(bad) == 2 and "pms_analytic may not import pms_mujoco" in bad[0] and "analytic solver" in bad[1]
+
+
+def test_the_cycle_check_sees_a_cycle_hidden_in_a_function(tmp_path):
+    for pkg in ("pms_analytic", "pms_mujoco", "pms"):
+        (tmp_path / pkg).mkdir()
+    (tmp_path / "pms_analytic" / "analysis.py").write_text("from .exact import f\n")
+    (tmp_path / "pms_analytic" / "exact.py").write_text("from . import model\nfrom .batch import g\n")
+    (tmp_path / "pms_analytic" / "batch.py").write_text("def g():\n    from .analysis import h\n")
+    (tmp_path / "pms_analytic" / "model.py").write_text("")
+    assert cycles(import_graph(tmp_path)) == [["pms_analytic.analysis", "pms_analytic.batch", "pms_analytic.exact"]]
 
 
 def _loaded_after(code: str) -> set[str]:
