@@ -158,14 +158,13 @@ class RowsBase:
         designs = np.unique(self.design)
         self.free_struts = sorted({s for d in designs for s in free_struts(asm, static.free_basis[d])})
         self.warnings: list[str] = []
-        self.tangent = None if tangent is None else np.asarray(tangent, dtype=float)
-        self._reference = None
-        if self.tangent is not None:  # the forces at the operating points, unscaled by the tangent
+        self.tangent: np.ndarray | None = None  #: (6 nc,) factors on the slopes about the operating points
+        self._reference: np.ndarray | None = None  #: (R, 6 nc) the forces at the operating points
+        if tangent is not None:  # the springs' own forces there, then the factors about them
             X = np.zeros((len(self.design), self.n)) if operating is None else np.asarray(operating, dtype=float)
-            tangent, self.tangent = self.tangent, None
-            e = self.states(X, np.arange(len(X)))[0]
-            self._reference = self._springs(e, self.design, np.arange(len(X)), None)[0]
-            self.tangent = tangent
+            rows = np.arange(len(X))
+            self._reference = self._springs(self.states(X, rows)[0], self.design, rows, None)[0]
+            self.tangent = np.asarray(tangent, dtype=float)
 
     def _springs(self, e: np.ndarray, d: np.ndarray, rows: np.ndarray, segments: np.ndarray | None):
         """Forces and slopes (R, 6 nc) at deflections e of rows ``rows`` (designs d)."""
