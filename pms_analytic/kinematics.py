@@ -94,10 +94,12 @@ class ExternalLoads:
         self.load = np.zeros((len(load), n))
         self.load[:, :6] = load
         self.scale = np.ones(len(load))
+        self._one = self.base[:1] if len(load) and np.all(self.base == self.base[:1]) else None  # one weight
 
     def __call__(self, rows: np.ndarray) -> np.ndarray:
         """Loads (len(rows), n) of the rows ``rows``, N and N m."""
-        return self.base[rows] + self.scale[rows, None] * self.load[rows]
+        base = self._one if self._one is not None else self.base[rows]
+        return base + self.scale[rows, None] * self.load[rows]
 
 
 #: the Levi-Civita symbol as a (9, 3) matrix: (a x b)_i = sum_jk eps_ijk a_j b_k = (a b^T).flat @ EPS9
@@ -237,7 +239,7 @@ class PaperKinematics(RowsBase):
         moving = (1.0 - asm.fixed_arm)[None, :, None, None]  # 0 where the arm keeps its Table 2 value
         Gm = np.concatenate([geo.Ga * moving, geo.Gb * moving], axis=1)  # (G, 2 nc, 3, n): U of each side
         self._G = Gm.reshape(G, 2, nc, 3, n)
-        self._G_flat = Gm.reshape(G, 6 * nc, n)
+        G_flat = Gm.reshape(G, 6 * nc, n)
         self._P1T = np.zeros((G, n, 6 * nc))
         self._P2 = np.zeros((6 * nc, n))
         for c in range(nc):
@@ -253,9 +255,10 @@ class PaperKinematics(RowsBase):
                 self._P1T[:, mo : mo + 3, rows_m] = sign * np.eye(3)  # the spring moment
                 self._P2[urows, mo : mo + 3] = sign * np.eye(3)  # U x (F - F0): the arm update
         self._B = geo.B
+        self._BG = np.concatenate([geo.B, G_flat], axis=1)  # (G, 12 nc, n): e - e0 and U at once
         if G == 1:  # one map for every row
-            self._AT, self._G, self._G_flat, self._P1T, self._B = (a[0] for a in (self._AT, self._G, self._G_flat,
-                                                                                 self._P1T, self._B))
+            self._AT, self._G, self._P1T, self._B, self._BG = (a[0] for a in (self._AT, self._G, self._P1T, self._B,
+                                                                             self._BG))
         gd = np.zeros(static.f0.shape[0], dtype=int) if G == 1 else np.arange(static.f0.shape[0])
         AT_t = self._AT[..., : 3 * nc, : 3 * nc] if G == 1 else self._AT[gd, : 3 * nc, : 3 * nc]
         self._F0 = per_row(AT_t, static.f0[:, : 3 * nc]).reshape(-1, 1, nc, 3)  # (D, 1, nc, 3)
@@ -265,25 +268,27 @@ class PaperKinematics(RowsBase):
             "that carries no load; solved with a minimum-norm step (no roll)" for name in self.free_struts]
 
     def _maps(self, d: np.ndarray):
-        """(B, A^T, P1^T, G, G flat) of rows of designs d: shared arrays, or gathered."""
+        """(B, A^T, P1^T, G, [B; G flat]) of rows of designs d: shared arrays, or gathered."""
         if self.shared:
-            return self._B, self._AT, self._P1T, self._G, self._G_flat
-        return self._B[d], self._AT[d], self._P1T[d], self._G[d], self._G_flat[d]
+            return self._B, self._AT, self._P1T, self._G, self._BG
+        return self._B[d], self._AT[d], self._P1T[d], self._G[d], self._BG[d]
 
     def _forces(self, x: np.ndarray, rows: np.ndarray, segments: np.ndarray | None):
+        nc = self.nc
         d = self.design[rows]
-        B, AT, P1T, G, G_flat = self._maps(d)
-        e = self.of(self.e0, d) + per_row(B, x)  # eq 4 and 7, 14-15 (strut mount 1), 25 (mount 2)
+        B, AT, P1T, G, BG = self._maps(d)
+        eU = per_row(BG, x)
+        e = self.of(self.e0, d) + eU[:, : 6 * nc]  # eq 4 and 7, 14-15 (strut mount 1), 25 (mount 2)
         f, k = self._springs(e, d, rows, segments)
-        return d, e, f, k, per_row(AT, f), (B, AT, P1T, G, G_flat)  # FM: eq 8-11
+        return d, e, f, k, per_row(AT, f), eU[:, 6 * nc :], (B, AT, P1T, G)  # FM: eq 8-11; U: eq 12, 19, 23
 
     def residual(self, x, rows, segments=None, jacobian=True):
         """Equilibrium residual (R, n), N and N m, and its analytic Jacobian (R, n, n)."""
         nc, n = self.nc, self.n
         R = x.shape[0]
-        d, e, f, k, FM, (B, AT, P1T, G, G_flat) = self._forces(x, rows, segments)
+        d, e, f, k, FM, U, (B, AT, P1T, G) = self._forces(x, rows, segments)
         dF = FM[:, : 3 * nc].reshape(R, 1, nc, 3) - self.of(self._F0, d)
-        U = per_row(G_flat, x).reshape(R, 2, nc, 3)  # eq 12, 19, 23: R* - R = U
+        U = U.reshape(R, 2, nc, 3)  # eq 12, 19, 23: R* - R = U
         C = cross(U, dF)
         r = per_row(P1T, FM) + per_row(self._P2.T, C.reshape(R, 6 * nc)) + self.ext(rows)  # eq 21, 28, 29
         if not jacobian:
@@ -298,6 +303,6 @@ class PaperKinematics(RowsBase):
         """Deflections e (R, 6 nc), reactions on the supported body F, M (R, nc, 3) (PCS, N
         and N m) and the reported range or segment (R, 6 nc) at X (R, n) of ``rows``."""
         nc, R = self.nc, X.shape[0]
-        _, e, _, _, FM, _ = self._forces(X, rows, None)
+        _, e, _, _, FM, _, _ = self._forces(X, rows, None)
         j = self.asm.springs.segments(e) + self.asm.springs.range_base
         return e, -FM[:, : 3 * nc].reshape(R, nc, 3), -FM[:, 3 * nc :].reshape(R, nc, 3), j
