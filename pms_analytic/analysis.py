@@ -175,9 +175,9 @@ def _case_result(asm: Assembly, kin: Kinematics, case: LoadCase, sol: RowSolutio
     """Row i's printed result (load case ``case``), with its flags and warnings."""
     nc = len(asm.conns)
     out, e, unstable = sol.outcomes[i], sol.e[i], bool(sol.unstable[i])
-    t, r = slice(0, 3 * nc), slice(3 * nc, 6 * nc)
-    states = MountStates(e[t].reshape(nc, 3), e[r].reshape(nc, 3), sol.F[i], sol.M[i],
-                         sol.index[i, t].reshape(nc, 3), sol.index[i, r].reshape(nc, 3))
+    ts, rs = slice(0, 3 * nc), slice(3 * nc, 6 * nc)
+    states = MountStates(e[ts].reshape(nc, 3), e[rs].reshape(nc, 3), sol.F[i], sol.M[i],
+                         sol.index[i, ts].reshape(nc, 3), sol.index[i, rs].reshape(nc, 3))
     warnings = list(kin.warnings)
     small_angle = bool(sol.small_angle_exceeded[i])
     if small_angle:
