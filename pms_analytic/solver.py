@@ -273,60 +273,107 @@ def range_iteration(kin: Kinematics, x0: np.ndarray, row: int, *, singular: bool
                    f"ranges still changing after {max_iterations} range iterations")
 
 
+def load_stepping_rows(kin: Kinematics, x0: np.ndarray, rows: np.ndarray, *, singular: bool = False,
+                       deadline: float | None = None) -> list[Outcome]:
+    """Continuation in the load factor for several cases at once (x0 (B, n): each case's
+    equilibrium at no load, ``rows`` (B,) its row in ``kin``): the load is applied in
+    increments, each solved by Newton from the previous equilibrium; an increment that fails
+    is halved, one that converges lets the next one double.  A case stops when its full load
+    converges, its increment falls below ``MIN_LOAD_STEP`` or its time runs out.
+
+    Every case has its own load factor, increment and stop: each round solves the next
+    increment of every case still stepping in ONE batched Newton (``newton`` treats its rows
+    independently), so a case's answer is what it gets stepping alone.  The time of a round
+    is charged to the cases in it, shared equally (each has ``MAX_SOLVE_SECONDS``), unless
+    ``deadline`` (time.perf_counter()) is given: then it stops every case still stepping."""
+    x = np.array(x0, dtype=float, ndmin=2).copy()
+    rows = np.asarray(rows, dtype=int).reshape(-1)
+    B = rows.size
+    scale = kin.ext.scale
+    full = scale[rows].copy()
+    lam = np.zeros(B)
+    step = np.full(B, FIRST_LOAD_STEP)
+    total = np.zeros(B, dtype=int)
+    steps = np.zeros(B, dtype=int)
+    last_message = [""] * B
+    last_residual = np.zeros(B)
+    outcome: list[Outcome | None] = [None] * B
+    spent = np.zeros(B)
+    per_case = deadline is None
+
+    def out_of_time(i: int) -> bool:
+        return spent[i] > tol.MAX_SOLVE_SECONDS if per_case else time.perf_counter() > deadline
+
+    try:
+        while True:
+            active = np.flatnonzero([o is None for o in outcome])
+            if not active.size:
+                break
+            target = np.minimum(1.0, lam[active] + step[active])
+            scale[rows[active]] = full[active] * target
+            clock = time.perf_counter()
+            # no round outlasts the case with the most time left (its share of the round)
+            until = clock + float(np.max(tol.MAX_SOLVE_SECONDS - spent[active])) * active.size if per_case \
+                else deadline
+            res = newton(kin, x[active], rows[active], singular=singular, max_iterations=STEP_ITERATIONS,
+                         deadline=until)
+            spent[active] += (time.perf_counter() - clock) / active.size
+            for a, i in enumerate(active):
+                o = res[a]
+                total[i] += o.iterations
+                last_message[i], last_residual[i] = o.message, o.max_residual
+                if o.converged:
+                    lam[i], x[i], steps[i] = target[a], o.x, steps[i] + 1
+                    step[i] *= 2.0
+                    if lam[i] >= 1.0:
+                        outcome[i] = Outcome(x[i].copy(), True, int(total[i]), float(o.max_residual), "",
+                                             f"load stepping ({steps[i]} increments)")
+                    continue
+                step[i] *= 0.5
+                late = out_of_time(i)
+                if step[i] < MIN_LOAD_STEP or late:
+                    why = "time limit reached" if late else f"increment below {MIN_LOAD_STEP:g}"
+                    outcome[i] = Outcome(x[i].copy(), False, int(total[i]), float("nan"),
+                                         f"load stepping stalled at {lam[i]:.4g} of the load ({why}; last: "
+                                         f"{o.message}): no equilibrium found beyond it - a limit point (e.g. "
+                                         "a strut buckling) or a load the mount curves cannot carry")
+    finally:
+        scale[rows] = full
+    return outcome  # type: ignore[return-value]
+
+
 def load_stepping(kin: Kinematics, x0: np.ndarray, row: int, *, singular: bool = False,
                   deadline: float | None = None) -> Outcome:
-    """Continuation in the load factor for one case: the load is applied in increments, each
-    solved by Newton from the previous equilibrium (x0 is the equilibrium at no load); an
-    increment that fails is halved, one that converges lets the next one double.  Stops when
-    the full load converges, the increment falls below ``MIN_LOAD_STEP`` or the deadline
-    passes."""
-    deadline = deadline if deadline is not None else time.perf_counter() + tol.MAX_SOLVE_SECONDS
-    scale = kin.ext.scale
-    full = scale[row]
-    rows = np.array([row])
-    lam, step, x, total, steps = 0.0, FIRST_LOAD_STEP, np.array(x0, dtype=float), 0, 0
-    last = None
-    try:
-        while lam < 1.0:
-            target = min(1.0, lam + step)
-            scale[row] = full * target
-            last = newton(kin, x[None], rows, singular=singular, max_iterations=STEP_ITERATIONS, deadline=deadline)[0]
-            total += last.iterations
-            if last.converged:
-                lam, x, steps = target, last.x, steps + 1
-                step *= 2.0
-                continue
-            step *= 0.5
-            if step < MIN_LOAD_STEP or time.perf_counter() > deadline:
-                why = "time limit reached" if time.perf_counter() > deadline else f"increment below {MIN_LOAD_STEP:g}"
-                return Outcome(x, False, total, float("nan"),
-                               f"load stepping stalled at {lam:.4g} of the load ({why}; last: {last.message}): "
-                               "no equilibrium found beyond it - a limit point (e.g. a strut buckling) or "
-                               "a load the mount curves cannot carry")
-    finally:
-        scale[row] = full
-    return Outcome(x, True, total, last.max_residual if last else 0.0, "", f"load stepping ({steps} increments)")
+    """``load_stepping_rows`` for one case (x0 (n,): its equilibrium at no load, ``row`` its
+    row in ``kin``): continuation in the load factor; stops when the full load converges,
+    the increment falls below ``MIN_LOAD_STEP`` or the time (``MAX_SOLVE_SECONDS``, or
+    ``deadline``) runs out."""
+    return load_stepping_rows(kin, np.asarray(x0, dtype=float)[None], np.array([row]), singular=singular,
+                              deadline=deadline)[0]
 
 
 def solve_step(kin: Kinematics, x0: np.ndarray, method: str = "newton", *, singular: bool = False) -> list[Outcome]:
     """Solve the load step of every case of ``kin`` (x0: (B, n)) by ``method``, then re-check
     the equilibrium of each final state independently of how it was reached.
 
-    'newton': globalized Newton at the full load for the whole batch; a case where it fails
-    is solved again by load stepping from the static equilibrium.  'range-iteration': the
+    'newton': globalized Newton at the full load for the whole batch; the cases where it
+    fails are solved again by load stepping from the static equilibrium, all at once
+    (``load_stepping_rows``).  'range-iteration': the
     paper's procedure, case by case, with no fallback (it reports its failures)."""
     x0 = np.array(x0, dtype=float, ndmin=2)
     if method == "newton":
         outs = newton(kin, x0, singular=singular)
-        for i, o in enumerate(outs):
+        for o in outs:
             o.strategy = "newton"
-            if not o.converged:
-                retry = load_stepping(kin, x0[i], i, singular=singular)
+        hard = np.array([i for i, o in enumerate(outs) if not o.converged], dtype=int)
+        if hard.size:  # every failed case stepped at once, each with its own load factor
+            retries = load_stepping_rows(kin, x0[hard], hard, singular=singular)
+            for i, retry in zip(hard, retries):
                 if retry.converged:
-                    retry.iterations += o.iterations
+                    retry.iterations += outs[i].iterations
                     outs[i] = retry
                 else:
-                    o.message = f"{o.message}; then {retry.message}"
+                    outs[i].message = f"{outs[i].message}; then {retry.message}"
     elif method == "range-iteration":
         outs = [range_iteration(kin, x0[i], i, singular=singular) for i in range(len(x0))]
         for o in outs:

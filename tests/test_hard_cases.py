@@ -143,3 +143,43 @@ def test_weight_only_case_is_the_static_equilibrium(paper_model):
     for kin in ("paper", "exact"):
         c = analyse(still, kinematics=kin).cases[0]
         assert c.converged and c.iterations == 0 and c.cg_translation_mm == (0.0, 0.0, 0.0)
+
+
+#: loads (N, N m) on the paper model that Newton fails at the full load in exact kinematics
+#: and load stepping solves (in 3 to 6 increments)
+HARD_LOADS = [([335.9, -5891.8, 6907.7], [286.9, -1983.2, 1095.5]), ([6743.0, -6143.0, 4032.0], [-98.7, -1487.2, -538.1]),
+              ([7091.2, 4115.3, 2475.7], [-925.4, -1239.7, -1648.8]), ([4737.8, -1473.7, 5238.4], [980.5, -1201.5, -1668.2])]
+
+
+def _stepped_together_and_alone(model, kinematics):
+    from pms_analytic.analysis import KINEMATICS
+    from pms_analytic.assembly import assemble, static_step
+    from pms_analytic.solver import load_stepping, load_stepping_rows, newton
+
+    asm = assemble(model)
+    kin = KINEMATICS[kinematics](asm, static_step(asm), list(model.load_cases))
+    x0 = np.zeros((len(model.load_cases), asm.n))
+    hard = np.array([i for i, o in enumerate(newton(kin, x0)) if not o.converged])
+    assert len(hard) == len(model.load_cases)
+    together = load_stepping_rows(kin, x0[hard], hard)
+    assert np.array_equal(kin.ext.scale, np.ones(len(hard)))  # every full load restored
+    alone = [load_stepping(kin, x0[i], int(i)) for i in hard]
+    for a, b in zip(together, alone):
+        assert (a.converged, a.iterations, a.message, a.strategy) == (b.converged, b.iterations, b.message, b.strategy)
+        assert np.abs(a.x - b.x).max() <= 1e-12  # m and rad: the same steps, to round-off
+    return together
+
+
+def test_load_stepping_on_a_batch_gives_each_case_what_it_gets_alone(paper_model):
+    """The cases Newton fails at the full load stepped all at once, each with its own load
+    factor, increment and stop, against each stepped alone: the same states, iterations,
+    convergence, messages and increments; on the paper model (exact kinematics: every case
+    converges, in different numbers of increments) and on loads no mount can carry (each
+    stalls at its own load factor)."""
+    cases = tuple(LoadCase(f"h{i}", np.array(f), np.array(m)) for i, (f, m) in enumerate(HARD_LOADS))
+    outs = _stepped_together_and_alone(replace(paper_model, load_cases=cases), "exact")
+    assert all(o.converged for o in outs) and len({o.strategy for o in outs}) > 1
+    m = small(fx=1e5, k1=0.0, k5=0.0)
+    stall = replace(m, load_cases=(m.load_cases[0], replace(m.load_cases[0], name="less", force=np.array([8e3, 0, 0]))))
+    outs = _stepped_together_and_alone(stall, "paper")
+    assert not any(o.converged for o in outs) and outs[0].message != outs[1].message
