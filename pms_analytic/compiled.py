@@ -8,14 +8,30 @@ module.  The kernels are compiled on first use and cached on disk (``cache=True`
 The spring law is the packed form of ``curves.PackedLaws`` (every law a padded piecewise
 cubic), evaluated with the same arithmetic in the same order as ``PackedLaws.evaluate``, so
 that the compiled and the numpy pipelines give the same numbers.
+
+The Newton driver (``newton_driver``) is ``solver.newton`` for one row around any residual
+kernel; every compiled kinematics wraps its own residual in it.  Compile-time rules kept
+here: a kernel that Python calls (an entry point) is a plain module-level function (a
+closure such as the driver is cached only inside the entry point that calls it), there are
+as few entry points as variants (each one re-optimises everything it calls), and no slice
+assignment in a kernel (its broadcasting checks cost seconds of compilation).  numba's cache
+checks only the entry point's own source file: after editing this module, clear the cache
+(``NUMBA_CACHE_DIR`` or the ``__pycache__`` folders) during development; an installed
+package rewrites every file at once.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
-__all__ = ["kernel", "spring"]
+from .solver import ARMIJO, MIN_STEP, WATCHDOG
+from .tolerances import RESIDUAL_TOL, STABILITY_TOL
+
+__all__ = ["CONVERGED", "NEEDS_LM", "NEEDS_MIN_NORM", "NOT_CONVERGED", "kernel", "lu_solve", "newton_driver",
+           "spring", "stable", "workspace"]
 
 
 def kernel(function=None, *, parallel: bool = False):
@@ -45,3 +61,233 @@ def spring(x: float, i: int, breakpoints: np.ndarray, origins: np.ndarray,
     if c3 == 0.0 and c2 == 0.0:  # a straight segment: Horner's form gives exactly this
         return c1 * t + c0, c1, j
     return ((c3 * t + c2) * t + c1) * t + c0, (3.0 * c3 * t + 2.0 * c2) * t + c1, j
+
+
+# ---------------------------------------------------------------- dense small linear algebra
+
+@kernel
+def lu_solve(J: np.ndarray, r: np.ndarray, dx: np.ndarray, LU: np.ndarray) -> bool:
+    """The Newton direction dx = -J^-1 r (n,) by Gaussian elimination with partial pivoting
+    (what ``np.linalg.solve`` does, LAPACK's getrf order); ``LU`` (n, n) is scratch.  False
+    when a pivot is exactly zero or dx is not finite (the numpy path then takes the
+    minimum-norm step)."""
+    n = r.shape[0]
+    for i in range(n):
+        dx[i] = -r[i]
+        for j in range(n):
+            LU[i, j] = J[i, j]
+    for k in range(n):
+        p = k
+        big = abs(LU[k, k])
+        for i in range(k + 1, n):
+            v = abs(LU[i, k])
+            if v > big:
+                big = v
+                p = i
+        if big == 0.0:
+            return False
+        if p != k:
+            for j in range(n):
+                t = LU[k, j]
+                LU[k, j] = LU[p, j]
+                LU[p, j] = t
+            t = dx[k]
+            dx[k] = dx[p]
+            dx[p] = t
+        inv = 1.0 / LU[k, k]
+        for i in range(k + 1, n):
+            m = LU[i, k] * inv
+            if m != 0.0:
+                for j in range(k + 1, n):
+                    LU[i, j] -= m * LU[k, j]
+                dx[i] -= m * dx[k]
+    for i in range(n - 1, -1, -1):
+        s = dx[i]
+        for j in range(i + 1, n):
+            s -= LU[i, j] * dx[j]
+        dx[i] = s / LU[i, i]
+    for i in range(n):
+        if not math.isfinite(dx[i]):
+            return False
+    return True
+
+
+@kernel
+def stable(K: np.ndarray, S: np.ndarray) -> bool:
+    """``modes.is_stable`` of one tangent stiffness K (m, m): the symmetric part scaled to a
+    unit diagonal has no eigenvalue below -STABILITY_TOL, i.e. it plus STABILITY_TOL I is
+    positive definite, which a Cholesky factorisation decides (``S`` (m, m) is scratch).  A
+    K with a non-finite entry is not judged unstable (False is returned only for a failed
+    factorisation of a finite K)."""
+    m = K.shape[0]
+    for i in range(m):
+        for j in range(m):
+            if not math.isfinite(K[i, j]):
+                return True
+    big = 0.0
+    for i in range(m):
+        big = max(big, abs(K[i, i]))
+    floor = 1e-12 * max(big, 1e-300)
+    for i in range(m):
+        for j in range(m):
+            S[i, j] = 0.5 * (K[i, j] + K[j, i])
+    for i in range(m):  # S[i, i] <- 1 / sqrt of the clipped diagonal, for the scaling
+        S[i, i] = 1.0 / math.sqrt(max(abs(S[i, i]), floor))
+    for i in range(m):
+        for j in range(m):
+            if i != j:
+                S[i, j] *= S[i, i] * S[j, j]
+    for i in range(m):  # the scaled diagonal: |d| / max(|d|, floor), with the sign of d
+        S[i, i] = K[i, i] * S[i, i] * S[i, i] + STABILITY_TOL
+    for k in range(m):  # Cholesky, lower triangle in place
+        d = S[k, k]
+        for j in range(k):
+            d -= S[k, j] * S[k, j]
+        if not d > 0.0:
+            return False
+        d = math.sqrt(d)
+        S[k, k] = d
+        for i in range(k + 1, m):
+            v = S[i, k]
+            for j in range(k):
+                v -= S[i, j] * S[k, j]
+            S[i, k] = v / d
+    return True
+
+
+# ---------------------------------------------------------------- the Newton driver
+
+#: what ``newton`` ended with (its first return value)
+CONVERGED = 0  #: max |r| < RESIDUAL_TOL at the final x
+NOT_CONVERGED = 1  #: the iteration limit, or a non-finite residual after the relapse
+NEEDS_MIN_NORM = 2  #: a Jacobian the LU cannot solve: the numpy path's minimum-norm step
+NEEDS_LM = 3  #: backtracking found no decrease: the numpy path's Levenberg-Marquardt step
+
+
+@kernel
+def workspace(n: int) -> tuple:
+    """The scratch arrays of one ``newton`` call for n unknowns, allocated once per chunk:
+    (r, J, LU, dx, best_x, xt, rt, Jt).  After ``newton`` returns, r (n,) and J (n, n) hold
+    the residual and Jacobian at the final x."""
+    return (np.empty(n), np.empty((n, n)), np.empty((n, n)), np.empty(n), np.empty(n), np.empty(n),
+            np.empty(n), np.empty((n, n)))
+
+
+@kernel
+def max_abs(r: np.ndarray) -> float:
+    """max |r_i| as ``np.max(np.abs(r))``: NaN when any entry is NaN."""
+    worst = 0.0
+    for i in range(r.shape[0]):
+        v = abs(r[i])
+        if math.isnan(v):
+            return v
+        worst = max(worst, v)
+    return worst
+
+
+@kernel
+def copy(src: np.ndarray, dst: np.ndarray) -> None:
+    """dst[:] = src for vectors (a loop: slice assignment costs seconds of compilation)."""
+    for i in range(src.shape[0]):
+        dst[i] = src[i]
+
+
+@kernel
+def copy_matrix(src: np.ndarray, dst: np.ndarray) -> None:
+    """dst[:, :] = src for matrices."""
+    for i in range(src.shape[0]):
+        for j in range(src.shape[1]):
+            dst[i, j] = src[i, j]
+
+
+@kernel
+def half_square(r: np.ndarray) -> float:
+    """The merit 0.5 |r|^2."""
+    s = 0.0
+    for i in range(r.shape[0]):
+        s += r[i] * r[i]
+    return 0.5 * s
+
+
+def newton_driver(evaluate):
+    """The globalized Newton of ``solver.newton`` for one row, compiled around a residual.
+
+    ``evaluate(problem, x, r, J, jacobian)`` is a ``@kernel`` that writes the residual (n,)
+    at x into r and, when ``jacobian``, its Jacobian dr/dx (n, n) into J; ``problem`` is
+    whatever it needs (a tuple of arrays and numbers, passed through untouched).  The
+    returned kernel ``newton(problem, x, work, max_iterations) -> (status, iterations,
+    worst)`` starts from x (n,) and leaves the final state in x, its residual and Jacobian
+    in ``work`` (``workspace(n)``).
+
+    The same steps as ``solver.newton``: full Newton steps while the merit 0.5 |r|^2
+    reaches a new low at least every WATCHDOG steps; then a relapse to the best point and
+    Armijo backtracking (sufficient decrease ARMIJO) down to a step of MIN_STEP; the stop
+    rules (a converged row: max |r| < RESIDUAL_TOL, checked at the top of each iteration on
+    the residual of the current x, so the answer is judged on its own final state with every
+    spring on the segment its deflection is on; the iteration limit; a non-finite residual
+    after the relapse).  What the numpy path does beyond that (the minimum-norm step of a
+    singular Jacobian, Levenberg-Marquardt, load stepping) ends the row with status
+    NEEDS_MIN_NORM, NEEDS_LM or NOT_CONVERGED for the caller to hand that row to
+    ``solver.solve_step``.  No wall-clock limit: the iteration limit and MIN_STEP bound the
+    work.  At a CONVERGED return the last evaluation was at the final x, so anything
+    ``evaluate`` leaves in ``problem`` is of the final state too.
+
+    Each factory call makes a new kernel (cached on disk under this function's name and the
+    residual's identity); call it once per residual, at import.
+    """
+
+    @kernel
+    def newton(problem, x, work, max_iterations):
+        r, J, LU, dx, best_x, xt, rt, Jt = work
+        n = x.shape[0]
+        evaluate(problem, x, r, J, True)
+        phi = half_square(r)
+        best_phi = phi
+        copy(x, best_x)
+        since_best = 0
+        careful = False  # True once the row has left the watchdog's full steps
+        for it in range(max_iterations + 1):
+            worst = max_abs(r)
+            if worst < RESIDUAL_TOL:
+                return CONVERGED, it, worst
+            if careful and not math.isfinite(worst):
+                return NOT_CONVERGED, it, worst
+            if it == max_iterations:
+                return NOT_CONVERGED, it, worst
+            if phi < best_phi:  # the watchdog: a new low resets the count
+                best_phi = phi
+                copy(x, best_x)
+                since_best = 0
+            else:
+                since_best += 1
+            if not careful and (since_best > WATCHDOG or not math.isfinite(phi)):
+                careful = True  # back to the best point, from now on with backtracking
+                copy(best_x, x)
+                evaluate(problem, x, r, J, True)
+                phi = half_square(r)
+            if not lu_solve(J, r, dx, LU):
+                return NEEDS_MIN_NORM, it, worst
+            if not careful:  # a full step, no test
+                for i in range(n):
+                    x[i] += dx[i]
+                evaluate(problem, x, r, J, True)
+                phi = half_square(r)
+                continue
+            t = 1.0
+            while True:  # Armijo backtracking
+                for i in range(n):
+                    xt[i] = x[i] + t * dx[i]
+                evaluate(problem, xt, rt, Jt, True)
+                phit = half_square(rt)
+                if math.isfinite(phit) and phit <= phi * (1.0 - 2.0 * ARMIJO * t):
+                    copy(xt, x)
+                    copy(rt, r)
+                    copy_matrix(Jt, J)
+                    phi = phit
+                    break
+                t *= 0.5
+                if t < MIN_STEP:
+                    return NEEDS_LM, it, worst
+        return NOT_CONVERGED, max_iterations, max_abs(r)
+
+    return newton

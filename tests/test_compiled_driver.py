@@ -1,0 +1,64 @@
+"""The compiled Newton driver (pms_analytic.compiled.newton_driver) takes the steps of
+solver.newton: the same iterates and iteration counts on a problem where the watchdog
+relapses and the backtracking runs, and the same stop where the residual cannot go down."""
+
+import numpy as np
+
+from pms_analytic import compiled
+from pms_analytic.solver import newton
+
+
+@compiled.kernel
+def _arctan(problem, x, r, J, jacobian):
+    (a,) = problem
+    n = x.shape[0]
+    for i in range(n):
+        r[i] = np.arctan(x[i]) - a[i]
+        if jacobian:
+            for j in range(n):
+                J[i, j] = 0.0
+            J[i, i] = 1.0 / (1.0 + x[i] * x[i])
+
+
+_newton = compiled.newton_driver(_arctan)
+
+
+@compiled.kernel
+def _solve(a, x, max_iterations):
+    return _newton((a,), x, compiled.workspace(x.shape[0]), max_iterations)
+
+
+class _Arctan:
+    """The same residual for solver.newton."""
+
+    analytic_jacobian = True
+
+    def __init__(self, a):
+        self.a = a
+
+    def residual(self, x, rows, segments=None, jacobian=True):
+        r = np.arctan(x) - self.a[rows]
+        J = np.zeros(x.shape + x.shape[-1:])
+        idx = np.arange(x.shape[1])
+        J[:, idx, idx] = 1.0 / (1.0 + x * x)
+        return r, J if jacobian else None
+
+
+def test_driver_takes_the_steps_of_solver_newton():
+    # arctan(x) = a: full Newton steps overshoot for |a| > 1.39 (the watchdog relapses and
+    # the backtracking takes over), converge quadratically below
+    a = np.array([[0.5, 1.2, 1.5], [1.45, -1.3, 0.1], [0.0, 0.0, 0.0], [1.55, 1.2, -1.5]])
+    ref = newton(_Arctan(a), np.zeros_like(a))
+    for i, o in enumerate(ref):
+        x = np.zeros(3)
+        status, iterations, worst = _solve(a[i], x, 50)
+        assert status == compiled.CONVERGED and o.converged
+        assert iterations == o.iterations
+        assert np.max(np.abs(x - o.x)) < 1e-12 and worst == o.max_residual
+    assert max(o.iterations for o in ref) > 6  # the hard rows went through the relapse
+
+
+def test_driver_stops_on_the_iteration_limit():
+    x = np.zeros(3)
+    status, iterations, _ = _solve(np.array([1.5, 1.5, 1.5]), x, 3)
+    assert status == compiled.NOT_CONVERGED and iterations == 3
