@@ -696,6 +696,31 @@ def _unstable(K: np.ndarray, bases: list, design: np.ndarray, free: np.ndarray) 
     return out
 
 
+def solve_block(asm: Assembly, geo: Geometry, static: BatchStatic, eff: Effects, loads: np.ndarray,
+                design: np.ndarray, kinematics: str, singular: bool) -> dict:
+    """Rows (``loads`` (R, 6), ``design`` (R,)) solved with the numpy path: Newton at the
+    full load with load stepping for the rows it fails (``solver.solve_step``), the final
+    check, the mount states, the flags and the stability test.  Returns arrays (R, ...): X,
+    converged, iterations, max_residual, e, F, M (reactions, PCS), j (reported ranges), the
+    flags (output.FLAGS), and ``messages`` {row: why} of the rows that did not converge."""
+    kin = KINEMATICS[kinematics](asm, geo, static, eff, loads, design)
+    R, n, nb = design.size, asm.n, asm.n // 6
+    outs = solve_step(kin, np.zeros((R, n)), "newton", singular=singular)
+    Xs = np.array([o.x for o in outs]).reshape(R, n)
+    c = np.array([o.converged for o in outs], dtype=bool)
+    rows = np.arange(R)
+    e, F, M, j = kin.states(Xs, rows)
+    turn = deg(np.linalg.norm(Xs.reshape(R, nb, 6)[:, :, 3:], axis=2).max(axis=1))
+    Kt = stiffness_at(kin, Xs, rows, kinematics)
+    return dict(X=Xs, converged=c, iterations=np.array([o.iterations for o in outs]),
+                max_residual=np.array([o.max_residual for o in outs]), e=e, F=F, M=M, j=j,
+                extrapolated=asm.springs.beyond_data(e).any(axis=1),
+                small_angle_exceeded=(turn > tol.SMALL_ANGLE_LIMIT_DEG) if kinematics == "paper" else np.zeros(R, bool),
+                ill_posed=static.free[design] > 0 if kinematics == "exact" else np.zeros(R, bool),
+                unstable=_unstable(Kt, static.free_basis, design, static.free) & c,
+                messages={i: outs[i].message for i in np.flatnonzero(~c)})
+
+
 def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter], values: np.ndarray,
                   with_modes: bool = False) -> DesignResults:
     """Solve every design (``values`` (D, P) of ``parameters``) for every load case of
@@ -705,14 +730,13 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
     for case k, to round-off."""
     asm = assemble(model, options.strut, options.rotational)
     cases = list(model.load_cases)
-    K, nc, n, nb = len(cases), len(asm.conns), asm.n, asm.n // 6
+    K, nc, n = len(cases), len(asm.conns), asm.n
     eff = effects(parameters, values, asm.conns, [s.name for s in model.struts], [c.name for c in cases])
     D = eff.spring_scale.shape[0]
     geo = geometry(asm, eff)
     static = static_steps(asm, geo, eff, model.gravity)
     base = np.array([np.concatenate([c.force, c.moment]) for c in cases]).reshape(K, 6)
     loads_all = (eff.load_scale[:, :, None] * base[None]).reshape(D * K, 6)
-    cls = KINEMATICS[options.kinematics]
     conv = np.zeros((D, K), dtype=bool)
     iters = np.zeros((D, K), dtype=int)
     maxres = np.full((D, K), np.nan)
@@ -726,30 +750,29 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
         if not dsg.size or not K:
             continue
         design = np.repeat(dsg, K)
-        rowsel = (design * K + np.tile(np.arange(K), dsg.size))
-        kin = cls(asm, geo, static, eff, loads_all[rowsel], design)
-        R = design.size
-        outs = solve_step(kin, np.zeros((R, n)), "newton", singular=singular)
-        Xs = np.array([o.x for o in outs]).reshape(R, n)
-        c = np.array([o.converged for o in outs], dtype=bool)
         kk = np.tile(np.arange(K), dsg.size)
-        X[design, kk] = Xs
-        conv[design, kk] = c
-        iters[design, kk] = [o.iterations for o in outs]
-        maxres[design, kk] = [o.max_residual for o in outs]
-        for i in np.flatnonzero(~c):
-            messages[(int(design[i]), int(kk[i]))] = outs[i].message
-        rows = np.arange(R)
-        e, F, M, j = kin.states(Xs, rows)
-        states[0][design, kk], states[1][design, kk], states[2][design, kk], states[3][design, kk] = e, F, M, j
-        flags["extrapolated"][design, kk] = asm.springs.beyond_data(e).any(axis=1)
-        turn = deg(np.linalg.norm(Xs.reshape(R, nb, 6)[:, :, 3:], axis=2).max(axis=1))
-        if options.kinematics == "paper":
-            flags["small_angle_exceeded"][design, kk] = turn > tol.SMALL_ANGLE_LIMIT_DEG
+        loads = loads_all[design * K + kk]
+        if options.engine == "compiled" and options.kinematics == "exact" and not singular:
+            from .compiled_exact import solve_rows  # numba: imported only for the compiled engine
+
+            out = solve_rows(asm, geo, static, eff, loads, design)
+            back = np.flatnonzero(out["fallback"])  # what the kernel hands back: the numpy path, at once
+            if back.size:
+                rest = solve_block(asm, geo, static, eff, loads[back], design[back], "exact", False)
+                for key, value in rest.items():
+                    if key != "messages":
+                        out[key][back] = value
+                out["messages"] = {int(back[i]): why for i, why in rest["messages"].items()}
         else:
-            flags["ill_posed"][design, kk] = static.free[design] > 0
-        Kt = stiffness_at(kin, Xs, rows, options.kinematics)
-        flags["unstable"][design, kk] = _unstable(Kt, static.free_basis, design, static.free) & c
+            out = solve_block(asm, geo, static, eff, loads, design, options.kinematics, singular)
+        X[design, kk], conv[design, kk], iters[design, kk], maxres[design, kk] = (
+            out["X"], out["converged"], out["iterations"], out["max_residual"])
+        for i, why in out["messages"].items():
+            messages[(int(design[i]), int(kk[i]))] = why
+        for s_, key in zip(states, ("e", "F", "M", "j")):
+            s_[design, kk] = out[key]
+        for f in flags:
+            flags[f][design, kk] = out[f]
     e, F, M, j = states
     et, er = e[..., :3 * nc].reshape(D, K, nc, 3), e[..., 3 * nc:].reshape(D, K, nc, 3)
     res = DesignResults(tuple(c.name for c in cases), tuple(asm.names), conv, iters, maxres,
