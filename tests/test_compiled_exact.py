@@ -1,0 +1,133 @@
+"""The compiled exact kinematics (pms_analytic.compiled_exact) give what the numpy engine
+gives: on the example models with designs that move and turn mounts, scale curves and scale
+the loads up to where load stepping is needed, and on random models (the shared hypothesis
+strategies), every number to 1e-10 mm (deg) and 1e-8 N (N m), every flag, iteration count,
+range and message identical."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+
+from pms_analytic.batch import solve_designs
+from pms_analytic.model import LoadCase
+from pms_analytic.options import Options
+from pms_analytic.reader import parse_model, read_model
+from pms_analytic.study import designs, parse_study
+
+from .conftest import FUZZ_COUNTS, models
+from .test_hard_cases import HARD_LOADS
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = sorted((ROOT / "models").glob("*.toml"))
+MM, DEG, N = 1e-10, 1e-10, 1e-8
+FLAGS = ("converged", "ill_posed", "unstable", "extrapolated", "small_angle_exceeded", "static_converged")
+
+
+def _both(model, parameters, values, **options):
+    compiled = solve_designs(model, Options(kinematics="exact", engine="compiled", **options), parameters, values)
+    numpy = solve_designs(model, Options(kinematics="exact", engine="numpy", **options), parameters, values)
+    return compiled, numpy
+
+
+def _assert_equal(a, b) -> dict:
+    """Every number within MM / DEG / N, every flag, count, range and message identical;
+    returns the largest differences.  A case that ran into the wall-clock limit (a limit
+    point the load stepping creeps up to, on a busy machine) stops where the clock says:
+    both engines must fail it, and its numbers are not compared."""
+    clock = {k for k, why in {**a.messages, **b.messages}.items() if "time limit" in why}
+    keep = np.ones(a.converged.shape, dtype=bool)
+    for d, k in clock:
+        keep[d, k] = False
+        assert not a.converged[d, k] and not b.converged[d, k]
+    assert keep.mean() > 0.9
+    for f in FLAGS[:-1]:
+        assert np.array_equal(getattr(a, f)[keep], getattr(b, f)[keep]), f
+    assert np.array_equal(a.static_converged, b.static_converged)
+    assert np.array_equal(a.iterations[keep], b.iterations[keep])
+    assert np.array_equal(a.range_t[keep], b.range_t[keep]) and np.array_equal(a.range_r[keep], b.range_r[keep])
+    assert {k: v for k, v in a.messages.items() if k not in clock} == {k: v for k, v in b.messages.items()
+                                                                     if k not in clock}
+    worst = {}
+    for f, limit in (("cg_mm", MM), ("deflection_mm", MM), ("cg_deg", DEG), ("rotation_deg", DEG),
+                     ("force_N", N), ("moment_Nm", N), ("max_residual", N)):
+        x, y = getattr(a, f)[keep], getattr(b, f)[keep]
+        assert np.array_equal(np.isnan(x), np.isnan(y)), f
+        d = float(np.nanmax(np.abs(x - y), initial=0.0))
+        assert d <= limit, (f, d)
+        worst[f] = d
+    return worst
+
+
+def _study(model) -> str:
+    """A study that moves one mount, turns another, scales a curve and the loads (to 3x)."""
+    first, second = model.mounts[0].name, model.mounts[-1].name
+    return (f'[study]\nmethod = "lhs"\nsamples = 6\nseed = 5\n'
+            f'[[parameter]]\nname = "z"\ntarget = "{first}.position.z"\noffset = [-10.0, 10.0]\n'
+            f'[[parameter]]\nname = "turn"\ntarget = "{second}.orientation.u"\nangle = [-12.0, 12.0]\n'
+            f'[[parameter]]\nname = "kw"\ntarget = "{first}.translational.w"\nscale = [0.7, 1.3]\n'
+            f'[[parameter]]\nname = "loads"\ntarget = "loads"\nscale = [0.5, 1.5]\n')
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
+def test_compiled_exact_equals_numpy_on_the_example_models(path):
+    model = read_model(path)
+    st = parse_study(_study(model), model)
+    a, b = _both(model, st.parameters, designs(st))
+    _assert_equal(a, b)
+    assert a.converged.any()
+
+
+def test_compiled_load_stepping_equals_numpy(paper_model):
+    """Loads Newton fails at the full load: the kernel's load stepping gives the numpy
+    engine's answers (the same increments, so the same iteration counts)."""
+    cases = tuple(LoadCase(f"h{i}", np.array(f), np.array(m)) for i, (f, m) in enumerate(HARD_LOADS))
+    model = replace(paper_model, load_cases=cases)
+    a, b = _both(model, [], np.zeros((1, 0)))
+    _assert_equal(a, b)
+    assert a.converged.all() and (a.iterations > 50).all()  # every case went through load stepping
+
+
+#: a load on the paper model whose full-load Newton fails without needing a
+#: Levenberg-Marquardt step: the kernel steps it (rows whose Newton needs one go to numpy)
+KERNEL_STEPPED = ([4068.890513167064, -7062.869615511076, 1674.117873893924],
+                  [380.15845195458525, -1585.0510932305797, 370.46880845235796])
+
+
+def test_the_kernel_steps_the_loads_itself(paper_model):
+    """A case finished by load stepping inside the kernel (not handed to numpy), with the
+    numpy engine's answer; the cases whose Newton needs Levenberg-Marquardt are handed back."""
+    from pms_analytic import compiled_exact
+    from pms_analytic.assembly import assemble
+    from pms_analytic.batch import geometry, static_steps
+    from pms_analytic.design import effects
+
+    cases = [LoadCase(f"h{i}", np.array(f), np.array(m)) for i, (f, m) in enumerate(HARD_LOADS + [KERNEL_STEPPED])]
+    asm = assemble(paper_model)
+    eff = effects([], np.zeros((1, 0)), asm.conns, [s.name for s in paper_model.struts], [c.name for c in cases])
+    geo = geometry(asm, eff)
+    static = static_steps(asm, geo, eff, paper_model.gravity)
+    loads = np.array([np.concatenate([c.force, c.moment]) for c in cases])
+    out = compiled_exact.solve_rows(asm, geo, static, eff, loads, np.zeros(len(cases), dtype=int))
+    assert out["fallback"].tolist() == [True] * len(HARD_LOADS) + [False]
+    assert out["increments"][-1] >= 2 and out["converged"][-1]
+    a, b = _both(replace(paper_model, load_cases=tuple(cases[-1:])), [], np.zeros((1, 0)))
+    _assert_equal(a, b)
+    assert a.iterations[0, 0] == out["iterations"][-1]
+
+
+@settings(max_examples=12, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(models())
+def test_compiled_exact_equals_numpy_on_random_models(text):
+    model = parse_model(text, "fuzz.toml")
+    st = parse_study('[study]\nmethod = "lhs"\nsamples = 3\nseed = 1\n[[parameter]]\nname = "loads"\n'
+                     'target = "loads"\nscale = [0.5, 2.0]\n', model)
+    a, b = _both(model, st.parameters, designs(st))
+    _assert_equal(a, b)
+    FUZZ_COUNTS["compiled exact: cases"] += a.converged.size
+    FUZZ_COUNTS["compiled exact: converged"] += int(a.converged.sum())
