@@ -86,17 +86,30 @@ def _rotation(t0, t1, t2, out, b, kind):
     else:  # J_l^-1 = I - K / 2 + (1 / a^2 - (1 + cos a) / (2 a sin a)) K^2
         c1 = -0.5
         c2 = 1.0 / 12.0 + a2 / 720.0 if small else 1.0 / (a * a) - (1.0 + math.cos(a)) / (2.0 * a * math.sin(a))
-    k00, k01, k02 = 0.0, -t2, t1
-    k10, k11, k12 = t2, 0.0, -t0
-    k20, k21, k22 = -t1, t0, 0.0
-    K = ((k00, k01, k02), (k10, k11, k12), (k20, k21, k22))
-    for i in range(3):
-        for j in range(3):
-            kk = K[i][0] * K[0][j] + K[i][1] * K[1][j] + K[i][2] * K[2][j]
-            if kind == 2:
-                out[b, i, j] = (1.0 if i == j else 0.0) - 0.5 * K[i][j] + c2 * kk
-            else:
-                out[b, i, j] = (1.0 if i == j else 0.0) + c1 * K[i][j] + c2 * kk
+    # K = [t~] and K @ K (as numpy's matmul sums it: its zero products drop out exactly)
+    q00, q11, q22 = -t2 * t2 - t1 * t1, -t2 * t2 - t0 * t0, -t1 * t1 - t0 * t0
+    q01, q02, q12 = t1 * t0, t2 * t0, t2 * t1
+    q10, q20, q21 = t0 * t1, t0 * t2, t1 * t2
+    if kind == 2:
+        out[b, 0, 0] = 1.0 + c2 * q00
+        out[b, 0, 1] = -0.5 * -t2 + c2 * q01
+        out[b, 0, 2] = -0.5 * t1 + c2 * q02
+        out[b, 1, 0] = -0.5 * t2 + c2 * q10
+        out[b, 1, 1] = 1.0 + c2 * q11
+        out[b, 1, 2] = -0.5 * -t0 + c2 * q12
+        out[b, 2, 0] = -0.5 * -t1 + c2 * q20
+        out[b, 2, 1] = -0.5 * t0 + c2 * q21
+        out[b, 2, 2] = 1.0 + c2 * q22
+    else:
+        out[b, 0, 0] = 1.0 + c2 * q00
+        out[b, 0, 1] = c1 * -t2 + c2 * q01
+        out[b, 0, 2] = c1 * t1 + c2 * q02
+        out[b, 1, 0] = c1 * t2 + c2 * q10
+        out[b, 1, 1] = 1.0 + c2 * q11
+        out[b, 1, 2] = c1 * -t0 + c2 * q12
+        out[b, 2, 0] = c1 * -t1 + c2 * q20
+        out[b, 2, 1] = c1 * t0 + c2 * q21
+        out[b, 2, 2] = 1.0 + c2 * q22
 
 
 @kernel
@@ -183,10 +196,10 @@ def evaluate(problem, x, r, J, jacobian):
             it = 3 * c + i
             ir = 3 * nc + 3 * c + i
             u = 0.0
-            for j in range(3):
-                for k in (0, 1, 2):
-                    wk = w0 if k == 0 else (w1 if k == 1 else w2)
-                    u += A[c, i, j] * W[RBT, j, k] * wk
+            for j in range(3):  # the sum of numpy's einsum, in its order
+                u += A[c, i, j] * W[RBT, j, 0] * w0
+                u += A[c, i, j] * W[RBT, j, 1] * w1
+                u += A[c, i, j] * W[RBT, j, 2] * w2
             e[it] = u + e0[it]
             e[ir] = (A[c, i, 0] * th0 + A[c, i, 1] * th1 + A[c, i, 2] * th2) + e0[ir]
             f, k_, j_ = spring(e[it], it, bp, lo, co)
