@@ -144,7 +144,6 @@ def newton(kin: Kinematics, x0: np.ndarray, rows: np.ndarray | None = None, *,
     x = np.array(x0, dtype=float, ndmin=2)
     B = x.shape[0]
     rows = np.arange(B) if rows is None else np.asarray(rows)
-    analytic = getattr(kin, "analytic_jacobian", False)
 
     def seg(idx):
         return None if segments is None else segments[idx]
@@ -218,12 +217,13 @@ def newton(kin: Kinematics, x0: np.ndarray, rows: np.ndarray | None = None, *,
         while pending.size:  # Armijo backtracking for the careful cases
             idx = active[pending]
             xt = x[idx] + t[pending, None] * dx[pending]
-            rt, Jt = kin.residual(xt, rows[idx], seg(idx), jacobian=analytic)
+            # the trial's residual alone (most trials are rejected); the Jacobian only where accepted
+            rt = kin.residual(xt, rows[idx], seg(idx), jacobian=False)[0]
             phit = 0.5 * np.einsum("bi,bi->b", rt, rt)
             ok = np.isfinite(phit) & (phit <= phi_start[pending] * (1.0 - 2.0 * ARMIJO * t[pending]))
             acc = idx[ok]
             if acc.size:
-                commit(acc, xt[ok], *((rt[ok], Jt[ok]) if analytic else _evaluate(kin, xt[ok], rows[acc], seg(acc))))
+                commit(acc, xt[ok], *_evaluate(kin, xt[ok], rows[acc], seg(acc)))
             pending = pending[~ok]
             t[pending] *= 0.5
             for p in pending[t[pending] < MIN_STEP]:  # no decrease along the step: damped Gauss-Newton

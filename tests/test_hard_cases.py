@@ -170,12 +170,14 @@ def _stepped_together_and_alone(model, kinematics):
     return together
 
 
-def test_load_stepping_on_a_batch_gives_each_case_what_it_gets_alone(paper_model):
+def test_load_stepping_on_a_batch_gives_each_case_what_it_gets_alone(paper_model, monkeypatch):
     """The cases Newton fails at the full load stepped all at once, each with its own load
     factor, increment and stop, against each stepped alone: the same states, iterations,
     convergence, messages and increments; on the paper model (exact kinematics: every case
     converges, in different numbers of increments) and on loads no mount can carry (each
-    stalls at its own load factor)."""
+    stalls at its own load factor).  The wall-clock limit is lifted: where a busy machine
+    reaches it is not what is compared."""
+    monkeypatch.setattr(tol, "MAX_SOLVE_SECONDS", 600.0)
     cases = tuple(LoadCase(f"h{i}", np.array(f), np.array(m)) for i, (f, m) in enumerate(HARD_LOADS))
     outs = _stepped_together_and_alone(replace(paper_model, load_cases=cases), "exact")
     assert all(o.converged for o in outs) and len({o.strategy for o in outs}) > 1
