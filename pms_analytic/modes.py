@@ -95,9 +95,53 @@ def condense(K: np.ndarray) -> np.ndarray:
     return Kpp - Kps @ np.linalg.pinv(Kss, rcond=1e-12) @ Ksp
 
 
+#: a stiffness whose asymmetry max|K - K^T| is below this times max|K| is taken as symmetric
+#: (its eigenvalues move by no more than that, relative) and solved as the symmetric problem
+SYMMETRY_RTOL = 1e-10
+
+
 def eigen(K: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """w^2 (B, 6) ascending, the eigenvectors (B, 6, 6) as columns (real, SI), and the
-    relative imaginary part (B,) of K phi = w^2 M phi for (B, 6, 6) K and M."""
+    """w^2 (B, 6) ascending, the eigenvectors (B, 6, 6) as columns (real, SI, unit length,
+    largest component positive), and the relative imaginary part (B,) of K phi = w^2 M phi
+    for (B, 6, 6) K and M (M symmetric positive definite).
+
+    A symmetric K (``SYMMETRY_RTOL``) is the symmetric generalized eigenproblem, solved
+    through the Cholesky factor of M (``eigen_symmetric``); any other K, e.g. a paper
+    kinematics stiffness under load, by the general one (``eigen_general``)."""
+    K = np.asarray(K, dtype=float)
+    M = np.broadcast_to(np.asarray(M, dtype=float), K.shape)
+    sym = np.max(np.abs(K - np.swapaxes(K, -1, -2)), axis=(-2, -1)) <= SYMMETRY_RTOL * np.max(np.abs(K), axis=(-2, -1))
+    if sym.all():
+        return eigen_symmetric(K, M)
+    if not sym.any():
+        return eigen_general(K, M)
+    lam, vec = np.empty(K.shape[:-1]), np.empty(K.shape)
+    imag = np.zeros(K.shape[:-2])
+    lam[sym], vec[sym], imag[sym] = eigen_symmetric(K[sym], M[sym])
+    lam[~sym], vec[~sym], imag[~sym] = eigen_general(K[~sym], M[~sym])
+    return lam, vec, imag
+
+
+def _unit_columns(vec: np.ndarray) -> np.ndarray:
+    """Each column scaled to unit length with its largest component positive."""
+    vec = vec / np.linalg.norm(vec, axis=-2, keepdims=True)
+    big = np.take_along_axis(vec, np.argmax(np.abs(vec), axis=-2)[..., None, :], -2)
+    return vec * np.where(big < 0, -1.0, 1.0)
+
+
+def eigen_symmetric(K: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``eigen`` for symmetric K: with M = L L^T, the symmetric L^-1 K L^-T y = w^2 y
+    (``eigh``, its symmetric part), phi = L^-T y; the imaginary part is 0."""
+    L = np.linalg.cholesky(M)
+    Li = np.linalg.inv(L)
+    C = Li @ K @ np.swapaxes(Li, -1, -2)
+    lam, y = np.linalg.eigh(0.5 * (C + np.swapaxes(C, -1, -2)))
+    return lam, _unit_columns(np.swapaxes(Li, -1, -2) @ y), np.zeros(K.shape[:-2])
+
+
+def eigen_general(K: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``eigen`` for any K: the eigenproblem of M^-1 K (``eig``), sorted by real part; the
+    vectors rotated onto the real axis."""
     A = np.linalg.solve(M, K)
     lam, vec = np.linalg.eig(A)
     order = np.argsort(lam.real, axis=-1)
@@ -108,7 +152,7 @@ def eigen(K: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
     k = np.argmax(np.abs(vec), axis=-2)[..., None, :]
     phase = np.take_along_axis(vec, k, -2)
     vec = (vec * (np.abs(phase) / np.where(phase == 0, 1.0, phase))).real
-    return lam.real, vec, imag
+    return lam.real, _unit_columns(vec), imag
 
 
 def frequencies_hz(lam: np.ndarray) -> np.ndarray:
