@@ -267,6 +267,36 @@ def static_steps(asm: Assembly, geo: Geometry, eff: Effects, gravity: float) -> 
     return BatchStatic(q, e0, f0, k0, weight, free, converged, worst, iterations, valid, bases)
 
 
+def static_steps_compiled(asm: Assembly, geo: Geometry, eff: Effects, gravity: float) -> BatchStatic:
+    """``static_steps`` with the compiled kernel (``compiled_static``) for every design it
+    takes (no mechanism, a finite state) and ``static_steps`` itself for the others."""
+    from . import compiled_static  # numba is imported only where its kernel runs
+
+    D, n = eff.spring_scale.shape[0], asm.n
+    G = geo.B.shape[0]
+    weight = np.zeros((D, 3))
+    weight[:, 2] = -asm.model.powertrain.mass * eff.mass_scale * gravity
+    geometry_of = np.arange(D) if G > 1 else np.zeros(D, dtype=int)
+    q, e0, f0, k0, worst, iterations, done = compiled_static.solve(geo.B, geometry_of, asm.springs,
+                                                                   eff.spring_scale, weight)
+    valid = done.copy()
+    bases = [np.zeros((n, 0)) for _ in range(D)]
+    out = BatchStatic(q, e0, f0, k0, weight, np.zeros(D, dtype=int), done & (worst < tol.RESIDUAL_TOL), worst,
+                      iterations, valid, bases)
+    rest = np.flatnonzero(~done)
+    if rest.size:  # the numpy path, for those designs at once
+        sub = Effects(*(getattr(eff, f)[rest] for f in ("spring_scale", "position", "rotation", "mass_scale",
+                                                        "inertia_scale", "cg", "load_scale")), eff.geometry)
+        sub_geo = geo if G == 1 else Geometry(*(a[rest] for a in (geo.A, geo.arm_a, geo.arm_b, geo.origins, geo.Bt,
+                                                                  geo.Br, geo.B)))
+        s = static_steps(asm, sub_geo, sub, gravity)
+        for name in ("q", "e0", "f0", "k0", "weight", "free", "converged", "max_residual", "iterations", "valid"):
+            getattr(out, name)[rest] = getattr(s, name)
+        for i, d in enumerate(rest):
+            bases[d] = s.free_basis[i]
+    return out
+
+
 class ExternalRows:
     """The loads of R rows (``kinematics.ExternalLoads`` for a batch of designs): the weight
     of each row's design, always on, plus its case's load times ``scale`` (the load
@@ -709,7 +739,7 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
     eff = effects(parameters, values, asm.conns, [s.name for s in model.struts], [c.name for c in cases])
     D = eff.spring_scale.shape[0]
     geo = geometry(asm, eff)
-    static = static_steps(asm, geo, eff, model.gravity)
+    static = (static_steps_compiled if options.engine == "compiled" else static_steps)(asm, geo, eff, model.gravity)
     base = np.array([np.concatenate([c.force, c.moment]) for c in cases]).reshape(K, 6)
     loads_all = (eff.load_scale[:, :, None] * base[None]).reshape(D * K, 6)
     cls = KINEMATICS[options.kinematics]
@@ -721,18 +751,13 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
     states = [np.full((D, K, 6 * nc), np.nan), np.full((D, K, nc, 3), np.nan), np.full((D, K, nc, 3), np.nan),
               np.zeros((D, K, 6 * nc), dtype=int)]
     flags = {f: np.zeros((D, K), dtype=bool) for f in ("ill_posed", "unstable", "extrapolated", "small_angle_exceeded")}
-    for singular in (False, True):
-        dsg = np.flatnonzero(static.valid & ((static.free > 0) == singular))
-        if not dsg.size or not K:
-            continue
-        design = np.repeat(dsg, K)
-        rowsel = (design * K + np.tile(np.arange(K), dsg.size))
+    def solve_rows(design: np.ndarray, kk: np.ndarray, rowsel: np.ndarray, singular: bool) -> None:
+        """The numpy path (``solver.solve_step``, its fallbacks included) for these rows."""
         kin = cls(asm, geo, static, eff, loads_all[rowsel], design)
         R = design.size
         outs = solve_step(kin, np.zeros((R, n)), "newton", singular=singular)
         Xs = np.array([o.x for o in outs]).reshape(R, n)
         c = np.array([o.converged for o in outs], dtype=bool)
-        kk = np.tile(np.arange(K), dsg.size)
         X[design, kk] = Xs
         conv[design, kk] = c
         iters[design, kk] = [o.iterations for o in outs]
@@ -750,6 +775,29 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
             flags["ill_posed"][design, kk] = static.free[design] > 0
         Kt = stiffness_at(kin, Xs, rows, options.kinematics)
         flags["unstable"][design, kk] = _unstable(Kt, static.free_basis, design, static.free) & c
+
+    for singular in (False, True):
+        dsg = np.flatnonzero(static.valid & ((static.free > 0) == singular))
+        if not dsg.size or not K:
+            continue
+        design = np.repeat(dsg, K)
+        rowsel = (design * K + np.tile(np.arange(K), dsg.size))
+        kk = np.tile(np.arange(K), dsg.size)
+        if options.engine == "compiled" and options.kinematics == "paper" and not singular:
+            from . import compiled_paper  # numba is imported only where its kernel runs
+
+            out = compiled_paper.solve(cls(asm, geo, static, eff, loads_all[rowsel], design))
+            f = out.finished
+            d, k = design[f], kk[f]
+            X[d, k], conv[d, k], iters[d, k], maxres[d, k] = out.x[f], True, out.iterations[f], out.max_residual[f]
+            states[0][d, k], states[1][d, k], states[2][d, k] = out.e[f], out.F[f], out.M[f]
+            states[3][d, k] = out.segments[f] + asm.springs.range_base
+            flags["extrapolated"][d, k], flags["unstable"][d, k] = out.extrapolated[f], out.unstable[f]
+            flags["small_angle_exceeded"][d, k] = out.small_angle_exceeded[f]
+            if not f.all():  # the rows the kernel leaves: the numpy path, all of them at once
+                solve_rows(design[~f], kk[~f], rowsel[~f], singular)
+            continue
+        solve_rows(design, kk, rowsel, singular)
     e, F, M, j = states
     et, er = e[..., :3 * nc].reshape(D, K, nc, 3), e[..., 3 * nc:].reshape(D, K, nc, 3)
     res = DesignResults(tuple(c.name for c in cases), tuple(asm.names), conv, iters, maxres,
@@ -761,6 +809,15 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
         f, dom, dec = design_modes(model, asm, geo, static, eff, options.kinematics)
         res = replace(res, frequencies_Hz=f, dominant=dom, decoupling_percent=dec)
     return res
+
+
+def warm_up(model: Model, options: Options, parameters: Sequence[Parameter], values: np.ndarray) -> None:
+    """Compile (or load from the disk cache) the compiled engine's kernels in this process by
+    solving the first design, so that worker processes started afterwards load them from the
+    cache instead of each compiling them (and only this process says it is compiling).
+    Nothing for the numpy engine."""
+    if options.engine == "compiled" and len(values):
+        solve_designs(model, options, parameters, np.asarray(values, dtype=float)[:1])
 
 
 def design_modes(model: Model, asm: Assembly, geo: Geometry, static: BatchStatic, eff: Effects,

@@ -22,29 +22,61 @@ package rewrites every file at once.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import sys
+from collections.abc import Iterator
 
 import numpy as np
 from numba import njit
+from numba.core import event
 
 from .solver import ARMIJO, MIN_STEP, WATCHDOG
 from .tolerances import RESIDUAL_TOL, STABILITY_TOL
 
-__all__ = ["CONVERGED", "NEEDS_LM", "NEEDS_MIN_NORM", "NOT_CONVERGED", "kernel", "lu_solve", "newton_driver",
-           "spring", "stable", "workspace"]
+__all__ = ["CONVERGED", "FIRST_RUN", "NEEDS_LM", "NEEDS_MIN_NORM", "NOT_CONVERGED", "first_run", "kernel", "lu_solve",
+           "newton_driver", "spring", "stable", "workspace"]
 
 
-def kernel(function=None, *, parallel: bool = False):
+FIRST_RUN = "compiling the batch kernel, first run only"  #: the one line a cold cache prints
+
+
+class _FirstRun(event.Listener):
+    """Says FIRST_RUN once per process on stderr when a kernel is being compiled (numba's
+    compile event fires only when its on-disk cache has no entry for the call)."""
+
+    said = False
+
+    def on_start(self, ev) -> None:
+        if not _FirstRun.said:
+            _FirstRun.said = True
+            print(FIRST_RUN, file=sys.stderr, flush=True)
+
+    def on_end(self, ev) -> None:
+        pass
+
+
+@contextlib.contextmanager
+def first_run() -> Iterator[None]:
+    """Within it, the first compilation of a kernel (a cold cache) prints FIRST_RUN."""
+    with event.install_listener("numba:compile", _FirstRun()):
+        yield
+
+
+def kernel(function=None, *, parallel: bool = False, inline: bool = False):
     """``numba.njit`` with the project's settings: cached on disk, no Python objects.
 
     Use it bare (``@kernel``) or as ``@kernel(parallel=True)``.  A serial and a parallel
     variant of one kernel must be two Python functions: numba gives two dispatchers of one
-    function one cache entry."""
-    decorate = njit(cache=True, parallel=parallel)
+    function one cache entry.  ``inline`` puts a small helper's code into each caller
+    (numba's ``inline="always"``) instead of compiling it on its own: every separately
+    compiled function costs its own pass through the compiler, and once more for each
+    constant argument it is called with (numba specialises on literal integers)."""
+    decorate = njit(cache=True, parallel=parallel, inline="always" if inline else "never")
     return decorate if function is None else decorate(function)
 
 
-@kernel
+@kernel(inline=True)
 def spring(x: float, i: int, breakpoints: np.ndarray, origins: np.ndarray,
            coefficients: np.ndarray) -> tuple[float, float, int]:
     """Force, slope and 0-based segment of law ``i`` of a ``PackedLaws`` table at deflection
@@ -65,7 +97,7 @@ def spring(x: float, i: int, breakpoints: np.ndarray, origins: np.ndarray,
 
 # ---------------------------------------------------------------- dense small linear algebra
 
-@kernel
+@kernel(inline=True)
 def lu_solve(J: np.ndarray, r: np.ndarray, dx: np.ndarray, LU: np.ndarray) -> bool:
     """The Newton direction dx = -J^-1 r (n,) by Gaussian elimination with partial pivoting
     (what ``np.linalg.solve`` does, LAPACK's getrf order); ``LU`` (n, n) is scratch.  False
@@ -112,7 +144,7 @@ def lu_solve(J: np.ndarray, r: np.ndarray, dx: np.ndarray, LU: np.ndarray) -> bo
     return True
 
 
-@kernel
+@kernel(inline=True)
 def stable(K: np.ndarray, S: np.ndarray) -> bool:
     """``modes.is_stable`` of one tangent stiffness K (m, m): the symmetric part scaled to a
     unit diagonal has no eigenvalue below -STABILITY_TOL, i.e. it plus STABILITY_TOL I is
@@ -164,7 +196,7 @@ NEEDS_MIN_NORM = 2  #: a Jacobian the LU cannot solve: the numpy path's minimum-
 NEEDS_LM = 3  #: backtracking found no decrease: the numpy path's Levenberg-Marquardt step
 
 
-@kernel
+@kernel(inline=True)
 def workspace(n: int) -> tuple:
     """The scratch arrays of one ``newton`` call for n unknowns, allocated once per chunk:
     (r, J, LU, dx, best_x, xt, rt, Jt).  After ``newton`` returns, r (n,) and J (n, n) hold
@@ -173,7 +205,7 @@ def workspace(n: int) -> tuple:
             np.empty(n), np.empty((n, n)))
 
 
-@kernel
+@kernel(inline=True)
 def max_abs(r: np.ndarray) -> float:
     """max |r_i| as ``np.max(np.abs(r))``: NaN when any entry is NaN."""
     worst = 0.0
@@ -185,14 +217,14 @@ def max_abs(r: np.ndarray) -> float:
     return worst
 
 
-@kernel
+@kernel(inline=True)
 def copy(src: np.ndarray, dst: np.ndarray) -> None:
     """dst[:] = src for vectors (a loop: slice assignment costs seconds of compilation)."""
     for i in range(src.shape[0]):
         dst[i] = src[i]
 
 
-@kernel
+@kernel(inline=True)
 def copy_matrix(src: np.ndarray, dst: np.ndarray) -> None:
     """dst[:, :] = src for matrices."""
     for i in range(src.shape[0]):
@@ -200,7 +232,7 @@ def copy_matrix(src: np.ndarray, dst: np.ndarray) -> None:
             dst[i, j] = src[i, j]
 
 
-@kernel
+@kernel(inline=True)
 def half_square(r: np.ndarray) -> float:
     """The merit 0.5 |r|^2."""
     s = 0.0
