@@ -56,9 +56,18 @@ def add_option(p: argparse.ArgumentParser, name: str) -> None:
     p.add_argument(flag, choices=CHOICES[name], default=default, help=f"{HELP[name]} (default: {shown})")
 
 
+def add_engine(p: argparse.ArgumentParser) -> None:
+    """``--engine`` for a command that solves many designs (``pms sweep``, ``pms optimize``),
+    where the compiled kernel is the default: its one-time compilation and the 0.5-1.5 s of
+    loading numba pay off over thousands of design-cases, not over one model's few cases
+    (``pms solve``, ``modes``, ``frf`` keep the numpy engine and never import numba)."""
+    p.add_argument("--engine", choices=CHOICES["engine"], default="compiled",
+                   help=f"{HELP['engine']} (default: compiled)")
+
+
 def options_from(args: argparse.Namespace) -> Options:
     """The ``Options`` named on the command line (the defaults for options not offered)."""
-    given = {k: getattr(args, k) for k in ("kinematics", "strut", "rotational", "method", "strut_mass")
+    given = {k: getattr(args, k) for k in ("kinematics", "strut", "rotational", "method", "strut_mass", "engine")
              if getattr(args, k, None) is not None}
     return Options(**given)
 

@@ -38,12 +38,13 @@ FAILED = 1e12  #: a design whose solve did not converge
 
 def add_command(sub) -> None:
     """Register ``pms optimize`` on the ``pms`` parser's subparsers ``sub``."""
-    from .arguments import add_model, add_option, count
+    from .arguments import add_engine, add_model, add_option, count
 
     p = sub.add_parser("optimize", help="optimise the study's parameters for its objective under its constraints")
     add_model(p, cases=False)  # MODEL, --strut, --rotational
     p.add_argument("study", help="study file with [[parameter]] bounds, [objective] and [[constraint]]")
     add_option(p, "kinematics")
+    add_engine(p)
     p.add_argument("--workers", type=count, default=None, metavar="N", help="local processes (default: every core)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="evaluate on this Dask scheduler (tcp://HOST:PORT)")
     p.add_argument("--generations", type=count, default=60, metavar="N", help="at most N generations (default 60)")
@@ -344,6 +345,10 @@ def cmd_optimize(args) -> int:
         raise ModelError(f"{args.study}: parameter '{idle[0].name}' target: {idle[0].target!r}: the {options.strut} "
                          f"strut model has no mount {idle[0].mount!r}")
     workers = args.workers or default_workers()
+    if workers > 1 and args.scheduler is None:  # compiled here once, loaded from the cache by the workers
+        from pms_analytic.batch import warm_up
+
+        warm_up(model, options, study.parameters, nominal(study)[None])
     out = optimize(model, options, study, workers, args.scheduler, args.generations, args.popsize)
     d = result_dict(study, out)
     text = json.dumps(d, indent=2) + "\n" if args.format == "json" else result_text(model, study, d)

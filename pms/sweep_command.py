@@ -47,12 +47,13 @@ PERCENTILES = (5, 50, 95)
 
 def add_command(sub) -> None:
     """Register ``pms sweep`` on the ``pms`` parser's subparsers ``sub``."""
-    from .arguments import add_model, add_option, count
+    from .arguments import add_engine, add_model, add_option, count
 
     p = sub.add_parser("sweep", help="solve every design of a study (grid, LHS, random, tolerance corners)")
     add_model(p, cases=False)  # MODEL, --strut, --rotational
     p.add_argument("study", help="study file (TOML, docs/study-format.md)")
     add_option(p, "kinematics")
+    add_engine(p)
     p.add_argument("-o", "--output", metavar="TABLE", help="the result table: TABLE.csv or TABLE.parquet")
     p.add_argument("--workers", type=count, default=None, metavar="N",
                    help="local processes (default: every core; small sweeps run in this process)")
@@ -172,7 +173,8 @@ def summary_text(s: Summary, study, options, D: int, K: int, names: Sequence[str
 
 def _manifest(args, options, D: int, C: int, columns: list[str]) -> dict:
     return {"format": PARTS_FORMAT, "model_sha256": _sha(args.model), "study_sha256": _sha(args.study),
-            "options": options.as_dict(), "designs": D, "chunk": C, "columns": columns}
+            "options": {k: v for k, v in options.as_dict().items() if k != "engine"},  # both engines: one table
+            "designs": D, "chunk": C, "columns": columns}
 
 
 def _check_manifest(parts: Path, want: dict, resume: bool, output: str) -> None:
@@ -254,6 +256,7 @@ def cmd_sweep(args) -> int:
     """``pms sweep``; returns the exit status."""
     from .arguments import options_from
     from .files import emit
+    from pms_analytic.batch import warm_up
     from pms_analytic.design import unused
     from pms_analytic.model import ModelError, connections
     from pms_analytic.reader import read_model
@@ -320,6 +323,8 @@ def cmd_sweep(args) -> int:
         workers = 1
     progress = _progress(sum(len(jobs[i].values) for i in todo))
     done = set(on_disk)
+    if workers > 1 and args.scheduler is None and todo:  # compiled here once, loaded from the cache by the workers
+        warm_up(model, options, study.parameters, values)
     try:
         for _, out in run_jobs(run_chunk, [jobs[i] for i in todo], workers, args.scheduler):
             job = jobs[out.index]

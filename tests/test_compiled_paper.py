@@ -1,0 +1,225 @@
+"""The compiled engine (pms_analytic.compiled_paper, compiled_static) gives what the numpy
+engine gives: on every example model with designs that scale, move and turn mounts, scale
+the mass and the loads, under every strut model and rotational set, and on the random models
+of the property-based tests.  Every number to 1e-10 mm (deg) and 1e-8 N (N m), every flag,
+range and iteration count identical.
+
+The kernels compile once per test session from an empty cache (about 20-40 s of CPU under
+load); the example counts are bounded to keep the run short.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from pms_analytic.batch import solve_designs
+from pms_analytic.model import ModelError
+from pms_analytic.options import Options
+from pms_analytic.reader import parse_model, read_model
+from pms_analytic.study import designs, parse_study
+
+from .conftest import FUZZ_COUNTS, ROOT, models
+
+EXAMPLE_MODELS = sorted((ROOT / "models").glob("*.toml"))
+MM_TOL = 1e-10  #: mm and deg
+N_TOL = 1e-8  #: N and N m
+OPTION_SETS = (dict(strut="generic", rotational="all"), dict(strut="generic", rotational="strut-mount1"),
+               dict(strut="generic", rotational="none"), dict(strut="simplified"))
+#: random models of the property-based part; PMS_FUZZ_EXAMPLES raises it for a long run
+FUZZ_EXAMPLES = min(int(os.environ.get("PMS_FUZZ_EXAMPLES", "25")), 200)
+
+LARGEST: dict[str, float] = {}  #: the largest differences seen, for the terminal summary
+
+
+def assert_same(a, b) -> None:
+    """Two DesignResults agree: numbers to MM_TOL / N_TOL (NaN where the other is NaN),
+    everything else exactly."""
+    for name, bound in (("cg_mm", MM_TOL), ("cg_deg", MM_TOL), ("deflection_mm", MM_TOL), ("rotation_deg", MM_TOL),
+                        ("force_N", N_TOL), ("moment_Nm", N_TOL), ("max_residual", N_TOL)):
+        x, y = getattr(a, name), getattr(b, name)
+        assert np.array_equal(np.isnan(x), np.isnan(y)), name
+        diff = float(np.max(np.abs(x - y), initial=0.0, where=~np.isnan(x)))
+        LARGEST[name] = max(LARGEST.get(name, 0.0), diff)
+        assert diff <= bound, f"{name}: the engines differ by {diff:.3g}"
+    for name in ("converged", "iterations", "range_t", "range_r", "ill_posed", "unstable", "extrapolated",
+                 "small_angle_exceeded", "static_converged"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert a.messages == b.messages
+
+
+def example_study(model, strut: str, samples: int = 10) -> str:
+    """An LHS study of ``model``: a mount's vertical rate, another's height and orientation,
+    a strut mount's axial rate (where there is one), the mass and the loads."""
+    m = [mt.name for mt in model.mounts]
+    text = [f'[study]\nmethod = "lhs"\nsamples = {samples}\nseed = 3\n',
+            f'[[parameter]]\nname = "kw"\ntarget = "{m[0]}.translational.w"\nscale = [0.6, 1.4]\n',
+            f'[[parameter]]\nname = "z"\ntarget = "{m[-1]}.position.z"\noffset = [-15.0, 15.0]\n',
+            f'[[parameter]]\nname = "turn"\ntarget = "{m[-1]}.orientation.u"\nangle = [-20.0, 20.0]\n',
+            '[[parameter]]\nname = "mass"\ntarget = "powertrain.mass"\nscale = [0.9, 1.1]\n',
+            '[[parameter]]\nname = "loads"\ntarget = "loads"\nscale = [0.7, 1.3]\n']
+    if model.struts and strut == "generic":
+        s = model.struts[0].name
+        text.append(f'[[parameter]]\nname = "ku"\ntarget = "{s}/mount1.translational.u"\nscale = [0.5, 1.5]\n')
+    return "\n".join(text)
+
+
+@pytest.mark.parametrize("path", EXAMPLE_MODELS, ids=lambda p: p.stem)
+def test_engines_agree_on_the_example_models(path: Path):
+    model = read_model(path)
+    for opts in OPTION_SETS:
+        study = parse_study(example_study(model, opts["strut"]), model)
+        values = designs(study)
+        a = solve_designs(model, Options(**opts), study.parameters, values)
+        b = solve_designs(model, Options(engine="compiled", **opts), study.parameters, values)
+        assert_same(a, b)
+        assert a.converged.any()
+
+
+def test_engines_agree_on_the_paper_sweep():
+    """The paper's LHS study (models/studies/shangguan2011_lhs.toml), 200 designs."""
+    model = read_model(ROOT / "models" / "shangguan2011.toml")
+    study = parse_study((ROOT / "models" / "studies" / "shangguan2011_lhs.toml").read_text(), model)
+    values = designs(study)[:200]
+    a = solve_designs(model, Options(), study.parameters, values)
+    b = solve_designs(model, Options(engine="compiled"), study.parameters, values)
+    assert_same(a, b)
+    assert a.converged.all() and a.extrapolated.any()
+
+
+#: the random models' designs: the loads scaled and the first mount turned about its v axis
+FUZZ_STUDY = ('[study]\nmethod = "lhs"\nsamples = 2\n[[parameter]]\nname = "loads"\ntarget = "loads"\n'
+              'scale = [0.5, 1.5]\n[[parameter]]\nname = "turn"\ntarget = "m0.orientation.v"\nangle = [-20.0, 20.0]\n')
+
+
+def test_engines_agree_on_random_models():
+    counts = {"models": 0, "rows": 0, "converged": 0}
+
+    @settings(max_examples=FUZZ_EXAMPLES, deadline=None, derandomize=True,
+              suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+    @given(models(), st.sampled_from(["generic", "simplified"]), st.floats(0.5, 1.5), st.floats(-20.0, 20.0))
+    def check(text, strut, load, angle):
+        try:
+            model = parse_model(text, "fuzz.toml")
+        except ModelError:
+            return
+        params = parse_study(FUZZ_STUDY, model).parameters
+        values = np.array([[1.0, 0.0], [load, angle]])
+        a = solve_designs(model, Options(strut=strut), params, values)
+        b = solve_designs(model, Options(strut=strut, engine="compiled"), params, values)
+        assert_same(a, b)
+        counts["models"] += 1
+        counts["rows"] += a.converged.size
+        counts["converged"] += int(a.converged.sum())
+
+    try:
+        check()
+    finally:
+        FUZZ_COUNTS.update({f"compiled vs numpy: {k}": v for k, v in counts.items()})
+        FUZZ_COUNTS.update({f"compiled vs numpy: largest {k} difference (1e-15)": int(v * 1e15)
+                            for k, v in LARGEST.items()})
+    assert counts["models"] >= FUZZ_EXAMPLES // 2 and counts["converged"] >= 0.8 * counts["rows"], counts
+
+
+def test_parallel_variant_gives_the_serial_answers():
+    from pms_analytic import batch, compiled_paper
+    from pms_analytic.assembly import assemble
+    from pms_analytic.design import effects
+
+    model = read_model(ROOT / "models" / "shangguan2011.toml")
+    study = parse_study(example_study(model, "generic", 40), model)
+    asm = assemble(model, "generic", "all")
+    cases = list(model.load_cases)
+    eff = effects(study.parameters, designs(study), asm.conns, [s.name for s in model.struts],
+                  [c.name for c in cases])
+    geo = batch.geometry(asm, eff)
+    static = batch.static_steps_compiled(asm, geo, eff, model.gravity)
+    base = np.array([np.concatenate([c.force, c.moment]) for c in cases])
+    loads = (eff.load_scale[:, :, None] * base[None]).reshape(-1, 6)
+    kin = batch.BatchPaperKinematics(asm, geo, static, eff, loads, np.repeat(np.arange(40), len(cases)))
+    one, two = compiled_paper.solve(kin), compiled_paper.solve(kin, threads=2)
+    for name in ("finished", "x", "e", "F", "M", "segments", "iterations", "max_residual", "unstable",
+                 "extrapolated", "small_angle_exceeded"):
+        assert np.array_equal(getattr(one, name), getattr(two, name)), name
+    assert one.finished.all()
+
+
+def _run(code: str, env: dict, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=cwd, timeout=600)
+
+
+SOLVE = ("import sys, numpy as np\n"
+         "from pms_analytic.batch import solve_designs\n"
+         "from pms_analytic.options import Options\n"
+         "from pms_analytic.reader import read_model\n"
+         "from pms_analytic.study import designs, parse_study\n"
+         "m = read_model(sys.argv[1] if len(sys.argv) > 1 else 'models/shangguan2011.toml')\n"
+         "st = parse_study('[study]\\nmethod = \"lhs\"\\nsamples = 3\\nseed = 1\\n[[parameter]]\\nname = \"k\"\\n"
+         "target = \"engine.translational.w\"\\nscale = [0.8, 1.2]\\n', m)\n"
+         "r = solve_designs(m, Options(engine='compiled'), st.parameters, designs(st))\n"
+         "q = solve_designs(m, Options(), st.parameters, designs(st))\n"
+         "print(float(np.max(np.abs(r.cg_mm - q.cg_mm))), bool(r.converged.all()))\n")
+
+
+def _answer(proc: subprocess.CompletedProcess) -> tuple[float, bool]:
+    assert proc.returncode == 0, proc.stderr
+    diff, ok = proc.stdout.split()
+    return float(diff), ok == "True"
+
+
+def test_first_run_says_it_compiles_once_and_a_warm_cache_says_nothing(tmp_path):
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), PYTHONPATH=str(ROOT))
+    cold = _run(SOLVE, env, ROOT)
+    assert cold.stderr == "compiling the batch kernel, first run only\n"
+    warm = _run(SOLVE, env, ROOT)
+    assert warm.stderr == ""
+    for proc in (cold, warm):
+        diff, ok = _answer(proc)
+        assert ok and diff <= MM_TOL
+
+
+def test_a_read_only_install_still_solves(tmp_path):
+    """A copy of the package in a read-only folder: without NUMBA_CACHE_DIR the kernels cannot
+    be cached there (numba falls back to its user-wide cache folder, or compiles in memory),
+    with it they are cached in that folder; the answer is right either way."""
+    pkg = tmp_path / "site"
+    pkg.mkdir()
+    subprocess.run(["cp", "-r", str(ROOT / "pms_analytic"), str(pkg)], check=True)
+    for d in pkg.rglob("__pycache__"):
+        subprocess.run(["rm", "-rf", str(d)], check=True)
+    subprocess.run(["chmod", "-R", "a-w", str(pkg)], check=True)
+    try:
+        home = tmp_path / "home"
+        home.mkdir()
+        env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+        env.update(PYTHONPATH=str(pkg), HOME=str(home), XDG_CACHE_HOME=str(home / ".cache"))
+        model = str(ROOT / "models" / "shangguan2011.toml")
+        plain = _run(SOLVE.replace("sys.argv[1] if len(sys.argv) > 1 else 'models/shangguan2011.toml'", repr(model)),
+                     env, tmp_path)
+        diff, ok = _answer(plain)
+        assert ok and diff <= MM_TOL
+        env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
+        cached = _run(SOLVE.replace("sys.argv[1] if len(sys.argv) > 1 else 'models/shangguan2011.toml'", repr(model)),
+                      env, tmp_path)
+        diff, ok = _answer(cached)
+        assert ok and diff <= MM_TOL
+        assert any((tmp_path / "cache").rglob("*.nbi"))
+    finally:
+        subprocess.run(["chmod", "-R", "u+w", str(pkg)], check=True)
+
+
+def test_pms_solve_does_not_import_numba():
+    code = ("from pms.cli import main; import contextlib, io, sys\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            "    main(['solve', 'models/shangguan2011.toml'])\n"
+            "print(' '.join(sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True,
+                         env=dict(os.environ, PYTHONPATH=str(ROOT))).stdout.split()
+    assert "numba" not in {m.split(".")[0] for m in out}
