@@ -267,6 +267,36 @@ def static_steps(asm: Assembly, geo: Geometry, eff: Effects, gravity: float) -> 
     return BatchStatic(q, e0, f0, k0, weight, free, converged, worst, iterations, valid, bases)
 
 
+def static_steps_compiled(asm: Assembly, geo: Geometry, eff: Effects, gravity: float) -> BatchStatic:
+    """``static_steps`` with the compiled kernel (``compiled_static``) for every design it
+    takes (no mechanism, a finite state) and ``static_steps`` itself for the others."""
+    from . import compiled_static  # numba is imported only where its kernel runs
+
+    D, n = eff.spring_scale.shape[0], asm.n
+    G = geo.B.shape[0]
+    weight = np.zeros((D, 3))
+    weight[:, 2] = -asm.model.powertrain.mass * eff.mass_scale * gravity
+    geometry_of = np.arange(D) if G > 1 else np.zeros(D, dtype=int)
+    q, e0, f0, k0, worst, iterations, done = compiled_static.solve(geo.B, geometry_of, asm.springs,
+                                                                   eff.spring_scale, weight)
+    valid = done.copy()
+    bases = [np.zeros((n, 0)) for _ in range(D)]
+    out = BatchStatic(q, e0, f0, k0, weight, np.zeros(D, dtype=int), done & (worst < tol.RESIDUAL_TOL), worst,
+                      iterations, valid, bases)
+    rest = np.flatnonzero(~done)
+    if rest.size:  # the numpy path, for those designs at once
+        sub = Effects(*(getattr(eff, f)[rest] for f in ("spring_scale", "position", "rotation", "mass_scale",
+                                                        "inertia_scale", "cg", "load_scale")), eff.geometry)
+        sub_geo = geo if G == 1 else Geometry(*(a[rest] for a in (geo.A, geo.arm_a, geo.arm_b, geo.origins, geo.Bt,
+                                                                  geo.Br, geo.B)))
+        s = static_steps(asm, sub_geo, sub, gravity)
+        for name in ("q", "e0", "f0", "k0", "weight", "free", "converged", "max_residual", "iterations", "valid"):
+            getattr(out, name)[rest] = getattr(s, name)
+        for i, d in enumerate(rest):
+            bases[d] = s.free_basis[i]
+    return out
+
+
 class ExternalRows:
     """The loads of R rows (``kinematics.ExternalLoads`` for a batch of designs): the weight
     of each row's design, always on, plus its case's load times ``scale`` (the load
@@ -734,7 +764,7 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
     eff = effects(parameters, values, asm.conns, [s.name for s in model.struts], [c.name for c in cases])
     D = eff.spring_scale.shape[0]
     geo = geometry(asm, eff)
-    static = static_steps(asm, geo, eff, model.gravity)
+    static = (static_steps_compiled if options.engine == "compiled" else static_steps)(asm, geo, eff, model.gravity)
     base = np.array([np.concatenate([c.force, c.moment]) for c in cases]).reshape(K, 6)
     loads_all = (eff.load_scale[:, :, None] * base[None]).reshape(D * K, 6)
     conv = np.zeros((D, K), dtype=bool)
@@ -752,13 +782,23 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
         design = np.repeat(dsg, K)
         kk = np.tile(np.arange(K), dsg.size)
         loads = loads_all[design * K + kk]
-        if options.engine == "compiled" and options.kinematics == "exact" and not singular:
-            from .compiled_exact import solve_rows  # numba: imported only for the compiled engine
+        if options.engine == "compiled" and not singular:
+            if options.kinematics == "paper":
+                from . import compiled_paper  # numba is imported only where its kernel runs
 
-            out = solve_rows(asm, geo, static, eff, loads, design)
-            back = np.flatnonzero(out["fallback"])  # what the kernel hands back: the numpy path, at once
+                p = compiled_paper.solve(KINEMATICS["paper"](asm, geo, static, eff, loads, design))
+                out = {"X": p.x, "converged": p.finished.copy(), "iterations": p.iterations,
+                       "max_residual": p.max_residual, "e": p.e, "F": p.F, "M": p.M,
+                       "j": p.segments + asm.springs.range_base, "extrapolated": p.extrapolated,
+                       "unstable": p.unstable, "small_angle_exceeded": p.small_angle_exceeded,
+                       "ill_posed": np.zeros(design.size, dtype=bool), "messages": {}, "fallback": ~p.finished}
+            else:
+                from .compiled_exact import solve_rows  # numba is imported only where its kernel runs
+
+                out = solve_rows(asm, geo, static, eff, loads, design)
+            back = np.flatnonzero(out["fallback"])  # the rows the kernel leaves: the numpy path, at once
             if back.size:
-                rest = solve_block(asm, geo, static, eff, loads[back], design[back], "exact", False)
+                rest = solve_block(asm, geo, static, eff, loads[back], design[back], options.kinematics, False)
                 for key, value in rest.items():
                     if key != "messages":
                         out[key][back] = value
@@ -784,6 +824,15 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
         f, dom, dec = design_modes(model, asm, geo, static, eff, options.kinematics)
         res = replace(res, frequencies_Hz=f, dominant=dom, decoupling_percent=dec)
     return res
+
+
+def warm_up(model: Model, options: Options, parameters: Sequence[Parameter], values: np.ndarray) -> None:
+    """Compile (or load from the disk cache) the compiled engine's kernels in this process by
+    solving the first design, so that worker processes started afterwards load them from the
+    cache instead of each compiling them (and only this process says it is compiling).
+    Nothing for the numpy engine."""
+    if options.engine == "compiled" and len(values):
+        solve_designs(model, options, parameters, np.asarray(values, dtype=float)[:1])
 
 
 def design_modes(model: Model, asm: Assembly, geo: Geometry, static: BatchStatic, eff: Effects,
