@@ -71,12 +71,13 @@ PERCENTILES = (5, 50, 95)
 
 def add_command(sub) -> None:
     """Register ``pms sweep`` on the ``pms`` parser's subparsers ``sub``."""
-    from .arguments import add_model, add_option, count
+    from .arguments import add_engine, add_model, add_option, count
 
     p = sub.add_parser("sweep", help="solve every design of a study (grid, LHS, random, tolerance corners)")
     add_model(p, cases=False)  # MODEL, --strut, --rotational
     p.add_argument("study", help="study file (TOML, docs/study-format.md)")
     add_option(p, "kinematics")
+    add_engine(p)
     p.add_argument("-o", "--output", metavar="TABLE", help="the result table: TABLE.csv or TABLE.parquet")
     p.add_argument("--workers", type=count, default=None, metavar="N",
                    help="local processes (default: every core, and a sweep estimated under 2 s runs in this process)")
@@ -547,6 +548,7 @@ def assemble_table(parts: Path, nchunks: int, output: str, inputs: Sequence[str]
 
 def cmd_sweep(args) -> int:
     """``pms sweep``; returns the exit status."""
+    from pms_analytic.batch import warm_up
     from pms_analytic.design import unused
     from pms_analytic.model import connections
     from pms_analytic.reader import read_model
@@ -638,6 +640,8 @@ def _run(args, model, study, options, mounts: int, reqs, with_modes: bool, D: in
 
     progress = _progress(sum(min(C, D - i * C) for i in todo))
     stopped = None
+    if workers > 1 and args.scheduler is None and todo:  # compiled here once, loaded from the cache by the workers
+        warm_up(model, options, study.parameters, source.block(0, 1))
     try:
         for _, out in run_jobs(run_chunk, jobs(), workers, args.scheduler):
             start = out.index * C

@@ -42,7 +42,8 @@ from .study import Parameter
 from .units import deg, mm
 
 __all__ = ["BatchStatic", "DesignResults", "Geometry", "KINEMATICS", "RowSolution", "design_modes", "geometry",
-           "solve_designs", "solve_rows", "static_steps", "stiffness_at", "unstable_rows"]
+           "solve_designs", "solve_rows", "static_steps", "static_steps_compiled", "stiffness_at", "unstable_rows",
+           "warm_up"]
 
 KINEMATICS: dict[str, type] = {"paper": PaperKinematics, "exact": ExactKinematics}
 
@@ -180,6 +181,73 @@ class DesignResults:
     decoupling_percent: np.ndarray | None = None
 
 
+def static_steps_compiled(asm: Assembly, geo: Geometry, eff: Effects, gravity: float) -> BatchStatic:
+    """``assembly.static_steps`` with the compiled kernel (``compiled_static``) for every
+    design it takes (no mechanism, a finite state) and ``static_steps`` itself for the
+    others, at once."""
+    from . import compiled_static  # numba is imported only where its kernel runs
+
+    D, n = eff.spring_scale.shape[0], asm.n
+    G = geo.B.shape[0]
+    weight = np.zeros((D, 3))
+    weight[:, 2] = -asm.model.powertrain.mass * eff.mass_scale * gravity
+    geometry_of = np.arange(D) if G > 1 else np.zeros(D, dtype=int)
+    q, e0, f0, k0, worst, iterations, done = compiled_static.solve(geo.B, geometry_of, asm.springs,
+                                                                   eff.spring_scale, weight)
+    bases = [np.zeros((n, 0)) for _ in range(D)]
+    out = BatchStatic(q, e0, f0, k0, weight, np.zeros(D, dtype=int), done & (worst < tol.RESIDUAL_TOL), worst,
+                      iterations, done.copy(), bases)
+    rest = np.flatnonzero(~done)
+    if rest.size:  # the numpy path, for those designs at once
+        sub = Effects(*(getattr(eff, f)[rest] for f in ("spring_scale", "position", "rotation", "mass_scale",
+                                                        "inertia_scale", "cg", "load_scale")), eff.geometry)
+        sub_geo = geo if G == 1 else Geometry(*(getattr(geo, f)[rest] for f in
+                                                ("A", "arm_a", "arm_b", "origins", "Bt", "Br", "B", "Ga", "Gb")))
+        s = static_steps(asm, sub_geo, sub, gravity)
+        for name in ("q", "e0", "f0", "k0", "weight", "free", "converged", "max_residual", "iterations", "valid"):
+            getattr(out, name)[rest] = getattr(s, name)
+        for i, d in enumerate(rest):
+            bases[d] = s.free_basis[i]
+    return out
+
+
+def _numpy_rows(asm: Assembly, geo: Geometry, static: BatchStatic, eff: Effects, loads: np.ndarray,
+                design: np.ndarray, kinematics: str, singular: bool) -> dict:
+    """Rows (``loads`` (R, 6), ``design`` (R,)) solved by the numpy path (``solve_rows``), as
+    the arrays the compiled kernels return: X, converged, iterations, max_residual, e, F, M,
+    j (reported ranges), the flags (output.FLAGS) and ``messages`` {row: why} of the rows
+    that did not converge."""
+    kin = KINEMATICS[kinematics](asm, geo, static, eff, loads, design)
+    sol = solve_rows(kin, "newton", singular=singular)
+    c = sol.converged
+    return dict(X=sol.X, converged=c, iterations=np.array([o.iterations for o in sol.outcomes], dtype=int),
+                max_residual=np.array([o.max_residual for o in sol.outcomes]), e=sol.e, F=sol.F, M=sol.M,
+                j=sol.index, extrapolated=sol.extrapolated, small_angle_exceeded=sol.small_angle_exceeded,
+                ill_posed=(static.free[design] > 0) if kinematics == "exact" else np.zeros(design.size, dtype=bool),
+                unstable=sol.unstable, messages={int(i): sol.outcomes[i].message for i in np.flatnonzero(~c)})
+
+
+def _compiled_rows(asm: Assembly, geo: Geometry, static: BatchStatic, eff: Effects, loads: np.ndarray,
+                   design: np.ndarray, kinematics: str) -> dict:
+    """Rows of designs without a mechanism solved by the compiled kernel of ``kinematics``;
+    the rows it leaves (``fallback``: not converged, a minimum-norm or Levenberg-Marquardt
+    step) are solved by the numpy path, all of them at once.  The same arrays as
+    ``_numpy_rows``."""
+    if kinematics == "paper":
+        from .compiled_paper import solve_batch as kernel_rows  # numba is imported only where its kernel runs
+    else:
+        from .compiled_exact import solve_batch as kernel_rows
+    out = kernel_rows(asm, geo, static, eff, loads, design)
+    back = np.flatnonzero(out.pop("fallback"))
+    if back.size:
+        rest = _numpy_rows(asm, geo, static, eff, loads[back], design[back], kinematics, False)
+        for key, value in rest.items():
+            if key != "messages":
+                out[key][back] = value
+        out["messages"] = {int(back[i]): why for i, why in rest["messages"].items()}
+    return out
+
+
 def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter], values: np.ndarray,
                   with_modes: bool = False) -> DesignResults:
     """Solve every design (``values`` (D, P) of ``parameters``) for every load case of
@@ -193,10 +261,9 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
     eff = effects(parameters, values, asm.conns, [s.name for s in model.struts], [c.name for c in cases])
     D = eff.spring_scale.shape[0]
     geo = geometry(asm, eff)
-    static = static_steps(asm, geo, eff, model.gravity)
+    static = (static_steps_compiled if options.engine == "compiled" else static_steps)(asm, geo, eff, model.gravity)
     base = np.array([np.concatenate([c.force, c.moment]) for c in cases]).reshape(K, 6)
     loads_all = (eff.load_scale[:, :, None] * base[None]).reshape(D * K, 6)
-    cls = KINEMATICS[options.kinematics]
     conv = np.zeros((D, K), dtype=bool)
     iters = np.zeros((D, K), dtype=int)
     maxres = np.full((D, K), np.nan)
@@ -210,24 +277,20 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
         if not dsg.size or not K:
             continue
         design = np.repeat(dsg, K)
-        rowsel = (design * K + np.tile(np.arange(K), dsg.size))
-        kin = cls(asm, geo, static, eff, loads_all[rowsel], design)
-        sol = solve_rows(kin, "newton", singular=singular)
-        outs, c = sol.outcomes, sol.converged
         kk = np.tile(np.arange(K), dsg.size)
-        X[design, kk] = sol.X
-        conv[design, kk] = c
-        iters[design, kk] = [o.iterations for o in outs]
-        maxres[design, kk] = [o.max_residual for o in outs]
-        for i in np.flatnonzero(~c):
-            messages[(int(design[i]), int(kk[i]))] = outs[i].message
-        states[0][design, kk], states[1][design, kk], states[2][design, kk], states[3][design, kk] = \
-            sol.e, sol.F, sol.M, sol.index
-        flags["extrapolated"][design, kk] = sol.extrapolated
-        flags["small_angle_exceeded"][design, kk] = sol.small_angle_exceeded
-        if options.kinematics == "exact":
-            flags["ill_posed"][design, kk] = static.free[design] > 0
-        flags["unstable"][design, kk] = sol.unstable
+        loads = loads_all[design * K + kk]
+        if options.engine == "compiled" and not singular:
+            out = _compiled_rows(asm, geo, static, eff, loads, design, options.kinematics)
+        else:
+            out = _numpy_rows(asm, geo, static, eff, loads, design, options.kinematics, singular)
+        X[design, kk], conv[design, kk], iters[design, kk], maxres[design, kk] = (
+            out["X"], out["converged"], out["iterations"], out["max_residual"])
+        for i, why in out["messages"].items():
+            messages[(int(design[i]), int(kk[i]))] = why
+        for s_, key in zip(states, ("e", "F", "M", "j")):
+            s_[design, kk] = out[key]
+        for f in flags:
+            flags[f][design, kk] = out[f]
     e, F, M, j = states
     et, er = e[..., :3 * nc].reshape(D, K, nc, 3), e[..., 3 * nc:].reshape(D, K, nc, 3)
     res = DesignResults(tuple(c.name for c in cases), tuple(asm.names), conv, iters, maxres,
@@ -267,3 +330,12 @@ def design_modes(model: Model, asm: Assembly, geo: Geometry, static: BatchStatic
     dom[dsg] = d
     dec[dsg] = np.take_along_axis(E, d[:, None, :], -2)[:, 0]
     return f, dom, dec
+
+
+def warm_up(model: Model, options: Options, parameters: Sequence[Parameter], values: np.ndarray) -> None:
+    """Compile (or load from the disk cache) the compiled engine's kernels in this process by
+    solving the first design, so that worker processes started afterwards load them from the
+    cache instead of each compiling them (and only this process says it is compiling).
+    Nothing for the numpy engine."""
+    if options.engine == "compiled" and len(values):
+        solve_designs(model, options, parameters, np.asarray(values, dtype=float)[:1])
