@@ -1,7 +1,7 @@
 """Benchmark: design sweeps (designs x load cases of the paper model) and the exact
 kinematics, each beside baselines measured in the same run.
 
-    python benchmarks/bench_sweep.py [--designs N] [--loop N] [--plain N] [--exact-cases N]
+    python benchmarks/bench_sweep.py [--designs N] [--loop N] [--plain N] [--exact-cases N] [--engines]
 
 Figures, per design and load case (us) unless said otherwise:
 
@@ -17,6 +17,14 @@ Figures, per design and load case (us) unless said otherwise:
 5. exact kinematics on ``--exact-cases`` random load cases of the paper model: ``analyse``
    with the analytic Jacobian (today's) against the same solve with the stacked
    finite-difference Jacobian (before), ms per case.
+
+With ``--engines`` it measures only the engines, in one run: ``pms sweep`` of N LHS designs
+(a mount moved, curve scales) x 6 cases of the paper model, one worker, warm kernel cache,
+per design-case end to end less the process start-up (a 2-design sweep with the same
+engine), with the numpy engine and the compiled one, beside the paper's plain method (the
+range iteration, ``analyse`` on the edited models); then the same compiled sweep on
+models/transverse_3mount_measured.toml (pchip and loop-mean curves) against that model with
+every measured curve replaced by its five-range fit (``fit.fit_five_range``).
 
 Each figure is the median of ``--repeat`` runs; the ratios are baseline / ours.
 """
@@ -106,6 +114,90 @@ def random_cases(model, n: int, seed: int = 1) -> tuple[LoadCase, ...]:
     return tuple(out)
 
 
+def mount_study_text(model, n: int) -> str:
+    """An LHS study of any model: its first mount's vertical rate and its last mount's
+    height, a 10 % load scale."""
+    m = [mt.name for mt in model.mounts]
+    return (f'[study]\nmethod = "lhs"\nsamples = {n}\nseed = 7\n'
+            f'[[parameter]]\nname = "kw"\ntarget = "{m[0]}.translational.w"\nscale = [0.85, 1.15]\n'
+            f'[[parameter]]\nname = "z"\ntarget = "{m[-1]}.position.z"\noffset = [-5.0, 5.0]\n'
+            '[[parameter]]\nname = "loads"\ntarget = "loads"\nscale = [0.9, 1.1]\n')
+
+
+def five_range_twin(model):
+    """The model with every measured (pchip or tabulated) curve replaced by its five-range fit."""
+    from dataclasses import replace
+
+    from pms_analytic.curves import Curve, five_range
+    from pms_analytic.fit import fit_five_range
+
+    def fitted(c):
+        if isinstance(c, Curve) and c.kind in ("five-range", "linear"):
+            return c
+        lo, hi = c.data_range
+        x = np.linspace(lo, hi, 200)
+        f = fit_five_range([(xi, c.force(xi)) for xi in x])
+        return five_range(f.stiffness, f.tuning)
+
+    mounts = tuple(replace(m, translational=tuple(fitted(c) for c in m.translational),
+                           rotational=tuple(fitted(c) for c in m.rotational)) for m in model.mounts)
+    return replace(model, mounts=mounts)
+
+
+def sweep_seconds(model_path: Path, study_path: Path, engine: str, out: Path, repeat: int) -> float:
+    """Median wall time of ``pms sweep`` with one worker (its first run warms the cache)."""
+    cmd = [sys.executable, "-m", "pms.cli", "sweep", str(model_path), str(study_path), "-o", str(out),
+           "--workers", "1", "--engine", engine]
+    subprocess.run(cmd, check=True, capture_output=True)
+    return median_time(lambda: subprocess.run(cmd, check=True, capture_output=True), repeat)
+
+
+def engines(args) -> None:
+    """The ``--engines`` benchmark (module docstring)."""
+    from pms_analytic.writer import model_toml
+
+    model = read_model(MODEL)
+    K = len(model.load_cases)
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        big, tiny = tmp / "study.toml", tmp / "tiny.toml"
+        big.write_text(study_text(args.designs, True))
+        tiny.write_text(study_text(2, True))
+        net = {}
+        for engine in ("numpy", "compiled"):
+            t = sweep_seconds(MODEL, big, engine, tmp / "t.parquet", args.repeat)
+            t0 = sweep_seconds(MODEL, tiny, engine, tmp / "s.parquet", args.repeat)
+            net[engine] = (t - t0) / (args.designs * K)
+            print(f"pms sweep, {engine:8s} engine: {t:7.2f} s, start-up {t0:5.2f} s, "
+                  f"{net[engine] * 1e6:7.1f} us per design-case; load average {os.getloadavg()[0]:.1f}")
+        st = parse_study(study_text(args.designs, True), model)
+        V = designs(st)
+        m = min(args.plain, len(V))
+        plain_opts = Options(method="range-iteration")
+        t_plain = median_time(lambda: [analyse(apply_design(model, st.parameters, V[d]), options=plain_opts)
+                                       for d in range(m)], 1) / (m * K)
+        print(f"{'':2s}{'what':44s} {'us per design-case':>19s} {'numpy / it':>11s} {'plain / it':>11s}")
+        for name, t in (("pms sweep, compiled engine", net["compiled"]), ("pms sweep, numpy engine", net["numpy"]),
+                        (f"the paper's range iteration ({m} designs)", t_plain)):
+            print(f"  {name:44s} {t * 1e6:19.1f} {net['numpy'] / t:11.1f} {t_plain / t:11.0f}")
+
+        measured = read_model(ROOT / "models" / "transverse_3mount_measured.toml")
+        twin = tmp / "five_range.toml"
+        twin.write_text(model_toml(five_range_twin(measured), "five-range fits of the measured curves"))
+        (tmp / "ms.toml").write_text(mount_study_text(measured, args.designs))
+        (tmp / "mt.toml").write_text(mount_study_text(measured, 2))
+        Km = len(measured.load_cases)
+        per = {}
+        for name, path in (("measured curves (pchip, loop mean)", ROOT / "models" / "transverse_3mount_measured.toml"),
+                           ("their five-range fits", twin)):
+            t = sweep_seconds(path, tmp / "ms.toml", "compiled", tmp / "m.parquet", args.repeat)
+            t0 = sweep_seconds(path, tmp / "mt.toml", "compiled", tmp / "m2.parquet", args.repeat)
+            per[name] = (t - t0) / (args.designs * Km)
+            print(f"  transverse_3mount_measured, {name:36s} {per[name] * 1e6:7.1f} us per design-case")
+        a, b = per.values()
+        print(f"  measured / five-range: {a / b:.2f}x; load average {os.getloadavg()[0]:.1f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--designs", type=int, default=2000)
@@ -113,6 +205,7 @@ def main() -> None:
     ap.add_argument("--plain", type=int, default=3)
     ap.add_argument("--exact-cases", type=int, default=400)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--engines", action="store_true", help="only the engines' comparison (module docstring)")
     args = ap.parse_args()
     model = read_model(MODEL)
     K = len(model.load_cases)
@@ -120,6 +213,9 @@ def main() -> None:
     print(f"machine: {cpu_name()}, {os.cpu_count()} cores, {platform.python_implementation()} "
           f"{platform.python_version()}, numpy {np.__version__}; load average {os.getloadavg()[0]:.1f}")
     print(f"model: {MODEL.name}, {K} load cases; {args.designs} designs (LHS)")
+    if args.engines:
+        engines(args)
+        return
 
     from pms.sweep import ChunkJob, run_chunk
 

@@ -4,7 +4,9 @@
 Per design (docs/method.md section 7.1): the paper's k3 system K q = W (every spring at its
 slope at zero, fixed arms, eq 8-11), then Newton on the curves themselves from there
 (``assembly.carry_on_curves``: the tangent system solved, each step cut back to the lowest
-potential energy along it by bisection, ``assembly._line_step``) until the residual is below
+potential energy along it, ``assembly._line_step``, whose zero of the energy's slope is found
+here by a bracketed regula falsi to the numpy bisection's accuracy in a few evaluations
+instead of sixty) until the residual is below
 STATIC_TARGET or stops falling.  A design the kernel does not take is marked for the numpy
 ``static_steps``: one whose k3 or tangent stiffness is not certainly far from singular
 (``MECHANISM_RCOND``: a mechanism, or a slope of zero, solved minimum-norm there), or whose
@@ -24,9 +26,10 @@ import math
 import numpy as np
 
 from .assembly import MECHANISM_RCOND, STATIC_BISECTIONS, STATIC_STALL, STATIC_TARGET
-from .compiled import first_run, kernel, lu_solve, spring
+from .compiled import first_run, kernel, spring
 from .tolerances import MAX_NEWTON_ITERATIONS
 
+EPS = 2.0**-52  #: the line step's zero is found to this relative bracket (the numpy bisection's accuracy)
 DONE = 0  #: the kernel's static step is final
 NUMPY = 1  #: the design is left to the numpy ``static_steps``
 
@@ -71,42 +74,86 @@ def _stiffness(B, k, K):
                     K[a, b] += bi * B[i, b]
 
 
+@kernel(inline=True)
+def _substitute(LU, piv, b, x):
+    """x = K^-1 b from the factors of ``_certain_solve`` (row swaps ``piv``)."""
+    n = b.shape[0]
+    for i in range(n):
+        x[i] = b[i]
+    for k in range(n):  # the row swaps first: the factorisation swapped whole rows, multipliers too
+        p = piv[k]
+        if p != k:
+            t = x[k]
+            x[k] = x[p]
+            x[p] = t
+    for k in range(n):
+        for i in range(k + 1, n):
+            x[i] -= LU[i, k] * x[k]
+    for i in range(n - 1, -1, -1):
+        v = x[i]
+        for j in range(i + 1, n):
+            v -= LU[i, j] * x[j]
+        x[i] = v / LU[i, i]
+
+
 @kernel
-def _certain_solve(K, rhs, dx, LU, col, unit):
+def _certain_solve(K, rhs, dx, LU, piv, col, unit):
     """dx = K^-1 rhs when K is certainly far from singular (|K|_F |K^-1|_F <= 1 /
-    MECHANISM_RCOND); False otherwise.  ``lu_solve`` gives -J^-1 r, so the signs are turned."""
+    MECHANISM_RCOND, |K^-1|_F from its columns); False otherwise.  One LU factorisation
+    with partial pivoting (multipliers kept below the diagonal), then substitutions."""
     n = K.shape[0]
     norm_k = 0.0
     for a in range(n):
         for b in range(n):
+            LU[a, b] = K[a, b]
             norm_k += K[a, b] * K[a, b]
+    for k in range(n):
+        p = k
+        big = abs(LU[k, k])
+        for i in range(k + 1, n):
+            if abs(LU[i, k]) > big:
+                big = abs(LU[i, k])
+                p = i
+        if big == 0.0:
+            return False
+        piv[k] = p
+        if p != k:
+            for j in range(n):
+                t = LU[k, j]
+                LU[k, j] = LU[p, j]
+                LU[p, j] = t
+        for i in range(k + 1, n):
+            m = LU[i, k] / LU[k, k]
+            LU[i, k] = m
+            if m != 0.0:
+                for j in range(k + 1, n):
+                    LU[i, j] -= m * LU[k, j]
     norm_inv = 0.0
-    for a in range(n):  # |K^-1|_F from its columns
+    for a in range(n):
         for b in range(n):
             unit[b] = 0.0
-        unit[a] = -1.0
-        if not lu_solve(K, unit, col, LU):
-            return False
+        unit[a] = 1.0
+        _substitute(LU, piv, unit, col)
         for b in range(n):
             norm_inv += col[b] * col[b]
     if not math.sqrt(norm_k) * math.sqrt(norm_inv) <= 1.0 / MECHANISM_RCOND:
         return False
+    _substitute(LU, piv, rhs, dx)
     for b in range(n):
-        unit[b] = -rhs[b]
-    return lu_solve(K, unit, dx, LU)
+        if not math.isfinite(dx[b]):
+            return False
+    return True
 
 
 @kernel(inline=True)
-def _slope(B, q, dq, t, w, scale, breakpoints, origins, coefficients, e, f, k, r, qt):
-    """-dq . r(q + t dq): the potential energy's slope along dq (``assembly._line_step``)."""
-    n = q.shape[0]
-    for j in range(n):
-        qt[j] = q[j] + t * dq[j]
-    _residual(B, qt, w, scale, breakpoints, origins, coefficients, e, f, k, r)
-    s = 0.0
-    for j in range(n):
-        s += dq[j] * r[j]
-    return -s
+def _slope(Bq, Bdq, dq_w, t, scale, breakpoints, origins, coefficients):
+    """-dq . r(q + t dq) = -dq . w + (B dq) . F(B q + t B dq): the potential energy's slope
+    along dq (``assembly._line_step``), from the deflections B q and their rates B dq."""
+    s = -dq_w
+    for i in range(Bq.shape[0]):
+        f, _, _ = spring(Bq[i] + t * Bdq[i], i, breakpoints, origins, coefficients)
+        s += Bdq[i] * (f * scale[i])
+    return s
 
 
 @kernel
@@ -125,7 +172,8 @@ def static_designs(B, geometry_of, origin_slopes, scale, weight, breakpoints, or
     dq = np.empty(n)
     col = np.empty(n)
     unit = np.empty(n)
-    qt = np.empty(n)
+    Bdq = np.empty(m)
+    piv = np.empty(n, dtype=np.int64)
     k3 = np.empty(m)
     e = np.empty(m)
     f = np.empty(m)
@@ -142,7 +190,7 @@ def static_designs(B, geometry_of, origin_slopes, scale, weight, breakpoints, or
             k3[i] = origin_slopes[i] * s[i]
         _stiffness(Bd, k3, K)  # eq 8-11, fixed arms
         status[d] = NUMPY
-        if not _certain_solve(K, w, x, LU, col, unit):
+        if not _certain_solve(K, w, x, LU, piv, col, unit):
             continue
         # Newton on the curves from the k3 solution (assembly.carry_on_curves)
         big = _residual(Bd, x, w, s, breakpoints, origins, coefficients, e, f, k, r)
@@ -150,7 +198,7 @@ def static_designs(B, geometry_of, origin_slopes, scale, weight, breakpoints, or
         ok = True
         while big > STATIC_TARGET and it < MAX_NEWTON_ITERATIONS and stalled < STATIC_STALL:
             _stiffness(Bd, k, K)
-            if not _certain_solve(K, r, dq, LU, col, unit):
+            if not _certain_solve(K, r, dq, LU, piv, col, unit):
                 ok = False
                 break
             descent = 0.0
@@ -158,15 +206,35 @@ def static_designs(B, geometry_of, origin_slopes, scale, weight, breakpoints, or
                 descent += dq[j] * r[j]
             if not descent > 0.0:
                 break  # no descent direction: the curves cannot carry the weight any further
+            dq_w = 0.0
+            for j in range(n):
+                dq_w += dq[j] * w[j]
+            for i in range(m):  # e = B q is at hand; B dq
+                v = 0.0
+                for j in range(n):
+                    v += Bd[i, j] * dq[j]
+                Bdq[i] = v
             t = 1.0
-            if _slope(Bd, x, dq, 1.0, w, s, breakpoints, origins, coefficients, e, f, k, r, qt) > 0.0:
-                lo, hi = 0.0, 1.0
+            s_hi = _slope(e, Bdq, dq_w, 1.0, s, breakpoints, origins, coefficients)
+            if s_hi > 0.0:  # the zero of the slope in (0, 1): Illinois' regula falsi, bracketed
+                lo, hi, s_lo, side = 0.0, 1.0, -descent, 0
                 for _ in range(STATIC_BISECTIONS):
-                    mid = 0.5 * (lo + hi)
-                    if _slope(Bd, x, dq, mid, w, s, breakpoints, origins, coefficients, e, f, k, r, qt) > 0.0:
-                        hi = mid
+                    mid = (lo * s_hi - hi * s_lo) / (s_hi - s_lo)
+                    if not lo < mid < hi:
+                        mid = 0.5 * (lo + hi)
+                    v = _slope(e, Bdq, dq_w, mid, s, breakpoints, origins, coefficients)
+                    if v > 0.0:
+                        hi, s_hi = mid, v
+                        if side == 1:
+                            s_lo *= 0.5
+                        side = 1
                     else:
-                        lo = mid
+                        lo, s_lo = mid, v
+                        if side == -1:
+                            s_hi *= 0.5
+                        side = -1
+                    if v == 0.0 or hi - lo <= 4.0 * EPS * hi:
+                        break
                 t = hi if lo == 0.0 else lo
             for j in range(n):
                 x[j] += t * dq[j]

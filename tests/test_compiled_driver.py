@@ -62,3 +62,16 @@ def test_driver_stops_on_the_iteration_limit():
     x = np.zeros(3)
     status, iterations, _ = _solve(np.array([1.5, 1.5, 1.5]), x, 3)
     assert status == compiled.NOT_CONVERGED and iterations == 3
+
+
+def test_every_kernel_cache_is_tied_to_all_kernel_modules():
+    """numba checks a cached kernel against its own file only; an entry point that calls the
+    driver or the spring law must be recompiled when compiled.py changes, too."""
+    from pms_analytic import compiled_paper, compiled_static
+
+    for k in (compiled.spring, _solve, compiled_paper.solve_rows, compiled_paper.solve_rows_parallel,
+              compiled_static.static_designs):
+        stamp = k._cache._cache_file._source_stamp
+        assert stamp[1] == compiled.SOURCES_STAMP
+    names = [name for name, _, _ in compiled.SOURCES_STAMP]
+    assert {"compiled.py", "compiled_paper.py", "compiled_static.py"} <= set(names)

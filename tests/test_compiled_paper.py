@@ -11,8 +11,10 @@ load); the example counts are bounded to keep the run short.
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -185,34 +187,56 @@ def test_first_run_says_it_compiles_once_and_a_warm_cache_says_nothing(tmp_path)
         assert ok and diff <= MM_TOL
 
 
-def test_a_read_only_install_still_solves(tmp_path):
-    """A copy of the package in a read-only folder: without NUMBA_CACHE_DIR the kernels cannot
-    be cached there (numba falls back to its user-wide cache folder, or compiles in memory),
-    with it they are cached in that folder; the answer is right either way."""
-    pkg = tmp_path / "site"
-    pkg.mkdir()
-    subprocess.run(["cp", "-r", str(ROOT / "pms_analytic"), str(pkg)], check=True)
-    for d in pkg.rglob("__pycache__"):
-        subprocess.run(["rm", "-rf", str(d)], check=True)
-    subprocess.run(["chmod", "-R", "a-w", str(pkg)], check=True)
+def _as_user_without_rights() -> list[str]:
+    """The command prefix that runs a subprocess where chmod a-w holds: nothing for an
+    ordinary user, ``setpriv`` to 'nobody' for root (whom no permission bit stops)."""
+    if os.geteuid() != 0:
+        return []
+    prefix = ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"]
     try:
-        home = tmp_path / "home"
-        home.mkdir()
+        ok = subprocess.run(prefix + [sys.executable, "-c", "import numba, numpy"], capture_output=True,
+                            timeout=120).returncode == 0
+    except (OSError, subprocess.TimeoutExpired):
+        ok = False
+    if not ok:
+        pytest.skip("running as root and cannot run Python as an unprivileged user here")
+    return prefix
+
+
+def test_a_read_only_install_still_solves():
+    """A copy of the package in a read-only folder: without NUMBA_CACHE_DIR the kernels cannot
+    be cached there (numba falls back to its per-user cache folder), with it they are cached
+    in that folder, and with neither writable they are compiled in memory; the answer is
+    right every time."""
+    prefix = _as_user_without_rights()
+    model = str(ROOT / "models" / "shangguan2011.toml")
+    code = SOLVE.replace("sys.argv[1] if len(sys.argv) > 1 else 'models/shangguan2011.toml'", repr(model))
+    with tempfile.TemporaryDirectory() as tmp:  # readable by that user (pytest's tmp_path is not)
+        tmp = Path(tmp)
+        os.chmod(tmp, 0o755)
+        pkg, home, cache = tmp / "site", tmp / "home", tmp / "cache"
+        shutil.copytree(ROOT / "pms_analytic", pkg / "pms_analytic", ignore=shutil.ignore_patterns("__pycache__"))
+        for d in (home, cache):
+            d.mkdir()
+            os.chmod(d, 0o777)
+        subprocess.run(["chmod", "-R", "a-w,a+rX", str(pkg)], check=True)
         env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
         env.update(PYTHONPATH=str(pkg), HOME=str(home), XDG_CACHE_HOME=str(home / ".cache"))
-        model = str(ROOT / "models" / "shangguan2011.toml")
-        plain = _run(SOLVE.replace("sys.argv[1] if len(sys.argv) > 1 else 'models/shangguan2011.toml'", repr(model)),
-                     env, tmp_path)
-        diff, ok = _answer(plain)
+
+        def run(extra: dict) -> subprocess.CompletedProcess:
+            return subprocess.run(prefix + [sys.executable, "-c", code], capture_output=True, text=True,
+                                  env=dict(env, **extra), cwd=tmp, timeout=600)
+
+        for extra in ({}, {"NUMBA_CACHE_DIR": str(cache)}):
+            diff, ok = _answer(run(extra))
+            assert ok and diff <= MM_TOL
+        assert not list(pkg.rglob("*.nbi"))
+        assert any(cache.rglob("*.nbi")) and any(home.rglob("*.nbi"))
+        os.chmod(home, 0o555)  # nowhere to cache at all: compiled in memory, still right
+        subprocess.run(["chmod", "-R", "a-w", str(home)], check=True)
+        diff, ok = _answer(run({}))
         assert ok and diff <= MM_TOL
-        env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
-        cached = _run(SOLVE.replace("sys.argv[1] if len(sys.argv) > 1 else 'models/shangguan2011.toml'", repr(model)),
-                      env, tmp_path)
-        diff, ok = _answer(cached)
-        assert ok and diff <= MM_TOL
-        assert any((tmp_path / "cache").rglob("*.nbi"))
-    finally:
-        subprocess.run(["chmod", "-R", "u+w", str(pkg)], check=True)
+        subprocess.run(["chmod", "-R", "u+w", str(tmp)], check=True)
 
 
 def test_pms_solve_does_not_import_numba():
