@@ -37,6 +37,7 @@ import platform
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -144,12 +145,25 @@ def five_range_twin(model):
     return replace(model, mounts=mounts)
 
 
-def sweep_seconds(model_path: Path, study_path: Path, engine: str, out: Path, repeat: int) -> float:
-    """Median wall time of ``pms sweep`` with one worker (its first run warms the cache)."""
+def sweep_seconds(model_path: Path, study_path: Path, engine: str, out: Path, repeat: int) -> tuple[float, float]:
+    """Median wall and CPU time (user + system of the process) of ``pms sweep`` with one
+    worker (its first run warms the cache).  On a loaded machine the CPU time is the steadier
+    figure: the wall time also counts the waits for a core."""
+    import resource
+
     cmd = [sys.executable, "-m", "pms.cli", "sweep", str(model_path), str(study_path), "-o", str(out),
            "--workers", "1", "--engine", engine]
     subprocess.run(cmd, check=True, capture_output=True)
-    return median_time(lambda: subprocess.run(cmd, check=True, capture_output=True), repeat)
+    cpu = []
+
+    def once():
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        subprocess.run(cmd, check=True, capture_output=True)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
+
+    wall = median_time(once, repeat)
+    return wall, float(np.median(cpu))
 
 
 def engines(args) -> None:
@@ -163,23 +177,28 @@ def engines(args) -> None:
         big, tiny = tmp / "study.toml", tmp / "tiny.toml"
         big.write_text(study_text(args.designs, True))
         tiny.write_text(study_text(2, True))
-        net = {}
+        net, cpu = {}, {}
         for engine in ("numpy", "compiled"):
-            t = sweep_seconds(MODEL, big, engine, tmp / "t.parquet", args.repeat)
-            t0 = sweep_seconds(MODEL, tiny, engine, tmp / "s.parquet", args.repeat)
-            net[engine] = (t - t0) / (args.designs * K)
-            print(f"pms sweep, {engine:8s} engine: {t:7.2f} s, start-up {t0:5.2f} s, "
-                  f"{net[engine] * 1e6:7.1f} us per design-case; load average {os.getloadavg()[0]:.1f}")
+            t, c = sweep_seconds(MODEL, big, engine, tmp / "t.parquet", args.repeat)
+            t0, c0 = sweep_seconds(MODEL, tiny, engine, tmp / "s.parquet", args.repeat)
+            net[engine], cpu[engine] = (t - t0) / (args.designs * K), (c - c0) / (args.designs * K)
+            print(f"pms sweep, {engine:8s} engine: {t:7.2f} s ({c:6.2f} s CPU), start-up {t0:5.2f} s ({c0:5.2f} s CPU); "
+                  f"load average {os.getloadavg()[0]:.1f}")
         st = parse_study(study_text(args.designs, True), model)
         V = designs(st)
         m = min(args.plain, len(V))
         plain_opts = Options(method="range-iteration")
+        c_start = time.process_time()
         t_plain = median_time(lambda: [analyse(apply_design(model, st.parameters, V[d]), options=plain_opts)
                                        for d in range(m)], 1) / (m * K)
-        print(f"{'':2s}{'what':44s} {'us per design-case':>19s} {'numpy / it':>11s} {'plain / it':>11s}")
-        for name, t in (("pms sweep, compiled engine", net["compiled"]), ("pms sweep, numpy engine", net["numpy"]),
-                        (f"the paper's range iteration ({m} designs)", t_plain)):
-            print(f"  {name:44s} {t * 1e6:19.1f} {net['numpy'] / t:11.1f} {t_plain / t:11.0f}")
+        c_plain = (time.process_time() - c_start) / (m * K)
+        print(f"  {'what':44s} {'us per design-case':>19s} {'(CPU)':>8s} {'numpy / it':>11s} {'(CPU)':>7s} "
+              f"{'plain / it':>11s} {'(CPU)':>7s}")
+        for name, t, c in (("pms sweep, compiled engine", net["compiled"], cpu["compiled"]),
+                           ("pms sweep, numpy engine", net["numpy"], cpu["numpy"]),
+                           (f"the paper's range iteration ({m} designs)", t_plain, c_plain)):
+            print(f"  {name:44s} {t * 1e6:19.1f} {c * 1e6:8.1f} {net['numpy'] / t:11.1f} {cpu['numpy'] / c:7.1f} "
+                  f"{t_plain / t:11.0f} {c_plain / c:7.0f}")
 
         measured = read_model(ROOT / "models" / "transverse_3mount_measured.toml")
         twin = tmp / "five_range.toml"
@@ -187,15 +206,16 @@ def engines(args) -> None:
         (tmp / "ms.toml").write_text(mount_study_text(measured, args.designs))
         (tmp / "mt.toml").write_text(mount_study_text(measured, 2))
         Km = len(measured.load_cases)
-        per = {}
+        per, per_cpu = {}, {}
         for name, path in (("measured curves (pchip, loop mean)", ROOT / "models" / "transverse_3mount_measured.toml"),
                            ("their five-range fits", twin)):
-            t = sweep_seconds(path, tmp / "ms.toml", "compiled", tmp / "m.parquet", args.repeat)
-            t0 = sweep_seconds(path, tmp / "mt.toml", "compiled", tmp / "m2.parquet", args.repeat)
-            per[name] = (t - t0) / (args.designs * Km)
-            print(f"  transverse_3mount_measured, {name:36s} {per[name] * 1e6:7.1f} us per design-case")
-        a, b = per.values()
-        print(f"  measured / five-range: {a / b:.2f}x; load average {os.getloadavg()[0]:.1f}")
+            t, c = sweep_seconds(path, tmp / "ms.toml", "compiled", tmp / "m.parquet", args.repeat)
+            t0, c0 = sweep_seconds(path, tmp / "mt.toml", "compiled", tmp / "m2.parquet", args.repeat)
+            per[name], per_cpu[name] = (t - t0) / (args.designs * Km), (c - c0) / (args.designs * Km)
+            print(f"  transverse_3mount_measured, {name:36s} {per[name] * 1e6:7.1f} us per design-case "
+                  f"({per_cpu[name] * 1e6:.1f} CPU)")
+        (a, b), (ac, bc) = per.values(), per_cpu.values()
+        print(f"  measured / five-range: {a / b:.2f}x ({ac / bc:.2f}x CPU); load average {os.getloadavg()[0]:.1f}")
 
 
 def main() -> None:

@@ -14,7 +14,10 @@ R = D K rows of one batch (row d K + k: design d, case k):
   convergence check on every row's own residual and the same load-stepping fallback for a
   row that fails, as ``pms solve`` (``analysis.analyse``);
 - the results (CG, mount deflections, reactions, ranges, flags) are arrays: no per-case
-  objects are built.
+  objects are built;
+- with ``Options.engine == "compiled"`` (paper kinematics), the static step and the load step
+  run as numba kernels (``compiled_static``, ``compiled_paper``: the same equations and the
+  same Newton), and only the designs and rows they leave go through the numpy path here.
 
 ``BatchPaperKinematics`` and ``BatchExactKinematics`` implement the ``Kinematics`` interface
 (kinematics.py) with the residual written per connection (3 x 3 blocks) rather than as the

@@ -311,11 +311,12 @@ def newton_driver(evaluate):
     work.  At a CONVERGED return the last evaluation was at the final x, so anything
     ``evaluate`` leaves in ``problem`` is of the final state too.
 
-    Each factory call makes a new kernel (cached on disk under this function's name and the
-    residual's identity); call it once per residual, at import.
+    Each factory call makes a new kernel; call it once per residual, at import.  It is
+    inlined into the entry point that calls it (compiled once there, not once on its own and
+    again in the caller); the entry point is what is cached.
     """
 
-    @kernel
+    @kernel(inline=True)
     def newton(problem, x, work, max_iterations):
         r, J, LU, dx, best_x, xt, rt, Jt = work
         n = x.shape[0]

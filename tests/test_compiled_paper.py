@@ -54,7 +54,10 @@ def assert_same(a, b) -> None:
     for name in ("converged", "iterations", "range_t", "range_r", "ill_posed", "unstable", "extrapolated",
                  "small_angle_exceeded", "static_converged"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
-    assert a.messages == b.messages
+    assert a.messages.keys() == b.messages.keys()
+    for key, text in a.messages.items():  # a wall-clock limit's wording depends on the machine's load
+        if "time limit" not in text + b.messages[key]:
+            assert text == b.messages[key], key
 
 
 def example_study(model, strut: str, samples: int = 10) -> str:
