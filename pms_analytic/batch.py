@@ -16,7 +16,10 @@ design (``design.unedited``), and ``analysis.analyse`` is this pipeline for it:
 - on the final states: the mount states, the flags (extrapolated, small angle, ill-posed),
   the tangent stiffness (``stiffness_at``) and the stability test (``unstable_rows``);
 - the results (CG, mount deflections, reactions, ranges, flags) are arrays: no per-case
-  objects are built.
+  objects are built;
+- with ``Options.engine == "compiled"`` (paper kinematics), the static step and the load step
+  run as numba kernels (``compiled_static``, ``compiled_paper``: the same equations and the
+  same Newton), and only the designs and rows they leave go through the numpy path here.
 
 The kinematics are ``kinematics.PaperKinematics`` and ``exact.ExactKinematics`` (``KINEMATICS``).
 """
