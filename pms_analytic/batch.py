@@ -199,7 +199,7 @@ def static_steps_compiled(asm: Assembly, geo: Geometry, eff: Effects, gravity: f
                                                                    eff.spring_scale, weight)
     bases = [np.zeros((n, 0)) for _ in range(D)]
     out = BatchStatic(q, e0, f0, k0, weight, np.zeros(D, dtype=int), done & (worst < tol.RESIDUAL_TOL), worst,
-                      iterations, done.copy(), bases)
+                      iterations, done.copy(), bases, np.zeros(D, dtype=bool))
     rest = np.flatnonzero(~done)
     if rest.size:  # the numpy path, for those designs at once
         sub = Effects(*(getattr(eff, f)[rest] for f in ("spring_scale", "position", "rotation", "mass_scale",
@@ -207,7 +207,8 @@ def static_steps_compiled(asm: Assembly, geo: Geometry, eff: Effects, gravity: f
         sub_geo = geo if G == 1 else Geometry(*(getattr(geo, f)[rest] for f in
                                                 ("A", "arm_a", "arm_b", "origins", "Bt", "Br", "B", "Ga", "Gb")))
         s = static_steps(asm, sub_geo, sub, gravity)
-        for name in ("q", "e0", "f0", "k0", "weight", "free", "converged", "max_residual", "iterations", "valid"):
+        for name in ("q", "e0", "f0", "k0", "weight", "free", "converged", "max_residual", "iterations", "valid",
+                     "mechanism"):
             getattr(out, name)[rest] = getattr(s, name)
         for i, d in enumerate(rest):
             bases[d] = s.free_basis[i]

@@ -152,12 +152,12 @@ HARD_LOADS = [([335.9, -5891.8, 6907.7], [286.9, -1983.2, 1095.5]), ([6743.0, -6
 
 
 def _stepped_together_and_alone(model, kinematics):
-    from pms_analytic.analysis import KINEMATICS
-    from pms_analytic.assembly import assemble, static_step
+    from pms_analytic.analysis import case_kinematics
+    from pms_analytic.assembly import assemble
     from pms_analytic.solver import load_stepping, load_stepping_rows, newton
 
     asm = assemble(model)
-    kin = KINEMATICS[kinematics](asm, static_step(asm), list(model.load_cases))
+    kin = case_kinematics(asm, list(model.load_cases), kinematics)
     x0 = np.zeros((len(model.load_cases), asm.n))
     hard = np.array([i for i, o in enumerate(newton(kin, x0)) if not o.converged])
     assert len(hard) == len(model.load_cases)
