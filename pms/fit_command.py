@@ -80,13 +80,19 @@ def fit_points(text: str, name: str, zero: str, branch: str | None, force_unit: 
 
     from pms_analytic.fit import FALSE_REFUSAL, fit_five_range, zero_offset
     from pms_analytic.measured import CurveDataError, curve_points, parse_csv, split_loop
+    from pms_analytic.reader import measured_range_problem
 
+    rotational = force_unit != "N"
     try:
         rows = parse_csv(text)
+        problem = measured_range_problem([(r.deflection, r.force) for r in rows], rotational)  # as read, first
         pts = curve_points(rows, branch)
     except CurveDataError as exc:
         hint = "; on the command line: --branch rising|falling|mean" if "`branch" in str(exc) else ""
         raise ModelError(f"{name}: {exc}{hint}") from None
+    problem = problem or measured_range_problem(pts, rotational)
+    if problem:
+        raise ModelError(f"{name}: {problem}")
     x = np.array([p[0] for p in pts])
     f = np.array([p[1] for p in pts])
     if not x[0] <= 0.0 <= x[-1]:
@@ -148,17 +154,13 @@ def cmd_fit_curve(args: argparse.Namespace) -> int:
     import numpy as np
 
     from pms_analytic.fit import fit_five_range, summarise
+    from pms_analytic.reader import read_text_file
 
     from .files import STDOUT, write_output
 
     path = Path(args.csv)
     xu, fu, ku = UNITS[args.direction]
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise ModelError(f"{path}: not a text file (UTF-8)") from None
-    except OSError as exc:
-        raise ModelError(f"{path}: cannot read the file: {exc.strerror or exc}") from None
+    text = read_text_file(path)  # a regular text file of bounded size, or one line saying why not
     data = fit_points(text, str(path), args.zero, args.branch, fu)
     pts = data.points
     fit = fit_five_range(pts) if data.subtracted else data.fit

@@ -175,6 +175,7 @@ class _Reader:
             rows, label = self._point_rows(spec["points"], at), ""
         else:
             rows, label = self._file_rows(spec["file"], at)
+        self._measured_range([(r.deflection, r.force) for r in rows], at, label, shown)  # the values as read, first
         try:
             pts = curve_points(rows, branch)
         except CurveDataError as exc:

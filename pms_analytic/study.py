@@ -24,15 +24,14 @@ A strut's mounts are ``<strut>/mount1`` and ``<strut>/mount2`` (the generic mode
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .model import Model, ModelError
-from .reader import _join, _Reader, _show, parse_requirements, read_text_file, requirement
+from .model import Model
+from .reader import _join, _Reader, _show, load_toml, parse_requirements, read_text_file, requirement
 from .requirements import QUANTITIES, Requirement
 
 METHODS: tuple[str, ...] = ("grid", "lhs", "random", "corners")
@@ -159,10 +158,7 @@ def parse_study(text: str, model: Model, source: str = "<study>", sampled: bool 
     """Parse and check study TOML ``text`` against ``model``; ``source`` names it in errors
     (``sampled``: see ``read_study``)."""
     r = _Reader(source)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelError(f"{source}: malformed TOML: {exc}") from None
+    data = load_toml(text, source)
     r.table(data, "", {"study", "parameter", "outputs", "requirements", "objective", "constraint"},
             ("parameter",))
     head = r.table(data.get("study", {}), "study", {"method", "samples", "seed", "levels", "chunk", "description"})

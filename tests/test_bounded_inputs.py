@@ -267,18 +267,14 @@ def test_the_small_angle_exit_status_starts_at_ten_times_the_range(tmp_path, cap
     assert ("more than 10 times the small-angle range" in err) == (status == 6)
 
 
-# -- found by the fuzz in files of other parts: the fixes are elsewhere ---------------------------------------
+# -- found by the fuzz in files of other parts ---------------------------------------
 
-@pytest.mark.xfail(strict=True, reason="item 9: pms_analytic/study.py parses with tomllib directly; "
-                                       "reader.load_toml turns the RecursionError into one line")
 def test_a_study_nested_1000_deep_is_malformed_toml(tmp_path, capsys):
     study = write(tmp_path, '[study]\nmethod = "lhs"\nsamples = 3\nx = ' + "[" * 1000 + "]" * 1000 + "\n", "s.toml")
     rc, _, err = run(capsys, "sweep", PAPER, study, "-o", tmp_path / "t.csv")
     assert one_line(rc, err) == f"error: {study}: malformed TOML: arrays or tables nested too deeply (hundreds of levels)\n"
 
 
-@pytest.mark.xfail(strict=True, reason="item 2/8: pms_analytic/study.py takes any parameter name and prints it "
-                                       "unquoted: U+0085 ends the line of its error message")
 def test_a_parameter_name_with_a_line_break_is_refused_in_one_line(tmp_path, capsys):
     study = write(tmp_path, '[study]\nmethod = "corners"\n[[parameter]]\nname = "a\\u0085b"\n'
                             'target = "engine.translational.u"\nangle = [-5.0, 5.0]\n', "s.toml")
@@ -297,9 +293,6 @@ def _capped_pms(*argv, timeout: float) -> subprocess.CompletedProcess:
                           timeout=timeout, env=env, cwd=ROOT, preexec_fn=cap, check=False)
 
 
-@pytest.mark.xfail(strict=True, raises=(AssertionError, subprocess.TimeoutExpired),
-                   reason="item 7: pms/fit_command.py reads the CSV with Path.read_text, not reader.read_text_file "
-                          "(blocks on a FIFO, reads /dev/zero without end)")
 @pytest.mark.parametrize("special", ["fifo", "/dev/zero"])
 def test_fit_curve_refuses_a_special_file(tmp_path, special):
     path = tmp_path / "w.csv" if special == "fifo" else Path(special)
@@ -309,10 +302,6 @@ def test_fit_curve_refuses_a_special_file(tmp_path, special):
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "not a regular file" in r.stderr, r.stderr[-300:]
 
 
-@pytest.mark.xfail(strict=True, raises=(AssertionError, TimeoutError),
-                   reason="item 9: pms/fit_command.py fits any finite CSV: forces of 1e302 take a minute and print "
-                          "'RMS force error inf N' with exit 0; reader.measured_range_problem gives the reader's "
-                          "one-line refusal")
 def test_fit_curve_refuses_forces_outside_the_physical_range(tmp_path, capsys):
     import signal
 

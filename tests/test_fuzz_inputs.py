@@ -389,18 +389,6 @@ def csv_files(draw) -> bytes:
     return data
 
 
-def _beyond_range(data: bytes) -> bool:
-    """Some number of the CSV ``data`` is above 1e9 in magnitude (beyond the physical range
-    of a force)."""
-    for token in re.findall(rb"[-+]?[0-9.]+(?:[eE][-+]?[0-9]+)?", data):
-        try:
-            if abs(float(token)) > 1e9:
-                return True
-        except ValueError:
-            continue
-    return False
-
-
 def test_fuzzed_curve_files_fail_cleanly_or_give_checked_answers():
     tally = Tally("curves")
     keys = st.lists(st.sampled_from([', interpolation = "pchip"', ', interpolation = "linear"', ', zero = "subtract"',
@@ -415,11 +403,6 @@ def test_fuzzed_curve_files_fail_cleanly_or_give_checked_answers():
             (work / "w.csv").write_bytes(data)
             path = work / "m.toml"
             path.write_text(CSV_MODEL.replace("KEYS", "".join(extra)), encoding="utf-8")
-            if command == "fit-curve" and _beyond_range(data):
-                # fit-curve does not yet apply the reader's physical range (a minute, then 'RMS
-                # force error inf'): test_bounded_inputs.py::test_fit_curve_refuses_forces_outside_the_
-                # physical_range holds it (xfail) until it does; then this goes
-                command = "solve"
             if command == "fit-curve":
                 run = attempt(["fit-curve", str(work / "w.csv")] + (["--branch", "mean"] if "mean" in "".join(extra)
                                                                    else []))
@@ -471,13 +454,10 @@ def study_files(draw) -> bytes:
         lines += ["[requirements]", 'travel = [{ mount = "engine", direction = "w", min = -14.0, max = 6.0 }]']
     text = "\n".join(lines) + "\n"
     data = draw(mutated(text))
-    # Counts of designs far above what a test can run are item-7 material of the sweep
-    # (streaming the designs); kept small here until the sweep bounds them itself.
-    data = re.sub(rb"(samples|levels)\s*=\s*[-+0-9_.eE]{3,}", rb"\1 = 7", data)
-    # Nesting 1000 deep ends in a RecursionError in the study reader (its own tomllib call):
-    # test_bounded_inputs.py::test_a_study_nested_1000_deep_is_malformed_toml holds it (xfail)
-    # until the study reader uses reader.load_toml; then this line goes.
-    return re.sub(rb"\[{400,}", b"[" * 300, re.sub(rb"\]{400,}", b"]" * 300, data))
+    # A count of designs the sweep accepts (up to its limit of 10^7) can still take hours to
+    # solve: large counts are made small so that a run stays within the fuzz's time per case
+    # (the refusal of counts over the limit is tested in tests/test_sweep_faults.py).
+    return re.sub(rb"(samples|levels)\s*=\s*[-+0-9_.eE]{3,}", rb"\1 = 7", data)
 
 
 def test_fuzzed_study_files_fail_cleanly_or_give_checked_answers():

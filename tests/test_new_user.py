@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import new_user_model as nu  # noqa: E402  (tests/ is on the path under pytest)
+from . import new_user_model as nu
 from pms_analytic.analysis import analyse
 from pms_analytic.curves import five_range
 from pms_analytic.design import apply_design
