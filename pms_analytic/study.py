@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from . import units
 from .model import Model
 from .reader import _join, _Reader, _show, load_toml, parse_requirements, read_text_file, requirement
 from .requirements import QUANTITIES, Requirement
@@ -279,12 +280,54 @@ def _parameter(r: _Reader, spec: Any, i: int, model: Model, method: str) -> Para
         r.fail(at, f"a scale must be positive: {_show(spec[kind])}")
     if kind == "angle" and max(abs(low), abs(high)) > 180.0:
         r.fail(at, f"an angle must lie within [-180, 180] deg: {_show(spec[kind])}")
+    problem = _edited_range_problem(model, fld, mount, group, low, high) if kind == "scale" else None
+    if problem:
+        r.fail(at, f"{_show(spec[kind])}: {problem}: outside the physical range (docs/model-format.md)")
     levels = None
     if "levels" in spec:
         if method != "grid":
             r.fail(_join(where, "levels"), f"goes only with method 'grid' (this study is '{method}')")
         levels = _positive_int(r, spec["levels"], _join(where, "levels"))
     return Parameter(name, target, fld, kind, low, high, mount, group, axis, case, levels)
+
+
+def _edited_range_problem(model: Model, fld: str, mount: str | None, group: str | None, low: float,
+                          high: float) -> str | None:
+    """Why scaling a quantity of ``model`` by ``low`` .. ``high`` takes it outside the
+    physical range of a model file (``model.LIMITS``), in words; None when both ends stay
+    inside (the values a design would solve with, checked before any is solved)."""
+    from .model import LIMITS
+
+    values: list[tuple[str, float]] = []  # (quantity, value in the file's units)
+    if fld == "mass":
+        values = [("mass", model.powertrain.mass)]
+    elif fld == "inertia" and model.powertrain.inertia is not None:
+        values = [("inertia", float(v)) for v in np.diag(model.powertrain.inertia)]
+    elif fld in ("loads", "load_case"):
+        for c in model.load_cases:
+            values += [("force", float(v)) for v in c.force] + [("moment", float(v)) for v in c.moment]
+    elif fld == "curve" and mount is not None:
+        for m in _study_mounts(model):
+            if m[0] == mount:
+                curves, q, unit = ((m[1].translational, "stiffness", units.N_PER_MM) if group == "translational"
+                                   else (m[1].rotational, "rotational stiffness", units.NM_PER_DEG))
+                values = [(q, c.max_slope / unit) for c in curves if not c.is_zero]
+    for scale in (low, high):
+        for q, v in values:
+            problem = LIMITS[q].problem(v * scale, zero_allowed=q not in ("mass", "inertia"))
+            if problem and v != 0.0:
+                return f"at {scale:g} the {q} {problem}"
+    return None
+
+
+def _study_mounts(model: Model) -> list[tuple[str, Any]]:
+    """(study name, mount) of every mount a study can target (strut mounts as STRUT/mount1,
+    STRUT/mount2, STRUT/simplified)."""
+    out: list[tuple[str, Any]] = [(m.name, m) for m in model.mounts]
+    for s in model.struts:
+        out += [(f"{s.name}/{part}", getattr(s, part)) for part in ("mount1", "mount2", "simplified")
+                if getattr(s, part) is not None]
+    return out
 
 
 def _target(r: _Reader, target: str, where: str, model: Model):

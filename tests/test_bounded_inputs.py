@@ -317,3 +317,17 @@ def test_fit_curve_refuses_forces_outside_the_physical_range(tmp_path, capsys):
         signal.alarm(0)
         signal.signal(signal.SIGALRM, old)
     assert "the force at the point (-20, -1e+302) must be at most 1e+09 N" in one_line(rc, err)
+
+
+@pytest.mark.parametrize("target, scale, message", [
+    ("engine.translational.w", "[1e-300, 1e300]", "at 1e-300 the stiffness must be 0 or at least 1e-09 N/mm"),
+    ("powertrain.mass", "[0.5, 1e300]", "at 1e+300 the mass must be at most 1e+06 kg"),
+    ("loads", "[1e-3, 1e12]", "at 1e+12 the force must be at most 1e+09 N"),
+])
+def test_a_study_scale_that_leaves_the_physical_range_is_refused_before_solving(tmp_path, capsys, target, scale,
+                                                                               message):
+    study = write(tmp_path, f'[study]\nmethod = "lhs"\nsamples = 3\n[[parameter]]\nname = "p"\ntarget = "{target}"\n'
+                            f"scale = {scale}\n", "s.toml")
+    rc, _, err = run(capsys, "sweep", PAPER, study, "-o", tmp_path / "t.csv")
+    assert f"parameter 'p' scale: " in one_line(rc, err) and message in err
+    assert not (tmp_path / "t.csv").exists()
