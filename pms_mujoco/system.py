@@ -17,6 +17,7 @@ import numpy as np
 
 from pms_analytic.curves import Curve
 from pms_analytic.model import GROUND, LoadCase, ModelError, find_case
+from pms_analytic.reader import read_text_file
 
 from .linear import Linearization, linearize
 from .mjcf import FORMAT, decode_curve, load_cases_from
@@ -162,12 +163,10 @@ def mjcf_text(source: str | Path) -> str:
     if isinstance(source, (str, Path)):
         path = Path(source)
         if isinstance(source, Path) or (source.endswith(".xml") and path.is_file()):
-            try:
-                return path.read_text(encoding="utf-8")
-            except FileNotFoundError:
-                raise ModelError(f"MJCF: {path}: no such file") from None
-            except (OSError, UnicodeDecodeError) as exc:
-                raise ModelError(f"MJCF: {path}: cannot read it ({exc})") from None
+            try:  # a regular text file of bounded size: never a FIFO or device waited on
+                return read_text_file(path)
+            except ModelError as exc:
+                raise ModelError(f"MJCF: {exc}") from None
         shown = source if len(source) <= 60 else source[:57] + "..."
         if source.endswith(".xml"):
             raise ModelError(f"MJCF: {shown}: no such file")
