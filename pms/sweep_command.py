@@ -641,6 +641,8 @@ def _run(args, model, study, options, mounts: int, reqs, with_modes: bool, D: in
     progress = _progress(sum(min(C, D - i * C) for i in todo))
     stopped = None
     if workers > 1 and args.scheduler is None and todo:  # compiled here once, loaded from the cache by the workers
+        from pms_analytic.batch import warm_up
+
         warm_up(model, options, study.parameters, source.block(0, 1))
     try:
         for _, out in run_jobs(run_chunk, jobs(), workers, args.scheduler):

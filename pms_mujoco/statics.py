@@ -29,7 +29,9 @@ SETTLE_VELOCITY_TOL = 1e-6  #: m/s, rad/s: max |qvel| for settle to stop
 SETTLE_POSE_TOL = 1e-9  #: m, rad: largest change of qpos over one check interval
 NEWTON_RESIDUAL_TOL = 1e-8  #: N, N m
 DIVERGED_TRANSLATION = 0.5  #: m: a body further than this from the reference has diverged
-DIVERGED_ROTATION = 1.5  #: rad: a powertrain rotation larger than this has diverged
+DIVERGED_ROTATION = 3.0  #: rad: a powertrain rotation larger than this has diverged (near half a turn, where
+#: a rotation vector stops being unique; a settle may overshoot an answer of tens of degrees well
+#: past a radian on its way)
 STABILITY_TOL = 1e-6  #: a scaled stiffness eigenvalue below -this marks an unstable equilibrium
 
 

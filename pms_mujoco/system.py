@@ -163,6 +163,8 @@ def mjcf_text(source: str | Path) -> str:
     if isinstance(source, (str, Path)):
         path = Path(source)
         if isinstance(source, Path) or (source.endswith(".xml") and path.is_file()):
+            if not path.exists() and not path.is_symlink():
+                raise ModelError(f"MJCF: {path}: no such file")
             try:  # a regular text file of bounded size: never a FIFO or device waited on
                 return read_text_file(path)
             except ModelError as exc:

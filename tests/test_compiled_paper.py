@@ -27,6 +27,7 @@ from pms_analytic.model import ModelError
 from pms_analytic.options import Options
 from pms_analytic.reader import parse_model, read_model
 from pms_analytic.study import designs, parse_study
+from pms_analytic.units import MM
 
 from .conftest import FUZZ_COUNTS, ROOT, models
 
@@ -41,10 +42,23 @@ FUZZ_EXAMPLES = min(int(os.environ.get("PMS_FUZZ_EXAMPLES", "25")), 200)
 LARGEST: dict[str, float] = {}  #: the largest differences seen, for the terminal summary
 
 
-def assert_same(a, b) -> None:
-    """Two DesignResults agree: numbers to MM_TOL / N_TOL (NaN where the other is NaN),
-    everything else exactly."""
-    for name, bound in (("cg_mm", MM_TOL), ("cg_deg", MM_TOL), ("deflection_mm", MM_TOL), ("rotation_deg", MM_TOL),
+def rotation_tol_deg(model) -> float:
+    """MM_TOL as a rotation (deg): a rotation moves every point of the model by at most
+    itself times the model's size L (the largest distance of a mount from the CG), so two
+    rotations that agree to MM_TOL / L put every point within MM_TOL of each other; at least
+    MM_TOL deg (the bound of models larger than 0.57 m).  On a model a few mm across the
+    rotations carry the conditioning of mm-long lever arms (round-off of 1e-16 m in the
+    static step turns into 1e-10 deg there)."""
+    size_mm = max(float(np.linalg.norm(np.asarray(m.position) - np.asarray(model.powertrain.cg))) / MM
+                  for m in [*model.mounts, *(s.mount1 for s in model.struts), *(s.mount2 for s in model.struts)])
+    return max(MM_TOL, float(np.degrees(MM_TOL / max(size_mm, 1e-300))))
+
+
+def assert_same(a, b, rotation_tol: float = MM_TOL) -> None:
+    """Two DesignResults agree: numbers to MM_TOL / N_TOL (rotations to ``rotation_tol``
+    deg, see ``rotation_tol_deg``; NaN where the other is NaN), everything else exactly."""
+    for name, bound in (("cg_mm", MM_TOL), ("cg_deg", rotation_tol), ("deflection_mm", MM_TOL),
+                        ("rotation_deg", rotation_tol),
                         ("force_N", N_TOL), ("moment_Nm", N_TOL), ("max_residual", N_TOL)):
         x, y = getattr(a, name), getattr(b, name)
         assert np.array_equal(np.isnan(x), np.isnan(y)), name
@@ -119,7 +133,7 @@ def test_engines_agree_on_random_models():
         values = np.array([[1.0, 0.0], [load, angle]])
         a = solve_designs(model, Options(strut=strut), params, values)
         b = solve_designs(model, Options(strut=strut, engine="compiled"), params, values)
-        assert_same(a, b)
+        assert_same(a, b, rotation_tol_deg(model))
         counts["models"] += 1
         counts["rows"] += a.converged.size
         counts["converged"] += int(a.converged.sum())

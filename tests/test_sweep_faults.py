@@ -530,7 +530,7 @@ def test_a_study_too_large_is_refused_at_once_naming_count_cost_and_limit(tmp_pa
     p = pms("sweep", PAPER_MODEL, study, "-o", tmp_path / "t.parquet", timeout=30)
     assert time.monotonic() - t0 < 15 and p.returncode == 2, p.stderr
     assert p.stderr.count("\n") == 1 and count in p.stderr and "--max-designs" in p.stderr
-    assert re.search(r"about [0-9.]+ (days|years) of solving", p.stderr) and "limit of 1e+07 designs" in p.stderr
+    assert re.search(r"about [0-9.]+ (hours|days|years) of solving", p.stderr) and "limit of 1e+07 designs" in p.stderr
     assert not (tmp_path / "t.parquet.parts").exists()
 
 
