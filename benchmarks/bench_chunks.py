@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def timed_chunk(job):
     """run_chunk, and the seconds it took in the worker."""
-    from pms.sweep import run_chunk
+    from pms.studies.sweep import run_chunk
 
     t0 = time.perf_counter()
     out = run_chunk(job)
@@ -33,12 +33,12 @@ def empty(x):
 
 
 def main() -> None:
-    from pms.parallel import Pool
-    from pms.sweep import ChunkJob
-    from pms.sweep_command import chunk_size
-    from pms_analytic.options import Options
-    from pms_analytic.reader import read_model
-    from pms_analytic.study import Designs, read_study
+    from pms.studies.parallel import Pool
+    from pms.studies.sweep import ChunkJob
+    from pms.cli.commands.sweep import chunk_size
+    from pms_analytic.model.options import Options
+    from pms_analytic.model.reader import read_model
+    from pms_analytic.model.study import Designs, read_study
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--designs", type=int, default=4000)

@@ -26,13 +26,13 @@ import numpy as np
 
 from timing import cpu_name, timed
 
-from pms_analytic import solver
-from pms_analytic.analysis import analyse
-from pms_analytic.batch import solve_designs
-from pms_analytic.options import Options
-from pms_analytic.output import render
-from pms_analytic.reader import read_model
-from pms_analytic.study import designs, read_study
+from pms_analytic.statics import newton as solver
+from pms_analytic.statics.analysis import analyse
+from pms_analytic.statics.batch import solve_designs
+from pms_analytic.model.options import Options
+from pms_analytic.model.output import render
+from pms_analytic.model.reader import read_model
+from pms_analytic.model.study import designs, read_study
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "models" / "shangguan2011.toml"
@@ -79,7 +79,7 @@ def one_at_a_time(kin, x0, method="newton", *, singular=False):
 
 def solve_json(path: Path, phases: dict) -> str:
     """``pms solve --kinematics exact --format json`` in-process, timing its phases."""
-    import pms_analytic.analysis as analysis
+    import pms_analytic.statics.analysis as analysis
 
     t0 = time.perf_counter()
     model = read_model(path)
@@ -129,7 +129,7 @@ def main() -> None:
         batched = solver.solve_step
         rows = []
         for label, step in (("batched load stepping", batched), ("one at a time (baseline)", one_at_a_time)):
-            import pms_analytic.analysis as analysis
+            import pms_analytic.statics.analysis as analysis
 
             analysis.solve_step = step
             try:

@@ -29,9 +29,9 @@ import numpy as np
 
 from timing import cpu_name, timed
 
-from pms_analytic.analysis import analyse
-from pms_analytic.frf import frequency_response, linearise, solve, transmitted
-from pms_analytic.reader import read_model
+from pms_analytic.statics.analysis import analyse
+from pms_analytic.linear.frf import frequency_response, linearise, solve, transmitted
+from pms_analytic.model.reader import read_model
 
 MODEL = Path(__file__).resolve().parents[1] / "models" / "shangguan2011.toml"
 TARGET_S = 0.2

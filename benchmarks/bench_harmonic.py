@@ -31,10 +31,10 @@ import numpy as np
 
 from timing import cpu_name
 
-from pms import frf_command
-from pms_analytic.analysis import analyse
-from pms_analytic.options import Options
-from pms_analytic.reader import read_model
+from pms.cli.commands import frf as frf_command
+from pms_analytic.statics.analysis import analyse
+from pms_analytic.model.options import Options
+from pms_analytic.model.reader import read_model
 from pms_mujoco import harmonic
 from pms_mujoco.compiled_forces import compiled_mount_forces
 from pms_mujoco.system import build_system

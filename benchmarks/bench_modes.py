@@ -28,11 +28,11 @@ import numpy as np
 
 from timing import cpu_name, timed
 
-from pms_analytic.analysis import analyse
-from pms_analytic.model import LoadCase
-from pms_analytic.modes import operating_modes
-from pms_analytic.options import Options
-from pms_analytic.reader import read_model
+from pms_analytic.statics.analysis import analyse
+from pms_analytic.model.model import LoadCase
+from pms_analytic.linear.modes import operating_modes
+from pms_analytic.model.options import Options
+from pms_analytic.model.reader import read_model
 
 MODEL = Path(__file__).resolve().parents[1] / "models" / "shangguan2011.toml"
 TARGET_S = 1.0

@@ -18,8 +18,8 @@ from pathlib import Path
 
 from timing import cpu_name, median_time
 
-from pms_analytic.analysis import analyse
-from pms_analytic.reader import read_model
+from pms_analytic.statics.analysis import analyse
+from pms_analytic.model.reader import read_model
 from pms_mujoco.dynamics import simulate
 from pms_mujoco.statics import newton_static, settle
 from pms_mujoco.system import build_system

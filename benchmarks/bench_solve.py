@@ -21,10 +21,10 @@ from scipy.optimize import root
 
 from timing import cpu_name, median_time
 
-from pms_analytic.analysis import case_kinematics
-from pms_analytic.assembly import assemble, static_step
-from pms_analytic.reader import read_model
-from pms_analytic.solver import solve_step
+from pms_analytic.statics.analysis import case_kinematics
+from pms_analytic.statics.assembly import assemble, static_step
+from pms_analytic.model.reader import read_model
+from pms_analytic.statics.newton import solve_step
 
 MODEL = Path(__file__).resolve().parents[1] / "models" / "shangguan2011.toml"
 

@@ -44,15 +44,15 @@ import numpy as np
 
 from timing import cpu_name, median_time
 
-from pms_analytic.analysis import analyse
-from pms_analytic.batch import solve_designs
-from pms_analytic.design import apply_design
-from pms_analytic.exact import ExactKinematics
-from pms_analytic.model import LoadCase
-from pms_analytic.options import Options
-from pms_analytic.output import to_csv
-from pms_analytic.reader import read_model
-from pms_analytic.study import designs, parse_study
+from pms_analytic.statics.analysis import analyse
+from pms_analytic.statics.batch import solve_designs
+from pms_analytic.model.design import apply_design
+from pms_analytic.statics.exact import ExactKinematics
+from pms_analytic.model.model import LoadCase
+from pms_analytic.model.options import Options
+from pms_analytic.model.output import to_csv
+from pms_analytic.model.reader import read_model
+from pms_analytic.model.study import designs, parse_study
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "models" / "shangguan2011.toml"
@@ -129,8 +129,8 @@ def five_range_twin(model):
     """The model with every measured (pchip or tabulated) curve replaced by its five-range fit."""
     from dataclasses import replace
 
-    from pms_analytic.curves import Curve, five_range
-    from pms_analytic.fit import fit_five_range
+    from pms_analytic.model.curves import Curve, five_range
+    from pms_analytic.model.fit import fit_five_range
 
     def fitted(c):
         if isinstance(c, Curve) and c.kind in ("five-range", "linear"):
@@ -151,7 +151,7 @@ def sweep_seconds(model_path: Path, study_path: Path, engine: str, out: Path, re
     figure: the wall time also counts the waits for a core."""
     import resource
 
-    cmd = [sys.executable, "-m", "pms.cli", "sweep", str(model_path), str(study_path), "-o", str(out),
+    cmd = [sys.executable, "-m", "pms.cli.main", "sweep", str(model_path), str(study_path), "-o", str(out),
            "--workers", "1", "--engine", engine]
     subprocess.run(cmd, check=True, capture_output=True)
     cpu = []
@@ -168,7 +168,7 @@ def sweep_seconds(model_path: Path, study_path: Path, engine: str, out: Path, re
 
 def engines(args) -> None:
     """The ``--engines`` benchmark (module docstring)."""
-    from pms_analytic.writer import model_toml
+    from pms_analytic.model.writer import model_toml
 
     model = read_model(MODEL)
     K = len(model.load_cases)
@@ -237,7 +237,7 @@ def main() -> None:
         engines(args)
         return
 
-    from pms.sweep import ChunkJob, run_chunk
+    from pms.studies.sweep import ChunkJob, run_chunk
 
     rows = []
     for geometry in (False, True):
@@ -256,10 +256,10 @@ def main() -> None:
         sp.write_text(study_text(args.designs, True))
         tiny = Path(tmp) / "tiny.toml"
         tiny.write_text(study_text(2, True))
-        start = [sys.executable, "-m", "pms.cli", "sweep", str(MODEL), str(tiny), "-o", str(Path(tmp) / "s.parquet")]
+        start = [sys.executable, "-m", "pms.cli.main", "sweep", str(MODEL), str(tiny), "-o", str(Path(tmp) / "s.parquet")]
         t_start = median_time(lambda: subprocess.run(start, check=True, capture_output=True), args.repeat)
         for workers in (None, 1):
-            cmd = [sys.executable, "-m", "pms.cli", "sweep", str(MODEL), str(sp), "-o", str(Path(tmp) / "t.parquet")]
+            cmd = [sys.executable, "-m", "pms.cli.main", "sweep", str(MODEL), str(sp), "-o", str(Path(tmp) / "t.parquet")]
             cmd += ["--workers", str(workers)] if workers else []
             t = median_time(lambda: subprocess.run(cmd, check=True, capture_output=True), args.repeat)
             rows.append((f"pms sweep end to end, {'default workers' if workers is None else '1 worker'}, Parquet",
@@ -292,7 +292,7 @@ def main() -> None:
 
     cases = random_cases(model, args.exact_cases)
     rmodel = type(model)(model.name, model.source, model.gravity, model.powertrain, model.mounts, model.struts, cases)
-    import pms_analytic.batch as batch
+    import pms_analytic.statics.batch as batch
 
     def exact_with(cls):
         saved = batch.KINEMATICS["exact"]

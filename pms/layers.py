@@ -27,7 +27,7 @@ def _root() -> Path:
 
 def module_imports(path: Path, package: str) -> set[str]:
     """Absolute names of the project modules imported anywhere in the file ``path`` (a module
-    of ``package``), relative imports resolved; e.g. {'pms_analytic.model'}."""
+    of ``package``), relative imports resolved; e.g. {'pms_analytic.model.model'}."""
     tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
     out: set[str] = set()
     for node in ast.walk(tree):
@@ -48,10 +48,13 @@ def import_graph(root: Path | None = None) -> dict[str, set[str]]:
     """Per module ('pms_mujoco.mjcf', ...), the project modules it imports."""
     root = root or _root()
     files = {}
-    for package in PACKAGES:
-        for f in sorted((root / package).glob("*.py")):
-            files[f"{package}.{f.stem}" if f.stem != "__init__" else package] = (f, package)
-    # keep module names only ('from pms_analytic.model import Model' names pms_analytic.model)
+    for top in PACKAGES:
+        for f in sorted((root / top).rglob("*.py")):
+            parts = f.relative_to(root).with_suffix("").parts
+            name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+            package = name if parts[-1] == "__init__" else name.rsplit(".", 1)[0]
+            files[name] = (f, package)
+    # keep module names only ('from pms_analytic.model.model import Model' names pms_analytic.model.model)
     return {name: {m for m in module_imports(f, package) if m in files and m != name}
             for name, (f, package) in files.items()}
 

@@ -12,9 +12,9 @@ from typing import Sequence
 
 import numpy as np
 
-from pms_analytic import tolerances as tol
-from pms_analytic.model import Connection
-from pms_analytic.units import DEG, MM, deg, mm
+from pms_analytic.model import tolerances as tol
+from pms_analytic.model.model import Connection
+from pms_analytic.model.units import DEG, MM, deg, mm
 
 METHOD_COLOURS = {"paper kinematics": "#1f77b4", "exact kinematics": "#ff7f0e", "MuJoCo (settled)": "#2ca02c",
                   "published (paper)": "#7f7f7f"}

@@ -47,8 +47,8 @@ from llvmlite import ir
 from numba import carray, cfunc, njit, types
 from numba.core.extending import intrinsic
 
-from .forces import ScaledSlope, load_vector
-from .system import MjSystem
+from pms_mujoco.forces import ScaledSlope, load_vector
+from pms_mujoco.system import MjSystem
 
 # integer parameters I: header, then per connection CONN_INTS
 N_CONN, DAMPING, PT_BODY, PT_DOF, HARMONIC, N_LAWS, MAX_BP = range(7)
@@ -374,7 +374,7 @@ class CompiledMountForces:
     """
 
     def __init__(self, system: MjSystem, data, load, damping: bool, harmonic=None):
-        from pms_analytic.curves import PackedLaws
+        from pms_analytic.model.curves import PackedLaws
 
         self.system = system
         self.data = data
@@ -456,7 +456,7 @@ def compiled_mount_forces(system: MjSystem, data, load=None, *, damping: bool = 
     global _ACTIVE
     import mujoco
 
-    from . import forces
+    from pms_mujoco import forces
 
     if _ACTIVE is not None or forces._ACTIVE is not None or mujoco.get_mjcb_passive() is not None:
         raise RuntimeError("compiled_mount_forces: a MuJoCo passive callback is already installed; "

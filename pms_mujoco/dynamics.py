@@ -36,14 +36,14 @@ from typing import Callable
 
 import numpy as np
 
-from pms_analytic import tolerances as tol
-from pms_analytic import units
-from pms_analytic.model import ModelError
+from pms_analytic.model import tolerances as tol
+from pms_analytic.model import units
+from pms_analytic.model.model import ModelError
 
-from .forces import load_vector, mount_forces, spring_law
-from .linear import STABILITY_SAFETY, Modes, damped_modes, largest_stable_step
-from .linear import spectral_radius  # noqa: F401  (re-exported: the stability test of one step)
-from .system import MjSystem, damping_coefficients, max_slopes, origin_slopes, reference_linearization
+from pms_mujoco.forces import load_vector, mount_forces, spring_law
+from pms_mujoco.linear import STABILITY_SAFETY, Modes, damped_modes, largest_stable_step
+from pms_mujoco.linear import spectral_radius  # noqa: F401  (re-exported: the stability test of one step)
+from pms_mujoco.system import MjSystem, damping_coefficients, max_slopes, origin_slopes, reference_linearization
 
 MAX_STEPS = 1_000_000  #: ``simulate`` refuses longer runs (about 1-3 min of wall time per 1e6 steps)
 DECAY_FRACTION = 1e-4  #: default duration: the slowest mode's amplitude falls to this fraction
@@ -73,7 +73,7 @@ class TimeHistory:
         force_N: (n, nc, 3) elastic reaction of every mount on its side A (-F), N, PCS axes.
         moment_Nm: (n, nc, 3) elastic reaction moment on side A (-M), N m.
         deflection_mm: (n, nc, 3) mount deflection along u, v, w (LCS), total (the static
-            preload included, as ``pms_analytic.results.MountResult``), mm.
+            preload included, as ``pms_analytic.model.results.MountResult``), mm.
         rotation_deg: (n, nc, 3) mount rotation about u, v, w (LCS), total, deg.
         load_scale: (n,) fraction of the load applied.
         dt: time step, s; steps: number of steps; wall_s: wall time, s.
@@ -322,7 +322,7 @@ class SettleCheck:
 def settle_check(system: MjSystem, hist: TimeHistory) -> SettleCheck:
     """Compare the last sample of ``hist`` with ``newton_static`` under the full load of
     ``hist`` (MuJoCo side only)."""
-    from .statics import newton_static
+    from pms_mujoco.statics import newton_static
 
     st = newton_static(system, hist.load)
     if not st.converged:

@@ -27,10 +27,10 @@ from typing import Iterator, Sequence
 
 import numpy as np
 
-from pms_analytic.curves import Curve
+from pms_analytic.model.curves import Curve
 
-from .rotations import relative_matrix, rotvec_from_matrix
-from .system import MjSystem
+from pms_mujoco.rotations import relative_matrix, rotvec_from_matrix
+from pms_mujoco.system import MjSystem
 
 _ACTIVE: "MountForces | None" = None
 

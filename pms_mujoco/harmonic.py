@@ -77,13 +77,13 @@ from typing import Callable
 
 import numpy as np
 
-from pms_analytic import units
-from pms_analytic.model import ModelError
+from pms_analytic.model import units
+from pms_analytic.model.model import ModelError
 
-from .dynamics import DECAY_FRACTION, MAX_STEPS
-from .forces import deflections, load_vector, mount_forces, scaled_slopes, spring_law
-from .rotations import rotvec_from_matrix
-from .system import MjSystem, damping_coefficients, reference_linearization
+from pms_mujoco.dynamics import DECAY_FRACTION, MAX_STEPS
+from pms_mujoco.forces import deflections, load_vector, mount_forces, scaled_slopes, spring_law
+from pms_mujoco.rotations import rotvec_from_matrix
+from pms_mujoco.system import MjSystem, damping_coefficients, reference_linearization
 
 STEPS_PER_PERIOD = 50  #: at least this many RK4 steps a period of the load
 SAMPLES_PER_PERIOD = 25  #: samples a period for the fit (harmonics up to the 23rd are rejected)
@@ -175,7 +175,7 @@ def operating_qpos(system: MjSystem, case: str | None) -> np.ndarray:
     converge)."""
     if case is None:
         return np.array(system.model.qpos0, dtype=float)
-    from .statics import newton_static
+    from pms_mujoco.statics import newton_static
 
     st = newton_static(system, case)
     if not st.converged:
@@ -232,7 +232,7 @@ def operating_poles(system: MjSystem, qpos: np.ndarray, load=None) -> np.ndarray
     one of each complex-conjugate pair (Im >= 0) and every real one."""
     import mujoco
 
-    from .modal import linearize_at
+    from pms_mujoco.modal import linearize_at
 
     lin = linearize_at(system, qpos, load)
     m = system.model
@@ -369,7 +369,7 @@ def _forces(system: MjSystem, d, mean, harmonic, callback: str):
     if callback not in ("compiled", "python"):
         raise ValueError(f"callback must be 'compiled' or 'python', got {callback!r}")
     if callback == "compiled":
-        from .compiled_forces import compiled_mount_forces, supported
+        from pms_mujoco.compiled_forces import compiled_mount_forces, supported
 
         if supported(system):
             with compiled_mount_forces(system, d, mean, damping=True, harmonic=harmonic) as cb:

@@ -28,15 +28,13 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from pms_analytic.curves import Curve, decode
-from pms_analytic.model import (GROUND, Connection, LoadCase, Model, ModelError, body_origins, connections,
-                                 strut_inertia)
+from pms_analytic.model.curves import Curve, decode
+from pms_analytic.model.model import GROUND, Connection, LoadCase, Model, ModelError, body_origins, connections, strut_inertia
 # the default mount damping is model data, said once there (pms frf uses the same values)
-from pms_analytic.model import (DAMPING_RATIO, STRUT_MASS_FRACTION, damping_reference,  # noqa: F401
-                                damping_rows, default_damping)
-from pms_analytic.options import Options
+from pms_analytic.model.model import DAMPING_RATIO, STRUT_MASS_FRACTION, damping_reference, damping_rows, default_damping
+from pms_analytic.model.options import Options
 
-from .rotations import quat_from_matrix
+from pms_mujoco.rotations import quat_from_matrix
 
 FORMAT = "pms-mjcf 2"
 DRAFT_TIMESTEP = 2e-3  #: s: <option timestep> of the draft compiled for the preload (never written out)
@@ -237,7 +235,7 @@ def generate_mjcf(model: Model, options: Options | None = None, *, strut: str | 
         options: the strut model, the rotational set and the strut bodies' mass (kg; None:
             STRUT_MASS_FRACTION x the powertrain mass); its kinematics and method do not
             matter here (MuJoCo's kinematics are exact).  Or give strut, rotational and
-            strut_mass one by one (see ``pms_analytic.options.Options``), not both.
+            strut_mass one by one (see ``pms_analytic.model.options.Options``), not both.
 
     One draft (zero preload) is compiled; from its site Jacobians and mass matrix come the
     static preload (``preload``), written into the custom data, and the
@@ -257,8 +255,8 @@ def _generate(model: Model, strut: str, rotational: str, strut_mass: float | Non
               stacklevel: int) -> GeneratedMjcf:
     import mujoco
 
-    from .linear import STABILITY_SAFETY, largest_stable_step
-    from .preload import static_preload
+    from pms_mujoco.linear import STABILITY_SAFETY, largest_stable_step
+    from pms_mujoco.preload import static_preload
 
     if strut_mass is None:
         strut_mass = STRUT_MASS_FRACTION * model.powertrain.mass

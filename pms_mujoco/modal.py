@@ -41,8 +41,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .forces import mount_forces
-from .system import MjSystem
+from pms_mujoco.forces import mount_forces
+from pms_mujoco.system import MjSystem
 
 FD_STEP = 1e-6  #: m or rad: the central-difference step of the stiffness
 PINV_RCOND = 1e-12  #: relative cut-off of the strut block's pseudo-inverse
@@ -136,7 +136,7 @@ def linearize_at(system: MjSystem, qpos: np.ndarray | None = None, load=None, h:
     N m) at the CG in world axes, a LoadCase, a case name or None); see the module docstring."""
     import mujoco
 
-    from .statics import _resolve_load
+    from pms_mujoco.statics import _resolve_load
 
     m = system.model
     load = _resolve_load(system, load)

@@ -17,9 +17,9 @@ from typing import Sequence
 
 import numpy as np
 
-from pms_analytic.model import ModelError
+from pms_analytic.model.model import ModelError
 
-from .linear import Linearization, connection_kinematics, linearize  # noqa: F401  (connection_kinematics: re-exported)
+from pms_mujoco.linear import Linearization, connection_kinematics, linearize  # noqa: F401  (connection_kinematics: re-exported)
 
 MECHANISM_RCOND = 1e-10  #: singular values below this fraction of the largest are free modes
 PRELOAD_TARGET = 1e-9  #: N, N m: the static Newton on the curves goes on until its residual is below this

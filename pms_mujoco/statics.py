@@ -15,12 +15,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pms_analytic import units
-from pms_analytic.results import MountResult
+from pms_analytic.model import units
+from pms_analytic.model.results import MountResult
 
-from .forces import load_vector, mount_forces, spring_law
-from .linear import frequencies
-from .system import MjSystem, max_slopes, origin_slopes, poses_array, reference_linearization
+from pms_mujoco.forces import load_vector, mount_forces, spring_law
+from pms_mujoco.linear import frequencies
+from pms_mujoco.system import MjSystem, max_slopes, origin_slopes, poses_array, reference_linearization
 
 Vec3 = tuple[float, float, float]
 

@@ -15,13 +15,13 @@ from typing import Sequence
 
 import numpy as np
 
-from pms_analytic.curves import Curve
-from pms_analytic.model import GROUND, LoadCase, ModelError, find_case
-from pms_analytic.reader import read_text_file
+from pms_analytic.model.curves import Curve
+from pms_analytic.model.model import GROUND, LoadCase, ModelError, find_case
+from pms_analytic.model.reader import read_text_file
 
-from .linear import Linearization, linearize
-from .mjcf import FORMAT, decode_curve, load_cases_from
-from .rotations import matrix_from_rotvec, quat_from_rotvec, rotvec_from_quat
+from pms_mujoco.linear import Linearization, linearize
+from pms_mujoco.mjcf import FORMAT, decode_curve, load_cases_from
+from pms_mujoco.rotations import matrix_from_rotvec, quat_from_rotvec, rotvec_from_quat
 
 
 @dataclass(frozen=True)
@@ -29,7 +29,7 @@ class MjConnection:
     """One mount between two bodies, as the callback uses it.
 
     Attributes:
-        name: as in ``pms_analytic.model.connections``.
+        name: as in ``pms_analytic.model.model.connections``.
         body_a, body_b: pms body indices (POWERTRAIN = 0, strut j = j + 1, GROUND = -1).
         mj_body_a, mj_body_b: MuJoCo body ids (0 = world).
         site_a, site_b: MuJoCo site ids.
@@ -265,7 +265,7 @@ def build_system(model, options=None, *, strut: str | None = None, rotational: s
     """``load_system(generate_mjcf(model, options, ...))``: the usual way in from a pms Model
     (its ``<option timestep>`` is the stable dynamic step, see ``generate_mjcf``); the
     arguments as there."""
-    from .mjcf import generate_mjcf
+    from pms_mujoco.mjcf import generate_mjcf
 
     return load_system(generate_mjcf(model, options, strut=strut, rotational=rotational, strut_mass=strut_mass))
 

@@ -16,7 +16,7 @@ import pytest
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from pms_analytic.reader import read_model
+from pms_analytic.model.reader import read_model
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER_MODEL = ROOT / "models" / "shangguan2011.toml"

@@ -25,9 +25,9 @@ from types import SimpleNamespace
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from pms_analytic import tolerances as tol
-from pms_analytic.model import GROUND, Model, connections
-from pms_analytic.units import DEG, MM, deg, mm
+from pms_analytic.model import tolerances as tol
+from pms_analytic.model.model import GROUND, Model, connections
+from pms_analytic.model.units import DEG, MM, deg, mm
 
 #: Round-off of the re-check, N or N m.  It adds the same reactions as the solver in another
 #: order and from values rounded through mm and deg: each term carries a relative error of a

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pms_analytic.curves import CurveSet, five_range, linear, tabulated
+from pms_analytic.model.curves import CurveSet, five_range, linear, tabulated
 
 K = (800.0, 300.0, 60.0, 300.0, 800.0)
 T = (-14.0, -9.0, 2.0, 5.0)  # the engine mount's w curve

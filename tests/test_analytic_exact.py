@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from pms_analytic import tolerances as tol
-from pms_analytic.analysis import analyse
-from pms_analytic.model import LoadCase
-from pms_analytic.units import DEG, MM
+from pms_analytic.model import tolerances as tol
+from pms_analytic.statics.analysis import analyse
+from pms_analytic.model.model import LoadCase
+from pms_analytic.model.units import DEG, MM
 
 from .equilibrium import CHECK_TOL, assert_verified
 

@@ -5,10 +5,10 @@ Every published table entry (Tables 7-10, 12-19) is held in test_paper_tables.py
 import numpy as np
 import pytest
 
-from pms.paper import load
-from pms_analytic import tolerances as tol
-from pms_analytic.analysis import analyse
-from pms_analytic.units import DEG, MM
+from pms.report.paper import load
+from pms_analytic.model import tolerances as tol
+from pms_analytic.statics.analysis import analyse
+from pms_analytic.model.units import DEG, MM
 
 OPTIONS = [dict(strut="generic", rotational="all"), dict(strut="generic", rotational="strut-mount1"),
            dict(strut="generic", rotational="none"), dict(strut="simplified")]

@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from pms.cli import main
-from pms_analytic.model import ModelError
-from pms_analytic.reader import parse_model, read_model
+from pms.cli.main import main
+from pms_analytic.model.model import ModelError
+from pms_analytic.model.reader import parse_model, read_model
 
 from .conftest import PAPER_MODEL
 
@@ -185,7 +185,7 @@ def test_mechanism_of_the_powertrain_names_the_free_direction():
     text = text.replace("translational.v = { linear = 100 }\n", "")
     text = text.replace("rotational.u = { linear = 1 }\n", "")
     text = text[: text.index("[[strut]]")] + text[text.index("[[load_case]]"):]
-    from pms_analytic.analysis import analyse
+    from pms_analytic.statics.analysis import analyse
     with pytest.raises(ModelError, match=r"m.toml: mount: the powertrain is a mechanism: no mount resists its (translation along Xp|translation along Yp|rotation about Zp)"):
         analyse(read(text))
 
@@ -197,8 +197,8 @@ def test_static_deflection_outside_the_linear_range_is_carried_on_the_curve(kine
     equilibrium on the curves and the load case a verified one."""
     text = BASE.replace("stiffness = [800, 300, 200, 300, 800], tuning = [-14, -9, 2, 5]",
                         "stiffness = [800, 300, 200, 300, 800], tuning = [-4, -0.1, 2, 5]")
-    from pms_analytic.analysis import analyse
-    from pms_analytic.curves import five_range
+    from pms_analytic.statics.analysis import analyse
+    from pms_analytic.model.curves import five_range
 
     from .equilibrium import assert_verified
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from pms.cli import main
+from pms.cli.main import main
 from tests.conftest import PAPER_MODEL, ROOT
 
 LONGITUDINAL = ROOT / "models" / "longitudinal_4mount.toml"

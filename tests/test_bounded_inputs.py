@@ -1,6 +1,6 @@
 """Inputs that ask for unbounded work or lie far outside any powertrain: each is refused at
 once with one line on stderr (exit status 2) naming the file, the key or the argument and
-the value, or its result is flagged as what it is.  Run through ``pms.cli.main`` in the test
+the value, or its result is flagged as what it is.  Run through ``pms.cli.main.main`` in the test
 process (what ``pms`` runs); a special file that could block is read in a subprocess with a
 timeout, so that a regression fails instead of hanging the suite."""
 
@@ -13,9 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from pms.cli import main
-from pms_analytic.model import LIMITS
-from pms_analytic.reader import MAX_TEXT_BYTES, parse_model
+from pms.cli.main import main
+from pms_analytic.model.model import LIMITS
+from pms_analytic.model.reader import MAX_TEXT_BYTES, parse_model
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "models" / "shangguan2011.toml"
@@ -63,7 +63,7 @@ def write(tmp_path: Path, text: str, name: str = "m.toml") -> Path:
 
 def _pms(*argv, timeout: float = 60) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.run([sys.executable, "-m", "pms.cli", *map(str, argv)], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, argv)], capture_output=True, text=True,
                           timeout=timeout, env=env, cwd=ROOT, check=False)
 
 
@@ -289,7 +289,7 @@ def _capped_pms(*argv, timeout: float) -> subprocess.CompletedProcess:
         resource.setrlimit(resource.RLIMIT_AS, (1 << 30, 1 << 30))
 
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.run([sys.executable, "-m", "pms.cli", *map(str, argv)], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, argv)], capture_output=True, text=True,
                           timeout=timeout, env=env, cwd=ROOT, preexec_fn=cap, check=False)
 
 

@@ -1,11 +1,11 @@
-"""The compiled Newton driver (pms_analytic.compiled.newton_driver) takes the steps of
+"""The compiled Newton driver (pms_analytic.statics.compiled.driver.newton_driver) takes the steps of
 solver.newton: the same iterates and iteration counts on a problem where the watchdog
 relapses and the backtracking runs, and the same stop where the residual cannot go down."""
 
 import numpy as np
 
-from pms_analytic import compiled
-from pms_analytic.solver import newton
+from pms_analytic.statics.compiled import driver as compiled
+from pms_analytic.statics.newton import newton
 
 
 @compiled.kernel
@@ -67,7 +67,7 @@ def test_driver_stops_on_the_iteration_limit():
 def test_every_kernel_cache_is_tied_to_all_kernel_modules():
     """numba checks a cached kernel against its own file only; an entry point that calls the
     driver or the spring law must be recompiled when compiled.py changes, too."""
-    from pms_analytic import compiled_paper, compiled_static
+    from pms_analytic.statics.compiled import paper as compiled_paper, static as compiled_static
 
     for k in (compiled.spring, _solve, compiled_paper.solve_rows, compiled_paper.solve_rows_parallel,
               compiled_static.static_designs):

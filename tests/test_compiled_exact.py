@@ -1,4 +1,4 @@
-"""The compiled exact kinematics (pms_analytic.compiled_exact) give what the numpy engine
+"""The compiled exact kinematics (pms_analytic.statics.compiled.exact) give what the numpy engine
 gives: on the example models with designs that move and turn mounts, scale curves and scale
 the loads up to where load stepping is needed, and on random models (the shared hypothesis
 strategies), every number to 1e-10 mm (deg) and 1e-8 N (N m), every flag, iteration count,
@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 
-from pms_analytic.batch import solve_designs
-from pms_analytic.model import LoadCase
-from pms_analytic.options import Options
-from pms_analytic.reader import parse_model, read_model
-from pms_analytic.study import designs, parse_study
+from pms_analytic.statics.batch import solve_designs
+from pms_analytic.model.model import LoadCase
+from pms_analytic.model.options import Options
+from pms_analytic.model.reader import parse_model, read_model
+from pms_analytic.model.study import designs, parse_study
 
 from .conftest import FUZZ_COUNTS, models
 from .test_hard_cases import HARD_LOADS
@@ -106,10 +106,10 @@ KERNEL_STEPPED = ([4068.890513167064, -7062.869615511076, 1674.117873893924],
 def test_the_kernel_steps_the_loads_itself(paper_model):
     """A case finished by load stepping inside the kernel (not handed to numpy), with the
     numpy engine's answer; the cases whose Newton needs Levenberg-Marquardt are handed back."""
-    from pms_analytic import compiled_exact
-    from pms_analytic.assembly import assemble
-    from pms_analytic.batch import geometry, static_steps
-    from pms_analytic.design import effects
+    from pms_analytic.statics.compiled import exact as compiled_exact
+    from pms_analytic.statics.assembly import assemble
+    from pms_analytic.statics.batch import geometry, static_steps
+    from pms_analytic.model.design import effects
 
     cases = [LoadCase(f"h{i}", np.array(f), np.array(m)) for i, (f, m) in enumerate(HARD_LOADS + [KERNEL_STEPPED])]
     asm = assemble(paper_model)

@@ -16,7 +16,7 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
-from pms_analytic.reader import read_model
+from pms_analytic.model.reader import read_model
 from pms_mujoco import harmonic
 from pms_mujoco.compiled_forces import compiled_mount_forces, supported
 from pms_mujoco.forces import ScaledSlope, mount_forces, scaled_slopes, spring_law

@@ -1,13 +1,13 @@
-"""The compiled spring law (pms_analytic.compiled.spring) gives bit for bit what the numpy
+"""The compiled spring law (pms_analytic.statics.compiled.driver.spring) gives bit for bit what the numpy
 packed form (curves.PackedLaws) gives, for every kind of law in one table."""
 
 import numpy as np
 
-from pms_analytic.curves import CurveSet, five_range, linear, pchip, tabulated
+from pms_analytic.model.curves import CurveSet, five_range, linear, pchip, tabulated
 
 
 def test_compiled_spring_equals_packed_numpy_evaluation():
-    from pms_analytic.compiled import spring
+    from pms_analytic.statics.compiled.driver import spring
 
     cs = CurveSet([five_range((500, 250, 70, 250, 500), (-8, -3, 3, 8)), linear(15.0),
                    tabulated([[-1, -10], [0, 0], [2, 40]]), pchip([[-2, -30], [-1, -10], [0, 0], [1, 12], [3, 80]])])
@@ -24,7 +24,7 @@ def test_compiled_spring_equals_packed_numpy_evaluation():
 
 def test_compiled_spring_on_long_tables_finds_the_same_segments():
     """A measured curve of many points (the segment found by bisection, not by counting)."""
-    from pms_analytic.compiled import SHORT_TABLE, spring
+    from pms_analytic.statics.compiled.driver import SHORT_TABLE, spring
 
     xs = np.linspace(-10, 6, 80)
     pts = np.column_stack([xs, 20 * xs + 3 * xs * np.abs(xs)])

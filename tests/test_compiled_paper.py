@@ -1,4 +1,4 @@
-"""The compiled engine (pms_analytic.compiled_paper, compiled_static) gives what the numpy
+"""The compiled engine (pms_analytic.statics.compiled.paper, compiled_static) gives what the numpy
 engine gives: on every example model with designs that scale, move and turn mounts, scale
 the mass and the loads, under every strut model and rotational set, and on the random models
 of the property-based tests.  Every number to 1e-10 mm (deg) and 1e-8 N (N m), every flag,
@@ -22,12 +22,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from pms_analytic.batch import solve_designs
-from pms_analytic.model import ModelError
-from pms_analytic.options import Options
-from pms_analytic.reader import parse_model, read_model
-from pms_analytic.study import designs, parse_study
-from pms_analytic.units import MM
+from pms_analytic.statics.batch import solve_designs
+from pms_analytic.model.model import ModelError
+from pms_analytic.model.options import Options
+from pms_analytic.model.reader import parse_model, read_model
+from pms_analytic.model.study import designs, parse_study
+from pms_analytic.model.units import MM
 
 from .conftest import FUZZ_COUNTS, ROOT, models
 
@@ -148,9 +148,10 @@ def test_engines_agree_on_random_models():
 
 
 def test_parallel_variant_gives_the_serial_answers():
-    from pms_analytic import batch, compiled_paper
-    from pms_analytic.assembly import assemble
-    from pms_analytic.design import effects
+    from pms_analytic.statics import batch
+    from pms_analytic.statics.compiled import paper as compiled_paper
+    from pms_analytic.statics.assembly import assemble
+    from pms_analytic.model.design import effects
 
     model = read_model(ROOT / "models" / "shangguan2011.toml")
     study = parse_study(example_study(model, "generic", 40), model)
@@ -176,10 +177,10 @@ def _run(code: str, env: dict, cwd: Path) -> subprocess.CompletedProcess:
 
 
 SOLVE = ("import sys, numpy as np\n"
-         "from pms_analytic.batch import solve_designs\n"
-         "from pms_analytic.options import Options\n"
-         "from pms_analytic.reader import read_model\n"
-         "from pms_analytic.study import designs, parse_study\n"
+         "from pms_analytic.statics.batch import solve_designs\n"
+         "from pms_analytic.model.options import Options\n"
+         "from pms_analytic.model.reader import read_model\n"
+         "from pms_analytic.model.study import designs, parse_study\n"
          "m = read_model(sys.argv[1] if len(sys.argv) > 1 else 'models/shangguan2011.toml')\n"
          "st = parse_study('[study]\\nmethod = \"lhs\"\\nsamples = 3\\nseed = 1\\n[[parameter]]\\nname = \"k\"\\n"
          "target = \"engine.translational.w\"\\nscale = [0.8, 1.2]\\n', m)\n"
@@ -258,7 +259,7 @@ def test_a_read_only_install_still_solves():
 
 
 def test_pms_solve_does_not_import_numba():
-    code = ("from pms.cli import main; import contextlib, io, sys\n"
+    code = ("from pms.cli.main import main; import contextlib, io, sys\n"
             "with contextlib.redirect_stdout(io.StringIO()):\n"
             "    main(['solve', 'models/shangguan2011.toml'])\n"
             "print(' '.join(sys.modules))")

@@ -8,11 +8,11 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, given, settings
 
-from pms_analytic import tolerances as tol
-from pms.cli import main
-from pms.crosscheck import DEVIATION_KEYS, crosscheck
-from pms_analytic.model import ModelError
-from pms_analytic.reader import parse_model, read_model
+from pms_analytic.model import tolerances as tol
+from pms.cli.main import main
+from pms.checks.statics import DEVIATION_KEYS, crosscheck
+from pms_analytic.model.model import ModelError
+from pms_analytic.model.reader import parse_model, read_model
 
 from .conftest import FUZZ_COUNTS, PAPER_MODEL, models
 

@@ -5,8 +5,8 @@ import os
 
 import pytest
 
-from pms import files
-from pms.cli import main
+from pms.cli import files
+from pms.cli.main import main
 
 from .conftest import PAPER_MODEL
 
@@ -76,7 +76,7 @@ def full(fd, data):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
     return real_write(fd, data)
 os.write = full
-from pms.cli import main
+from pms.cli.main import main
 sys.exit(main(sys.argv[1:]))
 """
 
@@ -86,14 +86,14 @@ import errno, os, sys
 def full(fd):
     raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 os.fsync = full
-from pms.cli import main
+from pms.cli.main import main
 sys.exit(main(sys.argv[1:]))
 """
 
 
 def _pms(cwd, *args, stdout=subprocess.PIPE, script=None):
-    """Run ``python -m pms.cli ARGS`` (or ``python -c SCRIPT ARGS``) in ``cwd``."""
-    head = [sys.executable, "-c", script] if script else [sys.executable, "-m", "pms.cli"]
+    """Run ``python -m pms.cli.main ARGS`` (or ``python -c SCRIPT ARGS``) in ``cwd``."""
+    head = [sys.executable, "-c", script] if script else [sys.executable, "-m", "pms.cli.main"]
     return subprocess.run([*head, *map(str, args)], cwd=cwd, stdout=stdout, stderr=subprocess.PIPE,
                           text=True, timeout=120)
 

@@ -1,4 +1,4 @@
-"""Fitting the paper's five-range curve to measured points (pms_analytic.fit, pms fit-curve)."""
+"""Fitting the paper's five-range curve to measured points (pms_analytic.model.fit, pms fit-curve)."""
 
 import re
 import subprocess
@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pms_analytic.curves import five_range
-from pms_analytic.fit import basis, fit_five_range, stiffness_for
-from pms_analytic.reader import parse_model
+from pms_analytic.model.curves import five_range
+from pms_analytic.model.fit import basis, fit_five_range, stiffness_for
+from pms_analytic.model.reader import parse_model
 
 ROOT = Path(__file__).resolve().parents[1]
 ENGINE_CSV = ROOT / "models" / "curves" / "engine_mount_w.csv"
@@ -18,7 +18,7 @@ LOOP_CSV = ROOT / "models" / "curves" / "transmission_mount_w_loop.csv"
 
 
 def pms(*args, cwd=None):
-    p = subprocess.run([sys.executable, "-m", "pms.cli", *map(str, args)], capture_output=True, text=True,
+    p = subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], capture_output=True, text=True,
                        cwd=cwd, timeout=300)
     assert "Traceback" not in p.stderr, p.stderr
     return p.returncode, p.stdout, p.stderr
@@ -50,7 +50,7 @@ def test_a_sampled_five_range_curve_is_recovered():
 def test_the_fit_of_the_example_is_a_least_squares_minimum():
     """No nearby set of tuning points (each moved by 0.05 mm) fits the engine mount's data
     better, and the stiffnesses are the best for the tuning points found."""
-    from pms_analytic.measured import curve_points, parse_csv
+    from pms_analytic.model.measured import curve_points, parse_csv
 
     pts = np.array(curve_points(parse_csv(ENGINE_CSV.read_text()), None))
     pts[:, 1] -= np.interp(0.0, pts[:, 0], pts[:, 1])  # the rig's zero offset
@@ -82,7 +82,7 @@ def test_pms_fit_curve_prints_a_line_the_reader_takes(tmp_path):
                         f"translational.u = {{ linear = 1 }}\ntranslational.v = {{ linear = 1 }}\n"
                         f"translational.w = {line}\n", "fit.toml")
     law = model.mounts[0].translational[2]  # SI: m -> N
-    from pms_analytic.measured import curve_points, parse_csv
+    from pms_analytic.model.measured import curve_points, parse_csv
 
     pts = np.array(curve_points(parse_csv(ENGINE_CSV.read_text()), None))
     pts[:, 1] -= np.interp(0.0, pts[:, 0], pts[:, 1])

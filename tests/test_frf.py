@@ -1,9 +1,9 @@
-"""Known answers for the frequency response (pms_analytic/frf.py, docs/vibration.md), the engine
-excitations (pms_analytic/excitation.py), ``pms frf`` as a user runs it, and the MuJoCo
+"""Known answers for the frequency response (pms_analytic/linear/frf.py, docs/vibration.md), the engine
+excitations (pms_analytic/linear/excitation.py), ``pms frf`` as a user runs it, and the MuJoCo
 time-domain check (pms_mujoco/harmonic.py).
 
 The closed forms are written out here in SI with the unit conversions spelt out (not taken
-from pms_analytic.units), from the model files' numbers.
+from pms_analytic.model.units), from the model files' numbers.
 
 Tolerances:
 - CLOSED_FORM = 1e-9 relative: a 6 x 6 (or 12 x 12) complex solve against a closed form;
@@ -28,14 +28,14 @@ import sys
 import numpy as np
 import pytest
 
-from pms_analytic import excitation
-from pms_analytic import tolerances as tol
-from pms_analytic.analysis import analyse
-from pms_analytic.frf import STRUCTURAL, VISCOUS_DEFAULT, linearise, solve
-from pms_analytic.model import LoadCase, connections
-from pms_analytic.options import Options
-from pms_analytic.reader import parse_model
-from pms_analytic.rotations import expmap, logmap
+from pms_analytic.linear import excitation
+from pms_analytic.model import tolerances as tol
+from pms_analytic.statics.analysis import analyse
+from pms_analytic.linear.frf import STRUCTURAL, VISCOUS_DEFAULT, linearise, solve
+from pms_analytic.model.model import LoadCase, connections
+from pms_analytic.model.options import Options
+from pms_analytic.model.reader import parse_model
+from pms_analytic.model.rotations import expmap, logmap
 from tests.conftest import PAPER_MODEL, ROOT
 
 N_PER_MM = 1.0e3  #: N/m per N/mm (and N s/m per N s/mm)
@@ -260,7 +260,7 @@ def test_inline_four_second_order_force_from_the_crank_kinematics():
 # -- the command line -------------------------------------------------------------------------
 
 def _pms(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "pms.cli", *map(str, args)], capture_output=True, text=True, cwd=cwd)
+    return subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], capture_output=True, text=True, cwd=cwd)
 
 
 def test_pms_frf_as_a_user_runs_it(tmp_path):
@@ -310,7 +310,7 @@ BAD = [
 
 @pytest.mark.parametrize("args, message", BAD, ids=[m for _, m in BAD])
 def test_pms_frf_bad_input_is_one_line_and_exit_2(args, message, capsys):
-    from pms.cli import main
+    from pms.cli.main import main
 
     assert main(["frf", str(PAPER_MODEL), *args]) == 2
     err = capsys.readouterr().err
@@ -318,7 +318,7 @@ def test_pms_frf_bad_input_is_one_line_and_exit_2(args, message, capsys):
 
 
 def test_pms_frf_refuses_what_it_cannot_compute(tmp_path, capsys):
-    from pms.cli import main
+    from pms.cli.main import main
 
     no_inertia = tmp_path / "m.toml"
     no_inertia.write_text(PAPER_MODEL.read_text().replace("inertia = [", "# inertia = [").replace(
@@ -334,7 +334,7 @@ def test_pms_frf_refuses_what_it_cannot_compute(tmp_path, capsys):
 
 
 def test_pms_frf_says_which_damping_it_uses(tmp_path, capsys):
-    from pms.cli import main
+    from pms.cli.main import main
 
     path = tmp_path / "m.toml"
     path.write_text(model_text(symmetric(dict(eta_t=(0.1, 0.1, 0.2))), mass=150.0, inertia=[8, 9, 10, 0, 0, 0]))
@@ -359,7 +359,7 @@ def test_mujoco_forced_harmonically_agrees_with_the_frequency_response():
     loss factor on the third (MuJoCo: eta k / w at each frequency), a force with a moment:
     MuJoCo's steady amplitudes below, near and above the modes within FRF_REL of the frequency
     response, the run settled, the phases within 0.1 deg."""
-    from pms.frf_command import frf_crosscheck
+    from pms.cli.commands.frf import frf_crosscheck
 
     model = parse_model(model_text(THREE, mass=120.0, inertia=[6.0, 4.5, 5.5, 0.3, -0.2, 0.1]))
     check = frf_crosscheck(model, Options(), np.array([0.3, 0.2, 1.0, 0.02, 0.0, -0.03]))
@@ -412,7 +412,7 @@ def test_pms_frf_crosscheck_checks_the_band_asked_for(tmp_path):
 def test_the_band_check_takes_the_peak_inside_the_band(paper_model):
     """A band around the modes: the middle frequency checked is the band's largest peak of the
     CG response per unit load (a local maximum), not an end."""
-    from pms.frf_command import band_frequencies, run_frf
+    from pms.cli.commands.frf import band_frequencies, run_frf
     from types import SimpleNamespace
 
     system = analyse(paper_model, [], options=Options())

@@ -19,11 +19,11 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from pms_analytic import tolerances as tol
-from pms_analytic.analysis import analyse
-from pms_analytic.model import ModelError
-from pms_analytic.reader import parse_model
-from pms_analytic.units import deg, mm
+from pms_analytic.model import tolerances as tol
+from pms_analytic.statics.analysis import analyse
+from pms_analytic.model.model import ModelError
+from pms_analytic.model.reader import parse_model
+from pms_analytic.model.units import deg, mm
 
 from .conftest import FUZZ_COUNTS, models
 from .equilibrium import CHECK_TOL, assert_verified, static_imbalance

@@ -4,7 +4,7 @@ odd strings, stray bytes), CSV curve files (random numbers, separators, few or u
 points, bytes), study files, and command lines (random flags and values for solve, modes,
 frf, sweep --limit and fit-curve).
 
-Each run goes through ``pms.cli.main`` in the test process, with standard output and error
+Each run goes through ``pms.cli.main.main`` in the test process, with standard output and error
 captured, under a memory cap (RLIMIT_AS: the process's size plus MEMORY_CAP_BYTES) and a
 time limit (CASE_SECONDS, then counted as a hang), and is sorted into
 
@@ -39,10 +39,10 @@ from pathlib import Path
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from pms.cli import main
-from pms_analytic.analysis import analyse
-from pms_analytic.options import Options
-from pms_analytic.reader import read_model
+from pms.cli.main import main
+from pms_analytic.statics.analysis import analyse
+from pms_analytic.model.options import Options
+from pms_analytic.model.reader import read_model
 
 from .conftest import FUZZ_COUNTS, models
 from .equilibrium import assert_verified

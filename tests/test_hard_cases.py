@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pms_analytic import tolerances as tol
-from pms_analytic.analysis import analyse
-from pms.cli import main
-from pms_analytic.model import LoadCase
-from pms_analytic.reader import parse_model, read_model
+from pms_analytic.model import tolerances as tol
+from pms_analytic.statics.analysis import analyse
+from pms.cli.main import main
+from pms_analytic.model.model import LoadCase
+from pms_analytic.model.reader import parse_model, read_model
 
 from .equilibrium import ROUND_OFF_N, assert_verified
 
@@ -152,9 +152,9 @@ HARD_LOADS = [([335.9, -5891.8, 6907.7], [286.9, -1983.2, 1095.5]), ([6743.0, -6
 
 
 def _stepped_together_and_alone(model, kinematics):
-    from pms_analytic.analysis import case_kinematics
-    from pms_analytic.assembly import assemble
-    from pms_analytic.solver import load_stepping, load_stepping_rows, newton
+    from pms_analytic.statics.analysis import case_kinematics
+    from pms_analytic.statics.assembly import assemble
+    from pms_analytic.statics.newton import load_stepping, load_stepping_rows, newton
 
     asm = assemble(model)
     kin = case_kinematics(asm, list(model.load_cases), kinematics)

@@ -50,7 +50,7 @@ def pms_solve(tmp_path, curve: str, csv: str | bytes | None = GOOD):
     elif csv is not None:
         (tmp_path / "curves" / "rig.csv").write_text(csv)
     (tmp_path / "m.toml").write_text(MODEL.replace("CURVE", curve))
-    p = subprocess.run([sys.executable, "-m", "pms.cli", "solve", "m.toml"], capture_output=True, text=True,
+    p = subprocess.run([sys.executable, "-m", "pms.cli.main", "solve", "m.toml"], capture_output=True, text=True,
                        cwd=tmp_path, timeout=120)
     assert "Traceback" not in p.stderr and "Traceback" not in p.stdout, p.stderr
     return p.returncode, p.stdout, p.stderr

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from pms_analytic.curves import CurveSet, Pchip, decode, five_range, linear, pchip, tabulated
-from pms_analytic.measured import CurveDataError, curve_points, parse_csv, rows_from_points, split_loop
-from pms_analytic.reader import parse_model, read_model
+from pms_analytic.model.curves import CurveSet, Pchip, decode, five_range, linear, pchip, tabulated
+from pms_analytic.model.measured import CurveDataError, curve_points, parse_csv, rows_from_points, split_loop
+from pms_analytic.model.reader import parse_model, read_model
 
 #: the small rig file of these tests: deflection mm, force N
 CSV = """# engine mount w, quasi-static rig, 2 mm/min

@@ -21,8 +21,9 @@ PACKAGES = [pms_analytic, pms_mujoco, pms]
 
 def _modules():
     for pkg in PACKAGES:
-        for info in pkgutil.iter_modules(pkg.__path__):
-            yield importlib.import_module(f"{pkg.__name__}.{info.name}")
+        for info in pkgutil.walk_packages(pkg.__path__, prefix=f"{pkg.__name__}."):
+            if not info.name.endswith("__main__"):
+                yield importlib.import_module(info.name)
 
 
 def _public_functions():
@@ -57,7 +58,7 @@ def test_has_docstring(name, fn):
 
 
 def test_a_public_function_really_rejects_an_unknown_keyword(paper_model):
-    from pms_analytic.analysis import analyse
+    from pms_analytic.statics.analysis import analyse
     with pytest.raises(TypeError):
         analyse(paper_model, strut_model="generic")
 
@@ -74,7 +75,7 @@ def test_the_layer_check_sees_an_import_inside_a_function(tmp_path):
     for pkg in ("pms_analytic", "pms_mujoco", "pms"):
         (tmp_path / pkg).mkdir()
     (tmp_path / "pms_analytic" / "bad.py").write_text("def f():\n    from pms_mujoco import system\n")
-    (tmp_path / "pms_mujoco" / "system.py").write_text("from pms_analytic.solver import newton\n")
+    (tmp_path / "pms_mujoco" / "system.py").write_text("from pms_analytic.statics.newton import newton\n")
     (tmp_path / "pms_analytic" / "solver.py").write_text("")
     bad = violations(import_graph(tmp_path))
     assert len(bad) == 2 and "pms_analytic may not import pms_mujoco" in bad[0] and "analytic solver" in bad[1]
@@ -87,7 +88,7 @@ def test_the_cycle_check_sees_a_cycle_hidden_in_a_function(tmp_path):
     (tmp_path / "pms_analytic" / "exact.py").write_text("from . import model\nfrom .batch import g\n")
     (tmp_path / "pms_analytic" / "batch.py").write_text("def g():\n    from .analysis import h\n")
     (tmp_path / "pms_analytic" / "model.py").write_text("")
-    assert cycles(import_graph(tmp_path)) == [["pms_analytic.analysis", "pms_analytic.batch", "pms_analytic.exact"]]
+    assert cycles(import_graph(tmp_path)) == [["pms_analytic.statics.analysis", "pms_analytic.statics.batch", "pms_analytic.statics.exact"]]
 
 
 def _loaded_after(code: str) -> set[str]:
@@ -105,7 +106,7 @@ def test_importing_pms_analytic_loads_neither_mujoco_nor_matplotlib():
 def test_pms_solve_loads_no_mujoco(tmp_path):
     from tests.conftest import PAPER_MODEL
 
-    code = (f"from pms.cli import main; import contextlib, io\n"
+    code = (f"from pms.cli.main import main; import contextlib, io\n"
             f"with contextlib.redirect_stdout(io.StringIO()):\n"
             f"    assert main(['solve', {str(PAPER_MODEL)!r}]) == 0")
     loaded = _loaded_after(code)

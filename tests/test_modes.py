@@ -1,11 +1,11 @@
-"""Known answers for the modes at an operating point (pms_analytic/modes.py, docs/method.md
+"""Known answers for the modes at an operating point (pms_analytic/linear/modes.py, docs/method.md
 section 7.2): systems whose stiffness and frequencies are written out by hand, in closed form
 or as K = sum T^T A^T diag(k) A T built here from the mount data, independently of
 pms_analytic's assembly.
 
 Units in the model files are the field's (mm, N/mm, N m/deg, kg, kg m^2); the hand-built
 matrices below are SI, with the two conversions written out here (not taken from
-pms_analytic.units, so that a wrong conversion there would show).
+pms_analytic.model.units, so that a wrong conversion there would show).
 
 Tolerances:
 - ROUND_OFF = 1e-9 relative, for a closed form against a 6 x 6 eigen solve: the matrices have
@@ -32,11 +32,11 @@ import pytest
 from scipy.linalg import eig, eigh
 from scipy.spatial.transform import Rotation
 
-from pms_analytic import tolerances as tol
-from pms_analytic.analysis import analyse
-from pms_analytic.modes import COORDINATES, is_stable, operating_modes
-from pms_analytic.options import Options
-from pms_analytic.reader import parse_model, read_model
+from pms_analytic.model import tolerances as tol
+from pms_analytic.statics.analysis import analyse
+from pms_analytic.linear.modes import COORDINATES, is_stable, operating_modes
+from pms_analytic.model.options import Options
+from pms_analytic.model.reader import parse_model, read_model
 from tests.conftest import PAPER_MODEL, ROOT
 
 N_PER_MM = 1.0e3  #: N/m per N/mm
@@ -563,7 +563,7 @@ def test_the_dynamic_factor_leaves_the_geometric_stiffness_alone():
 
 
 def _pms(args, cwd):
-    p = subprocess.run([sys.executable, "-m", "pms.cli", *map(str, args)], capture_output=True, text=True,
+    p = subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], capture_output=True, text=True,
                        cwd=cwd, timeout=300)
     assert "Traceback" not in p.stderr + p.stdout, p.stderr
     return p

@@ -32,7 +32,7 @@ TRA_KEYS = {"crank_axis", "direction", "etra_direction", "angle_deg", "roll_shar
 
 def pms(*args, cwd=None):
     """Run ``pms`` as a user would; returns (exit status, stdout, stderr)."""
-    p = subprocess.run([sys.executable, "-m", "pms.cli", *map(str, args)], capture_output=True, text=True,
+    p = subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], capture_output=True, text=True,
                        cwd=cwd, timeout=300)
     assert "Traceback" not in p.stderr and "Traceback" not in p.stdout, p.stderr
     return p.returncode, p.stdout, p.stderr

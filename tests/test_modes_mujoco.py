@@ -1,11 +1,11 @@
 """The modes checked against MuJoCo as an independent engine (pms_mujoco/modal.py,
-pms/modes_check.py): the linearisation of MuJoCo's own forces at its own static answer gives
+pms/checks/modes.py): the linearisation of MuJoCo's own forces at its own static answer gives
 the analytic exact-kinematics frequencies; a ringdown started in a mode shape rings at its
 frequency; the strut's mass, given to both sides, moves the powertrain modes by a small,
 measured amount and MuJoCo agrees with it; ``pms modes --crosscheck``, ``--strut-mass`` and
 ``--plot`` as a user runs them.
 
-Tolerances (pms_analytic/tolerances.py): MODES_REL = 1e-6 relative for the frequencies
+Tolerances (pms_analytic/model/tolerances.py): MODES_REL = 1e-6 relative for the frequencies
 (MuJoCo's side is a central difference of step 1e-6, the analytic side its analytic Jacobian;
 measured here: at most 2.3e-10); RINGDOWN_REL = 1e-3 for the ringdown (its time step keeps
 semi-implicit Euler's own shift, (2/h) asin(w h / 2) against w, below 1e-5; measured: a few
@@ -22,13 +22,13 @@ import sys
 import numpy as np
 import pytest
 
-from pms.modes_check import check_solved, modes_crosscheck, mujoco_point, mujoco_system, ringdowns
-from pms_analytic import tolerances as tol
-from pms_analytic.analysis import analyse
-from pms_analytic.model import strut_inertia
-from pms_analytic.modes import operating_modes, operating_modes_with_struts
-from pms_analytic.options import Options
-from pms_analytic.reader import read_model
+from pms.checks.modes import check_solved, modes_crosscheck, mujoco_point, mujoco_system, ringdowns
+from pms_analytic.model import tolerances as tol
+from pms_analytic.statics.analysis import analyse
+from pms_analytic.model.model import strut_inertia
+from pms_analytic.linear.modes import operating_modes, operating_modes_with_struts
+from pms_analytic.model.options import Options
+from pms_analytic.model.reader import read_model
 from pms_mujoco import modal
 from tests.conftest import PAPER_MODEL, ROOT
 
@@ -181,7 +181,7 @@ def test_strut_mass_changes_the_powertrain_modes_by_a_small_measured_amount():
 def test_strut_mass_matrix_uses_the_rod_inertia():
     model = read_model(PAPER_MODEL)
     system = analyse(model, [], options=Options(kinematics="exact"))
-    from pms_analytic.modes import strut_mass_matrix
+    from pms_analytic.linear.modes import strut_mass_matrix
 
     M = strut_mass_matrix(system, "static", 0.066)
     s = model.struts[0]
@@ -200,7 +200,7 @@ def test_modes_crosscheck_with_a_strut_mass_compares_the_strut_modes_too():
 
 def pms(*args, cwd=None):
     """Run ``pms`` as a user would; returns (exit status, stdout, stderr)."""
-    p = subprocess.run([sys.executable, "-m", "pms.cli", *map(str, args)], capture_output=True, text=True,
+    p = subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], capture_output=True, text=True,
                        cwd=cwd, timeout=300)
     assert "Traceback" not in p.stderr and "Traceback" not in p.stdout, p.stderr
     return p.returncode, p.stdout, p.stderr

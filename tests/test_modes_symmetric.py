@@ -5,9 +5,9 @@ operating points the two give the same frequencies and mode shapes."""
 import numpy as np
 import pytest
 
-from pms_analytic.analysis import analyse
-from pms_analytic.modes import SYMMETRY_RTOL, condense, eigen, eigen_general, eigen_symmetric
-from pms_analytic.reader import read_model
+from pms_analytic.statics.analysis import analyse
+from pms_analytic.linear.modes import SYMMETRY_RTOL, condense, eigen, eigen_general, eigen_symmetric
+from pms_analytic.model.reader import read_model
 
 from .conftest import ROOT
 

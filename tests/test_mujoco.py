@@ -9,17 +9,16 @@ import mujoco
 import numpy as np
 import pytest
 
-from pms_analytic import tolerances as tol
-from pms_analytic.assembly import assemble, static_step
-from pms_analytic.model import ModelError, connections
-from pms_analytic.reader import read_model
+from pms_analytic.model import tolerances as tol
+from pms_analytic.statics.assembly import assemble, static_step
+from pms_analytic.model.model import ModelError, connections
+from pms_analytic.model.reader import read_model
 from pms_mujoco.dynamics import dynamic_matrices, history_csv, simulate
 from pms_mujoco.forces import mount_forces
 from pms_mujoco.linear import STABILITY_SAFETY, damped_modes, largest_stable_step, spectral_radius
 from pms_mujoco.mjcf import generate, generate_mjcf
 from pms_mujoco.preload import static_preload
-from pms_mujoco.statics import (NEWTON_RESIDUAL_TOL, SETTLE_RESIDUAL_TOL, inverse_residual, mount_states,
-                                newton_static, settle)
+from pms_mujoco.statics import NEWTON_RESIDUAL_TOL, SETTLE_RESIDUAL_TOL, inverse_residual, mount_states, newton_static, settle
 from pms_mujoco.system import build_system, load_system, origin_slopes, site_pairs
 
 MODEL_PATH = Path(__file__).resolve().parents[1] / "models" / "shangguan2011.toml"
@@ -489,7 +488,7 @@ def _count_compiles(monkeypatch) -> list[str]:
 
 
 def test_cli_mjcf_compiles_once_and_writes_the_api_output(tmp_path, model, monkeypatch, capsys):
-    from pms.cli import main
+    from pms.cli.main import main
 
     out = tmp_path / "m.xml"
     calls = _count_compiles(monkeypatch)

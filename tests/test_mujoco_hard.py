@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pms_analytic import tolerances as tol
-from pms.crosscheck import crosscheck, deviation
-from pms_analytic.reader import read_model
+from pms_analytic.model import tolerances as tol
+from pms.checks.statics import crosscheck, deviation
+from pms_analytic.model.reader import read_model
 from pms_mujoco.statics import NEWTON_RESIDUAL_TOL, SETTLE_RESIDUAL_TOL, inverse_residual, newton_static, settle
 from pms_mujoco.system import build_system
 

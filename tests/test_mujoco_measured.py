@@ -11,13 +11,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pms_analytic import tolerances as tol
-from pms_analytic.analysis import analyse
-from pms_analytic.curves import Pchip
-from pms_analytic.model import LoadCase, connections
-from pms_analytic.reader import read_model
-from pms.cli import main
-from pms.crosscheck import crosscheck
+from pms_analytic.model import tolerances as tol
+from pms_analytic.statics.analysis import analyse
+from pms_analytic.model.curves import Pchip
+from pms_analytic.model.model import LoadCase, connections
+from pms_analytic.model.reader import read_model
+from pms.cli.main import main
+from pms.checks.statics import crosscheck
 from pms_mujoco.preload import static_preload
 from pms_mujoco.statics import inverse_residual
 from pms_mujoco.system import build_system, origin_slopes, site_pairs

@@ -16,12 +16,12 @@ import numpy as np
 import pytest
 
 from . import new_user_model as nu
-from pms_analytic.analysis import analyse
-from pms_analytic.curves import five_range
-from pms_analytic.design import apply_design
-from pms_analytic.options import Options
-from pms_analytic.reader import read_model
-from pms_analytic.study import parse_study
+from pms_analytic.statics.analysis import analyse
+from pms_analytic.model.curves import five_range
+from pms_analytic.model.design import apply_design
+from pms_analytic.model.options import Options
+from pms_analytic.model.reader import read_model
+from pms_analytic.model.study import parse_study
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def pms(*args, cwd=None):
     """``pms`` as the user ran it: (exit status, stdout, stderr); never a traceback."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    p = subprocess.run([sys.executable, "-W", "error::RuntimeWarning", "-m", "pms.cli", *map(str, args)],
+    p = subprocess.run([sys.executable, "-W", "error::RuntimeWarning", "-m", "pms.cli.main", *map(str, args)],
                        capture_output=True, text=True, cwd=cwd, timeout=600, env=env)
     assert "Traceback" not in p.stderr and "Warning" not in p.stderr, p.stderr
     return p.returncode, p.stdout, p.stderr
@@ -241,7 +241,7 @@ def test_a_range_with_too_few_points_is_warned_about(tmp_path):
 
 def test_the_loop_plot_shows_both_branches_and_the_mean(user, tmp_path, monkeypatch):
     from pms import plots
-    from pms.cli import main
+    from pms.cli.main import main
 
     seen = {}
 
@@ -276,8 +276,8 @@ def test_simplified_strut_solves_and_names_the_requirements_that_do_not_apply(us
 
 def test_pms_solve_says_where_paper_and_exact_kinematics_part(user):
     """Before: paper differed from exact by 2 mm with no word."""
-    from pms.crosscheck import largest
-    from pms_analytic import tolerances as tol
+    from pms.checks.statics import largest
+    from pms_analytic.model import tolerances as tol
 
     rc, out, err = pms("solve", user)
     assert rc == 0, err
@@ -314,7 +314,7 @@ def test_crosscheck_names_the_paper_exact_quantity_and_the_inverse_unit(user):
 
 
 def test_the_sweep_summary_explains_decoupling_above_100_percent():
-    from pms.sweep import DESIGN_METRICS, summary_notes
+    from pms.studies.sweep import DESIGN_METRICS, summary_notes
 
     high = np.full(len(DESIGN_METRICS), 50.0)
     assert summary_notes(DESIGN_METRICS, high) == []
@@ -324,7 +324,7 @@ def test_the_sweep_summary_explains_decoupling_above_100_percent():
     # where it is printed: under the summary's table of outputs
     from types import SimpleNamespace
 
-    from pms.sweep_command import Summary, summary_text
+    from pms.cli.commands.sweep import Summary, summary_text
 
     s = Summary(list(DESIGN_METRICS), [], 1)
     s.add(0, np.zeros((2, 1)), np.vstack([high, high - 1.0]), np.zeros((2, 0), bool), np.ones(2, bool),
@@ -339,8 +339,8 @@ def test_validate_names_the_folders_given(user, tmp_path, monkeypatch):
     """Before: "from the models in `models/`" and `models/fwd_i4.toml` for --models elsewhere.
     (The whole report of this model takes minutes of MuJoCo runs: here every section but the
     names is left empty; the command, its arguments and the writing are the user's.)"""
-    from pms import report
-    from pms.cli import main
+    from pms.report import validation as report
+    from pms.cli.main import main
 
     monkeypatch.setattr(report, "run_model", lambda path: report.ModelRun(path.stem, path, read_model(path), "", {}))
     for name in ("_measured_section", "_cg_tables", "_mount_tables", "_crosscheck_table"):

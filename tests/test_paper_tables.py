@@ -1,6 +1,6 @@
 """Every published result of the paper (Tables 7-10 and 12-19: six load cases, the generic
 strut model and the rotational-stiffness sets I-III) reproduced in paper kinematics, entry by
-entry, to the acceptance tolerances of ``pms_analytic.tolerances``; and the one marked
+entry, to the acceptance tolerances of ``pms_analytic.model.tolerances``; and the one marked
 misprint (Table 18, set III, strut mount 2 force) shown to be a misprint, not a miss.
 
 The printed numbers come from the package's own copy, ``pms/data/paper_tables.json``.
@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 import pms
-from pms.paper import COMPONENTS, Entry, Misprint, PublishedRow, data_path, load
-from pms_analytic import tolerances as tol
-from pms_analytic.analysis import analyse
-from pms_analytic.results import CaseResult, ModelResult
+from pms.report.paper import COMPONENTS, Entry, Misprint, PublishedRow, data_path, load
+from pms_analytic.model import tolerances as tol
+from pms_analytic.statics.analysis import analyse
+from pms_analytic.model.results import CaseResult, ModelResult
 
 TABLES = load()
 #: the project's acceptance tolerances per printed quantity (mm, deg, mm, N)

@@ -10,13 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pms_analytic.analysis import analyse, case_kinematics
-from pms_analytic.assembly import assemble, geometry, static_steps
-from pms_analytic.batch import KINEMATICS, solve_designs, stiffness_at
-from pms_analytic.design import effects
-from pms_analytic.options import Options
-from pms_analytic.reader import read_model
-from pms_analytic.study import designs, parse_study
+from pms_analytic.statics.analysis import analyse, case_kinematics
+from pms_analytic.statics.assembly import assemble, geometry, static_steps
+from pms_analytic.statics.batch import KINEMATICS, solve_designs, stiffness_at
+from pms_analytic.model.design import effects
+from pms_analytic.model.options import Options
+from pms_analytic.model.reader import read_model
+from pms_analytic.model.study import designs, parse_study
 
 MODELS = sorted((Path(__file__).resolve().parents[1] / "models").glob("*.toml"))
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from pms.report import FIGURE_TEXT, ILL_POSED, generate
+from pms.report.validation import FIGURE_TEXT, ILL_POSED, generate
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = ROOT / "validation" / "report.md"

@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pms_analytic import tolerances as tol
-from pms_analytic.reader import read_model
+from pms_analytic.model import tolerances as tol
+from pms_analytic.model.reader import read_model
 from pms_mujoco import dynamics
 from pms_mujoco.mjcf import generate
 from pms_mujoco.statics import NEWTON_RESIDUAL_TOL, newton_static
@@ -109,7 +109,7 @@ def test_help_is_honest_about_case_ramp_and_exit_status(tmp_path):
 
 
 def test_a_dt_above_the_stable_step_is_warned_about(tmp_path, paper, capsys):
-    from pms.cli import main
+    from pms.cli.main import main
 
     _, _, gen = paper
     common = ["simulate", MODEL, "--case", "typical1", "--ramp", "0", "--duration", "0.005", "-o",
@@ -209,7 +209,7 @@ def test_the_csv_has_the_mount_deflections_in_the_lcs(tmp_path, paper):
 
 
 def test_progress_on_a_terminal_only(tmp_path, monkeypatch):
-    from pms.cli import main
+    from pms.cli.main import main
 
     class Tty(io.StringIO):
         def isatty(self) -> bool:

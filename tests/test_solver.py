@@ -1,4 +1,4 @@
-"""The solver's functions called directly (pms_analytic.solver), on systems whose answers are
+"""The solver's functions called directly (pms_analytic.statics.newton), on systems whose answers are
 known independently:
 
 - one mount under the CG, a vertical load: the deflection follows from Table 1 in closed
@@ -24,12 +24,12 @@ import numpy as np
 import pytest
 from scipy.optimize import root
 
-from pms_analytic import tolerances as tol
-from pms_analytic.analysis import case_kinematics
-from pms_analytic.assembly import assemble
-from pms_analytic.reader import parse_model, read_model
-from pms_analytic.solver import MIN_LOAD_STEP, load_stepping, newton, range_iteration
-from pms_analytic.units import DEG, MM, N_PER_MM, deg, mm
+from pms_analytic.model import tolerances as tol
+from pms_analytic.statics.analysis import case_kinematics
+from pms_analytic.statics.assembly import assemble
+from pms_analytic.model.reader import parse_model, read_model
+from pms_analytic.statics.newton import MIN_LOAD_STEP, load_stepping, newton, range_iteration
+from pms_analytic.model.units import DEG, MM, N_PER_MM, deg, mm
 
 from .equilibrium import CHECK_TOL, ROUND_OFF_MM, ROUND_OFF_N, assert_verified, compatibility_error, \
     curve_error, from_solution, imbalance

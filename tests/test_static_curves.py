@@ -10,12 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pms_analytic import tolerances as tol
-from pms_analytic.analysis import analyse
-from pms_analytic.assembly import assemble, static_step
-from pms_analytic.model import connections
-from pms_analytic.reader import read_model
-from pms_analytic.units import MM
+from pms_analytic.model import tolerances as tol
+from pms_analytic.statics.analysis import analyse
+from pms_analytic.statics.assembly import assemble, static_step
+from pms_analytic.model.model import connections
+from pms_analytic.model.reader import read_model
+from pms_analytic.model.units import MM
 
 from .conftest import PAPER_MODEL
 from .equilibrium import assert_verified
@@ -171,7 +171,7 @@ def test_a_noisy_curve_and_a_zero_offset(tmp_path):
 
 
 def pms(*args):
-    p = subprocess.run([sys.executable, "-m", "pms.cli", *map(str, args)], capture_output=True, text=True, timeout=300)
+    p = subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], capture_output=True, text=True, timeout=300)
     assert "Traceback" not in p.stderr, p.stderr
     return p.returncode, p.stdout, p.stderr
 

@@ -13,17 +13,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pms.cli import main
-from pms_analytic.batch import solve_designs
-from pms_analytic.design import apply_design
-from pms_analytic.model import ModelError
-from pms_analytic.modes import operating_modes
-from pms_analytic.analysis import analyse
-from pms_analytic.options import Options
-from pms_analytic.output import CSV_COLUMNS
-from pms_analytic.reader import parse_model, read_model
-from pms_analytic.study import designs, parse_study
-from pms_analytic.writer import model_toml
+from pms.cli.main import main
+from pms_analytic.statics.batch import solve_designs
+from pms_analytic.model.design import apply_design
+from pms_analytic.model.model import ModelError
+from pms_analytic.linear.modes import operating_modes
+from pms_analytic.statics.analysis import analyse
+from pms_analytic.model.options import Options
+from pms_analytic.model.output import CSV_COLUMNS
+from pms_analytic.model.reader import parse_model, read_model
+from pms_analytic.model.study import designs, parse_study
+from pms_analytic.model.writer import model_toml
 from tests.conftest import PAPER_MODEL, ROOT
 
 SPEC_STUDY = '''[study]
@@ -121,7 +121,7 @@ def run(*args) -> tuple[int, str]:
 
 def pms(*args):
     """``pms`` in a subprocess: (exit status, stdout, stderr); never a traceback."""
-    p = subprocess.run([sys.executable, "-m", "pms.cli", *map(str, args)], capture_output=True, text=True,
+    p = subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], capture_output=True, text=True,
                        timeout=300, cwd=ROOT)
     assert "Traceback" not in p.stderr + p.stdout, p.stderr
     return p.returncode, p.stdout, p.stderr
@@ -505,10 +505,10 @@ def test_every_case_of_a_large_batch_has_its_own_time_budget(monkeypatch):
     """A clock that jumps a second per reading: a batch-wide limit of MAX_SOLVE_SECONDS would
     stop the whole batch after a few iterations; per-case budgets share each second among the
     cases still iterating."""
-    import pms_analytic.solver as solver
-    from pms_analytic.analysis import case_kinematics
-    from pms_analytic.assembly import assemble
-    from pms_analytic.model import LoadCase
+    import pms_analytic.statics.newton as solver
+    from pms_analytic.statics.analysis import case_kinematics
+    from pms_analytic.statics.assembly import assemble
+    from pms_analytic.model.model import LoadCase
 
     paper = read_model(PAPER_MODEL)
     asm = assemble(paper)

@@ -19,9 +19,9 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from pms_analytic.model import ModelError
-from pms_analytic.reader import read_model
-from pms_analytic.study import Designs, designs, parse_study
+from pms_analytic.model.model import ModelError
+from pms_analytic.model.reader import read_model
+from pms_analytic.model.study import Designs, designs, parse_study
 from tests.conftest import PAPER_MODEL, ROOT
 
 psutil = pytest.importorskip("psutil")
@@ -57,14 +57,14 @@ def env() -> dict:
 
 def pms(*args, timeout: float = 120, **kw) -> subprocess.CompletedProcess:
     """``pms`` in a subprocess; never a traceback."""
-    p = subprocess.run([sys.executable, "-m", "pms.cli", *map(str, args)], capture_output=True, text=True,
+    p = subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], capture_output=True, text=True,
                        timeout=timeout, cwd=ROOT, env={**env(), **kw.pop("extra_env", {})}, **kw)
     assert "Traceback" not in p.stderr + p.stdout, p.stderr
     return p
 
 
 def start(*args, **kw) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "pms.cli", *map(str, args)], stdout=subprocess.PIPE,
+    return subprocess.Popen([sys.executable, "-m", "pms.cli.main", *map(str, args)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env(), **kw)
 
 
@@ -180,8 +180,8 @@ def test_a_resume_mismatch_names_the_keys_that_changed(tmp_path, reference):
 
 
 def test_a_changed_engine_does_not_refuse_a_resume():
-    from pms.sweep_command import differences, fingerprint
-    from pms_analytic.options import Options
+    from pms.cli.commands.sweep import differences, fingerprint
+    from pms_analytic.model.options import Options
 
     study = ROOT / "models" / "studies" / "shangguan2011_lhs.toml"
     a = fingerprint(str(PAPER_MODEL), str(study), [str(PAPER_MODEL), str(study)], Options(engine="numpy"), 10, 2)
@@ -561,8 +561,8 @@ def test_designs_drawn_block_by_block_are_the_designs_drawn_at_once(paper_model,
 
 
 def test_chunks_are_sized_for_the_task_overhead_and_bounded():
-    from pms.sweep_command import MAX_CHUNK_ROWS, OVERHEAD, TASK_SECONDS, chunk_size, design_seconds
-    from pms_analytic.options import Options
+    from pms.cli.commands.sweep import MAX_CHUNK_ROWS, OVERHEAD, TASK_SECONDS, chunk_size, design_seconds
+    from pms_analytic.model.options import Options
 
     for opts in (Options(), Options(kinematics="exact"), Options(engine="compiled")):
         for D in (10, 2000, 10 ** 6):
@@ -576,22 +576,22 @@ def test_chunks_are_sized_for_the_task_overhead_and_bounded():
 
 
 def test_pms_solve_imports_no_other_command_nor_numba_mujoco_scipy_dask_or_pyarrow():
-    code = ("import sys, contextlib, io\nfrom pms.cli import main\n"
+    code = ("import sys, contextlib, io\nfrom pms.cli.main import main\n"
             "with contextlib.redirect_stdout(io.StringIO()):\n"
             f"    assert main(['solve', {str(PAPER_MODEL)!r}]) == 0\n"
             "print(' '.join(sorted(sys.modules)))")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env(), cwd=ROOT,
                        timeout=60)
     loaded = set(p.stdout.split())
-    assert "pms_analytic.analysis" in loaded
-    for mod in ("pms.frf_command", "pms.animate_command", "pms.optimize_command", "pms.sweep_command",
-                "pms.modes_command", "pms.mujoco_commands", "pms_mujoco.dynamics", "numba", "mujoco", "scipy",
+    assert "pms_analytic.statics.analysis" in loaded
+    for mod in ("pms.cli.commands.frf", "pms.cli.commands.animate", "pms.cli.commands.optimize", "pms.cli.commands.sweep",
+                "pms.cli.commands.modes", "pms.cli.commands.mujoco", "pms_mujoco.dynamics", "numba", "mujoco", "scipy",
                 "dask", "distributed", "pyarrow", "matplotlib"):
         assert mod not in loaded, mod
 
 
 def test_temporary_files_of_dead_writers_are_removed_and_a_live_ones_kept(tmp_path):
-    from pms.files import atomic_write
+    from pms.cli.files import atomic_write
 
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()

@@ -10,10 +10,10 @@ import sys
 import numpy as np
 import pytest
 
-from pms_analytic.analysis import analyse
-from pms_analytic.model import ModelError
-from pms_analytic.reader import parse_model
-from pms_analytic.results import UnknownName
+from pms_analytic.statics.analysis import analyse
+from pms_analytic.model.model import ModelError
+from pms_analytic.model.reader import parse_model
+from pms_analytic.model.results import UnknownName
 from tests.conftest import PAPER_MODEL
 
 PAPER_TEXT = PAPER_MODEL.read_text()
@@ -22,7 +22,7 @@ NO_CASES = PAPER_TEXT[:PAPER_TEXT.index("[[load_case]]")]
 
 def pms(*args, cwd=None):
     """Run ``pms`` as a user would; returns (exit status, stdout, stderr)."""
-    p = subprocess.run([sys.executable, "-m", "pms.cli", *map(str, args)], capture_output=True, text=True,
+    p = subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], capture_output=True, text=True,
                        cwd=cwd, timeout=300)
     assert "Traceback" not in p.stderr and "Traceback" not in p.stdout, p.stderr
     return p.returncode, p.stdout, p.stderr

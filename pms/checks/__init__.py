@@ -1,0 +1,1 @@
+"""The cross-checks against MuJoCo: statics (``statics``) and modes (``modes``)."""

@@ -1,0 +1,1 @@
+"""Design studies: the sweep over designs (``sweep``) and its worker pool (``parallel``)."""

@@ -1,0 +1,239 @@
+"""A sweep: designs in chunks, each chunk solved in one batch into a table (Arrow) and the
+per-design numbers that the summary and the optimiser need.
+
+The table's layout (docs/study-format.md): a leading ``design`` column, one column per
+parameter, then the columns of ``pms solve --format csv`` (``output.CSV_COLUMNS``) in their
+order, one row per design, load case and mount; then ``static_converged``; with
+requirements ``requirement`` (the governing one for that case), ``margin`` (in its unit),
+``margin_relative``, ``case_pass`` and ``design_pass``; with modes ``mode<j>_Hz``,
+``mode<j>_dominant`` and ``mode<j>_decoupling_percent`` for j = 1..6 (the design's, on
+each of its rows).
+
+A chunk's result travels from its worker as buffers: the table already encoded as Parquet
+(``ChunkOutput.table``, bytes, with its SHA-256) and the per-design numbers as numpy arrays,
+never as pickled Python objects per row.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from pms_analytic.statics.batch import DesignResults, solve_designs
+from pms_analytic.model.model import Model
+from pms_analytic.linear.modes import COORDINATES
+from pms_analytic.model.options import Options
+from pms_analytic.model.output import CSV_COLUMNS, FLAGS
+from pms_analytic.model.requirements import CaseQuantities, Check, Requirement, RowVerdict, check, verdict
+from pms_analytic.model.study import DESIGN_COLUMN, RESERVED, Parameter
+
+#: per-design numbers kept for the summary, the figure and the optimiser (besides the
+#: requirements' values): name -> what
+DESIGN_METRICS = ("max_cg_translation_mm", "max_cg_rotation_deg", "max_mount_travel_mm", "max_mount_force_N",
+                  "min_decoupling_percent", "mean_decoupling_percent",
+                  *(f"frequency_mode{j}_Hz" for j in range(1, 7)),
+                  *(f"decoupling_mode{j}_percent" for j in range(1, 7)))
+
+
+@dataclass(frozen=True)
+class ChunkJob:
+    """One chunk of a sweep, everything a worker needs (picklable).
+
+    Attributes:
+        index: the chunk's number.
+        model: the model (SI).
+        options: the analysis options.
+        parameters: the study's parameters.
+        values: (Dc, P) the chunk's designs.
+        start: the number of its first design.
+        with_modes: compute the modes of every design.
+        requirements: the model's and the study's requirements.
+    """
+
+    index: int
+    model: Model
+    options: Options
+    parameters: tuple[Parameter, ...]
+    values: np.ndarray
+    start: int
+    with_modes: bool
+    requirements: tuple[Requirement, ...]
+
+
+@dataclass
+class ChunkOutput:
+    """What a worker returns for a chunk.
+
+    Attributes:
+        index: the chunk's number.
+        table: the chunk's rows in the sweep's layout, encoded as a Parquet file (bytes).
+        table_sha256: the SHA-256 of ``table`` (hex), kept in the sweep's manifest.
+        metrics: (Dc, len(DESIGN_METRICS)) per-design numbers (NaN where not computed).
+        required: (Dc, len(requirements)) each requirement's governing value per design.
+        satisfied: (Dc, len(requirements)) each requirement holds for the design.
+        design_pass: (Dc,) every requirement holds and every case converged.
+        converged: (Dc,) every case of the design converged (and its static step).
+        rows_not_converged: how many (design, case) rows did not converge.
+    """
+
+    index: int
+    table: bytes
+    table_sha256: str
+    metrics: np.ndarray
+    required: np.ndarray
+    satisfied: np.ndarray
+    design_pass: np.ndarray
+    converged: np.ndarray
+    rows_not_converged: int
+
+
+def case_quantities(res: DesignResults) -> CaseQuantities:
+    """The per-case quantities of the requirements, from the results."""
+    return CaseQuantities(res.cases, res.mounts, res.cg_mm, res.cg_deg, res.deflection_mm, res.force_N,
+                          res.converged)
+
+
+def design_metrics(res: DesignResults) -> np.ndarray:
+    """(D, len(DESIGN_METRICS)) per-design numbers (see ``DESIGN_METRICS``); a design with a
+    case that did not converge gets NaN for the case-based ones."""
+    D = res.converged.shape[0]
+    out = np.full((D, len(DESIGN_METRICS)), np.nan)
+    ok = res.converged.all(axis=1) if res.converged.size else np.ones(D, dtype=bool)
+    if res.cases:
+        with np.errstate(invalid="ignore"):
+            out[:, 0] = np.linalg.norm(res.cg_mm, axis=-1).max(axis=1)
+            out[:, 1] = np.linalg.norm(res.cg_deg, axis=-1).max(axis=1)
+            out[:, 2] = np.abs(res.deflection_mm).max(axis=(1, 2, 3))
+            out[:, 3] = np.linalg.norm(res.force_N, axis=-1).max(axis=(1, 2))
+        out[~ok, :4] = np.nan
+    if res.frequencies_Hz is not None:
+        out[:, 4] = res.decoupling_percent.min(axis=1)
+        out[:, 5] = res.decoupling_percent.mean(axis=1)
+        out[:, 6:12] = res.frequencies_Hz
+        out[:, 12:18] = res.decoupling_percent
+    return out
+
+
+def _dictionary(indices: np.ndarray, names: Sequence[str]):
+    import pyarrow as pa
+
+    return pa.DictionaryArray.from_arrays(pa.array(np.asarray(indices, dtype=np.int32)), pa.array(list(names)))
+
+
+def chunk_table(res: DesignResults, parameters: Sequence[Parameter], values: np.ndarray, start: int,
+                row_verdict: RowVerdict | None):
+    """The chunk's rows as a pyarrow Table (the layout of the module docstring)."""
+    import pyarrow as pa
+
+    D, K = res.converged.shape
+    nc = len(res.mounts)
+    per_case = K * nc
+
+    def case_col(a: np.ndarray) -> np.ndarray:  # (D, K) -> one value per row
+        return np.repeat(np.asarray(a).reshape(D * K), nc)
+
+    def design_col(a: np.ndarray) -> np.ndarray:  # (D,) -> one value per row
+        return np.repeat(np.asarray(a).reshape(D), per_case)
+
+    cols: dict[str, object] = {DESIGN_COLUMN: design_col(start + np.arange(D))}
+    for j, p in enumerate(parameters):
+        cols[p.name] = design_col(values[:, j])
+    cols["case"] = _dictionary(np.tile(np.repeat(np.arange(K), nc), D), res.cases)
+    cols["converged"] = case_col(res.converged)
+    cols["iterations"] = case_col(res.iterations).astype(np.int64)
+    cols["max_residual"] = case_col(res.max_residual)
+    for i, name in enumerate(("cg_x_mm", "cg_y_mm", "cg_z_mm")):
+        cols[name] = case_col(res.cg_mm[..., i])
+    for i, name in enumerate(("cg_alpha_deg", "cg_beta_deg", "cg_gamma_deg")):
+        cols[name] = case_col(res.cg_deg[..., i])
+    cols["mount"] = _dictionary(np.tile(np.arange(nc), D * K), res.mounts)
+    for block, names in ((res.deflection_mm, ("u_mm", "v_mm", "w_mm")), (res.rotation_deg, ("ru_deg", "rv_deg", "rw_deg")),
+                         (res.force_N, ("Fx_N", "Fy_N", "Fz_N")), (res.moment_Nm, ("Mx_Nm", "My_Nm", "Mz_Nm")),
+                         (res.range_t, ("range_u", "range_v", "range_w")),
+                         (res.range_r, ("range_ru", "range_rv", "range_rw"))):
+        for i, name in enumerate(names):
+            v = block[..., i].reshape(-1)
+            cols[name] = v.astype(np.int64) if block.dtype.kind == "i" else v
+    for f in FLAGS:
+        cols[f] = case_col(getattr(res, f))
+    assert list(cols)[1 + len(parameters):] == CSV_COLUMNS
+    cols["static_converged"] = design_col(res.static_converged)
+    if row_verdict is not None:
+        labels = sorted(set(row_verdict.governing.reshape(-1).tolist()))
+        lookup = {s: i for i, s in enumerate(labels)}
+        idx = np.array([lookup[s] for s in row_verdict.governing.reshape(-1)], dtype=np.int32)
+        cols["requirement"] = _dictionary(np.repeat(idx, nc), labels)
+        cols["margin"] = case_col(row_verdict.margin)
+        cols["margin_relative"] = case_col(row_verdict.relative)
+        cols["case_pass"] = case_col(row_verdict.case_pass)
+        cols["design_pass"] = design_col(row_verdict.design_pass)
+    if res.frequencies_Hz is not None:
+        coords = [*COORDINATES, "none"]
+        for j in range(6):
+            cols[f"mode{j + 1}_Hz"] = design_col(res.frequencies_Hz[:, j])
+            cols[f"mode{j + 1}_dominant"] = _dictionary(design_col(np.where(res.dominant[:, j] < 0, 6,
+                                                                            res.dominant[:, j])), coords)
+            cols[f"mode{j + 1}_decoupling_percent"] = design_col(res.decoupling_percent[:, j])
+    assert set(list(cols)[1 + len(parameters) + len(CSV_COLUMNS):]) <= RESERVED  # the names a parameter may not take
+    return pa.table(cols)
+
+
+def parquet_bytes(table) -> bytes:
+    """A pyarrow Table encoded as a Parquet file, in memory."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink)
+    return sink.getvalue().to_pybytes()
+
+
+def evaluate(res: DesignResults, requirements: Sequence[Requirement]) -> tuple[list[Check], RowVerdict | None]:
+    """Every requirement checked on the results, and the verdict per design and case (None
+    without requirements)."""
+    if not requirements:
+        return [], None
+    try:
+        checks = check(tuple(requirements), case_quantities(res), res.frequencies_Hz, res.decoupling_percent)
+    except KeyError as exc:
+        from pms_analytic.model.model import ModelError
+
+        raise ModelError(f"requirement on mount {exc.args[0]!r}: the analysed system has no such mount (a strut's "
+                         "mounts exist under --strut generic, its one mount under --strut simplified)") from None
+    return checks, verdict(checks, res.converged & res.static_converged[:, None])
+
+
+def run_chunk(job: ChunkJob) -> ChunkOutput:
+    """Solve one chunk and build its table and per-design numbers (a worker's whole job)."""
+    res = solve_designs(job.model, job.options, job.parameters, job.values, job.with_modes)
+    checks, rv = evaluate(res, job.requirements)
+    D = job.values.shape[0]
+    required = np.full((D, len(checks)), np.nan)
+    satisfied = np.ones((D, len(checks)), dtype=bool)
+    for i, c in enumerate(checks):
+        m, v, _ = c.worst()
+        required[:, i] = v
+        satisfied[:, i] = c.satisfied.all(axis=1)
+    converged = res.static_converged & (res.converged.all(axis=1) if res.converged.size else True)
+    design_pass = rv.design_pass & converged if rv is not None else converged
+    table = parquet_bytes(chunk_table(res, job.parameters, job.values, job.start, rv))
+    return ChunkOutput(job.index, table, hashlib.sha256(table).hexdigest(), design_metrics(res), required, satisfied,
+                       design_pass, converged, int((~res.converged).sum()))
+
+
+def summary_notes(metric_names: Sequence[str], high: np.ndarray | None) -> list[str]:
+    """Footnote lines for the summary's table of outputs: a decoupling above 100 % (the
+    largest over the designs in ``high``, per metric) is what products of inertia give, not
+    an error: with them the kinetic-energy distribution has negative entries beside the
+    dominant one (each mode's column still sums to 100 %; docs/method.md, the modes section)."""
+    if high is None:
+        return []
+    over = [n for n, h in zip(metric_names, high) if "decoupling" in n and np.isfinite(h) and h > 100.0]
+    if not over:
+        return []
+    return [f"Note: {', '.join(over)} above 100 %: with products of inertia the kinetic-energy distribution "
+            "has negative entries beside the dominant one (each mode's shares still sum to 100 %), so a dominant "
+            "share can exceed 100 %; it is not an error (docs/method.md section 7.2)."]

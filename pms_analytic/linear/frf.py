@@ -1,0 +1,285 @@
+"""The frequency response of the powertrain on its mounts about an operating point
+(docs/vibration.md).
+
+Linearisation (``linearise``).  At an operating point (the dead weight's equilibrium, or a
+load case's) the solved system gives K_T, the tangent stiffness (``SolvedSystem.
+tangent_stiffness``; the mounts' ``dynamic_factor`` on the slopes unless ``dynamic`` is
+False), and M, the mass matrix (the powertrain's; the struts are massless).  Per connection c
+the deflection Jacobian D_c (6 x n: u v w translational, then rotational; e = D_c x) is, in
+paper kinematics, the assembly's B (the deflections are linear in x) and in exact kinematics
+the central difference of the deflections at the operating pose, in the coordinates of the
+tangent stiffness (small rotations about the current pose).  With the mount damping
+
+    C = sum_c D_c^T diag(c_c) D_c                  viscous, N s/m and N m s/rad
+    H = sum_c D_c^T diag(eta_c k_c) D_c            structural: k_c the slopes at the operating
+                                                   point (dynamic factor included)
+    Z(w) = K_T + i H + i w C - w^2 M
+
+a harmonic load Re(F e^{i w t}) at the CG (force N and moment N m, PCS axes) moves the system
+by Re(X e^{i w t}) with Z(w) X = F (``solve``).  The struts' unknowns are kept; their block
+has no mass and is condensed exactly at each frequency,
+
+    Z_c = Z_pp - Z_ps Z_ss^-1 Z_sp,   X_p = Z_c^-1 F_p,   X_s = -Z_ss^-1 Z_sp X_p
+
+(a pseudo-inverse where a strut roll has neither stiffness nor damping, set III), batched over
+the frequencies (one ``np.linalg.solve`` of (nf, 6, 6) systems).  Given a strut mass
+(``linearise(..., strut_mass=)``, to compare with MuJoCo, whose struts have one) the struts'
+block is Z_ss = K_ss + i H_ss + i w C_ss - w^2 M_ss and the same condensation applies.
+
+Transmitted forces.  Per connection, the force and moment it puts on what it is fixed to
+(the body, or for a strut's mount 1 the strut), PCS axes, as amplitudes: the linearised
+spring reaction G_c X (the kinematics' own reaction differentiated: paper A^T diag(k) B_c,
+exact by central differences, the turn of a preloaded strut's frame included) plus the
+damping S_c diag(i w c + i eta k) D_c X, S_c the LCS-to-PCS rotation of that side.
+
+Damping (``mount_damping``).  Per mount and direction group (translational, rotational): the
+loss factor where the model gives one (structural), otherwise the viscous damping the model
+gives, otherwise the default the MJCF writes (``model.default_damping``: the same values).
+
+Everything here is SI; the command line converts at its edge.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from pms_analytic.statics.analysis import STATIC, SolvedSystem
+from pms_analytic.model.model import GROUND, STRUT_MASS_FRACTION, ModelError, damping_reference, default_damping
+from pms_analytic.linear.modes import NP, strut_mass_matrix
+from pms_analytic.model.rotations import expmap, virtual_rotation_columns
+from pms_analytic.statics.newton import FD_STEP
+
+VISCOUS_GIVEN = "viscous (given)"
+VISCOUS_DEFAULT = "viscous (default)"
+STRUCTURAL = "structural (loss factor)"
+PINV_RCOND = 1e-12  #: relative cut-off of the struts' block pseudo-inverse (a free strut roll)
+
+
+@dataclass(frozen=True)
+class MountDamping:
+    """How one connection is damped in the frequency domain.
+
+    Attributes:
+        name: the connection's name.
+        viscous: (6,) c along u v w, N s/m, and about u v w, N m s/rad (0 in a structural group).
+        loss_factor: (6,) eta (dimensionless; 0 in a viscous group).
+        kinds: (translational, rotational), each VISCOUS_GIVEN, VISCOUS_DEFAULT or STRUCTURAL.
+    """
+
+    name: str
+    viscous: np.ndarray
+    loss_factor: np.ndarray
+    kinds: tuple[str, str]
+
+
+@dataclass(frozen=True)
+class Linearisation:
+    """The linear dynamics about one operating point (SI; unknowns as the solved system's).
+
+    Attributes:
+        point: 'static' or the load case's name.
+        names: the connection names.
+        K: (n, n) tangent stiffness, N/m, N/rad, N m/m, N m/rad.
+        M: (n, n) mass matrix, kg, kg m^2 (struts massless: zero blocks; or the struts'
+            mass when ``strut_mass`` was given).
+        C: (n, n) viscous damping matrix, N s/m, N m s/rad.
+        H: (n, n) structural damping matrix (the imaginary part of the stiffness), N/m, ...
+        D: (nc, 6, n) deflection Jacobians (m or rad per unit of x).
+        G: (nc, 6, n) transmitted spring force (N) and moment (N m), PCS, per unit of x.
+        S: (nc, 3, 3) LCS-to-PCS rotation of the side each connection is fixed to.
+        slopes: (nc, 6) spring slopes at the operating point (dynamic factor included).
+        damping: per connection, its damping.
+        dynamic: True when the dynamic factors are in K, G and the slopes.
+        free_roll: True when a strut roll has no stiffness (pseudo-inverse of the struts' block).
+        strut_mass: kg per strut body, or None for massless struts (the analytic model).
+    """
+
+    point: str
+    names: tuple[str, ...]
+    K: np.ndarray
+    M: np.ndarray
+    C: np.ndarray
+    H: np.ndarray
+    D: np.ndarray
+    G: np.ndarray
+    S: np.ndarray
+    slopes: np.ndarray
+    damping: tuple[MountDamping, ...]
+    dynamic: bool
+    free_roll: bool
+    strut_mass: float | None = None
+
+    @property
+    def n(self) -> int:
+        """Number of unknowns (6 per body)."""
+        return self.K.shape[0]
+
+
+@dataclass(frozen=True)
+class Response:
+    """The steady harmonic response at each frequency (complex amplitudes: a quantity is
+    Re(A e^{i w t}); SI).
+
+    Attributes:
+        frequencies_Hz: (nf,) Hz.
+        load: (nf, 6) the load at the CG, force N and moment N m, PCS.
+        x: (nf, n) the unknowns (m, rad).
+        transmitted: (nf, nc, 6) per connection the force (N) and moment (N m) on the side it
+            is fixed to, PCS, damping included.
+    """
+
+    frequencies_Hz: np.ndarray
+    load: np.ndarray
+    x: np.ndarray
+    transmitted: np.ndarray
+
+    @property
+    def cg_translation(self) -> np.ndarray:
+        """(nf, 3) CG translation, m."""
+        return self.x[:, :3]
+
+    @property
+    def cg_rotation(self) -> np.ndarray:
+        """(nf, 3) powertrain rotation (small, about the operating pose), rad."""
+        return self.x[:, 3:6]
+
+
+def mount_damping(system: SolvedSystem) -> tuple[MountDamping, ...]:
+    """The damping of every connection of ``system`` (see the module docstring); the default
+    viscous damping with the strut mass of the options (``Options.strut_mass``, else
+    STRUT_MASS_FRACTION of the powertrain's), as the MJCF writes it.  ModelError naming
+    powertrain.inertia when the model has none."""
+    model = system.model
+    inertia = model.powertrain.inertia
+    if inertia is None:
+        raise ModelError(f"{model.source or model.name}: powertrain.inertia: not given; the frequency response "
+                         "needs it")
+    strut_mass = system.options.strut_mass or STRUT_MASS_FRACTION * model.powertrain.mass
+    out = []
+    for conn in system.assembly.conns:
+        ct, cr = default_damping(conn, *damping_reference(model, conn, inertia, strut_mass))
+        mt = conn.mount
+        viscous, eta, kinds = [], [], []
+        for c, loss, given in ((ct, mt.loss_factor_translational, mt.damping_translational),
+                               (cr, mt.loss_factor_rotational, mt.damping_rotational)):
+            if loss is not None:
+                viscous += [0.0] * 3
+                eta += list(loss)
+                kinds.append(STRUCTURAL)
+            else:
+                viscous += list(c)
+                eta += [0.0] * 3
+                kinds.append(VISCOUS_GIVEN if given is not None else VISCOUS_DEFAULT)
+        out.append(MountDamping(conn.name, np.array(viscous), np.array(eta), (kinds[0], kinds[1])))
+    return tuple(out)
+
+
+def linearise(system: SolvedSystem, point: str | None = None, *, dynamic: bool = True,
+              strut_mass: float | None = None) -> Linearisation:
+    """The linear dynamics of ``system`` about ``point`` (None or 'static': the dead weight's
+    equilibrium; else a solved load case's), see the module docstring.  ``dynamic``: the
+    mounts' dynamic factors on the slopes (as ``pms modes``).  ``strut_mass``: None for the
+    analytic model's massless struts; kg to give every strut body a mass (a rod,
+    ``modes.strut_mass_matrix``), as MuJoCo's struts have, for comparing with MuJoCo.
+    ModelError when the model has no inertia."""
+    name = STATIC if point is None else point
+    damping = mount_damping(system)
+    M = system.mass_matrix(point) if strut_mass is None else strut_mass_matrix(system, point, strut_mass)
+    K = system.tangent_stiffness(point, dynamic=dynamic)
+    kin, X = system.operating_kinematics([point], dynamic=dynamic)
+    x = X[0]
+    asm = system.assembly
+    nc, n = len(asm.conns), asm.n
+    slopes = kin.slopes(X, np.array([0]))[0].reshape(2, nc, 3).transpose(1, 0, 2).reshape(nc, 6)
+    AT = np.transpose(asm.A, (0, 2, 1))
+    if system.options.kinematics == "paper":
+        D = np.concatenate([asm.Bt, asm.Br], axis=1)  # (nc, 6, n): e = e0 + B x
+        S = AT.copy()
+        G = np.concatenate([AT @ (slopes[:, :3, None] * asm.Bt), AT @ (slopes[:, 3:, None] * asm.Br)], axis=1)
+    else:
+        D, G = _exact_maps(kin, x, nc, n)
+        S = np.array([AT[c] if asm.body_b[c] == GROUND else expmap(x[6 * asm.body_b[c] + 3:6 * asm.body_b[c] + 6]) @ AT[c]
+                      for c in range(nc)]).reshape(nc, 3, 3)
+    c = np.array([d.viscous for d in damping]).reshape(nc, 6)
+    eta = np.array([d.loss_factor for d in damping]).reshape(nc, 6)
+    C = np.einsum("cin,ci,cim->nm", D, c, D)
+    H = np.einsum("cin,ci,cim->nm", D, eta * slopes, D)
+    free = system.static_state.free_modes.shape[1] > 0
+    factors = any(f != 1.0 for conn in asm.conns for f in conn.mount.dynamic_factor)
+    return Linearisation(name, tuple(asm.names), K, M, C, H, D, G, S, slopes, damping, dynamic and factors, free,
+                         strut_mass)
+
+
+def _exact_maps(kin, x: np.ndarray, nc: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Exact kinematics: (D, G) (nc, 6, n) by central differences of the deflections and of
+    the force and moment on side B (-reaction on A) at x, mapped to small rotations about the
+    current pose (the tangent stiffness's coordinates: d/dtheta T^-1)."""
+    h = FD_STEP * np.maximum(1.0, np.abs(x))
+    D = np.zeros((nc, 6, n))
+    G = np.zeros((nc, 6, n))
+    for j in range(n):
+        sides = []
+        for sign in (1.0, -1.0):
+            xj = x.copy()
+            xj[j] += sign * h[j]
+            s = kin.mounts(xj)
+            sides.append((np.concatenate([s.deflection, s.rotation], axis=1), -np.concatenate([s.force, s.moment], axis=1)))
+        D[:, :, j] = (sides[0][0] - sides[1][0]) / (2 * h[j])
+        G[:, :, j] = (sides[0][1] - sides[1][1]) / (2 * h[j])
+    return virtual_rotation_columns(D, x), virtual_rotation_columns(G, x)
+
+
+def dynamic_stiffness(lin: Linearisation, omega: np.ndarray) -> np.ndarray:
+    """Z(w) = K + i H + i w C - w^2 M, (nf, n, n) complex, at the angular frequencies
+    ``omega`` (nf,) rad/s."""
+    w = np.asarray(omega, dtype=float).reshape(-1, 1, 1)
+    return (lin.K + 1j * lin.H)[None] + 1j * w * lin.C[None] - (w * w) * lin.M[None]
+
+
+def solve(lin: Linearisation, frequencies_hz: Sequence[float] | np.ndarray, load: np.ndarray) -> Response:
+    """The steady response to the harmonic load ``load`` at the CG: (6,) force N and moment
+    N m (PCS; complex for phases), the same at every frequency, or (nf, 6) one per frequency,
+    at ``frequencies_hz`` (nf,) >= 0 Hz.  Batched over the frequencies."""
+    f = np.asarray(frequencies_hz, dtype=float).reshape(-1)
+    F = np.broadcast_to(np.asarray(load, dtype=complex), (f.size, 6))
+    w = 2.0 * np.pi * f
+    Z = dynamic_stiffness(lin, w)
+    n = lin.n
+    X = np.zeros((f.size, n), dtype=complex)
+    if n == NP:
+        X[:] = np.linalg.solve(Z, F[..., None])[..., 0]
+    else:
+        Zpp, Zps, Zsp, Zss = Z[:, :NP, :NP], Z[:, :NP, NP:], Z[:, NP:, :NP], Z[:, NP:, NP:]
+        Y = np.linalg.pinv(Zss, rcond=PINV_RCOND) @ Zsp if lin.free_roll else np.linalg.solve(Zss, Zsp)
+        Xp = np.linalg.solve(Zpp - Zps @ Y, F[..., None])
+        X[:, :NP] = Xp[..., 0]
+        X[:, NP:] = -(Y @ Xp)[..., 0]
+    return Response(f, np.array(F), X, transmitted(lin, w, X))
+
+
+def transmitted(lin: Linearisation, omega: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """(nf, nc, 6) force (N) and moment (N m) of every connection on the side it is fixed to,
+    PCS, at the responses X (nf, n) at ``omega`` (nf,) rad/s: G X + S diag(i w c + i eta k) D X."""
+    e = np.einsum("cjn,fn->fcj", lin.D, X)  # deflection amplitudes (nf, nc, 6)
+    c = np.array([d.viscous for d in lin.damping]).reshape(len(lin.names), 6)
+    eta = np.array([d.loss_factor for d in lin.damping]).reshape(len(lin.names), 6)
+    w = np.asarray(omega, dtype=float)[:, None, None]
+    f_damp = 1j * (w * c[None] + (eta * lin.slopes)[None]) * e  # LCS
+    out = np.einsum("cjn,fn->fcj", lin.G, X)
+    out[:, :, :3] += np.einsum("cij,fcj->fci", lin.S, f_damp[:, :, :3])
+    out[:, :, 3:] += np.einsum("cij,fcj->fci", lin.S, f_damp[:, :, 3:])
+    return out
+
+
+def frequency_response(system: SolvedSystem, frequencies_hz: Sequence[float] | np.ndarray, load: np.ndarray,
+                       point: str | None = None, *, dynamic: bool = True) -> Response:
+    """``solve(linearise(system, point, dynamic=dynamic), frequencies_hz, load)``."""
+    return solve(linearise(system, point, dynamic=dynamic), frequencies_hz, load)
+
+
+def amplitude_phase(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(|A|, phase in deg) of complex amplitudes: the quantity is |A| cos(w t + phase)."""
+    return np.abs(values), np.degrees(np.angle(values))

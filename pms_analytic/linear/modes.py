@@ -1,0 +1,344 @@
+"""The six rigid-body modes of the powertrain at an operating point (docs/method.md section 7.2).
+
+At an equilibrium (the dead weight's, or a load case's) the tangent stiffness K_T and the
+mass matrix M of the solved system give
+
+    K phi = w^2 M phi,   f = w / (2 pi)                      (six modes, ascending)
+
+with the massless struts condensed statically, K = Kpp - Kps Kss^+ Ksp (a strut mechanism
+that nothing resists, the set III roll, drops out through the pseudo-inverse).  Per mode:
+
+    KED_ij = 100 phi_ij (M phi_j)_i / (phi_j^T M phi_j)     kinetic energy distribution, %
+
+over the CG coordinates i = x, y, z, rx, ry, rz (columns sum to 100; an entry may be slightly
+negative when the inertia has products); the dominant coordinate is the largest entry and the
+decoupling of the mode is that entry.  With the crankshaft axis e (PCS): the torque roll axis
+TRA = I^-1 e / |I^-1 e|, the elastic torque axis eTRA = the rotation of K^-1 [0; e],
+normalised, the angle between the two axes, and each mode's share of kinetic energy in
+rotation about the TRA, (u^T M phi)^2 / ((u^T M u)(phi^T M phi)) with u = [0; TRA].
+
+Everything here is pure maths on SI arrays, batched over operating points: K (B, n, n),
+M (B, n, n) or (n, n); the powertrain is unknowns 0..5, the struts follow.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pms_analytic.model import tolerances as tol
+from pms_analytic.model.units import deg, mm
+
+COORDINATES: tuple[str, ...] = ("x", "y", "z", "rx", "ry", "rz")
+NP = 6  #: the powertrain's unknowns come first
+
+
+@dataclass(frozen=True)
+class TorqueRollAxis:
+    """The torque roll axis against the elastic one at an operating point.
+
+    Attributes:
+        crank_axis: e, unit vector in PCS.
+        direction: TRA = I^-1 e, normalised (PCS), oriented with e.
+        etra_direction: eTRA, the rotation axis of K^-1 [0; e], normalised, oriented with e.
+        angle_deg: the angle between the two axes (as lines, 0-90 deg).
+        roll_share_percent: per mode, the share of its kinetic energy in rotation about
+            the TRA through the CG, %.
+    """
+
+    crank_axis: tuple[float, float, float]
+    direction: tuple[float, float, float]
+    etra_direction: tuple[float, float, float]
+    angle_deg: float
+    roll_share_percent: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Modes:
+    """The six modes of the powertrain at one operating point (the field's units).
+
+    Attributes:
+        name: 'static' or the load case's name.
+        stable: False when the tangent stiffness has a negative eigenvalue.
+        frequencies_Hz: six frequencies, ascending (a negative eigenvalue gives a negative
+            'frequency' -sqrt(|w^2|)/2pi, so that it sorts first and cannot be mistaken).
+        shapes: (6, 6) mode shapes at the CG, one per row: translation mm and rotation deg,
+            each normalised to a largest component of +1.
+        ked_percent: (6, 6) rows x y z rx ry rz, columns the modes ascending, %.
+        dominant: per mode, the coordinate of its largest KED entry.
+        decoupling_percent: per mode, that entry, %.
+        tra: the torque roll axis comparison, or None without a crank axis.
+        complex_part: largest |imaginary part| of an eigenvalue relative to its modulus
+            (a non-symmetric tangent stiffness); 0 for a symmetric one.
+    """
+
+    name: str
+    stable: bool
+    frequencies_Hz: tuple[float, ...]
+    shapes: np.ndarray
+    ked_percent: np.ndarray
+    dominant: tuple[str, ...]
+    decoupling_percent: tuple[float, ...]
+    tra: TorqueRollAxis | None
+    complex_part: float
+
+
+def condense(K: np.ndarray) -> np.ndarray:
+    """Static condensation of the massless struts: (B, n, n) -> (B, 6, 6),
+    K = Kpp - Kps Kss^+ Ksp (pseudo-inverse: a free strut roll carries nothing)."""
+    K = np.asarray(K, dtype=float)
+    if K.shape[-1] == NP:
+        return K.copy()
+    Kpp, Kps = K[..., :NP, :NP], K[..., :NP, NP:]
+    Ksp, Kss = K[..., NP:, :NP], K[..., NP:, NP:]
+    return Kpp - Kps @ np.linalg.pinv(Kss, rcond=1e-12) @ Ksp
+
+
+#: a stiffness whose asymmetry max|K - K^T| is below this times max|K| is taken as symmetric
+#: (its eigenvalues move by no more than that, relative) and solved as the symmetric problem
+SYMMETRY_RTOL = 1e-10
+
+
+def eigen(K: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """w^2 (B, 6) ascending, the eigenvectors (B, 6, 6) as columns (real, SI, unit length,
+    largest component positive), and the relative imaginary part (B,) of K phi = w^2 M phi
+    for (B, 6, 6) K and M (M symmetric positive definite).
+
+    A symmetric K (``SYMMETRY_RTOL``) is the symmetric generalized eigenproblem, solved
+    through the Cholesky factor of M (``eigen_symmetric``); any other K, e.g. a paper
+    kinematics stiffness under load, by the general one (``eigen_general``)."""
+    K = np.asarray(K, dtype=float)
+    M = np.broadcast_to(np.asarray(M, dtype=float), K.shape)
+    sym = np.max(np.abs(K - np.swapaxes(K, -1, -2)), axis=(-2, -1)) <= SYMMETRY_RTOL * np.max(np.abs(K), axis=(-2, -1))
+    if sym.all():
+        return eigen_symmetric(K, M)
+    if not sym.any():
+        return eigen_general(K, M)
+    lam, vec = np.empty(K.shape[:-1]), np.empty(K.shape)
+    imag = np.zeros(K.shape[:-2])
+    lam[sym], vec[sym], imag[sym] = eigen_symmetric(K[sym], M[sym])
+    lam[~sym], vec[~sym], imag[~sym] = eigen_general(K[~sym], M[~sym])
+    return lam, vec, imag
+
+
+def _unit_columns(vec: np.ndarray) -> np.ndarray:
+    """Each column scaled to unit length with its largest component positive."""
+    vec = vec / np.linalg.norm(vec, axis=-2, keepdims=True)
+    big = np.take_along_axis(vec, np.argmax(np.abs(vec), axis=-2)[..., None, :], -2)
+    return vec * np.where(big < 0, -1.0, 1.0)
+
+
+def eigen_symmetric(K: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``eigen`` for symmetric K: with M = L L^T, the symmetric L^-1 K L^-T y = w^2 y
+    (``eigh``, its symmetric part), phi = L^-T y; the imaginary part is 0."""
+    L = np.linalg.cholesky(M)
+    Li = np.linalg.inv(L)
+    C = Li @ K @ np.swapaxes(Li, -1, -2)
+    lam, y = np.linalg.eigh(0.5 * (C + np.swapaxes(C, -1, -2)))
+    return lam, _unit_columns(np.swapaxes(Li, -1, -2) @ y), np.zeros(K.shape[:-2])
+
+
+def eigen_general(K: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``eigen`` for any K: the eigenproblem of M^-1 K (``eig``), sorted by real part; the
+    vectors rotated onto the real axis."""
+    A = np.linalg.solve(M, K)
+    lam, vec = np.linalg.eig(A)
+    order = np.argsort(lam.real, axis=-1)
+    lam = np.take_along_axis(lam, order, -1)
+    vec = np.take_along_axis(vec, order[..., None, :], -1)
+    imag = np.abs(lam.imag).max(axis=-1) / np.maximum(np.abs(lam).max(axis=-1), 1e-300)
+    # a real eigenvalue's vector is real up to a complex phase: rotate it onto the real axis
+    k = np.argmax(np.abs(vec), axis=-2)[..., None, :]
+    phase = np.take_along_axis(vec, k, -2)
+    vec = (vec * (np.abs(phase) / np.where(phase == 0, 1.0, phase))).real
+    return lam.real, _unit_columns(vec), imag
+
+
+def frequencies_hz(lam: np.ndarray) -> np.ndarray:
+    """Frequencies (Hz) of eigenvalues w^2 (rad^2/s^2); negative ones as -sqrt(|w^2|)/2pi."""
+    return np.sign(lam) * np.sqrt(np.abs(lam)) / (2.0 * np.pi)
+
+
+def ked(phi: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """KED (B, 6, 6) in %: rows coordinates, columns modes, for shapes phi (B, 6, 6) as columns."""
+    Mphi = M @ phi
+    total = np.einsum("...ij,...ij->...j", phi, Mphi)
+    return 100.0 * phi * Mphi / total[..., None, :]
+
+
+def shapes_field_units(phi: np.ndarray) -> np.ndarray:
+    """Mode shapes (B, 6 modes, 6) in mm and deg, each normalised to a largest component +1."""
+    s = np.swapaxes(phi, -1, -2).copy()
+    s[..., :3] = mm(s[..., :3])
+    s[..., 3:] = deg(s[..., 3:])
+    big = np.take_along_axis(s, np.argmax(np.abs(s), axis=-1)[..., None], -1)
+    return s / big
+
+
+def torque_roll_axis(K: np.ndarray, M: np.ndarray, phi: np.ndarray, crank_axis: np.ndarray) -> TorqueRollAxis:
+    """TRA, eTRA, their angle and the roll shares for one operating point (K, M (6, 6), phi
+    (6, 6) as columns, crank_axis (3,) any length)."""
+    return _torque_roll_axes(K[None], M[None], phi[None], np.asarray(crank_axis, dtype=float)[None])[0]
+
+
+def _torque_roll_axes(K: np.ndarray, M: np.ndarray, phi: np.ndarray, crank_axis: np.ndarray) -> list[TorqueRollAxis]:
+    """``torque_roll_axis`` of B operating points at once: K, M, phi (B, 6, 6), crank_axis (B, 3)."""
+    e = crank_axis / np.linalg.norm(crank_axis, axis=-1, keepdims=True)
+    tra = np.linalg.solve(M[:, 3:, 3:], e[..., None])[..., 0]
+    tra /= np.linalg.norm(tra, axis=-1, keepdims=True)
+    rhs = np.concatenate([np.zeros_like(e), e], axis=-1)
+    etra = np.linalg.solve(K, rhs[..., None])[..., 0][:, 3:]
+    etra /= np.linalg.norm(etra, axis=-1, keepdims=True)
+    tra, etra = (np.where(np.sum(v * e, axis=-1, keepdims=True) >= 0, v, -v) for v in (tra, etra))
+    angle = np.degrees(np.arccos(np.minimum(1.0, np.abs(np.sum(tra * etra, axis=-1)))))
+    u = np.concatenate([np.zeros_like(tra), tra], axis=-1)[:, None, :]  # (B, 1, 6)
+    uM = u @ M
+    share = (uM @ phi)[:, 0] ** 2 / ((uM @ np.swapaxes(u, -1, -2))[:, 0] * np.einsum("bij,bij->bj", phi, M @ phi))
+    return [TorqueRollAxis(tuple(e[b].tolist()), tuple(tra[b].tolist()), tuple(etra[b].tolist()), float(angle[b]),
+                           tuple((100.0 * share[b]).tolist())) for b in range(len(e))]
+
+
+def is_stable(K: np.ndarray) -> np.ndarray:
+    """(B,) True where the symmetric part of K (B, m, m), scaled to a unit diagonal, has no
+    eigenvalue below -tolerances.STABILITY_TOL."""
+    Ks = 0.5 * (K + np.swapaxes(K, -1, -2))
+    dg = np.abs(np.diagonal(Ks, axis1=-2, axis2=-1))
+    dg = np.maximum(dg, 1e-12 * np.maximum(dg.max(axis=-1, keepdims=True), 1e-300))
+    s = 1.0 / np.sqrt(dg)
+    return np.linalg.eigvalsh(s[..., :, None] * Ks * s[..., None, :]).min(axis=-1) >= -tol.STABILITY_TOL
+
+
+def modes(names: list[str], K: np.ndarray, M: np.ndarray, crank_axis: np.ndarray | None = None) -> list[Modes]:
+    """The modes of B operating points: K (B, n, n) tangent stiffnesses (SI, struts after
+    the powertrain), M (B, n, n) or (n, n) mass matrices (struts massless), names (B,),
+    crank_axis (3,) for every point or (B, 3) one per point (PCS, any length), or None."""
+    K = np.asarray(K, dtype=float)
+    M = np.broadcast_to(np.asarray(M, dtype=float), K.shape)
+    Kc = condense(K)
+    Mc = M[..., :NP, :NP]
+    lam, phi, imag = eigen(Kc, Mc)
+    f = frequencies_hz(lam)
+    E = ked(phi, Mc)
+    shapes = shapes_field_units(phi)
+    stable = is_stable(Kc)
+    dom = np.argmax(E, axis=-2)  # (B, 6): per mode, the row of its largest KED entry
+    decoupling = np.take_along_axis(E, dom[:, None, :], -2)[:, 0]
+    if crank_axis is None:
+        tras = [None] * len(names)
+    else:
+        cranks = np.broadcast_to(np.asarray(crank_axis, dtype=float), (len(names), 3))
+        tras = _torque_roll_axes(Kc, Mc, phi, cranks)
+    return [Modes(name, bool(stable[b]), tuple(f[b].tolist()), shapes[b], E[b],
+                  tuple(COORDINATES[i] for i in dom[b]), tuple(decoupling[b].tolist()), tras[b], float(imag[b]))
+            for b, name in enumerate(names)]
+
+
+def operating_modes(system, points, *, dynamic: bool = True) -> list[Modes]:
+    """The modes of a ``SolvedSystem`` at each operating point of ``points`` (None or
+    'static': the dead weight; else a solved case's name), with its tangent stiffness
+    (``dynamic``: scaled by the mounts' dynamic factors) and its mass matrix at that pose.
+    ModelError naming powertrain.inertia when the model has none."""
+    points = list(points)
+    M = np.array([system.mass_matrix(p) for p in points])
+    K = system.tangent_stiffnesses(points, dynamic=dynamic)
+    crank = system.model.powertrain.crank_axis
+    names = ["static" if p is None else p for p in points]
+    if crank is not None:  # the crank axis turns with the powertrain (exact kinematics)
+        crank = np.array([system.operating_pose(p) @ crank for p in points]).reshape(len(points), 3)
+    return modes(names, K, M, crank)
+
+
+# -- struts with a mass ---------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class StrutModes:
+    """The struts' own modes at an operating point when the struts have a mass.
+
+    Attributes:
+        name: the operating point ('static' or the load case's name).
+        strut_mass_kg: the mass of each strut, kg.
+        frequencies_Hz: the modes that are not the powertrain's six, ascending, Hz (a strut
+            roll that nothing holds shows as a frequency near 0).
+        strut_share_percent: per powertrain mode (ascending), the share of its kinetic energy
+            in the struts, % (the powertrain's KED entries of that mode sum to 100 minus it).
+    """
+
+    name: str
+    strut_mass_kg: float
+    frequencies_Hz: tuple[float, ...]
+    strut_share_percent: tuple[float, ...]
+
+
+def strut_mass_matrix(system, point, strut_mass: float) -> np.ndarray:
+    """M (n, n), SI, of a ``SolvedSystem`` at ``point`` (None or 'static', or a case name)
+    with every strut body a rod of ``strut_mass`` kg (``model.strut_inertia``, about its
+    centre, the strut's reference point), turned with the strut at that point in exact
+    kinematics; the powertrain's blocks as ``mass_matrix``.  Without strut bodies (the
+    simplified model) it is ``mass_matrix``."""
+    from pms_analytic.model.model import strut_inertia
+    from pms_analytic.model.rotations import expmap
+
+    M = system.mass_matrix(point)
+    x = system.solution(point)
+    exact = system.options.kinematics == "exact"
+    for j in range(system.assembly.n // NP - 1):
+        s = system.model.struts[j]
+        a = NP * (j + 1)
+        R = expmap(x[a + 3:a + 6]) if exact else np.eye(3)
+        M[a:a + 3, a:a + 3] = strut_mass * np.eye(3)
+        M[a + 3:a + 6, a + 3:a + 6] = R @ strut_inertia(strut_mass, s.mount1.position, s.mount2.position) @ R.T
+    return M
+
+
+def modes_with_struts(names: list[str], K: np.ndarray, M: np.ndarray, strut_mass: float,
+                      crank_axis: np.ndarray | None = None) -> tuple[list[Modes], list[StrutModes]]:
+    """The modes of B operating points with massive struts: K phi = w^2 M phi on all n
+    unknowns (K (B, n, n) tangent stiffnesses, M (B, n, n) with the struts' mass, SI).  The
+    six modes with the largest share of kinetic energy in the powertrain are its modes
+    (reported as ``modes`` reports them: shapes at the CG, KED of the powertrain's
+    coordinates as a share of the mode's whole kinetic energy, the TRA from the powertrain's
+    part of the shapes and the condensed stiffness); the others are the struts' own."""
+    K = np.asarray(K, dtype=float)
+    M = np.broadcast_to(np.asarray(M, dtype=float), K.shape)
+    lam, vec, imag = eigen(K, M)
+    Mvec = M @ vec
+    total = np.einsum("bij,bij->bj", vec, Mvec)
+    pt_share = np.einsum("bij,bij->bj", vec[:, :NP], Mvec[:, :NP]) / total
+    sel = np.sort(np.argsort(-pt_share, axis=-1, kind="stable")[:, :NP], axis=-1)  # (B, 6)
+    phi = np.take_along_axis(vec, sel[:, None, :], -1)  # (B, n, 6)
+    E = 100.0 * phi[:, :NP] * (M @ phi)[:, :NP] / np.einsum("bij,bij->bj", phi, M @ phi)[:, None, :]
+    f = frequencies_hz(np.take_along_axis(lam, sel, -1))
+    Kc, Mc, phi_pt = condense(K), M[:, :NP, :NP], phi[:, :NP]
+    shapes = shapes_field_units(phi_pt)
+    stable = is_stable(Kc)
+    dom = np.argmax(E, axis=-2)
+    decoupling = np.take_along_axis(E, dom[:, None, :], -2)[:, 0]
+    if crank_axis is None:
+        tras = [None] * len(names)
+    else:
+        cranks = np.broadcast_to(np.asarray(crank_axis, dtype=float), (len(names), 3))
+        tras = _torque_roll_axes(Kc, Mc, phi_pt, cranks)
+    pts, struts = [], []
+    for b, name in enumerate(names):
+        rest = np.setdiff1d(np.arange(K.shape[-1]), sel[b])
+        pts.append(Modes(name, bool(stable[b]), tuple(f[b].tolist()), shapes[b], E[b],
+                         tuple(COORDINATES[i] for i in dom[b]), tuple(decoupling[b].tolist()), tras[b],
+                         float(imag[b])))
+        struts.append(StrutModes(name, float(strut_mass), tuple(frequencies_hz(lam[b, rest]).tolist()),
+                                 tuple((100.0 * (1.0 - pt_share[b, sel[b]])).tolist())))
+    return pts, struts
+
+
+def operating_modes_with_struts(system, points, strut_mass: float, *,
+                                dynamic: bool = True) -> tuple[list[Modes], list[StrutModes]]:
+    """``operating_modes`` with every strut a rod of ``strut_mass`` kg (``strut_mass_matrix``,
+    ``modes_with_struts``): the powertrain's six modes and the struts' own, per point."""
+    points = list(points)
+    M = np.array([strut_mass_matrix(system, p, strut_mass) for p in points])
+    K = system.tangent_stiffnesses(points, dynamic=dynamic)
+    crank = system.model.powertrain.crank_axis
+    names = ["static" if p is None else p for p in points]
+    if crank is not None:
+        crank = np.array([system.operating_pose(p) @ crank for p in points]).reshape(len(points), 3)
+    return modes_with_struts(names, K, M, strut_mass, crank)

@@ -1,0 +1,180 @@
+"""A design applied to a model: pure functions, ``dataclasses.replace`` on the SI model.
+
+``apply_design(model, parameters, values)`` is the model an engineer would get by editing
+the file by hand (the reference every batched sweep is tested against); ``effects`` gives
+the same edits of many designs at once as arrays, for the batched solve
+(``pms_analytic.statics.batch``).  The edits (docs/study-format.md):
+
+- a curve's scale s multiplies its forces: F_new(x) = s F(x) (every slope and intercept;
+  the tuning points, or the table's deflections, stay);
+- a position offset moves the mount's elastic centre by the offset (mm, VCS);
+- an orientation angle turns the mount's frame about its own local axis (right-handed):
+  A_new = Q^T A with Q the rotation about that basis axis (rows of A are the local axes);
+- the mass and inertia scales multiply them; the CG offset moves the CG (and so the PCS
+  origin: every mount's position relative to the CG changes by minus the offset);
+- a load scale multiplies a load case's force and moment (``loads``: every case).  Load
+  cases are forces and moments, not accelerations: scaling the mass leaves them alone.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Sequence
+
+import numpy as np
+
+from pms_analytic.model.model import Connection, Model, Mount
+from pms_analytic.model.study import Parameter
+from pms_analytic.model.units import DEG, MM
+
+
+def axis_rotation(axis: int, angle_rad: np.ndarray) -> np.ndarray:
+    """Q (..., 3, 3): the rotation by ``angle_rad`` (...,) about basis axis ``axis`` (0, 1, 2)."""
+    a = np.asarray(angle_rad, dtype=float)
+    c, s = np.cos(a), np.sin(a)
+    Q = np.zeros(a.shape + (3, 3))
+    i, j = (axis + 1) % 3, (axis + 2) % 3
+    Q[..., axis, axis] = 1.0
+    Q[..., i, i] = c
+    Q[..., j, j] = c
+    Q[..., j, i] = s
+    Q[..., i, j] = -s
+    return Q
+
+
+def _edit_mount(m: Mount, p: Parameter, value: float) -> Mount:
+    if p.field == "curve":
+        curves = list(getattr(m, p.group))
+        curves[p.axis] = curves[p.axis].scaled(1.0, value)
+        return replace(m, **{p.group: tuple(curves)})
+    if p.field == "position":
+        pos = np.array(m.position, dtype=float)
+        pos[p.axis] += value * MM
+        return replace(m, position=pos)
+    Q = axis_rotation(p.axis, value * DEG)
+    return replace(m, orientation=Q.T @ m.orientation)
+
+
+def _map_mount(model: Model, name: str, edit) -> Model:
+    """``model`` with the mount that a study calls ``name`` replaced by ``edit(mount)``."""
+    mounts = tuple(edit(m) if m.name == name else m for m in model.mounts)
+    struts = []
+    for s in model.struts:
+        for part in ("mount1", "mount2", "simplified"):
+            if name == f"{s.name}/{part}":
+                s = replace(s, **{part: edit(getattr(s, part))})
+        struts.append(s)
+    return replace(model, mounts=mounts, struts=tuple(struts))
+
+
+def apply_design(model: Model, parameters: Sequence[Parameter], values: Sequence[float]) -> Model:
+    """The model with every parameter set to its value (a factor, mm or deg), applied in the
+    study's order: what editing the file by hand gives."""
+    for p, v in zip(parameters, values):
+        v = float(v)
+        if p.mount is not None:
+            model = _map_mount(model, p.mount, lambda m, p=p, v=v: _edit_mount(m, p, v))
+        elif p.field == "mass":
+            model = replace(model, powertrain=replace(model.powertrain, mass=model.powertrain.mass * v))
+        elif p.field == "inertia":
+            model = replace(model, powertrain=replace(model.powertrain, inertia=model.powertrain.inertia * v))
+        elif p.field == "cg":
+            cg = np.array(model.powertrain.cg, dtype=float)
+            cg[p.axis] += v * MM
+            model = replace(model, powertrain=replace(model.powertrain, cg=cg))
+        else:  # loads, load_case
+            model = replace(model, load_cases=tuple(
+                replace(c, force=c.force * v, moment=c.moment * v) if p.field == "loads" or c.name == p.case else c
+                for c in model.load_cases))
+    return model
+
+
+def connection_target(conn: Connection, strut_names: Sequence[str]) -> str:
+    """The name a study gives the mount behind a connection: the connection's own name,
+    except a strut's one mount in the simplified model (the connection named after the
+    strut, in ``strut_names``), '<strut>/simplified'."""
+    return f"{conn.name}/simplified" if conn.name in strut_names else conn.name
+
+
+@dataclass(frozen=True)
+class Effects:
+    """What D designs change, as arrays over the connections of one assembly (SI).
+
+    Attributes:
+        spring_scale: (D, 6 nc) factor on every spring's force (the assembly's spring order:
+            translational u v w of each connection, then rotational).
+        position: (D, nc, 3) offset of each connection's point, VCS, m (before the CG's).
+        rotation: (D, nc, 3, 3) Q^T per connection: A_new = rotation @ A.
+        mass_scale: (D,) factor on the powertrain mass.
+        inertia_scale: (D,) factor on its inertia.
+        cg: (D, 3) CG offset, m.
+        load_scale: (D, K) factor on each load case's force and moment.
+        geometry: True when some design moves or turns a mount or the CG (per-design
+            geometry); False when every design shares the model's.
+    """
+
+    spring_scale: np.ndarray
+    position: np.ndarray
+    rotation: np.ndarray
+    mass_scale: np.ndarray
+    inertia_scale: np.ndarray
+    cg: np.ndarray
+    load_scale: np.ndarray
+    geometry: bool
+
+
+def unedited(nc: int, ncases: int) -> Effects:
+    """The effects of one design that edits nothing (the model as it is): ``nc``
+    connections, ``ncases`` load cases."""
+    return Effects(np.ones((1, 6 * nc)), np.zeros((1, nc, 3)), np.broadcast_to(np.eye(3), (1, nc, 3, 3)).copy(),
+                   np.ones(1), np.ones(1), np.zeros((1, 3)), np.ones((1, ncases)), False)
+
+
+def effects(parameters: Sequence[Parameter], values: np.ndarray, conns: Sequence[Connection],
+            strut_names: Sequence[str], case_names: Sequence[str]) -> Effects:
+    """The edits of the designs ``values`` (D, P) as arrays over ``conns`` (the assembly's
+    connections; ``strut_names`` the model's struts) and the load cases ``case_names``.  A
+    parameter on a mount that is not among the connections (e.g. a strut's mount 1 under
+    the simplified model) changes nothing here; ``unused`` finds those."""
+    values = np.asarray(values, dtype=float)
+    values = values.reshape(values.shape[0] if values.ndim == 2 else -1, len(parameters))
+    D, nc, K = values.shape[0], len(conns), len(case_names)
+    spring = np.ones((D, 6 * nc))
+    pos = np.zeros((D, nc, 3))
+    rot = np.broadcast_to(np.eye(3), (D, nc, 3, 3)).copy()
+    mass, inertia, cg, loads = np.ones(D), np.ones(D), np.zeros((D, 3)), np.ones((D, K))
+    index = {connection_target(c, strut_names): i for i, c in enumerate(conns)}
+    geometry = False
+    for j, p in enumerate(parameters):
+        v = values[:, j]
+        if p.mount is not None:
+            c = index.get(p.mount)
+            if c is None:
+                continue
+            if p.field == "curve":
+                spring[:, (0 if p.group == "translational" else 3 * nc) + 3 * c + p.axis] *= v
+            elif p.field == "position":
+                pos[:, c, p.axis] += v * MM
+                geometry = True
+            else:
+                rot[:, c] = np.swapaxes(axis_rotation(p.axis, v * DEG), -1, -2) @ rot[:, c]
+                geometry = True
+        elif p.field == "mass":
+            mass *= v
+        elif p.field == "inertia":
+            inertia *= v
+        elif p.field == "cg":
+            cg[:, p.axis] += v * MM
+            geometry = True
+        elif p.field == "loads":
+            loads *= v[:, None]
+        else:
+            loads[:, list(case_names).index(p.case)] *= v
+    return Effects(spring, pos, rot, mass, inertia, cg, loads, geometry)
+
+
+def unused(parameters: Sequence[Parameter], conns: Sequence[Connection], strut_names: Sequence[str]) -> list[Parameter]:
+    """The parameters on a mount that the analysed system does not have (a strut's mounts
+    under the simplified model, its simplified mount under the generic one)."""
+    names = {connection_target(c, strut_names) for c in conns}
+    return [p for p in parameters if p.mount is not None and p.mount not in names]

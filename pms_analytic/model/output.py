@@ -1,0 +1,184 @@
+"""Writing results: text tables laid out like the paper's, JSON, and CSV."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from typing import Any
+
+from pms_analytic.model.results import CaseResult, ModelResult, MountResult
+
+FORMATS: tuple[str, ...] = ("text", "json", "csv")
+
+
+def _mount_dict(m: MountResult) -> dict[str, Any]:
+    return {
+        "name": m.name,
+        "deflection_mm": list(m.deflection_mm),
+        "rotation_deg": list(m.rotation_deg),
+        "force_N": list(m.force_N),
+        "moment_Nm": list(m.moment_Nm),
+        "range": {"translational": list(m.range_translational), "rotational": list(m.range_rotational)},
+        "index_kind": {"translational": list(m.index_kind[:3]), "rotational": list(m.index_kind[3:])},
+    }
+
+
+FLAGS: tuple[str, ...] = ("ill_posed", "unstable", "extrapolated", "small_angle_exceeded")
+
+
+def flags_dict(c: CaseResult) -> dict[str, bool]:
+    """The case's flags by name (booleans; the warnings say the same in words)."""
+    return {f: bool(getattr(c, f)) for f in FLAGS}
+
+
+def case_dict(c: CaseResult) -> dict[str, Any]:
+    """One case in the JSON schema of the CLI."""
+    return {
+        "name": c.name,
+        "converged": c.converged,
+        "iterations": c.iterations,
+        "max_residual": c.max_residual,
+        "cg": {"translation_mm": list(c.cg_translation_mm), "rotation_deg": list(c.cg_rotation_deg)},
+        "mounts": [_mount_dict(m) for m in c.mounts],
+        "warnings": list(c.warnings),
+        "message": c.message,
+        "strategy": c.strategy,
+        "flags": flags_dict(c),
+        "bodies": [{"name": b.name, "translation_mm": list(b.translation_mm), "rotation_deg": list(b.rotation_deg)}
+                   for b in c.bodies],
+    }
+
+
+def result_dict(res: ModelResult) -> dict[str, Any]:
+    """The whole result as the JSON schema of ``pms solve --format json``."""
+    return {
+        "model": res.model.name,
+        "source": res.model.source,
+        "options": res.options.as_dict(),
+        "units": {"length": "mm", "angle": "deg", "force": "N", "moment": "N m", "residual": "N, N m"},
+        "static": {
+            "cg": {"translation_mm": list(res.static.cg_translation_mm), "rotation_deg": list(res.static.cg_rotation_deg)},
+            "mounts": [_mount_dict(m) for m in res.static.mounts],
+            "warnings": list(res.static.warnings),
+            "extrapolated": res.static.extrapolated,
+            "converged": res.static.converged,
+            "iterations": res.static.iterations,
+            "max_residual": res.static.max_residual,
+        },
+        "cases": [case_dict(c) for c in res.cases],
+    }
+
+
+def to_json(res: ModelResult) -> str:
+    """JSON text of a result."""
+    return json.dumps(result_dict(res), indent=2) + "\n"
+
+
+CSV_COLUMNS = [
+    "case", "converged", "iterations", "max_residual",
+    "cg_x_mm", "cg_y_mm", "cg_z_mm", "cg_alpha_deg", "cg_beta_deg", "cg_gamma_deg",
+    "mount", "u_mm", "v_mm", "w_mm", "ru_deg", "rv_deg", "rw_deg",
+    "Fx_N", "Fy_N", "Fz_N", "Mx_Nm", "My_Nm", "Mz_Nm",
+    "range_u", "range_v", "range_w", "range_ru", "range_rv", "range_rw",
+    *FLAGS,
+]
+
+
+def csv_bool(value: bool) -> str:
+    """A boolean as CSV text: 'true' or 'false'."""
+    return "true" if value else "false"
+
+
+def to_csv(res: ModelResult) -> str:
+    """CSV text: one row per case and mount (the case's CG repeated on each of its rows)."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(CSV_COLUMNS)
+    for c in res.cases:
+        head = [c.name, csv_bool(c.converged), c.iterations, repr(c.max_residual), *map(repr, c.cg_translation_mm),
+                *map(repr, c.cg_rotation_deg)]
+        for m in c.mounts:
+            w.writerow(head + [m.name, *map(repr, m.deflection_mm), *map(repr, m.rotation_deg),
+                               *map(repr, m.force_N), *map(repr, m.moment_Nm),
+                               *m.range_translational, *m.range_rotational,
+                               *(csv_bool(getattr(c, f)) for f in FLAGS)])
+    return buf.getvalue()
+
+
+def num(value: float, decimals: int) -> str:
+    """``value`` with ``decimals`` decimals, never '-0.00': a value that rounds to zero is
+    printed without a sign."""
+    text = f"{value:.{decimals}f}"
+    return text[1:] if text.startswith("-") and float(text) == 0.0 else text
+
+
+def indices_text(values, kinds) -> str:
+    """Ranges as '1 3 5'; a tabulated direction's segment as 's12' (its segment, not a Table 1
+    range)."""
+    return " ".join(f"s{v}" if k == "segment" else str(v) for v, k in zip(values, kinds))
+
+
+def _row(cells: list[str], widths: list[int], label: bool) -> str:
+    return "  ".join(c.ljust(w) if label and i == 0 else c.rjust(w)
+                     for i, (c, w) in enumerate(zip(cells, widths))).rstrip()
+
+
+def _table(header: list[str], rows: list[list[str]], label: bool = True) -> list[str]:
+    """Aligned text table; ``label``: the first column is a name (left-aligned)."""
+    widths = [max(len(r[i]) for r in [header] + rows) for i in range(len(header))]
+    return [_row(r, widths, label) for r in [header, ["-" * w for w in widths]] + rows]
+
+
+def case_text(c: CaseResult, description: str = "") -> str:
+    """One case as the paper lays out Tables 7 and 9 (CG table, then the mount table)."""
+    what = f" ({description})" if description else ""
+    status = (f"converged in {c.iterations} iterations ({c.strategy}), max residual {c.max_residual:.2g} N or N m"
+              if c.converged else f"NOT CONVERGED after {c.iterations} iterations, max residual "
+                                  f"{c.max_residual:.3g} N or N m: {c.message}")
+    lines = [f"Load case {c.name}{what}: {status}", "",
+             "CG displacement from the static equilibrium (PCS)"]
+    t, r = c.cg_translation_mm, c.cg_rotation_deg
+    lines += _table(["xp (mm)", "yp (mm)", "zp (mm)", "alpha (deg)", "beta (deg)", "gamma (deg)"],
+                    [[num(v, 3) for v in (*t, *r)]], label=False)
+    lines += ["", "Mount deflection in LCS (total: static + load, mm) and reaction on the supported body (PCS, N)"]
+    rows = [[m.name, *(num(v, 3) for v in m.deflection_mm), *(num(v, 2) for v in m.force_N),
+             indices_text(m.range_translational, m.index_kind[:3])] for m in c.mounts]
+    lines += _table(["mount", "u", "v", "w", "Fx", "Fy", "Fz", "ranges u v w"], rows)
+    if any(any(v != 0.0 for v in m.rotation_deg + m.moment_Nm) for m in c.mounts):
+        lines += ["", "Mount rotation in LCS (total, deg) and reaction couple (PCS, N m)"]
+        rows = [[m.name, *(num(v, 4) for v in m.rotation_deg), *(num(v, 3) for v in m.moment_Nm),
+                 indices_text(m.range_rotational, m.index_kind[3:])] for m in c.mounts]
+        lines += _table(["mount", "ru", "rv", "rw", "Mx", "My", "Mz", "ranges ru rv rw"], rows)
+    for wmsg in c.warnings:
+        lines.append(f"warning: {wmsg}")
+    return "\n".join(lines) + "\n"
+
+
+def to_text(res: ModelResult, descriptions: dict[str, str] | None = None) -> str:
+    """Text report of every case."""
+    o = res.options
+    head = [f"Model: {res.model.name} ({res.model.source})",
+            f"Options: kinematics {o.kinematics}, strut {o.strut}, rotational {o.rotational}, method {o.method}",
+            f"Static equilibrium (weight alone, on the mount curves): CG sag "
+            + ", ".join(num(v, 3) for v in res.static.cg_translation_mm) + " mm; rotation "
+            + ", ".join(num(v, 4) for v in res.static.cg_rotation_deg) + " deg"
+            + ("" if res.static.converged else " (NOT CONVERGED)")]
+    head += [f"warning: {w}" for w in res.static.warnings]
+    if not res.cases:
+        head.append("No load cases: the model has no [[load_case]] (or none was asked for); only the static "
+                    "equilibrium is solved.")
+    head.append("")
+    descriptions = descriptions or {}
+    return "\n".join(head) + "\n" + "\n".join(case_text(c, descriptions.get(c.name, "")) for c in res.cases)
+
+
+def render(res: ModelResult, fmt: str, descriptions: dict[str, str] | None = None) -> str:
+    """The result as ``fmt`` ('text', 'json' or 'csv')."""
+    if fmt == "json":
+        return to_json(res)
+    if fmt == "csv":
+        return to_csv(res)
+    if fmt == "text":
+        return to_text(res, descriptions)
+    raise ValueError(f"format must be one of {', '.join(FORMATS)}: '{fmt}'")

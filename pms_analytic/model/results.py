@@ -1,0 +1,242 @@
+"""Result data classes, in the field's units (the output edge converts from SI here)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from pms_analytic.model.model import Model
+from pms_analytic.model.options import Options
+from pms_analytic.model.units import deg, mm
+
+Vec3 = tuple[float, float, float]
+
+
+@dataclass
+class MountStates:
+    """State of every connection at a solution (SI, PCS axes for forces): what a kinematics
+    reports and the results are built from.
+
+    Attributes:
+        deflection: (nc, 3) total translational deflection in each LCS (u, v, w), m.
+        rotation: (nc, 3) total rotational deflection in each LCS, rad.
+        force: (nc, 3) reaction on the body the mount supports (side A), PCS, N.
+        moment: (nc, 3) reaction couple of the rotational springs on side A, PCS, N m.
+        range_t: (nc, 3) reported range (Table 1) or segment of each translational direction.
+        range_r: (nc, 3) reported range or segment of each rotational direction.
+    """
+
+    deflection: np.ndarray
+    rotation: np.ndarray
+    force: np.ndarray
+    moment: np.ndarray
+    range_t: np.ndarray
+    range_r: np.ndarray
+
+
+class UnknownName(KeyError):
+    """A case or mount asked for by a name the result does not have; the message lists the
+    names it has."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
+def find_named(items, name: str, what: str):
+    """The item of ``items`` whose ``name`` is ``name``; UnknownName listing the known ones."""
+    for item in items:
+        if item.name == name:
+            return item
+    known = ", ".join(i.name for i in items) or "none"
+    raise UnknownName(f"no {what} '{name}' (known: {known})")
+
+
+def _vec(a) -> Vec3:
+    return tuple(float(v) for v in a)  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
+class MountResult:
+    """One mount at a solution (analytic or MuJoCo: both report this type).
+
+    Attributes:
+        name: 'engine', '<strut>/mount1', '<strut>/mount2', or '<strut>' (simplified).
+        deflection_mm: total deflection (static + load) along u, v, w of its LCS, mm.
+        rotation_deg: total rotational deflection about u, v, w, deg.
+        force_N: reaction on the body it supports (mount 2: on the strut), PCS, N; the dead
+            weight's share included.
+        moment_Nm: reaction couple of its rotational springs on that body, PCS, N m.
+        range_translational: per direction u, v, w: the Table 1 range (1-5) of a five-range
+            or linear curve, or the segment number of a tabulated one (see ``index_kind``).
+        range_rotational: the same about u, v, w.
+        index_kind: per direction (u, v, w translational, then rotational): 'range' or
+            'segment', which of the two the numbers above are.
+    """
+
+    name: str
+    deflection_mm: Vec3
+    rotation_deg: Vec3
+    force_N: Vec3
+    moment_Nm: Vec3
+    range_translational: tuple[int, int, int]
+    range_rotational: tuple[int, int, int]
+    index_kind: tuple[str, ...] = ("range",) * 6
+
+
+@dataclass(frozen=True)
+class BodyPose:
+    """The displacement of one moving body from the static equilibrium (reference pose).
+
+    Attributes:
+        name: 'powertrain' or the strut's name.
+        translation_mm: of its reference point (the CG; a strut's centre), PCS, mm.
+        rotation_deg: (alpha, beta, gamma) small angles (paper) or the rotation vector
+            (exact), deg.
+    """
+
+    name: str
+    translation_mm: Vec3
+    rotation_deg: Vec3
+
+
+@dataclass(frozen=True)
+class CaseResult:
+    """One load case solved.
+
+    Attributes:
+        name: load case name.
+        converged: True only if max_residual < tolerances.RESIDUAL_TOL on the final state.
+        iterations: load-step Newton iterations (or range updates for range-iteration).
+        max_residual: largest equilibrium residual of the final state, N or N m.
+        cg_translation_mm: CG displacement from the static equilibrium, PCS, mm.
+        cg_rotation_deg: powertrain rotation (alpha, beta, gamma) about Xp, Yp, Zp, deg; in
+            exact kinematics the rotation vector.
+        mounts: every mount's state.
+        warnings: what the user must know about this result, in words.
+        message: why it did not converge ('' when it did).
+        strategy: how the answer was reached ('newton', 'load stepping (k increments)',
+            'range iteration').
+        bodies: the pose of every moving body, the powertrain first, then the struts.
+        ill_posed: the equilibrium is not unique (exact kinematics with a strut that no
+            rotational stiffness holds): this is one of many answers.
+        unstable: the tangent stiffness at the answer has a negative eigenvalue: an unstable
+            equilibrium (a buckled strut, a snap-through).
+        extrapolated: some deflection lies beyond its curve's data (past the outer tuning
+            points, or past a table's first or last point): the answer rests on no data there.
+        small_angle_exceeded: paper kinematics only: a body turns further than the
+            small-angle range of eq 4.
+    """
+
+    name: str
+    converged: bool
+    iterations: int
+    max_residual: float
+    cg_translation_mm: Vec3
+    cg_rotation_deg: Vec3
+    mounts: tuple[MountResult, ...]
+    warnings: tuple[str, ...] = ()
+    message: str = ""
+    strategy: str = ""
+    bodies: tuple[BodyPose, ...] = ()
+    ill_posed: bool = False
+    unstable: bool = False
+    extrapolated: bool = False
+    small_angle_exceeded: bool = False
+
+    def mount(self, name: str) -> MountResult:
+        """The mount called ``name`` (UnknownName listing the mounts otherwise)."""
+        return find_mount(self.mounts, name)
+
+
+@dataclass(frozen=True)
+class StaticResult:
+    """The dead-weight equilibrium of the static step (small angles, the Table 2 geometry).
+
+    Attributes:
+        cg_translation_mm: static sag of the CG from the unloaded mounts, mm (information: the
+            reported CG displacements are measured from the static equilibrium).
+        cg_rotation_deg: static rotation, deg.
+        mounts: each mount's static deflection, force and range (or segment).
+        warnings: what the user must know about the static step.
+        extrapolated: a static deflection lies beyond its curve's data.
+        converged: the static equilibrium's residual is below tolerances.RESIDUAL_TOL.
+        max_residual: that residual, N or N m.
+        iterations: Newton iterations on the curves after the linear (k3) solution; 0 when
+            every static deflection lies in the linear range (the paper's static step).
+    """
+
+    cg_translation_mm: Vec3
+    cg_rotation_deg: Vec3
+    mounts: tuple[MountResult, ...]
+    warnings: tuple[str, ...] = ()
+    extrapolated: bool = False
+    converged: bool = True
+    max_residual: float = 0.0
+    iterations: int = 0
+
+    def mount(self, name: str) -> MountResult:
+        """The mount called ``name`` (UnknownName listing the mounts otherwise)."""
+        return find_mount(self.mounts, name)
+
+
+@dataclass(frozen=True, eq=False)
+class ModelResult:
+    """All solved load cases of one model under one set of options.
+
+    Attributes:
+        model: the model that was solved (SI data; ``model.name``, ``model.source``).
+        options: the analysis options.
+        static: the static step.
+        cases: the load cases in the order asked for (empty when the model has none).
+    """
+
+    model: Model
+    options: Options
+    static: StaticResult
+    cases: tuple[CaseResult, ...]
+
+    @property
+    def all_converged(self) -> bool:
+        """True when the static step and every case converged."""
+        return self.static.converged and all(c.converged for c in self.cases)
+
+    def case(self, name: str) -> CaseResult:
+        """The case called ``name`` (UnknownName listing the solved cases otherwise)."""
+        return find_named(self.cases, name, "solved load case")
+
+
+def find_mount(mounts: tuple[MountResult, ...], name: str) -> MountResult:
+    """The mount called ``name`` among ``mounts`` (UnknownName listing them otherwise)."""
+    return find_named(mounts, name, "mount")
+
+
+def mount_results(names: list[str], states: MountStates,
+                  index_kinds: Sequence[Sequence[str]] | None = None) -> tuple[MountResult, ...]:
+    """Mount states (SI) to results in mm, deg, N, N m; ``index_kinds[c]`` the six index
+    kinds ('range' or 'segment') of connection c (default: all 'range')."""
+    return tuple(
+        MountResult(
+            name,
+            _vec(mm(states.deflection[i])),
+            _vec(deg(states.rotation[i])),
+            _vec(states.force[i]),
+            _vec(states.moment[i]),
+            tuple(int(v) for v in states.range_t[i]),  # type: ignore[arg-type]
+            tuple(int(v) for v in states.range_r[i]),  # type: ignore[arg-type]
+            tuple(index_kinds[i]) if index_kinds is not None else ("range",) * 6,
+        )
+        for i, name in enumerate(names)
+    )
+
+
+def cg_result(translation: np.ndarray, rotation: np.ndarray) -> tuple[Vec3, Vec3]:
+    """CG translation (m) and rotation (rad) to mm and deg."""
+    return _vec(mm(translation)), _vec(deg(rotation))
+
+
+def body_poses(names: list[str], x: np.ndarray) -> tuple[BodyPose, ...]:
+    """Body displacements x (6 per body, m and rad) to poses in mm and deg."""
+    q = x.reshape(-1, 6)
+    return tuple(BodyPose(n, _vec(mm(q[i, :3])), _vec(deg(q[i, 3:]))) for i, n in enumerate(names))

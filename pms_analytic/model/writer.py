@@ -1,0 +1,303 @@
+"""Writing a model back to a model file (TOML, docs/model-format.md), at full precision.
+
+``model_toml(model)`` is the text that ``reader.parse_model`` reads back into the same
+model (to round-off of the unit conversion): every number is written with ``repr``, every
+mount's position and orientation (as a matrix) explicitly, a five-range curve as its
+stiffnesses and tuning points, a tabulated or pchip curve as the points of its law, the
+damping, dynamic and loss factors.  It is how a design (``design.apply_design``) or an optimum
+becomes a file that ``pms solve`` and ``pms modes`` can re-check.
+
+``model_toml(model, original=Original(...))`` writes a model edited from a file: every value
+the edit left unchanged is written as the file wrote it (a curve's ``file`` with its
+``interpolation``, ``zero`` and ``branch``, the path rebased to the new file's folder; an
+orientation's direction angles; the descriptions; the requirements), so that the written
+file reads back to exactly the edited model; a value the edit changed is written from the
+model, and a measured curve the edit changed gets a comment saying that it is written as the
+points of its law instead of its file.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pms_analytic.model import units
+from pms_analytic.model.curves import Curve, Pchip
+from pms_analytic.model.model import Model, Mount
+from pms_analytic.model.requirements import Requirement
+
+
+def _num(x: float) -> str:
+    x = float(x)
+    return repr(x) if x != 0.0 else "0.0"
+
+
+def _vec(v) -> str:
+    return "[" + ", ".join(_num(x) for x in np.asarray(v, dtype=float).reshape(-1)) + "]"
+
+
+def _str(s: str) -> str:
+    return json.dumps(s)  # a TOML basic string is a JSON string
+
+
+@dataclass(frozen=True)
+class Original:
+    """The file a model was read from, for ``model_toml`` to keep what an edit left alone.
+
+    Attributes:
+        model: the model as read from the file (SI).
+        raw: the file's TOML as parsed (``tomllib``), in the file's units.
+        files: each curve ``file`` value of the file -> the path to write instead (relative to
+            the written file's folder); a value not listed is written as it is.
+    """
+
+    model: Model
+    raw: dict
+    files: dict[str, str] = field(default_factory=dict)
+
+
+def _key(k: str) -> str:
+    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else _str(k)
+
+
+def raw_toml(value: Any) -> str:
+    """A value parsed from TOML written back as inline TOML (tables inline, numbers with repr)."""
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{_key(k)} = {raw_toml(v)}" for k, v in value.items()) + " }" if value else "{}"
+    if isinstance(value, list):
+        return "[" + ", ".join(raw_toml(v) for v in value) + "]"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return _num(value)
+    return _str(str(value))
+
+
+def curve_files(raw: Any) -> list[str]:
+    """Every curve ``file`` value in a parsed model file (``Original.files`` maps them)."""
+    if isinstance(raw, dict):
+        own = [raw["file"]] if isinstance(raw.get("file"), str) else []
+        return own + [f for k, v in raw.items() if k != "file" for f in curve_files(v)]
+    if isinstance(raw, list):
+        return [f for v in raw for f in curve_files(v)]
+    return []
+
+
+def _same(a: Any, b: Any) -> bool:
+    if a is None or b is None:
+        return a is b
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return np.shape(a) == np.shape(b) and bool(np.array_equal(a, b))
+    return a == b
+
+
+def curve_toml(curve: Curve | Pchip, x_unit: float, k_unit: float) -> str | None:
+    """One curve as an inline table in the file's units (x_unit: SI per file unit of
+    deflection, k_unit: of stiffness); None for a curve with no stiffness."""
+    if curve.is_zero:
+        return None
+    f_unit = x_unit * k_unit
+    if isinstance(curve, Curve) and curve.kind == "five-range":
+        k = [s / k_unit for s in curve.slopes]
+        t = [b / x_unit for b in curve.breakpoints]
+        return f"{{ stiffness = {_vec(k)}, tuning = {_vec(t)} }}"
+    if isinstance(curve, Curve) and curve.kind == "linear":
+        return f"{{ linear = {_num(curve.slopes[0] / k_unit)} }}"
+    xs = sorted(set([*curve.breakpoints, *curve.data_range]))
+    pts = ", ".join(f"[{_num(x / x_unit)}, {_num(curve.force(x) / f_unit)}]" for x in xs)
+    interp = ', interpolation = "pchip"' if isinstance(curve, Pchip) else ""
+    return f"{{ points = [{pts}]{interp} }}"
+
+
+class _Keep:
+    """Which values of one table to write as the original file wrote them: ``raw`` the
+    table's parsed TOML (or {}), ``old`` the object read from it (or None)."""
+
+    def __init__(self, raw: Any, old: Any, files: dict[str, str]):
+        self.raw = raw if isinstance(raw, dict) else {}
+        self.old = old
+        self.files = files
+
+    def value(self, key: str, new: Any, old: Any) -> str | None:
+        """The file's text of ``key`` when ``new`` equals ``old`` (unchanged), else None."""
+        if self.old is not None and key in self.raw and _same(new, old):
+            return raw_toml(self._rebased(self.raw[key]))
+        return None
+
+    def absent(self, key: str, new: Any, old: Any) -> bool:
+        """True when the file left ``key`` out (its default) and the edit did not change it."""
+        return self.old is not None and key not in self.raw and _same(new, old)
+
+    def _rebased(self, value: Any) -> Any:
+        if isinstance(value, dict):
+            return {k: (self.files.get(v, v) if k == "file" and isinstance(v, str) else self._rebased(v))
+                    for k, v in value.items()}
+        return value
+
+    def sub(self, group: str, d: str) -> Any:
+        table = self.raw.get(group)
+        return table.get(d) if isinstance(table, dict) else None
+
+
+def _mount_lines(m: Mount, head: str, named: bool, rotational: bool = True, keep: _Keep | None = None) -> list[str]:
+    keep = keep or _Keep({}, None, {})
+    old = keep.old
+    lines = [head]
+    if named:
+        lines.append(f"name = {_str(m.name)}")
+    lines.append("position = " + (keep.value("position", m.position, old and old.position)
+                                  or _vec(np.asarray(m.position) / units.MM)))
+    if not keep.absent("orientation", m.orientation, old and old.orientation):
+        lines.append("orientation = " + (keep.value("orientation", m.orientation, old and old.orientation) or
+                                         "{ matrix = [" + ", ".join(_vec(r) for r in np.asarray(m.orientation)) + "] }"))
+    groups = [("translational", m.translational, units.MM, units.N_PER_MM)]
+    if rotational:
+        groups.append(("rotational", m.rotational, units.DEG, units.NM_PER_DEG))
+    for group, curves, xu, ku in groups:
+        for i, (d, c) in enumerate(zip("uvw", curves)):
+            raw = keep.sub(group, d)
+            if old is not None and isinstance(raw, dict) and c == getattr(old, group)[i]:
+                lines.append(f"{group}.{d} = {raw_toml(keep._rebased(raw))}")
+                continue
+            text = curve_toml(c, xu, ku)
+            if isinstance(raw, dict) and any(k in raw for k in ("file", "zero", "branch")):
+                was = ", ".join(f"{k} = {raw_toml(raw[k])}" for k in ("file", "interpolation", "zero", "branch")
+                                if k in raw)
+                lines.append(f"# {group}.{d}: the design changed this measured curve ({was}): written as the points "
+                             "of its law (the file's zero offset and branch already applied), not as the file")
+            if text is not None:
+                lines.append(f"{group}.{d} = {text}")
+    damp = []
+    if m.damping_translational is not None:
+        damp.append(f"translational = {_vec(np.asarray(m.damping_translational) / units.N_PER_MM)}")
+    if m.damping_rotational is not None:
+        damp.append(f"rotational = {_vec(np.asarray(m.damping_rotational) / units.NM_PER_DEG)}")
+    if damp:
+        lines.append("damping = " + (keep.value("damping", (m.damping_translational, m.damping_rotational),
+                                                old and (old.damping_translational, old.damping_rotational))
+                                     or "{ " + ", ".join(damp) + " }"))
+    if any(f != 1.0 for f in m.dynamic_factor):
+        lines.append("dynamic_factor = " + (keep.value("dynamic_factor", m.dynamic_factor, old and old.dynamic_factor)
+                                            or f"{{ translational = {_vec(m.dynamic_factor[:3])}, "
+                                               f"rotational = {_vec(m.dynamic_factor[3:])} }}"))
+    loss = []
+    if m.loss_factor_translational is not None:
+        loss.append(f"translational = {_vec(m.loss_factor_translational)}")
+    if m.loss_factor_rotational is not None:
+        loss.append(f"rotational = {_vec(m.loss_factor_rotational)}")
+    if loss:
+        lines.append("loss_factor = " + (keep.value("loss_factor", (m.loss_factor_translational, m.loss_factor_rotational),
+                                                    old and (old.loss_factor_translational, old.loss_factor_rotational))
+                                         or "{ " + ", ".join(loss) + " }"))
+    return lines
+
+
+def _requirement_line(r: Requirement) -> tuple[str, str]:
+    """(table, inline table) of one requirement in the [requirements] layout."""
+    parts = []
+    if r.quantity == "mount_deflection_mm":
+        table = "travel"
+        parts += [f"mount = {_str(r.mount)}", f"direction = {_str(r.component)}"]
+    elif r.quantity == "mount_force_N":
+        table = "force"
+        parts += [f"mount = {_str(r.mount)}", f"component = {_str(r.component)}"]
+    elif r.quantity in ("cg_translation_mm", "cg_rotation_deg"):
+        table = "cg"
+        comp = r.component if r.component != "magnitude" else (
+            "translation" if r.quantity == "cg_translation_mm" else "rotation")
+        parts.append(f"component = {_str(comp)}")
+    elif r.quantity == "frequency_Hz":
+        table = "frequency"
+        parts.append(f"mode = {r.mode}")
+    elif r.quantity == "decoupling_percent":
+        table = "decoupling"
+        parts.append(f"mode = {r.mode}")
+    else:  # mount_travel_mm has no [requirements] table of its own: written as a deflection window
+        table = "travel"
+        parts += [f"mount = {_str(r.mount)}", f"direction = {_str(r.component)}"]
+    if r.cases is not None:
+        parts.append("cases = [" + ", ".join(_str(c) for c in r.cases) + "]")
+    if r.min is not None:
+        parts.append(f"min = {_num(r.min)}")
+    if r.max is not None:
+        parts.append(f"max = {_num(r.max)}")
+    return table, "{ " + ", ".join(parts) + " }"
+
+
+def _named(raw: Any, key: str, name: str) -> dict:
+    """The table of the array ``raw[key]`` whose ``name`` is ``name`` ({} when none)."""
+    items = raw.get(key) if isinstance(raw, dict) else None
+    return next((t for t in items if isinstance(t, dict) and t.get("name") == name), {}) if isinstance(items, list) else {}
+
+
+def model_toml(model: Model, header: str = "", original: Original | None = None) -> str:
+    """The model as a model file's text (see the module docstring); ``header`` becomes
+    comment lines at the top; ``original``, the file the model was edited from, keeps what
+    the edit left unchanged as that file wrote it."""
+    raw = original.raw if original is not None else {}
+    files = original.files if original is not None else {}
+    was = original.model if original is not None else None
+    out = [f"# {line}" for line in header.splitlines()]
+    head = _Keep(raw.get("model"), was, files)
+    out += ["[model]", f"name = {_str(model.name)}",
+            "gravity = " + (head.value("gravity", model.gravity, was and was.gravity) or _num(model.gravity))]
+    if head.old is not None and isinstance(head.raw.get("description"), str):
+        out.append(f"description = {_str(head.raw['description'])}")
+    out += ["", "[powertrain]"]
+    pt = model.powertrain
+    keep = _Keep(raw.get("powertrain"), was and was.powertrain, files)
+    old = keep.old
+    out += ["mass = " + (keep.value("mass", pt.mass, old and old.mass) or _num(pt.mass)),
+            "cg = " + (keep.value("cg", pt.cg, old and old.cg) or _vec(np.asarray(pt.cg) / units.MM))]
+    if pt.inertia is not None:
+        I = np.asarray(pt.inertia)
+        out.append("inertia = " + (keep.value("inertia", pt.inertia, old and old.inertia)
+                                   or _vec([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])))
+        if pt.inertia_assumed:
+            out.append("inertia_assumed = true")
+    if pt.crank_axis is not None:
+        out.append("crank_axis = " + (keep.value("crank_axis", pt.crank_axis, old and old.crank_axis)
+                                      or _vec(pt.crank_axis)))
+    old_mounts = {m.name: m for m in was.mounts} if was is not None else {}
+    for m in model.mounts:
+        k = _Keep(_named(raw, "mount", m.name), old_mounts.get(m.name), files)
+        out += [""] + _mount_lines(m, "[[mount]]", True, keep=k)
+    old_struts = {s.name: s for s in was.struts} if was is not None else {}
+    for s in model.struts:
+        rs, os_ = _named(raw, "strut", s.name), old_struts.get(s.name)
+        out += ["", "[[strut]]", f"name = {_str(s.name)}"]
+        for part in ("mount1", "mount2", "simplified"):
+            mount = getattr(s, part)
+            if mount is None:
+                continue
+            k = _Keep(rs.get(part), getattr(os_, part) if os_ is not None else None, files)
+            out += [""] + _mount_lines(mount, f"[strut.{part}]", False, rotational=part != "simplified", keep=k)
+    old_cases = {c.name: c for c in was.load_cases} if was is not None else {}
+    for c in model.load_cases:
+        k = _Keep(_named(raw, "load_case", c.name), old_cases.get(c.name), files)
+        out += ["", "[[load_case]]", f"name = {_str(c.name)}"]
+        if c.description:
+            out.append(f"description = {_str(c.description)}")
+        for key in ("force", "moment"):
+            new, prev = getattr(c, key), getattr(k.old, key) if k.old is not None else None
+            if not k.absent(key, new, prev):
+                out.append(f"{key} = " + (k.value(key, new, prev) or _vec(new)))
+    if was is not None and isinstance(raw.get("requirements"), dict) and model.requirements == was.requirements:
+        out += ["", "[requirements]"] + [f"{_key(t)} = {raw_toml(v)}" for t, v in raw["requirements"].items()]
+    elif model.requirements:
+        tables: dict[str, list[str]] = {}
+        for r in model.requirements:
+            t, line = _requirement_line(r)
+            tables.setdefault(t, []).append(line)
+        out += ["", "[requirements]"]
+        for t, lines in tables.items():
+            out.append(f"{t} = [")
+            out += [f"  {line}," for line in lines]
+            out.append("]")
+    return "\n".join(out) + "\n"
