@@ -2,10 +2,12 @@
 
     python -m pms.layers          # prints the package dependency graph and checks the layers
 
-Layers, lowest first: ``pms_analytic`` (model, curves, reader, solvers) and ``pms_mujoco``
-(the independent MuJoCo check, which may use only the model data and the spring laws of
-``pms_analytic``), then ``pms`` (the command line, cross-check, report, plots). A package may
-import only from the layers below it; an import inside a function counts the same.
+Layers, lowest first: ``pms_analytic`` (its ``model`` core, then ``statics`` and ``linear``)
+and ``pms_mujoco`` (the independent MuJoCo check, which may use only ``pms_analytic.model``),
+then ``pms`` (checks, studies, report, plots, and the command line on top).  The rule is an
+allow-list: ``ALLOWED`` names, for each part, every part it may import; anything else is a
+violation, and so is any import cycle among modules.  An import inside a function counts the
+same.
 """
 
 from __future__ import annotations
@@ -15,10 +17,42 @@ import sys
 from pathlib import Path
 
 PACKAGES = ("pms_analytic", "pms_mujoco", "pms")
-#: what each package may import from the others
-ALLOWED = {"pms_analytic": set(), "pms_mujoco": {"pms_analytic"}, "pms": {"pms_analytic", "pms_mujoco"}}
-#: modules of pms_analytic that pms_mujoco must not use: the analytic kinematics and solvers
-ANALYTIC_SOLVER = ("assembly", "kinematics", "exact", "solver", "analysis")
+_ANALYTIC = {"pms_analytic", "pms_analytic.model", "pms_analytic.statics", "pms_analytic.linear"}
+_NUMERICS = _ANALYTIC | {"pms_mujoco"}
+#: each part of the project (a package or sub-package; a module belongs to the longest part
+#: that contains it) and the parts it may import; its own part is always allowed
+ALLOWED: dict[str, set[str]] = {
+    "pms_analytic": _ANALYTIC,  # the package itself (its __init__)
+    "pms_analytic.model": set(),
+    "pms_analytic.statics": {"pms_analytic.model", "pms_analytic.linear.modes"},  # stability, modal metrics
+    "pms_analytic.linear": {"pms_analytic.model", "pms_analytic.statics"},
+    "pms_mujoco": {"pms_analytic.model"},  # the independent check: the model core only, no solver
+    "pms.plots": _ANALYTIC,
+    "pms.studies": _ANALYTIC,
+    "pms.checks": _NUMERICS | {"pms.plots"},
+    "pms.report": _NUMERICS | {"pms.checks", "pms.studies", "pms.plots", "pms.cli.files"},
+    "pms.cli": _NUMERICS | {"pms", "pms.checks", "pms.studies", "pms.report", "pms.plots"},
+    "pms.layers": set(),
+    "pms": _NUMERICS | {"pms.checks", "pms.studies", "pms.report", "pms.plots", "pms.cli"},
+}
+
+
+def part_of(module: str, parts: dict[str, set[str]] | None = None) -> str:
+    """The part of ``ALLOWED`` a module belongs to (the longest that contains it)."""
+    parts = ALLOWED if parts is None else parts
+    names = module.split(".")
+    for k in range(len(names), 0, -1):
+        if ".".join(names[:k]) in parts:
+            return ".".join(names[:k])
+    raise KeyError(f"{module} is in no part of the layers")
+
+
+def allowed(src: str, dst: str) -> bool:
+    """Whether module ``src`` may import module ``dst``."""
+    part = part_of(src)
+    if dst == part or dst.startswith(part + ".") or src.startswith(dst + "."):
+        return True  # its own part, or a package that contains it (Python imports that anyway)
+    return any(dst == a or dst.startswith(a + ".") for a in ALLOWED[part])
 
 
 def _root() -> Path:
@@ -72,14 +106,10 @@ def violations(graph: dict[str, set[str]]) -> list[str]:
     """Every import that breaks the layers, one line each (empty: the layers hold)."""
     bad = []
     for mod, deps in sorted(graph.items()):
-        src = mod.split(".")[0]
         for d in sorted(deps):
-            dst = d.split(".")[0]
-            if dst != src and dst not in ALLOWED[src]:
-                bad.append(f"{mod} imports {d}: {src} may not import {dst}")
-            if src == "pms_mujoco" and dst == "pms_analytic" and d.split(".")[1:2] and \
-                    d.split(".")[1] in ANALYTIC_SOLVER:
-                bad.append(f"{mod} imports {d}: the MuJoCo check must not use the analytic solver")
+            if not allowed(mod, d):
+                bad.append(f"{mod} imports {d}: {part_of(mod)} may import only "
+                           f"{', '.join(sorted(ALLOWED[part_of(mod)])) or 'itself'}")
     return bad
 
 

@@ -74,11 +74,16 @@ def test_the_layers_hold():
 def test_the_layer_check_sees_an_import_inside_a_function(tmp_path):
     for pkg in ("pms_analytic", "pms_mujoco", "pms"):
         (tmp_path / pkg).mkdir()
-    (tmp_path / "pms_analytic" / "bad.py").write_text("def f():\n    from pms_mujoco import system\n")
+    for sub in ("model", "statics"):
+        (tmp_path / "pms_analytic" / sub).mkdir()
+    (tmp_path / "pms_analytic" / "model" / "bad.py").write_text("def f():\n    from pms_mujoco import system\n")
     (tmp_path / "pms_mujoco" / "system.py").write_text("from pms_analytic.statics.newton import newton\n")
-    (tmp_path / "pms_analytic" / "solver.py").write_text("")
+    (tmp_path / "pms_analytic" / "statics" / "newton.py").write_text("")
     bad = violations(import_graph(tmp_path))
-    assert len(bad) == 2 and "pms_analytic may not import pms_mujoco" in bad[0] and "analytic solver" in bad[1]
+    assert len(bad) == 2
+    assert bad[0].startswith("pms_analytic.model.bad imports pms_mujoco.system: pms_analytic.model may import only")
+    assert bad[1].startswith("pms_mujoco.system imports pms_analytic.statics.newton: pms_mujoco may import only "
+                             "pms_analytic.model")
 
 
 def test_the_cycle_check_sees_a_cycle_hidden_in_a_function(tmp_path):
@@ -88,7 +93,7 @@ def test_the_cycle_check_sees_a_cycle_hidden_in_a_function(tmp_path):
     (tmp_path / "pms_analytic" / "exact.py").write_text("from . import model\nfrom .batch import g\n")
     (tmp_path / "pms_analytic" / "batch.py").write_text("def g():\n    from .analysis import h\n")
     (tmp_path / "pms_analytic" / "model.py").write_text("")
-    assert cycles(import_graph(tmp_path)) == [["pms_analytic.statics.analysis", "pms_analytic.statics.batch", "pms_analytic.statics.exact"]]
+    assert cycles(import_graph(tmp_path)) == [["pms_analytic.analysis", "pms_analytic.batch", "pms_analytic.exact"]]
 
 
 def _loaded_after(code: str) -> set[str]:
