@@ -66,7 +66,7 @@ def test_driver_stops_on_the_iteration_limit():
 
 def test_every_kernel_cache_is_tied_to_all_kernel_modules():
     """numba checks a cached kernel against its own file only; an entry point that calls the
-    driver or the spring law must be recompiled when compiled.py changes, too."""
+    driver or the spring law must be recompiled when driver.py changes, too."""
     from pms_analytic.statics.compiled import paper as compiled_paper, static as compiled_static
 
     for k in (compiled.spring, _solve, compiled_paper.solve_rows, compiled_paper.solve_rows_parallel,
@@ -74,4 +74,5 @@ def test_every_kernel_cache_is_tied_to_all_kernel_modules():
         stamp = k._cache._cache_file._source_stamp
         assert stamp[1] == compiled.SOURCES_STAMP
     names = [name for name, _, _ in compiled.SOURCES_STAMP]
-    assert {"compiled.py", "compiled_paper.py", "compiled_static.py"} <= set(names)
+    assert {"statics/compiled/driver.py", "statics/compiled/paper.py", "statics/compiled/static.py",
+            "statics/compiled/exact.py", "statics/newton.py", "model/tolerances.py"} <= set(names)
