@@ -28,7 +28,9 @@ SETTLE_RESIDUAL_TOL = 1e-6  #: N, N m: max |qfrc_inverse| for settle to stop
 SETTLE_VELOCITY_TOL = 1e-6  #: m/s, rad/s: max |qvel| for settle to stop
 SETTLE_POSE_TOL = 1e-9  #: m, rad: largest change of qpos over one check interval
 NEWTON_RESIDUAL_TOL = 1e-8  #: N, N m
-DIVERGED_TRANSLATION = 0.5  #: m: a body further than this from the reference has diverged
+DIVERGED_TRANSLATION = 0.5  #: m: a body further than this beyond the reach of its turn has diverged
+#: (``diverged_distance``: a turn of the powertrain about a mount carries a CG that mount's
+#: distance away; a random model turned 80 deg about mounts 0.4 m away rests 0.6 m off)
 DIVERGED_ROTATION = 3.0  #: rad: a powertrain rotation larger than this has diverged (near half a turn, where
 #: a rotation vector stops being unique; a settle may overshoot an answer of tens of degrees well
 #: past a radian on its way)
@@ -211,6 +213,16 @@ def settle_scheme(system: MjSystem, dt: float | None = None, courant: float = 1.
     return SettleScheme(h, 2.0 * omega_min * np.diag(M), ms, inertia, omega_min, omega_max)
 
 
+def diverged_distance(system: MjSystem) -> float:
+    """m: the distance from its reference beyond which ``settle`` takes a body for diverged:
+    DIVERGED_TRANSLATION plus twice the largest distance of a mount site from the
+    powertrain's reference point (a rigid turn about a mount moves that point by at most
+    twice the mount's distance from it)."""
+    points = np.array([c.position for c in system.connections], dtype=float).reshape(-1, 3)
+    reach = float(np.linalg.norm(points - system.reference[0], axis=1).max()) if len(points) else 0.0
+    return DIVERGED_TRANSLATION + 2.0 * reach
+
+
 def settle(system: MjSystem, case_or_load=None, *, dt: float | None = None, max_steps: int = 20000,
            check_every: int = 10, residual_tol: float = SETTLE_RESIDUAL_TOL,
            velocity_tol: float = SETTLE_VELOCITY_TOL, pose_tol: float = SETTLE_POSE_TOL) -> MjStatic:
@@ -233,8 +245,8 @@ def settle(system: MjSystem, case_or_load=None, *, dt: float | None = None, max_
     (qvel = qacc = 0, ``mj_inverse`` with the callback) < residual_tol (N, N m) AND
     max |qvel| < velocity_tol AND max |change of qpos| since the last check < pose_tol.
     Failure (converged False and a message): NaN/Inf or a MuJoCo bad-acceleration warning
-    (unstable time step), a body further than DIVERGED_TRANSLATION m or a powertrain rotation
-    larger than DIVERGED_ROTATION rad (divergence), or max_steps reached.
+    (unstable time step), a body further than ``diverged_distance`` from its reference or a
+    powertrain rotation larger than DIVERGED_ROTATION rad (divergence), or max_steps reached.
 
     Returns MjStatic with iterations = time steps, dt and wall_s (including the sizing).
     """
@@ -253,6 +265,7 @@ def settle(system: MjSystem, case_or_load=None, *, dt: float | None = None, max_
     steps, residual, message, ok = 0, math.inf, "", False
     last = d.qpos.copy()
     qadr, nb = system.qpos_adr, system.nb
+    too_far = diverged_distance(system)
     try:
         m.opt.timestep = scheme.dt
         m.dof_damping[:] = scheme.dof_damping
@@ -273,7 +286,7 @@ def settle(system: MjSystem, case_or_load=None, *, dt: float | None = None, max_
                     break
                 far = max(float(np.linalg.norm(q[a:a + 3] - system.reference[b])) for b, a in enumerate(qadr))
                 rot = float(np.linalg.norm(system.poses_from_qpos(q)[0, 3:]))
-                if far > DIVERGED_TRANSLATION or rot > DIVERGED_ROTATION:
+                if far > too_far or rot > DIVERGED_ROTATION:
                     message = (f"diverged after {steps} steps at dt = {scheme.dt:.3g} s: a body moved "
                                f"{far:.3g} m, the powertrain turned {units.deg(rot):.3g} deg")
                     residual = math.nan

@@ -3,6 +3,7 @@ in its current configuration (re-checked here with scipy's rotations), and at sm
 agrees with the paper kinematics to first order."""
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +12,8 @@ from scipy.spatial.transform import Rotation
 from pms_analytic.model import tolerances as tol
 from pms_analytic.statics.analysis import analyse
 from pms_analytic.model.model import LoadCase
+from pms_analytic.model.reader import read_model
+from pms_analytic.model.rotations import expmap, principal_rotation_vector
 from pms_analytic.model.units import DEG, MM
 
 from .equilibrium import CHECK_TOL, assert_verified
@@ -113,3 +116,25 @@ def test_exact_answers_pass_the_independent_checks(paper_model, strut, rotationa
     for c in res.cases:
         assert c.converged, c.message
         assert_verified(paper_model, res, c)
+
+
+def test_principal_rotation_vector_is_the_same_rotation_within_half_a_turn():
+    rng = np.random.default_rng(3)
+    axes = rng.normal(size=(200, 3))
+    axes /= np.linalg.norm(axes, axis=1)[:, None]
+    theta = axes * rng.uniform(0.0, 10 * np.pi, size=(200, 1))
+    p = principal_rotation_vector(theta)
+    assert np.all(np.linalg.norm(p, axis=1) <= np.pi + 1e-12)
+    assert np.abs(expmap(p) - expmap(theta)).max() < 1e-12
+    inside = np.linalg.norm(theta, axis=1) <= np.pi
+    assert inside.any() and np.array_equal(p[inside], theta[inside])
+
+
+def test_a_rotation_reached_past_whole_turns_is_reported_at_its_principal_value():
+    """tests/data/whole_turn_rotation.toml: Newton reaches the pose as a rotation vector of
+    831 deg; the result reports the same pose as 111.1 deg (what MuJoCo reports)."""
+    system = analyse(read_model(Path(__file__).parent / "data" / "whole_turn_rotation.toml"), kinematics="exact")
+    c = system.cases[0]
+    assert c.converged and c.max_residual < tol.RESIDUAL_TOL
+    assert 111.0 < np.linalg.norm(c.cg_rotation_deg) < 111.2
+    assert np.linalg.norm(system.solution(c.name)[3:6]) <= np.pi

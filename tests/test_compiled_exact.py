@@ -136,3 +136,14 @@ def test_compiled_exact_equals_numpy_on_random_models(text):
     _assert_equal(a, b)
     FUZZ_COUNTS["compiled exact: cases"] += a.converged.size
     FUZZ_COUNTS["compiled exact: converged"] += int(a.converged.sum())
+
+
+def test_both_engines_report_a_rotation_past_whole_turns_at_its_principal_value():
+    """tests/data/whole_turn_rotation.toml: Newton's full steps carry the rotation vector
+    past two whole turns (831 deg); both engines report the same pose at 111 deg."""
+    model = read_model(ROOT / "tests" / "data" / "whole_turn_rotation.toml")
+    a, b = _both(model, [], np.zeros((1, 0)))
+    _assert_equal(a, b)
+    assert a.converged.all()
+    turn = np.linalg.norm(a.cg_deg, axis=-1)
+    assert np.all((111.0 < turn) & (turn < 111.2)), turn

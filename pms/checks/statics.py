@@ -56,6 +56,12 @@ class Deviation:
                 and max(self.cg_rotation_deg, self.mount_rotation_deg) <= tol.CROSSCHECK_DEG
                 and self.force_N <= tol.CROSSCHECK_N)
 
+    def distinct(self) -> bool:
+        """True when the two answers are distinct equilibria apart (``tolerances``
+        DISTINCT_EQUILIBRIA_MM or _DEG, in the CG or any mount), not one within round-off."""
+        return (max(self.cg_translation_mm, self.mount_deflection_mm) >= tol.DISTINCT_EQUILIBRIA_MM
+                or max(self.cg_rotation_deg, self.mount_rotation_deg) >= tol.DISTINCT_EQUILIBRIA_DEG)
+
     def as_dict(self) -> dict[str, float]:
         """The JSON form."""
         return {k: getattr(self, k) for k in DEVIATION_KEYS}
@@ -146,6 +152,16 @@ class CaseCheck:
             equilibrium (the analytic answer flagged so) the settle is not required: the
             dynamics leave such a point, and MuJoCo's Newton is the check.
         unstable: the analytic exact answer is an unstable equilibrium.
+        exact_residual_at_settle, exact_residual_at_newton: the analytic exact equations'
+            largest residual (N, N m) at MuJoCo's settled and Newton answers (NaN where that
+            answer is not finite): each side's answer checked in the other's equations.
+        several_equilibria: the answers differ beyond the tolerances, as distinct equilibria
+            (``Deviation.distinct``: 1 mm or 1 deg apart at least), yet each is an
+            equilibrium of both sides' equations (MuJoCo's residual at the analytic answer and
+            the analytic residual at the differing MuJoCo answer below INVERSE_RESIDUAL, both
+            solves converged): the model has several equilibria for this load, and the
+            answer printed by ``pms solve`` is one of them.  Not a disagreement of the
+            solvers (``agree`` None: not required), reported as its own verdict.
         settle_cg, newton_cg: MuJoCo's CG translation (mm) and rotation vector (deg).
         extrapolated: a deflection of MuJoCo's settled or Newton answer lies beyond its
             curve's data (the answer rests on no data there).
@@ -167,6 +183,9 @@ class CaseCheck:
     extrapolated: bool = False
     extrapolation: tuple[str, ...] = ()
     unstable: bool = False
+    exact_residual_at_settle: float = float("nan")
+    exact_residual_at_newton: float = float("nan")
+    several_equilibria: bool = False
 
 
 @dataclass(frozen=True)
@@ -241,7 +260,7 @@ def crosscheck(model: Model, cases: Sequence[str] | None = None, *, options: Opt
         warnings.simplefilter("ignore")
         system = build_system(model, options)
     out = []
-    for ce, cp in zip(exact.cases, paper.cases):
+    for row, (ce, cp) in enumerate(zip(exact.cases, paper.cases)):
         lc = model.case(ce.name)
         load = (lc.force, lc.moment)
         s = settle(system, load)
@@ -255,11 +274,31 @@ def crosscheck(model: Model, cases: Sequence[str] | None = None, *, options: Opt
         settle_ok = ce.unstable or (s.converged and ds.within_tolerance())
         agree = None if ill else bool(
             ce.converged and settle_ok and n.converged and dn.within_tolerance() and inv <= tol.INVERSE_RESIDUAL)
+        # each MuJoCo answer in the analytic equations: a differing answer that satisfies both
+        # sides' equations is another equilibrium, not an error of either solver
+        rs, rn = (_exact_residual(exact, row, a) for a in (s, n))
+        elsewhere = [(d, r) for a, d, r in ((s, ds, rs), (n, dn, rn)) if a.converged and not d.within_tolerance()]
+        several = bool(agree is False and ce.converged and inv <= tol.INVERSE_RESIDUAL and elsewhere
+                       and all(r <= tol.INVERSE_RESIDUAL and d.distinct() for d, r in elsewhere)
+                       and (s.converged or ce.unstable) and n.converged)
+        if several:
+            agree = None
         beyond = tuple(dict.fromkeys(beyond_data_lines(system, s) + beyond_data_lines(system, n)))
         out.append(CaseCheck(ce.name, ill, ce.converged, _info(s), _info(n), inv, ds, dn, deviation(cp, ce), agree,
                              (s.cg_translation_mm, s.cg_rotation_deg), (n.cg_translation_mm, n.cg_rotation_deg),
-                             bool(beyond), beyond, ce.unstable))
+                             bool(beyond), beyond, ce.unstable, rs, rn, several))
     return CrossCheck(model.name, mujoco.__version__, options, tuple(out), exact, paper)
+
+
+def _exact_residual(exact, row: int, answer) -> float:
+    """The largest residual (N, N m) of the analytic exact equations of case ``row`` of
+    ``exact`` (a SolvedSystem) at MuJoCo's ``answer`` (its poses are the exact kinematics'
+    unknowns: per body translation m and rotation vector rad); NaN if not finite."""
+    x = np.asarray(answer.poses, dtype=float).reshape(1, -1)
+    if not np.all(np.isfinite(x)) or x.shape[1] != exact.assembly.n:
+        return float("nan")
+    r = exact.kinematics.residual(x, np.array([row]), jacobian=False)[0]
+    return float(np.max(np.abs(r)))
 
 
 def crosscheck_dict(cc: CrossCheck) -> dict:
@@ -276,6 +315,7 @@ def crosscheck_dict(cc: CrossCheck) -> dict:
             "name": c.name,
             "ill_posed": c.ill_posed,
             "unstable": c.unstable,
+            "several_equilibria": c.several_equilibria,
             "agree": c.agree,
             "exact_converged": c.exact_converged,
             "settle": {"converged": c.settle.converged, "steps": c.settle.steps, "wall_s": c.settle.wall_s,
@@ -283,6 +323,8 @@ def crosscheck_dict(cc: CrossCheck) -> dict:
             "newton": {"converged": c.newton.converged, "iterations": c.newton.steps, "wall_s": c.newton.wall_s,
                        "max_residual": c.newton.max_residual, "message": c.newton.message},
             "inverse_residual_at_exact": c.inverse_residual_at_exact,
+            "exact_residual_at_settle": c.exact_residual_at_settle,
+            "exact_residual_at_newton": c.exact_residual_at_newton,
             "extrapolated": c.extrapolated,
             "extrapolation": list(c.extrapolation),
             "diff": {"settle_vs_exact": c.settle_vs_exact.as_dict(), "newton_vs_exact": c.newton_vs_exact.as_dict(),
@@ -291,14 +333,23 @@ def crosscheck_dict(cc: CrossCheck) -> dict:
     }
 
 
+def _pose(t, r) -> str:
+    """A CG pose in words: translation mm and rotation vector deg."""
+    return "(" + ", ".join(f"{float(v):.1f}" for v in t) + ") mm, (" + ", ".join(f"{float(v):.1f}" for v in r) + ") deg"
+
+
 def verdict_line(cc: CrossCheck) -> str:
     """How many cases were compared, how many agree, and how many could not be compared."""
     compared = [c for c in cc.cases if c.agree is not None]
     agree = sum(1 for c in compared if c.agree)
     skipped = len(cc.cases) - len(compared)
+    several = sum(1 for c in cc.cases if c.several_equilibria)
     head = f"{len(cc.cases)} cases: {len(compared)} compared, {agree} agree"
-    if skipped:
-        head += f", {skipped} not comparable (ill-posed: the equilibrium is not unique)"
+    if skipped - several:
+        head += f", {skipped - several} not comparable (ill-posed: the equilibrium is not unique)"
+    if several:
+        head += (f", {several} with several equilibria (the analytic and a MuJoCo answer differ, "
+                 "both residual-clean in both sides' equations)")
     if not cc.cases:
         return head + ": nothing to compare (no load case)"
     if not compared:
@@ -318,7 +369,7 @@ def crosscheck_text(cc: CrossCheck) -> str:
     for c in cc.cases:
         def d3(d):
             return f"{max(d.cg_translation_mm, d.mount_deflection_mm):.1e} / {max(d.cg_rotation_deg, d.mount_rotation_deg):.1e} / {d.force_N:.1e}"
-        verdict = "ill-posed (not required)" if c.agree is None else ("DISAGREE" if not c.agree else
+        verdict = "several equilibria" if c.several_equilibria else "ill-posed (not required)" if c.agree is None else ("DISAGREE" if not c.agree else
                                                                        "agree (unstable: Newton)" if c.unstable else "agree")
         verdict += " (extrapolated)" if c.extrapolated else ""
         p = largest(cc.paper.case(c.name), cc.exact.case(c.name)) if cc.paper is not None else None
@@ -335,5 +386,12 @@ def crosscheck_text(cc: CrossCheck) -> str:
                  "(deg), each with the quantity it is in (a finding, not a check)")
     lines.append(verdict_line(cc))
     for c in cc.cases:
+        if c.several_equilibria:
+            e = cc.exact.case(c.name) if cc.exact is not None else None
+            lines.append(f"{c.name}: several equilibria: analytic CG {_pose(e.cg_translation_mm, e.cg_rotation_deg) if e else '?'}"
+                         f"{' (unstable)' if c.unstable else ''}; MuJoCo settle {_pose(*c.settle_cg)}, Newton "
+                         f"{_pose(*c.newton_cg)}; residuals: MuJoCo's at the analytic answer "
+                         f"{c.inverse_residual_at_exact:.1e}, the analytic at MuJoCo's {c.exact_residual_at_settle:.1e} "
+                         f"(settle), {c.exact_residual_at_newton:.1e} (Newton) N or N m")
         lines += [f"{c.name}: MuJoCo: {w}" for w in c.extrapolation]
     return "\n".join(lines) + "\n"

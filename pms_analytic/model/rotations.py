@@ -34,6 +34,18 @@ def logmap(R: np.ndarray) -> np.ndarray:
     return factor[..., None] * v
 
 
+def principal_rotation_vector(theta: np.ndarray) -> np.ndarray:
+    """The rotation vectors theta (..., 3), rad, of the same rotations at their principal
+    value, |theta| <= pi: theta (1 - 2 pi k / |theta|) with k = round(|theta| / (2 pi)),
+    since exp([theta~]) turns by |theta| about theta / |theta| and a whole turn is none.
+    Vectors already within pi are returned unchanged (bit for bit)."""
+    theta = np.asarray(theta, dtype=float)
+    a = np.linalg.norm(theta, axis=-1)
+    k = np.round(a / (2.0 * np.pi))
+    factor = np.where(k > 0, 1.0 - 2.0 * np.pi * k / np.where(k > 0, a, 1.0), 1.0)
+    return np.where((a > np.pi)[..., None], factor[..., None] * theta, theta)
+
+
 def _skew(theta: np.ndarray) -> np.ndarray:
     """[theta~] (..., 3, 3) of vectors (..., 3)."""
     x, y, z = theta[..., 0], theta[..., 1], theta[..., 2]

@@ -36,6 +36,12 @@ CROSSCHECK_MM = 1e-3
 CROSSCHECK_DEG = 1e-4
 CROSSCHECK_N = 0.05
 INVERSE_RESIDUAL = 1e-3
+#: two equilibria are taken for distinct ones (the cross-check's 'several equilibria') only
+#: when they are at least this far apart (mm in the CG or a mount, or deg); a difference
+#: beyond the cross-check tolerances and below these is a disagreement (measured: the
+#: distinct equilibria of random models lie tens of mm and degrees apart)
+DISTINCT_EQUILIBRIA_MM = 1.0
+DISTINCT_EQUILIBRIA_DEG = 1.0
 
 #: modes: MuJoCo's frequencies (central differences of its own forces, step 1e-6) against the
 #: analytic exact-kinematics ones (its analytic Jacobian), relative: measured at most 2.3e-10

@@ -18,6 +18,7 @@ import numpy as np
 
 from pms_analytic.model import tolerances as tol
 from pms_analytic.statics.paper import Kinematics
+from pms_analytic.model.rotations import principal_rotation_vector
 
 METHODS: tuple[str, ...] = ("newton", "range-iteration")
 ARMIJO = 1e-4  #: sufficient decrease of the merit 0.5 |r|^2 along a Newton step
@@ -381,6 +382,15 @@ def solve_step(kin: Kinematics, x0: np.ndarray, method: str = "newton", *, singu
     else:
         raise ValueError(f"method must be one of {', '.join(METHODS)}: '{method}'")
     X = np.array([o.x for o in outs])
+    if kin.name == "exact" and X.size:
+        # Newton adds its steps to the rotation vectors, which may so pass a whole turn (an
+        # answer of 111 deg reached as 831 deg): the same pose, reported at the principal value
+        nb = kin.n // 6
+        X = X.reshape(len(outs), nb, 6)
+        X[:, :, 3:] = principal_rotation_vector(X[:, :, 3:])
+        X = X.reshape(len(outs), kin.n)
+        for o, x in zip(outs, X):
+            o.x = x.copy()
     worst = np.max(np.abs(kin.residual(X, np.arange(len(outs)), jacobian=False)[0]), axis=1)
     for o, w in zip(outs, worst):  # the final state, free ranges
         if o.converged and not w < tol.RESIDUAL_TOL:

@@ -30,7 +30,7 @@ import numpy as np
 
 from pms_analytic.statics.compiled import driver as compiled
 from pms_analytic.statics.compiled.driver import CONVERGED, NOT_CONVERGED, kernel, spring
-from pms_analytic.model.rotations import SMALL_ANGLE
+from pms_analytic.model.rotations import SMALL_ANGLE, principal_rotation_vector
 from pms_analytic.statics.newton import FIRST_LOAD_STEP, MIN_LOAD_STEP, STEP_ITERATIONS
 from pms_analytic.model.tolerances import MAX_NEWTON_ITERATIONS, RESIDUAL_TOL
 
@@ -457,6 +457,9 @@ def solve_batch(asm, geo, static, eff, loads: np.ndarray, design: np.ndarray) ->
                 np.ascontiguousarray(design, dtype=np.int64), p.breakpoints, p.origins, p.coefficients,
                 springs.data_low, springs.data_high, X, E, F, M, SEG, status, iterations, increments, max_residual,
                 unstable, extrapolated)
+    # the same poses, each rotation vector at its principal value (as solver.solve_step)
+    poses = X.reshape(R, n // 6, 6)
+    poses[:, :, 3:] = principal_rotation_vector(poses[:, :, 3:])
     out = dict(X=X, converged=status != FALLBACK, iterations=iterations, max_residual=max_residual, e=E, F=-F,
                M=-M, j=SEG + springs.range_base, extrapolated=extrapolated, unstable=unstable,
                ill_posed=np.zeros(R, dtype=bool), small_angle_exceeded=np.zeros(R, dtype=bool), messages={},
