@@ -276,13 +276,6 @@ def frequency_shifts(points: Sequence[str], frequencies: np.ndarray, title: str)
     return _png(fig)
 
 
-def _box_edges(half: np.ndarray) -> list[np.ndarray]:
-    """The 12 edges (2, 3) of a box of half-extents ``half`` about the origin."""
-    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
-    return [np.array([corners[a], corners[b]]) for a in range(8) for b in range(a + 1, 8)
-            if np.sum(corners[a] != corners[b]) == 1]
-
-
 def outline_half_extents(points: np.ndarray) -> np.ndarray:
     """Half-extents (3,) of the schematic powertrain box about the CG: 0.4 of the farthest
     mount point along each axis (at least 0.05 m), as the MJCF's look-only box."""
@@ -297,51 +290,6 @@ def _equal_3d(ax, pts: np.ndarray) -> None:
     ax.set_ylim(c[1] - r, c[1] + r)
     ax.set_zlim(c[2] - r, c[2] + r)
     ax.set_box_aspect((1, 1, 1))
-
-
-def layout_3d(conns: Sequence[Connection], struts: Sequence[tuple[str, np.ndarray, np.ndarray]],
-              tra: np.ndarray | None, etra: np.ndarray | None, title: str) -> bytes:
-    """A 3-D sketch of the layout in PCS (m, origin at the CG): the powertrain frame (Xp Yp Zp
-    at the CG) and a schematic box, the CG, each mount point with its local axes u v w (red,
-    green, blue), each strut P1-P2 (struts: (name, P1, P2) in PCS, m), and the torque roll
-    axis (TRA) and the elastic one (eTRA) drawn through the CG (unit directions, PCS; None
-    when the model has no crank axis, said in the title)."""
-    plt = _pyplot()
-    fig = plt.figure(figsize=(8.5, 7.5))
-    ax = fig.add_subplot(projection="3d")
-    pos = np.array([c.position for c in conns], float).reshape(-1, 3)
-    pts = np.vstack([pos, np.zeros((1, 3))] + [np.array([p1, p2]) for _, p1, p2 in struts])
-    size = float(np.max(np.linalg.norm(pts, axis=1))) or 0.3
-    for edge in _box_edges(outline_half_extents([c.position for c in conns if c.body_a == 0])):
-        ax.plot(*edge.T, color="0.35", lw=1.0)
-    for k, (lab, col) in enumerate(zip(("Xp", "Yp", "Zp"), ("#d62728", "#2ca02c", "#1f77b4"))):
-        e = np.eye(3)[k] * 0.35 * size
-        ax.quiver(0, 0, 0, *e, color=col, lw=2.0, arrow_length_ratio=0.12)
-        ax.text(*(1.08 * e), lab, color=col)
-    ax.scatter([0], [0], [0], color="black", s=50, marker="o", label="CG")
-    axis_len = 0.12 * size
-    for c in conns:
-        p = np.asarray(c.position, float)
-        ax.scatter(*p, color="black", s=18, marker="s")
-        ax.text(*(p + 0.03 * size), c.name, fontsize=7)
-        for k, col in enumerate(("#d62728", "#2ca02c", "#1f77b4")):
-            ax.quiver(*p, *(np.asarray(c.mount.orientation, float)[k] * axis_len), color=col, lw=1.0,
-                      arrow_length_ratio=0.25)
-    for name, p1, p2 in struts:
-        ax.plot(*np.array([p1, p2]).T, color="#8c564b", lw=4.0, solid_capstyle="round",
-                label="strut" if name == struts[0][0] else None)
-    for v, lab, col, ls in ((tra, "TRA", "#9467bd", "-"), (etra, "eTRA", "#ff7f0e", "--")):
-        if v is not None:
-            d = np.asarray(v, float) / np.linalg.norm(v) * 0.9 * size
-            ax.plot(*np.array([-d, d]).T, color=col, lw=2.0, ls=ls, label=lab)
-    _equal_3d(ax, np.vstack([pts, -pts[:1] * 0]))
-    ax.set_xlabel("Xp (m)")
-    ax.set_ylabel("Yp (m)")
-    ax.set_zlabel("Zp (m)")
-    ax.legend(loc="upper left", fontsize=8)
-    note = "" if tra is not None else " (no powertrain.crank_axis: TRA and eTRA not drawn)"
-    ax.set_title(textwrap.fill(title + note + "; mount axes u v w: red, green, blue", 90), fontsize=9)
-    return _png(fig)
 
 
 def point_displacements(points: np.ndarray, shape: np.ndarray) -> np.ndarray:
@@ -489,3 +437,211 @@ def transmissibility(frequencies: np.ndarray, ratios: np.ndarray, names: Sequenc
     fig.suptitle(textwrap.fill(title, 110), fontsize=10)
     fig.tight_layout()
     return _png(fig)
+
+
+# -- the layout in three views and an isometric one ------------------------------------------
+
+#: the four views of ``layout_views``: title and the projection (2, 3) onto the drawing plane
+#: (rows: the drawing's horizontal and vertical axis in PCS); the isometric one looks from
+#: front-left-top (azimuth -60 deg, elevation 30 deg, as matplotlib's default 3-D view)
+_AZ, _EL = np.radians(-60.0), np.radians(30.0)
+LAYOUT_VIEWS: tuple[tuple[str, np.ndarray, tuple[str, str]], ...] = (
+    ("top view (Xp-Yp)", np.array([[1.0, 0, 0], [0, 1.0, 0]]), ("Xp (mm)", "Yp (mm)")),
+    ("side view (Xp-Zp)", np.array([[1.0, 0, 0], [0, 0, 1.0]]), ("Xp (mm)", "Zp (mm)")),
+    ("front view (Yp-Zp)", np.array([[0, 1.0, 0], [0, 0, 1.0]]), ("Yp (mm)", "Zp (mm)")),
+    ("isometric view", np.array([[-np.sin(_AZ), np.cos(_AZ), 0.0],
+                                 [-np.cos(_AZ) * np.sin(_EL), -np.sin(_AZ) * np.sin(_EL), np.cos(_EL)]]),
+     ("mm (projected)", "mm (projected)")),
+)
+AXIS_COLOURS = ("#d62728", "#2ca02c", "#1f77b4")  #: x y z (and a mount's u v w): red, green, blue
+LAYOUT_DRAWN_FRACTION = 0.10  #: ``layout_scale``: the largest displacement is drawn as this fraction of the layout
+
+
+def layout_size(conns: Sequence[Connection], struts: Sequence[tuple[str, np.ndarray, np.ndarray]]) -> float:
+    """The layout's size, m: the largest distance of a mount point or strut end from the CG
+    (0.3 m when there is none)."""
+    pts = np.vstack([np.zeros((1, 3)), np.array([c.position for c in conns], float).reshape(-1, 3)]
+                    + [np.array([p1, p2], float) for _, p1, p2 in struts])
+    return float(np.max(np.linalg.norm(pts, axis=1))) or 0.3
+
+
+def _moved(points: np.ndarray, pose: np.ndarray | None, origin: np.ndarray, scale: float) -> np.ndarray:
+    """Points (k, 3) moved rigidly by ``scale`` x ``pose`` (6,: m, rad) about ``origin``."""
+    if pose is None:
+        return np.asarray(points, float)
+    return rigid_motion(np.asarray(points, float) - origin, scale * np.asarray(pose, float)) + origin
+
+
+def layout_displacements(conns: Sequence[Connection], struts: Sequence[tuple[str, np.ndarray, np.ndarray]],
+                         poses: np.ndarray) -> float:
+    """The largest displacement, m, of a drawn point (box corner, CG, mount point, strut end)
+    under ``poses`` (nbodies, 6: each body's translation m and rotation rad from the static
+    equilibrium; row 0 the powertrain about the CG, row j + 1 strut j about its centre)."""
+    poses = np.asarray(poses, float).reshape(-1, 6)
+    half = outline_half_extents(np.array([c.position for c in conns if c.body_a == 0], float))
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+    pts = [np.vstack([corners, np.zeros((1, 3)), [c.position for c in conns if c.body_a == 0]])]
+    out = [np.linalg.norm(_moved(pts[0], poses[0], np.zeros(3), 1.0) - pts[0], axis=1)]
+    for j, (_, p1, p2) in enumerate(struts):
+        if j + 1 < len(poses):
+            ends = np.array([p1, p2], float)
+            out.append(np.linalg.norm(_moved(ends, poses[j + 1], 0.5 * (ends[0] + ends[1]), 1.0) - ends, axis=1))
+    return float(max(np.max(o) for o in out))
+
+
+def layout_scale(conns: Sequence[Connection], struts: Sequence[tuple[str, np.ndarray, np.ndarray]],
+                 poses: np.ndarray) -> float:
+    """The factor by which ``layout_views`` draws a displaced layout: the largest point
+    displacement (``layout_displacements``) drawn as ``LAYOUT_DRAWN_FRACTION`` of the
+    layout's size (1 when nothing moves more than a nanometre)."""
+    d = layout_displacements(conns, struts, poses)
+    return LAYOUT_DRAWN_FRACTION * layout_size(conns, struts) / d if d > 1e-9 else 1.0
+
+
+def layout_views(conns: Sequence[Connection], struts: Sequence[tuple[str, np.ndarray, np.ndarray]],
+                 tra: np.ndarray | None, etra: np.ndarray | None, title: str, *, axes_note: str = "",
+                 case: str | None = None, poses: np.ndarray | None = None, scale: float = 1.0,
+                 fmt: str = "png") -> bytes:
+    """The layout in PCS (origin at the CG), drawn in mm in a top, a side, a front and an
+    isometric view, with a table of the mount points: the powertrain frame Xp Yp Zp at the CG
+    (red, green, blue) and a schematic box (``outline_half_extents``), the CG, every mount
+    point named with its local frame u v w (red, green, blue), every strut P1-P2 with its body
+    (its centre), the torque roll axis (TRA, solid purple) and the elastic one (eTRA, dashed
+    orange) through the CG.
+
+    Args:
+        conns: the connections (``pms_analytic.model.model.connections``), positions PCS m.
+        struts: (name, P1, P2) per strut, PCS m.
+        tra, etra: unit directions (PCS) or None (not drawn; ``axes_note`` says why, in the
+            title).
+        title: the figure's title.
+        case, poses, scale: a load case drawn displaced over the layout at rest (grey):
+            ``poses`` (nbodies, 6) each body's translation m and rotation rad from the static
+            equilibrium (row 0 the powertrain about the CG, row j + 1 strut j about its
+            centre), drawn ``scale`` times enlarged as a rigid motion (the scale printed in
+            the title; ``layout_scale`` gives the usual one).
+        fmt: 'png' or 'svg'.
+    Returns:
+        The image file's bytes.
+    """
+    plt = _pyplot()
+    plt.rcParams["svg.fonttype"] = "none"  # an SVG keeps its text as text (searchable, editable)
+    plt.rcParams["svg.hashsalt"] = "pms-layout"  # the same layout gives the same file
+    cs = list(conns)
+    size = layout_size(cs, struts)
+    half = outline_half_extents(np.array([c.position for c in cs if c.body_a == 0], float))
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+    edges = [(a, b) for a in range(8) for b in range(a + 1, 8) if np.sum(corners[a] != corners[b]) == 1]
+    displaced = poses is not None
+    P = np.zeros((1, 6)) if poses is None else np.asarray(poses, float).reshape(-1, 6)
+
+    def strut_pose(j: int) -> np.ndarray | None:
+        return P[j + 1] if displaced and j + 1 < len(P) else None
+
+    def body_points(k: int, pts: np.ndarray) -> np.ndarray:  # points on moving body k, displaced
+        if not displaced or k >= len(P):
+            return pts
+        if k == 0:
+            return _moved(pts, P[0], np.zeros(3), scale)
+        _, p1, p2 = struts[k - 1]
+        return _moved(pts, P[k], 0.5 * (np.asarray(p1, float) + np.asarray(p2, float)), scale)
+
+    fig = plt.figure(figsize=(16.0, 11.0))
+    grid = fig.add_gridspec(2, 3, width_ratios=(1.0, 1.0, 0.62))
+    slots = [grid[0, 0], grid[0, 1], grid[1, 0], grid[1, 1]]
+    ext = 1.15 * size
+    frame_len, axis_len = 0.30 * size, 0.13 * size
+    for (name, proj, (xl, yl)), slot in zip(LAYOUT_VIEWS, slots):
+        ax = fig.add_subplot(slot)
+
+        def pr(p: np.ndarray, proj: np.ndarray = proj) -> np.ndarray:
+            return (np.asarray(p, float).reshape(-1, 3) @ proj.T) / MM  # (k, 2) in mm
+
+        rest_colour = "0.72" if displaced else "0.35"
+        for a, b in edges:
+            ax.plot(*pr(corners[[a, b]]).T, color=rest_colour, lw=0.9, zorder=1)
+        arrows: list[tuple[np.ndarray, np.ndarray, str, float]] = []  # (from, to, colour, width), drawn at once
+        for k, (lab, col) in enumerate(zip(("Xp", "Yp", "Zp"), AXIS_COLOURS)):
+            tip = pr(np.eye(3)[k] * frame_len)[0]
+            if np.hypot(*tip) > 0.2 * frame_len / MM:  # an axis seen end-on is not drawn
+                arrows.append((np.zeros(2), tip, col, 0.006))
+                ax.text(*(1.12 * tip), lab, color=col, fontsize=10, fontweight="bold", ha="center", va="center")
+        for v, lab, col, ls in ((tra, "TRA", "#9467bd", "-"), (etra, "eTRA", "#ff7f0e", "--")):
+            if v is not None:
+                d = np.asarray(v, float) / np.linalg.norm(v) * 0.95 * size
+                ax.plot(*pr(np.array([-d, d])).T, color=col, lw=1.8, ls=ls, label=lab, zorder=2)
+        ax.plot(0, 0, "o", color="black", ms=8, mfc="white" if displaced else "black", label="CG", zorder=5)
+        for j, (sname, p1, p2) in enumerate(struts):
+            ends = np.array([p1, p2], float)
+            ax.plot(*pr(ends).T, color="#c49c94" if displaced else "#8c564b", lw=5.0, solid_capstyle="round",
+                    label="strut (P1-P2)" if j == 0 else None, zorder=3)
+            ax.plot(*pr(ends.mean(axis=0)).T, "D", color="#8c564b", ms=6, mfc="white",
+                    label="strut body (centre)" if j == 0 else None, zorder=4)
+            ax.annotate(sname, pr(ends.mean(axis=0))[0], xytext=(0, -12), textcoords="offset points",
+                        fontsize=8, color="#8c564b", ha="center")
+        for c in cs:
+            p = np.asarray(c.position, float)
+            q = pr(p)[0]
+            ax.plot(*q, "s", color="black", ms=6, zorder=6)
+            for k, col in enumerate(AXIS_COLOURS):
+                tip = pr(p + np.asarray(c.mount.orientation, float)[k] * axis_len)[0]
+                if np.hypot(*(tip - q)) > 0.15 * axis_len / MM:
+                    arrows.append((q, tip, col, 0.004))
+                    if name.startswith("iso"):
+                        ax.text(*(q + 1.3 * (tip - q)), "uvw"[k], color=col, fontsize=7.5, ha="center", va="center")
+            ax.annotate(c.name, q, xytext=(6, 6), textcoords="offset points", fontsize=9, zorder=7)
+        if displaced:
+            moved = body_points(0, corners)
+            for a, b in edges:
+                ax.plot(*pr(moved[[a, b]]).T, color="#1f77b4", lw=1.4, zorder=8,
+                        label=f"displaced x {scale:.3g}" if (a, b) == edges[0] else None)
+            ax.plot(*pr(body_points(0, np.zeros((1, 3)))).T, "o", color="black", ms=7, zorder=9)
+            for c in cs:
+                ax.plot(*pr(body_points(c.body_a, np.asarray(c.position, float)[None])).T, "s", color="#1f77b4",
+                        ms=5, zorder=9)
+            for j, (_, p1, p2) in enumerate(struts):
+                ends = body_points(j + 1, np.array([p1, p2], float)) if strut_pose(j) is not None else \
+                    np.array([p1, p2], float)
+                ax.plot(*pr(ends).T, color="#1f77b4", lw=2.5, zorder=8)
+        if arrows:
+            a0 = np.array([a[0] for a in arrows])
+            dv = np.array([a[1] for a in arrows]) - a0
+            ax.quiver(a0[:, 0], a0[:, 1], dv[:, 0], dv[:, 1], color=[a[2] for a in arrows], angles="xy",
+                      scale_units="xy", scale=1.0, width=0.005, headwidth=4.0, headlength=5.0, zorder=7)
+        ax.set_xlim(-ext / MM, ext / MM)
+        ax.set_ylim(-ext / MM, ext / MM)
+        ax.set_aspect("equal")
+        ax.set_title(name, fontsize=11)
+        ax.set_xlabel(xl)
+        ax.set_ylabel(yl)
+        if name.startswith("iso"):
+            ax.set_xticks([])
+            ax.set_yticks([])
+            ax.grid(False)
+            handles = ax.get_legend_handles_labels()
+    tab = fig.add_subplot(grid[:, 2])
+    tab.axis("off")
+    rows = [[c.name, *(f"{v / MM:.1f}" for v in np.asarray(c.position, float))] for c in cs]
+    rows += [[f"{sname} length", f"{np.linalg.norm(np.asarray(p2) - np.asarray(p1)) / MM:.1f}", "", ""]
+             for sname, p1, p2 in struts]
+    t = tab.table(cellText=rows or [["-", "", "", ""]], colLabels=["mount point", "xp (mm)", "yp (mm)", "zp (mm)"],
+                  loc="upper center", cellLoc="right", colLoc="center")
+    t.auto_set_font_size(False)
+    t.set_fontsize(8.5)
+    t.scale(1.0, 1.5)
+    tab.set_title("Mount points from the CG, PCS (mm)", fontsize=10)
+    tab.legend(*handles, loc="lower center", fontsize=9, title="legend")
+    words = [title]
+    if axes_note:
+        words.append(axes_note)
+    if displaced:
+        words.append(f"load case {case}: the displaced powertrain (blue, displacements drawn {scale:.3g} times "
+                     f"enlarged) over the static equilibrium (grey)")
+    words.append("mount axes u v w and PCS axes Xp Yp Zp: red, green, blue")
+    fig.suptitle(textwrap.fill("; ".join(words), 150), fontsize=12)
+    fig.subplots_adjust(left=0.05, right=0.99, bottom=0.05, top=0.91, wspace=0.18, hspace=0.2)  # no tight_layout: a draw less
+    buf = io.BytesIO()
+    meta = {"Software": None} if fmt == "png" else {"Date": None, "Creator": None}
+    fig.savefig(buf, format=fmt, dpi=110, metadata=meta)
+    plt.close(fig)
+    return buf.getvalue()

@@ -20,10 +20,11 @@ import numpy as np
 
 from pms_analytic.model import tolerances as tol
 from pms_analytic.statics.analysis import STATIC
-from pms_analytic.model.model import connections
+from pms_analytic.model.options import Options
 from pms_analytic.linear.modes import COORDINATES, Modes, operating_modes
 
 from pms import plots
+from pms.report.layout import layout_figure
 from pms.report.markdown import f1, f3, sci, table
 from pms.checks.modes import ModesCheck, check_solved, mujoco_system, ringdowns
 
@@ -35,9 +36,10 @@ FIGURE_TEXT = {
     "modes_shift": "how the six frequencies (exact kinematics) move from the static point to each load case: the "
                    "tangent stiffness of the curves at each operating deflection (the stiffening of the curves) and "
                    "the geometric stiffness of the load",
-    "layout": "the layout in PCS: the powertrain frame at the CG, a schematic box, the mounts with their local "
-              "axes, the struts, and the torque roll axis (TRA) and the elastic one (eTRA) at the static point "
-              "drawn through the CG",
+    "layout": "the layout in PCS (what `pms layout` draws) in a top, a side, a front and an isometric view, in mm: "
+              "the powertrain frame at the CG, a schematic box, every mount named with its local axes, the struts "
+              "and their bodies, the torque roll axis (TRA) and the elastic one (eTRA) at the static point drawn "
+              "through the CG, and a table of the mount points",
 }
 
 
@@ -193,9 +195,11 @@ def _measured_note(model) -> str:
             "tangent is the curves' own slope).")
 
 
-def _tra_axes(mr: ModesRun) -> tuple[np.ndarray | None, np.ndarray | None]:
-    e = mr.exact[0].tra if mr.exact else None
-    return (None, None) if e is None else (np.array(e.direction), np.array(e.etra_direction))
+def layout_png(model) -> bytes:
+    """The report's layout figure of ``model`` (``pms.report.layout``, as ``pms layout`` draws
+    it): the configuration of the modes (CONFIG), exact kinematics, at the dead weight."""
+    options = Options(kinematics="exact", strut=CONFIG[0], rotational=CONFIG[1])
+    return layout_figure(model, options, title=f"Layout: {model.name}").data
 
 
 def _placeholder(text: str) -> bytes:
@@ -206,11 +210,7 @@ def figures(run) -> dict[str, bytes]:
     """The modes figures of one ``pms.report.validation.ModelRun`` by file name (keys of FIGURE_TEXT)."""
     mr = modes_run(run)
     label = run.model.name
-    conns = connections(run.model, *CONFIG)
-    cg = run.model.powertrain.cg
-    struts = [(s.name, s.mount1.position - cg, s.mount2.position - cg) for s in run.model.struts]
-    tra, etra = _tra_axes(mr)
-    out = {f"{run.stem}_layout.png": plots.layout_3d(conns, struts, tra, etra, f"Layout: {label}")}
+    out = {f"{run.stem}_layout.png": layout_png(run.model)}
     if mr.missing:
         out[f"{run.stem}_modes_ked.png"] = _placeholder(f"No modes: {mr.missing}: {label}")
         out[f"{run.stem}_modes_shift.png"] = _placeholder(f"No modes: {mr.missing}: {label}")
