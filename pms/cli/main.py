@@ -4,7 +4,7 @@ module and one entry there).
 
     pms solve MODEL [--case NAME]... [--kinematics paper|exact] [--strut generic|simplified]
               [--rotational all|strut-mount1|none] [--method newton|range-iteration]
-              [--format text|json|csv] [-o FILE]
+              [--format text|json|csv|xlsx] [--preloads] [-o FILE]
     pms crosscheck MODEL [--case NAME]... [--strut ...] [--rotational ...] [--strut-mass KG]
               [--format text|json] [-o FILE]
     pms validate [--out validation/] [--models models/]
@@ -91,9 +91,13 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     _common(s)
     add_option(s, "kinematics")
     add_option(s, "method")
-    s.add_argument("--format", choices=("text", "json", "csv"), default="text",
-                   help="text: the paper's tables; json: every number at full precision; csv: one row "
-                        "per case and mount (default: text)")
+    s.add_argument("--format", choices=("text", "json", "csv", "xlsx"), default="text",
+                   help="text: the static preload table, then the paper's tables; json: every number at full "
+                        "precision; csv: one row per case and mount; xlsx: a spreadsheet (needs -o FILE.xlsx) with "
+                        "the load cases, the preloads, the results, the modes and the requirements (default: text)")
+    s.add_argument("--preloads", action="store_true",
+                   help="only the static (1 g) preload table: per mount the deflection, the spring force along its "
+                        "axes, the tangent rate there and the reaction (text, csv or json)")
     s.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of standard output")
     s.set_defaults(func=cmd_solve)
     c = sub.add_parser("crosscheck", help="check the exact-kinematics answers against MuJoCo")
@@ -118,14 +122,20 @@ def cmd_solve(args) -> int:
     from pms_analytic.model.output import render
     from pms_analytic.model.reader import read_model
 
+    if args.format == "xlsx" and (args.preloads or not args.output or args.output == "-"):
+        raise UsageError("pms solve: argument --format: xlsx " + ("does not go with --preloads (the workbook has a "
+                         "preloads sheet)" if args.preloads else "needs -o FILE.xlsx (a workbook is not text for a "
+                                                                  "terminal)"))
     model = read_model(args.model)
     options = options_from(args)
+    if args.preloads:
+        return _preloads(args, analyse(model, [], options=options))
     res = analyse(model, args.case, options=options)
-    text = render(res, args.format, {c.name: c.description for c in model.load_cases})
+    text = "" if args.format == "xlsx" else render(res, args.format, {c.name: c.description for c in model.load_cases})
     failed = False
     extra: dict = {}
     notes: list[str] = []
-    if options.kinematics == "paper" and args.format != "csv":  # the kinematics MuJoCo checks, beside
+    if options.kinematics == "paper" and args.format not in ("csv", "xlsx"):  # the kinematics MuJoCo checks, beside
         extra["kinematics_check"], lines = _exact_check(model, res, args.case, options)
         notes += lines
     if model.requirements:  # pass or fail per case, with the margin (text and json; csv keeps its layout)
@@ -152,7 +162,10 @@ def cmd_solve(args) -> int:
         text = json.dumps({**json.loads(text), **extra}, indent=2) + "\n"
     elif notes:
         text += "\n".join(notes) + "\n"
-    emit(text, args.output, model_inputs(args.model))
+    if args.format == "xlsx":
+        emit(_workbook(res, extra.get("requirements")), args.output, model_inputs(args.model))
+    else:
+        emit(text, args.output, model_inputs(args.model))
     if not res.all_converged:
         return EXIT_NOT_CONVERGED
     broken = far_beyond_small_angles(res.cases)
@@ -163,6 +176,38 @@ def cmd_solve(args) -> int:
     if broken:
         return EXIT_SMALL_ANGLE
     return EXIT_REQUIREMENT if failed else EXIT_OK
+
+
+def _preloads(args, res) -> int:
+    """``pms solve --preloads``: the static preload table alone; exit 3 when the static
+    equilibrium did not converge."""
+    from pms_analytic.model.output import PRELOAD_COLUMNS, preload_rows, preload_text, preloads_csv
+
+    if args.format == "csv":
+        text = preloads_csv(res)
+    elif args.format == "json":
+        import json
+
+        text = json.dumps({"model": res.model.name, "source": res.model.source, "options": res.options.as_dict(),
+                           "static_converged": res.static.converged,
+                           "preloads": [dict(zip(PRELOAD_COLUMNS, r)) for r in preload_rows(res)]}, indent=2) + "\n"
+    else:
+        text = "\n".join(preload_text(res)) + "\n"
+    emit(text, args.output, model_inputs(args.model))
+    return EXIT_OK if res.static.converged else EXIT_NOT_CONVERGED
+
+
+def _workbook(res, requirements) -> bytes:
+    """The spreadsheet of ``pms solve --format xlsx`` (``pms.report.spreadsheet``): the modes
+    at the dead weight and at every converged case when the model gives an inertia."""
+    from pms.report.spreadsheet import solve_sheets, workbook
+
+    modes = None
+    if res.model.powertrain.inertia is not None:
+        from pms_analytic.linear.modes import operating_modes
+
+        modes = operating_modes(res, ["static", *(c.name for c in res.cases if c.converged)])
+    return workbook(solve_sheets(res, modes, requirements))
 
 
 def far_beyond_small_angles(cases) -> list[tuple[str, float]]:

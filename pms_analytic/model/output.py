@@ -7,6 +7,7 @@ import io
 import json
 from typing import Any
 
+from pms_analytic.model.operating import at_point, mount_laws, preloads
 from pms_analytic.model.results import CaseResult, ModelResult, MountResult
 
 FORMATS: tuple[str, ...] = ("text", "json", "csv")
@@ -83,6 +84,20 @@ CSV_COLUMNS = [
     "range_u", "range_v", "range_w", "range_ru", "range_rv", "range_rw",
     *FLAGS,
 ]
+#: ``pms solve --format csv`` adds after CSV_COLUMNS (which a sweep's table shares) the tangent
+#: rate of each curve at the operating deflection
+TANGENT_COLUMNS = ["k_u_N_per_mm", "k_v_N_per_mm", "k_w_N_per_mm", "k_ru_Nm_per_deg", "k_rv_Nm_per_deg",
+                   "k_rw_Nm_per_deg"]
+SOLVE_CSV_COLUMNS = CSV_COLUMNS + TANGENT_COLUMNS  #: the columns of ``to_csv``
+
+#: the static preload table (``pms solve --preloads``, and the spreadsheet's preloads sheet)
+PRELOAD_COLUMNS = [
+    "mount", "u_mm", "v_mm", "w_mm", "ru_deg", "rv_deg", "rw_deg",
+    "Fu_N", "Fv_N", "Fw_N", "Mu_Nm", "Mv_Nm", "Mw_Nm",
+    "k_u_N_per_mm", "k_v_N_per_mm", "k_w_N_per_mm", "k_ru_Nm_per_deg", "k_rv_Nm_per_deg", "k_rw_Nm_per_deg",
+    "Fx_N", "Fy_N", "Fz_N", "Mx_Nm", "My_Nm", "Mz_Nm",
+    "range_u", "range_v", "range_w", "range_ru", "range_rv", "range_rw",
+]
 
 
 def csv_bool(value: bool) -> str:
@@ -90,20 +105,48 @@ def csv_bool(value: bool) -> str:
     return "true" if value else "false"
 
 
-def to_csv(res: ModelResult) -> str:
-    """CSV text: one row per case and mount (the case's CG repeated on each of its rows)."""
+def _cell(v: Any) -> Any:
+    """A value as CSV text: floats at full precision (repr), booleans 'true'/'false'."""
+    if isinstance(v, bool):
+        return csv_bool(v)
+    return repr(v) if isinstance(v, float) else v
+
+
+def csv_rows(res: ModelResult) -> list[list[Any]]:
+    """The rows of ``to_csv`` (SOLVE_CSV_COLUMNS) as values: one per case and mount."""
+    rows = []
+    laws = mount_laws(res)
+    for c in res.cases:
+        head = [c.name, c.converged, c.iterations, c.max_residual, *c.cg_translation_mm, *c.cg_rotation_deg]
+        for m, p in zip(c.mounts, at_point(res, c.mounts, laws)):
+            rows.append(head + [m.name, *m.deflection_mm, *m.rotation_deg, *m.force_N, *m.moment_Nm,
+                                *m.range_translational, *m.range_rotational, *(bool(getattr(c, f)) for f in FLAGS),
+                                *p.tangent])
+    return rows
+
+
+def preload_rows(res: ModelResult) -> list[list[Any]]:
+    """The rows of the static preload table (PRELOAD_COLUMNS) as values: one per mount."""
+    return [[p.name, *p.deflection, *p.spring_force, *p.tangent, *p.force_N, *p.moment_Nm, *p.index]
+            for p in preloads(res)]
+
+
+def _csv(header: list[str], rows: list[list[Any]]) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(CSV_COLUMNS)
-    for c in res.cases:
-        head = [c.name, csv_bool(c.converged), c.iterations, repr(c.max_residual), *map(repr, c.cg_translation_mm),
-                *map(repr, c.cg_rotation_deg)]
-        for m in c.mounts:
-            w.writerow(head + [m.name, *map(repr, m.deflection_mm), *map(repr, m.rotation_deg),
-                               *map(repr, m.force_N), *map(repr, m.moment_Nm),
-                               *m.range_translational, *m.range_rotational,
-                               *(csv_bool(getattr(c, f)) for f in FLAGS)])
+    w.writerow(header)
+    w.writerows([[_cell(v) for v in r] for r in rows])
     return buf.getvalue()
+
+
+def to_csv(res: ModelResult) -> str:
+    """CSV text: one row per case and mount (the case's CG repeated on each of its rows)."""
+    return _csv(SOLVE_CSV_COLUMNS, csv_rows(res))
+
+
+def preloads_csv(res: ModelResult) -> str:
+    """CSV text of the static preload table: one row per mount."""
+    return _csv(PRELOAD_COLUMNS, preload_rows(res))
 
 
 def num(value: float, decimals: int) -> str:
@@ -130,8 +173,41 @@ def _table(header: list[str], rows: list[list[str]], label: bool = True) -> list
     return [_row(r, widths, label) for r in [header, ["-" * w for w in widths]] + rows]
 
 
-def case_text(c: CaseResult, description: str = "") -> str:
-    """One case as the paper lays out Tables 7 and 9 (CG table, then the mount table)."""
+def _rates(k: tuple[float, ...] | None, first: int) -> list[str]:
+    return [] if k is None else [" ".join(_rate(v) for v in k[first:first + 3])]
+
+
+def _rate(v: float) -> str:
+    return num(v, 1) if abs(v) >= 10 else num(v, 3)
+
+
+def _rate_head(rates: list, head: str) -> list[str]:
+    return [] if not rates or rates[0] is None else [head]
+
+
+def preload_text(res: ModelResult) -> list[str]:
+    """The static (1 g) preload table as text lines: per mount, the deflection, the spring's
+    force along its own axes (u v w) and the tangent rate of each curve at the dead weight,
+    then the reaction in PCS; the rotational table too where a mount has a rotational
+    deflection or couple."""
+    pts = preloads(res)
+    lines = ["Static preload at the dead weight (1 g): deflection in LCS (mm), the spring force along u v w (N), "
+             "the tangent rate of each curve there (N/mm) and the reaction on the supported body (PCS, N)"]
+    lines += _table(["mount", "u", "v", "w", "Fu", "Fv", "Fw", "ku", "kv", "kw", "Fx", "Fy", "Fz"],
+                    [[p.name, *(num(v, 3) for v in p.deflection[:3]), *(num(v, 2) for v in p.spring_force[:3]),
+                      *(_rate(v) for v in p.tangent[:3]), *(num(v, 2) for v in p.force_N)] for p in pts])
+    if any(any(v != 0.0 for v in p.deflection[3:] + p.moment_Nm) for p in pts):
+        lines += ["", "Static preload, rotational: rotation in LCS (deg), the spring couple about u v w (N m), the "
+                      "tangent rate (N m/deg) and the reaction couple (PCS, N m)"]
+        lines += _table(["mount", "ru", "rv", "rw", "Mu", "Mv", "Mw", "kru", "krv", "krw", "Mx", "My", "Mz"],
+                        [[p.name, *(num(v, 4) for v in p.deflection[3:]), *(num(v, 3) for v in p.spring_force[3:]),
+                          *(_rate(v) for v in p.tangent[3:]), *(num(v, 3) for v in p.moment_Nm)] for p in pts])
+    return lines
+
+
+def case_text(c: CaseResult, description: str = "", res: ModelResult | None = None) -> str:
+    """One case as the paper lays out Tables 7 and 9 (CG table, then the mount table); with
+    ``res`` (the result it belongs to) each direction's tangent rate beside its range."""
     what = f" ({description})" if description else ""
     status = (f"converged in {c.iterations} iterations ({c.strategy}), max residual {c.max_residual:.2g} N or N m"
               if c.converged else f"NOT CONVERGED after {c.iterations} iterations, max residual "
@@ -141,15 +217,19 @@ def case_text(c: CaseResult, description: str = "") -> str:
     t, r = c.cg_translation_mm, c.cg_rotation_deg
     lines += _table(["xp (mm)", "yp (mm)", "zp (mm)", "alpha (deg)", "beta (deg)", "gamma (deg)"],
                     [[num(v, 3) for v in (*t, *r)]], label=False)
-    lines += ["", "Mount deflection in LCS (total: static + load, mm) and reaction on the supported body (PCS, N)"]
+    lines += ["", "Mount deflection in LCS (total: static + load, mm) and reaction on the supported body (PCS, N); "
+                  "the tangent rate of each curve at that deflection (N/mm)"]
+    rates = [p.tangent for p in at_point(res, c.mounts)] if res is not None else [None] * len(c.mounts)
     rows = [[m.name, *(num(v, 3) for v in m.deflection_mm), *(num(v, 2) for v in m.force_N),
-             indices_text(m.range_translational, m.index_kind[:3])] for m in c.mounts]
-    lines += _table(["mount", "u", "v", "w", "Fx", "Fy", "Fz", "ranges u v w"], rows)
+             indices_text(m.range_translational, m.index_kind[:3]), *_rates(k, 0)] for m, k in zip(c.mounts, rates)]
+    lines += _table(["mount", "u", "v", "w", "Fx", "Fy", "Fz", "ranges u v w", *_rate_head(rates, "k u v w")], rows)
     if any(any(v != 0.0 for v in m.rotation_deg + m.moment_Nm) for m in c.mounts):
-        lines += ["", "Mount rotation in LCS (total, deg) and reaction couple (PCS, N m)"]
+        lines += ["", "Mount rotation in LCS (total, deg) and reaction couple (PCS, N m); the tangent rate of each "
+                      "curve there (N m/deg)"]
         rows = [[m.name, *(num(v, 4) for v in m.rotation_deg), *(num(v, 3) for v in m.moment_Nm),
-                 indices_text(m.range_rotational, m.index_kind[3:])] for m in c.mounts]
-        lines += _table(["mount", "ru", "rv", "rw", "Mx", "My", "Mz", "ranges ru rv rw"], rows)
+                 indices_text(m.range_rotational, m.index_kind[3:]), *_rates(k, 3)] for m, k in zip(c.mounts, rates)]
+        lines += _table(["mount", "ru", "rv", "rw", "Mx", "My", "Mz", "ranges ru rv rw",
+                         *_rate_head(rates, "k ru rv rw")], rows)
     for wmsg in c.warnings:
         lines.append(f"warning: {wmsg}")
     return "\n".join(lines) + "\n"
@@ -165,12 +245,13 @@ def to_text(res: ModelResult, descriptions: dict[str, str] | None = None) -> str
             + ", ".join(num(v, 4) for v in res.static.cg_rotation_deg) + " deg"
             + ("" if res.static.converged else " (NOT CONVERGED)")]
     head += [f"warning: {w}" for w in res.static.warnings]
+    head += [""] + preload_text(res)
     if not res.cases:
         head.append("No load cases: the model has no [[load_case]] (or none was asked for); only the static "
                     "equilibrium is solved.")
     head.append("")
     descriptions = descriptions or {}
-    return "\n".join(head) + "\n" + "\n".join(case_text(c, descriptions.get(c.name, "")) for c in res.cases)
+    return "\n".join(head) + "\n" + "\n".join(case_text(c, descriptions.get(c.name, ""), res) for c in res.cases)
 
 
 def render(res: ModelResult, fmt: str, descriptions: dict[str, str] | None = None) -> str:
