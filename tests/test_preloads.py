@@ -13,7 +13,12 @@ import numpy as np
 import pytest
 
 from pms_analytic.model.model import connections
-from pms_analytic.model.output import CSV_COLUMNS, PRELOAD_COLUMNS, SOLVE_CSV_COLUMNS, TANGENT_COLUMNS
+from pms_analytic.model.output import (
+    CSV_COLUMNS,
+    PRELOAD_COLUMNS,
+    SOLVE_CSV_COLUMNS,
+    TANGENT_COLUMNS,
+)
 from pms_analytic.model.units import MM, N_PER_MM
 from pms_analytic.statics.analysis import analyse
 from tests.conftest import PAPER_MODEL, ROOT
@@ -23,7 +28,7 @@ MEASURED = ROOT / "models" / "transverse_3mount_measured.toml"
 
 def pms(*args):
     """Run ``pms`` as a user would; returns (exit status, stdout, stderr)."""
-    p = subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], capture_output=True, text=True,
+    p = subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], check=False, capture_output=True, text=True,
                        timeout=300)
     assert "Traceback" not in p.stderr and "Traceback" not in p.stdout, p.stderr
     return p.returncode, p.stdout, p.stderr

@@ -1,0 +1,119 @@
+"""``pms view`` as a user runs it, and the page checked in a real browser: headless Chromium
+loads the file (offline, from disk), the test fails on any JavaScript error (the console as
+Chromium logs it, and the errors the page itself caught), checks what the browser drew (one
+trace per mount in the layout, one group of frames per mode) and that a screenshot of the 3-D
+layout is not blank.  Skipped, with the reason, where Chromium is not installed or cannot
+start (.ci/run installs Debian's package)."""
+
+from __future__ import annotations
+
+import html
+import json
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.conftest import PAPER_MODEL
+
+BROWSER = next((shutil.which(b) for b in ("chromium", "chromium-browser", "google-chrome") if shutil.which(b)), None)
+FLAGS = ["--headless", "--no-sandbox", "--disable-dev-shm-usage", "--use-angle=swiftshader",
+         "--enable-unsafe-swiftshader", "--hide-scrollbars", "--no-first-run", "--allow-file-access-from-files",
+         "--enable-logging=stderr", "--v=0", "--virtual-time-budget=30000"]
+
+
+def pms(*args):
+    """Run ``pms`` as a user would; returns (exit status, stdout, stderr)."""
+    p = subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], check=False, capture_output=True, text=True,
+                       timeout=600)
+    assert "Traceback" not in p.stderr and "Traceback" not in p.stdout, p.stderr
+    return p.returncode, p.stdout, p.stderr
+
+
+@pytest.fixture(scope="module")
+def page(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("view") / "paper.html"
+    code, stdout, err = pms("view", PAPER_MODEL, "-o", out)
+    assert code == 0 and stdout == "", err
+    assert re.search(r"pms view: .* written \([0-9.]+ MB: 4 mounts, 6 load cases, 6 modes\)", err), err
+    return out
+
+
+def browser(*args: str, timeout: float = 240) -> subprocess.CompletedProcess:
+    if BROWSER is None:
+        pytest.skip("no Chromium here (apt-get install chromium; .ci/run does)")
+    p = subprocess.run([BROWSER, *FLAGS, *args], check=False, capture_output=True, text=True, timeout=timeout)
+    if p.returncode != 0 and not p.stdout:
+        pytest.skip(f"Chromium cannot run here: {p.stderr.strip().splitlines()[-1:]}")
+    return p
+
+
+def console_errors(stderr: str) -> list[str]:
+    """The JavaScript errors Chromium logged (uncaught exceptions, console.error)."""
+    return [line for line in stderr.splitlines() if "CONSOLE" in line and
+            re.search(r"Uncaught|Error|error", line.split("CONSOLE", 1)[1])]
+
+
+def test_the_page_is_self_contained(page):
+    text = page.read_text()
+    assert not re.search(r"<script[^>]+src=", text)  # no script fetched from anywhere: plotly is inline
+    assert not re.search(r"<link[^>]+href=\"?https?:", text)
+    assert "Plotly" in text and len(text) > 3_000_000  # plotly.js itself, embedded
+    for table in ("pms-preloads", "pms-load-cases", "pms-modes-table"):
+        assert f'id="{table}"' in text
+    assert text.count("<tr>") >= 1 + 4 + 1 + 6 + 1 + 7 * 6  # headers and rows of the three tables
+
+
+def test_the_browser_draws_every_mount_and_mode_without_an_error(page):
+    p = browser("--dump-dom", page.as_uri())
+    assert console_errors(p.stderr) == [], console_errors(p.stderr)
+    m = re.search(r'<pre id="pms-check">(.*?)</pre>', p.stdout, re.DOTALL)
+    assert m and m.group(1).strip(), "the page's check did not run (JavaScript did not finish)"
+    report = json.loads(html.unescape(m.group(1)))
+    assert report["errors"] == []
+    figs = report["figures"]
+    assert set(figs) == {"pms-layout", "pms-cases", "pms-modes", "pms-curves", "pms-frf"}
+    mounts = [t["name"] for t in figs["pms-layout"]["traces"] if t["meta"] == "mount"]
+    assert mounts == ["engine", "transmission", "torque_strut/mount1", "torque_strut/mount2"]  # one trace each
+    assert {t["name"] for t in figs["pms-layout"]["traces"]} >= {"CG", "TRA", "eTRA", "strut torque_strut"}
+    frames = figs["pms-modes"]["frames"]
+    by_mode = {}
+    for name in frames:
+        by_mode.setdefault(int(re.match(r"mode (\d) ", name).group(1)), []).append(name)
+    assert sorted(by_mode) == [1, 2, 3, 4, 5, 6] and {len(v) for v in by_mode.values()} == {16}
+    # the frequencies in the frame names are the dead weight's (docs/method.md 7.2, paper kinematics, no dynamic factor)
+    assert [re.search(r"\(([0-9.]+) Hz\)", v[0]).group(1) for _, v in sorted(by_mode.items())] == \
+        ["5.26", "7.50", "8.86", "11.08", "13.85", "14.31"]  # 11.0849 Hz
+    displaced = [t["name"] for t in figs["pms-cases"]["traces"] if t["meta"] == "displaced"]
+    assert len(displaced) == 6  # one per load case
+    assert figs["pms-layout"]["gl"]  # drawn in WebGL
+
+
+def test_a_screenshot_shows_the_3d_layout(page, tmp_path):
+    from PIL import Image
+
+    shot = tmp_path / "shot.png"
+    browser(f"--screenshot={shot}", "--window-size=1280,900", page.as_uri())
+    assert shot.exists(), "Chromium wrote no screenshot"
+    img = np.asarray(Image.open(shot).convert("RGB"), float)
+    assert img.shape[:2] == (900, 1280)
+    plot = img[230:880, 150:1000]  # the layout's 3-D scene (WebGL), below its title and left of its legend
+    grey = plot.mean(axis=2)
+    assert grey.std() > 8.0  # not one flat colour
+    colours = {tuple(c) for c in plot[::4, ::4].reshape(-1, 3).astype(int).tolist()}
+    assert len(colours) > 50  # lines in several colours, antialiased: a drawn scene, not a blank canvas
+    red = (plot[..., 0] > 150) & (plot[..., 1] < 100) & (plot[..., 2] < 100)
+    blue = (plot[..., 2] > 150) & (plot[..., 0] < 100)
+    assert red.sum() > 30 and blue.sum() > 30  # the Xp (red) and Zp (blue) axes and the mount frames are there
+
+
+def test_view_bad_input_is_one_line(tmp_path):
+    code, out, err = pms("view", PAPER_MODEL, "-o", tmp_path / "x.png")
+    assert code == 2 and out == "" and "must end in .html" in err and len(err.strip().splitlines()) == 1
+    code, out, err = pms("view", PAPER_MODEL, "--case", "nope", "-o", tmp_path / "x.html")
+    assert code == 2 and "no load case 'nope'" in err and len(err.strip().splitlines()) == 1
+    assert not list(tmp_path.iterdir())
