@@ -314,16 +314,21 @@ def rigid_motion(points: np.ndarray, shape: np.ndarray) -> np.ndarray:
 
 
 def mode_shapes(labels: Sequence[str], mounts: np.ndarray, shapes: np.ndarray, frequencies: np.ndarray,
-                title: str) -> bytes:
+                title: str, *, names: Sequence[str] = (),
+                struts: Sequence[tuple[str, np.ndarray, np.ndarray]] = ()) -> bytes:
     """The mode shapes of one or more operating points: a row of six 3-D panels per point,
     each the powertrain's schematic box, CG and mount points (labels, mounts (k, 3) PCS, m,
     from the CG) at rest (grey) and displaced by the mode (coloured), scaled so that the
     largest point displacement of each mode is drawn as 25 % of the layout's size (printed;
     the scaled shape is drawn as a rigid motion, ``rigid_motion``).
     shapes: (npoints, 6, 6) per point, per mode the shape at the CG (translation m, rotation
-    rad, any scale); frequencies: (npoints, 6) Hz; labels: one per point."""
+    rad, any scale); frequencies: (npoints, 6) Hz; labels: one per point.
+    Each panel has its axes Xp Yp Zp labelled and a triad at the CG (red, green, blue);
+    ``names`` (one per mount) are written at the mounts and ``struts`` ((name, P1, P2), PCS
+    m) drawn from P1, moving with the powertrain, to P2 on the body (brown)."""
     plt = _pyplot()
     mounts = np.asarray(mounts, float).reshape(-1, 3)
+    p1 = [np.asarray(a, float) for _, a, _ in struts]
     shapes = np.asarray(shapes, float).reshape(-1, 6, 6)
     half = outline_half_extents(mounts)
     corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
@@ -346,14 +351,27 @@ def mode_shapes(labels: Sequence[str], mounts: np.ndarray, shapes: np.ndarray, f
             ax.scatter(*rest[:1 + len(mounts)].T, color="0.6", s=10)
             ax.scatter(*moved[:1].T, color="black", s=25)
             ax.scatter(*moved[1:1 + len(mounts)].T, color="#d62728", s=14)
-            _equal_3d(ax, np.vstack([rest, moved]))
+            for k, name in enumerate(names):
+                ax.text(*moved[1 + k], name, fontsize=6)
+            for (_, _, b), a in zip(struts, p1):
+                ends = np.array([rigid_motion(a[None], scale * shapes[r, j])[0], np.asarray(b, float)])
+                ax.plot(*ends.T, color="#8c564b", lw=2.5)
+            for k, col in enumerate(AXIS_COLOURS):  # the triad at the CG
+                tip = np.eye(3)[k] * 0.3 * size
+                ax.plot(*np.array([np.zeros(3), tip]).T, color=col, lw=1.5)
+                ax.text(*(1.1 * tip), ("Xp", "Yp", "Zp")[k], color=col, fontsize=7)
+            _equal_3d(ax, np.vstack([rest, moved] + [np.array([b]) for _, _, b in struts]))
             ax.set_xticks([])
             ax.set_yticks([])
             ax.set_zticks([])
+            ax.set_xlabel("Xp", fontsize=7, labelpad=-12)
+            ax.set_ylabel("Yp", fontsize=7, labelpad=-12)
+            ax.set_zlabel("Zp", fontsize=7, labelpad=-12)
             ax.set_title(f"{point}: mode {j + 1}, {frequencies[r][j]:.3f} Hz", fontsize=8)
     fig.suptitle(textwrap.fill(f"{title}. Grey: at rest; blue box, black CG, red mounts: displaced by the mode, "
                                f"scaled so that each mode's largest point displacement is drawn as about "
-                               f"{drawn * 1e3:.0f} mm (axes Xp, Yp, Zp; box schematic)", 150), fontsize=10)
+                               f"{drawn * 1e3:.0f} mm (axes Xp, Yp, Zp: red, green, blue; box schematic; struts brown)", 150),
+                 fontsize=10)
     fig.tight_layout()
     return _png(fig)
 

@@ -11,7 +11,12 @@ import sys
 import numpy as np
 import pytest
 
-from pms.plots import LAYOUT_DRAWN_FRACTION, layout_displacements, layout_scale, layout_size
+from pms.plots import (
+    LAYOUT_DRAWN_FRACTION,
+    layout_displacements,
+    layout_scale,
+    layout_size,
+)
 from pms_analytic.model.model import connections
 from pms_analytic.statics.analysis import analyse
 from tests.conftest import PAPER_MODEL
@@ -19,7 +24,7 @@ from tests.conftest import PAPER_MODEL
 
 def pms(*args):
     """Run ``pms`` as a user would; returns (exit status, stdout, stderr)."""
-    p = subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], capture_output=True, text=True,
+    p = subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], check=False, capture_output=True, text=True,
                        timeout=300)
     assert "Traceback" not in p.stderr and "Traceback" not in p.stdout, p.stderr
     return p.returncode, p.stdout, p.stderr
@@ -108,3 +113,19 @@ def test_displacements_of_a_translation_and_a_rotation(paper_model):
     assert layout_displacements(conns, struts, poses) == pytest.approx(half_xy * 2 * np.sin(0.5e-3), rel=1e-9)
     assert half_xy <= 0.5 * length
     assert layout_scale(conns, struts, np.zeros((2, 6))) == 1.0  # nothing moves: drawn as is
+
+
+def test_mode_shapes_name_the_mounts_and_draw_the_struts(paper_model):
+    """``pms modes --plot``'s figure: the same shapes with the mounts named and the strut
+    drawn are a different picture (the names and the strut are there), of the same size."""
+    from pms.plots import mode_shapes
+
+    cg = paper_model.powertrain.cg
+    conns = [c for c in connections(paper_model) if c.body_a == 0]
+    mounts = np.array([c.position for c in conns])
+    shapes = np.eye(6)[None] * 1e-3
+    freq = np.arange(1.0, 7.0)[None]
+    plain = mode_shapes(["static"], mounts, shapes, freq, "t")
+    named = mode_shapes(["static"], mounts, shapes, freq, "t", names=[c.name for c in conns],
+                        struts=[(s.name, s.mount1.position - cg, s.mount2.position - cg) for s in paper_model.struts])
+    assert png_size(plain) == png_size(named) and plain != named

@@ -298,9 +298,14 @@ def plot_shapes(system: SolvedSystem, points: list[Modes]) -> bytes:
     si[..., :3] *= MM  # the shapes are in mm and deg (largest 1): back to m and rad, same shape
     si[..., 3:] *= DEG
     o = system.options
+    names = [c.name for c in connections(system.model, o.strut, o.rotational) if c.body_a == POWERTRAIN]
+    cg = system.model.powertrain.cg
+    struts = [(s.name, s.mount1.position - cg, s.mount2.position - cg) for s in system.model.struts] \
+        if o.strut == "generic" else []
     return plots.mode_shapes([m.name for m in points], _mount_points(system), si,
                              np.array([m.frequencies_Hz for m in points]),
-                             f"Mode shapes: {system.model.name} (kinematics {o.kinematics}, strut {o.strut})")
+                             f"Mode shapes: {system.model.name} (kinematics {o.kinematics}, strut {o.strut})",
+                             names=names, struts=struts)
 
 
 def cmd_modes(args) -> int:
