@@ -423,34 +423,54 @@ def convergence_figure(history: Sequence[float], title: str, ylabel: str) -> byt
 
 
 def transmissibility(frequencies: np.ndarray, ratios: np.ndarray, names: Sequence[str], modes_hz: Sequence[float],
-                     unit: str, title: str) -> bytes:
+                     unit: str, title: str, *, speeds_rpm: np.ndarray | None = None,
+                     order: float | None = None, per_unit: bool = True) -> bytes:
     """Log-log transmissibility: per mount (one line each) the amplitude of the transmitted
     force along Xp, Yp, Zp (three panels) and of the whole vector, per unit excitation
     amplitude, against frequency; the mode frequencies as dotted vertical lines.
-    frequencies (nf,) Hz (zero ones are left out); ratios (nf, nmounts, 3) in ``unit``."""
+    frequencies (nf,) Hz (zero ones are left out); ratios (nf, nmounts, 3) in ``unit``.
+    With ``speeds_rpm`` (nf,) and ``order`` (an order track): against engine speed (rpm,
+    linear axis), the modes at 60 f / order rpm; ``per_unit`` False: ``ratios`` are the
+    forces themselves (``unit`` N), not per unit excitation.  Each mount has its own line
+    style and markers, so that curves that coincide (the two mounts of a massless strut)
+    both show."""
     plt = _pyplot()
     f = np.asarray(frequencies, float)
     T = np.asarray(ratios, float)
+    rpm = speeds_rpm is not None and order is not None
+    x = np.asarray(speeds_rpm, float) if rpm else f
     keep = f > 0
     fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), sharex=True)
     panels = [("Fx", T[..., 0]), ("Fy", T[..., 1]), ("Fz", T[..., 2]), ("|F|", np.linalg.norm(T, axis=-1))]
     from matplotlib.ticker import FuncFormatter, NullFormatter, NullLocator
 
     styles = ("-", "--", "-.", (0, (1, 1)))
+    markers = ("o", "s", "^", "D", "v", "P")
+    every = max(1, int(keep.sum()) // 12)
+    lo, hi = (float(x[keep].min()), float(x[keep].max())) if keep.any() else (0.0, 1.0)
     for ax, (label, v) in zip(axes.flat, panels):
         for c, name in enumerate(names):
             y = v[keep, c]
             ok = np.isfinite(y) & (y > 0)
-            ax.loglog(f[keep][ok], y[ok], lw=1.3, ls=styles[c % len(styles)], label=name)
+            ax.plot(x[keep][ok], y[ok], lw=1.3, ls=styles[c % len(styles)], label=name,
+                    marker=markers[c % len(markers)], ms=4, mfc="none",
+                    markevery=(c * every // max(len(names), 1), every))
+        ax.set_yscale("log")
+        if not rpm:
+            ax.set_xscale("log")
         for k, fm in enumerate(m for m in modes_hz if m > 0):
-            ax.axvline(fm, color="0.5", lw=0.7, ls=":", label="modes" if k == 0 else None)
-        ax.set_ylabel(f"{label} / excitation ({unit})")
+            xm = 60.0 * fm / order if rpm and order else fm
+            if not rpm or lo <= xm <= hi:
+                ax.axvline(xm, color="0.5", lw=0.7, ls=":", label=("modes (rpm = 60 f / order)" if rpm else "modes")
+                           if k == 0 else None)
+        ax.set_ylabel(f"{label} / excitation ({unit})" if per_unit else f"{label} ({unit})")
         ax.grid(True, which="major", alpha=0.3)
-        ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:g}"))
-        ax.xaxis.set_minor_formatter(NullFormatter())
+        if not rpm:
+            ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:g}"))
+            ax.xaxis.set_minor_formatter(NullFormatter())
         ax.yaxis.set_minor_locator(NullLocator())  # minor log ticks cost seconds in the layout, and add little
     for ax in axes[1]:
-        ax.set_xlabel("frequency (Hz)")
+        ax.set_xlabel(f"engine speed (rpm), order {order:g}" if rpm and order else "frequency (Hz)")
     axes[0, 0].legend(fontsize=7, loc="best")
     fig.suptitle(textwrap.fill(title, 110), fontsize=10)
     fig.tight_layout()

@@ -129,3 +129,41 @@ def test_mode_shapes_name_the_mounts_and_draw_the_struts(paper_model):
     named = mode_shapes(["static"], mounts, shapes, freq, "t", names=[c.name for c in conns],
                         struts=[(s.name, s.mount1.position - cg, s.mount2.position - cg) for s in paper_model.struts])
     assert png_size(plain) == png_size(named) and plain != named
+
+
+def test_frf_rpm_of_an_engine_excitation_plots_newtons_against_rpm(paper_model, monkeypatch):
+    """``pms frf --inline4 ... --rpm ... --plot``: the forces themselves (N) against engine
+    speed, the modes at 60 f / order; a unit load stays a transmissibility against Hz."""
+    from pms import plots
+    from pms.cli.commands import frf
+    from pms.cli.main import build_parser
+
+    args = build_parser("frf").parse_args(["frf", str(PAPER_MODEL), "--inline4", "0.45", "40", "140", "--rpm",
+                                           "1000:6000:500"])
+    real = frf.plot_png(frf.run_frf(analyse(paper_model, []), None, frf.excitation_from(args, paper_model, print)))
+    png_size(real)  # the order-track figure draws
+    seen = {}
+
+    def capture(frequencies, ratios, names, modes_hz, unit, title, **kw):
+        seen.update(f=frequencies, values=ratios, unit=unit, **kw)
+        return b""
+
+    monkeypatch.setattr(plots, "transmissibility", capture)
+    system = analyse(paper_model, [])
+
+    def fail(msg):
+        raise AssertionError(msg)
+
+    for argv in (["--inline4", "0.45", "40", "140", "--rpm", "1000:6000:500"],
+                 ["--force", "0", "0", "1", "--frequencies", "1:40:1"]):
+        args = build_parser("frf").parse_args(["frf", str(PAPER_MODEL), *argv])
+        run = frf.run_frf(system, None, frf.excitation_from(args, paper_model, fail))
+        frf.plot_png(run)
+        if argv[0] == "--inline4":
+            assert seen["unit"] == "N" and not seen["per_unit"] and seen["order"] == 2.0
+            assert np.array_equal(seen["speeds_rpm"], np.arange(1000.0, 6001.0, 500.0))
+            assert np.allclose(seen["values"], np.abs(run.response.transmitted[:, :, :3]), rtol=0, atol=0)
+            assert np.allclose(seen["f"], seen["speeds_rpm"] * 2 / 60)
+        else:
+            assert seen["unit"] == "N/N" and seen["per_unit"] and seen["speeds_rpm"] is None
+            assert np.allclose(seen["values"], frf.transmissibility(run))

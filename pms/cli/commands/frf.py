@@ -827,6 +827,9 @@ def plot_png(run: FrfRun, title: str | None = None) -> bytes:
 
     exc = run.excitation
     point = "dead-weight equilibrium" if run.point == STATIC else f"load case '{run.point}'"
-    return plots.transmissibility(run.response.frequencies_Hz, transmissibility(run), list(run.lin.names),
-                                  run.modes_Hz, "N/N" if exc.unit == "N" else "N/(N m)",
-                                  title or f"{run.system.model.name}: {exc.description}; {point}")
+    engine = exc.kind in ("inline4", "torque_pulse") and exc.rpm is not None  # an order track: the force itself, N
+    values = np.abs(run.response.transmitted[:, :, :3]) if engine else transmissibility(run)
+    unit = "N" if engine else ("N/N" if exc.unit == "N" else "N/(N m)")
+    return plots.transmissibility(run.response.frequencies_Hz, values, list(run.lin.names), run.modes_Hz, unit,
+                                  title or f"{run.system.model.name}: {exc.description}; {point}",
+                                  speeds_rpm=exc.rpm, order=exc.order, per_unit=not engine)
