@@ -117,3 +117,15 @@ def test_view_bad_input_is_one_line(tmp_path):
     code, out, err = pms("view", PAPER_MODEL, "--case", "nope", "-o", tmp_path / "x.html")
     assert code == 2 and "no load case 'nope'" in err and len(err.strip().splitlines()) == 1
     assert not list(tmp_path.iterdir())
+
+
+def test_a_model_without_inertia_has_no_modes_on_its_page(tmp_path):
+    model = tmp_path / "m.toml"
+    model.write_text("\n".join(line for line in PAPER_MODEL.read_text().splitlines()
+                               if not line.startswith(("inertia", "crank_axis"))) + "\n")
+    out = tmp_path / "m.html"
+    code, _, err = pms("view", model, "-o", out)
+    assert code == 0 and "4 mounts, 6 load cases, 0 modes" in err, err
+    text = out.read_text()
+    assert 'id="pms-layout"' in text and 'id="pms-cases"' in text and 'id="pms-curves"' in text
+    assert 'id="pms-modes"' not in text and 'id="pms-frf"' not in text and "no powertrain.inertia" in text
