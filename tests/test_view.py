@@ -129,3 +129,90 @@ def test_a_model_without_inertia_has_no_modes_on_its_page(tmp_path):
     text = out.read_text()
     assert 'id="pms-layout"' in text and 'id="pms-cases"' in text and 'id="pms-curves"' in text
     assert 'id="pms-modes"' not in text and 'id="pms-frf"' not in text and "no powertrain.inertia" in text
+
+
+XVFB = shutil.which("Xvfb")
+
+
+@pytest.fixture()
+def display():
+    """A virtual X display (Xvfb, started and stopped here), or a skip with the reason."""
+    if XVFB is None:
+        pytest.skip("no Xvfb here (apt-get install xvfb): MuJoCo's viewer needs a display")
+    import os
+
+    read, write = os.pipe()
+    server = subprocess.Popen([XVFB, "-displayfd", str(write), "-screen", "0", "1280x1024x24", "-nolisten", "tcp"],
+                              pass_fds=(write,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    os.close(write)
+    with os.fdopen(read) as f:
+        number = f.readline().strip()
+    if not number:
+        server.kill()
+        pytest.skip("Xvfb did not start")
+    yield f":{number}"
+    server.terminate()
+    server.wait(timeout=30)
+
+
+def test_mujoco_viewer_shows_the_live_forces(display, tmp_path):
+    """``pms view --mujoco``: MuJoCo's viewer opens on the model with the mount callback and
+    the case's load, draws (a screenshot of the display is not blank and shows the overlay's
+    white text on its dark panel), and ends after --duration with every mount's force."""
+    import os
+    import time
+
+    from PIL import Image, ImageGrab
+
+    p = subprocess.Popen([sys.executable, "-m", "pms.cli.main", "view", str(PAPER_MODEL), "--mujoco", "--case",
+                          "typical1", "--duration", "0.3"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True, env={**os.environ, "DISPLAY": display})
+    shot = None
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline and p.poll() is None:
+        time.sleep(2.0)
+        img = np.asarray(ImageGrab.grab(xdisplay=display).convert("RGB"), float)
+        if img.std() > 20 and (img > 240).all(axis=2).sum() > 200:  # the window drawn, the overlay's text on it
+            shot = img
+            break
+    out, err = p.communicate(timeout=600)
+    assert p.returncode == 0 and out == "" and "Traceback" not in err, err
+    assert shot is not None, "the viewer never drew a window with text on the display"
+    Image.fromarray(shot.astype(np.uint8)).save(tmp_path / "viewer.png")  # kept for a look when it fails
+    lines = err.splitlines()
+    assert re.match(r"pms view --mujoco: \d+ frames, 0\.3\d s simulated", lines[0]), err
+    forces = {line.split(":")[0].strip(): [float(v) for v in line.split(":")[1].split()] for line in lines[1:]}
+    assert list(forces) == ["engine", "transmission", "torque_strut/mount1", "torque_strut/mount2"]
+    assert all(np.isfinite(v).all() and len(v) == 3 for v in forces.values())
+    # 0.3 s after a 0.2 s ramp the lateral load (1954.5 N along Yp) is carried by the mounts: their lateral
+    # reactions on the powertrain are against it, within the transient
+    lateral = sum(forces[n][1] for n in ("engine", "transmission", "torque_strut/mount1"))
+    assert -2.0 * 1954.5 < lateral < -0.3 * 1954.5
+
+
+def test_mujoco_viewer_without_a_display_is_one_line():
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    p = subprocess.run([sys.executable, "-m", "pms.cli.main", "view", str(PAPER_MODEL), "--mujoco"], check=False,
+                       capture_output=True, text=True, env=env, timeout=300)
+    assert p.returncode == 2 and "no display" in p.stderr and len(p.stderr.strip().splitlines()) == 1
+
+
+def test_mujoco_viewer_at_the_dead_weight_shows_the_preloads(display):
+    """No case: the model rests at its dead-weight equilibrium, and the forces the viewer
+    shows are the static preload table's reactions (pms solve --preloads)."""
+    import csv
+    import io
+    import os
+
+    p = subprocess.run([sys.executable, "-m", "pms.cli.main", "view", str(PAPER_MODEL), "--mujoco", "--duration",
+                        "0.1"], check=False, capture_output=True, text=True, env={**os.environ, "DISPLAY": display},
+                       timeout=600)
+    assert p.returncode == 0, p.stderr
+    shown = {line.split(":")[0].strip(): [float(v) for v in line.split(":")[1].split()]
+             for line in p.stderr.splitlines()[1:]}
+    _, text, _ = pms("solve", PAPER_MODEL, "--preloads", "--format", "csv")
+    for row in csv.DictReader(io.StringIO(text)):
+        want = [float(row[k]) for k in ("Fx_N", "Fy_N", "Fz_N")]
+        assert shown[row["mount"]] == pytest.approx(want, abs=0.01), row["mount"]  # printed to 0.01 N
