@@ -163,7 +163,7 @@ def _displaced_trace(go, segs, pts, cg, name: str, visible: bool = True):
                         line={"color": "#1f77b4", "width": 4}, name=name, meta="displaced", visible=visible)
 
 
-def layout_figure(go, system: SolvedSystem):
+def layout_scene(go, system: SolvedSystem):
     """The 3-D layout (plotly figure)."""
     o = system.options
     conns = connections(system.model, o.strut, o.rotational or "all")
@@ -379,7 +379,7 @@ def view_page(system: SolvedSystem, requirements: Sequence[dict[str, Any]] | Non
     o = system.options
     cases = tuple(c.name for c in system.cases if c.converged)
     has_modes = model.powertrain.inertia is not None
-    figs: list[tuple[str, str, Any]] = [("pms-layout", "Layout", layout_figure(go, system))]
+    figs: list[tuple[str, str, Any]] = [("pms-layout", "Layout", layout_scene(go, system))]
     if cases:
         figs.append(("pms-cases", "Load cases, displaced", cases_figure(go, system, cases)))
     modes = operating_modes(system, [STATIC, *cases], dynamic=False) if has_modes else []
