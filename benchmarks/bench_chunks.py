@@ -35,7 +35,7 @@ def empty(x):
 def main() -> None:
     from pms.studies.parallel import Pool
     from pms.studies.sweep import ChunkJob
-    from pms.cli.commands.sweep import chunk_size
+    from pms.studies.run import chunk_size
     from pms_analytic.model.options import Options
     from pms_analytic.model.reader import read_model
     from pms_analytic.model.study import Designs, read_study

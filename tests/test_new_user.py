@@ -324,7 +324,7 @@ def test_the_sweep_summary_explains_decoupling_above_100_percent():
     # where it is printed: under the summary's table of outputs
     from types import SimpleNamespace
 
-    from pms.cli.commands.sweep import Summary, summary_text
+    from pms.studies.summary import Summary, summary_text
 
     s = Summary(list(DESIGN_METRICS), [], 1)
     s.add(0, np.zeros((2, 1)), np.vstack([high, high - 1.0]), np.zeros((2, 0), bool), np.ones(2, bool),

@@ -180,7 +180,7 @@ def test_a_resume_mismatch_names_the_keys_that_changed(tmp_path, reference):
 
 
 def test_a_changed_engine_does_not_refuse_a_resume():
-    from pms.cli.commands.sweep import differences, fingerprint
+    from pms.studies.parts import differences, fingerprint
     from pms_analytic.model.options import Options
 
     study = ROOT / "models" / "studies" / "shangguan2011_lhs.toml"
@@ -561,7 +561,7 @@ def test_designs_drawn_block_by_block_are_the_designs_drawn_at_once(paper_model,
 
 
 def test_chunks_are_sized_for_the_task_overhead_and_bounded():
-    from pms.cli.commands.sweep import MAX_CHUNK_ROWS, OVERHEAD, TASK_SECONDS, chunk_size, design_seconds
+    from pms.studies.run import MAX_CHUNK_ROWS, OVERHEAD, TASK_SECONDS, chunk_size, design_seconds
     from pms_analytic.model.options import Options
 
     for opts in (Options(), Options(kinematics="exact"), Options(engine="compiled")):

@@ -30,6 +30,8 @@ import sys
 import time
 from typing import Any, Callable, Iterable, Iterator
 
+__all__ = ["Pool", "WorkerFault", "run_jobs", "address_problem", "default_workers"]
+
 THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 RETRIES = 2  #: a job whose local worker died is submitted again at most this many times
 CONNECT_SECONDS = 10.0  #: the time a Dask scheduler has to answer (env PMS_DASK_CONNECT_SECONDS)
@@ -75,8 +77,9 @@ def _worker_start(parent: int) -> None:
 
 
 def run_jobs(fn: Callable[[Any], Any], jobs: Iterable[Any], workers: int = 1,
-             scheduler: str | None = None) -> Iterator[tuple[int, Any]]:
-    """Yield (index into ``jobs``, result) as each job finishes (see the module docstring)."""
+             scheduler: Any = None) -> Iterator[tuple[int, Any]]:
+    """Yield (index into ``jobs``, result) as each job finishes (see the module docstring);
+    ``scheduler`` a Dask scheduler's address or a ``distributed.Client`` (see ``Pool``)."""
     with Pool(workers, scheduler) as pool:
         yield from pool.run(fn, jobs)
 
@@ -99,17 +102,24 @@ def _seconds(variable: str, default: float) -> float:
 
 class Pool:
     """Workers kept for many rounds of jobs (the optimiser's generations): local processes
-    started once, or one connection to a Dask scheduler; a context manager."""
+    started once, or one connection to a Dask scheduler; a context manager.  ``scheduler``
+    is a Dask scheduler's address ('tcp://HOST:PORT'; the connection is closed with the
+    pool) or a ``distributed.Client`` (used as it is and left open)."""
 
-    def __init__(self, workers: int = 1, scheduler: str | None = None):
+    def __init__(self, workers: int = 1, scheduler: Any = None):
         self.workers = workers
-        self.scheduler = scheduler
         self._pool = None
         self._client = None
+        self._own_client = True
+        if scheduler is not None and not isinstance(scheduler, str):  # a distributed.Client
+            self._client, self._own_client = scheduler, False
+            scheduler = getattr(getattr(scheduler, "scheduler", None), "address", None) or "of the Dask client"
+        self.scheduler: str | None = scheduler
         self._saved: dict = {}
         self._lost: float | None = None  # when the Dask client began reconnecting
-        if scheduler is not None and address_problem(scheduler):
-            raise WorkerFault(address_problem(scheduler))
+        problem = address_problem(scheduler) if scheduler is not None and self._own_client else None
+        if problem:
+            raise WorkerFault(problem)
         self.connect_seconds = _seconds("PMS_DASK_CONNECT_SECONDS", CONNECT_SECONDS)
         self.no_worker_seconds = _seconds("PMS_DASK_NO_WORKER_SECONDS", NO_WORKER_SECONDS)
 
@@ -122,7 +132,7 @@ class Pool:
     def close(self) -> None:
         """Stop the local processes (or close the connection)."""
         self._stop_processes(wait=exc_free())
-        if self._client is not None:
+        if self._client is not None and self._own_client:
             try:
                 self._client.close(timeout=self.connect_seconds)
             except Exception:  # a scheduler that went away: nothing left to close

@@ -30,13 +30,10 @@ from pms_analytic.model.output import CSV_COLUMNS, FLAGS
 from pms_analytic.model.requirements import CaseQuantities, Check, Requirement, RowVerdict, check, verdict
 from pms_analytic.model.study import DESIGN_COLUMN, RESERVED, Parameter
 
-#: per-design numbers kept for the summary, the figure and the optimiser (besides the
-#: requirements' values): name -> what
-DESIGN_METRICS = ("max_cg_translation_mm", "max_cg_rotation_deg", "max_mount_travel_mm", "max_mount_force_N",
-                  "min_decoupling_percent", "mean_decoupling_percent",
-                  *(f"frequency_mode{j}_Hz" for j in range(1, 7)),
-                  *(f"decoupling_mode{j}_percent" for j in range(1, 7)))
+from pms.studies.metrics import DESIGN_METRICS, design_metrics
 
+__all__ = ["DESIGN_METRICS", "ChunkJob", "ChunkOutput", "case_quantities", "chunk_table", "parquet_bytes", "evaluate",
+           "run_chunk", "summary_notes"]
 
 @dataclass(frozen=True)
 class ChunkJob:
@@ -94,27 +91,6 @@ def case_quantities(res: DesignResults) -> CaseQuantities:
     """The per-case quantities of the requirements, from the results."""
     return CaseQuantities(res.cases, res.mounts, res.cg_mm, res.cg_deg, res.deflection_mm, res.force_N,
                           res.converged)
-
-
-def design_metrics(res: DesignResults) -> np.ndarray:
-    """(D, len(DESIGN_METRICS)) per-design numbers (see ``DESIGN_METRICS``); a design with a
-    case that did not converge gets NaN for the case-based ones."""
-    D = res.converged.shape[0]
-    out = np.full((D, len(DESIGN_METRICS)), np.nan)
-    ok = res.converged.all(axis=1) if res.converged.size else np.ones(D, dtype=bool)
-    if res.cases:
-        with np.errstate(invalid="ignore"):
-            out[:, 0] = np.linalg.norm(res.cg_mm, axis=-1).max(axis=1)
-            out[:, 1] = np.linalg.norm(res.cg_deg, axis=-1).max(axis=1)
-            out[:, 2] = np.abs(res.deflection_mm).max(axis=(1, 2, 3))
-            out[:, 3] = np.linalg.norm(res.force_N, axis=-1).max(axis=(1, 2))
-        out[~ok, :4] = np.nan
-    if res.frequencies_Hz is not None:
-        out[:, 4] = res.decoupling_percent.min(axis=1)
-        out[:, 5] = res.decoupling_percent.mean(axis=1)
-        out[:, 6:12] = res.frequencies_Hz
-        out[:, 12:18] = res.decoupling_percent
-    return out
 
 
 def _dictionary(indices: np.ndarray, names: Sequence[str]):
@@ -220,7 +196,8 @@ def run_chunk(job: ChunkJob) -> ChunkOutput:
     converged = res.static_converged & (res.converged.all(axis=1) if res.converged.size else True)
     design_pass = rv.design_pass & converged if rv is not None else converged
     table = parquet_bytes(chunk_table(res, job.parameters, job.values, job.start, rv))
-    return ChunkOutput(job.index, table, hashlib.sha256(table).hexdigest(), design_metrics(res), required, satisfied,
+    metrics = design_metrics(case_quantities(res), res.frequencies_Hz, res.decoupling_percent)
+    return ChunkOutput(job.index, table, hashlib.sha256(table).hexdigest(), metrics, required, satisfied,
                        design_pass, converged, int((~res.converged).sum()))
 
 
