@@ -38,8 +38,8 @@ from pms.studies.summary import SAMPLE, Summary, summary_text
 if TYPE_CHECKING:
     import pyarrow as pa
 
-__all__ = ["run_sweep", "SweepResult", "SweepInterrupted", "Executor", "chunk_size", "design_seconds",
-           "MAX_DESIGNS"]
+__all__ = ["MAX_DESIGNS", "Executor", "SweepInterrupted", "SweepResult", "chunk_size", "design_seconds", "read_inputs",
+           "run_sweep"]
 
 #: measured solve time per design-case (s) by (kinematics, engine), chunk included (table,
 #: requirements); benchmarks/bench_sweep.py and the compiled-kernel figures of the README
@@ -180,9 +180,10 @@ class SweepResult:
         return summary_text(self.summary, self.study, self.options, self.designs, self.cases)
 
 
-def _paths(model: Model | str | os.PathLike[str], study: Study | str | os.PathLike[str],
+def read_inputs(model: Model | str | os.PathLike[str], study: Study | str | os.PathLike[str],
            sampled: bool = True) -> tuple[Model, Study, str, str]:
-    """The model and study (read when given as paths) and their files ('' when built in code)."""
+    """The model and the study, each read when given as a path (``read_model``, ``read_study``
+    with ``sampled``), and the files they came from ('' for a model built in code)."""
     from pms_analytic.model.reader import read_model
     from pms_analytic.model.study import read_study
 
@@ -241,7 +242,7 @@ def run_sweep(model: Model | str | os.PathLike[str], study: Study | str | os.Pat
     SweepInterrupted
         Interrupted; the finished chunks are kept with ``out``.
     """
-    model, study, model_path, study_path = _paths(model, study)
+    model, study, model_path, study_path = read_inputs(model, study)
     options = options or Options()
     out_path = os.fspath(out) if out is not None else None
     inputs = model_inputs(model_path, study_path) if model_path else [study_path]
