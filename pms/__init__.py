@@ -1,4 +1,87 @@
-"""pms: the command line and everything that uses both the analytic solver (pms_analytic)
-and the MuJoCo check (pms_mujoco): cross-check, validation report, plots."""
+"""pms: powertrain mounting systems under quasi-static loads (Shangguan & Chen 2012), with the
+modes, the frequency response, design studies and the MuJoCo cross-checks.
+
+The public API is this package's ``__all__``; each name is imported when it is first used
+(PEP 562), so that ``import pms`` and ``pms solve`` load nothing they do not need::
+
+    import pms
+
+    model = pms.read_model("models/shangguan2011.toml")
+    system = pms.analyse(model, options=pms.Options(kinematics="exact"))
+    dead_weight = pms.operating_modes(system, [None])[0]
+    result = pms.run_sweep(model, "models/studies/shangguan2011_lhs.toml", out="table.parquet")
+
+Below it: ``pms_analytic`` (the model, the statics, the linear analysis), ``pms_mujoco`` (the
+independent MuJoCo check) and ``pms.studies``, ``pms.checks``, ``pms.report``, ``pms.cli``.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.2.0"
+
+#: every public name and the module it lives in (imported on first use)
+_WHERE: dict[str, str] = {
+    # the model and its options
+    "read_model": "pms_analytic.model.reader",
+    "ModelError": "pms_analytic.model.model",
+    "Options": "pms_analytic.model.options",
+    # the statics
+    "analyse": "pms_analytic.statics.analysis",
+    "SolvedSystem": "pms_analytic.statics.analysis",
+    # the linear analysis: modes, frequency response, engine excitations
+    "operating_modes": "pms_analytic.linear.modes",
+    "frequency_response": "pms_analytic.linear.frf",
+    "order_frequency": "pms_analytic.linear.excitation",
+    "inline4_second_order": "pms_analytic.linear.excitation",
+    "torque_pulse": "pms_analytic.linear.excitation",
+    # design studies
+    "read_study": "pms_analytic.model.study",
+    "run_sweep": "pms.studies.run",
+    "SweepResult": "pms.studies.run",
+    "optimize": "pms.studies.optimize",
+    "OptimizeResult": "pms.studies.optimize",
+    # the MuJoCo cross-checks and model
+    "crosscheck": "pms.checks.statics",
+    "modes_crosscheck": "pms.checks.modes",
+    "frf_crosscheck": "pms.cli.commands.frf",
+    "generate_mjcf": "pms_mujoco.mjcf",
+    "load_system": "pms_mujoco.system",
+}
+
+__all__ = sorted(_WHERE)
+
+if TYPE_CHECKING:  # what the type checker and the API page see; at run time: __getattr__
+    from pms_analytic.linear.excitation import inline4_second_order, order_frequency, torque_pulse
+    from pms_analytic.linear.frf import frequency_response
+    from pms_analytic.linear.modes import operating_modes
+    from pms_analytic.model.model import ModelError
+    from pms_analytic.model.options import Options
+    from pms_analytic.model.reader import read_model
+    from pms_analytic.model.study import read_study
+    from pms_analytic.statics.analysis import SolvedSystem, analyse
+    from pms_mujoco.mjcf import generate_mjcf
+    from pms_mujoco.system import load_system
+
+    from pms.checks.modes import modes_crosscheck
+    from pms.checks.statics import crosscheck
+    from pms.cli.commands.frf import frf_crosscheck
+    from pms.studies.optimize import OptimizeResult, optimize
+    from pms.studies.run import SweepResult, run_sweep
+
+
+def __getattr__(name: str) -> Any:
+    """A public name, imported from its module when first asked for (PEP 562)."""
+    where = _WHERE.get(name)
+    if where is None:
+        raise AttributeError(f"module 'pms' has no attribute {name!r}")
+    value = getattr(importlib.import_module(where), name)
+    globals()[name] = value  # the next look-up does not come here
+    return value
+
+
+def __dir__() -> list[str]:
+    """The public names and the module's own."""
+    return sorted(set(globals()) | set(__all__))

@@ -115,7 +115,11 @@ def violations(graph: dict[str, set[str]]) -> list[str]:
 
 def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
     """Every import cycle among the modules of ``graph`` (its strongly connected components
-    of more than one module, each sorted; an import inside a function counts the same)."""
+    of more than one module, each sorted; an import inside a function counts the same).  An
+    import of a module's own ancestor package (``from pms import plots`` in ``pms.cli``) is
+    left out: Python has run that package's ``__init__`` before the module anyway, so it
+    closes no cycle (``pms/__init__`` names the whole public API, imported lazily)."""
+    graph = {v: {w for w in deps if not v.startswith(w + ".")} for v, deps in graph.items()}
     index: dict[str, int] = {}
     low: dict[str, int] = {}
     stack: list[str] = []

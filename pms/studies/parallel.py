@@ -37,7 +37,7 @@ RETRIES = 2  #: a job whose local worker died is submitted again at most this ma
 CONNECT_SECONDS = 10.0  #: the time a Dask scheduler has to answer (env PMS_DASK_CONNECT_SECONDS)
 NO_WORKER_SECONDS = 60.0  #: the time a Dask cluster may be without workers (env PMS_DASK_NO_WORKER_SECONDS)
 POLL_SECONDS = 0.5  #: how often a Dask run looks at its cluster while it waits
-_ADDRESS = re.compile(r"^(tcp|tls|ws|wss|inproc|ucx)://[^\s/]+$")
+_ADDRESS = re.compile(r"^((tcp|tls|ws|wss|ucx)://[^\s/]+|inproc://\S+)$")  # inproc: HOST/PID/N
 PR_SET_PDEATHSIG = 1  #: prctl option (linux/prctl.h)
 
 
