@@ -2,7 +2,7 @@
 
     PYTHONPATH=. python benchmarks/bench_chunks.py [--designs 4000] [--engine numpy]
 
-For the chunk size ``pms sweep`` chooses (``sweep_command.chunk_size``), in one run: the
+For the chunk size ``pms sweep`` chooses (``pms.studies.run.chunk_size``), in one run: the
 solve time of a chunk in the worker (timed inside the task), the wall time of all chunks on
 2 local processes and on a 2-worker Dask LocalCluster, and the round trip of an empty task
 on each; overhead = 1 - (sum of in-task times / workers) / wall, after a warm-up round.
