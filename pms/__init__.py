@@ -51,7 +51,11 @@ _WHERE: dict[str, str] = {
     "load_system": "pms_mujoco.system",
 }
 
-__all__ = sorted(_WHERE)
+__all__ = [
+    "ModelError", "OptimizeResult", "Options", "SolvedSystem", "SweepResult", "analyse", "crosscheck", "frequency_response",
+    "frf_crosscheck", "generate_mjcf", "inline4_second_order", "load_system", "modes_crosscheck", "operating_modes",
+    "optimize", "order_frequency", "read_model", "read_study", "run_sweep", "torque_pulse",
+]
 
 if TYPE_CHECKING:  # what the type checker and the API page see; at run time: __getattr__
     from pms_analytic.linear.excitation import inline4_second_order, order_frequency, torque_pulse

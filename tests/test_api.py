@@ -87,6 +87,7 @@ def cli_table(tmp_path, study):
 
 def test_every_public_name_resolves_and_is_documented():
     assert 15 <= len(pms.__all__) <= 25 and len(set(pms.__all__)) == len(pms.__all__)
+    assert set(pms.__all__) == set(pms._WHERE)  # every name listed is one the package knows where to find
     for name in pms.__all__:
         obj = getattr(pms, name)
         assert obj.__doc__ and obj.__doc__.strip(), name

@@ -126,7 +126,7 @@ def fingerprint(model_path: str, study_path: str, inputs: Sequence[str], options
     """What a resumed sweep must share with the interrupted one: the model's and the study's
     contents (as data, so a changed comment does not count), every other file the model reads
     (its CSV curves: by SHA-256), the options, the number of designs and the chunking."""
-    files = {}
+    files: dict[str, str | None] = {}
     for f in inputs:
         if os.path.realpath(f) not in (os.path.realpath(model_path), os.path.realpath(study_path)):
             try:

@@ -188,9 +188,9 @@ def read_inputs(model: Model | str | os.PathLike[str], study: Study | str | os.P
     from pms_analytic.model.study import read_study
 
     if not isinstance(model, Model):
-        model = read_model(model)
+        model = read_model(Path(model))
     if not isinstance(study, Study):
-        study = read_study(study, model, sampled=sampled)
+        study = read_study(Path(study), model, sampled=sampled)
     return model, study, model.source, study.source
 
 

@@ -97,6 +97,7 @@ def summary_text(s: Summary, study: Study, options: Options, D: int, K: int, nam
         if not col.size:
             continue
         pct = np.percentile(col, PERCENTILES)
+        assert s.low is not None and s.high is not None  # set with the first chunk that has a finite value
         rows.append([name, f"{s.low[i]:.4g}", *(f"{v:.4g}" for v in pct), f"{s.high[i]:.4g}"])
     widths = [max(len(r[j]) for r in [header] + rows) for j in range(len(header))]
     for r in [header, ["-" * w for w in widths]] + rows:
