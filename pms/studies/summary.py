@@ -13,9 +13,7 @@ import numpy as np
 from pms_analytic.model.options import Options
 from pms_analytic.model.study import Study
 
-from pms.studies.sweep import summary_notes
-
-__all__ = ["SAMPLE", "PERCENTILES", "Summary", "summary_text"]
+__all__ = ["SAMPLE", "PERCENTILES", "Summary", "summary_text", "summary_notes"]
 
 SAMPLE = 100_000  #: percentiles and the figure use at most this many designs (every k-th)
 PERCENTILES = (5, 50, 95)
@@ -104,3 +102,18 @@ def summary_text(s: Summary, study: Study, options: Options, D: int, K: int, nam
         lines.append("  ".join(c.ljust(w) if j == 0 else c.rjust(w) for j, (c, w) in enumerate(zip(r, widths))))
     lines += summary_notes(s.metric_names, s.high)
     return "\n".join(lines) + "\n"
+
+
+def summary_notes(metric_names: Sequence[str], high: np.ndarray | None) -> list[str]:
+    """Footnote lines for the summary's table of outputs: a decoupling above 100 % (the
+    largest over the designs in ``high``, per metric) is what products of inertia give, not
+    an error: with them the kinetic-energy distribution has negative entries beside the
+    dominant one (each mode's column still sums to 100 %; docs/method.md, the modes section)."""
+    if high is None:
+        return []
+    over = [n for n, h in zip(metric_names, high) if "decoupling" in n and np.isfinite(h) and h > 100.0]
+    if not over:
+        return []
+    return [f"Note: {', '.join(over)} above 100 %: with products of inertia the kinetic-energy distribution "
+            "has negative entries beside the dominant one (each mode's shares still sum to 100 %), so a dominant "
+            "share can exceed 100 %; it is not an error (docs/method.md section 7.2)."]

@@ -31,6 +31,7 @@ from pms_analytic.model.requirements import CaseQuantities, Check, Requirement, 
 from pms_analytic.model.study import DESIGN_COLUMN, RESERVED, Parameter
 
 from pms.studies.metrics import DESIGN_METRICS, design_metrics
+from pms.studies.summary import summary_notes  # the summary's footnotes, named here as before
 
 __all__ = ["DESIGN_METRICS", "ChunkJob", "ChunkOutput", "case_quantities", "chunk_table", "parquet_bytes", "evaluate",
            "run_chunk", "summary_notes"]
@@ -199,18 +200,3 @@ def run_chunk(job: ChunkJob) -> ChunkOutput:
     metrics = design_metrics(case_quantities(res), res.frequencies_Hz, res.decoupling_percent)
     return ChunkOutput(job.index, table, hashlib.sha256(table).hexdigest(), metrics, required, satisfied,
                        design_pass, converged, int((~res.converged).sum()))
-
-
-def summary_notes(metric_names: Sequence[str], high: np.ndarray | None) -> list[str]:
-    """Footnote lines for the summary's table of outputs: a decoupling above 100 % (the
-    largest over the designs in ``high``, per metric) is what products of inertia give, not
-    an error: with them the kinetic-energy distribution has negative entries beside the
-    dominant one (each mode's column still sums to 100 %; docs/method.md, the modes section)."""
-    if high is None:
-        return []
-    over = [n for n, h in zip(metric_names, high) if "decoupling" in n and np.isfinite(h) and h > 100.0]
-    if not over:
-        return []
-    return [f"Note: {', '.join(over)} above 100 %: with products of inertia the kinetic-energy distribution "
-            "has negative entries beside the dominant one (each mode's shares still sum to 100 %), so a dominant "
-            "share can exceed 100 %; it is not an error (docs/method.md section 7.2)."]
