@@ -453,12 +453,12 @@ def test_a_second_sweep_into_the_same_table_is_refused_and_the_first_is_unharmed
     study = slow_study(tmp_path, 600)
     table = tmp_path / "t.csv"
     ref = tmp_path / "ref.csv"
-    assert pms("sweep", PAPER_MODEL, study, "-o", ref, "--kinematics", "exact", "--workers", 1,
-               "--chunk", 50).returncode == 0
-    first = start("sweep", PAPER_MODEL, study, "-o", table, "--kinematics", "exact", "--workers", 1, "--chunk", 50)
+    slow = ("--kinematics", "exact", "--engine", "numpy")  # the first sweep must outlast the second's start-up
+    assert pms("sweep", PAPER_MODEL, study, "-o", ref, *slow, "--workers", 1, "--chunk", 50).returncode == 0
+    first = start("sweep", PAPER_MODEL, study, "-o", table, *slow, "--workers", 1, "--chunk", 50)
     assert wait_for(lambda: Path(f"{table}.lock").exists() and done_chunks(table) >= 1, 60)
     for extra in ((), ("--resume",)):
-        p = pms("sweep", PAPER_MODEL, study, "-o", table, "--kinematics", "exact", "--chunk", 50, *extra)
+        p = pms("sweep", PAPER_MODEL, study, "-o", table, *slow, "--chunk", 50, *extra)
         assert p.returncode == 2 and f"another pms sweep (pid {first.pid}) is writing this table" in p.stderr
     _, err = first.communicate(timeout=120)
     assert first.returncode == 0, err

@@ -522,14 +522,21 @@ def assemble_table(parts: Path, nchunks: int, output: str, inputs: Sequence[str]
     import pyarrow.csv as pacsv
     import pyarrow.parquet as pq
 
+    from pms.studies.sweep import parquet_options
+
+    parquet = Path(output).suffix.lower() == ".parquet"
     with open_output(output, inputs) as fh:
         writer = None
         try:
+            if parquet and nchunks == 1:  # the one chunk's file is the table: copied, not decoded and encoded again
+                with open(parts / f"{_stem(0)}.parquet", "rb") as src:
+                    shutil.copyfileobj(src, fh, 1 << 20)
+                nchunks = 0
             for i in range(nchunks):
                 t = pq.read_table(parts / f"{_stem(i)}.parquet")
                 if writer is None:
-                    if Path(output).suffix.lower() == ".parquet":
-                        writer = pq.ParquetWriter(fh, t.schema)
+                    if parquet:
+                        writer = pq.ParquetWriter(fh, t.schema, **parquet_options(t.schema))
                     else:
                         writer = pacsv.CSVWriter(fh, t.schema, write_options=pacsv.WriteOptions(quoting_header="none"))
                 writer.write_table(t)

@@ -115,25 +115,36 @@ def _tie_to_sources(dispatcher) -> None:
 SHORT_TABLE = 8  #: up to this many breakpoints a law's segment is found by counting, beyond by bisection
 
 
+@kernel
+def _bisect(x: float, i: int, breakpoints: np.ndarray) -> int:
+    """The number of breakpoints of law ``i`` below x, by bisection (a measured curve's
+    hundred: 12 ns instead of 35 for 91 points).  A function of its own, not inlined into
+    ``spring``: with this loop inlined beside the counting one, the kernels that evaluate
+    five-range laws ran 1.7x slower (measured: 33 against 19 us per design-case)."""
+    j = 0
+    hi = breakpoints.shape[1]
+    while j < hi:
+        mid = (j + hi) >> 1
+        if x > breakpoints[i, mid]:
+            j = mid + 1
+        else:
+            hi = mid
+    return j
+
+
 @kernel(inline=True)
 def spring(x: float, i: int, breakpoints: np.ndarray, origins: np.ndarray,
            coefficients: np.ndarray) -> tuple[float, float, int]:
     """Force, slope and 0-based segment of law ``i`` of a ``PackedLaws`` table at deflection
     ``x`` (segments half-open on the left: the number of breakpoints below x; +inf padding
     never counts).  The same Horner arithmetic as ``PackedLaws.evaluate_in``."""
-    j = 0  # the number of breakpoints below x (they ascend; the +inf padding never counts)
     width = breakpoints.shape[1]
     if width <= SHORT_TABLE:  # a few: counted without a branch
+        j = 0  # the number of breakpoints below x (they ascend; the +inf padding never counts)
         for m in range(width):
             j += x > breakpoints[i, m]
-    else:  # a measured curve's hundred: by bisection, 12 ns instead of 35 for 91 points
-        hi = width
-        while j < hi:
-            mid = (j + hi) >> 1
-            if x > breakpoints[i, mid]:
-                j = mid + 1
-            else:
-                hi = mid
+    else:
+        j = _bisect(x, i, breakpoints)
     c3 = coefficients[i, j, 0]
     c2 = coefficients[i, j, 1]
     c1 = coefficients[i, j, 2]

@@ -84,10 +84,32 @@ def evaluate(problem, x, r, J, jacobian):
     Per connection: U_A = t_A + theta_A x arm_A (eq 4), e = e0 + A (U_A - U_B) and the
     rotations likewise (eq 7, 14-15, 25), F = A^T f(e), M = A^T m(phi) (eq 8-11); side A
     takes -F and -(R_A x F) + U_A x F0 - M with R_A = arm_A + U_A the updated arm (eq 12-13,
-    19-24; the conventional model keeps the Table 2 arm), side B the opposite."""
+    19-24; the conventional model keeps the Table 2 arm), side B the opposite.
+
+    At x = 0 (where Newton starts every row) everything but the load is that of the row's
+    design alone: the first such evaluation of design d is kept in the problem's memo arrays
+    and the design's next rows copy it (the load added last, as always: the same numbers)."""
     (nb, nc, ia, ib, A, arm_a, arm_b, moving, e0, F0, scale, ext, breakpoints, origins, coefficients,
-     W, e, F, M, seg) = problem
+     W, e, F, M, seg, d, memo_d, memo_r, memo_J, memo_e, memo_F, memo_M, memo_seg) = problem
     n = 6 * nb
+    start = jacobian  # at x = 0 with the Jacobian: the same for every case of design d but the load
+    for i in range(n):
+        if x[i] != 0.0:
+            start = False
+            break
+    if start and memo_d[0] == d:  # kept from the design's previous case: the same numbers, not computed again
+        for i in range(n):
+            r[i] = memo_r[i] + ext[i]
+            for j in range(n):
+                J[i, j] = memo_J[i, j]
+        for i in range(6 * nc):
+            e[i] = memo_e[i]
+            seg[i] = memo_seg[i]
+        for c in range(nc):
+            for i in range(3):
+                F[c, i] = memo_F[c, i]
+                M[c, i] = memo_M[c, i]
+        return
     for i in range(n):
         r[i] = 0.0
     if jacobian:
@@ -227,6 +249,19 @@ def evaluate(problem, x, r, J, jacobian):
                         J[ob + p, oa + 3 + q] -= W[KSA, p, q]
                         J[ob + 3 + p, oa + q] += W[SRBKT, p, q]
                         J[ob + 3 + p, oa + 3 + q] += W[KR, p, q] - W[SRBKSA, p, q]
+    if start:  # kept for the design's next case
+        memo_d[0] = d
+        for i in range(n):
+            memo_r[i] = r[i]
+            for j in range(n):
+                memo_J[i, j] = J[i, j]
+        for i in range(6 * nc):
+            memo_e[i] = e[i]
+            memo_seg[i] = seg[i]
+        for c in range(nc):
+            for i in range(3):
+                memo_F[c, i] = F[c, i]
+                memo_M[c, i] = M[c, i]
     for i in range(n):  # the loads last, as the numpy residual adds them
         r[i] += ext[i]
 
@@ -253,6 +288,13 @@ def solve_rows(r0, r1, nb, nc, ia, ib, A, arm_a, arm_b, geometry_of, moving, e0,
     ext = np.empty(n)
     Fw = np.empty((nc, 3))
     Mw = np.empty((nc, 3))
+    memo_d = np.full(1, -1, dtype=np.int64)  # the design whose x = 0 evaluation the memo arrays hold
+    memo_r = np.empty(n)
+    memo_J = np.empty((n, n))
+    memo_e = np.empty(6 * nc)
+    memo_F = np.empty((nc, 3))
+    memo_M = np.empty((nc, 3))
+    memo_seg = np.empty(6 * nc, dtype=np.int64)
     for row in range(r0, r1):
         d = design[row]
         g = geometry_of[d]
@@ -263,7 +305,8 @@ def solve_rows(r0, r1, nb, nc, ia, ib, A, arm_a, arm_b, geometry_of, moving, e0,
         for i in range(6):
             ext[i] += loads[row, i]
         problem = (nb, nc, ia, ib, A[g], arm_a[g], arm_b[g], moving, e0[d], F0[d], scale[d], ext,
-                   breakpoints, origins, coefficients, W, E[row], Fw, Mw, seg[row])
+                   breakpoints, origins, coefficients, W, E[row], Fw, Mw, seg[row],
+                   d, memo_d, memo_r, memo_J, memo_e, memo_F, memo_M, memo_seg)
         x = X[row]
         for i in range(n):
             x[i] = 0.0
