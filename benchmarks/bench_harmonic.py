@@ -31,7 +31,9 @@ import numpy as np
 
 from timing import cpu_name
 
-from pms.cli.commands import frf as frf_command
+from pms.checks.frf import band_frequencies, frf_crosscheck
+from pms_analytic.linear.excitation import band, inline4_excitation
+from pms_analytic.linear.frf_run import run_frf
 from pms_analytic.statics.analysis import analyse
 from pms_analytic.model.options import Options
 from pms_analytic.model.reader import read_model
@@ -85,14 +87,12 @@ def crosscheck(callback: str):
         system = analyse(model, [], options=options)
         rpm = np.arange(700.0, 6500.1, 50.0)
         f = 2 * rpm / 60
-        args = argparse.Namespace(order=None, inline4=[0.5, 43.0, 140.0], cylinder_axis=None, rpm=rpm,
-                                  frequencies=None, force=None, moment=None, torque_pulse=None)
-        exc = frf_command.excitation_from(args, model, lambda msg: (_ for _ in ()).throw(SystemExit(msg)))
+        exc = inline4_excitation(0.5, 43.0, 140.0, band(rpm=rpm, order=2.0, engine=True))
         assert np.allclose(exc.frequencies_Hz, f)
-        run = frf_command.run_frf(system, None, exc)
+        run = run_frf(system, None, exc)
         t0 = time.perf_counter()
-        check = frf_command.frf_crosscheck(model, options, exc.direction, None, frf_command.band_frequencies(run),
-                                           dynamic=True, printed=run)
+        check = frf_crosscheck(model, options, exc.direction, None, band_frequencies(run),
+                               dynamic=True, printed=run)
         return time.perf_counter() - t0, check
     finally:
         harmonic.harmonic_response = original

@@ -359,7 +359,7 @@ def test_mujoco_forced_harmonically_agrees_with_the_frequency_response():
     loss factor on the third (MuJoCo: eta k / w at each frequency), a force with a moment:
     MuJoCo's steady amplitudes below, near and above the modes within FRF_REL of the frequency
     response, the run settled, the phases within 0.1 deg."""
-    from pms.cli.commands.frf import frf_crosscheck
+    from pms.checks.frf import frf_crosscheck
 
     model = parse_model(model_text(THREE, mass=120.0, inertia=[6.0, 4.5, 5.5, 0.3, -0.2, 0.1]))
     check = frf_crosscheck(model, Options(), np.array([0.3, 0.2, 1.0, 0.02, 0.0, -0.03]))
@@ -412,7 +412,8 @@ def test_pms_frf_crosscheck_checks_the_band_asked_for(tmp_path):
 def test_the_band_check_takes_the_peak_inside_the_band(paper_model):
     """A band around the modes: the middle frequency checked is the band's largest peak of the
     CG response per unit load (a local maximum), not an end."""
-    from pms.cli.commands.frf import band_frequencies, run_frf
+    from pms.checks.frf import band_frequencies
+    from pms_analytic.linear.frf_run import run_frf
     from types import SimpleNamespace
 
     system = analyse(paper_model, [], options=Options())

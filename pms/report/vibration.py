@@ -8,7 +8,7 @@ about the crankshaft axis (Yp for a model without one), FREQUENCIES log-spaced f
 F_HIGH Hz and 0 Hz (the static limit), as transmissibility plots (every mount's transmitted
 force per unit excitation) and a table of their static values and peaks; then the MuJoCo
 cross-check of the vertical force at three frequencies (below, near and above the modes:
-``pms.cli.commands.frf.frf_crosscheck``, exact kinematics, no dynamic factor, the struts with
+``pms.checks.frf.frf_crosscheck``, exact kinematics, no dynamic factor, the struts with
 MuJoCo's strut mass) with the effect of that strut mass beside it.
 
 ``vibration_section(run)`` gives the Markdown lines, ``figures(run)`` the PNGs by file name
@@ -23,10 +23,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from pms_analytic.model import tolerances as tol
+from pms_analytic.linear.excitation import band, force_excitation, moment_excitation
+from pms_analytic.linear.frf_run import FrfRun, damping_kind, damping_summary, run_frf, transmissibility
 
 from pms import plots
+from pms.checks.frf import FrfCrosscheck, frf_crosscheck
 from pms.report.markdown import table
-from pms.cli.commands.frf import Excitation, FrfCrosscheck, FrfRun, damping_kind, damping_summary, frf_crosscheck, run_frf, transmissibility
 
 CONFIG = ("generic", "all")  #: the configuration the section shows
 F_LOW, F_HIGH, FREQUENCIES = 0.5, 200.0, 300  #: Hz, Hz, log-spaced points (and 0 Hz)
@@ -59,11 +61,6 @@ class VibrationRun:
 _RUNS: dict[int, tuple[object, VibrationRun]] = {}
 
 
-def _excitation(kind: str, direction: np.ndarray, f: np.ndarray, text: str) -> Excitation:
-    unit = "N" if kind == "force" else "N m"
-    return Excitation(kind, unit, direction, np.ones(f.size), f, None, None, text, {})
-
-
 def vibration_run(run) -> VibrationRun:
     """The vibration results of a ``pms.report.validation.ModelRun`` (computed once per run object)."""
     key = id(run)
@@ -77,11 +74,11 @@ def vibration_run(run) -> VibrationRun:
         f = np.concatenate([[0.0], np.geomspace(F_LOW, F_HIGH, FREQUENCIES)])
         crank = model.powertrain.crank_axis
         axis = np.asarray(crank, float) if crank is not None else np.array([0.0, 1.0, 0.0])
-        force = run_frf(cc.paper, None, _excitation("force", np.array([0, 0, 1.0, 0, 0, 0]), f,
-                                                    "a vertical force (Zp) at the CG"))
-        moment = run_frf(cc.paper, None, _excitation("moment", np.concatenate([np.zeros(3), axis]), f,
-                                                     "a moment about the crankshaft axis at the CG"
-                                                     + ("" if crank is not None else " (Yp: no crank_axis given)")))
+        at = band(f)
+        force = run_frf(cc.paper, None, force_excitation((0.0, 0.0, 1.0), at, "a vertical force (Zp) at the CG"))
+        moment = run_frf(cc.paper, None, moment_excitation(
+            axis, at, "a moment about the crankshaft axis at the CG"
+            + ("" if crank is not None else " (Yp: no crank_axis given)")))
         check = frf_crosscheck(model, cc.exact.options, force.excitation.direction)
         out = VibrationRun(force, moment, check)
     _RUNS[key] = (run, out)

@@ -29,15 +29,28 @@ T_mean plus harmonics at the firing orders; an order's amplitude is given as a r
 mean, T_k = ratio T_mean.  The block carries the reaction, -T_k cos(k w t) about the
 crankshaft axis.  The mean torque belongs to the operating point (a load case), the pulse
 is the harmonic about it.
+
+Excitations (``Excitation``): the load of a frequency response over a band of frequencies
+(``band``: frequencies, or engine speeds and an order), made by ``force_excitation``,
+``moment_excitation``, ``inline4_excitation`` and ``torque_pulse_excitation`` (ValueError for
+a value they cannot take).  Each records its inputs (``parameters``, in the units they were
+given) and a one-line description for the output.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import Any, Sequence
 
 import numpy as np
 
+from pms_analytic.model import units
+from pms_analytic.model.output import num
+
 INLINE4_ORDER = 2.0  #: the order of an inline four's unbalanced (second-order) force
+#: a higher frequency is refused: far above any mount model, and (w^2 M) stays finite
+MAX_FREQUENCY_HZ = 1e6
 
 
 def crank_speed(rpm):
@@ -71,3 +84,144 @@ def torque_pulse(mean_torque: float, ratio: float) -> float:
     if not ratio >= 0:
         raise ValueError(f"torque pulse: the amplitude ratio must be >= 0, got {ratio:g}")
     return float(ratio) * abs(float(mean_torque))
+
+
+@dataclass(frozen=True)
+class Band:
+    """The frequencies of a frequency response and, for an engine excitation, its speeds.
+
+    Attributes:
+        frequencies_Hz: (nf,) Hz.
+        rpm: (nf,) the engine speeds at those frequencies, rev/min, or None (no order).
+        order: the excitation order (cycles per revolution), or None.
+    """
+
+    frequencies_Hz: np.ndarray
+    rpm: np.ndarray | None
+    order: float | None
+
+
+def band(frequencies_Hz: Sequence[float] | np.ndarray | None = None, rpm: Sequence[float] | np.ndarray | None = None,
+         order: float | None = None, *, engine: bool = False) -> Band:
+    """The band of ``frequencies_Hz`` (Hz), or of the engine speeds ``rpm`` (rev/min) at
+    ``order`` (f = order rpm / 60, ``order_frequency``); with frequencies and an order the
+    speeds are 60 f / order.  ``engine``: an engine excitation, whose speeds must be > 0.
+    ValueError for speeds without an order, an engine speed <= 0 or a frequency above
+    MAX_FREQUENCY_HZ."""
+    if rpm is not None:
+        if order is None:
+            raise ValueError("engine speeds need an order K (f = K rpm / 60)")
+        speeds = np.asarray(rpm, dtype=float)
+        f = order_frequency(speeds, order)
+    else:
+        if frequencies_Hz is None:
+            raise ValueError("give the frequencies or the engine speeds")
+        f = np.asarray(frequencies_Hz, dtype=float)
+        speeds = None if order is None else 60.0 * f / order
+    if engine and speeds is not None and not np.all(speeds > 0):
+        raise ValueError("an engine excitation needs engine speeds > 0")
+    if not np.all(f <= MAX_FREQUENCY_HZ):
+        raise ValueError(f"a frequency of {float(np.max(f)):.3g} Hz is above {MAX_FREQUENCY_HZ:g} Hz, the highest this "
+                         "command takes (far beyond any mount model)")
+    return Band(f, speeds, order)
+
+
+@dataclass(frozen=True)
+class Excitation:
+    """The harmonic load of a run, per frequency.
+
+    Attributes:
+        kind: 'force', 'moment', 'inline4' or 'torque_pulse'.
+        unit: 'N' (a force) or 'N m' (a moment).
+        direction: (6,) unit load direction (force, moment) in PCS.
+        amplitude: (nf,) the amplitude at each frequency (N or N m).
+        frequencies_Hz: (nf,).
+        rpm: (nf,) engine speeds, or None.
+        order: the excitation order, or None.
+        description: one line for the output.
+        parameters: the inputs, for JSON.
+    """
+
+    kind: str
+    unit: str
+    direction: np.ndarray
+    amplitude: np.ndarray
+    frequencies_Hz: np.ndarray
+    rpm: np.ndarray | None
+    order: float | None
+    description: str
+    parameters: dict[str, Any]
+
+    @property
+    def load(self) -> np.ndarray:
+        """(nf, 6) the load amplitude at each frequency (N, N m)."""
+        return self.amplitude[:, None] * self.direction[None, :]
+
+
+def unit_vector(v: Sequence[float] | np.ndarray, what: str) -> np.ndarray:
+    """``v`` (3,) scaled to length 1; ValueError naming ``what`` for the zero vector."""
+    a = np.asarray(v, dtype=float)
+    norm = float(np.linalg.norm(a))
+    if not norm > 0:
+        raise ValueError(f"{what} must not be the zero vector")
+    return a / norm
+
+
+def _vector_text(v: Sequence[float] | np.ndarray) -> str:
+    return ", ".join(num(x, 3) for x in v)
+
+
+def force_excitation(force_N: Sequence[float], at: Band, description: str | None = None) -> Excitation:
+    """A harmonic force ``force_N`` (3,) (N, PCS axes) at the CG, the same at every frequency
+    of ``at``; ``description``: the output's line (default: the force's components)."""
+    d = unit_vector(force_N, "the force")
+    nf = at.frequencies_Hz.size
+    return Excitation("force", "N", np.concatenate([d, np.zeros(3)]), np.full(nf, float(np.linalg.norm(force_N))),
+                      at.frequencies_Hz, at.rpm, at.order,
+                      description or f"harmonic force ({_vector_text(force_N)}) N at the CG, PCS axes",
+                      {"force_N": list(force_N)})
+
+
+def moment_excitation(moment_Nm: Sequence[float], at: Band, description: str | None = None) -> Excitation:
+    """A harmonic moment ``moment_Nm`` (3,) (N m, PCS axes) at the CG, the same at every
+    frequency of ``at``; ``description``: the output's line (default: its components)."""
+    d = unit_vector(moment_Nm, "the moment")
+    nf = at.frequencies_Hz.size
+    return Excitation("moment", "N m", np.concatenate([np.zeros(3), d]), np.full(nf, float(np.linalg.norm(moment_Nm))),
+                      at.frequencies_Hz, at.rpm, at.order,
+                      description or f"harmonic moment ({_vector_text(moment_Nm)}) N m at the CG, PCS axes",
+                      {"moment_Nm": list(moment_Nm)})
+
+
+def inline4_excitation(reciprocating_mass_kg: float, crank_radius_mm: float, rod_length_mm: float, at: Band,
+                       cylinder_axis: Sequence[float] | None = None) -> Excitation:
+    """An inline four's second-order force (``inline4_second_order``) along ``cylinder_axis``
+    (PCS, default Zp) over the engine speeds of ``at`` (order INLINE4_ORDER); the crank radius
+    and rod length in mm, as an engine's data sheet and the command line give them (recorded
+    so in ``parameters``).  ValueError for a band of another order or without speeds, and as
+    ``inline4_second_order``."""
+    if at.order != INLINE4_ORDER or at.rpm is None:
+        raise ValueError(f"the inline four's force is order {INLINE4_ORDER:g}: its band needs engine speeds at that order")
+    axis = unit_vector(cylinder_axis if cylinder_axis is not None else (0.0, 0.0, 1.0), "the cylinder axis")
+    amp = inline4_second_order(reciprocating_mass_kg, crank_radius_mm * units.MM, rod_length_mm * units.MM, at.rpm)
+    m, r, rod = reciprocating_mass_kg, crank_radius_mm, rod_length_mm
+    return Excitation("inline4", "N", np.concatenate([axis, np.zeros(3)]),
+                      np.asarray(amp, dtype=float).reshape(at.frequencies_Hz.size), at.frequencies_Hz, at.rpm, at.order,
+                      f"inline four, second order: 4 m r w^2 (r/l) with m {m:g} kg, r {r:g} mm, l {rod:g} mm, "
+                      f"along ({_vector_text(axis)}) (PCS), order 2",
+                      {"reciprocating_mass_kg": m, "crank_radius_mm": r, "rod_length_mm": rod,
+                       "cylinder_axis": axis.tolist()})
+
+
+def torque_pulse_excitation(mean_torque_Nm: float, ratio: float, crank_axis: Sequence[float], at: Band) -> Excitation:
+    """An order's torque pulse ``ratio`` x |``mean_torque_Nm``| (``torque_pulse``), its
+    reaction on the block about ``crank_axis`` (PCS), over the band ``at``.  ValueError as
+    ``torque_pulse``."""
+    amp = torque_pulse(mean_torque_Nm, ratio)
+    d = -unit_vector(crank_axis, "the crank axis")  # the reaction on the block
+    return Excitation("torque_pulse", "N m", np.concatenate([np.zeros(3), d]), np.full(at.frequencies_Hz.size, amp),
+                      at.frequencies_Hz, at.rpm, at.order,
+                      f"torque pulse {ratio:g} x {mean_torque_Nm:g} N m = {amp:g} N m about the crank axis "
+                      f"({_vector_text(crank_axis)}), its reaction on the block"
+                      + (f", order {at.order:g}" if at.order is not None else ""),
+                      {"mean_torque_Nm": mean_torque_Nm, "ratio": ratio, "crank_axis": list(map(float, crank_axis))})

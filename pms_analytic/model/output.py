@@ -124,7 +124,7 @@ def _row(cells: list[str], widths: list[int], label: bool) -> str:
                      for i, (c, w) in enumerate(zip(cells, widths))).rstrip()
 
 
-def _table(header: list[str], rows: list[list[str]], label: bool = True) -> list[str]:
+def text_table(header: list[str], rows: list[list[str]], label: bool = True) -> list[str]:
     """Aligned text table; ``label``: the first column is a name (left-aligned)."""
     widths = [max(len(r[i]) for r in [header] + rows) for i in range(len(header))]
     return [_row(r, widths, label) for r in [header, ["-" * w for w in widths]] + rows]
@@ -139,17 +139,17 @@ def case_text(c: CaseResult, description: str = "") -> str:
     lines = [f"Load case {c.name}{what}: {status}", "",
              "CG displacement from the static equilibrium (PCS)"]
     t, r = c.cg_translation_mm, c.cg_rotation_deg
-    lines += _table(["xp (mm)", "yp (mm)", "zp (mm)", "alpha (deg)", "beta (deg)", "gamma (deg)"],
+    lines += text_table(["xp (mm)", "yp (mm)", "zp (mm)", "alpha (deg)", "beta (deg)", "gamma (deg)"],
                     [[num(v, 3) for v in (*t, *r)]], label=False)
     lines += ["", "Mount deflection in LCS (total: static + load, mm) and reaction on the supported body (PCS, N)"]
     rows = [[m.name, *(num(v, 3) for v in m.deflection_mm), *(num(v, 2) for v in m.force_N),
              indices_text(m.range_translational, m.index_kind[:3])] for m in c.mounts]
-    lines += _table(["mount", "u", "v", "w", "Fx", "Fy", "Fz", "ranges u v w"], rows)
+    lines += text_table(["mount", "u", "v", "w", "Fx", "Fy", "Fz", "ranges u v w"], rows)
     if any(any(v != 0.0 for v in m.rotation_deg + m.moment_Nm) for m in c.mounts):
         lines += ["", "Mount rotation in LCS (total, deg) and reaction couple (PCS, N m)"]
         rows = [[m.name, *(num(v, 4) for v in m.rotation_deg), *(num(v, 3) for v in m.moment_Nm),
                  indices_text(m.range_rotational, m.index_kind[3:])] for m in c.mounts]
-        lines += _table(["mount", "ru", "rv", "rw", "Mx", "My", "Mz", "ranges ru rv rw"], rows)
+        lines += text_table(["mount", "ru", "rv", "rw", "Mx", "My", "Mz", "ranges ru rv rw"], rows)
     for wmsg in c.warnings:
         lines.append(f"warning: {wmsg}")
     return "\n".join(lines) + "\n"

@@ -4,6 +4,8 @@ Solver numbers are SI (N, N m); agreement tolerances are in the field's units (m
 as the acceptance criteria are stated.
 """
 
+from pms_analytic.model.units import DEG
+
 #: a case is converged only when every equilibrium equation is below this (N and N m)
 RESIDUAL_TOL = 1e-6
 #: Newton iterations allowed for one load step
@@ -52,6 +54,11 @@ RINGDOWN_REL = 1e-3
 #: (< 1e-4) and the small amplitude's nonlinearity (0.01 mm) take up well under it (measured
 #: 1e-5 to 1e-4 on the example models)
 FRF_REL = 5e-3
+#: the load of that cross-check is scaled so that the largest mount deflection amplitude is this
+#: (m, 0.01 mm) or the largest rotation amplitude this (rad, 0.01 deg): on the linear part of the
+#: curves, so that MuJoCo's nonlinear forces answer as the linearisation does
+FRF_CHECK_DEFLECTION_M = 1e-5
+FRF_CHECK_ROTATION_RAD = 0.01 * DEG
 
 #: ``pms solve`` in paper kinematics also solves the exact kinematics (what MuJoCo checks) and
 #: names each case whose answers differ by more than this (mm of CG translation or mount

@@ -1,0 +1,125 @@
+"""A frequency response as ``pms frf`` and the report give it (``run_frf``: the operating
+point's linearisation, the response to an ``Excitation`` and the modes there) and the results
+read off it: the transmissibility, each mount's peak force, the damping used.  SI, except
+``damping_summary`` (the file's units, for the output)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from pms_analytic.linear.excitation import Excitation
+from pms_analytic.linear.frf import STRUCTURAL, Linearisation, Response, linearise, solve
+from pms_analytic.linear.modes import operating_modes
+from pms_analytic.model import units
+from pms_analytic.model.model import Model, ModelError
+from pms_analytic.statics.analysis import SolvedSystem
+
+
+@dataclass(frozen=True)
+class FrfRun:
+    """A frequency response as the command reports it.
+
+    Attributes:
+        system: the solved system (the operating point's options).
+        point: 'static' or the load case's name.
+        excitation: the load.
+        lin: the linearisation.
+        response: the response.
+        modes_Hz: the six undamped mode frequencies at the point (struts condensed).
+        stable: the operating point's tangent stiffness has no negative eigenvalue.
+    """
+
+    system: SolvedSystem
+    point: str
+    excitation: Excitation
+    lin: Linearisation
+    response: Response
+    modes_Hz: tuple[float, ...]
+    stable: bool
+
+
+def need_inertia(model: Model) -> None:
+    """ModelError naming powertrain.inertia when the model has none (the mass matrix)."""
+    if model.powertrain.inertia is None:
+        raise ModelError(f"{model.source or model.name}: powertrain.inertia: not given; the frequency response needs "
+                         "the powertrain's inertia ([Ixx, Iyy, Izz, Ixy, Ixz, Iyz], kg m^2)")
+
+
+def run_frf(system: SolvedSystem, point: str | None, exc: Excitation, *, dynamic: bool = True) -> FrfRun:
+    """The frequency response of ``system`` at ``point`` (None: the dead weight's) to ``exc``."""
+    lin = linearise(system, point, dynamic=dynamic)
+    response = solve(lin, exc.frequencies_Hz, exc.load)
+    m = operating_modes(system, [point], dynamic=dynamic)[0]
+    return FrfRun(system, lin.point, exc, lin, response, tuple(m.frequencies_Hz), m.stable)
+
+
+def not_finite(run: FrfRun) -> str | None:
+    """Where the response of ``run`` is not finite (NaN or inf: an undamped resonance hit
+    exactly, or a load beyond double precision), in words; None when every number is."""
+    r = run.response
+    parts = [r.cg_translation, r.cg_rotation, r.transmitted.reshape(len(r.frequencies_Hz), -1)]
+    good = np.all(np.isfinite(np.concatenate([np.abs(p).reshape(len(r.frequencies_Hz), -1) for p in parts], axis=1)),
+                  axis=1) & np.isfinite(run.excitation.amplitude)
+    if good.all():
+        return None
+    first = float(r.frequencies_Hz[int(np.argmin(good))])
+    return (f"the frequency response is not finite (NaN or inf) at {int((~good).sum())} of {good.size} frequencies, "
+            f"the first {first:g} Hz: an undamped resonance hit exactly, or a load beyond double precision")
+
+
+def transmissibility(run: FrfRun) -> np.ndarray:
+    """(nf, nc, 3) |transmitted force component| per unit excitation amplitude (N/N, or
+    N/(N m) for a moment); NaN where the amplitude is 0."""
+    a = run.excitation.amplitude
+    safe = np.where(a > 0, a, np.nan)
+    return np.abs(run.response.transmitted[:, :, :3]) / safe[:, None, None]
+
+
+def damping_summary(lin: Linearisation) -> list[dict[str, Any]]:
+    """Per connection the damping used, in the file's units (N s/mm, N m s/deg, or the loss
+    factor)."""
+    out = []
+    for d in lin.damping:
+        row: dict[str, Any] = {"name": d.name}
+        for g, (key, conv, unit) in enumerate((("translational", units.MM, "N s/mm"), ("rotational", units.DEG, "N m s/deg"))):
+            kind = d.kinds[g]
+            if kind == STRUCTURAL:
+                row[key] = {"kind": kind, "loss_factor": d.loss_factor[3 * g:3 * g + 3].tolist()}
+            else:
+                row[key] = {"kind": kind, "damping": (d.viscous[3 * g:3 * g + 3] * conv).tolist(), "unit": unit}
+        out.append(row)
+    return out
+
+
+def damping_kind(lin: Linearisation) -> str:
+    """'viscous', 'structural' or 'mixed' (viscous and structural groups)."""
+    kinds = {("structural" if k == STRUCTURAL else "viscous") for d in lin.damping for k in d.kinds}
+    return kinds.pop() if len(kinds) == 1 else "mixed"
+
+
+def struts_text(run: FrfRun) -> str:
+    """How the struts enter: massless bodies condensed at each frequency, or none."""
+    if run.lin.n > 6:
+        return "massless, condensed exactly at each frequency"
+    return "no strut body (the simplified model: one mount per strut)" if run.system.model.struts else "none"
+
+
+def peaks(run: FrfRun) -> list[tuple[str, float, float, float]]:
+    """Per mount (name, peak |F| (N, the vector's amplitude sqrt(|Fx|^2 + |Fy|^2 + |Fz|^2)),
+    its frequency Hz, and |F| per unit excitation at the lowest frequency)."""
+    F = np.linalg.norm(np.abs(run.response.transmitted[:, :, :3]), axis=2)
+    out = []
+    a0 = run.excitation.amplitude[0]
+    for c, name in enumerate(run.lin.names):
+        k = int(np.argmax(F[:, c]))
+        out.append((name, float(F[k, c]), float(run.response.frequencies_Hz[k]), float(F[0, c] / a0) if a0 > 0 else math.nan))
+    return out
+
+
+def cg_response(response: Response) -> np.ndarray:
+    """(nf, 6) the CG's complex amplitudes in the output's units: translation mm, rotation deg."""
+    return np.concatenate([response.cg_translation / units.MM, response.cg_rotation / units.DEG], axis=1)
