@@ -31,15 +31,16 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
 from pms_analytic.model import tolerances as tol
 from pms_analytic.statics.analysis import STATIC, SolvedSystem, analyse
 from pms_analytic.model.model import Model
-from pms_analytic.linear.modes import Modes, StrutModes, operating_modes, operating_modes_with_struts
+from pms_analytic.linear.modes import Modes, StrutModes, has_dynamic_factor, operating_modes, operating_modes_with_struts
 from pms_analytic.model.options import Options
+from pms_analytic.model.output import num, text_table
 
 
 @dataclass(frozen=True)
@@ -268,3 +269,106 @@ def ringdowns(mj, name: str = STATIC) -> tuple:
     _, lin = mujoco_point(mj, name)
     mm = modes_of(lin, massless=False)
     return tuple(ringdown(mj, lin, mm, int(j)) for j in mm.powertrain_modes())
+
+
+def check_printed(system: SolvedSystem, strut_mass: float | None, dynamic: bool, points: list[Modes],
+                struts: list[StrutModes] | None) -> ModesCheck:
+    """The modes check against MuJoCo of the printed configuration (``pms modes --crosscheck``):
+    the same dynamic factors and strut mass; exact kinematics (the printed modes ``points``
+    themselves when they are exact, else the exact ones, with the printed paper ones kept to
+    say how far)."""
+    dynamic = dynamic and has_dynamic_factor(system)
+    if system.options.kinematics == "exact":
+        return check_solved(system, mujoco_system(system.model, system.options, strut_mass), strut_mass,
+                            dynamic=dynamic, printed=points, printed_struts=struts)
+    return modes_crosscheck(system.model, [c.name for c in system.cases], options=system.options,
+                            strut_mass=strut_mass, dynamic=dynamic, printed=points)
+
+
+def check_dict(check: ModesCheck) -> dict[str, Any]:
+    """The JSON form of a ``ModesCheck``."""
+    printed = dict(zip([p.name for p in check.points], check.printed_hz))
+    r, name, mode = check.printed_difference()
+    return {"mujoco_version": check.mujoco_version, "kinematics": "exact",
+            "stiffness": "tangent times the dynamic_factor" if check.dynamic else "static tangent",
+            "dynamic_factor_applied": check.dynamic, "printed_kinematics": check.printed_kinematics,
+            "checks_printed_frequencies": check.printed_checked,
+            "printed_vs_exact_largest_relative": None if check.printed_checked else
+            {"relative": r, "operating_point": name, "mode": mode},
+            "strut_mass_kg": check.strut_mass_kg, "required_relative": tol.MODES_REL,
+            "all_agree": check.all_agree, "max_relative_difference": check.max_relative,
+            "operating_points": [{"name": p.name, "agree": p.agree, "ill_posed": p.ill_posed,
+                                  **({"printed_frequencies_Hz": list(printed[p.name])} if printed else {}),
+                                  "exact_frequencies_Hz": list(p.exact.frequencies_Hz),
+                                  "mujoco_frequencies_Hz": list(p.mujoco_hz),
+                                  "relative_difference": list(p.relative),
+                                  "exact_strut_modes_Hz": list(p.exact_struts.frequencies_Hz) if p.exact_struts else [],
+                                  "mujoco_strut_modes_Hz": list(p.mujoco_strut_hz),
+                                  "strut_relative_difference": list(p.strut_relative),
+                                  "ked_difference_points": p.ked_difference,
+                                  "mujoco_residual": p.mujoco_residual,
+                                  "mujoco_converged": p.mujoco_converged} for p in check.points]}
+
+
+def check_said(check: ModesCheck) -> str:
+    """In words, what the MuJoCo check compared (the line above the main table)."""
+    dyn = "with the mounts' dynamic_factor on both sides" if check.dynamic else "static tangent stiffness"
+    mass = ("struts massless (MuJoCo's strut dofs condensed)" if check.strut_mass_kg is None
+            else f"struts {check.strut_mass_kg:g} kg on both sides")
+    if check.printed_checked:
+        return f"MuJoCo check (at the end): these frequencies themselves (exact kinematics, {dyn}, {mass})"
+    r, name, mode = check.printed_difference()
+    return (f"MuJoCo check (at the end): not these {check.printed_kinematics}-kinematics frequencies but the exact-"
+            f"kinematics ones ({dyn}, {mass}), listed there: MuJoCo has no small-angle form; these differ from the "
+            f"checked exact ones by up to {100 * r:.3g} % (mode {mode}, {name})")
+
+
+def check_text(check: ModesCheck) -> list[str]:
+    """The MuJoCo check as text lines: per operating point and mode, the exact and MuJoCo
+    frequencies and their relative difference (and the printed paper-kinematics frequency
+    beside them when that is not the one checked), then the verdict."""
+    mass = ("struts massless (MuJoCo's strut dofs condensed)" if check.strut_mass_kg is None
+            else f"struts {check.strut_mass_kg:g} kg on both sides")
+    dyn = ("the mounts' dynamic_factor on both sides (MuJoCo's slopes scaled by it about its own operating "
+           "deflections)" if check.dynamic else "static tangent stiffness on both sides")
+    what = ("the printed frequencies" if check.printed_checked else
+            f"the exact-kinematics frequencies below, not the printed {check.printed_kinematics}-kinematics ones "
+            "(column 'printed'; MuJoCo has no small-angle form)")
+    lines = [f"MuJoCo check (MuJoCo {check.mujoco_version}) of {what}: exact kinematics against MuJoCo's "
+             f"linearisation of its own forces at its own static answer; {dyn}; {mass}; required: every frequency "
+             f"within {tol.MODES_REL:g} relative"]
+    rows = []
+    printed = dict(zip([p.name for p in check.points], check.printed_hz))
+    for p in check.points:
+        verdict = "ill-posed (not required)" if p.agree is None else ("agree" if p.agree else "DISAGREE")
+        for j in range(6):
+            extra = []
+            if printed:
+                f_p = printed[p.name][j]
+                extra = [num(f_p, 6), f"{f_p / p.exact.frequencies_Hz[j] - 1.0:+.2e}"]
+            rows.append([p.name if j == 0 else "", str(j + 1), *extra, num(p.exact.frequencies_Hz[j], 6),
+                         num(p.mujoco_hz[j], 6), f"{p.relative[j]:.1e}", verdict if j == 0 else ""])
+    head = ["point", "mode", *(["printed (Hz)", "printed/exact - 1"] if printed else []), "exact (Hz)",
+            "MuJoCo (Hz)", "relative difference", "verdict"]
+    lines += text_table(head, rows)
+    for p in check.points:
+        if p.exact_struts is not None and p.mujoco_strut_hz:
+            lines.append(f"{p.name}: strut modes, exact {', '.join(num(f, 1) for f in p.exact_struts.frequencies_Hz)} "
+                         f"Hz; MuJoCo {', '.join(num(f, 1) for f in p.mujoco_strut_hz)} Hz; largest relative "
+                         f"difference {max(p.strut_relative):.1e}")
+    n = sum(1 for p in check.points if p.agree is not None)
+    head = f"{len(check.points)} operating point{'' if len(check.points) == 1 else 's'}, {n} compared: "
+    if not n:
+        verdict = "NOTHING WAS CHECKED (ill-posed: the exact equilibrium is not unique)"
+    else:
+        verdict = (("all agree" if check.all_agree else "SOME DISAGREE")
+                   + f" (largest relative difference {check.max_relative:.1e})")
+    lines += ["", head + verdict]
+    if not check.printed_checked:
+        r, name, mode = check.printed_difference()
+        lines.append(f"The printed {check.printed_kinematics}-kinematics frequencies are not checked by MuJoCo; they "
+                     f"differ from the checked exact ones by up to {100 * r:.3g} % (mode {mode}, {name}): the "
+                     "difference of the two kinematics, not an error (pms modes --kinematics exact prints the "
+                     "checked ones)")
+    lines.append("")
+    return lines

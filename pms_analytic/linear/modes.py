@@ -342,3 +342,9 @@ def operating_modes_with_struts(system, points, strut_mass: float, *,
     if crank is not None:
         crank = np.array([system.operating_pose(p) @ crank for p in points]).reshape(len(points), 3)
     return modes_with_struts(names, K, M, strut_mass, crank)
+
+
+def has_dynamic_factor(system) -> bool:
+    """Whether some connection of ``system`` (a ``SolvedSystem``) has a dynamic_factor other
+    than 1 (its modes then differ with and without it)."""
+    return any(f != 1.0 for c in system.assembly.conns for f in c.mount.dynamic_factor)
