@@ -82,3 +82,25 @@ def requirements_text(rows: list[dict[str, Any]]) -> str:
     lines.append(f"{len(rows) - failed} of {len(rows)} requirement checks pass" +
                  (f"; {failed} FAIL" if failed else ""))
     return "\n".join(lines) + "\n"
+
+
+def solve_requirements(model, res, options, text: bool) -> tuple[dict[str, Any], list[str], bool]:
+    """The model's [requirements] on ``pms solve``'s answer ``res`` (a ``SolvedSystem``):
+    the JSON entries, the text lines (``text``: the text format; else none) and whether some
+    requirement fails.  A requirement on a mount the strut model ``options.strut`` has not is
+    not checked (named in the JSON and the text)."""
+    from pms_analytic.model.requirements import on_mounts
+
+    names = {m.name for m in res.cases[0].mounts} if res.cases else set(res.assembly.names)
+    reqs, absent = on_mounts(model.requirements, names)
+    rows = check_rows(check_solved(res, reqs), [c.name for c in res.cases])
+    extra: dict[str, Any] = {"requirements": rows}
+    if absent:
+        extra["requirements_not_applicable"] = [r.label for r in absent]
+    notes: list[str] = []
+    if text:
+        notes += ["", requirements_text(rows).rstrip("\n")] if rows else []
+        if absent:
+            notes.append(f"Not checked under --strut {options.strut} (the {options.strut} strut model has no such "
+                         "mount; the exit status is as if they were absent): " + "; ".join(r.label for r in absent))
+    return extra, notes, not all(r["satisfied"] for r in rows)

@@ -1,4 +1,4 @@
-"""``pms`` subcommands that run MuJoCo: mjcf and simulate (crosscheck is registered by the CLI).
+"""``pms`` subcommands that run MuJoCo: mjcf and simulate (crosscheck is a module of its own).
 
     pms mjcf MODEL [--strut S] [--rotational R] [--strut-mass KG] -o FILE.xml
     pms simulate MODEL --case NAME [--strut S] [--rotational R] [--strut-mass KG]
