@@ -86,6 +86,27 @@ def modes_run(run) -> ModesRun:
     return out
 
 
+def ringdown_agrees(ringdown) -> bool:
+    """A ringdown's frequency is within tolerances.RINGDOWN_REL of the linear one."""
+    return abs(ringdown.relative_error) <= tol.RINGDOWN_REL
+
+
+def failures(run) -> list[str]:
+    """What the modes section of a ``pms.report.validation.ModelRun`` reports as failing (a
+    DISAGREE verdict), one phrase each; empty when everything it checks agrees."""
+    mr = modes_run(run)
+    if mr.missing:
+        return []
+    out = [f"{run.stem}: modes at {p.name}: MuJoCo and the analytic exact kinematics disagree"
+           for p in mr.check.points if p.agree is False]
+    if mr.strut_check is not None:
+        out += [f"{run.stem}: modes at {p.name} with the strut mass: MuJoCo and the analytic exact kinematics disagree"
+                for p in mr.strut_check.points if p.agree is False]
+    out += [f"{run.stem}: ringdown of mode {k + 1}: its frequency is not the linear one within {tol.RINGDOWN_REL:g}"
+            for k, r in enumerate(mr.ringdowns) if not ringdown_agrees(r)]
+    return out
+
+
 def _verdict(agree: bool | None) -> str:
     return "ill-posed (not required)" if agree is None else ("agree" if agree else "**DISAGREE**")
 
@@ -138,7 +159,7 @@ def _strut_lines(mr: ModesRun) -> list[str]:
 def _ringdown_lines(mr: ModesRun) -> list[str]:
     rows = []
     for k, r in enumerate(mr.ringdowns):
-        ok = abs(r.relative_error) <= tol.RINGDOWN_REL
+        ok = ringdown_agrees(r)
         rows.append([str(k + 1), f"{r.linear_hz:.4f}", f"{r.measured_hz:.4f}", sci(abs(r.relative_error)),
                      sci(r.shift), f"{r.dt:.1e}", str(r.steps), "agree" if ok else "**DISAGREE**"])
     steps = ", ".join(sorted({f"{r.dt:.1e}" for r in mr.ringdowns}))

@@ -328,6 +328,13 @@ def _variants_table(tables: PaperTables) -> list[str]:
     return table(["variant", "strut", "rotational stiffness", "held to the tolerance"], rows)
 
 
+def published_within(items: Sequence[Compared]) -> bool:
+    """Every entry of one published table held to the tolerance (paper kinematics, the
+    misprint and the simplified rows excluded) is within it."""
+    g = _groups(items)
+    return all(_worst(g["accepted"], q, "paper")[0] <= _required(q) for q in _table_quantities(items))
+
+
 def _published_summary(compared: Sequence[Compared], tables: PaperTables) -> list[str]:
     """One row per published table: the largest deviations (paper kinematics, held entries;
     simplified; exact kinematics without the ill-posed rows)."""
@@ -337,7 +344,7 @@ def _published_summary(compared: Sequence[Compared], tables: PaperTables) -> lis
         g = _groups(items)
         qs = _table_quantities(items)
         paper = [_worst(g["accepted"], q, "paper")[0] for q in qs]
-        within = all(d <= _required(q) for d, q in zip(paper, qs))
+        within = published_within(items)
         exact = [_worst([c for c in g["accepted"] if not c.exact_ill_posed], q, "exact")[0] for q in qs]
         simp = [_worst(g["simplified"], q, "paper")[0] for q in qs] if g["simplified"] else None
         rows.append([str(number), ", ".join(dict.fromkeys(c.entry.case for c in items)),
@@ -686,15 +693,29 @@ def render(runs: Sequence[ModelRun], mujoco_version: str, models_dir: str = "mod
     return "\n".join(lines).rstrip() + "\n"
 
 
-def generate(models_dir: Path, out_dir: Path, label: str | None = None) -> list[Path]:
-    """Solve every model, write ``report.md`` and the figures into ``out_dir``; returns the
-    files written (each written whole or not at all).  ``label`` names the models' folder in
-    the report (``pms validate`` passes ``--models`` as typed); by default ``models_dir``
-    relative to the current folder when it lies inside it, else as given."""
-    import os
+def failures(runs: Sequence[ModelRun]) -> list[str]:
+    """Every comparison the report of ``runs`` gives a failing verdict (a DISAGREE, a published
+    table not within its tolerance), one line each, from the same results the report prints
+    (each section computes once per run); empty when everything agrees."""
+    out = []
+    for run in runs:
+        for cfg, cc in run.checks.items():
+            out += [f"{run.stem}: {config_label(*cfg)}, load case '{c.name}': the analytic exact answer and MuJoCo "
+                    "disagree" for c in cc.cases if c.agree is False]
+        if run.stem == PAPER_MODEL:
+            tables = paper.load()
+            compared = compare_published(run, tables)
+            out += [f"{run.stem}: Table {n}: the paper kinematics are not within the tolerance of the published numbers"
+                    for n in tables.table_numbers() if not published_within([c for c in compared if c.entry.table == n])]
+        out += report_modes.failures(run) + report_vibration.failures(run)
+    return out
+
+
+def write_report(runs: Sequence[ModelRun], out_dir: Path, label: str) -> list[Path]:
+    """Write ``report.md`` of ``runs`` and its figures into ``out_dir`` (``label``: the models'
+    folder as the report names it); returns the files written (each whole or not at all)."""
     import mujoco
 
-    runs = run_models(models_dir)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
@@ -702,9 +723,20 @@ def generate(models_dir: Path, out_dir: Path, label: str | None = None) -> list[
         for name, png in figures(run).items():
             atomic_write(out_dir / name, png)
             written.append(out_dir / name)
-    if label is None:
-        rel = os.path.relpath(models_dir)
-        label = str(models_dir) if rel == ".." or rel.startswith(".." + os.sep) else rel
     atomic_write(out_dir / "report.md", render(runs, mujoco.__version__, label))
     written.append(out_dir / "report.md")
     return written
+
+
+def generate(models_dir: Path, out_dir: Path, label: str | None = None) -> list[Path]:
+    """Solve every model, write ``report.md`` and the figures into ``out_dir``; returns the
+    files written (each written whole or not at all).  ``label`` names the models' folder in
+    the report (``pms validate`` passes ``--models`` as typed); by default ``models_dir``
+    relative to the current folder when it lies inside it, else as given."""
+    import os
+
+    runs = run_models(models_dir)
+    if label is None:
+        rel = os.path.relpath(models_dir)
+        label = str(models_dir) if rel == ".." or rel.startswith(".." + os.sep) else rel
+    return write_report(runs, out_dir, label)

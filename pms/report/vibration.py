@@ -85,6 +85,16 @@ def vibration_run(run) -> VibrationRun:
     return out
 
 
+def failures(run) -> list[str]:
+    """What the vibration section of a ``pms.report.validation.ModelRun`` reports as failing
+    (a DISAGREE verdict of the MuJoCo check), one phrase each; empty when all agree."""
+    check = vibration_run(run).check
+    if check is None:
+        return []
+    return [f"{run.stem}: frequency response at {r.frequency_Hz:.4g} Hz: MuJoCo and the analytic answer disagree"
+            for r in check.rows if not r.agree]
+
+
 def _g(v: float) -> str:
     return f"{v:.4g}"
 
