@@ -90,3 +90,12 @@ def add_model(p: argparse.ArgumentParser, *, cases: bool = True) -> None:
         p.add_argument("--case", action="append", metavar="NAME", help="load case (repeatable; default: all)")
     add_option(p, "strut")
     add_option(p, "rotational")
+
+
+class Once(argparse.Action):
+    """Store an option's value, refusing a second use (argparse would keep the last)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        if getattr(namespace, self.dest, None) is not None:
+            parser.error(f"{option_string} is given twice: it takes exactly one {self.metavar}")
+        setattr(namespace, self.dest, values)

@@ -4,22 +4,19 @@
     pms simulate MODEL --case NAME [--strut S] [--rotational R] [--strut-mass KG]
                  [--ramp SECONDS] [--duration SECONDS] [--dt SECONDS] [--max-steps N]
                  [-o FILE.csv]   (also writes FILE.png)
-
 MuJoCo is imported inside the handlers, so other subcommands do not pay for it.
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import sys
-import warnings
 from pathlib import Path
-from typing import Iterator, TextIO
 
 from pms_analytic.model.model import ModelError
 
-from pms.cli.arguments import add_model, add_option, count, nonnegative, options_from, positive
+from pms.cli.arguments import Once, add_model, add_option, count, nonnegative, options_from, positive
+from pms.cli.console import Progress, history_line, settle_line, warnings_to
 
 EXIT_OK, EXIT_USAGE, EXIT_FAILED = 0, 2, 3  #: as in pms.cli.main: 2 bad input, 3 did not compute
 
@@ -53,31 +50,17 @@ run of more than --max-steps steps (refused before it starts); 3 the simulation 
 unstable (no answer: use a smaller --dt). Errors are one line on stderr."""
 
 
-class _Once(argparse.Action):
-    """Store an option's value, refusing a second use (argparse would keep the last)."""
-
-    def __call__(self, parser, namespace, values, option_string=None):
-        if getattr(namespace, self.dest, None) is not None:
-            parser.error(f"{option_string} is given twice: it takes exactly one {self.metavar}")
-        setattr(namespace, self.dest, values)
-
-
-def _model_options(p: argparse.ArgumentParser) -> None:
-    """MODEL, --strut, --rotational and --strut-mass (no --case: each command has its own)."""
-    add_model(p, cases=False)
-    add_option(p, "strut_mass")
-
-
-def add_command(sub) -> None:
+def add_command(sub: argparse._SubParsersAction) -> None:
     """Register the MuJoCo subcommands on the ``pms`` parser's subparsers ``sub`` (mjcf takes
-    no --case and simulate exactly one, so they add MODEL and the options themselves)."""
+    no --case and simulate exactly one: MODEL, --strut, --rotational, --strut-mass here)."""
     from pms_mujoco.dynamics import MAX_STEPS
 
     p = sub.add_parser("mjcf", help="write the MuJoCo model (MJCF) of a model file",
                        description="Write the MuJoCo model (MJCF) of a model file, every load case included. "
                                    "Its <option timestep> is half the largest stable step with the mount "
                                    "forces and damping, so a plain mj_step loop is stable.")
-    _model_options(p)
+    add_model(p, cases=False)
+    add_option(p, "strut_mass")
     p.add_argument("-o", "--output", metavar="FILE.xml", required=True, help="MJCF file to write")
     p.set_defaults(func=cmd_mjcf)
 
@@ -85,8 +68,9 @@ def add_command(sub) -> None:
                        description="Simulate the dynamic response of the powertrain to one load case\n"
                                    "(MuJoCo); write it as CSV and PNG.",
                        epilog=SIMULATE_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    _model_options(p)
-    p.add_argument("--case", required=True, action=_Once, metavar="NAME", help="the load case to simulate (exactly one; required)")
+    add_model(p, cases=False)
+    add_option(p, "strut_mass")
+    p.add_argument("--case", required=True, action=Once, metavar="NAME", help="the load case to simulate (exactly one; required)")
     p.add_argument("--ramp", type=nonnegative, default=0.2, metavar="SECONDS",
                    help="load ramp time, s (default 0.2); must not exceed --duration")
     p.add_argument("--duration", type=positive, metavar="SECONDS",
@@ -100,37 +84,7 @@ def add_command(sub) -> None:
     p.set_defaults(func=cmd_simulate)
 
 
-@contextlib.contextmanager
-def _warnings_to(stream: TextIO) -> Iterator[None]:
-    """Print every warning raised in the block at once as one line 'warning: ...'."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("always")
-        warnings.showwarning = lambda message, *_a, **_k: print(f"warning: {message}", file=stream)
-        yield
-
-
-class _Progress:
-    """A one-line progress display on a terminal stream (\\r updates, a newline at the end)."""
-
-    def __init__(self, stream: TextIO, dt: float):
-        self.stream, self.dt, self.shown = stream, dt, False
-
-    def __call__(self, done: int, total: int) -> None:
-        """Show ``done`` of ``total`` steps."""
-        self.stream.write(f"\rsimulate: {100 * done / total:5.1f} %  t = {done * self.dt:.3f} of "
-                          f"{total * self.dt:.3f} s")
-        self.stream.flush()
-        self.shown = True
-
-    def close(self) -> None:
-        """End the progress line."""
-        if self.shown:
-            self.stream.write("\n")
-            self.stream.flush()
-            self.shown = False
-
-
-def cmd_mjcf(args) -> int:
+def cmd_mjcf(args: argparse.Namespace) -> int:
     """Write the MJCF of ``args.model``; 0 on success."""
     from pms_analytic.model.reader import read_model
     from pms_mujoco.mjcf import generate
@@ -138,7 +92,7 @@ def cmd_mjcf(args) -> int:
     from pms.cli.files import model_inputs, write_output
 
     model = read_model(args.model)
-    with _warnings_to(sys.stderr):
+    with warnings_to(sys.stderr):
         out = generate(model, options_from(args))
     write_output(args.output, out.xml, inputs=model_inputs(args.model))
     print(f"{args.output}: timestep {out.timestep:.3g} s (half the largest stable step "
@@ -146,7 +100,7 @@ def cmd_mjcf(args) -> int:
     return EXIT_OK
 
 
-def cmd_simulate(args) -> int:
+def cmd_simulate(args: argparse.Namespace) -> int:
     """Simulate one load case, write the CSV and the PNG; 0 on success, 3 when the run went
     unstable (bad input raises ModelError: 2)."""
     from pms_analytic.model.reader import read_model
@@ -161,7 +115,7 @@ def cmd_simulate(args) -> int:
     model = read_model(args.model)
     case = model.case(args.case)
     err = sys.stderr
-    with _warnings_to(err):
+    with warnings_to(err):
         system = build_system(model, options_from(args))
         dt = args.dt if args.dt is not None else dynamics.stable_timestep(system)
         if args.duration is not None and args.ramp > args.duration:
@@ -174,7 +128,7 @@ def cmd_simulate(args) -> int:
             raise ModelError(f"pms simulate: {steps} steps ({duration:g} s at dt = {dt:.3g} s) exceed the limit of "
                              f"{args.max_steps}; raise it with --max-steps {steps} (or shorten --duration, "
                              "or give a larger --dt)")
-        progress = _Progress(err, dt) if err.isatty() else None
+        progress = Progress(err, dt) if err.isatty() else None
         try:
             hist = dynamics.simulate(system, case, args.ramp, duration, args.dt, max_steps=args.max_steps,
                                      progress=progress)
@@ -191,18 +145,6 @@ def cmd_simulate(args) -> int:
     write_output(str(csv_path.with_suffix(".png")),
                  history_png(hist, f"{model.name}: {case.name} ({args.strut}, {options_from(args).rotational})"),
                  inputs=model_inputs(args.model))
-    print(f"{csv_path}: {len(hist.t)} samples, {hist.steps} steps of {hist.dt:.3g} s ({hist.duration_s:.3g} s, "
-          f"ramp {hist.ramp_s:g} s) in {hist.wall_s:.2f} s wall; "
-          f"final CG {', '.join(f'{x:.4f}' for x in hist.cg_mm[-1])} mm, "
-          f"{', '.join(f'{x:.4f}' for x in hist.cg_deg[-1])} deg", file=err)
-    print(_settle_line(check), file=err)
+    print(history_line(csv_path, hist), file=err)
+    print(settle_line(check), file=err)
     return EXIT_OK
-
-
-def _settle_line(check) -> str:
-    """One stderr line: settled true/false and the distance from MuJoCo's static answer."""
-    if not check.static_converged:
-        return f"settled: false (MuJoCo's static solve did not converge: {check.message})"
-    return (f"settled: {'true' if check.settled else 'false'}: final state {check.distance_mm:.3g} mm, "
-            f"{check.distance_deg:.3g} deg from MuJoCo's static answer (newton_static; tolerance "
-            f"{check.tolerance_mm:g} mm, {check.tolerance_deg:g} deg)")
