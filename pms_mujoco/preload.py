@@ -18,12 +18,11 @@ from typing import Sequence
 import numpy as np
 
 from pms_analytic.model.model import ModelError
+from pms_analytic.model.tolerances import MECHANISM_RCOND
 
 from pms_mujoco.linear import Linearization, connection_kinematics, linearize  # noqa: F401  (connection_kinematics: re-exported)
+from pms_mujoco.tolerances import PRELOAD_CONVERGED, PRELOAD_TARGET
 
-MECHANISM_RCOND = 1e-10  #: singular values below this fraction of the largest are free modes
-PRELOAD_TARGET = 1e-9  #: N, N m: the static Newton on the curves goes on until its residual is below this
-PRELOAD_CONVERGED = 1e-6  #: N, N m: the static step is converged when its residual is below this
 PRELOAD_ITERATIONS = 50  #: Newton iterations allowed on the curves
 PRELOAD_BISECTIONS = 60  #: bisections of a line step
 DOF_NAMES = ("translation along X", "translation along Y", "translation along Z",

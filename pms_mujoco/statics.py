@@ -17,22 +17,16 @@ import numpy as np
 
 from pms_analytic.model import units
 from pms_analytic.model.results import MountResult
+from pms_analytic.model.tolerances import STABILITY_TOL
 
 from pms_mujoco.forces import load_vector, mount_forces, spring_law
 from pms_mujoco.linear import frequencies
 from pms_mujoco.system import MjSystem, max_slopes, origin_slopes, poses_array, reference_linearization
+from pms_mujoco.tolerances import (DIVERGED_ROTATION, DIVERGED_TRANSLATION, NEWTON_RESIDUAL_TOL, SETTLE_POSE_TOL,
+                                   SETTLE_RESIDUAL_TOL, SETTLE_VELOCITY_TOL)
 
 Vec3 = tuple[float, float, float]
 
-SETTLE_RESIDUAL_TOL = 1e-6  #: N, N m: max |qfrc_inverse| for settle to stop
-SETTLE_VELOCITY_TOL = 1e-6  #: m/s, rad/s: max |qvel| for settle to stop
-SETTLE_POSE_TOL = 1e-9  #: m, rad: largest change of qpos over one check interval
-NEWTON_RESIDUAL_TOL = 1e-8  #: N, N m
-DIVERGED_TRANSLATION = 0.5  #: m: a body further than this from the reference has diverged
-DIVERGED_ROTATION = 3.0  #: rad: a powertrain rotation larger than this has diverged (near half a turn, where
-#: a rotation vector stops being unique; a settle may overshoot an answer of tens of degrees well
-#: past a radian on its way)
-STABILITY_TOL = 1e-6  #: a scaled stiffness eigenvalue below -this marks an unstable equilibrium
 
 
 @dataclass(frozen=True)

@@ -8,8 +8,9 @@ JSON and text."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -154,10 +155,9 @@ def frf_crosscheck(model: Model, options: Options, direction: np.ndarray, case: 
     reported per frequency.  ``progress(line)``: told what runs (for stderr)."""
     import time
 
+    from pms.checks.modes import slope_factors
     from pms_mujoco.harmonic import harmonic_response, relative_differences
     from pms_mujoco.system import build_system
-
-    from pms.checks.modes import slope_factors
 
     need_inertia(model)
     exact = options.with_(kinematics="exact")

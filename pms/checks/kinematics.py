@@ -7,16 +7,16 @@ the paper kinematics' answer is not meaningful (exit status 6 of ``pms solve``).
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
+from pms.checks.statics import largest
 from pms_analytic.model import tolerances as tol
 from pms_analytic.model.model import Model
 from pms_analytic.model.options import Options
 from pms_analytic.model.results import CaseResult, ModelResult
 from pms_analytic.model.tolerances import SMALL_ANGLE_LIMIT_DEG
 from pms_analytic.statics.analysis import analyse
-
-from pms.checks.statics import largest
 
 SMALL_ANGLE_BROKEN = 10.0  #: a paper-kinematics answer that turns a body this many times its small-angle range
 

@@ -50,12 +50,12 @@ from pms_analytic.statics.analysis import STATIC, SolvedSystem
 from pms_analytic.model.model import GROUND, STRUT_MASS_FRACTION, ModelError, damping_reference, default_damping
 from pms_analytic.linear.modes import NP, strut_mass_matrix
 from pms_analytic.model.rotations import expmap, virtual_rotation_columns
+from pms_analytic.model.tolerances import STRUT_PINV_RCOND
 from pms_analytic.statics.newton import FD_STEP
 
 VISCOUS_GIVEN = "viscous (given)"
 VISCOUS_DEFAULT = "viscous (default)"
 STRUCTURAL = "structural (loss factor)"
-PINV_RCOND = 1e-12  #: relative cut-off of the struts' block pseudo-inverse (a free strut roll)
 
 
 @dataclass(frozen=True)
@@ -253,7 +253,7 @@ def solve(lin: Linearisation, frequencies_hz: Sequence[float] | np.ndarray, load
         X[:] = np.linalg.solve(Z, F[..., None])[..., 0]
     else:
         Zpp, Zps, Zsp, Zss = Z[:, :NP, :NP], Z[:, :NP, NP:], Z[:, NP:, :NP], Z[:, NP:, NP:]
-        Y = np.linalg.pinv(Zss, rcond=PINV_RCOND) @ Zsp if lin.free_roll else np.linalg.solve(Zss, Zsp)
+        Y = np.linalg.pinv(Zss, rcond=STRUT_PINV_RCOND) @ Zsp if lin.free_roll else np.linalg.solve(Zss, Zsp)
         Xp = np.linalg.solve(Zpp - Zps @ Y, F[..., None])
         X[:, :NP] = Xp[..., 0]
         X[:, NP:] = -(Y @ Xp)[..., 0]

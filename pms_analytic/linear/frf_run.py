@@ -12,7 +12,13 @@ from typing import Any
 import numpy as np
 
 from pms_analytic.linear.excitation import Excitation
-from pms_analytic.linear.frf import STRUCTURAL, Linearisation, Response, linearise, solve
+from pms_analytic.linear.frf import (
+    STRUCTURAL,
+    Linearisation,
+    Response,
+    linearise,
+    solve,
+)
 from pms_analytic.linear.modes import operating_modes
 from pms_analytic.model import units
 from pms_analytic.model.model import Model, ModelError

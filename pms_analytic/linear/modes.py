@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pms_analytic.model import tolerances as tol
+from pms_analytic.model.tolerances import SYMMETRY_RTOL
 from pms_analytic.model.units import deg, mm
 
 COORDINATES: tuple[str, ...] = ("x", "y", "z", "rx", "ry", "rz")
@@ -92,12 +93,9 @@ def condense(K: np.ndarray) -> np.ndarray:
         return K.copy()
     Kpp, Kps = K[..., :NP, :NP], K[..., :NP, NP:]
     Ksp, Kss = K[..., NP:, :NP], K[..., NP:, NP:]
-    return Kpp - Kps @ np.linalg.pinv(Kss, rcond=1e-12) @ Ksp
+    return Kpp - Kps @ np.linalg.pinv(Kss, rcond=tol.STRUT_PINV_RCOND) @ Ksp
 
 
-#: a stiffness whose asymmetry max|K - K^T| is below this times max|K| is taken as symmetric
-#: (its eigenvalues move by no more than that, relative) and solved as the symmetric problem
-SYMMETRY_RTOL = 1e-10
 
 
 def eigen(K: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

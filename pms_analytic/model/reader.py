@@ -22,18 +22,16 @@ import numpy as np
 from pms_analytic.model import units
 from pms_analytic.model.curves import ZERO, Curve, Pchip, five_range, linear, pchip, tabulated
 from pms_analytic.model.measured import BRANCHES, CurveDataError, Row, curve_points, parse_csv, rows_from_points
+from pms_analytic.model.tolerances import COINCIDENT_TOL_MM, ORIGIN_TOL, ORTHONORMAL_TOL
 from pms_analytic.model.model import LIMITS, LoadCase, Model, ModelError, Mount, Powertrain, Strut
 from pms_analytic.model.requirements import CG_COMPONENTS, DIRECTIONS as REQ_DIRECTIONS, FORCE_COMPONENTS, QUANTITIES, TABLES, Requirement
 
-ORTHONORMAL_TOL = 1e-6  #: rows of an orientation: unit length and orthogonal within this
-COINCIDENT_TOL_MM = 1e-6  #: two strut mounts closer than this coincide
 DIRECTIONS = ("u", "v", "w")
 
 CURVE_KEYS = {"stiffness", "tuning", "linear", "points", "file", "interpolation", "zero", "branch"}
 MEASURED_KEYS = ("interpolation", "zero", "branch")  #: go only with `points` or `file`
 INTERPOLATIONS = {"linear": tabulated, "pchip": pchip}  #: `interpolation` -> the law through the points
 ZERO_MODES = ("strict", "subtract")  #: `zero`: the curve must pass through 0, or F(x) - F(0) is used
-ORIGIN_TOL = 1e-9  #: |F(0)| up to this times the largest |force| counts as passing through the origin
 MAX_TEXT_BYTES = 32 * 2**20  #: a model, study or curve file larger than this is refused before it is read
 MAX_NAME_CHARS = 100  #: the longest name of a mount, strut or load case
 MOUNT_KEYS = {"name", "position", "orientation", "translational", "rotational", "damping", "dynamic_factor",

@@ -19,8 +19,34 @@ MAX_SOLVE_SECONDS = 10.0
 #: small-angle range of eq 4; it is flagged (and may not be the only root of eq 29)
 SMALL_ANGLE_LIMIT_DEG = 10.0
 #: an equilibrium is unstable when the symmetric part of its tangent stiffness, scaled to a
-#: unit diagonal, has an eigenvalue below minus this (dimensionless)
+#: unit diagonal, has an eigenvalue below minus this (dimensionless); the analytic solver and
+#: MuJoCo's Newton (pms_mujoco.statics) judge their answers by the same number
 STABILITY_TOL = 1e-6
+
+#: singular values of a stiffness below this fraction of the largest mark a mechanism (a free
+#: mode: a strut roll without rotational stiffness, a slope of zero): the static step solves
+#: minimum-norm there, in the analytic solver (statics.assembly and its compiled twin) and in
+#: MuJoCo's own preload (pms_mujoco.preload) alike, so that both take the same modes as free
+#: (the preload had 1e-10, with no reason given: the free modes of the models are exact zeros,
+#: singular values of round-off, 1e-16 of the largest, which either cut takes)
+MECHANISM_RCOND = 1e-9
+#: relative cut-off of Newton's minimum-norm step (statics.newton) where the Jacobian along the
+#: load path is a mechanism's
+LSTSQ_RCOND = 1e-10
+#: relative cut-off of the pseudo-inverse of the struts' block when they are condensed (modes,
+#: frequency response, the animation's strut motion): a free strut roll
+STRUT_PINV_RCOND = 1e-12
+#: a stiffness whose asymmetry max|K - K^T| is below this times max|K| is taken as symmetric
+#: (its eigenvalues move by no more than that, relative) and solved as the symmetric problem
+SYMMETRY_RTOL = 1e-10
+
+#: the model file: the rows of an orientation must be of unit length and orthogonal within this
+ORTHONORMAL_TOL = 1e-6
+#: the model file: two strut mounts closer than this (mm) coincide
+COINCIDENT_TOL_MM = 1e-6
+#: a measured curve (model file or pms fit-curve): |F(0)| up to this times the largest |force|
+#: counts as passing through the origin (round-off)
+ORIGIN_TOL = 1e-9
 
 #: agreement of the paper kinematics with the published generic rows (docs/example-shangguan2011.md)
 PAPER_CG_MM = 0.01

@@ -17,8 +17,7 @@ from pms_analytic.model import tolerances as tol
 from pms_analytic.model.curves import CurveSet, ScaledCurves
 from pms_analytic.model.design import Effects, unedited
 from pms_analytic.model.model import GROUND, Connection, Model, ModelError, body_origins, connections
-
-MECHANISM_RCOND = 1e-9  #: singular values below this (relative) mark a mechanism
+from pms_analytic.model.tolerances import MECHANISM_RCOND
 
 
 def skew(r: np.ndarray) -> np.ndarray:

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pms_analytic.model import tolerances as tol
+from pms_analytic.model.tolerances import LSTSQ_RCOND
 from pms_analytic.statics.paper import Kinematics
 
 METHODS: tuple[str, ...] = ("newton", "range-iteration")
@@ -27,7 +28,6 @@ MIN_LOAD_STEP = 1e-3  #: smallest load increment before load stepping gives up
 STEP_ITERATIONS = 30  #: Newton iterations allowed for one load increment
 MIN_STEP = 2.0**-30  #: smallest line-search step before the Levenberg-Marquardt fallback
 FD_STEP = 1e-7  #: forward-difference step (m or rad) where a kinematics has no Jacobian
-LSTSQ_RCOND = 1e-10  #: relative cut-off of the minimum-norm step (mechanisms)
 
 
 @dataclass

@@ -32,9 +32,8 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
     every case that must agree does, 1 otherwise."""
     import json
 
-    from pms_analytic.model.reader import read_model
-
     from pms.checks.statics import crosscheck, crosscheck_dict, crosscheck_text
+    from pms_analytic.model.reader import read_model
 
     cc = crosscheck(read_model(args.model), args.case, options=options_from(args))
     text = json.dumps(crosscheck_dict(cc), indent=2) + "\n" if args.format == "json" else crosscheck_text(cc)

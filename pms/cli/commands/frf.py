@@ -20,14 +20,14 @@ import argparse
 import functools
 import json
 import sys
-from typing import Callable, NoReturn
-
-from pms_analytic.linear.frf_run import need_inertia, not_finite, run_frf
-from pms_analytic.model.reader import read_model
-from pms_analytic.statics.analysis import analyse
+from collections.abc import Callable
+from typing import NoReturn
 
 from pms.cli.arguments import add_model, add_option, number, options_from, positive
 from pms.cli.excitation import excitation_from, value_list
+from pms_analytic.linear.frf_run import need_inertia, not_finite, run_frf
+from pms_analytic.model.reader import read_model
+from pms_analytic.statics.analysis import analyse
 
 EXIT_OK, EXIT_DISAGREE, EXIT_USAGE, EXIT_NOT_CONVERGED = 0, 1, 2, 3
 

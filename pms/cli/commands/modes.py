@@ -24,17 +24,16 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Sequence
+from collections.abc import Sequence
 
+from pms.cli.arguments import add_model, add_option, options_from, strut_mass
+from pms.cli.files import emit, model_inputs, write_output
+from pms.cli.formats.modes import modes_csv, modes_dict, modes_text, plot_shapes
 from pms_analytic.linear.modes import operating_modes, operating_modes_with_struts
 from pms_analytic.model.model import ModelError
 from pms_analytic.model.options import Options
 from pms_analytic.model.reader import read_model
 from pms_analytic.statics.analysis import SolvedSystem, analyse
-
-from pms.cli.arguments import add_model, add_option, options_from, strut_mass
-from pms.cli.files import emit, model_inputs, write_output
-from pms.cli.formats.modes import modes_csv, modes_dict, modes_text, plot_shapes
 
 STATIC = "static"
 #: --strut-mass below this fraction of the powertrain's mass is refused: the struts' own modes

@@ -42,11 +42,14 @@ def add_command(sub: argparse._SubParsersAction) -> None:
 
 def cmd_solve(args: argparse.Namespace) -> int:
     """``pms solve``: solve and print the load cases; returns the exit status."""
+    from pms.checks.kinematics import (
+        SMALL_ANGLE_BROKEN,
+        far_beyond_small_angles,
+        paper_vs_exact,
+    )
     from pms_analytic.model.output import render
     from pms_analytic.model.reader import read_model
     from pms_analytic.statics.analysis import analyse
-
-    from pms.checks.kinematics import SMALL_ANGLE_BROKEN, far_beyond_small_angles, paper_vs_exact
 
     model = read_model(args.model)
     options = options_from(args)

@@ -14,8 +14,9 @@ from __future__ import annotations
 import argparse
 import functools
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable, NoReturn
+from typing import NoReturn
 
 EXIT_OK, EXIT_DISAGREE = 0, 1
 

@@ -10,13 +10,24 @@ from typing import Any
 
 import numpy as np
 
-from pms_analytic.linear.frf_run import (FrfRun, cg_response, damping_kind, damping_summary, peaks, struts_text,
-                                         transmissibility)
+from pms.checks.frf import (
+    FrfCrosscheck,
+    crosscheck_dict,
+    crosscheck_lines,
+    crosscheck_said,
+)
+from pms_analytic.linear.frf_run import (
+    FrfRun,
+    cg_response,
+    damping_kind,
+    damping_summary,
+    peaks,
+    struts_text,
+    transmissibility,
+)
 from pms_analytic.model import units
 from pms_analytic.model.output import num, text_table
 from pms_analytic.statics.analysis import STATIC
-
-from pms.checks.frf import FrfCrosscheck, crosscheck_dict, crosscheck_lines, crosscheck_said
 
 CSV_CG = [f"cg_{a}_{u}" for a, u in (("x", "mm"), ("y", "mm"), ("z", "mm"), ("rx", "deg"), ("ry", "deg"), ("rz", "deg"))]
 

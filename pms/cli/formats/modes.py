@@ -11,13 +11,12 @@ from typing import Any
 
 import numpy as np
 
+from pms.checks.modes import ModesCheck, check_dict, check_said, check_text
 from pms_analytic.linear.modes import COORDINATES, Modes, StrutModes, has_dynamic_factor
 from pms_analytic.model.model import POWERTRAIN, connections
 from pms_analytic.model.output import csv_bool, num, text_table
 from pms_analytic.model.units import DEG, MM
 from pms_analytic.statics.analysis import SolvedSystem
-
-from pms.checks.modes import ModesCheck, check_dict, check_said, check_text
 
 
 def modes_dict(system: SolvedSystem, points: list[Modes], dynamic: bool,

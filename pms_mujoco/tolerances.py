@@ -1,0 +1,15 @@
+"""The MuJoCo side's own tolerances: when its static solves stop and when a settle has
+diverged (``pms_mujoco.statics``, ``pms_mujoco.preload``).  What MuJoCo's answers must agree
+with the analytic ones to, and the numbers both sides judge by (the stability of an
+equilibrium, the cut that marks a mechanism), are in ``pms_analytic.model.tolerances``."""
+
+SETTLE_RESIDUAL_TOL = 1e-6  #: N, N m: max |qfrc_inverse| for settle to stop
+SETTLE_VELOCITY_TOL = 1e-6  #: m/s, rad/s: max |qvel| for settle to stop
+SETTLE_POSE_TOL = 1e-9  #: m, rad: largest change of qpos over one check interval
+NEWTON_RESIDUAL_TOL = 1e-8  #: N, N m: MuJoCo's Newton on the inverse-dynamics residual stops below this
+DIVERGED_TRANSLATION = 0.5  #: m: a body further than this from the reference has diverged
+DIVERGED_ROTATION = 3.0  #: rad: a powertrain rotation larger than this has diverged (near half a turn, where
+#: a rotation vector stops being unique; a settle may overshoot an answer of tens of degrees well
+#: past a radian on its way)
+PRELOAD_TARGET = 1e-9  #: N, N m: the static Newton on the curves goes on until its residual is below this
+PRELOAD_CONVERGED = 1e-6  #: N, N m: the static step is converged when its residual is below this
