@@ -28,6 +28,7 @@ ALLOWED: dict[str, set[str]] = {
     "pms_analytic.linear": {"pms_analytic.model", "pms_analytic.statics"},
     "pms_mujoco": {"pms_analytic.model"},  # the independent check: the model core only, no solver
     "pms.plots": _ANALYTIC,
+    "pms.animation": _NUMERICS | {"pms.plots"},
     "pms.studies": _ANALYTIC,
     "pms.checks": _NUMERICS | {"pms.plots"},
     "pms.report": _NUMERICS | {"pms.checks", "pms.studies", "pms.plots", "pms.cli.files"},
