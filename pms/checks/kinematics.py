@@ -39,7 +39,9 @@ def paper_vs_exact(model: Model, res: ModelResult, cases: Sequence[str] | None,
     than ``tolerances.PAPER_EXACT_MM`` / ``PAPER_EXACT_DEG``."""
     exact = analyse(model, cases, options=options.with_(kinematics="exact"))
     rows: list[dict[str, Any]] = []
-    beyond, unsolved, ill = [], [], []
+    beyond: list[str] = []
+    unsolved: list[str] = []
+    ill: list[str] = []
     for cp, ce in zip(res.cases, exact.cases):
         if not (cp.converged and ce.converged) or ce.ill_posed:
             (ill if ce.ill_posed else unsolved).append(cp.name)

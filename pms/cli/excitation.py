@@ -92,13 +92,15 @@ def _excitation(args: argparse.Namespace, model: Model, fail: Callable[[str], No
             if problem:
                 fail(f"argument --inline4: {what} {problem} (the physical range of a {quantity})")
         try:
-            return excitation.inline4_excitation(*args.inline4, at, args.cylinder_axis)
+            m_rec, crank_mm, rod_mm = args.inline4
+            return excitation.inline4_excitation(m_rec, crank_mm, rod_mm, at, args.cylinder_axis)
         except ValueError as exc:
             fail(f"--inline4: {exc}")
     crank = model.powertrain.crank_axis
     if crank is None:
         fail(f"--torque-pulse: {model.source}: powertrain.crank_axis is not given (the axis of the torque)")
     try:
-        return excitation.torque_pulse_excitation(*args.torque_pulse, crank, at)
+        mean, ratio = args.torque_pulse
+        return excitation.torque_pulse_excitation(mean, ratio, crank, at)
     except ValueError as exc:
         fail(f"--torque-pulse: {exc}")

@@ -40,8 +40,9 @@ given) and a one-line description for the output.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -108,6 +109,7 @@ def band(frequencies_Hz: Sequence[float] | np.ndarray | None = None, rpm: Sequen
     speeds are 60 f / order.  ``engine``: an engine excitation, whose speeds must be > 0.
     ValueError for speeds without an order, an engine speed <= 0 or a frequency above
     MAX_FREQUENCY_HZ."""
+    speeds: np.ndarray | None
     if rpm is not None:
         if order is None:
             raise ValueError("engine speeds need an order K (f = K rpm / 60)")
@@ -117,7 +119,7 @@ def band(frequencies_Hz: Sequence[float] | np.ndarray | None = None, rpm: Sequen
         if frequencies_Hz is None:
             raise ValueError("give the frequencies or the engine speeds")
         f = np.asarray(frequencies_Hz, dtype=float)
-        speeds = None if order is None else 60.0 * f / order
+        speeds = None if order is None else np.asarray(60.0 * f / order)
     if engine and speeds is not None and not np.all(speeds > 0):
         raise ValueError("an engine excitation needs engine speeds > 0")
     if not np.all(f <= MAX_FREQUENCY_HZ):
@@ -213,7 +215,8 @@ def inline4_excitation(reciprocating_mass_kg: float, crank_radius_mm: float, rod
                        "cylinder_axis": axis.tolist()})
 
 
-def torque_pulse_excitation(mean_torque_Nm: float, ratio: float, crank_axis: Sequence[float], at: Band) -> Excitation:
+def torque_pulse_excitation(mean_torque_Nm: float, ratio: float, crank_axis: Sequence[float] | np.ndarray,
+                            at: Band) -> Excitation:
     """An order's torque pulse ``ratio`` x |``mean_torque_Nm``| (``torque_pulse``), its
     reaction on the block about ``crank_axis`` (PCS), over the band ``at``.  ValueError as
     ``torque_pulse``."""

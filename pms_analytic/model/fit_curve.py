@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from pms_analytic.model.fit import FiveRangeFit, ZeroOffset
 from pms_analytic.model.model import ModelError
 from pms_analytic.model.tolerances import ORIGIN_TOL
 
@@ -28,8 +29,8 @@ class FitData:
     """
 
     points: list[tuple[float, float]]
-    fit: object
-    offset: object
+    fit: FiveRangeFit
+    offset: ZeroOffset
     subtracted: bool
     branches: dict[str, list[tuple[float, float]]]
 
