@@ -257,6 +257,34 @@ def test_inline_four_second_order_force_from_the_crank_kinematics():
         excitation.inline4_second_order(m, 0.2, 0.1, rpm)
 
 
+def test_the_excitation_constructors_from_python():
+    """The constructors a script calls: a band of engine speeds at an order gives f = K rpm /
+    60; a force or moment is a unit direction times its magnitude at every frequency; the
+    inline four is order 2 along its cylinder axis, its inputs recorded as given; the torque
+    pulse is the reaction about the crank axis; what they cannot take is a ValueError."""
+    rpm = np.array([1200.0, 3000.0, 6000.0])
+    at = excitation.band(rpm=rpm, order=2.0, engine=True)
+    assert np.array_equal(at.frequencies_Hz, 2.0 * rpm / 60.0) and at.order == 2.0
+    f = excitation.force_excitation((0.0, 3.0, 4.0), excitation.band([5.0, 10.0]))
+    assert np.allclose(f.direction, [0, 0.6, 0.8, 0, 0, 0]) and np.array_equal(f.amplitude, [5.0, 5.0])
+    assert np.allclose(f.load, [[0, 3, 4, 0, 0, 0]] * 2) and f.rpm is None and f.unit == "N"
+    i4 = excitation.inline4_excitation(0.45, 40.0, 133.3, at, (0.0, 0.0, 2.0))
+    assert np.allclose(i4.direction, [0, 0, 1, 0, 0, 0])
+    assert np.allclose(i4.amplitude, excitation.inline4_second_order(0.45, 0.040, 0.1333, rpm), rtol=1e-15)
+    assert i4.parameters["crank_radius_mm"] == 40.0 and i4.parameters["rod_length_mm"] == 133.3
+    tp = excitation.torque_pulse_excitation(-200.0, 0.3, (0.0, 1.0, 0.0), at)
+    assert np.allclose(tp.load, [[0, 0, 0, 0, -60.0, 0]] * 3) and tp.unit == "N m"
+    for bad in (lambda: excitation.band(rpm=rpm),  # no order
+                lambda: excitation.band(rpm=[0.0, 1000.0], order=2.0, engine=True),  # a speed of 0
+                lambda: excitation.band([2e6]),  # beyond MAX_FREQUENCY_HZ
+                lambda: excitation.force_excitation((0.0, 0.0, 0.0), at),
+                lambda: excitation.inline4_excitation(0.45, 40.0, 133.3, excitation.band(rpm=rpm, order=3.0)),
+                lambda: excitation.inline4_excitation(0.45, 140.0, 133.3, at),  # r > l
+                lambda: excitation.torque_pulse_excitation(100.0, -1.0, (0.0, 1.0, 0.0), at)):
+        with pytest.raises(ValueError):
+            bad()
+
+
 # -- the command line -------------------------------------------------------------------------
 
 def _pms(*args, cwd):
