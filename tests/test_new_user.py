@@ -348,6 +348,7 @@ def test_validate_names_the_folders_given(user, tmp_path, monkeypatch):
     monkeypatch.setattr(report.report_modes, "modes_section", lambda run: [])
     monkeypatch.setattr(report.report_vibration, "vibration_section", lambda run: [])
     monkeypatch.setattr(report, "figures", lambda run: {})
+    monkeypatch.setattr(report, "failures", lambda runs: [])  # nothing compared here: nothing fails
     models, out = user.parent, tmp_path / "report_here"
     assert main(["validate", "--out", str(out), "--models", str(models)]) == 0
     text = (out / "report.md").read_text()
