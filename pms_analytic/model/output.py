@@ -149,6 +149,13 @@ def preloads_csv(res: ModelResult) -> str:
     return _csv(PRELOAD_COLUMNS, preload_rows(res))
 
 
+def preloads_json(res: ModelResult) -> str:
+    """JSON text of the static preload table (``pms solve --preloads --format json``)."""
+    return json.dumps({"model": res.model.name, "source": res.model.source, "options": res.options.as_dict(),
+                       "static_converged": res.static.converged,
+                       "preloads": [dict(zip(PRELOAD_COLUMNS, r)) for r in preload_rows(res)]}, indent=2) + "\n"
+
+
 def num(value: float, decimals: int) -> str:
     """``value`` with ``decimals`` decimals, never '-0.00': a value that rounds to zero is
     printed without a sign."""
@@ -167,7 +174,7 @@ def _row(cells: list[str], widths: list[int], label: bool) -> str:
                      for i, (c, w) in enumerate(zip(cells, widths))).rstrip()
 
 
-def _table(header: list[str], rows: list[list[str]], label: bool = True) -> list[str]:
+def text_table(header: list[str], rows: list[list[str]], label: bool = True) -> list[str]:
     """Aligned text table; ``label``: the first column is a name (left-aligned)."""
     widths = [max(len(r[i]) for r in [header] + rows) for i in range(len(header))]
     return [_row(r, widths, label) for r in [header, ["-" * w for w in widths]] + rows]
@@ -193,13 +200,13 @@ def preload_text(res: ModelResult) -> list[str]:
     pts = preloads(res)
     lines = ["Static preload at the dead weight (1 g): deflection in LCS (mm), the spring force along u v w (N), "
              "the tangent rate of each curve there (N/mm) and the reaction on the supported body (PCS, N)"]
-    lines += _table(["mount", "u", "v", "w", "Fu", "Fv", "Fw", "ku", "kv", "kw", "Fx", "Fy", "Fz"],
+    lines += text_table(["mount", "u", "v", "w", "Fu", "Fv", "Fw", "ku", "kv", "kw", "Fx", "Fy", "Fz"],
                     [[p.name, *(num(v, 3) for v in p.deflection[:3]), *(num(v, 2) for v in p.spring_force[:3]),
                       *(_rate(v) for v in p.tangent[:3]), *(num(v, 2) for v in p.force_N)] for p in pts])
     if any(any(v != 0.0 for v in p.deflection[3:] + p.moment_Nm) for p in pts):
         lines += ["", "Static preload, rotational: rotation in LCS (deg), the spring couple about u v w (N m), the "
                       "tangent rate (N m/deg) and the reaction couple (PCS, N m)"]
-        lines += _table(["mount", "ru", "rv", "rw", "Mu", "Mv", "Mw", "kru", "krv", "krw", "Mx", "My", "Mz"],
+        lines += text_table(["mount", "ru", "rv", "rw", "Mu", "Mv", "Mw", "kru", "krv", "krw", "Mx", "My", "Mz"],
                         [[p.name, *(num(v, 4) for v in p.deflection[3:]), *(num(v, 3) for v in p.spring_force[3:]),
                           *(_rate(v) for v in p.tangent[3:]), *(num(v, 3) for v in p.moment_Nm)] for p in pts])
     return lines
@@ -215,20 +222,20 @@ def case_text(c: CaseResult, description: str = "", res: ModelResult | None = No
     lines = [f"Load case {c.name}{what}: {status}", "",
              "CG displacement from the static equilibrium (PCS)"]
     t, r = c.cg_translation_mm, c.cg_rotation_deg
-    lines += _table(["xp (mm)", "yp (mm)", "zp (mm)", "alpha (deg)", "beta (deg)", "gamma (deg)"],
+    lines += text_table(["xp (mm)", "yp (mm)", "zp (mm)", "alpha (deg)", "beta (deg)", "gamma (deg)"],
                     [[num(v, 3) for v in (*t, *r)]], label=False)
     lines += ["", "Mount deflection in LCS (total: static + load, mm) and reaction on the supported body (PCS, N); "
                   "the tangent rate of each curve at that deflection (N/mm)"]
     rates = [p.tangent for p in at_point(res, c.mounts)] if res is not None else [None] * len(c.mounts)
     rows = [[m.name, *(num(v, 3) for v in m.deflection_mm), *(num(v, 2) for v in m.force_N),
              indices_text(m.range_translational, m.index_kind[:3]), *_rates(k, 0)] for m, k in zip(c.mounts, rates)]
-    lines += _table(["mount", "u", "v", "w", "Fx", "Fy", "Fz", "ranges u v w", *_rate_head(rates, "k u v w")], rows)
+    lines += text_table(["mount", "u", "v", "w", "Fx", "Fy", "Fz", "ranges u v w", *_rate_head(rates, "k u v w")], rows)
     if any(any(v != 0.0 for v in m.rotation_deg + m.moment_Nm) for m in c.mounts):
         lines += ["", "Mount rotation in LCS (total, deg) and reaction couple (PCS, N m); the tangent rate of each "
                       "curve there (N m/deg)"]
         rows = [[m.name, *(num(v, 4) for v in m.rotation_deg), *(num(v, 3) for v in m.moment_Nm),
                  indices_text(m.range_rotational, m.index_kind[3:]), *_rates(k, 3)] for m, k in zip(c.mounts, rates)]
-        lines += _table(["mount", "ru", "rv", "rw", "Mx", "My", "Mz", "ranges ru rv rw",
+        lines += text_table(["mount", "ru", "rv", "rw", "Mx", "My", "Mz", "ranges ru rv rw",
                          *_rate_head(rates, "k ru rv rw")], rows)
     for wmsg in c.warnings:
         lines.append(f"warning: {wmsg}")
