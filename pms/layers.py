@@ -29,12 +29,14 @@ ALLOWED: dict[str, set[str]] = {
     "pms_mujoco": {"pms_analytic.model"},  # the independent check: the model core only, no solver
     "pms.plots": _ANALYTIC,
     "pms.animation": _NUMERICS | {"pms.plots"},
-    "pms.studies": _ANALYTIC | {"pms.cli.files", "pms.report.requirements"},  # safe writes; checks on a solve
+    "pms.studies": _ANALYTIC | {"pms.files", "pms.report.requirements"},  # safe writes; checks on a solve
     "pms.checks": _NUMERICS | {"pms.plots"},
-    "pms.report": _NUMERICS | {"pms.checks", "pms.studies", "pms.plots", "pms.cli.files"},
-    "pms.cli": _NUMERICS | {"pms", "pms.checks", "pms.studies", "pms.report", "pms.plots"},
+    "pms.report": _NUMERICS | {"pms.checks", "pms.studies", "pms.plots", "pms.files"},
+    "pms.cli": _NUMERICS | {"pms", "pms.checks", "pms.studies", "pms.report", "pms.plots", "pms.files",
+                            "pms.animation"},
     "pms.layers": set(),
-    "pms": _NUMERICS | {"pms.checks", "pms.studies", "pms.report", "pms.plots", "pms.cli"},
+    "pms.files": {"pms_analytic.model"},  # the file edge: inputs, outputs, safe writes
+    "pms": _NUMERICS | {"pms.checks", "pms.studies", "pms.report", "pms.plots", "pms.cli", "pms.files"},
 }
 
 

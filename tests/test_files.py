@@ -5,7 +5,7 @@ import os
 
 import pytest
 
-from pms.cli import files
+from pms import files
 from pms.cli.main import main
 
 from .conftest import PAPER_MODEL

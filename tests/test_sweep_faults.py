@@ -591,7 +591,7 @@ def test_pms_solve_imports_no_other_command_nor_numba_mujoco_scipy_dask_or_pyarr
 
 
 def test_temporary_files_of_dead_writers_are_removed_and_a_live_ones_kept(tmp_path):
-    from pms.cli.files import atomic_write
+    from pms.files import atomic_write
 
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()

@@ -26,7 +26,7 @@ from pms.report.paper import CG_QUANTITIES, COMPONENTS, MOUNT_QUANTITIES, UNITS,
 from pms_analytic.model import tolerances as tol
 from pms_analytic.statics.analysis import analyse
 from pms.checks.statics import CrossCheck, crosscheck
-from pms.cli.files import atomic_write
+from pms.files import atomic_write
 from pms.report.markdown import f2, f3, sci, table
 from pms_analytic.model.model import Model, connections
 from pms_analytic.model.reader import read_model

@@ -25,7 +25,7 @@ import numpy as np
 from pms_analytic.model.model import ModelError
 from pms_analytic.model.options import Options
 
-from pms.cli.files import atomic_write, clean_stale, open_output, pid_alive
+from pms.files import atomic_write, clean_stale, open_output, pid_alive
 
 __all__ = ["PARTS_FORMAT", "FREE_OPTIONS", "TableLock", "Parts", "fingerprint", "differences", "open_parts",
            "assemble_table"]

@@ -30,7 +30,7 @@ from pms_analytic.model.options import Options
 from pms_analytic.model.requirements import Requirement
 from pms_analytic.model.study import Designs, Study, design_count
 
-from pms.cli.files import check_output, clean_stale, model_inputs
+from pms.files import check_output, clean_stale, model_inputs
 from pms.studies.parallel import WorkerFault, address_problem, default_workers, run_jobs
 from pms.studies.parts import Parts, TableLock, assemble_table, fingerprint, open_parts
 from pms.studies.summary import SAMPLE, Summary, summary_text

@@ -67,7 +67,7 @@ def _duration(seconds: float) -> str:
 def cmd_animate(args: argparse.Namespace, fail: Callable[[str], NoReturn]) -> int:
     """``pms animate``; returns the exit status."""
     from pms.animation import frames_png, gif_bytes, history_frames, mode_frames
-    from pms.cli.files import model_inputs, write_output
+    from pms.files import model_inputs, write_output
 
     if args.frames > args.max_frames:
         fail(f"--frames {args.frames}: would take about {_duration(args.frames * FRAME_SECONDS)} to draw "

@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 
 from pms.cli.arguments import add_model, add_option, options_from
-from pms.cli.files import emit, model_inputs
+from pms.files import emit, model_inputs
 
 EXIT_OK, EXIT_DISAGREE = 0, 1
 

@@ -49,7 +49,7 @@ def cmd_fit_curve(args: argparse.Namespace) -> int:
     """``pms fit-curve``: print the fitted curve and its errors; returns the exit status."""
     import numpy as np
 
-    from pms.cli.files import STDOUT, write_output
+    from pms.files import STDOUT, write_output
     from pms_analytic.model.fit import fit_five_range, summarise
     from pms_analytic.model.fit_curve import (
         fit_points,

@@ -99,7 +99,7 @@ def add_command(sub) -> None:
 
 def cmd_frf(args: argparse.Namespace, fail: Callable[[str], NoReturn]) -> int:
     """``pms frf``; returns the exit status."""
-    from pms.cli.files import STDOUT, model_inputs, write_output
+    from pms.files import STDOUT, model_inputs, write_output
     from pms.cli.formats.frf import frf_csv, frf_dict, frf_text, plot_png
 
     model = read_model(args.model)

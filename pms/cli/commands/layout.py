@@ -22,7 +22,7 @@ import sys
 from pathlib import Path
 
 from pms.cli.arguments import add_model, add_option, options_from
-from pms.cli.files import model_inputs, write_output
+from pms.files import model_inputs, write_output
 
 FORMATS = {".png": "png", ".svg": "svg"}  #: the output suffixes and their image formats
 

@@ -27,7 +27,7 @@ import sys
 from collections.abc import Sequence
 
 from pms.cli.arguments import add_model, add_option, options_from, strut_mass
-from pms.cli.files import emit, model_inputs, write_output
+from pms.files import emit, model_inputs, write_output
 from pms.cli.formats.modes import modes_csv, modes_dict, modes_text, plot_shapes
 from pms_analytic.linear.modes import operating_modes, operating_modes_with_struts
 from pms_analytic.model.model import ModelError

@@ -89,7 +89,7 @@ def cmd_mjcf(args: argparse.Namespace) -> int:
     from pms_analytic.model.reader import read_model
     from pms_mujoco.mjcf import generate
 
-    from pms.cli.files import model_inputs, write_output
+    from pms.files import model_inputs, write_output
 
     model = read_model(args.model)
     with warnings_to(sys.stderr):
@@ -107,7 +107,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from pms_mujoco import dynamics
     from pms_mujoco.system import build_system
 
-    from pms.cli.files import STDOUT, model_inputs, write_output
+    from pms.files import STDOUT, model_inputs, write_output
     from pms.plots import history_png
 
     if args.output == STDOUT:

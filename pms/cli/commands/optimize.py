@@ -87,7 +87,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     from pms_analytic.model.study import read_study
 
     from pms.cli.arguments import options_from
-    from pms.cli.files import check_output, emit, model_inputs
+    from pms.files import check_output, emit, model_inputs
     from pms.studies.optimize import optimize, written_model
 
     model = read_model(args.model)

@@ -22,7 +22,7 @@ import sys
 from typing import Any, Callable, NoReturn
 
 from pms.cli.arguments import add_model, add_option, options_from
-from pms.cli.files import emit, model_inputs
+from pms.files import emit, model_inputs
 
 EXIT_OK, EXIT_NOT_CONVERGED, EXIT_REQUIREMENT = 0, 3, 4
 EXIT_SMALL_ANGLE = 6  #: a paper-kinematics answer far beyond the small-angle range

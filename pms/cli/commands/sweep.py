@@ -73,7 +73,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from pms_analytic.model.study import read_study
 
     from pms.cli.arguments import options_from
-    from pms.cli.files import check_output, model_inputs
+    from pms.files import check_output, model_inputs
 
     model = read_model(args.model)
     study = read_study(args.study, model)
@@ -116,7 +116,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def _figure(res: SweepResult, name: str, path: str, inputs: list[str]) -> None:
     """``--figure``: histograms and scatter of the sampled designs against each parameter."""
-    from pms.cli.files import emit
+    from pms.files import emit
     from pms.plots import sweep_figure
 
     s, study = res.summary, res.study

@@ -24,7 +24,7 @@ import sys
 from pathlib import Path
 
 from pms.cli.arguments import add_model, add_option, nonnegative, options_from, positive
-from pms.cli.files import model_inputs, write_output
+from pms.files import model_inputs, write_output
 
 
 def add_command(sub) -> None:
