@@ -27,7 +27,6 @@ import numpy as np
 from timing import cpu_name, timed
 
 from pms_analytic.statics import newton as solver
-from pms_analytic.statics.analysis import analyse
 from pms_analytic.statics.batch import solve_designs
 from pms_analytic.model.options import Options
 from pms_analytic.model.output import render

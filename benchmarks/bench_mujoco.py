@@ -45,13 +45,14 @@ def main() -> None:
           f"{'it':>3s} {'settle/exact':>13s} {'newton/exact':>13s}")
     rows = []
     for name in names:
-        t_paper = median_time(lambda: analyse(model, [name], strut=args.strut), args.repeat)
-        t_exact = median_time(lambda: analyse(model, [name], kinematics="exact", strut=args.strut), args.repeat)
+        t_paper = median_time(lambda name=name: analyse(model, [name], strut=args.strut), args.repeat)
+        t_exact = median_time(lambda name=name: analyse(model, [name], kinematics="exact", strut=args.strut),
+                              args.repeat)
         s = settle(system, name)
         n = newton_static(system, name)
         assert s.converged and n.converged, (s.message, n.message)
-        t_settle = median_time(lambda: settle(system, name), args.repeat)
-        t_newton = median_time(lambda: newton_static(system, name), args.repeat)
+        t_settle = median_time(lambda name=name: settle(system, name), args.repeat)
+        t_newton = median_time(lambda name=name: newton_static(system, name), args.repeat)
         rows.append((t_paper, t_exact, t_settle, t_newton))
         print(f"{name:20s} {t_paper * 1e3:9.2f} {t_exact * 1e3:9.2f} {t_settle * 1e3:10.1f} {s.iterations:6d} "
               f"{t_newton * 1e3:10.2f} {n.iterations:3d} {t_settle / t_exact:13.1f} {t_newton / t_exact:13.2f}")

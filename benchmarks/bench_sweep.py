@@ -246,7 +246,7 @@ def main() -> None:
         job = ChunkJob(0, model, opts, st.parameters, V, 0, False, ())
         out = run_chunk(job)
         assert out.rows_not_converged == 0
-        t = median_time(lambda: run_chunk(job), args.repeat) / (len(V) * K)
+        t = median_time(lambda job=job: run_chunk(job), args.repeat) / (len(V) * K)
         rows.append(("batch, one process, " + ("per-design geometry" if geometry else "shared geometry"), t))
         if geometry:
             V_geo, st_geo = V, st
@@ -261,7 +261,7 @@ def main() -> None:
         for workers in (None, 1):
             cmd = [sys.executable, "-m", "pms.cli.main", "sweep", str(MODEL), str(sp), "-o", str(Path(tmp) / "t.parquet")]
             cmd += ["--workers", str(workers)] if workers else []
-            t = median_time(lambda: subprocess.run(cmd, check=True, capture_output=True), args.repeat)
+            t = median_time(lambda cmd=cmd: subprocess.run(cmd, check=True, capture_output=True), args.repeat)
             rows.append((f"pms sweep end to end, {'default workers' if workers is None else '1 worker'}, Parquet",
                          t / (args.designs * K)))
             rows.append(("  the same less its start-up (a 2-design sweep: "

@@ -7,7 +7,8 @@ import platform
 import statistics
 import time
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 
 def timed(fn: Callable[[], Any], repeat: int) -> tuple[float, Any]:

@@ -39,7 +39,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import math
-from typing import Iterator
+from collections.abc import Iterator
 
 import numpy as np
 import llvmlite.binding as llvm

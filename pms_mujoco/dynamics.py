@@ -32,7 +32,7 @@ import math
 import time
 import warnings
 from dataclasses import dataclass
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -235,7 +235,7 @@ def _timestep(system: MjSystem, dt: float | None) -> float:
     return h
 
 
-def _run(system: MjSystem, load, ramp_s: float, h: float, n_steps: int, every: int, rec: "_Recorder",
+def _run(system: MjSystem, load, ramp_s: float, h: float, n_steps: int, every: int, rec: _Recorder,
          progress: ProgressFn | None) -> None:
     """Step from the reference at rest (the model's timestep already h), the load ramped, and
     record every ``every`` steps; SimulationUnstable on a bad state."""

@@ -23,7 +23,7 @@ import contextlib
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Iterator, Sequence
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 
@@ -32,7 +32,7 @@ from pms_analytic.model.curves import Curve
 from pms_mujoco.rotations import relative_matrix, rotvec_from_matrix
 from pms_mujoco.system import MjSystem
 
-_ACTIVE: "MountForces | None" = None
+_ACTIVE: MountForces | None = None
 
 
 def spring_law(sa: Sequence[float], sb: Sequence[float], pa: Sequence[float], pb: Sequence[float],

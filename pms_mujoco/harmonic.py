@@ -73,7 +73,7 @@ import functools
 import math
 import time
 from dataclasses import dataclass, replace
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import warnings as _warnings
 from dataclasses import dataclass
-from typing import Sequence
+from collections.abc import Sequence
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
@@ -31,7 +31,7 @@ import numpy as np
 from pms_analytic.model.curves import Curve, decode
 from pms_analytic.model.model import GROUND, Connection, LoadCase, Model, ModelError, body_origins, connections, strut_inertia
 # the default mount damping is model data, said once there (pms frf uses the same values)
-from pms_analytic.model.model import DAMPING_RATIO, STRUT_MASS_FRACTION, damping_reference, damping_rows, default_damping
+from pms_analytic.model.model import STRUT_MASS_FRACTION, damping_rows
 from pms_analytic.model.options import Options
 
 from pms_mujoco.rotations import quat_from_matrix

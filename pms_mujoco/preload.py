@@ -13,7 +13,7 @@ law under the weight.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -86,7 +86,7 @@ def carry_weight(B: np.ndarray, curves, q: np.ndarray, w: np.ndarray) -> tuple[n
             break  # no way down: the curves cannot carry the weight
 
         def along(t: float) -> float:
-            return float(dq @ _curve_residual(B, curves, q + t * dq, w)[0])
+            return float(dq @ _curve_residual(B, curves, q + t * dq, w)[0])  # noqa: B023 (called in this iteration only)
 
         t = 1.0
         if along(1.0) < 0.0:  # overshoots: the zero of the slope in (0, 1)

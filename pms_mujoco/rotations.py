@@ -7,7 +7,7 @@ angle: R = exp([theta~]).  Matrices are row-major sequences of 9 floats unless s
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

@@ -8,10 +8,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from pms_analytic.model import tolerances as tol
 from pms_analytic.statics.analysis import analyse
 from pms_analytic.model.model import LoadCase
-from pms_analytic.model.units import DEG, MM
+from pms_analytic.model.units import DEG
 
 from .equilibrium import CHECK_TOL, assert_verified
 
@@ -43,7 +42,6 @@ def test_exact_answers_balance_in_the_current_configuration(exact, paper_model):
     for case in paper_model.load_cases:
         c = exact.case(case.name)
         assert c.converged, c.message
-        t = np.array(c.cg_translation_mm) * MM
         R = Rotation.from_rotvec(np.array(c.cg_rotation_deg) * DEG).as_matrix()
         force = case.force + weight
         moment = np.array(case.moment, dtype=float)

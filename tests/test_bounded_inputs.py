@@ -329,5 +329,5 @@ def test_a_study_scale_that_leaves_the_physical_range_is_refused_before_solving(
     study = write(tmp_path, f'[study]\nmethod = "lhs"\nsamples = 3\n[[parameter]]\nname = "p"\ntarget = "{target}"\n'
                             f"scale = {scale}\n", "s.toml")
     rc, _, err = run(capsys, "sweep", PAPER, study, "-o", tmp_path / "t.csv")
-    assert f"parameter 'p' scale: " in one_line(rc, err) and message in err
+    assert "parameter 'p' scale: " in one_line(rc, err) and message in err
     assert not (tmp_path / "t.csv").exists()

@@ -62,7 +62,7 @@ def test_compiled_callback_gives_the_python_callbacks_forces(name):
     d = mujoco.MjData(m)
     rng = np.random.default_rng(zlib.crc32(name.encode()))
     worst = 0.0
-    for trial in range(25):
+    for _ in range(25):
         q, v = _random_state(rng, m)
         load = (rng.normal(size=3) * 2000.0, rng.normal(size=3) * 300.0)
         F = (rng.normal(size=6) + 1j * rng.normal(size=6)) * 50.0

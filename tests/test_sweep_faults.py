@@ -20,7 +20,6 @@ import pyarrow.parquet as pq
 import pytest
 
 from pms_analytic.model.model import ModelError
-from pms_analytic.model.reader import read_model
 from pms_analytic.model.study import Designs, designs, parse_study
 from tests.conftest import PAPER_MODEL, ROOT
 

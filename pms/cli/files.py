@@ -23,7 +23,8 @@ import stat
 import sys
 import tempfile
 from pathlib import Path
-from typing import BinaryIO, Iterator, Sequence
+from typing import BinaryIO
+from collections.abc import Iterator, Sequence
 
 #: what ``write_output`` takes for standard output
 STDOUT = "-"

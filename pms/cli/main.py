@@ -29,7 +29,7 @@ import os
 import signal
 import sys
 from pathlib import Path
-from typing import Sequence
+from collections.abc import Sequence
 
 
 def _starting(signum, frame) -> None:

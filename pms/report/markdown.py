@@ -3,7 +3,7 @@ section of the report)."""
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 from pms_analytic.model.output import num
 

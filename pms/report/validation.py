@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -380,7 +380,7 @@ def _published_section(run: ModelRun) -> list[str]:
     """Every published table (7-10, 12-19) beside pms, then the simplified model's story."""
     tables = paper.load()
     compared = compare_published(run, tables)
-    lines = [f"Every result table of the paper (the example system: `docs/example-shangguan2011.md`), as printed, "
+    lines = ["Every result table of the paper (the example system: `docs/example-shangguan2011.md`), as printed, "
              "beside this package in the paper kinematics (the small-angle reading that reproduces the paper) and "
              "the exact kinematics. Each printed vector is followed by pms's value and the deviation (pms minus "
              "printed). Each variant of the paper is solved with these options (each distinct set once):", ""]

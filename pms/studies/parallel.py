@@ -28,7 +28,8 @@ import os
 import re
 import sys
 import time
-from typing import Any, Callable, Iterable, Iterator
+from typing import Any
+from collections.abc import Callable, Iterable, Iterator
 
 THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 RETRIES = 2  #: a job whose local worker died is submitted again at most this many times
@@ -113,7 +114,7 @@ class Pool:
         self.connect_seconds = _seconds("PMS_DASK_CONNECT_SECONDS", CONNECT_SECONDS)
         self.no_worker_seconds = _seconds("PMS_DASK_NO_WORKER_SECONDS", NO_WORKER_SECONDS)
 
-    def __enter__(self) -> "Pool":
+    def __enter__(self) -> Pool:
         return self
 
     def __exit__(self, *exc) -> None:

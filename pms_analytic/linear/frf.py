@@ -42,7 +42,7 @@ Everything here is SI; the command line converts at its edge.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

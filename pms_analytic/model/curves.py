@@ -46,7 +46,7 @@ from __future__ import annotations
 import math
 from bisect import bisect_left
 from dataclasses import dataclass, field
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -86,7 +86,7 @@ class SpringLaw:
         """The slope at zero deflection (k3 of a five-range curve)."""
         return self.tangent(0.0)
 
-    def pieces(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple["Cubic", ...]]:
+    def pieces(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple[Cubic, ...]]:
         """The law as a piecewise cubic (what ``PackedLaws`` packs): its breakpoints, the
         origin of each of the len(breakpoints) + 1 segments and their cubics (c3, c2, c1, c0),
         F = ((c3 t + c2) t + c1) t + c0 in t = x - origin (each law defines it)."""
@@ -151,7 +151,7 @@ class Curve(SpringLaw):
         """True when the law carries no force anywhere."""
         return all(k == 0.0 for k in self.slopes)
 
-    def scaled(self, x_scale: float, f_scale: float) -> "Curve":
+    def scaled(self, x_scale: float, f_scale: float) -> Curve:
         """The same law with deflections multiplied by ``x_scale`` and forces by ``f_scale``
         (a change of units; ``x_scale`` > 0)."""
         return Curve(
@@ -169,7 +169,7 @@ class Curve(SpringLaw):
         return [float(KINDS.index(self.kind)), float(len(self.breakpoints)), *self.breakpoints, *self.slopes,
                 *self.intercepts, *self.data_range]
 
-    def pieces(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple["Cubic", ...]]:
+    def pieces(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple[Cubic, ...]]:
         """Breakpoints, origins (all 0) and cubics (0, 0, k_j, D_j): F = k_j x + D_j exactly
         (Horner's form of it rounds the same)."""
         return self.breakpoints, (0.0,) * len(self.slopes), tuple((0.0, 0.0, k, d) for k, d in zip(self.slopes,
@@ -180,7 +180,7 @@ def _scale_points(points: Points, x_scale: float, f_scale: float) -> Points:
     return tuple((x * x_scale, f * f_scale) for x, f in points)
 
 
-def decode(values: Sequence[float]) -> "Curve | Pchip":
+def decode(values: Sequence[float]) -> Curve | Pchip:
     """The law whose ``encode()`` gave ``values`` (any class: the first number is the kind's
     code in ``KINDS``); ValueError if they are malformed."""
     v = [float(x) for x in values]
@@ -327,7 +327,7 @@ class Pchip(SpringLaw):
         """True when the law carries no force anywhere."""
         return all(c == 0.0 for cubic in self.coefficients for c in cubic)
 
-    def scaled(self, x_scale: float, f_scale: float) -> "Pchip":
+    def scaled(self, x_scale: float, f_scale: float) -> Pchip:
         """The same law with deflections multiplied by ``x_scale`` and forces by ``f_scale``
         (a change of units, ``x_scale`` > 0): c_k -> f_scale c_k / x_scale^k."""
         return Pchip(tuple(b * x_scale for b in self.breakpoints),
@@ -342,7 +342,7 @@ class Pchip(SpringLaw):
                 *(c for cubic in self.coefficients for c in cubic)]
 
     @classmethod
-    def decode(cls, v: Sequence[float]) -> "Pchip":
+    def decode(cls, v: Sequence[float]) -> Pchip:
         """The law whose ``encode()`` gave ``v``; ValueError if they are malformed."""
         n = int(v[1])
         if n < 2 or len(v) != 2 + n + 4 * (n + 1):

@@ -19,7 +19,7 @@ the same edits of many designs at once as arrays, for the batched solve
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

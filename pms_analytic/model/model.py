@@ -10,7 +10,7 @@ kinematics work on: the same list for the paper kinematics, the exact kinematics
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -58,7 +58,7 @@ class Mount:
     loss_factor_translational: tuple[float, float, float] | None = None
     loss_factor_rotational: tuple[float, float, float] | None = None
 
-    def without_rotational(self) -> "Mount":
+    def without_rotational(self) -> Mount:
         """The same mount with no rotational stiffness."""
         return replace(self, rotational=(ZERO, ZERO, ZERO))
 

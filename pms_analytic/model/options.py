@@ -77,7 +77,7 @@ class Options:
 
     def with_(self, *, kinematics: str | None = None, strut: str | None = None, rotational: str | None = None,
               method: str | None = None, strut_mass: float | None = None,
-              engine: str | None = None) -> "Options":
+              engine: str | None = None) -> Options:
         """A copy with the given options changed (validated again); changing the strut model
         without naming a rotational set takes that model's default set."""
         changes = {k: v for k, v in (("kinematics", kinematics), ("strut", strut), ("rotational", rotational),
@@ -88,9 +88,9 @@ class Options:
         return replace(self, **changes)
 
     @staticmethod
-    def resolve(options: "Options | None", *, kinematics: str | None = None, strut: str | None = None,
+    def resolve(options: Options | None, *, kinematics: str | None = None, strut: str | None = None,
                 rotational: str | None = None, method: str | None = None,
-                strut_mass: float | None = None, engine: str | None = None) -> "Options":
+                strut_mass: float | None = None, engine: str | None = None) -> Options:
         """``options`` as given, or built from the options named one by one (a convenience
         of ``analyse`` and ``crosscheck``); giving both is a TypeError."""
         named = {k: v for k, v in (("kinematics", kinematics), ("strut", strut), ("rotational", rotational),

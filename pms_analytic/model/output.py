@@ -160,7 +160,7 @@ def to_text(res: ModelResult, descriptions: dict[str, str] | None = None) -> str
     o = res.options
     head = [f"Model: {res.model.name} ({res.model.source})",
             f"Options: kinematics {o.kinematics}, strut {o.strut}, rotational {o.rotational}, method {o.method}",
-            f"Static equilibrium (weight alone, on the mount curves): CG sag "
+            "Static equilibrium (weight alone, on the mount curves): CG sag "
             + ", ".join(num(v, 3) for v in res.static.cg_translation_mm) + " mm; rotation "
             + ", ".join(num(v, 4) for v in res.static.cg_rotation_deg) + " deg"
             + ("" if res.static.converged else " (NOT CONVERGED)")]

@@ -15,7 +15,8 @@ import os
 import stat
 import tomllib
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
+from collections.abc import Sequence
 
 import numpy as np
 

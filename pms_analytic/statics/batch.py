@@ -27,7 +27,7 @@ The kinematics are ``kinematics.PaperKinematics`` and ``exact.ExactKinematics`` 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

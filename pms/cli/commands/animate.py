@@ -26,7 +26,7 @@ import functools
 import io
 import math
 import textwrap
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 

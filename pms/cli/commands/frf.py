@@ -23,7 +23,8 @@ import json
 import math
 import sys
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -383,7 +384,7 @@ def struts_text(run: FrfRun) -> str:
     return "no strut body (the simplified model: one mount per strut)" if run.system.model.struts else "none"
 
 
-def frf_dict(run: FrfRun, check: "FrfCrosscheck | None" = None) -> dict[str, Any]:
+def frf_dict(run: FrfRun, check: FrfCrosscheck | None = None) -> dict[str, Any]:
     """The JSON form (``pms frf --format json``)."""
     r, exc, sysm = run.response, run.excitation, run.system
     t_amp, t_ph = _amp_phase(r.cg_translation, 1.0 / units.MM)
@@ -462,7 +463,7 @@ def peaks(run: FrfRun) -> list[tuple[str, float, float, float]]:
     return out
 
 
-def frf_text(run: FrfRun, check: "FrfCrosscheck | None" = None) -> str:
+def frf_text(run: FrfRun, check: FrfCrosscheck | None = None) -> str:
     """The tables: the operating point, excitation, damping and modes, the peaks, the CG
     amplitudes and every mount's transmitted force amplitude per frequency."""
     s, exc, r = run.system, run.excitation, run.response

@@ -25,7 +25,8 @@ import csv
 import io
 import json
 import sys
-from typing import Any, Sequence
+from typing import Any
+from collections.abc import Sequence
 
 import numpy as np
 

@@ -15,7 +15,8 @@ import contextlib
 import sys
 import warnings
 from pathlib import Path
-from typing import Iterator, TextIO
+from typing import TextIO
+from collections.abc import Iterator
 
 from pms_analytic.model.model import ModelError
 

@@ -41,7 +41,8 @@ import shutil
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterator, Sequence
+from typing import Any
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 
@@ -183,7 +184,7 @@ def summary_text(s: Summary, study, options, D: int, K: int, names: Sequence[str
     lines = [f"Sweep: {D} designs x {K} load cases ({study.method}"
              + (f", seed {study.seed}" if study.method in ("lhs", "random") else "") + f"), kinematics "
              f"{options.kinematics}, strut {options.strut}, rotational {options.rotational}",
-             f"Parameters: " + ", ".join(f"{p.name} ({p.target}, {p.kind} {p.low:g}..{p.high:g})"
+             "Parameters: " + ", ".join(f"{p.name} ({p.target}, {p.kind} {p.low:g}..{p.high:g})"
                                           for p in study.parameters),
              f"Converged: {s.designs * K - s.rows_not_converged} of {s.designs * K} cases "
              f"({s.converged} of {s.designs} designs with every case converged)"]
@@ -249,7 +250,7 @@ class TableLock:
         self.path = f"{table}.lock"
         self.fd: int | None = None
 
-    def acquire(self) -> "TableLock":
+    def acquire(self) -> TableLock:
         """Take the lock or raise ModelError naming the running sweep's pid."""
         import fcntl
 
@@ -294,7 +295,7 @@ class TableLock:
             os.close(self.fd)
             self.fd = None
 
-    def __enter__(self) -> "TableLock":
+    def __enter__(self) -> TableLock:
         return self.acquire()
 
     def __exit__(self, *exc) -> None:
@@ -548,7 +549,6 @@ def assemble_table(parts: Path, nchunks: int, output: str, inputs: Sequence[str]
 
 def cmd_sweep(args) -> int:
     """``pms sweep``; returns the exit status."""
-    from pms_analytic.statics.batch import warm_up
     from pms_analytic.model.design import unused
     from pms_analytic.model.model import connections
     from pms_analytic.model.reader import read_model

@@ -34,7 +34,7 @@ from pms_analytic.model.rotations import SMALL_ANGLE
 from pms_analytic.statics.newton import FIRST_LOAD_STEP, MIN_LOAD_STEP, STEP_ITERATIONS
 from pms_analytic.model.tolerances import MAX_NEWTON_ITERATIONS, RESIDUAL_TOL
 
-__all__ = ["NEWTON", "LOAD_STEPPING", "FALLBACK", "solve_rows"]
+__all__ = ["NEWTON", "LOAD_STEPPING", "FALLBACK"]
 
 #: how a row ended in the kernel (``status``)
 NEWTON = 0  #: converged by Newton at the full load
