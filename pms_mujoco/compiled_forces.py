@@ -1,6 +1,6 @@
 """The mount-force callback compiled (numba ``cfunc``): ``forces.MountForces`` without Python.
 
-The same physics as ``forces.spring_law`` and ``MountForces._add_damping`` (docs/method.md
+The same physics as ``forces.spring_law`` and ``MountForces.add_damping`` (docs/method.md
 section 5.4, "exact" kinematics), from the same MJCF custom data (``system.MjSystem``), in
 one compiled kernel (``_evaluate``) that MuJoCo calls through a C function pointer
 (``mujoco.set_mjcb_passive`` accepts a ``ctypes`` pointer), so a step runs without the
@@ -11,7 +11,7 @@ Python interpreter.  Per connection, from the site frames (S = site xmat, S_B = 
 plus, with damping, S_B diag(c) S_B^T v_rel (v_rel: p_A's velocity as a point of A minus as
 a point of B; likewise the angular velocity).  The laws are evaluated from their packed
 piecewise-cubic form (``curves.PackedLaws``: breakpoints, and per segment a cubic in
-t = x - origin, Horner's rule; a ``forces.ScaledSlope`` adds F(x_ref) + s (F - F(x_ref))).
+t = x - origin, Horner's rule; a ``curves.ScaledLaw`` with a slope factor adds F(x_ref) + s (F - F(x_ref))).
 
 The generalized force of a world force F at a world point p and a torque M on a body with a
 free joint (every moving body of a pms MJCF: one free joint, child of the world) is, in
@@ -47,7 +47,9 @@ from llvmlite import ir
 from numba import carray, cfunc, njit, types
 from numba.core.extending import intrinsic
 
-from pms_mujoco.forces import ScaledSlope, load_vector
+from pms_analytic.model.curves import ScaledLaw
+
+from pms_mujoco.forces import load_vector
 from pms_mujoco.system import MjSystem
 
 # integer parameters I: header, then per connection CONN_INTS
@@ -382,7 +384,9 @@ class CompiledMountForces:
         conns = system.connections
         nc = len(conns)
         laws = [law for c in conns for law in (*c.translational, *c.rotational)]
-        base = [law.base if isinstance(law, ScaledSlope) else law for law in laws]
+        if any(isinstance(law, ScaledLaw) and law.force_factor != 1.0 for law in laws):
+            raise ValueError("the compiled callback scales slopes only, not forces")
+        base = [law.base if isinstance(law, ScaledLaw) else law for law in laws]
         packed = PackedLaws(base)
         m_bp = packed.breakpoints.shape[1]
         ids = {b: k for k, b in enumerate(system.body_ids)}
@@ -400,8 +404,8 @@ class CompiledMountForces:
             I[ci + 6] = int(not all(cv.is_zero for cv in conn.rotational))
         scale = np.zeros((len(laws), 3))
         for k, law in enumerate(laws):
-            if isinstance(law, ScaledSlope):
-                scale[k] = 1.0, law.factor, law.f_ref
+            if isinstance(law, ScaledLaw) and law.slope_factor is not None:
+                scale[k] = 1.0, law.slope_factor, law.reference_force
         head = np.zeros(HEADER_FLOATS)
         force, moment = load_vector(load)
         head[MEAN:MEAN + 6] = [*force, *moment]

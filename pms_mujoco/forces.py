@@ -22,12 +22,11 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
-from dataclasses import dataclass
 from collections.abc import Iterator, Sequence
 
 import numpy as np
 
-from pms_analytic.model.curves import Curve
+from pms_analytic.model.curves import Curve, ScaledLaw
 
 from pms_mujoco.rotations import relative_matrix, rotvec_from_matrix
 from pms_mujoco.system import MjSystem
@@ -71,49 +70,6 @@ def spring_law(sa: Sequence[float], sb: Sequence[float], pa: Sequence[float], pb
     return e, f, F, M
 
 
-@dataclass(frozen=True)
-class ScaledSlope:
-    """A spring law whose slope is multiplied by ``factor`` about the deflection ``reference``:
-    F'(x) = F(x_ref) + s (F(x) - F(x_ref)).  The force at the reference is unchanged and the
-    tangent there is s times the law's: the mounts' dynamic factor at an operating point (the
-    geometric stiffness of the forces is unchanged with it).
-
-    Attributes:
-        base: the law (``force``, ``tangent``, ``is_zero``, ``max_slope`` as ``curves.Curve``).
-        reference: x_ref, m or rad.
-        factor: s (> 0).
-        f_ref: F(x_ref), N or N m.
-    """
-
-    base: Curve
-    reference: float
-    factor: float
-    f_ref: float
-
-    def force(self, x: float) -> float:
-        """F'(x) = F(x_ref) + s (F(x) - F(x_ref))."""
-        return self.f_ref + self.factor * (self.base.force(x) - self.f_ref)
-
-    def tangent(self, x: float) -> float:
-        """s F'(x)."""
-        return self.factor * self.base.tangent(x)
-
-    @property
-    def is_zero(self) -> bool:
-        """True when the law carries no force anywhere."""
-        return self.base.is_zero
-
-    @property
-    def origin_slope(self) -> float:
-        """The slope at zero deflection, s times the law's."""
-        return self.factor * self.base.tangent(0.0)
-
-    @property
-    def max_slope(self) -> float:
-        """The largest slope, s times the law's."""
-        return self.factor * self.base.max_slope
-
-
 def deflections(system: MjSystem, qpos: np.ndarray) -> np.ndarray:
     """(nc, 6) deflections (m, rad; the preload included) of every connection at ``qpos``
     (``spring_law``; the system's scratch MjData is used)."""
@@ -129,7 +85,7 @@ def deflections(system: MjSystem, qpos: np.ndarray) -> np.ndarray:
 
 
 def scaled_slopes(system: MjSystem, qpos: np.ndarray, factors: np.ndarray) -> MjSystem:
-    """``system`` with every connection's six laws turned into ``ScaledSlope`` about their
+    """``system`` with every connection's six laws turned into ``curves.ScaledLaw`` about their
     deflections at ``qpos`` (``deflections``) by ``factors`` (nc, 6; a factor of 1 leaves
     the law as it is).  The MuJoCo model is the same object (the callback accepts it)."""
     f = np.asarray(factors, dtype=float).reshape(len(system.connections), 6)
@@ -141,7 +97,7 @@ def scaled_slopes(system: MjSystem, qpos: np.ndarray, factors: np.ndarray) -> Mj
         laws = []
         for j, law in enumerate((*c.translational, *c.rotational)):
             s = float(f[i, j])
-            laws.append(law if s == 1.0 else ScaledSlope(law, float(e[i, j]), s, float(law.force(e[i, j]))))
+            laws.append(law if s == 1.0 else ScaledLaw(law, slope_factor=s, reference_force=float(law.force(e[i, j]))))
         conns.append(dataclasses.replace(c, translational=tuple(laws[:3]), rotational=tuple(laws[3:])))
     return dataclasses.replace(system, connections=tuple(conns))
 
@@ -188,7 +144,7 @@ class MountForces:
             pa, sa, sb = xpos[sa_id], xmat[sa_id], xmat[sb_id]
             _, _, F, M = spring_law(sa, sb, pa, xpos[sb_id], curves, pre, rot)
             if self.damping:
-                F, M = self._add_damping(m, d, sa_id, sb_id, bb, pa, xpos[sb_id], sb, damp, F, M)
+                F, M = self.add_damping(m, d, sa_id, sb_id, bb, pa, xpos[sb_id], sb, damp, F, M)
             apply(m, d, arr([-F[0], -F[1], -F[2]]), arr([-M[0], -M[1], -M[2]]), arr(pa), ba, qfrc)
             if bb != 0:
                 apply(m, d, arr(F), arr(M), arr(pa), bb, qfrc)
@@ -196,7 +152,7 @@ class MountForces:
         if fl[0] or fl[1] or fl[2] or ml[0] or ml[1] or ml[2]:
             apply(m, d, arr(fl), arr(ml), d.xipos[self._pt].copy(), self._pt, qfrc)
 
-    def _add_damping(self, m, d, sa_id, sb_id, bb, pa, pb, sb, c, F, M):
+    def add_damping(self, m, d, sa_id, sb_id, bb, pa, pb, sb, c, F, M):
         """F, M plus the viscous mount force (world), relative velocity at p_A in the LCS."""
         va = np.zeros(6)
         self._mj.mj_objectVelocity(m, d, self._site, sa_id, va, 0)

@@ -59,7 +59,7 @@ T_r + ln(1 / DECAY_FRACTION) / sigma (the slowest mode decayed to 1e-4) plus two
 Fitted quantities: the CG translation from the operating pose (m), the small rotation of the
 powertrain from it (rad, world axes: log(R R_op^T)), and per connection the force and moment
 on the side it is fixed to (the body, or the strut for a strut's mount 1), PCS axes, the
-damping force included (the callback's own damper, ``MountForces._add_damping``).
+damping force included (the callback's own damper, ``MountForces.add_damping``).
 
 Structural damping has no time-domain form; ``equivalent_damping`` gives its viscous
 equivalent at one frequency, c = eta k / w (k the slope of MuJoCo's own curve at the
@@ -420,7 +420,7 @@ def _sample(system: MjSystem, cb, m, d, pt: int, x_op: np.ndarray, R_op: np.ndar
     for c in system.connections:
         pa, pb, sb = xpos[c.site_a], xpos[c.site_b], xmat[c.site_b]
         _, _, F, M = spring_law(xmat[c.site_a], sb, pa, pb, (*c.translational, *c.rotational), c.preload, True)
-        F, M = cb._add_damping(m, d, c.site_a, c.site_b, c.mj_body_b, pa, pb, sb, c.damping, F, M)
+        F, M = cb.add_damping(m, d, c.site_a, c.site_b, c.mj_body_b, pa, pb, sb, c.damping, F, M)
         out += [*F, *M]
     return np.array(out, dtype=float)
 

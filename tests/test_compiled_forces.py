@@ -19,7 +19,8 @@ mujoco = pytest.importorskip("mujoco")
 from pms_analytic.model.reader import read_model
 from pms_mujoco import harmonic
 from pms_mujoco.compiled_forces import compiled_mount_forces, supported
-from pms_mujoco.forces import ScaledSlope, mount_forces, scaled_slopes, spring_law
+from pms_analytic.model.curves import ScaledLaw
+from pms_mujoco.forces import deflections, mount_forces, scaled_slopes, spring_law
 from pms_mujoco.system import build_system
 from tests.conftest import ROOT
 
@@ -90,7 +91,7 @@ def test_compiled_callback_gives_the_python_callbacks_forces(name):
                 pa, pb, sb = xpos[conn.site_a], xpos[conn.site_b], xmat[conn.site_b]
                 _, _, Fs, Ms = spring_law(xmat[conn.site_a], sb, pa, pb, (*conn.translational, *conn.rotational),
                                           conn.preload, True)
-                Fs, Ms = py._add_damping(m, d, conn.site_a, conn.site_b, conn.mj_body_b, pa, pb, sb, conn.damping,
+                Fs, Ms = py.add_damping(m, d, conn.site_a, conn.site_b, conn.mj_body_b, pa, pb, sb, conn.damping,
                                          Fs, Ms)
                 want = np.array([*Fs, *Ms])
                 assert np.abs(got[c] - want).max() <= ROUND_OFF * max(np.abs(want).max(), 1.0)
@@ -101,12 +102,12 @@ def test_scaled_slope_keeps_the_force_and_scales_the_tangent():
     system = SYSTEMS["user"]
     scaled = SYSTEMS["user, slopes scaled"]
     law = scaled.connections[0].translational[2]
-    assert isinstance(law, ScaledSlope)
-    base, x0 = law.base, law.reference
+    assert isinstance(law, ScaledLaw) and law.slope_factor is not None
+    base, x0 = law.base, float(deflections(system, system.model.qpos0)[0, 2])
     assert law.force(x0) == base.force(x0)
     h = 1e-7
     slope = (law.force(x0 + h) - law.force(x0 - h)) / (2 * h)
-    assert slope == pytest.approx(law.factor * base.tangent(x0), rel=1e-6)
+    assert slope == pytest.approx(law.slope_factor * base.tangent(x0), rel=1e-6)
     assert system.connections[0].translational[2] is base
 
 

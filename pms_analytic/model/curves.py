@@ -14,6 +14,14 @@ Every law answers, for a deflection x (m or rad inside the package):
 - ``encode()``: the numbers written into the MJCF custom data; ``decode`` reads them back;
 - ``scaled(x_scale, f_scale)``: the same law in other units (the reader converts to SI).
 
+``SpringLaw`` is the abstract base that declares all of these; a law class that leaves one
+out cannot be built.
+
+The one scaled view of laws: ``scale_forces`` (the arithmetic, on arrays): a factor on the
+forces (a study's curve scale) and, about an operating point, a factor on the slopes (the
+mounts' dynamic factor).  ``ScaledLaw`` is one law seen through it (plain Python, for the
+MuJoCo callback), ``CurveSet.scaled`` many laws (numpy, for the solvers).
+
 ``CurveSet`` evaluates many laws at once with numpy (the solvers' hot path) from ONE packed
 form (``PackedLaws``): every law, of whatever class, is a piecewise cubic: breakpoints, and on
 each segment a cubic in t = x - origin (a piecewise-linear law has origin 0 and c3 = c2 = 0).
@@ -44,9 +52,10 @@ not part of the law (not encoded, not compared).
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from bisect import bisect_left
-from dataclasses import dataclass, field
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -55,16 +64,70 @@ KINDS: tuple[str, ...] = ("five-range", "linear", "tabulated", "pchip")  #: ever
 Points = tuple[tuple[float, float], ...]  #: (deflection, force) pairs
 
 
-class SpringLaw:
-    """What every spring law has in common, from its ``breakpoints`` (segment boundaries),
-    its ``tangent`` and its ``data_range``; each law class derives from it."""
+class SpringLaw(ABC):
+    """The interface of every spring law (see the module docstring): what the reader, the
+    solvers, the MJCF writer and the MuJoCo callback call.  Each law class derives from it and
+    defines the abstract members; the rest follows from ``breakpoints`` (segment boundaries),
+    ``tangent`` and ``data_range``.
+
+    Attributes:
+        breakpoints: segment boundaries, increasing (deflection units).
+        measured: the measured points the law was made from, as read; empty if none.
+    """
 
     breakpoints: tuple[float, ...]
-    data_range: tuple[float, float]
+    measured: Points
 
+    @property
+    @abstractmethod
+    def kind(self) -> str:
+        """One of ``KINDS``: how the law was given."""
+
+    @property
+    @abstractmethod
+    def data_range(self) -> tuple[float, float]:
+        """(first, last) deflection the data covers; beyond it the law is an extrapolation."""
+
+    @property
+    @abstractmethod
+    def range_base(self) -> int:
+        """The reported index of the first segment (3 for a linear law: Table 1's range 3)."""
+
+    @property
+    @abstractmethod
+    def index_name(self) -> str:
+        """What the reported index counts: 'range' (Table 1) or 'segment'."""
+
+    @abstractmethod
+    def evaluate(self, x: float) -> tuple[float, float, int]:
+        """Force, slope dF/dx and reported range or segment index at deflection ``x``."""
+
+    @abstractmethod
+    def force(self, x: float) -> float:
+        """Force at deflection ``x``."""
+
+    @abstractmethod
     def tangent(self, x: float) -> float:
-        """Slope dF/dx at deflection ``x`` (each law defines it)."""
-        raise NotImplementedError
+        """Slope dF/dx at deflection ``x``."""
+
+    @property
+    @abstractmethod
+    def max_slope(self) -> float:
+        """The largest slope anywhere (the stiffest the spring can be)."""
+
+    @property
+    @abstractmethod
+    def is_zero(self) -> bool:
+        """True when the law carries no force anywhere."""
+
+    @abstractmethod
+    def scaled(self, x_scale: float, f_scale: float) -> SpringLaw:
+        """The same law with deflections multiplied by ``x_scale`` and forces by ``f_scale``
+        (a change of units; ``x_scale`` > 0)."""
+
+    @abstractmethod
+    def encode(self) -> list[float]:
+        """The numbers ``decode`` reads back exactly (MJCF custom data)."""
 
     def segment(self, x: float) -> int:
         """0-based segment of deflection ``x`` (0: left of the first breakpoint; segments are
@@ -86,11 +149,11 @@ class SpringLaw:
         """The slope at zero deflection (k3 of a five-range curve)."""
         return self.tangent(0.0)
 
+    @abstractmethod
     def pieces(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple[Cubic, ...]]:
         """The law as a piecewise cubic (what ``PackedLaws`` packs): its breakpoints, the
         origin of each of the len(breakpoints) + 1 segments and their cubics (c3, c2, c1, c0),
-        F = ((c3 t + c2) t + c1) t + c0 in t = x - origin (each law defines it)."""
-        raise NotImplementedError
+        F = ((c3 t + c2) t + c1) t + c0 in t = x - origin."""
 
 
 @dataclass(frozen=True)
@@ -186,7 +249,7 @@ def decode(values: Sequence[float]) -> Curve | Pchip:
     v = [float(x) for x in values]
     if len(v) < 2 or not 0 <= v[0] < len(KINDS) or v[0] != int(v[0]) or v[1] != int(v[1]) or v[1] < 0:
         raise ValueError(f"malformed spring law ({len(v)} numbers)")
-    if KINDS[int(v[0])] == Pchip.kind:
+    if KINDS[int(v[0])] == "pchip":
         return Pchip.decode(v)
     n = int(v[1])
     if len(v) != 2 + n + 2 * (n + 1) + 2:
@@ -273,9 +336,20 @@ class Pchip(SpringLaw):
     coefficients: tuple[Cubic, ...]
     measured: Points = field(default=(), compare=False)
 
-    kind = "pchip"
-    range_base = 1  #: segment 0 is reported as 1
-    index_name = "segment"
+    @property
+    def kind(self) -> str:
+        """'pchip'."""
+        return "pchip"
+
+    @property
+    def range_base(self) -> int:
+        """1: segment 0 is reported as 1."""
+        return 1
+
+    @property
+    def index_name(self) -> str:
+        """'segment'."""
+        return "segment"
 
     @property
     def origins(self) -> tuple[float, ...]:
@@ -348,7 +422,7 @@ class Pchip(SpringLaw):
         if n < 2 or len(v) != 2 + n + 4 * (n + 1):
             raise ValueError(f"malformed pchip spring law ({len(v)} numbers for {n} knots)")
         c = v[2 + n:]
-        return cls(tuple(v[2:2 + n]), tuple(tuple(c[4 * j:4 * j + 4]) for j in range(n + 1)))
+        return cls(tuple(v[2:2 + n]), tuple((c[4 * j], c[4 * j + 1], c[4 * j + 2], c[4 * j + 3]) for j in range(n + 1)))
 
     def pieces(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple[Cubic, ...]]:
         """Knots, segment origins and the cubics, as they are."""
@@ -373,6 +447,102 @@ def pchip(points: Sequence[Sequence[float]], measured: Sequence[Sequence[float]]
     left = (0.0, 0.0, inner[0][2], inner[0][3])  # straight on with the first slope
     right = (0.0, 0.0, d_end, f_end)
     return Pchip(tuple(float(v) for v in x), (left, *inner, right), tuple((float(p[0]), float(p[1])) for p in measured))
+
+
+@dataclass(frozen=True)
+class ScaledLaw(SpringLaw):
+    """A law seen through ``scale_forces``: its forces times ``force_factor`` c, then, with a
+    ``slope_factor`` s, its slopes times s about the force ``reference_force`` F_ref at an
+    operating point: F'(x) = F_ref + s (c F(x) - F_ref), dF'/dx = s c dF/dx.  At the
+    operating point the force is unchanged and the tangent s times the law's (the mounts'
+    dynamic factor; the geometric stiffness of the forces is unchanged with it).  Segments,
+    indices and data range are the base law's (the breakpoints do not move).
+
+    Attributes:
+        base: the law.
+        force_factor: c (> 0; 1 leaves the forces as they are).
+        slope_factor: s (> 0), or None for no slope factor.
+        reference_force: F_ref, N or N m (with ``slope_factor``).
+    """
+
+    base: SpringLaw
+    force_factor: float = 1.0
+    slope_factor: float | None = None
+    reference_force: float = 0.0
+    breakpoints: tuple[float, ...] = field(init=False, repr=False, compare=False)
+    measured: Points = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "breakpoints", self.base.breakpoints)
+        object.__setattr__(self, "measured", self.base.measured)
+
+    @property
+    def kind(self) -> str:
+        """The base law's kind."""
+        return self.base.kind
+
+    @property
+    def data_range(self) -> tuple[float, float]:
+        """The base law's data range."""
+        return self.base.data_range
+
+    @property
+    def range_base(self) -> int:
+        """The base law's."""
+        return self.base.range_base
+
+    @property
+    def index_name(self) -> str:
+        """The base law's."""
+        return self.base.index_name
+
+    def _scale(self, f: float, k: float) -> tuple[float, float]:
+        # scale_forces on one law (the same arithmetic in the same order)
+        if self.force_factor != 1.0:
+            f, k = f * self.force_factor, k * self.force_factor
+        if self.slope_factor is not None:
+            f, k = self.reference_force + self.slope_factor * (f - self.reference_force), k * self.slope_factor
+        return f, k
+
+    def evaluate(self, x: float) -> tuple[float, float, int]:
+        """Force, slope and the base law's reported index at ``x``, scaled."""
+        f, k, j = self.base.evaluate(x)
+        return (*self._scale(f, k), j)
+
+    def force(self, x: float) -> float:
+        """F'(x) = F_ref + s (c F(x) - F_ref)."""
+        return self._scale(self.base.force(x), 0.0)[0]
+
+    def tangent(self, x: float) -> float:
+        """s c F'(x)."""
+        return self._scale(0.0, self.base.tangent(x))[1]
+
+    @property
+    def max_slope(self) -> float:
+        """The largest slope: s c times the base law's."""
+        return self._scale(0.0, self.base.max_slope)[1]
+
+    @property
+    def is_zero(self) -> bool:
+        """True when the law carries no force anywhere."""
+        return self.base.is_zero and (self.slope_factor is None or self.reference_force == 0.0)
+
+    def scaled(self, x_scale: float, f_scale: float) -> ScaledLaw:
+        """The same scaled law in other units (deflections times ``x_scale``, forces times
+        ``f_scale``)."""
+        return ScaledLaw(self.base.scaled(x_scale, f_scale), self.force_factor, self.slope_factor,
+                         self.reference_force * f_scale)
+
+    def encode(self) -> list[float]:
+        """Not defined: a scaled view is not written to an MJCF file (encode its ``base``)."""
+        raise TypeError("a scaled spring law is a view at an operating point: encode its base law")
+
+    def pieces(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple[Cubic, ...]]:
+        """The base law's pieces with the cubics scaled: F' = s c F + (1 - s) F_ref."""
+        bp, origins, cubics = self.base.pieces()
+        c = self.force_factor * (1.0 if self.slope_factor is None else self.slope_factor)
+        shift = 0.0 if self.slope_factor is None else (1.0 - self.slope_factor) * self.reference_force
+        return bp, origins, tuple((c * c3, c * c2, c * c1, c * c0 + shift) for c3, c2, c1, c0 in cubics)
 
 
 class PackedLaws:
@@ -429,24 +599,45 @@ class PackedLaws:
 class CurveSet:
     """Many spring laws evaluated together: column i of every array belongs to law i.
 
-    Every law is evaluated from one ``PackedLaws`` table (``packed``), whatever its class.
+    Every law is evaluated from one ``PackedLaws`` table (``packed``), whatever its class,
+    and seen through ``scale_forces``: forces times ``force`` (n,) and, with ``tangent``
+    (n,), slopes times that factor about the forces ``reference`` (n,) (default: neither;
+    ``scaled`` gives the same laws with other factors).  Segments, indices and data ranges
+    are the laws' own (scaling does not move the breakpoints).
 
     Attributes:
         curves: the laws, in column order.
         packed: their packed piecewise-cubic form.
+        force, tangent, reference: the scaling (``scale_forces``); 1.0, None, None: none.
         range_base: (n,) the reported index of each law's first segment.
-        origin_slopes: (n,) each law's slope at zero deflection (k3).
+        origin_slopes: (n,) each law's slope at zero deflection (k3), times ``force``.
         data_low, data_high: (n,) the deflections each law's data covers.
     """
 
-    def __init__(self, curves: Sequence[SpringLaw]):
+    def __init__(self, curves: Sequence[SpringLaw], force: np.ndarray | float = 1.0,
+                 tangent: np.ndarray | None = None, reference: np.ndarray | None = None, *,
+                 packed: PackedLaws | None = None):
+        """``packed``: the laws' packed form when the caller has it (``scaled`` shares it)."""
         self.curves = tuple(curves)
         n = len(self.curves)
-        self.range_base = np.array([c.range_base for c in self.curves], dtype=int)
-        self.origin_slopes = np.array([c.origin_slope for c in self.curves])
+        self.force: np.ndarray | float = force if isinstance(force, float) else np.asarray(force, dtype=float)
+        self.tangent = None if tangent is None else np.asarray(tangent, dtype=float)
+        self.reference = None if reference is None else np.asarray(reference, dtype=float)
+        self.range_base = np.array([c.range_base for c in self.curves], dtype=np.int64)
+        slopes = np.array([c.origin_slope for c in self.curves])
+        self.origin_slopes = slopes if isinstance(force, float) and force == 1.0 else \
+            scale_forces(np.zeros_like(slopes), slopes, self.force)[1]
         self.data_low = np.array([c.data_range[0] for c in self.curves], dtype=float).reshape(n)
         self.data_high = np.array([c.data_range[1] for c in self.curves], dtype=float).reshape(n)
-        self.packed = PackedLaws(self.curves)
+        self.packed = packed if packed is not None else PackedLaws(self.curves)
+
+    def scaled(self, force: np.ndarray | float = 1.0, tangent: np.ndarray | None = None,
+               reference: np.ndarray | None = None) -> CurveSet:
+        """The same laws (the packed form shared) seen through other factors (``scale_forces``)."""
+        return CurveSet(self.curves, force, tangent, reference, packed=self.packed)
+
+    def _scaled(self, f: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return scale_forces(f, k, self.force, self.tangent, self.reference)
 
     def segments(self, x: np.ndarray) -> np.ndarray:
         """Segment index (0-based) of each deflection; x is (n,) or a batch (..., n)."""
@@ -455,12 +646,12 @@ class CurveSet:
     def evaluate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Forces, slopes and reported indices (Table 1 range or segment) at x (..., n)."""
         f, k, j = self.packed.evaluate(x)
-        return f, k, j + self.range_base
+        return (*self._scaled(f, k), j + self.range_base)
 
     def evaluate_in(self, x: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Forces and slopes with each law held on segment ``j`` (0-based), whatever x is:
         the fixed-range system of the paper's range iteration (steps 3 and 6)."""
-        return self.packed.evaluate_in(x, j)
+        return self._scaled(*self.packed.evaluate_in(x, j))
 
     def beyond_data(self, x: np.ndarray) -> np.ndarray:
         """True where a deflection x (..., n) lies outside its law's data."""
@@ -480,37 +671,3 @@ def scale_forces(f: np.ndarray, k: np.ndarray, force: np.ndarray | float = 1.0, 
     if tangent is not None:
         f, k = reference + tangent * (f - reference), k * tangent
     return f, k
-
-
-class ScaledCurves:
-    """A ``CurveSet`` seen through ``scale_forces``: its forces times ``force`` (n,), and,
-    with ``tangent`` (n,), its slopes times that factor about the forces ``reference`` (n,).
-    Segments, indices and data ranges are the base set's (the breakpoints do not move)."""
-
-    def __init__(self, base: CurveSet, force: np.ndarray | float = 1.0, tangent: np.ndarray | None = None,
-                 reference: np.ndarray | None = None):
-        self.base = base
-        self.curves = base.curves
-        self.range_base = base.range_base
-        self.force = np.asarray(force, dtype=float)
-        self.tangent = None if tangent is None else np.asarray(tangent, dtype=float)
-        self.reference = None if reference is None else np.asarray(reference, dtype=float)
-        self.origin_slopes = scale_forces(np.zeros_like(base.origin_slopes), base.origin_slopes, self.force)[1]
-
-    def segments(self, x: np.ndarray) -> np.ndarray:
-        """As ``CurveSet.segments``."""
-        return self.base.segments(x)
-
-    def evaluate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Forces, slopes and reported indices at x (..., n), scaled."""
-        f, k, j = self.base.evaluate(x)
-        return (*scale_forces(f, k, self.force, self.tangent, self.reference), j)
-
-    def evaluate_in(self, x: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """As ``CurveSet.evaluate_in``, scaled."""
-        f, k = self.base.evaluate_in(x, j)
-        return scale_forces(f, k, self.force, self.tangent, self.reference)
-
-    def beyond_data(self, x: np.ndarray) -> np.ndarray:
-        """As ``CurveSet.beyond_data``."""
-        return self.base.beyond_data(x)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from pms_analytic.model import tolerances as tol
-from pms_analytic.model.curves import CurveSet, ScaledCurves
+from pms_analytic.model.curves import CurveSet
 from pms_analytic.model.design import Effects, unedited
 from pms_analytic.model.model import GROUND, Connection, Model, ModelError, body_origins, connections
 
@@ -376,7 +376,7 @@ def _static_steps(asm: Assembly, geo: Geometry, eff: Effects, gravity: float) ->
     for d in np.flatnonzero(valid & ~(worst <= STATIC_TARGET)):
         g = int(gi[d])
         one = replace(asm, A=geo.A[g], Bt=geo.Bt[g], Br=geo.Br[g], B=geo.B[g], arm_a=geo.arm_a[g],
-                      arm_b=geo.arm_b[g], springs=ScaledCurves(asm.springs, eff.spring_scale[d]), weight=weight[d])
+                      arm_b=geo.arm_b[g], springs=asm.springs.scaled(eff.spring_scale[d]), weight=weight[d])
         q[d], iterations[d], worst[d] = carry_on_curves(one, q[d], w[d])
     e0 = np.einsum("dim,dm->di", B, q)
     f0, k0, _ = asm.springs.evaluate(e0)
