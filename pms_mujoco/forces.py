@@ -26,7 +26,7 @@ from collections.abc import Iterator, Sequence
 
 import numpy as np
 
-from pms_analytic.model.curves import Curve, ScaledLaw
+from pms_analytic.model.curves import ScaledLaw, SpringLaw
 
 from pms_mujoco.rotations import relative_matrix, rotvec_from_matrix
 from pms_mujoco.system import MjSystem
@@ -35,7 +35,7 @@ _ACTIVE: MountForces | None = None
 
 
 def spring_law(sa: Sequence[float], sb: Sequence[float], pa: Sequence[float], pb: Sequence[float],
-               curves: Sequence[Curve], preload: Sequence[float], rotational: bool
+               curves: Sequence[SpringLaw], preload: Sequence[float], rotational: bool
                ) -> tuple[list[float], list[float], list[float], list[float]]:
     """The exact mount law for one connection in plain floats.
 

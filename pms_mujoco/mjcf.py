@@ -28,11 +28,11 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from pms_analytic.model.curves import Curve, decode
+from pms_analytic.model.curves import SpringLaw, decode
 from pms_analytic.model.model import GROUND, Connection, LoadCase, Model, ModelError, body_origins, connections, strut_inertia
 # the default mount damping is model data, said once there (pms frf uses the same values)
 from pms_analytic.model.model import STRUT_MASS_FRACTION, damping_rows
-from pms_analytic.model.options import Options
+from pms_analytic.model.options import Options, RotationalSet, StrutModel
 
 from pms_mujoco.rotations import quat_from_matrix
 
@@ -46,17 +46,17 @@ def fmt(x: float) -> str:
     return repr(float(x))
 
 
-def fmts(values: Sequence[float]) -> str:
+def fmts(values: Sequence[float] | np.ndarray) -> str:
     """Floats as exact space-separated text."""
     return " ".join(map(repr, np.asarray(values, float).ravel().tolist()))  # Python floats: repr exact
 
 
-def encode_curve(c: Curve) -> list[float]:
-    """The spring law's own encoding (``Curve.encode``), for the custom data."""
+def encode_curve(c: SpringLaw) -> list[float]:
+    """The spring law's own encoding (``SpringLaw.encode``), for the custom data."""
     return c.encode()
 
 
-def decode_curve(v: Sequence[float]) -> Curve:
+def decode_curve(v: Sequence[float]) -> SpringLaw:
     """Inverse of ``encode_curve``; ModelError when the numbers are malformed."""
     try:
         return decode(v)
@@ -219,15 +219,15 @@ class GeneratedMjcf:
     warnings: tuple[str, ...]
 
 
-def generate(model: Model, options: Options | None = None, *, strut: str | None = None,
-             rotational: str | None = None, strut_mass: float | None = None) -> GeneratedMjcf:
+def generate(model: Model, options: Options | None = None, *, strut: StrutModel | None = None,
+             rotational: RotationalSet | None = None, strut_mass: float | None = None) -> GeneratedMjcf:
     """``generate_mjcf`` with the timestep it wrote (arguments as there)."""
     o = Options.resolve(options, strut=strut, rotational=rotational, strut_mass=strut_mass)
-    return _generate(model, o.strut, o.rotational, o.strut_mass, 3)
+    return _generate(model, o.strut, o.rotational_set, o.strut_mass, 3)
 
 
-def generate_mjcf(model: Model, options: Options | None = None, *, strut: str | None = None,
-                  rotational: str | None = None, strut_mass: float | None = None) -> str:
+def generate_mjcf(model: Model, options: Options | None = None, *, strut: StrutModel | None = None,
+                  rotational: RotationalSet | None = None, strut_mass: float | None = None) -> str:
     """The MJCF text of ``model`` under the analysis options (see the module docstring).
 
     Args:
@@ -248,7 +248,7 @@ def generate_mjcf(model: Model, options: Options | None = None, *, strut: str | 
     ``warnings.warn`` and stored as ``pms.warning<j>`` texts.
     """
     o = Options.resolve(options, strut=strut, rotational=rotational, strut_mass=strut_mass)
-    return _generate(model, o.strut, o.rotational, o.strut_mass, 3).xml
+    return _generate(model, o.strut, o.rotational_set, o.strut_mass, 3).xml
 
 
 def _generate(model: Model, strut: str, rotational: str, strut_mass: float | None,

@@ -11,8 +11,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
+Floats = Sequence[float] | np.ndarray  #: numbers in a list, tuple or numpy array
 
-def quat_from_rotvec(theta: Sequence[float]) -> tuple[float, float, float, float]:
+
+def quat_from_rotvec(theta: Floats) -> tuple[float, float, float, float]:
     """Unit quaternion (w, x, y, z) of the rotation vector ``theta`` (rad)."""
     x, y, z = (float(t) for t in theta)
     angle = math.sqrt(x * x + y * y + z * z)
@@ -22,7 +24,7 @@ def quat_from_rotvec(theta: Sequence[float]) -> tuple[float, float, float, float
     return (math.cos(0.5 * angle), s * x, s * y, s * z)
 
 
-def rotvec_from_quat(q: Sequence[float]) -> tuple[float, float, float]:
+def rotvec_from_quat(q: Floats) -> tuple[float, float, float]:
     """Rotation vector (rad, angle in [0, pi]) of the quaternion ``q`` (w, x, y, z; any norm)."""
     w, x, y, z = (float(t) for t in q)
     if w < 0.0:
@@ -35,7 +37,7 @@ def rotvec_from_quat(q: Sequence[float]) -> tuple[float, float, float]:
     return (f * x, f * y, f * z)
 
 
-def quat_from_matrix(r: Sequence[float]) -> tuple[float, float, float, float]:
+def quat_from_matrix(r: Floats) -> tuple[float, float, float, float]:
     """Quaternion (w, x, y, z) of a rotation matrix (row-major 9), Shepperd's method."""
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
     tr = r00 + r11 + r22
@@ -52,12 +54,12 @@ def quat_from_matrix(r: Sequence[float]) -> tuple[float, float, float, float]:
     return ((r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, 0.25 * s)
 
 
-def rotvec_from_matrix(r: Sequence[float]) -> tuple[float, float, float]:
+def rotvec_from_matrix(r: Floats) -> tuple[float, float, float]:
     """log of a rotation matrix (row-major 9) as a rotation vector, rad."""
     return rotvec_from_quat(quat_from_matrix(r))
 
 
-def relative_matrix(sb: Sequence[float], sa: Sequence[float]) -> list[float]:
+def relative_matrix(sb: Floats, sa: Floats) -> list[float]:
     """S_B^T S_A for two row-major rotation matrices (9 floats each), row-major."""
     return [
         sb[i] * sa[j] + sb[3 + i] * sa[3 + j] + sb[6 + i] * sa[6 + j]
@@ -66,7 +68,7 @@ def relative_matrix(sb: Sequence[float], sa: Sequence[float]) -> list[float]:
     ]
 
 
-def matrix_from_rotvec(theta: Sequence[float]) -> np.ndarray:
+def matrix_from_rotvec(theta: Floats) -> np.ndarray:
     """3x3 rotation matrix exp([theta~]) (numpy; not for the callback)."""
     w, x, y, z = quat_from_rotvec(theta)
     return np.array([

@@ -105,7 +105,7 @@ def mount_states(system: MjSystem, poses=None) -> tuple[MountResult, ...]:
             _vec([units.deg(x) for x in e[3:]]),
             _vec([-x for x in F]),
             _vec([-x for x in M]),
-            index[:3], index[3:],
+            (index[0], index[1], index[2]), (index[3], index[4], index[5]),
             tuple(cv.index_name for cv in curves),
         ))
     return tuple(out)
@@ -191,12 +191,13 @@ def settle_scheme(system: MjSystem, dt: float | None = None, courant: float = 1.
     p0 = system.dof_adr[0]
     pt = slice(p0, p0 + 6)
     w_pt = float(frequencies(Km[pt, pt], M[pt, pt]).max())
-    ms = inertia = None
+    ms: float | None = None
+    inertia = 0.0
     for a in system.dof_adr[1:]:
         t, r = slice(a, a + 3), slice(a + 3, a + 6)
         lt, lr = float(np.linalg.eigvalsh(Km[t, t]).max()), float(np.linalg.eigvalsh(Km[r, r]).max())
         ms = max(ms or 0.0, lt / w_pt ** 2)
-        inertia = max(inertia or 0.0, lr / w_pt ** 2)
+        inertia = max(inertia, lr / w_pt ** 2)
     if ms is not None:
         for a in system.dof_adr[1:]:
             M[a:a + 3, :] = M[:, a:a + 3] = 0.0

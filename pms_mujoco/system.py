@@ -12,11 +12,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
-from pms_analytic.model.curves import Curve
-from pms_analytic.model.model import GROUND, LoadCase, ModelError, find_case
+from pms_analytic.model.curves import SpringLaw
+from pms_analytic.model.options import Options, RotationalSet, StrutModel
+from pms_analytic.model.model import GROUND, LoadCase, Model, ModelError, find_case
 from pms_analytic.model.reader import read_text_file
 
 from pms_mujoco.linear import Linearization, linearize
@@ -52,8 +54,8 @@ class MjConnection:
     site_b: int
     position: np.ndarray
     lcs: np.ndarray
-    translational: tuple[Curve, Curve, Curve]
-    rotational: tuple[Curve, Curve, Curve]
+    translational: tuple[SpringLaw, ...]
+    rotational: tuple[SpringLaw, ...]
     preload: tuple[float, ...]
     damping: tuple[float, ...]
     damping_given: tuple[bool, bool]
@@ -82,8 +84,8 @@ class MjSystem:
     """
 
     xml: str
-    model: object
-    data: object
+    model: Any  #: mujoco.MjModel (mujoco ships no type information)
+    data: Any  #: mujoco.MjData
     name: str
     source: str
     strut: str
@@ -260,7 +262,8 @@ def _build(xml: str, m, nums: dict[str, list[float]], texts: dict[str, str]) -> 
         load_cases=load_cases_from(nums, texts, ncase), warnings=tuple(warns))
 
 
-def build_system(model, options=None, *, strut: str | None = None, rotational: str | None = None,
+def build_system(model: Model, options: Options | None = None, *, strut: StrutModel | None = None,
+                 rotational: RotationalSet | None = None,
                  strut_mass: float | None = None) -> MjSystem:
     """``load_system(generate_mjcf(model, options, ...))``: the usual way in from a pms Model
     (its ``<option timestep>`` is the stable dynamic step, see ``generate_mjcf``); the

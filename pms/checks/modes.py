@@ -154,7 +154,7 @@ def mujoco_system(model: Model, options: Options, strut_mass: float | None = Non
 def slope_factors(system: SolvedSystem, mj) -> np.ndarray:
     """(nc, 6) the mounts' dynamic factors in the order of MuJoCo's connections ``mj``
     (matched by name): translational u v w, rotational u v w."""
-    by_name = {c.name: c.mount.dynamic_factor for c in system.assembly.conns}
+    by_name = system.dynamic_factors
     return np.array([by_name[c.name] for c in mj.connections], dtype=float).reshape(len(mj.connections), 6)
 
 
@@ -235,7 +235,7 @@ def check_solved(exact: SolvedSystem, mj, strut_mass: float | None = None, *, dy
     factors = slope_factors(exact, mj) if dynamic else None
     ill = {c.name: c.ill_posed for c in exact.cases}
     conv = {c.name: c.converged for c in exact.cases}
-    static_ill = bool(exact.kinematics.ill_posed)
+    static_ill = exact.ill_posed
     out = tuple(check_point(exact, mj, p, e, s, ill.get(p, static_ill), conv.get(p, exact.static.converged), factors)
                 for p, e, s in zip(points, ex, struts))
     shown = (tuple(tuple(m.frequencies_Hz) for m in printed)

@@ -25,7 +25,7 @@ import numpy as np
 from pms_analytic.model import tolerances as tol
 from pms_analytic.statics.analysis import analyse
 from pms_analytic.model.model import Model
-from pms_analytic.model.options import Options
+from pms_analytic.model.options import Options, RotationalSet, StrutModel
 from pms_analytic.model.results import ModelResult
 from pms_analytic.model.units import DEG, MM
 
@@ -218,7 +218,7 @@ def beyond_data_lines(system, answer) -> list[str]:
 
 
 def crosscheck(model: Model, cases: Sequence[str] | None = None, *, options: Options | None = None,
-               strut: str | None = None, rotational: str | None = None,
+               strut: StrutModel | None = None, rotational: RotationalSet | None = None,
                strut_mass: float | None = None) -> CrossCheck:
     """Cross-check the load cases of ``model`` (all, or those named) against MuJoCo.
 

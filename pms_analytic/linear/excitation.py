@@ -40,18 +40,19 @@ import numpy as np
 INLINE4_ORDER = 2.0  #: the order of an inline four's unbalanced (second-order) force
 
 
-def crank_speed(rpm):
+def crank_speed(rpm: float | np.ndarray) -> np.ndarray:
     """Crankshaft angular speed w, rad/s, of an engine speed in rev/min (scalar or array)."""
     return 2.0 * math.pi * np.asarray(rpm, dtype=float) / 60.0
 
 
-def order_frequency(rpm, order: float):
+def order_frequency(rpm: float | np.ndarray, order: float) -> np.ndarray:
     """f = order * rpm / 60, Hz: the frequency of excitation order ``order`` (cycles per
     revolution) at engine speed ``rpm`` (rev/min; scalar or array)."""
     return float(order) * np.asarray(rpm, dtype=float) / 60.0
 
 
-def inline4_second_order(reciprocating_mass: float, crank_radius: float, rod_length: float, rpm):
+def inline4_second_order(reciprocating_mass: float, crank_radius: float, rod_length: float,
+                         rpm: float | np.ndarray) -> np.ndarray:
     """Amplitude (N) of an inline four's second-order unbalanced force at ``rpm`` (rev/min,
     scalar or array): 4 m r w^2 (r / l), with m the reciprocating mass per cylinder (kg), r
     the crank radius (m) and l the connecting-rod length (m, centre to centre), acting along

@@ -51,6 +51,7 @@ from pms_analytic.model.model import GROUND, STRUT_MASS_FRACTION, ModelError, da
 from pms_analytic.linear.modes import NP, strut_mass_matrix
 from pms_analytic.model.rotations import expmap, virtual_rotation_columns
 from pms_analytic.statics.newton import FD_STEP
+from pms_analytic.statics.paper import Kinematics
 
 VISCOUS_GIVEN = "viscous (given)"
 VISCOUS_DEFAULT = "viscous (default)"
@@ -213,7 +214,7 @@ def linearise(system: SolvedSystem, point: str | None = None, *, dynamic: bool =
                          strut_mass)
 
 
-def _exact_maps(kin, x: np.ndarray, nc: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+def _exact_maps(kin: Kinematics, x: np.ndarray, nc: int, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Exact kinematics: (D, G) (nc, 6, n) by central differences of the deflections and of
     the force and moment on side B (-reaction on A) at x, mapped to small rotations about the
     current pose (the tangent stiffness's coordinates: d/dtheta T^-1)."""

@@ -23,11 +23,15 @@ M (B, n, n) or (n, n); the powertrain is unknowns 0..5, the struts follow.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
 from pms_analytic.model import tolerances as tol
+from pms_analytic.model.model import Model
+from pms_analytic.model.options import Options
 from pms_analytic.model.units import deg, mm
 
 COORDINATES: tuple[str, ...] = ("x", "y", "z", "rx", "ry", "rz")
@@ -224,17 +228,52 @@ def modes(names: list[str], K: np.ndarray, M: np.ndarray, crank_axis: np.ndarray
     stable = is_stable(Kc)
     dom = np.argmax(E, axis=-2)  # (B, 6): per mode, the row of its largest KED entry
     decoupling = np.take_along_axis(E, dom[:, None, :], -2)[:, 0]
-    if crank_axis is None:
-        tras = [None] * len(names)
-    else:
+    tras: list[TorqueRollAxis | None] = [None] * len(names)
+    if crank_axis is not None:
         cranks = np.broadcast_to(np.asarray(crank_axis, dtype=float), (len(names), 3))
-        tras = _torque_roll_axes(Kc, Mc, phi, cranks)
+        tras = list(_torque_roll_axes(Kc, Mc, phi, cranks))
     return [Modes(name, bool(stable[b]), tuple(f[b].tolist()), shapes[b], E[b],
                   tuple(COORDINATES[i] for i in dom[b]), tuple(decoupling[b].tolist()), tras[b], float(imag[b]))
             for b, name in enumerate(names)]
 
 
-def operating_modes(system, points, *, dynamic: bool = True) -> list[Modes]:
+class OperatingPoints(Protocol):
+    """What the modes need of a solved system (``statics.analysis.SolvedSystem``) at its
+    operating points (None or 'static': the dead weight; else a solved case's name)."""
+
+    @property
+    def model(self) -> Model:
+        """The model solved."""
+        ...
+
+    @property
+    def options(self) -> Options:
+        """The options it was solved under."""
+        ...
+
+    @property
+    def n(self) -> int:
+        """Unknowns of the system (6 per body)."""
+        ...
+
+    def mass_matrix(self, case: str | None = None) -> np.ndarray:
+        """M (n, n), SI, at the operating point."""
+        ...
+
+    def tangent_stiffnesses(self, cases: Sequence[str | None], *, dynamic: bool = False) -> np.ndarray:
+        """K_T (len(cases), n, n), SI."""
+        ...
+
+    def operating_pose(self, case: str | None = None) -> np.ndarray:
+        """The powertrain's rotation (3, 3) at the operating point."""
+        ...
+
+    def solution(self, case: str | None = None) -> np.ndarray:
+        """The SI unknowns (n,) at the operating point."""
+        ...
+
+
+def operating_modes(system: OperatingPoints, points: Sequence[str | None], *, dynamic: bool = True) -> list[Modes]:
     """The modes of a ``SolvedSystem`` at each operating point of ``points`` (None or
     'static': the dead weight; else a solved case's name), with its tangent stiffness
     (``dynamic``: scaled by the mounts' dynamic factors) and its mass matrix at that pose.
@@ -270,7 +309,7 @@ class StrutModes:
     strut_share_percent: tuple[float, ...]
 
 
-def strut_mass_matrix(system, point, strut_mass: float) -> np.ndarray:
+def strut_mass_matrix(system: OperatingPoints, point: str | None, strut_mass: float) -> np.ndarray:
     """M (n, n), SI, of a ``SolvedSystem`` at ``point`` (None or 'static', or a case name)
     with every strut body a rod of ``strut_mass`` kg (``model.strut_inertia``, about its
     centre, the strut's reference point), turned with the strut at that point in exact
@@ -282,7 +321,7 @@ def strut_mass_matrix(system, point, strut_mass: float) -> np.ndarray:
     M = system.mass_matrix(point)
     x = system.solution(point)
     exact = system.options.kinematics == "exact"
-    for j in range(system.assembly.n // NP - 1):
+    for j in range(system.n // NP - 1):
         s = system.model.struts[j]
         a = NP * (j + 1)
         R = expmap(x[a + 3:a + 6]) if exact else np.eye(3)
@@ -314,11 +353,10 @@ def modes_with_struts(names: list[str], K: np.ndarray, M: np.ndarray, strut_mass
     stable = is_stable(Kc)
     dom = np.argmax(E, axis=-2)
     decoupling = np.take_along_axis(E, dom[:, None, :], -2)[:, 0]
-    if crank_axis is None:
-        tras = [None] * len(names)
-    else:
+    tras: list[TorqueRollAxis | None] = [None] * len(names)
+    if crank_axis is not None:
         cranks = np.broadcast_to(np.asarray(crank_axis, dtype=float), (len(names), 3))
-        tras = _torque_roll_axes(Kc, Mc, phi_pt, cranks)
+        tras = list(_torque_roll_axes(Kc, Mc, phi_pt, cranks))
     pts, struts = [], []
     for b, name in enumerate(names):
         rest = np.setdiff1d(np.arange(K.shape[-1]), sel[b])
@@ -330,7 +368,7 @@ def modes_with_struts(names: list[str], K: np.ndarray, M: np.ndarray, strut_mass
     return pts, struts
 
 
-def operating_modes_with_struts(system, points, strut_mass: float, *,
+def operating_modes_with_struts(system: OperatingPoints, points: Sequence[str | None], strut_mass: float, *,
                                 dynamic: bool = True) -> tuple[list[Modes], list[StrutModes]]:
     """``operating_modes`` with every strut a rod of ``strut_mass`` kg (``strut_mass_matrix``,
     ``modes_with_struts``): the powertrain's six modes and the struts' own, per point."""

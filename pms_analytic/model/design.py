@@ -19,7 +19,8 @@ the same edits of many designs at once as arrays, for the batched solve
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from collections.abc import Sequence
+from functools import partial
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -28,7 +29,7 @@ from pms_analytic.model.study import Parameter
 from pms_analytic.model.units import DEG, MM
 
 
-def axis_rotation(axis: int, angle_rad: np.ndarray) -> np.ndarray:
+def axis_rotation(axis: int, angle_rad: np.ndarray | float) -> np.ndarray:
     """Q (..., 3, 3): the rotation by ``angle_rad`` (...,) about basis axis ``axis`` (0, 1, 2)."""
     a = np.asarray(angle_rad, dtype=float)
     c, s = np.cos(a), np.sin(a)
@@ -44,25 +45,33 @@ def axis_rotation(axis: int, angle_rad: np.ndarray) -> np.ndarray:
 
 def _edit_mount(m: Mount, p: Parameter, value: float) -> Mount:
     if p.field == "curve":
-        curves = list(getattr(m, p.group))
-        curves[p.axis] = curves[p.axis].scaled(1.0, value)
-        return replace(m, **{p.group: tuple(curves)})
+        curves = list(getattr(m, p.curve_group))
+        curves[p.index] = curves[p.index].scaled(1.0, value)
+        if p.curve_group == "translational":
+            return replace(m, translational=tuple(curves))
+        return replace(m, rotational=tuple(curves))
     if p.field == "position":
         pos = np.array(m.position, dtype=float)
-        pos[p.axis] += value * MM
+        pos[p.index] += value * MM
         return replace(m, position=pos)
-    Q = axis_rotation(p.axis, value * DEG)
+    Q = axis_rotation(p.index, value * DEG)
     return replace(m, orientation=Q.T @ m.orientation)
 
 
-def _map_mount(model: Model, name: str, edit) -> Model:
+def _scaled(inertia: np.ndarray | None, factor: float) -> np.ndarray | None:
+    return None if inertia is None else inertia * factor
+
+
+def _map_mount(model: Model, name: str, edit: Callable[[Mount], Mount]) -> Model:
     """``model`` with the mount that a study calls ``name`` replaced by ``edit(mount)``."""
     mounts = tuple(edit(m) if m.name == name else m for m in model.mounts)
     struts = []
     for s in model.struts:
         for part in ("mount1", "mount2", "simplified"):
             if name == f"{s.name}/{part}":
-                s = replace(s, **{part: edit(getattr(s, part))})
+                mount = getattr(s, part)
+                s = replace(s, mount1=edit(mount)) if part == "mount1" else \
+                    replace(s, mount2=edit(mount)) if part == "mount2" else replace(s, simplified=edit(mount))
         struts.append(s)
     return replace(model, mounts=mounts, struts=tuple(struts))
 
@@ -73,14 +82,14 @@ def apply_design(model: Model, parameters: Sequence[Parameter], values: Sequence
     for p, v in zip(parameters, values):
         v = float(v)
         if p.mount is not None:
-            model = _map_mount(model, p.mount, lambda m, p=p, v=v: _edit_mount(m, p, v))
+            model = _map_mount(model, p.mount, partial(_edit_mount, p=p, value=v))
         elif p.field == "mass":
             model = replace(model, powertrain=replace(model.powertrain, mass=model.powertrain.mass * v))
         elif p.field == "inertia":
-            model = replace(model, powertrain=replace(model.powertrain, inertia=model.powertrain.inertia * v))
+            model = replace(model, powertrain=replace(model.powertrain, inertia=_scaled(model.powertrain.inertia, v)))
         elif p.field == "cg":
             cg = np.array(model.powertrain.cg, dtype=float)
-            cg[p.axis] += v * MM
+            cg[p.index] += v * MM
             model = replace(model, powertrain=replace(model.powertrain, cg=cg))
         else:  # loads, load_case
             model = replace(model, load_cases=tuple(
@@ -152,24 +161,24 @@ def effects(parameters: Sequence[Parameter], values: np.ndarray, conns: Sequence
             if c is None:
                 continue
             if p.field == "curve":
-                spring[:, (0 if p.group == "translational" else 3 * nc) + 3 * c + p.axis] *= v
+                spring[:, (0 if p.curve_group == "translational" else 3 * nc) + 3 * c + p.index] *= v
             elif p.field == "position":
-                pos[:, c, p.axis] += v * MM
+                pos[:, c, p.index] += v * MM
                 geometry = True
             else:
-                rot[:, c] = np.swapaxes(axis_rotation(p.axis, v * DEG), -1, -2) @ rot[:, c]
+                rot[:, c] = np.swapaxes(axis_rotation(p.index, v * DEG), -1, -2) @ rot[:, c]
                 geometry = True
         elif p.field == "mass":
             mass *= v
         elif p.field == "inertia":
             inertia *= v
         elif p.field == "cg":
-            cg[:, p.axis] += v * MM
+            cg[:, p.index] += v * MM
             geometry = True
         elif p.field == "loads":
             loads *= v[:, None]
         else:
-            loads[:, list(case_names).index(p.case)] *= v
+            loads[:, list(case_names).index(p.load_case)] *= v
     return Effects(spring, pos, rot, mass, inertia, cg, loads, geometry)
 
 

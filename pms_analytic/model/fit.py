@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from itertools import product
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -208,7 +208,8 @@ def _logit(share: float) -> float:
     return math.log(share / (1.0 - share))
 
 
-def _descend(cost, t: list[float], candidates: np.ndarray) -> tuple[list[float], float]:
+def _descend(cost: Callable[[Sequence[float]], float], t: list[float],
+             candidates: np.ndarray) -> tuple[list[float], float]:
     """Coordinate descent over discrete positions: move one tuning point at a time to the
     candidate that lowers ``cost`` most (keeping a < b <= 0 <= c < d), until none does."""
     best = cost(t)
@@ -256,7 +257,7 @@ def fit_five_range(points: Sequence[Sequence[float]]) -> FiveRangeFit:
     xs = np.unique(x)
     candidates = np.unique(np.concatenate([xs, 0.5 * (xs[1:] + xs[:-1]), [lo - gap, 0.0, hi + gap]]))
 
-    def cost_t(t) -> float:
+    def cost_t(t: Sequence[float]) -> float:
         return stiffness_for(x, f, t)[1]
 
     def cost(p: np.ndarray) -> float:
@@ -270,9 +271,9 @@ def fit_five_range(points: Sequence[Sequence[float]]) -> FiveRangeFit:
     starts.sort(key=lambda item: item[0])
     found = []
     for _, t0 in starts[:STARTS]:
-        t, value = _descend(cost_t, list(t0), candidates)
-        found.append((value, tuple(t)))
-        p0 = np.array([_logit(share) for share in _shares(t, lo, hi, gap)])
+        descended, value = _descend(cost_t, list(t0), candidates)
+        found.append((value, tuple(descended)))
+        p0 = np.array([_logit(share) for share in _shares(descended, lo, hi, gap)])
         r = minimize(cost, p0, method="Nelder-Mead",
                      options={"xatol": REFINE_TOL, "fatol": REFINE_TOL * float(f @ f), "maxiter": MAX_ITER})
         found.append((float(r.fun), _tuning(r.x, lo, hi, gap)))

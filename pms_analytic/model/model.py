@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from pms_analytic.model.curves import ZERO, Curve
+from pms_analytic.model.curves import ZERO, SpringLaw
 from pms_analytic.model.errors import ModelError  # noqa: F401  (re-exported: the error of every user mistake)
 from pms_analytic.model.options import CHOICES
 from pms_analytic.model.requirements import Requirement
@@ -50,13 +50,13 @@ class Mount:
     name: str
     position: np.ndarray
     orientation: np.ndarray
-    translational: tuple[Curve, Curve, Curve]
-    rotational: tuple[Curve, Curve, Curve]
-    damping_translational: tuple[float, float, float] | None = None
-    damping_rotational: tuple[float, float, float] | None = None
-    dynamic_factor: tuple[float, float, float, float, float, float] = (1.0,) * 6
-    loss_factor_translational: tuple[float, float, float] | None = None
-    loss_factor_rotational: tuple[float, float, float] | None = None
+    translational: tuple[SpringLaw, ...]
+    rotational: tuple[SpringLaw, ...]
+    damping_translational: tuple[float, ...] | None = None
+    damping_rotational: tuple[float, ...] | None = None
+    dynamic_factor: tuple[float, ...] = (1.0,) * 6
+    loss_factor_translational: tuple[float, ...] | None = None
+    loss_factor_rotational: tuple[float, ...] | None = None
 
     def without_rotational(self) -> Mount:
         """The same mount with no rotational stiffness."""

@@ -9,17 +9,23 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, fields, replace
-from typing import Any
+from typing import Any, Literal, get_args
 
 from pms_analytic.model.errors import ModelError
 
+KinematicsName = Literal["paper", "exact"]  #: the values of ``Options.kinematics``
+StrutModel = Literal["generic", "simplified"]  #: of ``Options.strut``
+RotationalSet = Literal["all", "strut-mount1", "none"]  #: of ``Options.rotational``
+Method = Literal["newton", "range-iteration"]  #: of ``Options.method``
+Engine = Literal["numpy", "compiled"]  #: of ``Options.engine``
+
 #: the choices of every option that has a fixed set of values
 CHOICES: dict[str, tuple[str, ...]] = {
-    "kinematics": ("paper", "exact"),
-    "strut": ("generic", "simplified"),
-    "rotational": ("all", "strut-mount1", "none"),
-    "method": ("newton", "range-iteration"),
-    "engine": ("numpy", "compiled"),
+    "kinematics": get_args(KinematicsName),
+    "strut": get_args(StrutModel),
+    "rotational": get_args(RotationalSet),
+    "method": get_args(Method),
+    "engine": get_args(Engine),
 }
 
 HELP: dict[str, str] = {
@@ -54,12 +60,12 @@ class Options:
             the batch statics); both give the same numbers.
     """
 
-    kinematics: str = "paper"
-    strut: str = "generic"
-    rotational: str | None = None
-    method: str = "newton"
+    kinematics: KinematicsName = "paper"
+    strut: StrutModel = "generic"
+    rotational: RotationalSet | None = None
+    method: Method = "newton"
     strut_mass: float | None = None
-    engine: str = "numpy"
+    engine: Engine = "numpy"
 
     def __post_init__(self) -> None:
         if self.rotational is None:
@@ -75,30 +81,40 @@ class Options:
         if m is not None and (isinstance(m, bool) or not isinstance(m, (int, float)) or not (m > 0 and math.isfinite(m))):
             raise ModelError(f"option strut_mass: must be a positive finite number of kg, got {m!r}")
 
-    def with_(self, *, kinematics: str | None = None, strut: str | None = None, rotational: str | None = None,
-              method: str | None = None, strut_mass: float | None = None,
-              engine: str | None = None) -> Options:
+    @property
+    def rotational_set(self) -> RotationalSet:
+        """``rotational`` as resolved at construction (never None)."""
+        assert self.rotational is not None  # __post_init__ resolves it
+        return self.rotational
+
+    def with_(self, *, kinematics: KinematicsName | None = None, strut: StrutModel | None = None,
+              rotational: RotationalSet | None = None, method: Method | None = None,
+              strut_mass: float | None = None, engine: Engine | None = None) -> Options:
         """A copy with the given options changed (validated again); changing the strut model
         without naming a rotational set takes that model's default set."""
-        changes = {k: v for k, v in (("kinematics", kinematics), ("strut", strut), ("rotational", rotational),
-                                     ("method", method), ("strut_mass", strut_mass), ("engine", engine))
-                   if v is not None}
-        if "strut" in changes and "rotational" not in changes:
-            changes["rotational"] = None
-        return replace(self, **changes)
+        if rotational is None:
+            rotational = None if strut is not None else self.rotational
+        return replace(self, kinematics=self.kinematics if kinematics is None else kinematics,
+                       strut=self.strut if strut is None else strut, rotational=rotational,
+                       method=self.method if method is None else method,
+                       strut_mass=self.strut_mass if strut_mass is None else strut_mass,
+                       engine=self.engine if engine is None else engine)
 
     @staticmethod
-    def resolve(options: Options | None, *, kinematics: str | None = None, strut: str | None = None,
-                rotational: str | None = None, method: str | None = None,
-                strut_mass: float | None = None, engine: str | None = None) -> Options:
+    def resolve(options: Options | None, *, kinematics: KinematicsName | None = None, strut: StrutModel | None = None,
+                rotational: RotationalSet | None = None, method: Method | None = None,
+                strut_mass: float | None = None, engine: Engine | None = None) -> Options:
         """``options`` as given, or built from the options named one by one (a convenience
         of ``analyse`` and ``crosscheck``); giving both is a TypeError."""
-        named = {k: v for k, v in (("kinematics", kinematics), ("strut", strut), ("rotational", rotational),
-                                   ("method", method), ("strut_mass", strut_mass), ("engine", engine))
-                 if v is not None}
+        named = [k for k, v in (("kinematics", kinematics), ("strut", strut), ("rotational", rotational),
+                                ("method", method), ("strut_mass", strut_mass), ("engine", engine))
+                 if v is not None]
         if options is not None and named:
             raise TypeError(f"give options or {', '.join(named)}, not both")
-        return options if options is not None else Options(**named)
+        if options is not None:
+            return options
+        return DEFAULTS.with_(kinematics=kinematics, strut=strut, rotational=rotational, method=method,
+                              strut_mass=strut_mass, engine=engine)
 
     def as_dict(self) -> dict[str, Any]:
         """The JSON form: every option by name."""

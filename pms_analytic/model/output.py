@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+from collections.abc import Sequence
 from typing import Any
 
 from pms_analytic.model.results import CaseResult, ModelResult, MountResult
@@ -113,7 +114,7 @@ def num(value: float, decimals: int) -> str:
     return text[1:] if text.startswith("-") and float(text) == 0.0 else text
 
 
-def indices_text(values, kinds) -> str:
+def indices_text(values: Sequence[int], kinds: Sequence[str]) -> str:
     """Ranges as '1 3 5'; a tabulated direction's segment as 's12' (its segment, not a Table 1
     range)."""
     return " ".join(f"s{v}" if k == "segment" else str(v) for v, k in zip(values, kinds))

@@ -15,13 +15,13 @@ import os
 import stat
 import tomllib
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn, overload
 from collections.abc import Sequence
 
 import numpy as np
 
 from pms_analytic.model import units
-from pms_analytic.model.curves import ZERO, Curve, Pchip, five_range, linear, pchip, tabulated
+from pms_analytic.model.curves import ZERO, SpringLaw, five_range, linear, pchip, tabulated
 from pms_analytic.model.measured import BRANCHES, CurveDataError, Row, curve_points, parse_csv, rows_from_points
 from pms_analytic.model.model import LIMITS, LoadCase, Model, ModelError, Mount, Powertrain, Strut
 from pms_analytic.model.requirements import CG_COMPONENTS, DIRECTIONS as REQ_DIRECTIONS, FORCE_COMPONENTS, QUANTITIES, TABLES, Requirement
@@ -48,7 +48,7 @@ class _Reader:
         self.source = source
         self.base = base if base is not None else Path(source).parent  #: where `file` paths start
 
-    def fail(self, where: str, message: str):
+    def fail(self, where: str, message: str) -> NoReturn:
         prefix = f"{self.source}: {where}: " if where else f"{self.source}: "
         raise ModelError(prefix + message)
 
@@ -104,7 +104,7 @@ class _Reader:
                              f"name a mount or strut without it, got {_show(name)}")
         return name
 
-    def vector(self, value: Any, where: str, n: int, **kw) -> list[float]:
+    def vector(self, value: Any, where: str, n: int, **kw: Any) -> list[float]:
         if not isinstance(value, list) or len(value) != n:
             self.fail(where, f"must be a list of {n} numbers, got {_show(value)}")
         return [self.number(v, f"{where}[{i}]", **kw) for i, v in enumerate(value)]
@@ -121,7 +121,7 @@ class _Reader:
 
     # -- model parts ---------------------------------------------------------------------
 
-    def curve(self, value: Any, where: str, x_unit: float, k_unit: float) -> Curve | Pchip:
+    def curve(self, value: Any, where: str, x_unit: float, k_unit: float) -> SpringLaw:
         """A five-range, linear or measured curve (inline points or a CSV file), converted to
         SI by the unit factors."""
         spec = self.table(value, where, CURVE_KEYS)
@@ -156,6 +156,12 @@ class _Reader:
             self.fail(where, f"tuning points must hold the origin in the linear range (b <= 0 <= c): {_fmt(spec['tuning'])}")
         return five_range([ki * k_unit for ki in k], [ti * x_unit for ti in t])
 
+    @overload
+    def choice(self, spec: dict, key: str, where: str, allowed: Sequence[str], default: str) -> str: ...
+
+    @overload
+    def choice(self, spec: dict, key: str, where: str, allowed: Sequence[str], default: None) -> str | None: ...
+
     def choice(self, spec: dict, key: str, where: str, allowed: Sequence[str], default: str | None) -> str | None:
         """``spec[key]``, one of ``allowed`` (``default`` when the key is absent)."""
         if key not in spec:
@@ -165,7 +171,7 @@ class _Reader:
             self.fail(_join(where, key), f"must be one of {', '.join(repr(a) for a in allowed)}, got {_show(value)}")
         return value
 
-    def _measured(self, spec: dict, form: str, where: str, shown: tuple[str, str]) -> Curve | Pchip:
+    def _measured(self, spec: dict, form: str, where: str, shown: tuple[str, str]) -> SpringLaw:
         """A curve through measured points (inline ``points`` or a CSV ``file``), in the
         file's units: the branch of a loop, the zero offset and the interpolation applied."""
         law = INTERPOLATIONS[self.choice(spec, "interpolation", where, tuple(INTERPOLATIONS), "linear")]
@@ -254,6 +260,7 @@ class _Reader:
         if "position" in spec:
             position = np.array(self.vector(spec["position"], _join(where, "position"), 3, quantity="length")) * units.MM
         else:
+            assert defaults is not None  # "position" is required without defaults
             position = defaults.position
         if "orientation" in spec:
             orientation = self.orientation(spec["orientation"], _join(where, "orientation"))
@@ -282,20 +289,21 @@ class _Reader:
                 self.vector(v, at, 3, positive=True, quantity="dynamic factor")
         return tuple(out)
 
-    def _directions(self, value: Any, where: str, x_unit: float, k_unit: float) -> tuple[Curve, Curve, Curve]:
+    def _directions(self, value: Any, where: str, x_unit: float, k_unit: float) -> tuple[SpringLaw, ...]:
         spec = self.table(value, where, set(DIRECTIONS))
         return tuple(
             self.curve(spec[d], _join(where, d), x_unit, k_unit) if d in spec else ZERO for d in DIRECTIONS
         )
 
     def _damping(self, value: Any, where: str, scale: tuple[float, float] = (units.N_PER_MM, units.NM_PER_DEG),
-                 quantities: tuple[str, str] = ("damping", "rotational damping")):
+                 quantities: tuple[str, str] = ("damping", "rotational damping"),
+                 ) -> tuple[tuple[float, ...] | None, tuple[float, ...] | None]:
         """Viscous mount damping, N s/mm along u v w and N m s/deg about them (scalar or 3);
         with ``scale`` (1, 1) the loss factors (dimensionless) of the same layout."""
         if value is None:
             return None, None
         spec = self.table(value, where, {"translational", "rotational"})
-        out = []
+        out: list[tuple[float, ...] | None] = []
         for key, unit, q in zip(("translational", "rotational"), scale, quantities):
             if key not in spec:
                 out.append(None)
@@ -602,7 +610,7 @@ def _join(where: str, key: str) -> str:
     return f"{where}.{key}" if not where.endswith("'") else f"{where} {key}"
 
 
-def _fmt(values) -> str:
+def _fmt(values: Sequence[Any] | np.ndarray) -> str:
     return "[" + ", ".join(f"{float(v):g}" if not isinstance(v, list) else _fmt(v) for v in values) + "]"
 
 

@@ -186,6 +186,8 @@ def mode_values(req: Requirement, frequencies_Hz: np.ndarray, decoupling_percent
     """The quantity of a mode requirement, (D,): the frequency (Hz) or decoupling (%) of its
     mode, from (D, 6) arrays (NaN where the modes were not computed)."""
     src = frequencies_Hz if req.quantity == "frequency_Hz" else decoupling_percent
+    if req.mode is None:
+        raise ValueError(f"{req.label}: not a mode requirement")
     return np.asarray(src, dtype=float)[:, req.mode - 1]
 
 
@@ -288,7 +290,7 @@ def verdict(checks: list[Check], converged: np.ndarray) -> RowVerdict:
         labels[better] = c.requirement.label
     rel_out = np.where(np.isinf(best_rel) & (best_rel > 0), np.nan, best_rel)
     rel_out = np.where(np.isneginf(rel_out), np.nan, rel_out)
-    return RowVerdict(labels, best_abs, rel_out, case_pass, case_pass.all(axis=1))
+    return RowVerdict(labels, best_abs, rel_out, case_pass, np.asarray(case_pass.all(axis=1)))
 
 
 def on_mounts(reqs: tuple[Requirement, ...] | list[Requirement],

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
+from typing import Protocol, TypeVar
 
 import numpy as np
 
@@ -12,6 +13,14 @@ from pms_analytic.model.options import Options
 from pms_analytic.model.units import deg, mm
 
 Vec3 = tuple[float, float, float]
+
+
+class _HasName(Protocol):
+    @property
+    def name(self) -> str: ...
+
+
+Named = TypeVar("Named", bound=_HasName)  #: a result with a ``name``
 
 
 @dataclass
@@ -44,8 +53,9 @@ class UnknownName(KeyError):
         return str(self.args[0]) if self.args else ""
 
 
-def find_named(items, name: str, what: str):
+def find_named(items: Iterable[Named], name: str, what: str) -> Named:
     """The item of ``items`` whose ``name`` is ``name``; UnknownName listing the known ones."""
+    items = tuple(items)
     for item in items:
         if item.name == name:
             return item
@@ -53,8 +63,9 @@ def find_named(items, name: str, what: str):
     raise UnknownName(f"no {what} '{name}' (known: {known})")
 
 
-def _vec(a) -> Vec3:
-    return tuple(float(v) for v in a)  # type: ignore[return-value]
+def _vec(a: Iterable[float]) -> Vec3:
+    x, y, z = (float(v) for v in a)
+    return x, y, z
 
 
 @dataclass(frozen=True)

@@ -85,6 +85,29 @@ class Parameter:
     case: str | None = None
     levels: int | None = None
 
+    @property
+    def index(self) -> int:
+        """``axis`` of a parameter that has one (a curve, position, orientation or CG);
+        ValueError otherwise."""
+        if self.axis is None:
+            raise ValueError(f"parameter '{self.name}' ({self.target}) has no axis")
+        return self.axis
+
+    @property
+    def curve_group(self) -> str:
+        """``group`` of a curve parameter ('translational' or 'rotational'); ValueError
+        otherwise."""
+        if self.group is None:
+            raise ValueError(f"parameter '{self.name}' ({self.target}) is not a curve's")
+        return self.group
+
+    @property
+    def load_case(self) -> str:
+        """``case`` of a load-case parameter; ValueError otherwise."""
+        if self.case is None:
+            raise ValueError(f"parameter '{self.name}' ({self.target}) is not a load case's")
+        return self.case
+
 
 @dataclass(frozen=True)
 class Objective:
@@ -330,7 +353,8 @@ def _study_mounts(model: Model) -> list[tuple[str, Any]]:
     return out
 
 
-def _target(r: _Reader, target: str, where: str, model: Model):
+def _target(r: _Reader, target: str, where: str,
+            model: Model) -> tuple[str, str | None, str | None, int | None, str | None]:
     """(field, mount, group, axis, case) of a target string, checked against the model."""
     if target in ("powertrain.mass", "powertrain.inertia"):
         fld = target.split(".")[1]
@@ -402,6 +426,8 @@ def design_count(study: Study) -> int:
         return 2 ** len(study.parameters)
     if study.method == "grid":
         return math.prod(p.levels or study.levels for p in study.parameters)
+    if study.samples is None:
+        raise ValueError(f"a {study.method} study draws no samples")
     return int(study.samples)
 
 
@@ -446,7 +472,7 @@ class Designs:
             return out
         if st.method == "random":
             rng = np.random.default_rng(st.seed)
-            rng.bit_generator.advance(start * P)  # one 64-bit draw per double, row after row
+            rng.bit_generator.advance(start * P)  # type: ignore[attr-defined]  # PCG64's: one 64-bit draw per double, row after row
             return rng.random((n, P))
         if self._lhs is None:
             self._lhs = _latin_hypercube(st)

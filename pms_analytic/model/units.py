@@ -9,6 +9,11 @@ the result writers on the way out, and nothing else converts.
 from __future__ import annotations
 
 import math
+from typing import TypeVar
+
+import numpy as np
+
+Q = TypeVar("Q", float, np.ndarray)  #: a scalar or an array: the conversions keep its type
 
 MM = 1.0e-3  #: metres per millimetre
 DEG = math.pi / 180.0  #: radians per degree
@@ -16,11 +21,11 @@ N_PER_MM = 1.0 / MM  #: (N/m) per (N/mm)
 NM_PER_DEG = 1.0 / DEG  #: (N m/rad) per (N m/deg)
 
 
-def mm(value_m):
+def mm(value_m: Q) -> Q:
     """Metres (scalar or array) to millimetres."""
     return value_m / MM
 
 
-def deg(value_rad):
+def deg(value_rad: Q) -> Q:
     """Radians (scalar or array) to degrees."""
     return value_rad / DEG

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from pms_analytic.model import units
-from pms_analytic.model.curves import Curve, Pchip
+from pms_analytic.model.curves import Curve, Pchip, SpringLaw
 from pms_analytic.model.model import Model, Mount
 from pms_analytic.model.requirements import Requirement
 
@@ -36,7 +36,7 @@ def _num(x: float) -> str:
     return repr(x) if x != 0.0 else "0.0"
 
 
-def _vec(v) -> str:
+def _vec(v: Any) -> str:
     return "[" + ", ".join(_num(x) for x in np.asarray(v, dtype=float).reshape(-1)) + "]"
 
 
@@ -97,7 +97,7 @@ def _same(a: Any, b: Any) -> bool:
     return a == b
 
 
-def curve_toml(curve: Curve | Pchip, x_unit: float, k_unit: float) -> str | None:
+def curve_toml(curve: SpringLaw, x_unit: float, k_unit: float) -> str | None:
     """One curve as an inline table in the file's units (x_unit: SI per file unit of
     deflection, k_unit: of stiffness); None for a curve with no stiffness."""
     if curve.is_zero:
@@ -200,16 +200,17 @@ def _mount_lines(m: Mount, head: str, named: bool, rotational: bool = True, keep
 
 def _requirement_line(r: Requirement) -> tuple[str, str]:
     """(table, inline table) of one requirement in the [requirements] layout."""
-    parts = []
+    parts: list[str] = []
+    mount, component = r.mount or "", r.component or ""  # a mount's tables always name both
     if r.quantity == "mount_deflection_mm":
         table = "travel"
-        parts += [f"mount = {_str(r.mount)}", f"direction = {_str(r.component)}"]
+        parts += [f"mount = {_str(mount)}", f"direction = {_str(component)}"]
     elif r.quantity == "mount_force_N":
         table = "force"
-        parts += [f"mount = {_str(r.mount)}", f"component = {_str(r.component)}"]
+        parts += [f"mount = {_str(mount)}", f"component = {_str(component)}"]
     elif r.quantity in ("cg_translation_mm", "cg_rotation_deg"):
         table = "cg"
-        comp = r.component if r.component != "magnitude" else (
+        comp = component if component != "magnitude" else (
             "translation" if r.quantity == "cg_translation_mm" else "rotation")
         parts.append(f"component = {_str(comp)}")
     elif r.quantity == "frequency_Hz":
@@ -220,7 +221,7 @@ def _requirement_line(r: Requirement) -> tuple[str, str]:
         parts.append(f"mode = {r.mode}")
     else:  # mount_travel_mm has no [requirements] table of its own: written as a deflection window
         table = "travel"
-        parts += [f"mount = {_str(r.mount)}", f"direction = {_str(r.component)}"]
+        parts += [f"mount = {_str(mount)}", f"direction = {_str(component)}"]
     if r.cases is not None:
         parts.append("cases = [" + ", ".join(_str(c) for c in r.cases) + "]")
     if r.min is not None:

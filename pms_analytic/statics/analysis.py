@@ -26,7 +26,7 @@ from pms_analytic.statics.batch import KINEMATICS, RowSolution, solve_rows, stif
 from pms_analytic.model.design import unedited
 from pms_analytic.statics.paper import Kinematics
 from pms_analytic.model.model import LoadCase, Model, ModelError
-from pms_analytic.model.options import Options
+from pms_analytic.model.options import KinematicsName, Method, Options, RotationalSet, StrutModel
 from pms_analytic.model.results import CaseResult, ModelResult, MountStates, StaticResult, body_poses, cg_result, mount_results
 from pms_analytic.model.rotations import expmap
 from pms_analytic.statics.newton import Outcome
@@ -69,6 +69,22 @@ class SolvedSystem(ModelResult):
     kinematics: Kinematics
     solutions: np.ndarray
     outcomes: tuple[Outcome, ...]
+
+    @property
+    def n(self) -> int:
+        """Unknowns of the system: 6 per moving body (the powertrain, then each strut)."""
+        return self.assembly.n
+
+    @property
+    def ill_posed(self) -> bool:
+        """The dead-weight equilibrium is not unique (exact kinematics with a strut that no
+        rotational stiffness holds)."""
+        return bool(self.kinematics.ill_posed)
+
+    @property
+    def dynamic_factors(self) -> dict[str, tuple[float, ...]]:
+        """Each analysed connection's six dynamic factors (u, v, w, then rotational), by name."""
+        return {c.name: tuple(c.mount.dynamic_factor) for c in self.assembly.conns}
 
     def solution(self, case: str | None = None) -> np.ndarray:
         """The SI unknowns (n,) at the equilibrium of ``case`` (None or 'static': the dead
@@ -147,8 +163,8 @@ class SolvedSystem(ModelResult):
 
 
 def analyse(model: Model, cases: Sequence[str] | None = None, *, options: Options | None = None,
-            kinematics: str | None = None, strut: str | None = None, rotational: str | None = None,
-            method: str | None = None) -> SolvedSystem:
+            kinematics: KinematicsName | None = None, strut: StrutModel | None = None, rotational: RotationalSet | None = None,
+            method: Method | None = None) -> SolvedSystem:
     """Solve the load cases of ``model`` (all of them when ``cases`` is None, none for []).
 
     Args:
@@ -160,7 +176,7 @@ def analyse(model: Model, cases: Sequence[str] | None = None, *, options: Option
         SolvedSystem: the printed results (mm, deg, N, N m) and the SI state.
     """
     options = Options.resolve(options, kinematics=kinematics, strut=strut, rotational=rotational, method=method)
-    asm = assemble(model, options.strut, options.rotational)
+    asm = assemble(model, options.strut, options.rotational_set)
     selected = list(model.load_cases) if cases is None else [model.case(name) for name in cases]
     kin = case_kinematics(asm, selected, options.kinematics)
     static = kin.static.state(0, asm, kin.geo)

@@ -373,7 +373,7 @@ def _static_steps(asm: Assembly, geo: Geometry, eff: Effects, gravity: float) ->
     r = w - np.einsum("dim,di->dm", B, f)
     worst = np.max(np.abs(r), axis=1)
     iterations = np.zeros(D, dtype=int)
-    for d in np.flatnonzero(valid & ~(worst <= STATIC_TARGET)):
+    for d in map(int, np.flatnonzero(valid & ~(worst <= STATIC_TARGET))):
         g = int(gi[d])
         one = replace(asm, A=geo.A[g], Bt=geo.Bt[g], Br=geo.Br[g], B=geo.B[g], arm_a=geo.arm_a[g],
                       arm_b=geo.arm_b[g], springs=asm.springs.scaled(eff.spring_scale[d]), weight=weight[d])

@@ -58,6 +58,7 @@ def stiffness_at(kin: Kinematics, X: np.ndarray, rows: np.ndarray, kinematics: s
     the stiffness against a virtual displacement (``rotations.virtual_rotation_columns``).
     ``kinematics``: the kinematics' name (default ``kin.name``)."""
     _, J = kin.residual(X, rows, jacobian=True)
+    assert J is not None  # asked for
     K = -J
     if (kinematics or kin.name) == "exact":
         K = virtual_rotation_columns(K, X)
@@ -129,7 +130,7 @@ def solve_rows(kin: Kinematics, method: str = "newton", *, singular: bool = Fals
     turn = deg(np.linalg.norm(X.reshape(R, nb, 6)[:, :, 3:], axis=2).max(axis=1)) if R else np.zeros(0)
     converged = np.array([o.converged for o in outs], dtype=bool)
     unstable = unstable_rows(stiffness_at(kin, X, rows), kin.design, kin.static) if R else np.zeros(0, dtype=bool)
-    return RowSolution(outs, X, e, F, M, j, turn, kin.asm.springs.beyond_data(e).any(axis=1),
+    return RowSolution(outs, X, e, F, M, j, turn, np.asarray(kin.asm.springs.beyond_data(e).any(axis=1)),
                        (turn > tol.SMALL_ANGLE_LIMIT_DEG) if kin.name == "paper" else np.zeros(R, dtype=bool),
                        unstable & converged)
 
@@ -202,8 +203,8 @@ def static_steps_compiled(asm: Assembly, geo: Geometry, eff: Effects, gravity: f
                       iterations, done.copy(), bases, np.zeros(D, dtype=bool))
     rest = np.flatnonzero(~done)
     if rest.size:  # the numpy path, for those designs at once
-        sub = Effects(*(getattr(eff, f)[rest] for f in ("spring_scale", "position", "rotation", "mass_scale",
-                                                        "inertia_scale", "cg", "load_scale")), eff.geometry)
+        sub = Effects(eff.spring_scale[rest], eff.position[rest], eff.rotation[rest], eff.mass_scale[rest],
+                      eff.inertia_scale[rest], eff.cg[rest], eff.load_scale[rest], eff.geometry)
         sub_geo = geo if G == 1 else Geometry(*(getattr(geo, f)[rest] for f in
                                                 ("A", "arm_a", "arm_b", "origins", "Bt", "Br", "B", "Ga", "Gb")))
         s = static_steps(asm, sub_geo, sub, gravity)
@@ -259,7 +260,7 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
     in one batch; with ``with_modes``, also the six modes of each design at its dead-weight
     point.  Row (d, k) is what ``analyse(apply_design(model, parameters, values[d]))`` gives
     for case k, to round-off."""
-    asm = assemble(model, options.strut, options.rotational)
+    asm = assemble(model, options.strut, options.rotational_set)
     cases = list(model.load_cases)
     K, nc, n = len(cases), len(asm.conns), asm.n
     eff = effects(parameters, values, asm.conns, [s.name for s in model.struts], [c.name for c in cases])
@@ -303,8 +304,8 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
                         flags["ill_posed"], flags["unstable"], flags["extrapolated"], flags["small_angle_exceeded"],
                         static.converged.copy(), messages)
     if with_modes:
-        f, dom, dec = design_modes(model, asm, geo, static, eff, options.kinematics)
-        res = replace(res, frequencies_Hz=f, dominant=dom, decoupling_percent=dec)
+        freq, dom, dec = design_modes(model, asm, geo, static, eff, options.kinematics)
+        res = replace(res, frequencies_Hz=freq, dominant=dom, decoupling_percent=dec)
     return res
 
 

@@ -301,8 +301,8 @@ def load_stepping_rows(kin: Kinematics, x0: np.ndarray, rows: np.ndarray, *, sin
     spent = np.zeros(B)
     per_case = deadline is None
 
-    def out_of_time(i: int) -> bool:
-        return spent[i] > tol.MAX_SOLVE_SECONDS if per_case else time.perf_counter() > deadline
+    def out_of_time(i: int | np.integer) -> bool:
+        return bool(spent[i] > tol.MAX_SOLVE_SECONDS) if deadline is None else time.perf_counter() > deadline
 
     try:
         while True:

@@ -146,7 +146,7 @@ def check_dict(check) -> dict[str, Any]:
 
 
 def _has_dynamic(system: SolvedSystem) -> bool:
-    return any(f != 1.0 for c in system.assembly.conns for f in c.mount.dynamic_factor)
+    return any(f != 1.0 for factors in system.dynamic_factors.values() for f in factors)
 
 
 MODE_COLUMNS = ["operating_point", "stable", "mode", "frequency_Hz", "dominant", "decoupling_percent",
@@ -287,7 +287,7 @@ def check_text(check) -> list[str]:
 def _mount_points(system: SolvedSystem) -> np.ndarray:
     """(k, 3) the powertrain's mount points (PCS, m, from the CG) under the system's options."""
     o = system.options
-    return np.array([c.position for c in connections(system.model, o.strut, o.rotational)
+    return np.array([c.position for c in connections(system.model, o.strut, o.rotational_set)
                      if c.body_a == POWERTRAIN], float).reshape(-1, 3)
 
 

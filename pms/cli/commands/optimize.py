@@ -365,7 +365,7 @@ def cmd_optimize(args) -> int:
         raise ModelError(f"{args.study}: objective: required for pms optimize ([objective] maximize = ... or "
                          f"minimize = ...; one of {', '.join(OBJECTIVES)})")
     options = options_from(args)
-    conns = connections(model, options.strut, options.rotational)
+    conns = connections(model, options.strut, options.rotational_set)
     idle = unused(study.parameters, conns, [s.name for s in model.struts])
     if idle:
         raise ModelError(f"{args.study}: parameter '{idle[0].name}' target: {idle[0].target!r}: the {options.strut} "

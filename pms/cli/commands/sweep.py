@@ -560,7 +560,7 @@ def cmd_sweep(args) -> int:
     study = read_study(args.study, model)
     options = options_from(args)
     inputs = model_inputs(args.model, args.study)
-    conns = connections(model, options.strut, options.rotational)
+    conns = connections(model, options.strut, options.rotational_set)
     idle = unused(study.parameters, conns, [s.name for s in model.struts])
     if idle:
         p = idle[0]
