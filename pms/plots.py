@@ -312,7 +312,7 @@ def layout_3d(conns: Sequence[Connection], struts: Sequence[tuple[str, np.ndarra
     pos = np.array([c.position for c in conns], float).reshape(-1, 3)
     pts = np.vstack([pos, np.zeros((1, 3))] + [np.array([p1, p2]) for _, p1, p2 in struts])
     size = float(np.max(np.linalg.norm(pts, axis=1))) or 0.3
-    for edge in _box_edges(outline_half_extents([c.position for c in conns if c.body_a == 0])):
+    for edge in _box_edges(outline_half_extents(np.array([c.position for c in conns if c.body_a == 0]))):
         ax.plot(*edge.T, color="0.35", lw=1.0)
     for k, (lab, col) in enumerate(zip(("Xp", "Yp", "Zp"), ("#d62728", "#2ca02c", "#1f77b4"))):
         e = np.eye(3)[k] * 0.35 * size

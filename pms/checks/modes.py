@@ -194,7 +194,7 @@ def check_point(exact: SolvedSystem, mj, name: str, exact_modes: Modes, exact_st
     f_mj = mm.frequencies_hz[pt]
     rel = np.abs(f_mj / np.array(exact_modes.frequencies_Hz) - 1.0)
     s_mj = mm.frequencies_hz[rest]
-    if massless or not len(s_mj):
+    if exact_struts is None or not len(s_mj):
         s_rel = np.zeros(0)
     else:
         s_rel = np.abs(s_mj / np.array(exact_struts.frequencies_Hz) - 1.0)
@@ -227,11 +227,14 @@ def check_solved(exact: SolvedSystem, mj, strut_mass: float | None = None, *, dy
     points = [STATIC] + [c.name for c in exact.cases]
     if printed is not None and printed_kinematics == "exact":
         ex = list(printed)
-        struts = list(printed_struts) if strut_mass is not None else [None] * len(points)
+        struts: list[StrutModes | None] = [None] * len(points)
+        if strut_mass is not None and printed_struts is not None:
+            struts = list(printed_struts)
     elif strut_mass is None:
         ex, struts = operating_modes(exact, points, dynamic=dynamic), [None] * len(points)
     else:
-        ex, struts = operating_modes_with_struts(exact, points, strut_mass, dynamic=dynamic)
+        ex, with_struts = operating_modes_with_struts(exact, points, strut_mass, dynamic=dynamic)
+        struts = list(with_struts)
     factors = slope_factors(exact, mj) if dynamic else None
     ill = {c.name: c.ill_posed for c in exact.cases}
     conv = {c.name: c.converged for c in exact.cases}

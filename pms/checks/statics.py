@@ -193,6 +193,20 @@ class CrossCheck:
         """True when every case that must agree does."""
         return all(c.agree is not False for c in self.cases)
 
+    @property
+    def exact_result(self) -> ModelResult:
+        """``exact`` (a check made by ``crosscheck`` has it); ValueError when it is None."""
+        if self.exact is None:
+            raise ValueError(f"{self.model}: the cross-check holds no exact-kinematics result")
+        return self.exact
+
+    @property
+    def paper_result(self) -> ModelResult:
+        """``paper`` (a check made by ``crosscheck`` has it); ValueError when it is None."""
+        if self.paper is None:
+            raise ValueError(f"{self.model}: the cross-check holds no paper-kinematics result")
+        return self.paper
+
 
 def _info(s) -> SolveInfo:
     return SolveInfo(bool(s.converged), int(s.iterations), float(s.wall_s), float(s.max_residual), s.message)
@@ -321,7 +335,7 @@ def crosscheck_text(cc: CrossCheck) -> str:
         verdict = "ill-posed (not required)" if c.agree is None else ("DISAGREE" if not c.agree else
                                                                        "agree (unstable: Newton)" if c.unstable else "agree")
         verdict += " (extrapolated)" if c.extrapolated else ""
-        p = largest(cc.paper.case(c.name), cc.exact.case(c.name)) if cc.paper is not None else None
+        p = largest(cc.paper.case(c.name), cc.exact.case(c.name)) if cc.paper is not None and cc.exact is not None else None
         rows.append([c.name, str(c.settle.steps), f"{c.settle.wall_s * 1e3:.0f}", str(c.newton.steps),
                      f"{c.newton.wall_s * 1e3:.1f}", f"{c.inverse_residual_at_exact:.1e}", d3(c.settle_vs_exact),
                      d3(c.newton_vs_exact), f"{p.mm:.3f} ({p.mm_where}) / {p.deg:.3f} ({p.deg_where})"

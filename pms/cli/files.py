@@ -225,7 +225,7 @@ def clean_stale(folder: str | Path, name: str) -> list[str]:
     process no longer alive left behind; returns their names."""
     # this module's names, and the `.NAME.tmp<pid>` of earlier versions of pms sweep
     pattern = re.compile(rf"^\.{re.escape(name)}\.(?:(\d+)\.[^.]+\.tmp|tmp(\d+))$")
-    removed = []
+    removed: list[str] = []
     try:
         entries = os.listdir(folder)
     except OSError:

@@ -189,7 +189,10 @@ def _exact_check(model, res, cases, options) -> tuple[dict, list[str]]:
     from pms.checks.statics import largest
 
     exact = analyse(model, cases, options=options.with_(kinematics="exact"))
-    rows, beyond, unsolved, ill = [], [], [], []
+    rows: list[dict[str, object]] = []
+    beyond: list[str] = []
+    unsolved: list[str] = []
+    ill: list[str] = []
     for cp, ce in zip(res.cases, exact.cases):
         if not (cp.converged and ce.converged) or ce.ill_posed:
             (ill if ce.ill_posed else unsolved).append(cp.name)

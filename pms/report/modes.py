@@ -63,6 +63,13 @@ class ModesRun:
     ringdowns: tuple
     missing: str = ""
 
+    @property
+    def checked(self) -> ModesCheck:
+        """``check`` (there is one unless ``missing`` says why not); ValueError otherwise."""
+        if self.check is None:
+            raise ValueError(f"no modes cross-check: {self.missing}")
+        return self.check
+
 
 _RUNS: dict[int, tuple[object, ModesRun]] = {}
 
@@ -92,8 +99,8 @@ def _verdict(agree: bool | None) -> str:
 
 def _frequency_rows(mr: ModesRun) -> list[list[str]]:
     rows = []
-    for p, e, c in zip(mr.paper, mr.exact, mr.check.points):
-        angle = f"{f3(p.tra.angle_deg)} / {f3(e.tra.angle_deg)}" if e.tra is not None else "-"
+    for p, e, c in zip(mr.paper, mr.exact, mr.checked.points):
+        angle = f"{f3(p.tra.angle_deg)} / {f3(e.tra.angle_deg)}" if e.tra is not None and p.tra is not None else "-"
         rows.append([c.name, *(f"{f3(a)} / {f3(b)} / {f3(m)}" for a, b, m in
                                zip(p.frequencies_Hz, e.frequencies_Hz, c.mujoco_hz)),
                      sci(max(c.relative)), sci(c.ked_difference), angle,
@@ -103,7 +110,7 @@ def _frequency_rows(mr: ModesRun) -> list[list[str]]:
 
 def _ked_tables(mr: ModesRun) -> list[str]:
     lines = []
-    for p, e, c in zip(mr.paper, mr.exact, mr.check.points):
+    for p, e, c in zip(mr.paper, mr.exact, mr.checked.points):
         lines += [f"KED at {c.name} (%; paper / exact / MuJoCo; dominant coordinate per mode, exact: "
                   + ", ".join(f"{j + 1} {e.dominant[j]}" for j in range(6)) + "):", ""]
         lines += table(["", *(f"mode {j + 1}" for j in range(6))],
@@ -119,11 +126,13 @@ def _strut_lines(mr: ModesRun) -> list[str]:
         return []
     rows, worst = [], 0.0
     for massless, c in zip(mr.exact, sc.points):
+        assert c.exact_struts is not None  # the struts have a mass in this check
         change = 100.0 * (np.array(c.exact.frequencies_Hz) / np.array(massless.frequencies_Hz) - 1.0)
         worst = max(worst, float(np.abs(change).max()))
         rows.append([c.name, " ".join(f"{v:.3f}" for v in change), f"{max(c.exact_struts.strut_share_percent):.2f}",
                      " ".join(f"{v:.1f}" for v in c.exact_struts.frequencies_Hz), sci(c.max_relative),
                      _verdict(c.agree)])
+    assert sc.strut_mass_kg is not None
     return ["#### Strut mass", "",
             f"Each strut a rod of {sc.strut_mass_kg * 1e3:.1f} g (the MJCF's default, 1e-3 of the powertrain mass; "
             "radius an eighth of its length, the inertia MuJoCo uses) on both sides, the full eigenproblem "
@@ -158,7 +167,7 @@ def modes_section(run) -> list[str]:
     mr = modes_run(run)
     if mr.missing:
         return [f"No modes: {mr.missing}.", ""]
-    c = mr.check
+    c = mr.checked
     crank = run.model.powertrain.crank_axis
     lines = [
         "Generic strut model, rotational set I. The six rigid-body modes at the dead weight (static) and at each "

@@ -259,7 +259,7 @@ class PaperTables:
         for number in self.table_numbers() if table is None else (table,):
             for r in self.rows_of_table(number):
                 if r.cg_table == number:
-                    keys = [(None, q) for q in CG_QUANTITIES]
+                    keys: list[tuple[str | None, str]] = [(None, q) for q in CG_QUANTITIES]
                 else:
                     keys = [(m.name, q) for m in r.mounts for q in MOUNT_QUANTITIES]
                 for mount, q in keys:

@@ -53,7 +53,7 @@ def check_rows(checks: list[Check], cases: Sequence[str]) -> list[dict[str, Any]
         base = {"requirement": r.label, "quantity": r.quantity, "unit": r.unit, "mount": r.mount,
                 "component": r.component, "mode": r.mode, "min": r.min, "max": r.max}
         if r.per_mode:
-            items = [(None, 0)]
+            items: list[tuple[str | None, int]] = [(None, 0)]
         else:
             items = [(name, k) for k, name in enumerate(cases) if c.applies[k]]
         for name, k in items:

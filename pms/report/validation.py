@@ -29,13 +29,14 @@ from pms.checks.statics import CrossCheck, crosscheck
 from pms.cli.files import atomic_write
 from pms.report.markdown import f2, f3, sci, table
 from pms_analytic.model.model import Model, connections
+from pms_analytic.model.options import RotationalSet, StrutModel
 from pms_analytic.model.reader import read_model
 from pms_analytic.model.results import CaseResult
 from pms_analytic.model.units import DEG, MM
 
 PAPER_MODEL = paper.MODEL
-CONFIGS_STRUT = (("generic", "all"), ("generic", "strut-mount1"), ("generic", "none"), ("simplified", "none"))
-CONFIGS_PLAIN = (("generic", "all"), ("simplified", "none"))
+CONFIGS_STRUT: tuple[tuple[StrutModel, RotationalSet], ...] = (("generic", "all"), ("generic", "strut-mount1"), ("generic", "none"), ("simplified", "none"))
+CONFIGS_PLAIN: tuple[tuple[StrutModel, RotationalSet], ...] = (("generic", "all"), ("simplified", "none"))
 SET_NAMES = {"all": "set I (all)", "strut-mount1": "set II (strut mount 1)", "none": "set III (none)"}
 
 
@@ -76,7 +77,8 @@ def run_model(path: Path) -> ModelRun:
     """Solve and cross-check one model file in every configuration it has."""
     model = read_model(path)
     configs = CONFIGS_STRUT if model.struts else CONFIGS_PLAIN
-    checks = {cfg: crosscheck(model, strut=cfg[0], rotational=cfg[1]) for cfg in configs}
+    checks: dict[tuple[str, str], CrossCheck] = {cfg: crosscheck(model, strut=cfg[0], rotational=cfg[1])
+                                                 for cfg in configs}
     return ModelRun(path.stem, path, model, _header(path), checks)
 
 
@@ -136,8 +138,8 @@ def compare_published(run: ModelRun, tables: PaperTables) -> list[Compared]:
         v = tables.variants[e.variant]
         cc = run.checks[(v.strut, v.rotational)]
         ill = {c.name: c.ill_posed for c in cc.cases}[e.case]
-        out.append(Compared(e, _vector(cc.paper.case(e.case), e.quantity, e.mount),
-                            _vector(cc.exact.case(e.case), e.quantity, e.mount), ill))
+        out.append(Compared(e, _vector(cc.paper_result.case(e.case), e.quantity, e.mount),
+                            _vector(cc.exact_result.case(e.case), e.quantity, e.mount), ill))
     return out
 
 
@@ -257,7 +259,7 @@ def _mount_rows(items: Sequence[Compared], tables: PaperTables) -> list[list[str
         mark = {q for q, c in cs.items() if c.entry.misprint is not None}
         get = _values(cs)
         first = (case, variant, mount) == next(k for k in keys if k[:2] == (case, variant))
-        rows.append([tables.variants[variant].label if first else "", mount, "published",
+        rows.append([tables.variants[variant].label if first else "", mount or "", "published",
                      *_cells(MOUNT_QUANTITIES, get["printed"], f2, mark)])
         rows.append(["", "", "pms, paper kinematics", *_cells(MOUNT_QUANTITIES, get["paper"])])
         rows.append(["", "", "deviation, paper kinematics", *_cells(MOUNT_QUANTITIES, get["dev_paper"], mark=mark)])
@@ -297,6 +299,7 @@ def _published_table(number: int, items: Sequence[Compared], tables: PaperTables
 def _misprint_text(c: Compared, items: Sequence[Compared], tables: PaperTables) -> list[str]:
     """What is printed, what pms gets, and why the printed vector is a misprint."""
     e, m = c.entry, c.entry.misprint
+    assert m is not None and e.mount is not None  # called for the misprinted entries, all of a mount
     unit = UNITS[e.quantity]
     row = tables.row(e.case, e.variant)
     neighbours = [x for x in items if (x.entry.case, x.entry.variant) == (e.case, e.variant) and x is not c]
@@ -357,13 +360,13 @@ def _simplified_section(run: ModelRun, tables: PaperTables) -> list[str]:
     model = run.model
     cg = model.powertrain.cg
     pos = {m.name: m.position for m in model.mounts}
-    pos.update({s.name: s.simplified.position for s in model.struts})
+    pos.update({s.name: s.simplified.position for s in model.struts if s.simplified is not None})
     rows = []
     for case in tables.cases:
         row = tables.row(case, "simplified")
         load = np.array(model.case(case).moment, dtype=float)
         printed = sum(np.cross(pos[m.name] - cg, m.force_N) for m in row.mounts) + load
-        ours = sum(np.cross(pos[m.name] - cg, m.force_N) for m in cc.paper.case(case).mounts) + load
+        ours = sum(np.cross(pos[m.name] - cg, m.force_N) for m in cc.paper_result.case(case).mounts) + load
         rows.append([case, *map(f2, printed), sci(np.abs(ours).max())])
     return ["#### The simplified (conventional) strut model", "",
             "The paper's simplified rows (in Tables 7-10 and 12-16 above, with their deviation) cannot be reproduced "
@@ -468,7 +471,7 @@ def _measured_section(run: ModelRun) -> list[str]:
     from pms_mujoco.system import build_system
 
     cc = run.checks[("generic", "all")]
-    st = cc.paper.static
+    st = cc.paper_result.static
     conns = connections(run.model, "generic", "all")
     asm = assemble(run.model, "generic", "all")
     w = np.zeros(asm.n)
@@ -525,7 +528,7 @@ def _cg_tables(run: ModelRun) -> list[str]:
         lines += [f"#### {config_label(strut, rot)}", ""]
         rows = []
         for c in cc.cases:
-            p, e = cc.paper.case(c.name), cc.exact.case(c.name)
+            p, e = cc.paper_result.case(c.name), cc.exact_result.case(c.name)
             note = f" ({ILL_POSED})" if c.ill_posed else ""
             for label, t, r, ok in (("paper", p.cg_translation_mm, p.cg_rotation_deg, p.converged),
                                     ("exact" + note, e.cg_translation_mm, e.cg_rotation_deg, e.converged),
@@ -543,7 +546,7 @@ def _mount_tables(run: ModelRun) -> list[str]:
              "(simplified for a model without a strut is the same layout without rotational stiffness), "
              "rotational set I, paper and exact kinematics:", ""]
     for c in cc.cases:
-        p, e = cc.paper.case(c.name), cc.exact.case(c.name)
+        p, e = cc.paper_result.case(c.name), cc.exact_result.case(c.name)
         rows = []
         for mp, me in zip(p.mounts, e.mounts):
             rows.append([mp.name, "paper", *map(f3, mp.deflection_mm), *map(f2, mp.force_N),
@@ -585,19 +588,19 @@ def figures(run: ModelRun) -> dict[str, bytes]:
     names = [c.name for c in cc.cases]
     label = run.model.name
     values = {
-        "paper kinematics": [[*cc.paper.case(n).cg_translation_mm, *cc.paper.case(n).cg_rotation_deg] for n in names],
-        "exact kinematics": [[*cc.exact.case(n).cg_translation_mm, *cc.exact.case(n).cg_rotation_deg] for n in names],
+        "paper kinematics": [[*cc.paper_result.case(n).cg_translation_mm, *cc.paper_result.case(n).cg_rotation_deg] for n in names],
+        "exact kinematics": [[*cc.exact_result.case(n).cg_translation_mm, *cc.exact_result.case(n).cg_rotation_deg] for n in names],
         "MuJoCo (settled)": [[*c.settle_cg[0], *c.settle_cg[1]] for c in cc.cases],
     }
-    values = {k: np.array(v, dtype=float).reshape(len(names), 6) for k, v in values.items()}  # also for no case
-    out = {f"{run.stem}_cg.png": plots.cg_bars(names, values, f"CG displacement from the static equilibrium by method: {label}")}
+    arrays = {k: np.array(v, dtype=float).reshape(len(names), 6) for k, v in values.items()}  # also for no case
+    out = {f"{run.stem}_cg.png": plots.cg_bars(names, arrays, f"CG displacement from the static equilibrium by method: {label}")}
     conns = connections(run.model, "generic", "all")
 
     def si(m):
         return [*(np.array(m.deflection_mm) * MM), *(np.array(m.rotation_deg) * DEG)]
 
-    static = np.array([si(m) for m in cc.paper.static.mounts])
-    points = {n: np.array([si(m) for m in cc.paper.case(n).mounts]) for n in names}
+    static = np.array([si(m) for m in cc.paper_result.static.mounts])
+    points = {n: np.array([si(m) for m in cc.paper_result.case(n).mounts]) for n in names}
     out[f"{run.stem}_curves.png"] = plots.mount_curves(
         conns, static, points, f"Mount curves with the static point and each case's operating point "
                                f"(paper kinematics, generic, set I): {label}")

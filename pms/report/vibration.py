@@ -129,6 +129,7 @@ def vibration_section(run) -> list[str]:
     vr = vibration_run(run)
     if vr.missing:
         return [f"No frequency response: {vr.missing}.", ""]
+    assert vr.force is not None and vr.moment is not None and vr.check is not None  # all there unless missing
     fr = vr.force
     damping = damping_summary(fr.lin)
     kinds = sorted({d[g]["kind"] for d in damping for g in ("translational", "rotational")})
@@ -177,6 +178,7 @@ def figures(run) -> dict[str, bytes]:
     label = run.model.name
     if vr.missing:
         return {f"{run.stem}_{k}.png": _placeholder(f"No frequency response: {vr.missing}: {label}") for k in FIGURE_TEXT}
+    assert vr.force is not None and vr.moment is not None  # both there unless missing
     out = {}
     for key, fr in (("transmissibility_force", vr.force), ("transmissibility_moment", vr.moment)):
         exc = fr.excitation

@@ -28,8 +28,11 @@ import os
 import re
 import sys
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 from collections.abc import Callable, Iterable, Iterator
+
+if TYPE_CHECKING:
+    from concurrent.futures import ProcessPoolExecutor
 
 THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 RETRIES = 2  #: a job whose local worker died is submitted again at most this many times
@@ -105,7 +108,7 @@ class Pool:
     def __init__(self, workers: int = 1, scheduler: str | None = None):
         self.workers = workers
         self.scheduler = scheduler
-        self._pool = None
+        self._pool: ProcessPoolExecutor | None = None
         self._client = None
         self._saved: dict = {}
         self._lost: float | None = None  # when the Dask client began reconnecting
@@ -198,7 +201,8 @@ class Pool:
             codes = self._exit_codes()
             retry.extend(pending.values())
             pending.clear()
-            self._pool.shutdown(wait=True, cancel_futures=True)
+            if self._pool is not None:
+                self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
             for i, _ in retry:
                 attempts[i] = attempts.get(i, 0) + 1

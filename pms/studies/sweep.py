@@ -109,7 +109,7 @@ def design_metrics(res: DesignResults) -> np.ndarray:
             out[:, 2] = np.abs(res.deflection_mm).max(axis=(1, 2, 3))
             out[:, 3] = np.linalg.norm(res.force_N, axis=-1).max(axis=(1, 2))
         out[~ok, :4] = np.nan
-    if res.frequencies_Hz is not None:
+    if res.frequencies_Hz is not None and res.decoupling_percent is not None:
         out[:, 4] = res.decoupling_percent.min(axis=1)
         out[:, 5] = res.decoupling_percent.mean(axis=1)
         out[:, 6:12] = res.frequencies_Hz
@@ -170,7 +170,7 @@ def chunk_table(res: DesignResults, parameters: Sequence[Parameter], values: np.
         cols["margin_relative"] = case_col(row_verdict.relative)
         cols["case_pass"] = case_col(row_verdict.case_pass)
         cols["design_pass"] = design_col(row_verdict.design_pass)
-    if res.frequencies_Hz is not None:
+    if res.frequencies_Hz is not None and res.dominant is not None and res.decoupling_percent is not None:
         coords = [*COORDINATES, "none"]
         for j in range(6):
             cols[f"mode{j + 1}_Hz"] = design_col(res.frequencies_Hz[:, j])

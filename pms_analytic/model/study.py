@@ -158,6 +158,14 @@ class Study:
         return [p.name for p in self.parameters]
 
     @property
+    def goal(self) -> Objective:
+        """``objective`` of a study that has one (what ``pms optimize`` needs); ValueError
+        otherwise."""
+        if self.objective is None:
+            raise ValueError("the study has no [objective]")
+        return self.objective
+
+    @property
     def needs_modes(self) -> bool:
         """Modes are computed: asked for, or a requirement, constraint or objective needs them."""
         return (self.modes or any(r.per_mode for r in self.requirements + self.constraints)

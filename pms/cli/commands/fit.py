@@ -23,6 +23,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from pms_analytic.model.fit import FiveRangeFit, ZeroOffset
 from pms_analytic.model.model import ModelError
 
 UNITS = {"translational": ("mm", "N", "N/mm"), "rotational": ("deg", "N m", "N m/deg")}
@@ -65,8 +66,8 @@ class FitData:
     """
 
     points: list[tuple[float, float]]
-    fit: object
-    offset: object
+    fit: FiveRangeFit
+    offset: ZeroOffset
     subtracted: bool
     branches: dict[str, list[tuple[float, float]]]
 

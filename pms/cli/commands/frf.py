@@ -23,7 +23,7 @@ import json
 import math
 import sys
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NoReturn
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -200,7 +200,7 @@ class Excitation:
         return self.amplitude[:, None] * self.direction[None, :]
 
 
-def _unit(v: Sequence[float], what: str, fail: Callable[[str], None]) -> np.ndarray:
+def _unit(v: Sequence[float], what: str, fail: Callable[[str], NoReturn]) -> np.ndarray:
     a = np.asarray(v, dtype=float)
     norm = float(np.linalg.norm(a))
     if not norm > 0:
@@ -208,7 +208,7 @@ def _unit(v: Sequence[float], what: str, fail: Callable[[str], None]) -> np.ndar
     return a / norm
 
 
-def excitation_from(args, model: Model, fail: Callable[[str], None]) -> Excitation:
+def excitation_from(args, model: Model, fail: Callable[[str], NoReturn]) -> Excitation:
     """The excitation and the frequencies named on the command line (``fail(message)`` for a
     usage mistake: one line, exit 2; also for an excitation that is zero at every frequency:
     there is no response to report, and no transmissibility)."""
@@ -219,7 +219,7 @@ def excitation_from(args, model: Model, fail: Callable[[str], None]) -> Excitati
     return exc
 
 
-def _excitation(args, model: Model, fail: Callable[[str], None]) -> Excitation:
+def _excitation(args, model: Model, fail: Callable[[str], NoReturn]) -> Excitation:
     order = args.order
     if args.inline4 is not None:
         if order is not None and order != excitation.INLINE4_ORDER:
@@ -227,6 +227,7 @@ def _excitation(args, model: Model, fail: Callable[[str], None]) -> Excitation:
         order = excitation.INLINE4_ORDER
     elif args.cylinder_axis is not None:
         fail("--cylinder-axis goes with --inline4")
+    rpm: np.ndarray | None
     if args.rpm is not None:
         if order is None:
             fail("--rpm needs --order K (f = K rpm / 60)")
@@ -278,12 +279,12 @@ def _excitation(args, model: Model, fail: Callable[[str], None]) -> Excitation:
     if crank is None:
         fail(f"--torque-pulse: {model.source}: powertrain.crank_axis is not given (the axis of the torque)")
     try:
-        amp = excitation.torque_pulse(mean, ratio)
+        pulse = excitation.torque_pulse(mean, ratio)
     except ValueError as exc:
         fail(f"--torque-pulse: {exc}")
     d = -np.asarray(crank, dtype=float) / np.linalg.norm(crank)  # the reaction on the block
-    return Excitation("torque_pulse", "N m", np.concatenate([z3, d]), np.full(nf, amp), f, rpm, order,
-                      f"torque pulse {ratio:g} x {mean:g} N m = {amp:g} N m about the crank axis "
+    return Excitation("torque_pulse", "N m", np.concatenate([z3, d]), np.full(nf, pulse), f, rpm, order,
+                      f"torque pulse {ratio:g} x {mean:g} N m = {pulse:g} N m about the crank axis "
                       f"({', '.join(num(x, 3) for x in crank)}), its reaction on the block"
                       + (f", order {order:g}" if order is not None else ""),
                       {"mean_torque_Nm": mean, "ratio": ratio, "crank_axis": list(map(float, crank))})
@@ -395,7 +396,7 @@ def frf_dict(run: FrfRun, check: FrfCrosscheck | None = None) -> dict[str, Any]:
         f_amp, f_ph = _amp_phase(r.transmitted[:, c, :3])
         m_amp, m_ph = _amp_phase(r.transmitted[:, c, 3:])
         mounts.append({"name": name, "force_N": f_amp, "force_phase_deg": f_ph, "moment_Nm": m_amp,
-                       "moment_phase_deg": m_ph, "transmissibility": np.where(np.isnan(T[:, c]), None, T[:, c]).tolist()})
+                       "moment_phase_deg": m_ph, "transmissibility": [None if np.isnan(t) else float(t) for t in T[:, c]]})
     out: dict[str, Any] = {
         "model": sysm.model.name, "source": sysm.model.source, "options": sysm.options.as_dict(),
         "operating_point": run.point, "stable": run.stable,
@@ -498,7 +499,7 @@ def frf_text(run: FrfRun, check: FrfCrosscheck | None = None) -> str:
     rows = []
     cg = np.abs(np.concatenate([r.cg_translation / units.MM, r.cg_rotation / units.DEG], axis=1))
     for i, f in enumerate(r.frequencies_Hz):
-        rows.append([num(f, 3)] + ([num(exc.rpm[i], 1)] if rpm else []) + [f"{exc.amplitude[i]:.4g}"]
+        rows.append([num(f, 3)] + ([num(exc.rpm[i], 1)] if exc.rpm is not None and rpm else []) + [f"{exc.amplitude[i]:.4g}"]
                     + [f"{v:.4g}" for v in cg[i]])
     lines += ["", "CG response (amplitudes)"] + _table(head, rows)
     F = np.abs(r.transmitted[:, :, :3])
@@ -545,7 +546,7 @@ class FrfCheck:
     @property
     def worst(self) -> tuple[str, float]:
         """(quantity, its relative difference) of the largest difference."""
-        k = max(self.differences, key=self.differences.get)
+        k = max(self.differences, key=lambda q: self.differences[q])
         return k, self.differences[k]
 
 
@@ -785,7 +786,7 @@ def crosscheck_lines(check: FrfCrosscheck) -> list[str]:
 
 # -- the command ------------------------------------------------------------------------------
 
-def cmd_frf(args, fail: Callable[[str], None]) -> int:
+def cmd_frf(args, fail: Callable[[str], NoReturn]) -> int:
     """``pms frf``; returns the exit status."""
     from pms.cli.files import STDOUT, model_inputs, write_output
 

@@ -267,13 +267,13 @@ def check_text(check) -> list[str]:
                          f"Hz; MuJoCo {', '.join(num(f, 1) for f in p.mujoco_strut_hz)} Hz; largest relative "
                          f"difference {max(p.strut_relative):.1e}")
     n = sum(1 for p in check.points if p.agree is not None)
-    head = f"{len(check.points)} operating point{'' if len(check.points) == 1 else 's'}, {n} compared: "
+    summary = f"{len(check.points)} operating point{'' if len(check.points) == 1 else 's'}, {n} compared: "
     if not n:
         verdict = "NOTHING WAS CHECKED (ill-posed: the exact equilibrium is not unique)"
     else:
         verdict = (("all agree" if check.all_agree else "SOME DISAGREE")
                    + f" (largest relative difference {check.max_relative:.1e})")
-    lines += ["", head + verdict]
+    lines += ["", summary + verdict]
     if not check.printed_checked:
         r, name, mode = check.printed_difference()
         lines.append(f"The printed {check.printed_kinematics}-kinematics frequencies are not checked by MuJoCo; they "

@@ -82,7 +82,7 @@ def needs_cases(study: Study) -> bool:
     """The objective or a constraint looks at the load cases (else only the dead-weight
     point is solved)."""
     return any(not c.per_mode for c in study.constraints) or (
-        study.objective is not None and study.objective.name.startswith("max_"))
+        study.objective is not None and study.goal.name.startswith("max_"))
 
 
 @dataclass(frozen=True)
@@ -123,7 +123,7 @@ def evaluate_batch(problem: Problem, X: np.ndarray) -> Evaluation:
     res = solve_designs(problem.model, problem.options, problem.study.parameters, np.asarray(X, dtype=float),
                         problem.with_modes)
     metrics = design_metrics(res)
-    obj = metrics[:, DESIGN_METRICS.index(problem.study.objective.name)]
+    obj = metrics[:, DESIGN_METRICS.index(problem.study.goal.name)]
     checks, _ = evaluate(res, problem.study.constraints)
     B = len(X)
     vals, mar, rel = (np.full((B, len(checks)), np.nan) for _ in range(3))
@@ -143,7 +143,7 @@ def _scale(r: Requirement) -> float:
 
 def _score_chunk(job: tuple[Problem, np.ndarray]) -> np.ndarray:
     problem, X = job
-    return evaluate_batch(problem, X).score(problem.study.objective.sense)
+    return evaluate_batch(problem, X).score(problem.study.goal.sense)
 
 
 class BatchMap:
@@ -179,7 +179,7 @@ class ScoreOne:
     def __call__(self, x: np.ndarray) -> float:
         """The score of design x (P,)."""
         return float(evaluate_batch(self.problem, np.asarray(x, dtype=float)[None]).score(
-            self.problem.study.objective.sense)[0])
+            self.problem.study.goal.sense)[0])
 
 
 def nominal(study: Study) -> np.ndarray:
@@ -196,16 +196,16 @@ def reference_report(model: Model, options: Options, study: Study, x: np.ndarray
 
     from pms.report.requirements import check_solved
 
-    edited = apply_design(model, study.parameters, x)
+    edited = apply_design(model, study.parameters, [float(v) for v in x])
     system = analyse(edited, options=options)
     modes = operating_modes(system, [None])[0] if edited.powertrain.inertia is not None else None
     cases = system.cases
     conv = system.all_converged
-    name = study.objective.name
-    if name == "min_decoupling_percent":
-        obj = min(modes.decoupling_percent)
-    elif name == "mean_decoupling_percent":
-        obj = float(np.mean(modes.decoupling_percent))
+    name = study.goal.name
+    if name in ("min_decoupling_percent", "mean_decoupling_percent"):
+        assert modes is not None  # a decoupling objective needs the inertia (the study reader checks)
+        decoupling = modes.decoupling_percent
+        obj = min(decoupling) if name == "min_decoupling_percent" else float(np.mean(decoupling))
     elif name == "max_cg_translation_mm":
         obj = max((float(np.linalg.norm(c.cg_translation_mm)) for c in cases), default=float("nan"))
     elif name == "max_cg_rotation_deg":
@@ -243,7 +243,7 @@ def optimize(model: Model, options: Options, study: Study, workers: int, schedul
 
     pool = Pool(workers, scheduler)
     mapper = BatchMap(problem, pool, chunk=max(1, int(np.ceil(popsize * P / max(workers, 1)))))
-    sense = study.objective.sense
+    sense = study.goal.sense
 
     def to_objective(score: float) -> float:
         return -score if sense == "maximize" and score < PENALTY else score
@@ -269,8 +269,8 @@ def result_dict(study: Study, out: dict[str, Any]) -> dict[str, Any]:
     after, before = out["after"], out["before"]
     feasible = all(c["satisfied"] for c in after["constraints"])
     return {"parameters": {p.name: float(v) for p, v in zip(study.parameters, out["x"])},
-            "objective": {"name": study.objective.name, "sense": study.objective.sense, "value": after["objective"],
-                          "before": before["objective"], "what": OBJECTIVES[study.objective.name]},
+            "objective": {"name": study.goal.name, "sense": study.goal.sense, "value": after["objective"],
+                          "before": before["objective"], "what": OBJECTIVES[study.goal.name]},
             "constraints": [{k: v for k, v in c.items()} | {"before": b["value"]}
                             for c, b in zip(after["constraints"], before["constraints"])],
             "converged": bool(out["de_converged"] and after["converged"]),
@@ -393,8 +393,8 @@ def cmd_optimize(args) -> int:
     if args.figure:
         from pms.plots import convergence_figure
 
-        emit(convergence_figure(d["history"], f"{model.name}: {study.objective.sense} {study.objective.name}",
-                                study.objective.name), args.figure, inputs)
+        emit(convergence_figure(d["history"], f"{model.name}: {study.goal.sense} {study.goal.name}",
+                                study.goal.name), args.figure, inputs)
     if not d["solved"]:
         return 3
     return 0 if d["feasible"] else 4

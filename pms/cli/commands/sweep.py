@@ -198,13 +198,15 @@ def summary_text(s: Summary, study, options, D: int, K: int, names: Sequence[str
                                                  if s.stride > 1 else "") + ":"]
     header = ["output", "min", *(f"p{p}" for p in PERCENTILES), "max"]
     rows = []
+    low, high = s.low if s.low is not None else np.full(len(s.metric_names), np.nan), \
+        s.high if s.high is not None else np.full(len(s.metric_names), np.nan)
     for i, name in enumerate(s.metric_names):
         col = V[:, i] if len(V) else np.zeros(0)
         col = col[np.isfinite(col)]
         if not col.size:
             continue
         pct = np.percentile(col, PERCENTILES)
-        rows.append([name, f"{s.low[i]:.4g}", *(f"{v:.4g}" for v in pct), f"{s.high[i]:.4g}"])
+        rows.append([name, f"{low[i]:.4g}", *(f"{v:.4g}" for v in pct), f"{high[i]:.4g}"])
     widths = [max(len(r[j]) for r in [header] + rows) for j in range(len(header))]
     for r in [header, ["-" * w for w in widths]] + rows:
         lines.append("  ".join(c.ljust(w) if j == 0 else c.rjust(w) for j, (c, w) in enumerate(zip(r, widths))))
@@ -323,7 +325,7 @@ def fingerprint(model_path: str, study_path: str, inputs: Sequence[str], options
     """What a resumed sweep must share with the interrupted one: the model's and the study's
     contents (as data, so a changed comment does not count), every other file the model reads
     (its CSV curves: by SHA-256), the options, the number of designs and the chunking."""
-    files = {}
+    files: dict[str, str | None] = {}
     for f in inputs:
         if os.path.realpath(f) not in (os.path.realpath(model_path), os.path.realpath(study_path)):
             try:
