@@ -37,7 +37,8 @@ STABILITY_TOL = 1e-6  #: a scaled stiffness eigenvalue below -this marks an unst
 
 @dataclass(frozen=True)
 class MjStatic:
-    """A static answer of the MuJoCo model.
+    """A static answer of the MuJoCo model, SI; the views ``cg_translation_mm`` and
+    ``cg_rotation_deg`` in the field's units.
 
     Attributes:
         method: 'settle' or 'newton'.
@@ -47,8 +48,8 @@ class MjStatic:
         max_residual: max |qfrc_inverse| at the final pose with qvel = qacc = 0, N and N m.
         message: what happened (why it stopped).
         poses: (nb, 6) final poses (SI, see the module docstring).
-        cg_translation_mm: powertrain CG displacement from the reference, mm (PCS).
-        cg_rotation_deg: powertrain rotation vector, deg (PCS).
+        cg_translation_m: powertrain CG displacement from the reference, m (PCS).
+        cg_rotation_rad: powertrain rotation vector, rad (PCS).
         mounts: per-connection states at the final pose.
         load: (force N, moment N m) applied at the CG, PCS axes.
         dt: time step used, s (settle only; 0 for newton).
@@ -64,13 +65,23 @@ class MjStatic:
     max_residual: float
     message: str
     poses: np.ndarray
-    cg_translation_mm: Vec3
-    cg_rotation_deg: Vec3
+    cg_translation_m: Vec3
+    cg_rotation_rad: Vec3
     mounts: tuple[MountResult, ...]
     load: tuple[Vec3, Vec3]
     dt: float = 0.0
     warnings: tuple[str, ...] = field(default=())
     stable: bool | None = None
+
+    @property
+    def cg_translation_mm(self) -> Vec3:
+        """``cg_translation_m`` in mm."""
+        return _vec(units.mm(np.array(self.cg_translation_m)))
+
+    @property
+    def cg_rotation_deg(self) -> Vec3:
+        """``cg_rotation_rad`` in deg."""
+        return _vec(units.deg(np.array(self.cg_rotation_rad)))
 
 
 def _vec(a) -> Vec3:
@@ -85,7 +96,7 @@ def _resolve_load(system: MjSystem, case_or_load):
 
 
 def mount_states(system: MjSystem, poses=None) -> tuple[MountResult, ...]:
-    """Deflections (mm, deg), reactions on side A (N, N m, PCS) and ranges of every
+    """Deflections (m, rad), reactions on side A (N, N m, PCS) and ranges of every
     connection at ``poses`` ((nb, 6) SI; None = the reference), from MuJoCo's site frames."""
     import mujoco
 
@@ -101,8 +112,8 @@ def mount_states(system: MjSystem, poses=None) -> tuple[MountResult, ...]:
         index = tuple(curves[k].evaluate(e[k])[2] for k in range(6))
         out.append(MountResult(
             c.name,
-            _vec([units.mm(x) for x in e[:3]]),
-            _vec([units.deg(x) for x in e[3:]]),
+            _vec(e[:3]),
+            _vec(e[3:]),
             _vec([-x for x in F]),
             _vec([-x for x in M]),
             (index[0], index[1], index[2]), (index[3], index[4], index[5]),
@@ -141,7 +152,7 @@ def _result(system: MjSystem, method: str, converged: bool, iterations: int, wal
     poses = system.poses_from_qpos(qpos) if np.all(np.isfinite(qpos)) else np.full((system.nb, 6), np.nan)
     mounts = mount_states(system, poses) if np.all(np.isfinite(poses)) else ()
     return MjStatic(method, converged, iterations, wall, residual, message, poses,
-                    _vec(units.mm(poses[0, :3])), _vec(units.deg(poses[0, 3:])), mounts,
+                    _vec(poses[0, :3]), _vec(poses[0, 3:]), mounts,
                     (_vec(load[0]), _vec(load[1])), dt, system.warnings)
 
 

@@ -114,13 +114,12 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 def cmd_solve(args) -> int:
     """``pms solve``: solve and print the load cases; returns the exit status."""
     from pms_analytic.statics.analysis import analyse
-    from pms_analytic.model.output import render
+    from pms_analytic.model.output import render, result_dict
     from pms_analytic.model.reader import read_model
 
     model = read_model(args.model)
     options = options_from(args)
     res = analyse(model, args.case, options=options)
-    text = render(res, args.format, {c.name: c.description for c in model.load_cases})
     failed = False
     extra: dict = {}
     notes: list[str] = []
@@ -145,12 +144,13 @@ def cmd_solve(args) -> int:
                 notes.append(f"Not checked under --strut {options.strut} (the {options.strut} strut model has no such "
                              "mount; the exit status is as if they were absent): "
                              + "; ".join(r.label for r in absent))
-    if args.format == "json":
+    if args.format == "json":  # the result and what was checked beside it, serialised once
         import json
 
-        text = json.dumps({**json.loads(text), **extra}, indent=2) + "\n"
-    elif notes:
-        text += "\n".join(notes) + "\n"
+        text = json.dumps({**result_dict(res), **extra}, indent=2) + "\n"
+    else:
+        text = render(res, args.format, {c.name: c.description for c in model.load_cases})
+        text += "\n".join(notes) + "\n" if notes else ""
     emit(text, args.output, model_inputs(args.model))
     if not res.all_converged:
         return EXIT_NOT_CONVERGED

@@ -1,4 +1,11 @@
-"""Result data classes, in the field's units (the output edge converts from SI here)."""
+"""Result data classes: SI fields, with views in the field's units.
+
+Every result holds SI numbers (m, rad, N, N m), as the solvers computed them.  The units of
+the field (mm, deg) are views: properties named with their unit (``deflection_mm``,
+``cg_rotation_deg``, ...) that convert on reading, through ``units`` (the one place that
+converts), as python-control's time responses are views of their arrays.  The writers of
+``output`` read the views; scripts may read either.
+"""
 
 from __future__ import annotations
 
@@ -10,7 +17,7 @@ import numpy as np
 
 from pms_analytic.model.model import Model
 from pms_analytic.model.options import Options
-from pms_analytic.model.units import deg, mm
+from pms_analytic.model.units import DEG, MM
 
 Vec3 = tuple[float, float, float]
 
@@ -68,14 +75,25 @@ def _vec(a: Iterable[float]) -> Vec3:
     return x, y, z
 
 
+def _ints(a: Iterable[int]) -> tuple[int, int, int]:
+    i, j, k = (int(v) for v in a)
+    return i, j, k
+
+
+def _view(si: Vec3, unit: float) -> Vec3:
+    """An SI vector in the field's unit (``unit``: SI per field unit, ``units.MM`` or ``units.DEG``)."""
+    return si[0] / unit, si[1] / unit, si[2] / unit
+
+
 @dataclass(frozen=True)
 class MountResult:
-    """One mount at a solution (analytic or MuJoCo: both report this type).
+    """One mount at a solution (analytic or MuJoCo: both report this type), SI; the views
+    ``deflection_mm`` and ``rotation_deg`` in the field's units.
 
     Attributes:
         name: 'engine', '<strut>/mount1', '<strut>/mount2', or '<strut>' (simplified).
-        deflection_mm: total deflection (static + load) along u, v, w of its LCS, mm.
-        rotation_deg: total rotational deflection about u, v, w, deg.
+        deflection_m: total deflection (static + load) along u, v, w of its LCS, m.
+        rotation_rad: total rotational deflection about u, v, w, rad.
         force_N: reaction on the body it supports (mount 2: on the strut), PCS, N; the dead
             weight's share included.
         moment_Nm: reaction couple of its rotational springs on that body, PCS, N m.
@@ -87,42 +105,64 @@ class MountResult:
     """
 
     name: str
-    deflection_mm: Vec3
-    rotation_deg: Vec3
+    deflection_m: Vec3
+    rotation_rad: Vec3
     force_N: Vec3
     moment_Nm: Vec3
     range_translational: tuple[int, int, int]
     range_rotational: tuple[int, int, int]
     index_kind: tuple[str, ...] = ("range",) * 6
 
+    @property
+    def deflection_mm(self) -> Vec3:
+        """``deflection_m`` in mm."""
+        return _view(self.deflection_m, MM)
+
+    @property
+    def rotation_deg(self) -> Vec3:
+        """``rotation_rad`` in deg."""
+        return _view(self.rotation_rad, DEG)
+
 
 @dataclass(frozen=True)
 class BodyPose:
-    """The displacement of one moving body from the static equilibrium (reference pose).
+    """The displacement of one moving body from the static equilibrium (reference pose), SI;
+    the views ``translation_mm`` and ``rotation_deg`` in the field's units.
 
     Attributes:
         name: 'powertrain' or the strut's name.
-        translation_mm: of its reference point (the CG; a strut's centre), PCS, mm.
-        rotation_deg: (alpha, beta, gamma) small angles (paper) or the rotation vector
-            (exact), deg.
+        translation_m: of its reference point (the CG; a strut's centre), PCS, m.
+        rotation_rad: (alpha, beta, gamma) small angles (paper) or the rotation vector
+            (exact), rad.
     """
 
     name: str
-    translation_mm: Vec3
-    rotation_deg: Vec3
+    translation_m: Vec3
+    rotation_rad: Vec3
+
+    @property
+    def translation_mm(self) -> Vec3:
+        """``translation_m`` in mm."""
+        return _view(self.translation_m, MM)
+
+    @property
+    def rotation_deg(self) -> Vec3:
+        """``rotation_rad`` in deg."""
+        return _view(self.rotation_rad, DEG)
 
 
 @dataclass(frozen=True)
 class CaseResult:
-    """One load case solved.
+    """One load case solved, SI; the views ``cg_translation_mm`` and ``cg_rotation_deg`` in
+    the field's units.
 
     Attributes:
         name: load case name.
         converged: True only if max_residual < tolerances.RESIDUAL_TOL on the final state.
         iterations: load-step Newton iterations (or range updates for range-iteration).
         max_residual: largest equilibrium residual of the final state, N or N m.
-        cg_translation_mm: CG displacement from the static equilibrium, PCS, mm.
-        cg_rotation_deg: powertrain rotation (alpha, beta, gamma) about Xp, Yp, Zp, deg; in
+        cg_translation_m: CG displacement from the static equilibrium, PCS, m.
+        cg_rotation_rad: powertrain rotation (alpha, beta, gamma) about Xp, Yp, Zp, rad; in
             exact kinematics the rotation vector.
         mounts: every mount's state.
         warnings: what the user must know about this result, in words.
@@ -144,8 +184,8 @@ class CaseResult:
     converged: bool
     iterations: int
     max_residual: float
-    cg_translation_mm: Vec3
-    cg_rotation_deg: Vec3
+    cg_translation_m: Vec3
+    cg_rotation_rad: Vec3
     mounts: tuple[MountResult, ...]
     warnings: tuple[str, ...] = ()
     message: str = ""
@@ -156,6 +196,16 @@ class CaseResult:
     extrapolated: bool = False
     small_angle_exceeded: bool = False
 
+    @property
+    def cg_translation_mm(self) -> Vec3:
+        """``cg_translation_m`` in mm."""
+        return _view(self.cg_translation_m, MM)
+
+    @property
+    def cg_rotation_deg(self) -> Vec3:
+        """``cg_rotation_rad`` in deg."""
+        return _view(self.cg_rotation_rad, DEG)
+
     def mount(self, name: str) -> MountResult:
         """The mount called ``name`` (UnknownName listing the mounts otherwise)."""
         return find_mount(self.mounts, name)
@@ -163,12 +213,13 @@ class CaseResult:
 
 @dataclass(frozen=True)
 class StaticResult:
-    """The dead-weight equilibrium of the static step (small angles, the Table 2 geometry).
+    """The dead-weight equilibrium of the static step (small angles, the Table 2 geometry), SI;
+    the views ``cg_translation_mm`` and ``cg_rotation_deg`` in the field's units.
 
     Attributes:
-        cg_translation_mm: static sag of the CG from the unloaded mounts, mm (information: the
+        cg_translation_m: static sag of the CG from the unloaded mounts, m (information: the
             reported CG displacements are measured from the static equilibrium).
-        cg_rotation_deg: static rotation, deg.
+        cg_rotation_rad: static rotation, rad.
         mounts: each mount's static deflection, force and range (or segment).
         warnings: what the user must know about the static step.
         extrapolated: a static deflection lies beyond its curve's data.
@@ -178,14 +229,24 @@ class StaticResult:
             every static deflection lies in the linear range (the paper's static step).
     """
 
-    cg_translation_mm: Vec3
-    cg_rotation_deg: Vec3
+    cg_translation_m: Vec3
+    cg_rotation_rad: Vec3
     mounts: tuple[MountResult, ...]
     warnings: tuple[str, ...] = ()
     extrapolated: bool = False
     converged: bool = True
     max_residual: float = 0.0
     iterations: int = 0
+
+    @property
+    def cg_translation_mm(self) -> Vec3:
+        """``cg_translation_m`` in mm."""
+        return _view(self.cg_translation_m, MM)
+
+    @property
+    def cg_rotation_deg(self) -> Vec3:
+        """``cg_rotation_rad`` in deg."""
+        return _view(self.cg_rotation_rad, DEG)
 
     def mount(self, name: str) -> MountResult:
         """The mount called ``name`` (UnknownName listing the mounts otherwise)."""
@@ -225,17 +286,17 @@ def find_mount(mounts: tuple[MountResult, ...], name: str) -> MountResult:
 
 def mount_results(names: list[str], states: MountStates,
                   index_kinds: Sequence[Sequence[str]] | None = None) -> tuple[MountResult, ...]:
-    """Mount states (SI) to results in mm, deg, N, N m; ``index_kinds[c]`` the six index
-    kinds ('range' or 'segment') of connection c (default: all 'range')."""
+    """Mount states (SI arrays) as results; ``index_kinds[c]`` the six index kinds ('range'
+    or 'segment') of connection c (default: all 'range')."""
     return tuple(
         MountResult(
             name,
-            _vec(mm(states.deflection[i])),
-            _vec(deg(states.rotation[i])),
+            _vec(states.deflection[i]),
+            _vec(states.rotation[i]),
             _vec(states.force[i]),
             _vec(states.moment[i]),
-            tuple(int(v) for v in states.range_t[i]),  # type: ignore[arg-type]
-            tuple(int(v) for v in states.range_r[i]),  # type: ignore[arg-type]
+            _ints(states.range_t[i]),
+            _ints(states.range_r[i]),
             tuple(index_kinds[i]) if index_kinds is not None else ("range",) * 6,
         )
         for i, name in enumerate(names)
@@ -243,11 +304,11 @@ def mount_results(names: list[str], states: MountStates,
 
 
 def cg_result(translation: np.ndarray, rotation: np.ndarray) -> tuple[Vec3, Vec3]:
-    """CG translation (m) and rotation (rad) to mm and deg."""
-    return _vec(mm(translation)), _vec(deg(rotation))
+    """CG translation (m) and rotation (rad) as result vectors (SI)."""
+    return _vec(translation), _vec(rotation)
 
 
 def body_poses(names: list[str], x: np.ndarray) -> tuple[BodyPose, ...]:
-    """Body displacements x (6 per body, m and rad) to poses in mm and deg."""
+    """Body displacements x (6 per body, m and rad) as poses (SI)."""
     q = x.reshape(-1, 6)
-    return tuple(BodyPose(n, _vec(mm(q[i, :3])), _vec(deg(q[i, 3:]))) for i, n in enumerate(names))
+    return tuple(BodyPose(n, _vec(q[i, :3]), _vec(q[i, 3:])) for i, n in enumerate(names))

@@ -138,7 +138,8 @@ def solve_rows(kin: Kinematics, method: str = "newton", *, singular: bool = Fals
 @dataclass
 class DesignResults:
     """Every design solved for every load case, as arrays (D designs, K cases, nc mounts),
-    in the units ``pms solve`` prints (mm, deg, N, N m).
+    SI; the views ``cg_mm``, ``cg_deg``, ``deflection_mm`` and ``rotation_deg`` in the units
+    ``pms solve`` prints.
 
     Attributes:
         cases: the K load case names.
@@ -147,8 +148,10 @@ class DesignResults:
             a design whose static step failed).
         iterations: (D, K) Newton iterations (with the load stepping's, as ``pms solve``).
         max_residual: (D, K) largest equilibrium residual of the final state, N or N m.
-        cg_mm, cg_deg: (D, K, 3) CG translation and rotation from the static equilibrium.
-        deflection_mm, rotation_deg: (D, K, nc, 3) mount deflections in each LCS (total).
+        cg_m, cg_rad: (D, K, 3) CG translation (m) and rotation (rad) from the static
+            equilibrium.
+        deflection_m, rotation_rad: (D, K, nc, 3) mount deflections in each LCS (total), m
+            and rad.
         force_N, moment_Nm: (D, K, nc, 3) reactions on the supported body (PCS).
         range_t, range_r: (D, K, nc, 3) the Table 1 range (or segment) of each direction.
         ill_posed, unstable, extrapolated, small_angle_exceeded: (D, K) the flags of
@@ -166,10 +169,10 @@ class DesignResults:
     converged: np.ndarray
     iterations: np.ndarray
     max_residual: np.ndarray
-    cg_mm: np.ndarray
-    cg_deg: np.ndarray
-    deflection_mm: np.ndarray
-    rotation_deg: np.ndarray
+    cg_m: np.ndarray
+    cg_rad: np.ndarray
+    deflection_m: np.ndarray
+    rotation_rad: np.ndarray
     force_N: np.ndarray
     moment_Nm: np.ndarray
     range_t: np.ndarray
@@ -183,6 +186,26 @@ class DesignResults:
     frequencies_Hz: np.ndarray | None = None
     dominant: np.ndarray | None = None
     decoupling_percent: np.ndarray | None = None
+
+    @property
+    def cg_mm(self) -> np.ndarray:
+        """``cg_m`` in mm."""
+        return mm(self.cg_m)
+
+    @property
+    def cg_deg(self) -> np.ndarray:
+        """``cg_rad`` in deg."""
+        return deg(self.cg_rad)
+
+    @property
+    def deflection_mm(self) -> np.ndarray:
+        """``deflection_m`` in mm."""
+        return mm(self.deflection_m)
+
+    @property
+    def rotation_deg(self) -> np.ndarray:
+        """``rotation_rad`` in deg."""
+        return deg(self.rotation_rad)
 
 
 def static_steps_compiled(asm: Assembly, geo: Geometry, eff: Effects, gravity: float) -> BatchStatic:
@@ -299,7 +322,7 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
     e, F, M, j = states
     et, er = e[..., :3 * nc].reshape(D, K, nc, 3), e[..., 3 * nc:].reshape(D, K, nc, 3)
     res = DesignResults(tuple(c.name for c in cases), tuple(asm.names), conv, iters, maxres,
-                        mm(X[..., :3]), deg(X[..., 3:6]), mm(et), deg(er), F, M,
+                        X[..., :3], X[..., 3:6], et, er, F, M,
                         j[..., :3 * nc].reshape(D, K, nc, 3), j[..., 3 * nc:].reshape(D, K, nc, 3),
                         flags["ill_posed"], flags["unstable"], flags["extrapolated"], flags["small_angle_exceeded"],
                         static.converged.copy(), messages)
