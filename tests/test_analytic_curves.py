@@ -95,3 +95,64 @@ def test_curve_set_equals_scalar_evaluation():
             fe, ke, re = c.evaluate(float(x[i, j]))
             assert f[i, j] == pytest.approx(fe, abs=ROUND_OFF_N)
             assert (k[i, j], r[i, j]) == (ke, re)
+
+
+def test_a_spring_law_that_leaves_out_a_member_cannot_be_built():
+    from pms_analytic.model.curves import SpringLaw
+
+    class Half(SpringLaw):  # force and tangent only
+        breakpoints = ()
+
+        def force(self, x: float) -> float:
+            return 2.0 * x
+
+        def tangent(self, x: float) -> float:
+            return 2.0
+
+    with pytest.raises(TypeError, match="abstract"):
+        Half()  # type: ignore[abstract]
+
+
+@pytest.mark.parametrize("slope", [None, 1.7])
+def test_one_law_scaled_is_the_set_scaled(slope):
+    """ScaledLaw (one law, plain Python) and CurveSet.scaled (numpy) are one view: the same
+    numbers, bit for bit, and the scaled law's packed pieces give its forces to round-off."""
+    from pms_analytic.model.curves import CurveSet, PackedLaws, ScaledLaw, pchip
+
+    laws = [five_range((500, 250, 70, 250, 500), (-8, -3, 3, 8)), linear(15.0),
+            pchip([(-6.0, -900.0), (-2.0, -150.0), (0.0, 0.0), (3.0, 240.0), (7.0, 1300.0)])]
+    x = np.array([-9.5, -4.0, -0.3, 0.0, 2.9, 6.2, 11.0])
+    force = np.array([1.3, 0.8, 1.1])
+    ref_x = np.array([1.0, -2.0, 2.5])
+    ref = None if slope is None else np.array([law.force(r) * c for law, r, c in zip(laws, ref_x, force)])
+    tangent = None if slope is None else np.full(3, slope)
+    cs = CurveSet(laws).scaled(force, tangent, ref)
+    for xi in x:
+        f, k, j = cs.evaluate(np.full(3, xi))
+        for i, law in enumerate(laws):
+            one = ScaledLaw(law, float(force[i]), slope, 0.0 if ref is None else float(ref[i]))
+            assert one.evaluate(float(xi)) == (f[i], k[i], j[i])
+            assert one.force(float(xi)) == f[i] and one.tangent(float(xi)) == k[i]
+            packed = PackedLaws([one]).evaluate(np.array([xi]))
+            assert packed[0][0] == pytest.approx(f[i], rel=1e-12, abs=1e-9)
+            assert packed[1][0] == pytest.approx(k[i], rel=1e-12, abs=1e-9)
+    if slope is not None:  # at the operating point the force is kept and the slope scaled
+        one = ScaledLaw(laws[0], 1.0, slope, laws[0].force(1.0))
+        assert one.force(1.0) == laws[0].force(1.0)
+        assert one.tangent(1.0) == slope * laws[0].tangent(1.0)
+
+
+def test_results_are_si_with_views_in_the_field_units(paper_model):
+    from pms_analytic.model.units import DEG, MM
+    from pms_analytic.statics.analysis import analyse
+
+    paper_system = analyse(paper_model)
+    c = paper_system.cases[0]
+    assert c.cg_translation_mm == tuple(v / MM for v in c.cg_translation_m)
+    assert c.cg_rotation_deg == tuple(v / DEG for v in c.cg_rotation_rad)
+    m = c.mounts[0]
+    assert m.deflection_mm == tuple(v / MM for v in m.deflection_m)
+    assert m.rotation_deg == tuple(v / DEG for v in m.rotation_rad)
+    # the SI numbers are the solver's: the CG of the kinematics at the solution
+    t, r = paper_system.kinematics.cg(paper_system.solution(c.name))
+    assert c.cg_translation_m == tuple(float(v) for v in t) and c.cg_rotation_rad == tuple(float(v) for v in r)
