@@ -48,7 +48,8 @@ __all__ = ["BatchStatic", "DesignResults", "Geometry", "KINEMATICS", "RowSolutio
            "solve_designs", "solve_rows", "static_steps", "static_steps_compiled", "stiffness_at", "unstable_rows",
            "warm_up"]
 
-KINEMATICS: dict[str, type] = {"paper": PaperKinematics, "exact": ExactKinematics}
+KINEMATICS: dict[str, type[PaperKinematics] | type[ExactKinematics]] = {"paper": PaperKinematics,
+                                                                        "exact": ExactKinematics}
 
 
 def stiffness_at(kin: Kinematics, X: np.ndarray, rows: np.ndarray, kinematics: str | None = None) -> np.ndarray:

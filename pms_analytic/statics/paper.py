@@ -50,7 +50,6 @@ class Kinematics(Protocol):
     warnings: list[str]
     ill_posed: bool
     ext: ExternalLoads
-    analytic_jacobian: bool  #: residual(..., jacobian=True) returns the Jacobian (never None)
 
     def residual(self, x: np.ndarray, rows: np.ndarray, segments: np.ndarray | None = None,
                  jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
@@ -136,7 +135,6 @@ class RowsBase:
     gathered by ``rows``, the scaled springs, and the results' views."""
 
     name = "rows"
-    analytic_jacobian = True
     ill_posed = False
 
     def __init__(self, asm: Assembly, geo: Geometry, static: BatchStatic, eff: Effects, loads: np.ndarray,
