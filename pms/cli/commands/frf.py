@@ -396,7 +396,8 @@ def frf_dict(run: FrfRun, check: FrfCrosscheck | None = None) -> dict[str, Any]:
         f_amp, f_ph = _amp_phase(r.transmitted[:, c, :3])
         m_amp, m_ph = _amp_phase(r.transmitted[:, c, 3:])
         mounts.append({"name": name, "force_N": f_amp, "force_phase_deg": f_ph, "moment_Nm": m_amp,
-                       "moment_phase_deg": m_ph, "transmissibility": [None if np.isnan(t) else float(t) for t in T[:, c]]})
+                       "moment_phase_deg": m_ph, "transmissibility": np.where(np.isnan(T[:, c]), np.array(None, dtype=object),
+                                                           T[:, c]).tolist()})
     out: dict[str, Any] = {
         "model": sysm.model.name, "source": sysm.model.source, "options": sysm.options.as_dict(),
         "operating_point": run.point, "stable": run.stable,
