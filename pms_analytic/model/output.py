@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+from collections.abc import Sequence
 from typing import Any
 
 from pms_analytic.model.operating import at_point, mount_laws, preloads
@@ -163,7 +164,7 @@ def num(value: float, decimals: int) -> str:
     return text[1:] if text.startswith("-") and float(text) == 0.0 else text
 
 
-def indices_text(values, kinds) -> str:
+def indices_text(values: Sequence[int], kinds: Sequence[str]) -> str:
     """Ranges as '1 3 5'; a tabulated direction's segment as 's12' (its segment, not a Table 1
     range)."""
     return " ".join(f"s{v}" if k == "segment" else str(v) for v, k in zip(values, kinds))
@@ -247,7 +248,7 @@ def to_text(res: ModelResult, descriptions: dict[str, str] | None = None) -> str
     o = res.options
     head = [f"Model: {res.model.name} ({res.model.source})",
             f"Options: kinematics {o.kinematics}, strut {o.strut}, rotational {o.rotational}, method {o.method}",
-            f"Static equilibrium (weight alone, on the mount curves): CG sag "
+            "Static equilibrium (weight alone, on the mount curves): CG sag "
             + ", ".join(num(v, 3) for v in res.static.cg_translation_mm) + " mm; rotation "
             + ", ".join(num(v, 4) for v in res.static.cg_rotation_deg) + " deg"
             + ("" if res.static.converged else " (NOT CONVERGED)")]

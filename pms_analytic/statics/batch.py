@@ -27,7 +27,7 @@ The kinematics are ``kinematics.PaperKinematics`` and ``exact.ExactKinematics`` 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -48,7 +48,8 @@ __all__ = ["BatchStatic", "DesignResults", "Geometry", "KINEMATICS", "RowSolutio
            "solve_designs", "solve_rows", "static_steps", "static_steps_compiled", "stiffness_at", "unstable_rows",
            "warm_up"]
 
-KINEMATICS: dict[str, type] = {"paper": PaperKinematics, "exact": ExactKinematics}
+KINEMATICS: dict[str, type[PaperKinematics] | type[ExactKinematics]] = {"paper": PaperKinematics,
+                                                                        "exact": ExactKinematics}
 
 
 def stiffness_at(kin: Kinematics, X: np.ndarray, rows: np.ndarray, kinematics: str | None = None) -> np.ndarray:
@@ -58,6 +59,7 @@ def stiffness_at(kin: Kinematics, X: np.ndarray, rows: np.ndarray, kinematics: s
     the stiffness against a virtual displacement (``rotations.virtual_rotation_columns``).
     ``kinematics``: the kinematics' name (default ``kin.name``)."""
     _, J = kin.residual(X, rows, jacobian=True)
+    assert J is not None  # asked for
     K = -J
     if (kinematics or kin.name) == "exact":
         K = virtual_rotation_columns(K, X)
@@ -129,7 +131,7 @@ def solve_rows(kin: Kinematics, method: str = "newton", *, singular: bool = Fals
     turn = deg(np.linalg.norm(X.reshape(R, nb, 6)[:, :, 3:], axis=2).max(axis=1)) if R else np.zeros(0)
     converged = np.array([o.converged for o in outs], dtype=bool)
     unstable = unstable_rows(stiffness_at(kin, X, rows), kin.design, kin.static) if R else np.zeros(0, dtype=bool)
-    return RowSolution(outs, X, e, F, M, j, turn, kin.asm.springs.beyond_data(e).any(axis=1),
+    return RowSolution(outs, X, e, F, M, j, turn, np.asarray(kin.asm.springs.beyond_data(e).any(axis=1)),
                        (turn > tol.SMALL_ANGLE_LIMIT_DEG) if kin.name == "paper" else np.zeros(R, dtype=bool),
                        unstable & converged)
 
@@ -137,7 +139,8 @@ def solve_rows(kin: Kinematics, method: str = "newton", *, singular: bool = Fals
 @dataclass
 class DesignResults:
     """Every design solved for every load case, as arrays (D designs, K cases, nc mounts),
-    in the units ``pms solve`` prints (mm, deg, N, N m).
+    SI; the views ``cg_mm``, ``cg_deg``, ``deflection_mm`` and ``rotation_deg`` in the units
+    ``pms solve`` prints.
 
     Attributes:
         cases: the K load case names.
@@ -146,8 +149,10 @@ class DesignResults:
             a design whose static step failed).
         iterations: (D, K) Newton iterations (with the load stepping's, as ``pms solve``).
         max_residual: (D, K) largest equilibrium residual of the final state, N or N m.
-        cg_mm, cg_deg: (D, K, 3) CG translation and rotation from the static equilibrium.
-        deflection_mm, rotation_deg: (D, K, nc, 3) mount deflections in each LCS (total).
+        cg_m, cg_rad: (D, K, 3) CG translation (m) and rotation (rad) from the static
+            equilibrium.
+        deflection_m, rotation_rad: (D, K, nc, 3) mount deflections in each LCS (total), m
+            and rad.
         force_N, moment_Nm: (D, K, nc, 3) reactions on the supported body (PCS).
         range_t, range_r: (D, K, nc, 3) the Table 1 range (or segment) of each direction.
         ill_posed, unstable, extrapolated, small_angle_exceeded: (D, K) the flags of
@@ -165,10 +170,10 @@ class DesignResults:
     converged: np.ndarray
     iterations: np.ndarray
     max_residual: np.ndarray
-    cg_mm: np.ndarray
-    cg_deg: np.ndarray
-    deflection_mm: np.ndarray
-    rotation_deg: np.ndarray
+    cg_m: np.ndarray
+    cg_rad: np.ndarray
+    deflection_m: np.ndarray
+    rotation_rad: np.ndarray
     force_N: np.ndarray
     moment_Nm: np.ndarray
     range_t: np.ndarray
@@ -182,6 +187,26 @@ class DesignResults:
     frequencies_Hz: np.ndarray | None = None
     dominant: np.ndarray | None = None
     decoupling_percent: np.ndarray | None = None
+
+    @property
+    def cg_mm(self) -> np.ndarray:
+        """``cg_m`` in mm."""
+        return mm(self.cg_m)
+
+    @property
+    def cg_deg(self) -> np.ndarray:
+        """``cg_rad`` in deg."""
+        return deg(self.cg_rad)
+
+    @property
+    def deflection_mm(self) -> np.ndarray:
+        """``deflection_m`` in mm."""
+        return mm(self.deflection_m)
+
+    @property
+    def rotation_deg(self) -> np.ndarray:
+        """``rotation_rad`` in deg."""
+        return deg(self.rotation_rad)
 
 
 def static_steps_compiled(asm: Assembly, geo: Geometry, eff: Effects, gravity: float) -> BatchStatic:
@@ -202,8 +227,8 @@ def static_steps_compiled(asm: Assembly, geo: Geometry, eff: Effects, gravity: f
                       iterations, done.copy(), bases, np.zeros(D, dtype=bool))
     rest = np.flatnonzero(~done)
     if rest.size:  # the numpy path, for those designs at once
-        sub = Effects(*(getattr(eff, f)[rest] for f in ("spring_scale", "position", "rotation", "mass_scale",
-                                                        "inertia_scale", "cg", "load_scale")), eff.geometry)
+        sub = Effects(eff.spring_scale[rest], eff.position[rest], eff.rotation[rest], eff.mass_scale[rest],
+                      eff.inertia_scale[rest], eff.cg[rest], eff.load_scale[rest], eff.geometry)
         sub_geo = geo if G == 1 else Geometry(*(getattr(geo, f)[rest] for f in
                                                 ("A", "arm_a", "arm_b", "origins", "Bt", "Br", "B", "Ga", "Gb")))
         s = static_steps(asm, sub_geo, sub, gravity)
@@ -259,7 +284,7 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
     in one batch; with ``with_modes``, also the six modes of each design at its dead-weight
     point.  Row (d, k) is what ``analyse(apply_design(model, parameters, values[d]))`` gives
     for case k, to round-off."""
-    asm = assemble(model, options.strut, options.rotational)
+    asm = assemble(model, options.strut, options.rotational_set)
     cases = list(model.load_cases)
     K, nc, n = len(cases), len(asm.conns), asm.n
     eff = effects(parameters, values, asm.conns, [s.name for s in model.struts], [c.name for c in cases])
@@ -298,13 +323,13 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
     e, F, M, j = states
     et, er = e[..., :3 * nc].reshape(D, K, nc, 3), e[..., 3 * nc:].reshape(D, K, nc, 3)
     res = DesignResults(tuple(c.name for c in cases), tuple(asm.names), conv, iters, maxres,
-                        mm(X[..., :3]), deg(X[..., 3:6]), mm(et), deg(er), F, M,
+                        X[..., :3], X[..., 3:6], et, er, F, M,
                         j[..., :3 * nc].reshape(D, K, nc, 3), j[..., 3 * nc:].reshape(D, K, nc, 3),
                         flags["ill_posed"], flags["unstable"], flags["extrapolated"], flags["small_angle_exceeded"],
                         static.converged.copy(), messages)
     if with_modes:
-        f, dom, dec = design_modes(model, asm, geo, static, eff, options.kinematics)
-        res = replace(res, frequencies_Hz=f, dominant=dom, decoupling_percent=dec)
+        freq, dom, dec = design_modes(model, asm, geo, static, eff, options.kinematics)
+        res = replace(res, frequencies_Hz=freq, dominant=dom, decoupling_percent=dec)
     return res
 
 
