@@ -268,7 +268,7 @@ def settle(system: MjSystem, case_or_load=None, *, dt: float | None = None, max_
     bad = int(mujoco.mjtWarning.mjWARN_BADQACC)
     steps, residual, message, ok = 0, math.inf, "", False
     last = d.qpos.copy()
-    qadr, nb = system.qpos_adr, system.nb
+    qadr = system.qpos_adr
     too_far = diverged_distance(system)
     try:
         m.opt.timestep = scheme.dt

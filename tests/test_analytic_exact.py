@@ -9,11 +9,12 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from pms_analytic.model import tolerances as tol
 from pms_analytic.statics.analysis import analyse
 from pms_analytic.model.model import LoadCase
 from pms_analytic.model.reader import read_model
 from pms_analytic.model.rotations import expmap, principal_rotation_vector
-from pms_analytic.model.units import DEG, MM
+from pms_analytic.model.units import DEG
 
 from .equilibrium import CHECK_TOL, assert_verified
 

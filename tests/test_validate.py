@@ -68,8 +68,12 @@ def test_failures_are_the_disagreements_the_report_prints(tmp_path, monkeypatch)
 def test_section_failures_follow_their_verdicts(monkeypatch):
     """The modes section's failures are its points and ringdowns that disagree, the vibration
     section's its check's frequencies that disagree."""
-    point = lambda agree, name: types.SimpleNamespace(agree=agree, name=name)
-    ring = lambda err: types.SimpleNamespace(relative_error=err)
+    def point(agree, name):
+        return types.SimpleNamespace(agree=agree, name=name)
+
+    def ring(err):
+        return types.SimpleNamespace(relative_error=err)
+
     mr = types.SimpleNamespace(missing="", check=types.SimpleNamespace(points=[point(True, "static"), point(False, "c1"),
                                                                                point(None, "c2")]),
                                strut_check=None, ringdowns=[ring(0.0), ring(1.0)])

@@ -29,7 +29,7 @@ import importlib
 import os
 import signal
 import sys
-from typing import Sequence
+from collections.abc import Sequence
 
 
 def _starting(signum, frame) -> None:

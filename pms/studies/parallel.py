@@ -28,7 +28,8 @@ import os
 import re
 import sys
 import time
-from typing import Any, Callable, Iterable, Iterator
+from typing import Any
+from collections.abc import Callable, Iterable, Iterator
 
 __all__ = ["Pool", "WorkerFault", "run_jobs", "address_problem", "default_workers"]
 
@@ -123,7 +124,7 @@ class Pool:
         self.connect_seconds = _seconds("PMS_DASK_CONNECT_SECONDS", CONNECT_SECONDS)
         self.no_worker_seconds = _seconds("PMS_DASK_NO_WORKER_SECONDS", NO_WORKER_SECONDS)
 
-    def __enter__(self) -> "Pool":
+    def __enter__(self) -> Pool:
         return self
 
     def __exit__(self, *exc) -> None:

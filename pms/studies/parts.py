@@ -18,7 +18,8 @@ import os
 import shutil
 import sys
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -53,7 +54,7 @@ class TableLock:
         self.path = f"{table}.lock"
         self.fd: int | None = None
 
-    def acquire(self) -> "TableLock":
+    def acquire(self) -> TableLock:
         """Take the lock or raise ModelError naming the running sweep's pid."""
         import fcntl
 
@@ -98,7 +99,7 @@ class TableLock:
             os.close(self.fd)
             self.fd = None
 
-    def __enter__(self) -> "TableLock":
+    def __enter__(self) -> TableLock:
         return self.acquire()
 
     def __exit__(self, *exc) -> None:

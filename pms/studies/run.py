@@ -20,7 +20,8 @@ import shutil
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Iterator, Literal, Union
+from typing import TYPE_CHECKING, Any, Literal
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -56,7 +57,7 @@ LHS_MAX_BYTES = 2 << 30  #: an LHS is drawn at once (study.Designs): at most thi
 
 #: where the chunks run: None (every core, a small sweep in this process), a number of local
 #: processes (1: this process), a Dask scheduler's address, or a ``distributed.Client``
-Executor = Union[None, int, str, Any]
+Executor = None | int | str | Any
 
 
 def design_seconds(cases: int, options: Options, with_modes: bool) -> float:
@@ -147,7 +148,7 @@ class SweepResult:
     chunks_done: int
     requirements: tuple[Requirement, ...]
     path: str | None = None
-    table: "pa.Table | None" = None
+    table: pa.Table | None = None
     error: str | None = None
 
     @property
@@ -407,7 +408,7 @@ class _Run:
                            D * K * self.mounts, C, nchunks, len(done), self.reqs, path, table, stopped)
 
 
-def _join(tables: dict[int, bytes], nchunks: int) -> "pa.Table | None":
+def _join(tables: dict[int, bytes], nchunks: int) -> pa.Table | None:
     """The chunks' Parquet files, in order, as one table (None for a sweep of no design)."""
     import pyarrow as pa
     import pyarrow.parquet as pq

@@ -19,7 +19,8 @@ from __future__ import annotations
 import argparse
 import functools
 import sys
-from typing import Any, Callable, NoReturn
+from typing import Any, NoReturn
+from collections.abc import Callable
 
 from pms.cli.arguments import add_model, add_option, options_from
 from pms.files import emit, model_inputs
