@@ -166,8 +166,9 @@ def test_tabulated_directions_report_segments_not_ranges(model_file):
     engine = next(m for m in json.loads(out)["cases"][0]["mounts"] if m["name"] == "engine")
     assert engine["index_kind"]["translational"] == ["range", "segment", "range"]
     rc, out, _ = pms("solve", path, "--case", "typical1")
-    engine_row = next(line for line in out.splitlines() if line.startswith("engine "))
-    assert engine_row.split()[-2] == "s3"  # v: segment 3 (beyond the point at 1 mm), not a range
+    case = out[out.index("Load case typical1"):]  # the case's table (the static preload table comes first)
+    engine_row = next(line for line in case.splitlines() if line.startswith("engine "))
+    assert engine_row.split()[7:10] == ["3", "s3", "4"]  # v: segment 3 (beyond the point at 1 mm), not a range
 
 
 def test_simplified_rotational_data_is_refused_not_ignored(model_file):
