@@ -3,13 +3,26 @@
 - ``paper_model``: the paper's model, read once, from the project's own copy;
 - ``curves``, ``orientation``, ``mount_body``, ``models``: random valid model files (TOML
   text) for the property-based tests (tests/test_fuzz.py, tests/test_crosscheck.py);
-- ``FUZZ_COUNTS``: what the property-based tests tallied, printed in the terminal summary.
+- ``FUZZ_COUNTS``: what the property-based tests tallied, printed in the terminal summary;
+- ``pms``: the ``pms`` command run in the test process as a user runs it (see ``run_pms``);
+- the markers: ``mujoco`` on every test of a file that runs MuJoCo, ``slow`` on the tests
+  named in ``SLOW`` (each takes more than a few seconds), so that ``pytest -m "not slow"``
+  is the fast loop.
 """
 
 from __future__ import annotations
 
+import contextlib
+import io
+import os
+import signal
+import sys
+import tempfile
+import warnings
 from collections import Counter
+from collections.abc import Iterator, Mapping
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -28,6 +41,112 @@ FUZZ_COUNTS: Counter = Counter()
 @pytest.fixture(scope="session")
 def paper_model():
     return read_model(PAPER_MODEL)
+
+
+# -- pms in the test process ----------------------------------------------------------------
+
+class PmsRun(NamedTuple):
+    """What one ``pms`` command line did: unpacks as ``rc, out, err`` and reads as a
+    ``subprocess.CompletedProcess`` (``returncode``, ``stdout``, ``stderr``)."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+@contextlib.contextmanager
+def _fd_captured(fd: int) -> Iterator[tempfile.SpooledTemporaryFile]:
+    """Point file descriptor ``fd`` at a temporary file for the block (what C code and child
+    processes write there is kept too, as a pipe to a subprocess would keep it)."""
+    saved = os.dup(fd)
+    with tempfile.TemporaryFile() as f:
+        os.dup2(f.fileno(), fd)
+        try:
+            yield f
+        finally:
+            os.dup2(saved, fd)
+            os.close(saved)
+
+
+def _flush_c_streams() -> None:
+    """Flush the C library's buffered output (what a C extension printed with stdio)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):
+        pass
+
+
+def _stream() -> io.TextIOWrapper:
+    """A text stream like a pipe's: UTF-8, a ``buffer``, no terminal."""
+    return io.TextIOWrapper(io.BytesIO(), encoding="utf-8", newline="", write_through=True)
+
+
+def run_pms(*args: object, cwd: str | os.PathLike | None = None, env: Mapping[str, str] | None = None,
+            stdin: str = "", runtime_warnings_are_errors: bool = False) -> PmsRun:
+    """Run ``pms ARGS...`` in this process through ``pms.cli.main.main`` as the program does.
+
+    Standard output and error are captured (the Python streams and file descriptors 1 and 2),
+    ``cwd`` is the current folder and ``env`` is added to the environment for the call (both
+    put back after), standard input reads ``stdin``, warnings are shown on standard error as
+    a fresh interpreter shows them (with ``runtime_warnings_are_errors``: as ``python -W
+    error::RuntimeWarning``), the signal handlers ``main`` installs are put back, and a
+    ``SystemExit`` (``--help``, ``--version``) gives its exit status.  An exception that
+    escapes ``main`` (a traceback for the user) fails the test as it is raised.  Returns the
+    exit status, standard output and standard error; never a traceback in either."""
+    from pms.cli.main import main
+
+    argv = [os.fspath(a) if isinstance(a, os.PathLike) else str(a) for a in args]
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s}
+    old_env = {k: os.environ.get(k) for k in (env or {})}
+    old_cwd = os.getcwd()
+    streams = sys.stdin, sys.stdout, sys.stderr
+    out, err = _stream(), _stream()
+    try:
+        os.environ.update(env or {})
+        if cwd is not None:
+            os.chdir(cwd)
+        sys.stdin, sys.stdout, sys.stderr = io.StringIO(stdin), out, err
+        with _fd_captured(1) as fd_out, _fd_captured(2) as fd_err, warnings.catch_warnings():
+            warnings.simplefilter("default")  # a fresh interpreter's filters
+            for category in (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning):
+                warnings.filterwarnings("ignore", category=category)
+            if runtime_warnings_are_errors:
+                warnings.filterwarnings("error", category=RuntimeWarning)
+            try:
+                rc = main(argv)
+            except SystemExit as exc:
+                rc = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+                if isinstance(exc.code, str):
+                    print(exc.code, file=sys.stderr)
+            sys.stdout.flush()
+            sys.stderr.flush()
+            _flush_c_streams()
+            fd_out.seek(0)
+            fd_err.seek(0)
+            c_out, c_err = fd_out.read().decode("utf-8", "replace"), fd_err.read().decode("utf-8", "replace")
+    finally:
+        sys.stdin, sys.stdout, sys.stderr = streams
+        os.chdir(old_cwd)
+        for k, v in old_env.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        for s, h in handlers.items():
+            signal.signal(s, h)
+    stdout = out.buffer.getvalue().decode("utf-8", "replace") + c_out
+    stderr = err.buffer.getvalue().decode("utf-8", "replace") + c_err
+    assert "Traceback" not in stdout + stderr, stderr
+    return PmsRun(int(rc), stdout, stderr)
+
+
+@pytest.fixture
+def pms():
+    """``pms(*args, cwd=None, env=None, stdin="", runtime_warnings_are_errors=False)``: run
+    ``pms`` in the test process (``run_pms``); returns ``(exit status, stdout, stderr)``."""
+    return run_pms
 
 
 def pytest_terminal_summary(terminalreporter):

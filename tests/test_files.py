@@ -8,7 +8,7 @@ import pytest
 from pms.cli import files
 from pms.cli.main import main
 
-from .conftest import PAPER_MODEL
+from .conftest import PAPER_MODEL, run_pms
 
 
 def test_interrupted_write_keeps_the_old_file(tmp_path, monkeypatch):
@@ -92,7 +92,11 @@ sys.exit(main(sys.argv[1:]))
 
 
 def _pms(cwd, *args, stdout=subprocess.PIPE, script=None):
-    """Run ``python -m pms.cli.main ARGS`` (or ``python -c SCRIPT ARGS``) in ``cwd``."""
+    """Run ``pms ARGS`` in ``cwd``: in the test process (``run_pms`` of tests/conftest.py), or,
+    given another standard output or a ``script`` that patches the os first, as
+    ``python -m pms.cli.main ARGS`` (or ``python -c SCRIPT ARGS``) in a subprocess."""
+    if stdout is subprocess.PIPE and script is None:
+        return run_pms(*args, cwd=cwd)
     head = [sys.executable, "-c", script] if script else [sys.executable, "-m", "pms.cli.main"]
     return subprocess.run([*head, *map(str, args)], cwd=cwd, stdout=stdout, stderr=subprocess.PIPE,
                           text=True, timeout=120)

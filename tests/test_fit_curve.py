@@ -1,8 +1,6 @@
 """Fitting the paper's five-range curve to measured points (pms_analytic.model.fit, pms fit-curve)."""
 
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +9,7 @@ import pytest
 from pms_analytic.model.curves import five_range
 from pms_analytic.model.fit import basis, fit_five_range, stiffness_for
 from pms_analytic.model.reader import parse_model
+from tests.conftest import run_pms
 
 ROOT = Path(__file__).resolve().parents[1]
 ENGINE_CSV = ROOT / "models" / "curves" / "engine_mount_w.csv"
@@ -18,10 +17,9 @@ LOOP_CSV = ROOT / "models" / "curves" / "transmission_mount_w_loop.csv"
 
 
 def pms(*args, cwd=None):
-    p = subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], capture_output=True, text=True,
-                       cwd=cwd, timeout=300)
-    assert "Traceback" not in p.stderr, p.stderr
-    return p.returncode, p.stdout, p.stderr
+    """Run ``pms`` as a user would (in the test process: ``run_pms`` of tests/conftest.py);
+    returns (exit status, stdout, stderr), never a traceback."""
+    return run_pms(*args, cwd=cwd)
 
 
 def test_the_basis_is_the_five_range_law():

@@ -22,8 +22,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -36,7 +34,7 @@ from pms_analytic.model.model import LoadCase, connections
 from pms_analytic.model.options import Options
 from pms_analytic.model.reader import parse_model
 from pms_analytic.model.rotations import expmap, logmap
-from tests.conftest import PAPER_MODEL, ROOT
+from tests.conftest import PAPER_MODEL, ROOT, run_pms
 
 N_PER_MM = 1.0e3  #: N/m per N/mm (and N s/m per N s/mm)
 NM_PER_DEG = 180.0 / math.pi  #: N m/rad per N m/deg
@@ -260,7 +258,8 @@ def test_inline_four_second_order_force_from_the_crank_kinematics():
 # -- the command line -------------------------------------------------------------------------
 
 def _pms(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], capture_output=True, text=True, cwd=cwd)
+    """``pms ARGS`` in ``cwd`` (in the test process: ``run_pms`` of tests/conftest.py)."""
+    return run_pms(*args, cwd=cwd)
 
 
 def test_pms_frf_as_a_user_runs_it(tmp_path):

@@ -2,10 +2,9 @@
 file, the key (and the CSV file and its line where there is one), exit status 2, no
 traceback."""
 
-import subprocess
-import sys
-
 import pytest
+
+from tests.conftest import run_pms
 
 GOOD = "# rig\ndeflection,force\n-2,-50\n-1,-10\n0,0\n1,8\n3,40\n"
 
@@ -50,10 +49,7 @@ def pms_solve(tmp_path, curve: str, csv: str | bytes | None = GOOD):
     elif csv is not None:
         (tmp_path / "curves" / "rig.csv").write_text(csv)
     (tmp_path / "m.toml").write_text(MODEL.replace("CURVE", curve))
-    p = subprocess.run([sys.executable, "-m", "pms.cli.main", "solve", "m.toml"], capture_output=True, text=True,
-                       cwd=tmp_path, timeout=120)
-    assert "Traceback" not in p.stderr and "Traceback" not in p.stdout, p.stderr
-    return p.returncode, p.stdout, p.stderr
+    return run_pms("solve", "m.toml", cwd=tmp_path)  # in the test process, as a user runs it
 
 
 FILE = '{ file = "curves/rig.csv" }'

@@ -23,8 +23,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import subprocess
-import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,7 +35,7 @@ from pms_analytic.statics.analysis import analyse
 from pms_analytic.linear.modes import COORDINATES, is_stable, operating_modes
 from pms_analytic.model.options import Options
 from pms_analytic.model.reader import parse_model, read_model
-from tests.conftest import PAPER_MODEL, ROOT
+from tests.conftest import PAPER_MODEL, ROOT, run_pms
 
 N_PER_MM = 1.0e3  #: N/m per N/mm
 NM_PER_DEG = 180.0 / np.pi  #: N m/rad per N m/deg
@@ -563,10 +561,8 @@ def test_the_dynamic_factor_leaves_the_geometric_stiffness_alone():
 
 
 def _pms(args, cwd):
-    p = subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], capture_output=True, text=True,
-                       cwd=cwd, timeout=300)
-    assert "Traceback" not in p.stderr + p.stdout, p.stderr
-    return p
+    """``pms ARGS`` in ``cwd`` (in the test process: ``run_pms`` of tests/conftest.py)."""
+    return run_pms(*args, cwd=cwd)
 
 
 def test_the_static_solve_ignores_the_dynamic_factor(tmp_path):

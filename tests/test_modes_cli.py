@@ -6,13 +6,11 @@ from __future__ import annotations
 import csv
 import io
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from tests.conftest import PAPER_MODEL
+from tests.conftest import PAPER_MODEL, run_pms
 from tests.test_modes import EXAMPLES, INERTIA, MASS, four_mounts, model_text
 
 PAPER_TEXT = PAPER_MODEL.read_text()
@@ -31,11 +29,9 @@ TRA_KEYS = {"crank_axis", "direction", "etra_direction", "angle_deg", "roll_shar
 
 
 def pms(*args, cwd=None):
-    """Run ``pms`` as a user would; returns (exit status, stdout, stderr)."""
-    p = subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], capture_output=True, text=True,
-                       cwd=cwd, timeout=300)
-    assert "Traceback" not in p.stderr and "Traceback" not in p.stdout, p.stderr
-    return p.returncode, p.stdout, p.stderr
+    """Run ``pms`` as a user would (in the test process: ``run_pms`` of tests/conftest.py);
+    returns (exit status, stdout, stderr), never a traceback."""
+    return run_pms(*args, cwd=cwd)
 
 
 def write(tmp_path, text, name="m.toml"):

@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -30,7 +28,7 @@ from pms_analytic.linear.modes import operating_modes, operating_modes_with_stru
 from pms_analytic.model.options import Options
 from pms_analytic.model.reader import read_model
 from pms_mujoco import modal
-from tests.conftest import PAPER_MODEL, ROOT
+from tests.conftest import PAPER_MODEL, ROOT, run_pms
 
 #: the three example models and, per model, one loaded case (the largest drive torque and a
 #: combined case: a loaded point turns the powertrain, so the body-frame mass matrix matters)
@@ -199,11 +197,9 @@ def test_modes_crosscheck_with_a_strut_mass_compares_the_strut_modes_too():
 
 
 def pms(*args, cwd=None):
-    """Run ``pms`` as a user would; returns (exit status, stdout, stderr)."""
-    p = subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], capture_output=True, text=True,
-                       cwd=cwd, timeout=300)
-    assert "Traceback" not in p.stderr and "Traceback" not in p.stdout, p.stderr
-    return p.returncode, p.stdout, p.stderr
+    """Run ``pms`` as a user would (in the test process: ``run_pms`` of tests/conftest.py);
+    returns (exit status, stdout, stderr), never a traceback."""
+    return run_pms(*args, cwd=cwd)
 
 
 def test_cli_crosscheck_text_and_json(tmp_path):

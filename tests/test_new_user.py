@@ -8,8 +8,6 @@ import dataclasses
 import json
 import os
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -22,17 +20,17 @@ from pms_analytic.model.design import apply_design
 from pms_analytic.model.options import Options
 from pms_analytic.model.reader import read_model
 from pms_analytic.model.study import parse_study
+from tests.conftest import run_pms
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def pms(*args, cwd=None):
-    """``pms`` as the user ran it: (exit status, stdout, stderr); never a traceback."""
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    p = subprocess.run([sys.executable, "-W", "error::RuntimeWarning", "-m", "pms.cli.main", *map(str, args)],
-                       capture_output=True, text=True, cwd=cwd, timeout=600, env=env)
-    assert "Traceback" not in p.stderr and "Warning" not in p.stderr, p.stderr
-    return p.returncode, p.stdout, p.stderr
+    """``pms`` as the user ran it (in the test process: ``run_pms`` of tests/conftest.py, with
+    RuntimeWarnings as errors): (exit status, stdout, stderr); never a traceback or a warning."""
+    rc, out, err = run_pms(*args, cwd=cwd, runtime_warnings_are_errors=True)
+    assert "Warning" not in err, err
+    return rc, out, err
 
 
 @pytest.fixture

@@ -3,8 +3,6 @@ the curves themselves by Newton from the k3 solution; exactly the paper's step w
 static deflection lies in the linear range; a verified equilibrium where it does not."""
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +15,7 @@ from pms_analytic.model.model import connections
 from pms_analytic.model.reader import read_model
 from pms_analytic.model.units import MM
 
-from .conftest import PAPER_MODEL
+from .conftest import PAPER_MODEL, run_pms
 from .equilibrium import assert_verified
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -171,9 +169,8 @@ def test_a_noisy_curve_and_a_zero_offset(tmp_path):
 
 
 def pms(*args):
-    p = subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], capture_output=True, text=True, timeout=300)
-    assert "Traceback" not in p.stderr, p.stderr
-    return p.returncode, p.stdout, p.stderr
+    """Run ``pms`` as a user would (in the test process: ``run_pms`` of tests/conftest.py)."""
+    return run_pms(*args)
 
 
 def test_a_curve_that_cannot_carry_the_weight_is_flagged_not_silent(tmp_path):

@@ -6,8 +6,6 @@ from __future__ import annotations
 import contextlib
 import csv
 import io
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +22,7 @@ from pms_analytic.model.output import CSV_COLUMNS
 from pms_analytic.model.reader import parse_model, read_model
 from pms_analytic.model.study import designs, parse_study
 from pms_analytic.model.writer import model_toml
-from tests.conftest import PAPER_MODEL, ROOT
+from tests.conftest import PAPER_MODEL, ROOT, run_pms
 
 SPEC_STUDY = '''[study]
 method = "lhs"          # "grid" | "lhs" (Latin hypercube) | "random" | "corners"
@@ -120,11 +118,9 @@ def run(*args) -> tuple[int, str]:
 
 
 def pms(*args):
-    """``pms`` in a subprocess: (exit status, stdout, stderr); never a traceback."""
-    p = subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], capture_output=True, text=True,
-                       timeout=300, cwd=ROOT)
-    assert "Traceback" not in p.stderr + p.stdout, p.stderr
-    return p.returncode, p.stdout, p.stderr
+    """``pms`` run from the project folder (in the test process: ``run_pms`` of tests/conftest.py):
+    (exit status, stdout, stderr); never a traceback."""
+    return run_pms(*args, cwd=ROOT)
 
 
 def read_csv(path) -> list[dict[str, str]]:

@@ -4,8 +4,6 @@ the exit status, the stream and that no traceback appears."""
 import csv
 import io
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -14,18 +12,16 @@ from pms_analytic.statics.analysis import analyse
 from pms_analytic.model.model import ModelError
 from pms_analytic.model.reader import parse_model
 from pms_analytic.model.results import UnknownName
-from tests.conftest import PAPER_MODEL
+from tests.conftest import PAPER_MODEL, run_pms
 
 PAPER_TEXT = PAPER_MODEL.read_text()
 NO_CASES = PAPER_TEXT[:PAPER_TEXT.index("[[load_case]]")]
 
 
 def pms(*args, cwd=None):
-    """Run ``pms`` as a user would; returns (exit status, stdout, stderr)."""
-    p = subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], capture_output=True, text=True,
-                       cwd=cwd, timeout=300)
-    assert "Traceback" not in p.stderr and "Traceback" not in p.stdout, p.stderr
-    return p.returncode, p.stdout, p.stderr
+    """Run ``pms`` as a user would (in the test process: ``run_pms`` of tests/conftest.py);
+    returns (exit status, stdout, stderr), never a traceback."""
+    return run_pms(*args, cwd=cwd)
 
 
 @pytest.fixture
