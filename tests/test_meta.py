@@ -26,35 +26,60 @@ def _modules():
                 yield importlib.import_module(info.name)
 
 
-def _public_functions():
-    for mod in _modules():
-        for name, obj in vars(mod).items():
-            if name.startswith("_") or getattr(obj, "__module__", None) != mod.__name__:
-                continue
-            if inspect.isfunction(obj):
-                yield f"{mod.__name__}.{name}", obj
-            elif inspect.isclass(obj):
-                for mname, meth in vars(obj).items():
-                    if inspect.isfunction(meth) and not mname.startswith("_"):
-                        yield f"{mod.__name__}.{name}.{mname}", meth
+def _public_functions(mod):
+    """(qualified name, function) of every public function and public method of a public
+    class defined in ``mod``."""
+    for name, obj in vars(mod).items():
+        if name.startswith("_") or getattr(obj, "__module__", None) != mod.__name__:
+            continue
+        if inspect.isfunction(obj):
+            yield f"{mod.__name__}.{name}", obj
+        elif inspect.isclass(obj):
+            for mname, meth in vars(obj).items():
+                if inspect.isfunction(meth) and not mname.startswith("_"):
+                    yield f"{mod.__name__}.{name}.{mname}", meth
 
 
-FUNCTIONS = sorted(_public_functions(), key=lambda p: p[0])
+MODULES = sorted(_modules(), key=lambda m: m.__name__)
 
 
-@pytest.mark.parametrize("name, fn", FUNCTIONS, ids=[f[0] for f in FUNCTIONS])
-def test_rejects_unknown_keywords(name, fn):
-    kinds = [p.kind for p in inspect.signature(fn).parameters.values()]
-    assert inspect.Parameter.VAR_KEYWORD not in kinds, f"{name} accepts **kwargs"
-
-
-@pytest.mark.parametrize("name, fn", FUNCTIONS, ids=[f[0] for f in FUNCTIONS])
-def test_has_docstring(name, fn):
-    cls_doc = None
+def _has_docstring(fn) -> bool:
+    if inspect.getdoc(fn):
+        return True
     if "." in fn.__qualname__:  # a method may inherit its docstring from the protocol
         owner = getattr(importlib.import_module(fn.__module__), fn.__qualname__.split(".")[0])
-        cls_doc = inspect.getdoc(getattr(owner, fn.__name__))
-    assert inspect.getdoc(fn) or cls_doc, f"{name} has no docstring"
+        return bool(inspect.getdoc(getattr(owner, fn.__name__)))
+    return False
+
+
+def _takes_kwargs(fn) -> bool:
+    return any(p.kind is inspect.Parameter.VAR_KEYWORD for p in inspect.signature(fn).parameters.values())
+
+
+def test_the_checks_see_every_public_function():
+    names = [name for mod in MODULES for name, _ in _public_functions(mod)]
+    assert len(names) > 300 and "pms_analytic.statics.analysis.analyse" in names
+    assert len(MODULES) > 50
+
+
+@pytest.mark.parametrize("mod", MODULES, ids=[m.__name__ for m in MODULES])
+def test_public_functions_have_docstrings_and_reject_unknown_keywords(mod):
+    functions = list(_public_functions(mod))
+    assert [name for name, fn in functions if _takes_kwargs(fn)] == [], "these accept **kwargs"
+    assert [name for name, fn in functions if not _has_docstring(fn)] == [], "these have no docstring"
+
+
+def _documented(a, *, b=1):
+    """Documented."""
+
+
+def _bare(**kw):
+    pass
+
+
+def test_the_checks_see_a_missing_docstring_and_kwargs():
+    assert _has_docstring(_documented) and not _takes_kwargs(_documented)
+    assert not _has_docstring(_bare) and _takes_kwargs(_bare)
 
 
 def test_a_public_function_really_rejects_an_unknown_keyword(paper_model):
