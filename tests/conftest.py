@@ -154,6 +154,108 @@ def pytest_terminal_summary(terminalreporter):
         terminalreporter.write_line("fuzz counts: " + ", ".join(f"{k}: {v}" for k, v in sorted(FUZZ_COUNTS.items())))
 
 
+# -- the markers slow and mujoco, from measurements -----------------------------------------
+
+#: what each test measured (``pytest --measure-markers FILE`` writes it): node id, CPU
+#: seconds (this process and its reaped children: what a quiet machine's wall time is close
+#: to, unlike the wall time of a loaded one), and 1 when the test ran MuJoCo
+MEASURED = Path(__file__).with_name("measured.tsv")
+SLOW_SECONDS = 3.0  #: a test that takes more CPU seconds than this is marked slow
+#: the MuJoCo calls that mark a test as running MuJoCo (building a model, or stepping one)
+MUJOCO_CALLS = ("mj_step", "mj_forward", "mj_inverse", "mj_kinematics", "mj_com", "mj_full")
+
+
+def pytest_addoption(parser):
+    parser.addoption("--measure-markers", metavar="FILE", default=None,
+                     help="measure every test's CPU time and MuJoCo use and write them to FILE "
+                          "(tests/measured.tsv is what the slow and mujoco markers read)")
+
+
+def _measured() -> dict[str, tuple[float, bool]]:
+    out = {}
+    if MEASURED.exists():
+        for line in MEASURED.read_text(encoding="utf-8").splitlines():
+            if line and not line.startswith("#"):
+                node, cpu, mj = line.split("\t")
+                out[node] = (float(cpu), mj == "1")
+    return out
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark ``slow`` the tests measured slower than SLOW_SECONDS and ``mujoco`` those that
+    ran MuJoCo (tests/measured.tsv); a test's own ``pytestmark`` adds to these."""
+    measured = _measured()
+    for item in items:
+        cpu, mj = measured.get(item.nodeid, (0.0, False))
+        if cpu > SLOW_SECONDS:
+            item.add_marker(pytest.mark.slow)
+        if mj:
+            item.add_marker(pytest.mark.mujoco)
+
+
+class _Measure:
+    """The ``--measure-markers`` plugin: CPU seconds and MuJoCo use per test (setup, call and
+    teardown), written at the end of the session, merged into what the file held."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.rows: dict[str, list] = {}
+        self.used = False
+
+    def _cpu(self) -> float:
+        t = os.times()
+        return t.user + t.system + t.children_user + t.children_system
+
+    def _wrap_mujoco(self) -> None:
+        try:
+            import mujoco
+        except ImportError:
+            return
+        for name in MUJOCO_CALLS:
+            fn = getattr(mujoco, name, None)
+            if fn is None or getattr(fn, "_measured", False):
+                continue
+
+            def wrapped(*a, _fn=fn, **k):
+                self.used = True
+                return _fn(*a, **k)
+
+            wrapped._measured = True  # type: ignore[attr-defined]
+            setattr(mujoco, name, wrapped)
+        build = mujoco.MjModel.from_xml_string
+        if not getattr(build, "_measured", False):
+            def from_xml(*a, _fn=build, **k):
+                self.used = True
+                return _fn(*a, **k)
+
+            from_xml._measured = True  # type: ignore[attr-defined]
+            mujoco.MjModel.from_xml_string = staticmethod(from_xml)
+
+    @pytest.hookimpl(hookwrapper=True)
+    def pytest_runtest_protocol(self, item, nextitem):
+        self._wrap_mujoco()
+        self.used = False
+        t0 = self._cpu()
+        yield
+        self.rows[item.nodeid] = [self._cpu() - t0, self.used]
+
+    def pytest_sessionfinish(self, session):
+        old = _measured() if self.path == MEASURED else {}
+        if self.path.exists() and self.path != MEASURED:
+            old = {}
+        rows = {k: [v[0], v[1]] for k, v in old.items()}
+        rows.update(self.rows)
+        lines = ["# node id\tCPU seconds\tran MuJoCo (written by pytest --measure-markers; see tests/conftest.py)"]
+        lines += [f"{k}\t{v[0]:.2f}\t{int(v[1])}" for k, v in sorted(rows.items())]
+        self.path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def pytest_configure(config):
+    path = config.getoption("--measure-markers", None)
+    if path:
+        config.pluginmanager.register(_Measure(Path(path).resolve()), "pms-measure-markers")
+
+
 def _fmt(v) -> str:
     return "[" + ", ".join(repr(float(x)) for x in v) + "]"
 
