@@ -4,6 +4,7 @@ the exit status, the stream and that no traceback appears."""
 import csv
 import io
 import json
+import re
 
 import numpy as np
 import pytest
@@ -44,15 +45,43 @@ def test_a_model_without_load_cases_solves_the_static_step(model_file):
     assert rc == 0 and out.count("\n") == 1  # the header alone
 
 
-def test_crosscheck_and_validate_without_load_cases(model_file, tmp_path):
+def test_crosscheck_without_load_cases(model_file):
     path = model_file(NO_CASES)
     rc, out, _ = pms("crosscheck", path)
     assert rc == 0 and "0 cases: 0 compared" in out and "nothing to compare" in out
+
+
+def _no_cases_models(tmp_path):
+    """A folder with the four-mount model of models/ (no strut: the quickest report) without
+    its load cases."""
+    text = (PAPER_MODEL.parent / "longitudinal_4mount.toml").read_text()
     (tmp_path / "models").mkdir()
-    (tmp_path / "models" / "m.toml").write_text(NO_CASES)
-    rc, out, err = pms("validate", "--models", tmp_path / "models", "--out", tmp_path / "out")
+    (tmp_path / "models" / "m.toml").write_text(text[:text.index("[[load_case]]")])
+    return tmp_path / "models"
+
+
+def test_the_report_of_a_model_without_load_cases(tmp_path):
+    """Every section of the report (the figures: below) with no load case: the static point
+    alone."""
+    import mujoco
+
+    from pms.report.validation import render, run_model
+
+    run = run_model(_no_cases_models(tmp_path) / "m.toml")
+    text = render([run], mujoco.__version__, "models")
+    for heading in ("CG displacement: every case", "Mounts, every case", "Cross-check against MuJoCo", "Modes",
+                    "Vibration", "Figures"):
+        assert re.search(rf"^### 1\.\d+ {heading}", text, re.M), heading
+    assert "nan" not in text.lower().split()
+
+
+@pytest.mark.slow
+def test_validate_without_load_cases(tmp_path):
+    models = _no_cases_models(tmp_path)
+    rc, out, err = pms("validate", "--models", models, "--out", tmp_path / "out")
     assert rc == 0, err
     assert (tmp_path / "out" / "report.md").exists()
+    assert len(list((tmp_path / "out").glob("m_*.png"))) == len(list((tmp_path / "out").iterdir())) - 1
 
 
 def test_no_cases_from_python_solves_none():
