@@ -78,13 +78,24 @@ def _flush_c_streams() -> None:
         pass
 
 
+class PmsTimeout(BaseException):
+    """A ``pms`` command that ran past its ``timeout`` (a BaseException: no handler of the
+    command's own catches it)."""
+
+
+def _too_long(argv: list[str], timeout: float):
+    def handler(signum, frame):
+        raise PmsTimeout(f"pms {' '.join(argv)}: still running after {timeout:g} s")
+    return handler
+
+
 def _stream() -> io.TextIOWrapper:
     """A text stream like a pipe's: UTF-8, a ``buffer``, no terminal."""
     return io.TextIOWrapper(io.BytesIO(), encoding="utf-8", newline="", write_through=True)
 
 
 def run_pms(*args: object, cwd: str | os.PathLike | None = None, env: Mapping[str, str] | None = None,
-            stdin: str = "", runtime_warnings_are_errors: bool = False) -> PmsRun:
+            stdin: str = "", runtime_warnings_are_errors: bool = False, timeout: float | None = None) -> PmsRun:
     """Run ``pms ARGS...`` in this process through ``pms.cli.main.main`` as the program does.
 
     Standard output and error are captured (the Python streams and file descriptors 1 and 2),
@@ -92,13 +103,15 @@ def run_pms(*args: object, cwd: str | os.PathLike | None = None, env: Mapping[st
     put back after), standard input reads ``stdin``, warnings are shown on standard error as
     a fresh interpreter shows them (with ``runtime_warnings_are_errors``: as ``python -W
     error::RuntimeWarning``), the signal handlers ``main`` installs are put back, and a
-    ``SystemExit`` (``--help``, ``--version``) gives its exit status.  An exception that
+    ``SystemExit`` (``--help``, ``--version``) gives its exit status; with ``timeout`` (s), a
+    command still running then fails the test (``PmsTimeout``).  An exception that
     escapes ``main`` (a traceback for the user) fails the test as it is raised.  Returns the
     exit status, standard output and standard error; never a traceback in either."""
     from pms.cli.main import main
 
     argv = [os.fspath(a) if isinstance(a, os.PathLike) else str(a) for a in args]
-    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s}
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None),
+                                                 signal.SIGALRM) if s}
     old_env = {k: os.environ.get(k) for k in (env or {})}
     old_cwd = os.getcwd()
     streams = sys.stdin, sys.stdout, sys.stderr
@@ -114,6 +127,9 @@ def run_pms(*args: object, cwd: str | os.PathLike | None = None, env: Mapping[st
                 warnings.filterwarnings("ignore", category=category)
             if runtime_warnings_are_errors:
                 warnings.filterwarnings("error", category=RuntimeWarning)
+            if timeout is not None:
+                signal.signal(signal.SIGALRM, _too_long(argv, timeout))
+                signal.setitimer(signal.ITIMER_REAL, timeout)
             try:
                 rc = main(argv)
             except SystemExit as exc:
@@ -127,6 +143,8 @@ def run_pms(*args: object, cwd: str | os.PathLike | None = None, env: Mapping[st
             fd_err.seek(0)
             c_out, c_err = fd_out.read().decode("utf-8", "replace"), fd_err.read().decode("utf-8", "replace")
     finally:
+        if timeout is not None:
+            signal.setitimer(signal.ITIMER_REAL, 0)
         sys.stdin, sys.stdout, sys.stderr = streams
         os.chdir(old_cwd)
         for k, v in old_env.items():

@@ -20,18 +20,24 @@ from pms_mujoco.mjcf import generate
 from pms_mujoco.statics import NEWTON_RESIDUAL_TOL, newton_static
 from pms_mujoco.system import build_system
 
-from .conftest import PAPER_MODEL
+from .conftest import PAPER_MODEL, PmsRun, run_pms
 
 PMS = Path(sys.executable).with_name("pms")
 MODEL = str(PAPER_MODEL)
 
 
-def run(*args: str, cwd: Path, timeout: float = 120) -> subprocess.CompletedProcess:
-    """The installed ``pms`` command, as from a shell."""
-    return subprocess.run([str(PMS), *args], cwd=cwd, capture_output=True, text=True, timeout=timeout)
+def run(*args: str, cwd: Path, timeout: float = 120) -> PmsRun:
+    """``pms ARGS`` in ``cwd``, as a user runs it (in the test process: ``run_pms`` of
+    tests/conftest.py), failing after ``timeout`` s."""
+    return run_pms(*args, cwd=cwd, timeout=timeout)
 
 
-def one_error_line(proc: subprocess.CompletedProcess) -> str:
+def console(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    """The installed ``pms`` command (the console script), as from a shell."""
+    return subprocess.run([str(PMS), *args], cwd=cwd, capture_output=True, text=True, timeout=120)
+
+
+def one_error_line(proc: subprocess.CompletedProcess | PmsRun) -> str:
     """The single stderr line of a refused run (nothing on stdout, no traceback)."""
     assert "Traceback" not in proc.stderr and proc.stdout == ""
     lines = proc.stderr.splitlines()
@@ -88,8 +94,8 @@ def test_a_ramp_longer_than_the_run_is_refused(tmp_path):
 
 
 def test_help_is_honest_about_case_ramp_and_exit_status(tmp_path):
-    mjcf = run("mjcf", "--help", cwd=tmp_path)
-    assert mjcf.returncode == 0 and "--case" not in mjcf.stdout
+    mjcf = console("mjcf", "--help", cwd=tmp_path)  # the console script itself, once
+    assert mjcf.returncode == 0 and "--case" not in mjcf.stdout and mjcf.stderr == ""
     refused = run("mjcf", MODEL, "--case", "typical1", "-o", "m.xml", cwd=tmp_path)
     assert refused.returncode == 2 and "--case" in one_error_line(refused)
     sim = run("simulate", "--help", cwd=tmp_path)
