@@ -78,6 +78,13 @@ def _flush_c_streams() -> None:
         pass
 
 
+def _interrupted(seen: list[bool]):
+    def handler(signum, frame):
+        seen.append(True)
+        raise KeyboardInterrupt
+    return handler
+
+
 class PmsTimeout(BaseException):
     """A ``pms`` command that ran past its ``timeout`` (a BaseException: no handler of the
     command's own catches it)."""
@@ -127,6 +134,8 @@ def run_pms(*args: object, cwd: str | os.PathLike | None = None, env: Mapping[st
                 warnings.filterwarnings("ignore", category=category)
             if runtime_warnings_are_errors:
                 warnings.filterwarnings("error", category=RuntimeWarning)
+            ctrl_c: list[bool] = []
+            signal.signal(signal.SIGINT, _interrupted(ctrl_c))
             if timeout is not None:
                 signal.signal(signal.SIGALRM, _too_long(argv, timeout))
                 signal.setitimer(signal.ITIMER_REAL, timeout)
@@ -156,6 +165,8 @@ def run_pms(*args: object, cwd: str | os.PathLike | None = None, env: Mapping[st
             signal.signal(s, h)
     stdout = out.buffer.getvalue().decode("utf-8", "replace") + c_out
     stderr = err.buffer.getvalue().decode("utf-8", "replace") + c_err
+    if ctrl_c:  # the user's Ctrl-C (the command took it as its own): stop the tests too
+        raise KeyboardInterrupt
     assert "Traceback" not in stdout + stderr, stderr
     return PmsRun(int(rc), stdout, stderr)
 
@@ -178,7 +189,7 @@ def pytest_terminal_summary(terminalreporter):
 #: seconds (this process and its reaped children: what a quiet machine's wall time is close
 #: to, unlike the wall time of a loaded one), and 1 when the test ran MuJoCo
 MEASURED = Path(__file__).with_name("measured.tsv")
-SLOW_SECONDS = 3.0  #: a test that takes more CPU seconds than this is marked slow
+SLOW_SECONDS = 5.0  #: a test that takes more CPU seconds than this is marked slow
 #: the MuJoCo calls that mark a test as running MuJoCo (building a model, or stepping one)
 MUJOCO_CALLS = ("mj_step", "mj_forward", "mj_inverse", "mj_kinematics", "mj_com", "mj_full")
 
