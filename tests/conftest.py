@@ -22,7 +22,7 @@ import warnings
 from collections import Counter
 from collections.abc import Iterator, Mapping
 from pathlib import Path
-from typing import NamedTuple
+from typing import BinaryIO, NamedTuple
 
 import numpy as np
 import pytest
@@ -55,7 +55,7 @@ class PmsRun(NamedTuple):
 
 
 @contextlib.contextmanager
-def _fd_captured(fd: int) -> Iterator[tempfile.SpooledTemporaryFile]:
+def _fd_captured(fd: int) -> Iterator[BinaryIO]:
     """Point file descriptor ``fd`` at a temporary file for the block (what C code and child
     processes write there is kept too, as a pipe to a subprocess would keep it)."""
     saved = os.dup(fd)
@@ -96,9 +96,9 @@ def _too_long(argv: list[str], timeout: float):
     return handler
 
 
-def _stream() -> io.TextIOWrapper:
-    """A text stream like a pipe's: UTF-8, a ``buffer``, no terminal."""
-    return io.TextIOWrapper(io.BytesIO(), encoding="utf-8", newline="", write_through=True)
+def _stream(buffer: io.BytesIO) -> io.TextIOWrapper:
+    """A text stream like a pipe's into ``buffer``: UTF-8, a ``buffer``, no terminal."""
+    return io.TextIOWrapper(buffer, encoding="utf-8", newline="", write_through=True)
 
 
 def run_pms(*args: object, cwd: str | os.PathLike | None = None, env: Mapping[str, str] | None = None,
@@ -122,7 +122,8 @@ def run_pms(*args: object, cwd: str | os.PathLike | None = None, env: Mapping[st
     old_env = {k: os.environ.get(k) for k in (env or {})}
     old_cwd = os.getcwd()
     streams = sys.stdin, sys.stdout, sys.stderr
-    out, err = _stream(), _stream()
+    out_bytes, err_bytes = io.BytesIO(), io.BytesIO()
+    out, err = _stream(out_bytes), _stream(err_bytes)
     try:
         os.environ.update(env or {})
         if cwd is not None:
@@ -163,8 +164,8 @@ def run_pms(*args: object, cwd: str | os.PathLike | None = None, env: Mapping[st
                 os.environ[k] = v
         for s, h in handlers.items():
             signal.signal(s, h)
-    stdout = out.buffer.getvalue().decode("utf-8", "replace") + c_out
-    stderr = err.buffer.getvalue().decode("utf-8", "replace") + c_err
+    stdout = out_bytes.getvalue().decode("utf-8", "replace") + c_out
+    stderr = err_bytes.getvalue().decode("utf-8", "replace") + c_err
     if ctrl_c:  # the user's Ctrl-C (the command took it as its own): stop the tests too
         raise KeyboardInterrupt
     assert "Traceback" not in stdout + stderr, stderr
@@ -173,7 +174,7 @@ def run_pms(*args: object, cwd: str | os.PathLike | None = None, env: Mapping[st
 
 @pytest.fixture
 def pms():
-    """``pms(*args, cwd=None, env=None, stdin="", runtime_warnings_are_errors=False)``: run
+    """``pms(*args, cwd=None, env=None, stdin="", runtime_warnings_are_errors=False, timeout=None)``: run
     ``pms`` in the test process (``run_pms``); returns ``(exit status, stdout, stderr)``."""
     return run_pms
 
