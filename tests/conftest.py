@@ -190,7 +190,7 @@ def pytest_terminal_summary(terminalreporter):
 #: seconds (this process and its reaped children: what a quiet machine's wall time is close
 #: to, unlike the wall time of a loaded one), and 1 when the test ran MuJoCo
 MEASURED = Path(__file__).with_name("measured.tsv")
-SLOW_SECONDS = 5.0  #: a test that takes more CPU seconds than this is marked slow
+SLOW_SECONDS = 1.5  #: a test that takes more CPU seconds than this is marked slow (the fast loop: <= 90 s)
 #: the MuJoCo calls that mark a test as running MuJoCo (building a model, or stepping one)
 MUJOCO_CALLS = ("mj_step", "mj_forward", "mj_inverse", "mj_kinematics", "mj_com", "mj_full")
 
