@@ -66,9 +66,11 @@ def expmap_derivative(v: np.ndarray, h: float = 1e-4) -> np.ndarray:
 @FEW
 @given(vectors(0.0, 12.0))
 def test_expmap_is_scipys_rotation_and_orthonormal(v):
+    """To round-off that grows with the angle (Rodrigues' terms are of size a and a^2 before
+    their coefficients bring them back to size 1)."""
     R = expmap(v)
-    assert np.abs(R - Rotation.from_rotvec(v).as_matrix()).max() <= 8 * EPS
-    assert np.abs(R.T @ R - I3).max() <= 8 * EPS
+    assert np.abs(R - Rotation.from_rotvec(v).as_matrix()).max() <= 4 * EPS * max(1.0, np.linalg.norm(v))
+    assert np.abs(R.T @ R - I3).max() <= 4 * EPS * max(1.0, np.linalg.norm(v))
     assert abs(np.linalg.det(R) - 1.0) <= 8 * EPS
 
 
