@@ -3,13 +3,26 @@
 - ``paper_model``: the paper's model, read once, from the project's own copy;
 - ``curves``, ``orientation``, ``mount_body``, ``models``: random valid model files (TOML
   text) for the property-based tests (tests/test_fuzz.py, tests/test_crosscheck.py);
-- ``FUZZ_COUNTS``: what the property-based tests tallied, printed in the terminal summary.
+- ``FUZZ_COUNTS``: what the property-based tests tallied, printed in the terminal summary;
+- ``pms``: the ``pms`` command run in the test process as a user runs it (see ``run_pms``);
+- the markers: ``mujoco`` on every test of a file that runs MuJoCo, ``slow`` on the tests
+  named in ``SLOW`` (each takes more than a few seconds), so that ``pytest -m "not slow"``
+  is the fast loop.
 """
 
 from __future__ import annotations
 
+import contextlib
+import io
+import os
+import signal
+import sys
+import tempfile
+import warnings
 from collections import Counter
+from collections.abc import Iterator, Mapping
 from pathlib import Path
+from typing import BinaryIO, NamedTuple
 
 import numpy as np
 import pytest
@@ -30,9 +43,247 @@ def paper_model():
     return read_model(PAPER_MODEL)
 
 
+# -- pms in the test process ----------------------------------------------------------------
+
+class PmsRun(NamedTuple):
+    """What one ``pms`` command line did: unpacks as ``rc, out, err`` and reads as a
+    ``subprocess.CompletedProcess`` (``returncode``, ``stdout``, ``stderr``)."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+@contextlib.contextmanager
+def _fd_captured(fd: int) -> Iterator[BinaryIO]:
+    """Point file descriptor ``fd`` at a temporary file for the block (what C code and child
+    processes write there is kept too, as a pipe to a subprocess would keep it)."""
+    saved = os.dup(fd)
+    with tempfile.TemporaryFile() as f:
+        os.dup2(f.fileno(), fd)
+        try:
+            yield f
+        finally:
+            os.dup2(saved, fd)
+            os.close(saved)
+
+
+def _flush_c_streams() -> None:
+    """Flush the C library's buffered output (what a C extension printed with stdio)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):
+        pass
+
+
+def _interrupted(seen: list[bool]):
+    def handler(signum, frame):
+        seen.append(True)
+        raise KeyboardInterrupt
+    return handler
+
+
+class PmsTimeout(BaseException):
+    """A ``pms`` command that ran past its ``timeout`` (a BaseException: no handler of the
+    command's own catches it)."""
+
+
+def _too_long(argv: list[str], timeout: float):
+    def handler(signum, frame):
+        raise PmsTimeout(f"pms {' '.join(argv)}: still running after {timeout:g} s")
+    return handler
+
+
+def _stream(buffer: io.BytesIO) -> io.TextIOWrapper:
+    """A text stream like a pipe's into ``buffer``: UTF-8, a ``buffer``, no terminal."""
+    return io.TextIOWrapper(buffer, encoding="utf-8", newline="", write_through=True)
+
+
+def run_pms(*args: object, cwd: str | os.PathLike | None = None, env: Mapping[str, str] | None = None,
+            stdin: str = "", runtime_warnings_are_errors: bool = False, timeout: float | None = None) -> PmsRun:
+    """Run ``pms ARGS...`` in this process through ``pms.cli.main.main`` as the program does.
+
+    Standard output and error are captured (the Python streams and file descriptors 1 and 2),
+    ``cwd`` is the current folder and ``env`` is added to the environment for the call (both
+    put back after), standard input reads ``stdin``, warnings are shown on standard error as
+    a fresh interpreter shows them (with ``runtime_warnings_are_errors``: as ``python -W
+    error::RuntimeWarning``), the signal handlers ``main`` installs are put back, and a
+    ``SystemExit`` (``--help``, ``--version``) gives its exit status; with ``timeout`` (s), a
+    command still running then fails the test (``PmsTimeout``).  An exception that
+    escapes ``main`` (a traceback for the user) fails the test as it is raised.  Returns the
+    exit status, standard output and standard error; never a traceback in either."""
+    from pms.cli.main import main
+
+    argv = [os.fspath(a) if isinstance(a, os.PathLike) else str(a) for a in args]
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None),
+                                                 signal.SIGALRM) if s}
+    old_env = {k: os.environ.get(k) for k in (env or {})}
+    old_cwd = os.getcwd()
+    streams = sys.stdin, sys.stdout, sys.stderr
+    out_bytes, err_bytes = io.BytesIO(), io.BytesIO()
+    out, err = _stream(out_bytes), _stream(err_bytes)
+    try:
+        os.environ.update(env or {})
+        if cwd is not None:
+            os.chdir(cwd)
+        sys.stdin, sys.stdout, sys.stderr = io.StringIO(stdin), out, err
+        with _fd_captured(1) as fd_out, _fd_captured(2) as fd_err, warnings.catch_warnings():
+            warnings.simplefilter("default")  # a fresh interpreter's filters
+            for category in (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning):
+                warnings.filterwarnings("ignore", category=category)
+            if runtime_warnings_are_errors:
+                warnings.filterwarnings("error", category=RuntimeWarning)
+            ctrl_c: list[bool] = []
+            signal.signal(signal.SIGINT, _interrupted(ctrl_c))
+            if timeout is not None:
+                signal.signal(signal.SIGALRM, _too_long(argv, timeout))
+                signal.setitimer(signal.ITIMER_REAL, timeout)
+            try:
+                rc = main(argv)
+            except SystemExit as exc:
+                rc = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+                if isinstance(exc.code, str):
+                    print(exc.code, file=sys.stderr)
+            sys.stdout.flush()
+            sys.stderr.flush()
+            _flush_c_streams()
+            fd_out.seek(0)
+            fd_err.seek(0)
+            c_out, c_err = fd_out.read().decode("utf-8", "replace"), fd_err.read().decode("utf-8", "replace")
+    finally:
+        if timeout is not None:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+        sys.stdin, sys.stdout, sys.stderr = streams
+        os.chdir(old_cwd)
+        for k, v in old_env.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        for s, h in handlers.items():
+            signal.signal(s, h)
+    stdout = out_bytes.getvalue().decode("utf-8", "replace") + c_out
+    stderr = err_bytes.getvalue().decode("utf-8", "replace") + c_err
+    if ctrl_c:  # the user's Ctrl-C (the command took it as its own): stop the tests too
+        raise KeyboardInterrupt
+    assert "Traceback" not in stdout + stderr, stderr
+    return PmsRun(int(rc), stdout, stderr)
+
+
+@pytest.fixture
+def pms():
+    """``pms(*args, cwd=None, env=None, stdin="", runtime_warnings_are_errors=False, timeout=None)``: run
+    ``pms`` in the test process (``run_pms``); returns ``(exit status, stdout, stderr)``."""
+    return run_pms
+
+
 def pytest_terminal_summary(terminalreporter):
     if FUZZ_COUNTS:
         terminalreporter.write_line("fuzz counts: " + ", ".join(f"{k}: {v}" for k, v in sorted(FUZZ_COUNTS.items())))
+
+
+# -- the markers slow and mujoco, from measurements -----------------------------------------
+
+#: what each test measured (``pytest --measure-markers FILE`` writes it): node id, CPU
+#: seconds (this process and its reaped children: what a quiet machine's wall time is close
+#: to, unlike the wall time of a loaded one), and 1 when the test ran MuJoCo
+MEASURED = Path(__file__).with_name("measured.tsv")
+SLOW_SECONDS = 1.5  #: a test that takes more CPU seconds than this is marked slow (the fast loop: <= 90 s)
+#: the MuJoCo calls that mark a test as running MuJoCo (building a model, or stepping one)
+MUJOCO_CALLS = ("mj_step", "mj_forward", "mj_inverse", "mj_kinematics", "mj_com", "mj_full")
+
+
+def pytest_addoption(parser):
+    parser.addoption("--measure-markers", metavar="FILE", default=None,
+                     help="measure every test's CPU time and MuJoCo use and write them to FILE "
+                          "(tests/measured.tsv is what the slow and mujoco markers read)")
+
+
+def _measured() -> dict[str, tuple[float, bool]]:
+    out = {}
+    if MEASURED.exists():
+        for line in MEASURED.read_text(encoding="utf-8").splitlines():
+            if line and not line.startswith("#"):
+                node, cpu, mj = line.split("\t")
+                out[node] = (float(cpu), mj == "1")
+    return out
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark ``slow`` the tests measured slower than SLOW_SECONDS and ``mujoco`` those that
+    ran MuJoCo (tests/measured.tsv); a test's own ``pytestmark`` adds to these."""
+    measured = _measured()
+    for item in items:
+        cpu, mj = measured.get(item.nodeid, (0.0, False))
+        if cpu > SLOW_SECONDS:
+            item.add_marker(pytest.mark.slow)
+        if mj:
+            item.add_marker(pytest.mark.mujoco)
+
+
+class _Measure:
+    """The ``--measure-markers`` plugin: CPU seconds and MuJoCo use per test (setup, call and
+    teardown), written at the end of the session, merged into what the file held."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.rows: dict[str, list] = {}
+        self.used = False
+
+    def _cpu(self) -> float:
+        t = os.times()
+        return t.user + t.system + t.children_user + t.children_system
+
+    def _wrap_mujoco(self) -> None:
+        try:
+            import mujoco
+        except ImportError:
+            return
+        for name in MUJOCO_CALLS:
+            fn = getattr(mujoco, name, None)
+            if fn is None or getattr(fn, "_measured", False):
+                continue
+
+            def wrapped(*a, _fn=fn, **k):
+                self.used = True
+                return _fn(*a, **k)
+
+            wrapped._measured = True  # type: ignore[attr-defined]
+            setattr(mujoco, name, wrapped)
+        build = mujoco.MjModel.from_xml_string
+        if not getattr(build, "_measured", False):
+            def from_xml(*a, _fn=build, **k):
+                self.used = True
+                return _fn(*a, **k)
+
+            from_xml._measured = True  # type: ignore[attr-defined]
+            mujoco.MjModel.from_xml_string = staticmethod(from_xml)
+
+    @pytest.hookimpl(hookwrapper=True)
+    def pytest_runtest_protocol(self, item, nextitem):
+        self._wrap_mujoco()
+        self.used = False
+        t0 = self._cpu()
+        yield
+        self.rows[item.nodeid] = [self._cpu() - t0, self.used]
+
+    def pytest_sessionfinish(self, session):
+        old = _measured() if self.path == MEASURED else {}
+        if self.path.exists() and self.path != MEASURED:
+            old = {}
+        rows = {k: [v[0], v[1]] for k, v in old.items()}
+        rows.update(self.rows)
+        lines = ["# node id\tCPU seconds\tran MuJoCo (written by pytest --measure-markers; see tests/conftest.py)"]
+        lines += [f"{k}\t{v[0]:.2f}\t{int(v[1])}" for k, v in sorted(rows.items())]
+        self.path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def pytest_configure(config):
+    path = config.getoption("--measure-markers", None)
+    if path:
+        config.pluginmanager.register(_Measure(Path(path).resolve()), "pms-measure-markers")
 
 
 def _fmt(v) -> str:
