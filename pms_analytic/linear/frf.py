@@ -36,6 +36,18 @@ Damping (``mount_damping``).  Per mount and direction group (translational, rota
 loss factor where the model gives one (structural), otherwise the viscous damping the model
 gives, otherwise the default the MJCF writes (``model.default_damping``: the same values).
 
+Frequency-dependent directions (``VariableSpring``).  A mount direction with a dynamic
+stiffness table, a hydraulic element or a Maxwell series (``pms_analytic.model.dynamic``)
+has the complex stiffness K*(w) of its law instead of slope x dynamic_factor (1 + i eta) or
++ i w c: with d the direction's row of D_c and k the slope K_T holds for it,
+
+    Z(w) = K_T + i H + i w C - w^2 M + sum_v (K*_v(w) - k_v) d_v^T d_v
+
+(H and C leave that direction out), and its transmitted force is the spring's G X plus
+S_c e_j (K*_v(w) - k_v) d_v X.  A hydraulic or Maxwell law adds to the static tangent (the
+curve's slope at the operating point without the dynamic factor); a table is the whole
+mount.  Only with ``dynamic`` (``--no-dynamic``: the static tangent alone everywhere).
+
 Everything here is SI; the command line converts at its edge.
 """
 
@@ -47,6 +59,7 @@ from typing import Sequence
 import numpy as np
 
 from pms_analytic.statics.analysis import STATIC, SolvedSystem
+from pms_analytic.model.dynamic import DIRECTIONS, DynamicLaw, DynamicValue
 from pms_analytic.model.model import GROUND, STRUT_MASS_FRACTION, ModelError, damping_reference, default_damping
 from pms_analytic.linear.modes import NP, strut_mass_matrix
 from pms_analytic.model.rotations import expmap, virtual_rotation_columns
@@ -67,12 +80,47 @@ class MountDamping:
         viscous: (6,) c along u v w, N s/m, and about u v w, N m s/rad (0 in a structural group).
         loss_factor: (6,) eta (dimensionless; 0 in a viscous group).
         kinds: (translational, rotational), each VISCOUS_GIVEN, VISCOUS_DEFAULT or STRUCTURAL.
+        frequency_dependent: (6,) per direction the kind of its frequency-dependent law
+            ('table', 'hydraulic', 'maxwell': its damping is in K*(w), viscous and loss factor
+            0 there) or '' (none, or not applied).
     """
 
     name: str
     viscous: np.ndarray
     loss_factor: np.ndarray
     kinds: tuple[str, str]
+    frequency_dependent: tuple[str, ...] = ("",) * 6
+
+
+@dataclass(frozen=True)
+class VariableSpring:
+    """One mount direction whose stiffness depends on frequency (see the module docstring).
+
+    Attributes:
+        connection: index of the connection.
+        direction: 0-5 (u v w translational, u v w rotational).
+        name: the connection's name.
+        law: the law (``pms_analytic.model.dynamic``).
+        tangent: the curve's slope at the operating point (no dynamic factor), N/m or N m/rad.
+        in_K: the slope the tangent stiffness K holds for this direction (dynamic factor
+            included), N/m or N m/rad.
+    """
+
+    connection: int
+    direction: int
+    name: str
+    law: DynamicLaw
+    tangent: float
+    in_K: float
+
+    @property
+    def label(self) -> str:
+        """'engine w', 'engine rw'."""
+        return f"{self.name} {DIRECTIONS[self.direction]}"
+
+    def value(self, omega: np.ndarray) -> DynamicValue:
+        """K*(w) of the law at ``omega`` (rad/s), with its extrapolation flags."""
+        return self.law.value(omega, self.tangent)
 
 
 @dataclass(frozen=True)
@@ -95,6 +143,7 @@ class Linearisation:
         dynamic: True when the dynamic factors are in K, G and the slopes.
         free_roll: True when a strut roll has no stiffness (pseudo-inverse of the struts' block).
         strut_mass: kg per strut body, or None for massless struts (the analytic model).
+        variable: the frequency-dependent mount directions (empty: none, or not applied).
     """
 
     point: str
@@ -111,6 +160,7 @@ class Linearisation:
     dynamic: bool
     free_roll: bool
     strut_mass: float | None = None
+    variable: tuple[VariableSpring, ...] = ()
 
     @property
     def n(self) -> int:
@@ -177,14 +227,30 @@ def mount_damping(system: SolvedSystem) -> tuple[MountDamping, ...]:
     return tuple(out)
 
 
+def variable_springs(system: SolvedSystem, slopes: np.ndarray, dynamic: bool) -> tuple[VariableSpring, ...]:
+    """The frequency-dependent directions of ``system``'s connections, with the slopes
+    ``slopes`` (nc, 6) that the tangent stiffness holds for them (dynamic factors included
+    when ``dynamic``)."""
+    out = []
+    for c, conn in enumerate(system.assembly.conns):
+        for j, law in enumerate(conn.mount.frequency_dependent):
+            if law is None:
+                continue
+            factor = conn.mount.dynamic_factor[j] if dynamic else 1.0
+            k = float(slopes[c, j])
+            out.append(VariableSpring(c, j, conn.name, law, k / factor, k))
+    return tuple(out)
+
+
 def linearise(system: SolvedSystem, point: str | None = None, *, dynamic: bool = True,
-              strut_mass: float | None = None) -> Linearisation:
+              strut_mass: float | None = None, frequency_dependent: bool = True) -> Linearisation:
     """The linear dynamics of ``system`` about ``point`` (None or 'static': the dead weight's
     equilibrium; else a solved load case's), see the module docstring.  ``dynamic``: the
-    mounts' dynamic factors on the slopes (as ``pms modes``).  ``strut_mass``: None for the
-    analytic model's massless struts; kg to give every strut body a mass (a rod,
-    ``modes.strut_mass_matrix``), as MuJoCo's struts have, for comparing with MuJoCo.
-    ModelError when the model has no inertia."""
+    mounts' dynamic factors on the slopes (as ``pms modes``) and, with
+    ``frequency_dependent``, the mounts' frequency-dependent laws (tables, hydraulic, Maxwell)
+    in their directions.  ``strut_mass``: None for the analytic model's massless struts; kg to
+    give every strut body a mass (a rod, ``modes.strut_mass_matrix``), as MuJoCo's struts
+    have, for comparing with MuJoCo.  ModelError when the model has no inertia."""
     name = STATIC if point is None else point
     damping = mount_damping(system)
     M = system.mass_matrix(point) if strut_mass is None else strut_mass_matrix(system, point, strut_mass)
@@ -203,6 +269,15 @@ def linearise(system: SolvedSystem, point: str | None = None, *, dynamic: bool =
         D, G = _exact_maps(kin, x, nc, n)
         S = np.array([AT[c] if asm.body_b[c] == GROUND else expmap(x[6 * asm.body_b[c] + 3:6 * asm.body_b[c] + 6]) @ AT[c]
                       for c in range(nc)]).reshape(nc, 3, 3)
+    variable = variable_springs(system, slopes, dynamic) if dynamic and frequency_dependent else ()
+    if variable:
+        kinds = [[""] * 6 for _ in range(nc)]
+        for v in variable:
+            kinds[v.connection][v.direction] = v.law.kind
+        damping = tuple(d if not any(kinds[i]) else MountDamping(
+            d.name, np.where([bool(k) for k in kinds[i]], 0.0, d.viscous),
+            np.where([bool(k) for k in kinds[i]], 0.0, d.loss_factor), d.kinds, tuple(kinds[i]))
+            for i, d in enumerate(damping))
     c = np.array([d.viscous for d in damping]).reshape(nc, 6)
     eta = np.array([d.loss_factor for d in damping]).reshape(nc, 6)
     C = np.einsum("cin,ci,cim->nm", D, c, D)
@@ -210,7 +285,7 @@ def linearise(system: SolvedSystem, point: str | None = None, *, dynamic: bool =
     free = system.static_state.free_modes.shape[1] > 0
     factors = any(f != 1.0 for conn in asm.conns for f in conn.mount.dynamic_factor)
     return Linearisation(name, tuple(asm.names), K, M, C, H, D, G, S, slopes, damping, dynamic and factors, free,
-                         strut_mass)
+                         strut_mass, variable)
 
 
 def _exact_maps(kin, x: np.ndarray, nc: int, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -236,7 +311,31 @@ def dynamic_stiffness(lin: Linearisation, omega: np.ndarray) -> np.ndarray:
     """Z(w) = K + i H + i w C - w^2 M, (nf, n, n) complex, at the angular frequencies
     ``omega`` (nf,) rad/s."""
     w = np.asarray(omega, dtype=float).reshape(-1, 1, 1)
-    return (lin.K + 1j * lin.H)[None] + 1j * w * lin.C[None] - (w * w) * lin.M[None]
+    Z = (lin.K + 1j * lin.H)[None] + 1j * w * lin.C[None] - (w * w) * lin.M[None]
+    for v, excess in zip(lin.variable, variable_excess(lin, omega).T):
+        d = lin.D[v.connection, v.direction]
+        Z = Z + excess[:, None, None] * np.outer(d, d)[None]
+    return Z
+
+
+def variable_excess(lin: Linearisation, omega: np.ndarray) -> np.ndarray:
+    """(nf, nv) K*_v(w) - k_v of every frequency-dependent direction (complex, N/m or
+    N m/rad) at ``omega`` (rad/s): what Z(w) adds to the tangent stiffness there."""
+    w = np.asarray(omega, dtype=float).reshape(-1)
+    out = np.zeros((w.size, len(lin.variable)), dtype=complex)
+    for i, v in enumerate(lin.variable):
+        out[:, i] = v.value(w).stiffness - v.in_K
+    return out
+
+
+def extrapolated(lin: Linearisation, frequencies_hz: Sequence[float] | np.ndarray) -> np.ndarray:
+    """(nf, nv) True where a frequency lies outside a frequency-dependent direction's table
+    (its end values held there)."""
+    w = 2.0 * np.pi * np.asarray(frequencies_hz, dtype=float).reshape(-1)
+    out = np.zeros((w.size, len(lin.variable)), dtype=bool)
+    for i, v in enumerate(lin.variable):
+        out[:, i] = v.value(w).extrapolated
+    return out
 
 
 def solve(lin: Linearisation, frequencies_hz: Sequence[float] | np.ndarray, load: np.ndarray) -> Response:
@@ -268,6 +367,10 @@ def transmitted(lin: Linearisation, omega: np.ndarray, X: np.ndarray) -> np.ndar
     eta = np.array([d.loss_factor for d in lin.damping]).reshape(len(lin.names), 6)
     w = np.asarray(omega, dtype=float)[:, None, None]
     f_damp = 1j * (w * c[None] + (eta * lin.slopes)[None]) * e  # LCS
+    if lin.variable:
+        excess = variable_excess(lin, np.asarray(omega, dtype=float).reshape(-1))
+        for i, v in enumerate(lin.variable):
+            f_damp[:, v.connection, v.direction] += excess[:, i] * e[:, v.connection, v.direction]
     out = np.einsum("cjn,fn->fcj", lin.G, X)
     out[:, :, :3] += np.einsum("cij,fcj->fci", lin.S, f_damp[:, :, :3])
     out[:, :, 3:] += np.einsum("cij,fcj->fci", lin.S, f_damp[:, :, 3:])
@@ -275,9 +378,11 @@ def transmitted(lin: Linearisation, omega: np.ndarray, X: np.ndarray) -> np.ndar
 
 
 def frequency_response(system: SolvedSystem, frequencies_hz: Sequence[float] | np.ndarray, load: np.ndarray,
-                       point: str | None = None, *, dynamic: bool = True) -> Response:
-    """``solve(linearise(system, point, dynamic=dynamic), frequencies_hz, load)``."""
-    return solve(linearise(system, point, dynamic=dynamic), frequencies_hz, load)
+                       point: str | None = None, *, dynamic: bool = True,
+                       frequency_dependent: bool = True) -> Response:
+    """``solve(linearise(system, point, dynamic=dynamic, frequency_dependent=...), frequencies_hz, load)``."""
+    return solve(linearise(system, point, dynamic=dynamic, frequency_dependent=frequency_dependent), frequencies_hz,
+                 load)
 
 
 def amplitude_phase(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

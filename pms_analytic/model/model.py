@@ -15,6 +15,7 @@ from typing import Sequence
 import numpy as np
 
 from pms_analytic.model.curves import ZERO, Curve
+from pms_analytic.model.dynamic import DynamicLaw
 from pms_analytic.model.errors import ModelError  # noqa: F401  (re-exported: the error of every user mistake)
 from pms_analytic.model.options import CHOICES
 from pms_analytic.model.requirements import Requirement
@@ -45,6 +46,10 @@ class Mount:
         loss_factor_translational: structural damping along u, v, w (dimensionless eta:
             stiffness k (1 + i eta) in the frequency domain, ``pms frf``); None: not given.
         loss_factor_rotational: the same about u, v, w (None: not given).
+        frequency_dependent: per direction (u, v, w translational, u, v, w rotational) its
+            frequency-dependent stiffness (``pms_analytic.model.dynamic``: a table, a
+            hydraulic element or a Maxwell series) or None; where given it replaces the tangent
+            x dynamic_factor and the damping of that direction in ``pms modes`` and ``pms frf``.
     """
 
     name: str
@@ -57,10 +62,13 @@ class Mount:
     dynamic_factor: tuple[float, float, float, float, float, float] = (1.0,) * 6
     loss_factor_translational: tuple[float, float, float] | None = None
     loss_factor_rotational: tuple[float, float, float] | None = None
+    frequency_dependent: tuple[DynamicLaw | None, ...] = (None,) * 6
 
     def without_rotational(self) -> "Mount":
-        """The same mount with no rotational stiffness."""
-        return replace(self, rotational=(ZERO, ZERO, ZERO))
+        """The same mount with no rotational stiffness (and no frequency-dependent law about
+        its axes)."""
+        return replace(self, rotational=(ZERO, ZERO, ZERO),
+                       frequency_dependent=tuple(self.frequency_dependent[:3]) + (None,) * 3)
 
 
 @dataclass(frozen=True)
@@ -333,4 +341,6 @@ LIMITS: dict[str, Range] = {
     "rotational damping": Range("N m s/deg", 1e9, 1e-12),
     "loss factor": Range("", 10.0, 1e-9),
     "dynamic factor": Range("", 1e3, 1e-3),
+    "frequency": Range("Hz", 1e6, 1e-6),  # a dynamic stiffness table's frequencies
+    "time constant": Range("s", 1e6, 1e-9),  # a Maxwell branch's tau
 }

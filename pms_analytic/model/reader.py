@@ -21,6 +21,7 @@ import numpy as np
 
 from pms_analytic.model import units
 from pms_analytic.model.curves import ZERO, Curve, Pchip, five_range, linear, pchip, tabulated
+from pms_analytic.model import dynamic as dyn
 from pms_analytic.model.measured import BRANCHES, CurveDataError, Row, curve_points, parse_csv, rows_from_points
 from pms_analytic.model.model import LIMITS, LoadCase, Model, ModelError, Mount, Powertrain, Strut
 from pms_analytic.model.requirements import CG_COMPONENTS, DIRECTIONS as REQ_DIRECTIONS, FORCE_COMPONENTS, QUANTITIES, TABLES, Requirement
@@ -37,7 +38,10 @@ ORIGIN_TOL = 1e-9  #: |F(0)| up to this times the largest |force| counts as pass
 MAX_TEXT_BYTES = 32 * 2**20  #: a model, study or curve file larger than this is refused before it is read
 MAX_NAME_CHARS = 100  #: the longest name of a mount, strut or load case
 MOUNT_KEYS = {"name", "position", "orientation", "translational", "rotational", "damping", "dynamic_factor",
-              "loss_factor"}
+              "loss_factor", "dynamic_stiffness", "hydraulic", "maxwell"}
+TABLE_KEYS = {"file", "points", "amplitude"}  #: keys of one direction of [mount.dynamic_stiffness]
+HYDRAULIC_KEYS = {"direction", "k1", "k2", "fluid_mass", "fluid_damping", "rubber_damping"}
+MAXWELL_KEYS = {"direction", "branches", "k0"}
 
 
 class _Reader:
@@ -264,8 +268,138 @@ class _Reader:
         dyn = self._dynamic_factor(spec.get("dynamic_factor"), _join(where, "dynamic_factor"))
         lt, lr = self._damping(spec.get("loss_factor"), _join(where, "loss_factor"), (1.0, 1.0),
                                ("loss factor", "loss factor"))
+        freq = self._frequency_dependent(spec, where)
         return Mount(name or "", position, orientation, trans, rot, dt, dr, dyn,
-                     loss_factor_translational=lt, loss_factor_rotational=lr)
+                     loss_factor_translational=lt, loss_factor_rotational=lr, frequency_dependent=freq)
+
+    # -- frequency-dependent stiffness (pms_analytic.model.dynamic) -------------------------
+
+    def _frequency_dependent(self, spec: dict, where: str) -> tuple:
+        """Per direction (u v w ru rv rw) the law of ``dynamic_stiffness``, ``hydraulic`` or
+        ``maxwell``, or None; one law per direction (a strut's ``simplified`` does not inherit
+        mount1's)."""
+        out: list = [None] * 6
+        given: list[str] = [""] * 6
+
+        def put(i: int, law, at: str) -> None:
+            if out[i] is not None:
+                self.fail(at, f"direction {dyn.DIRECTIONS[i]} has a frequency-dependent stiffness already "
+                              f"({given[i]}): give one of dynamic_stiffness, hydraulic or maxwell per direction")
+            out[i], given[i] = law, at
+
+        if "dynamic_stiffness" in spec:
+            at = _join(where, "dynamic_stiffness")
+            table = self.table(spec["dynamic_stiffness"], at, set(dyn.DIRECTIONS))
+            for i, d in enumerate(dyn.DIRECTIONS):
+                if d in table:
+                    put(i, self._dynamic_table(table[d], _join(at, d), rotational=i >= 3), _join(at, d))
+        for key, parse in (("hydraulic", self._hydraulic), ("maxwell", self._maxwell)):
+            if key not in spec:
+                continue
+            items = spec[key] if isinstance(spec[key], list) else [spec[key]]
+            for j, item in enumerate(items):
+                at = _join(where, key) + (f"[{j}]" if isinstance(spec[key], list) else "")
+                i, law = parse(item, at)
+                put(i, law, at)
+        return tuple(out)
+
+    def _dynamic_table(self, value: Any, where: str, rotational: bool) -> dyn.DynamicTable:
+        spec = self.table(value, where, TABLE_KEYS)
+        forms = [k for k in ("file", "points") if k in spec]
+        if len(forms) != 1:
+            self.fail(where, "give exactly one of `file` (a CSV: frequency_Hz, stiffness, loss_angle_deg) or `points`")
+        at = _join(where, forms[0])
+        label, source = "", ""
+        try:
+            if forms[0] == "file":
+                source = self.string(spec["file"], at)
+                path = Path(source).expanduser()
+                path = path if path.is_absolute() else self.base / path
+                try:
+                    text = _regular_text(path)
+                except _Unreadable as exc:
+                    self.fail(at, f"{source}: cannot read the file ({path}): {exc}" if exc.os_error else f"{source}: {exc}")
+                label = f"{source}: "
+                rows = dyn.parse_table(text)
+            else:
+                pts = spec["points"]
+                if not isinstance(pts, list) or len(pts) < 2:
+                    self.fail(at, f"must be a list of at least two [frequency_Hz, stiffness, loss_angle_deg] rows, "
+                                  f"got {_show(pts)}")
+                n = len(pts[0]) if isinstance(pts[0], list) else 3
+                rows = dyn.rows_from_points([self.vector(p, f"{at}[{i}]", n if n in (3, 4) else 3)
+                                             for i, p in enumerate(pts)])
+            groups = dyn.table_curves(rows)
+        except dyn.TableDataError as exc:
+            self.fail(at, f"{label}{exc}")
+        k_q, x_q = ("rotational stiffness", "angle") if rotational else ("stiffness", "length")
+        k_unit, x_unit = (units.NM_PER_DEG, units.DEG) if rotational else (units.N_PER_MM, units.MM)
+        for r in rows:
+            for v, q in ((r.frequency, "frequency"), (r.stiffness, k_q)) + (((r.amplitude, x_q),) if r.amplitude else ()):
+                problem = LIMITS[q].problem(v, zero_allowed=False)
+                if problem:
+                    self.fail(at, f"{label}{r.where}: {problem}: outside the physical range of a {q} (docs/model-format.md)")
+        curves = tuple(dyn.TableCurve(np.array([r.frequency for r in g]), np.array([r.stiffness for r in g]) * k_unit,
+                                      np.array([r.loss_angle for r in g]) * units.DEG,
+                                      None if g[0].amplitude is None else g[0].amplitude * x_unit) for g in groups)
+        amplitude = None
+        if curves[0].amplitude is not None:
+            amps = [c.amplitude / x_unit for c in curves]
+            shown = "deg" if rotational else "mm"
+            if "amplitude" in spec:
+                a = self.number(spec["amplitude"], _join(where, "amplitude"), positive=True, quantity=x_q)
+                if not amps[0] * (1 - 1e-12) <= a <= amps[-1] * (1 + 1e-12):
+                    self.fail(_join(where, "amplitude"), f"{a:g} {shown} lies outside the table's amplitudes "
+                              f"({amps[0]:g} to {amps[-1]:g} {shown}): the table does not say how the mount behaves there")
+            else:
+                a = amps[0]  # the smallest amplitude: the small-vibration limit of a linear analysis
+            amplitude = min(max(a, amps[0]), amps[-1]) * x_unit
+        elif "amplitude" in spec:
+            self.fail(_join(where, "amplitude"), "the table has no amplitude column (one curve): remove this key")
+        return dyn.DynamicTable(curves, amplitude, source, rotational)
+
+    def _direction(self, spec: dict, where: str, allowed: tuple[str, ...]) -> int:
+        if "direction" not in spec:
+            self.fail(_join(where, "direction"), "required key is missing")
+        d = spec["direction"]
+        if not isinstance(d, str) or d not in allowed:
+            self.fail(_join(where, "direction"), f"must be one of {', '.join(allowed)}, got {_show(d)}")
+        return dyn.DIRECTIONS.index(d)
+
+    def _hydraulic(self, value: Any, where: str) -> tuple[int, dyn.Hydraulic]:
+        spec = self.table(value, where, HYDRAULIC_KEYS, ("direction", "k1", "k2", "fluid_mass"))
+        i = self._direction(spec, where, dyn.DIRECTIONS[:3])
+        k1, k2 = (self.number(spec[k], _join(where, k), positive=True, quantity="stiffness") * units.N_PER_MM
+                  for k in ("k1", "k2"))
+        m_f = self.number(spec["fluid_mass"], _join(where, "fluid_mass"), positive=True, quantity="mass")
+        c_f, c_r = (self.number(spec.get(k, 0.0), _join(where, k), nonneg=True, quantity="damping") * units.N_PER_MM
+                    for k in ("fluid_damping", "rubber_damping"))
+        return i, dyn.Hydraulic(k1, k2, m_f, c_f, c_r)
+
+    def _maxwell(self, value: Any, where: str) -> tuple[int, dyn.Maxwell]:
+        spec = self.table(value, where, MAXWELL_KEYS, ("direction", "branches"))
+        i = self._direction(spec, where, dyn.DIRECTIONS)
+        rot = i >= 3
+        k_unit, k_q = (units.NM_PER_DEG, "rotational stiffness") if rot else (units.N_PER_MM, "stiffness")
+        at = _join(where, "branches")
+        b = spec["branches"]
+        if not isinstance(b, list) or not b:
+            self.fail(at, f"must be a non-empty list of [k_i, tau_i] pairs ({'N m/deg' if rot else 'N/mm'}, s), "
+                          f"got {_show(b)}")
+        branches = []
+        for j, pair in enumerate(b):
+            k, tau = self.vector(pair, f"{at}[{j}]", 2)
+            if k < 0:
+                self.fail(f"{at}[{j}]", f"the branch stiffness must not be negative, got {k:g}")
+            self.in_range(k, f"{at}[{j}][0]", k_q)
+            if not tau > 0:
+                self.fail(f"{at}[{j}]", f"the time constant must be positive, got {tau:g} s")
+            self.in_range(tau, f"{at}[{j}][1]", "time constant", zero_allowed=False)
+            branches.append((k * k_unit, tau))
+        k0 = None
+        if "k0" in spec:
+            k0 = self.number(spec["k0"], _join(where, "k0"), nonneg=True, quantity=k_q) * k_unit
+        return i, dyn.Maxwell(tuple(branches), k0)
 
     def _dynamic_factor(self, value: Any, where: str) -> tuple[float, ...]:
         """Dynamic-to-static stiffness factors: { translational = f or [fu, fv, fw],

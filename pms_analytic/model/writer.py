@@ -27,6 +27,7 @@ import numpy as np
 
 from pms_analytic.model import units
 from pms_analytic.model.curves import Curve, Pchip
+from pms_analytic.model.dynamic import DIRECTIONS, DynamicTable, Hydraulic, Maxwell
 from pms_analytic.model.model import Model, Mount
 from pms_analytic.model.requirements import Requirement
 
@@ -191,11 +192,58 @@ def _mount_lines(m: Mount, head: str, named: bool, rotational: bool = True, keep
         loss.append(f"translational = {_vec(m.loss_factor_translational)}")
     if m.loss_factor_rotational is not None:
         loss.append(f"rotational = {_vec(m.loss_factor_rotational)}")
+    lines += _dynamic_lines(m, keep)
     if loss:
         lines.append("loss_factor = " + (keep.value("loss_factor", (m.loss_factor_translational, m.loss_factor_rotational),
                                                     old and (old.loss_factor_translational, old.loss_factor_rotational))
                                          or "{ " + ", ".join(loss) + " }"))
     return lines
+
+
+def _dynamic_lines(m: Mount, keep: _Keep) -> list[str]:
+    """The mount's frequency-dependent laws as ``dynamic_stiffness``, ``hydraulic`` and
+    ``maxwell`` inline tables in the file's units (a table unchanged by an edit as the file
+    wrote it, its path rebased; otherwise as inline points)."""
+    old = keep.old
+    laws = m.frequency_dependent
+    if all(law is None for law in laws):
+        return []
+    out = []
+    for key in ("dynamic_stiffness", "hydraulic", "maxwell"):
+        text = keep.value(key, laws, old and old.frequency_dependent)
+        if text is not None:
+            out.append(f"{key} = {text}")
+    if out:
+        return out
+    tables, hydraulic, maxwell = [], [], []
+    for i, law in enumerate(laws):
+        if law is None:
+            continue
+        d = DIRECTIONS[i]
+        ku = units.NM_PER_DEG if i >= 3 else units.N_PER_MM
+        if isinstance(law, DynamicTable):
+            xu = units.DEG if i >= 3 else units.MM
+            rows = []
+            for c in law.curves:
+                amp = [] if c.amplitude is None else [c.amplitude / xu]
+                rows += ["[" + ", ".join(_num(v) for v in [f, k / ku, a / units.DEG, *amp]) + "]"
+                         for f, k, a in zip(c.frequency_Hz, c.storage, c.loss_angle)]
+            amp_key = "" if law.amplitude is None else f", amplitude = {_num(law.amplitude / xu)}"
+            tables.append(f"{d} = {{ points = [{', '.join(rows)}]{amp_key} }}")
+        elif isinstance(law, Hydraulic):
+            hydraulic.append(f"{{ direction = {_str(d)}, k1 = {_num(law.k1 / ku)}, k2 = {_num(law.k2 / ku)}, "
+                             f"fluid_mass = {_num(law.fluid_mass)}, fluid_damping = {_num(law.fluid_damping / ku)}, "
+                             f"rubber_damping = {_num(law.rubber_damping / ku)} }}")
+        elif isinstance(law, Maxwell):
+            k0 = "" if law.k0 is None else f", k0 = {_num(law.k0 / ku)}"
+            branches = ", ".join(f"[{_num(k / ku)}, {_num(tau)}]" for k, tau in law.branches)
+            maxwell.append(f"{{ direction = {_str(d)}, branches = [{branches}]{k0} }}")
+    if tables:
+        out.append("dynamic_stiffness = { " + ", ".join(tables) + " }")
+    for key, items in (("hydraulic", hydraulic), ("maxwell", maxwell)):
+        if items:
+            out.append(f"{key} = " + (items[0] if len(items) == 1 else "[" + ", ".join(items) + "]"))
+    return out
 
 
 def _requirement_line(r: Requirement) -> tuple[str, str]:
