@@ -321,3 +321,30 @@ def test_extrapolated_frequencies_are_flagged():
     lin = linearise(analyse(parse_model(four_mounts(LAWS["table"]))))
     flags = extrapolated(lin, [1.0, 2.0, 50.0, 150.0, 400.0])
     assert flags[:, 0].tolist() == [True, False, False, False, True]
+
+
+# -- pms frf as a user runs it --------------------------------------------------------------------
+
+def _pms(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "pms.cli", *map(str, args)], cwd=cwd, capture_output=True, text=True,
+                          check=False, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
+
+
+def test_pms_frf_says_which_mounts_are_frequency_dependent_and_flags_extrapolation(tmp_path):
+    p = _pms("frf", EXAMPLE, "--force", 0, 0, 100, "--frequencies", "2,6.4,20,250", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert "engine w: hydraulic (notch 6.366 Hz, peak 13.87 Hz undamped)" in p.stdout
+    assert ("transmission w: table curves/transmission_w_dynamic.csv (5-200 Hz, amplitude 0.1 mm); EXTRAPOLATED at 2 "
+            "of 4 frequencies (2, 250 Hz)") in p.stdout
+    import json
+
+    p = _pms("frf", EXAMPLE, "--force", 0, 0, 100, "--frequencies", "2,6.4,20,250", "--format", "json", cwd=tmp_path)
+    out = json.loads(p.stdout)
+    fd = {(v["mount"], v["direction"]): v for v in out["frequency_dependent"]}
+    assert fd[("engine", "w")]["kind"] == "hydraulic" and fd[("engine", "w")]["extrapolated_Hz"] == []
+    assert fd[("transmission", "w")]["extrapolated_Hz"] == [2.0, 250.0]
+    const = json.loads(_pms("frf", EXAMPLE, "--force", 0, 0, 100, "--frequencies", "2,6.4,20,250", "--format", "json",
+                            "--constant-factor", cwd=tmp_path).stdout)
+    assert const["frequency_dependent"] == []
+    z, zc = np.array(out["cg"]["translation_mm"])[:, 2], np.array(const["cg"]["translation_mm"])[:, 2]
+    assert abs(z[1] / zc[1] - 1) > 0.05  # the hydraulic notch changes the answer near it

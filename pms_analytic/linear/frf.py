@@ -328,6 +328,35 @@ def variable_excess(lin: Linearisation, omega: np.ndarray) -> np.ndarray:
     return out
 
 
+@dataclass(frozen=True)
+class VariableSummary:
+    """What the output says about one frequency-dependent mount direction.
+
+    Attributes:
+        mount: the connection's name.
+        direction: 'u', 'v', 'w', 'ru', 'rv' or 'rw'.
+        kind: 'table', 'hydraulic' or 'maxwell'.
+        description: the law in words (a table's file and band, a hydraulic notch and peak).
+        extrapolated_Hz: the frequencies of the run outside a table's band (its end values
+            held there); empty for the closed-form laws.
+    """
+
+    mount: str
+    direction: str
+    kind: str
+    description: str
+    extrapolated_Hz: tuple[float, ...]
+
+
+def variable_summary(lin: Linearisation, frequencies_hz: Sequence[float] | np.ndarray) -> list[VariableSummary]:
+    """One ``VariableSummary`` per frequency-dependent direction of ``lin`` for a run at
+    ``frequencies_hz``."""
+    f = np.asarray(frequencies_hz, dtype=float).reshape(-1)
+    flags = extrapolated(lin, f)
+    return [VariableSummary(v.name, DIRECTIONS[v.direction], v.law.kind, v.law.describe(),
+                            tuple(float(x) for x in f[flags[:, i]])) for i, v in enumerate(lin.variable)]
+
+
 def extrapolated(lin: Linearisation, frequencies_hz: Sequence[float] | np.ndarray) -> np.ndarray:
     """(nf, nv) True where a frequency lies outside a frequency-dependent direction's table
     (its end values held there)."""

@@ -17,6 +17,7 @@ solve did not converge.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import functools
 import io
 import json
@@ -31,7 +32,7 @@ from pms_analytic.linear import excitation
 from pms_analytic.model import units
 from pms_analytic.model import tolerances as tol
 from pms_analytic.statics.analysis import STATIC, SolvedSystem, analyse
-from pms_analytic.linear.frf import STRUCTURAL, Linearisation, Response, linearise, solve
+from pms_analytic.linear.frf import STRUCTURAL, Linearisation, Response, linearise, solve, variable_summary
 from pms_analytic.model.model import LIMITS, Model, ModelError
 from pms_analytic.linear.modes import operating_modes
 from pms_analytic.model.options import Options
@@ -60,7 +61,10 @@ Frequencies: --frequencies 5,10,20 or 1:200:0.5 (Hz, the stop included); or --rp
 Operating point: the dead-weight equilibrium, or --case NAME's. Damping per mount: its
 loss_factor (structural, k (1 + i eta)) where the model gives one, else its viscous damping,
 given or the default the MJCF uses; the output says which. Stiffness: the tangent at the
-operating point times each mount's dynamic_factor (--no-dynamic: without).
+operating point times each mount's dynamic_factor (--no-dynamic: without); a mount direction
+with a dynamic stiffness table, a hydraulic element or a Maxwell series has its K*(w) instead
+(its damping included; a frequency outside a table is flagged extrapolated), unless
+--constant-factor (or --no-dynamic).
 
 --crosscheck: MuJoCo forced harmonically at three frequencies of the band asked for (the
 lowest, the one of the largest response per unit load, the highest), run to steady state
@@ -102,7 +106,11 @@ def add_command(sub) -> None:
     freq.add_argument("--rpm", type=functools.partial(value_list, what="rpm"), metavar="LIST",
                       help="engine speeds, rev/min: a list or START:STOP:STEP (with --order)")
     p.add_argument("--order", type=_positive, metavar="K", help="the excitation order with --rpm: f = K rpm / 60")
-    p.add_argument("--no-dynamic", action="store_true", help="ignore the mounts' dynamic_factor")
+    p.add_argument("--no-dynamic", action="store_true", help="ignore the mounts' dynamic_factor (and their "
+                                                             "frequency-dependent stiffness): the static tangent")
+    p.add_argument("--constant-factor", action="store_true",
+                   help="ignore the mounts' dynamic_stiffness tables, hydraulic and maxwell elements: tangent x "
+                        "dynamic_factor and loss_factor in every direction")
     p.add_argument("--format", choices=("text", "json", "csv"), default="text",
                    help="text: tables; json: every number; csv: one row per frequency (default: text)")
     p.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of standard output")
@@ -320,9 +328,11 @@ def need_inertia(model: Model) -> None:
                          "the powertrain's inertia ([Ixx, Iyy, Izz, Ixy, Ixz, Iyz], kg m^2)")
 
 
-def run_frf(system: SolvedSystem, point: str | None, exc: Excitation, *, dynamic: bool = True) -> FrfRun:
-    """The frequency response of ``system`` at ``point`` (None: the dead weight's) to ``exc``."""
-    lin = linearise(system, point, dynamic=dynamic)
+def run_frf(system: SolvedSystem, point: str | None, exc: Excitation, *, dynamic: bool = True,
+            frequency_dependent: bool = True) -> FrfRun:
+    """The frequency response of ``system`` at ``point`` (None: the dead weight's) to ``exc``
+    (``frequency_dependent``: the mounts' tables, hydraulic and Maxwell laws where given)."""
+    lin = linearise(system, point, dynamic=dynamic, frequency_dependent=frequency_dependent)
     response = solve(lin, exc.frequencies_Hz, exc.load)
     m = operating_modes(system, [point], dynamic=dynamic)[0]
     return FrfRun(system, lin.point, exc, lin, response, tuple(m.frequencies_Hz), m.stable)
@@ -404,6 +414,7 @@ def frf_dict(run: FrfRun, check: "FrfCrosscheck | None" = None) -> dict[str, Any
                        "parameters": exc.parameters},
         "damping": {"kind": damping_kind(run.lin), "mounts": damping_summary(run.lin)},
         "dynamic_factor_applied": run.lin.dynamic,
+        "frequency_dependent": [dataclasses.asdict(v) for v in variable_summary(run.lin, r.frequencies_Hz)],
         "struts": struts_text(run),
         "mode_frequencies_Hz": list(run.modes_Hz),
         "frequencies_Hz": r.frequencies_Hz.tolist(),
@@ -462,6 +473,25 @@ def peaks(run: FrfRun) -> list[tuple[str, float, float, float]]:
     return out
 
 
+def variable_lines(run: FrfRun) -> list[str]:
+    """The frequency-dependent mount directions of ``run`` and the frequencies outside their
+    tables, in words (none: no line)."""
+    summary = variable_summary(run.lin, run.response.frequencies_Hz)
+    if not summary:
+        return []
+    out = ["Frequency-dependent stiffness K*(w) instead of tangent x dynamic_factor and the damping above "
+           "(docs/vibration.md section 6):"]
+    for v in summary:
+        line = f"  {v.mount} {v.direction}: {v.description}"
+        if v.extrapolated_Hz:
+            n, total = len(v.extrapolated_Hz), run.response.frequencies_Hz.size
+            at = ", ".join(f"{x:g}" for x in v.extrapolated_Hz[:6]) + (", ..." if n > 6 else "")
+            line += (f"; EXTRAPOLATED at {n} of {total} frequencies ({at} Hz): outside the table, its end values "
+                     "held there (no data)")
+        out.append(line)
+    return out
+
+
 def frf_text(run: FrfRun, check: "FrfCrosscheck | None" = None) -> str:
     """The tables: the operating point, excitation, damping and modes, the peaks, the CG
     amplitudes and every mount's transmitted force amplitude per frequency."""
@@ -482,6 +512,7 @@ def frf_text(run: FrfRun, check: "FrfCrosscheck | None" = None) -> str:
             unit = "" if "loss_factor" in g else f" {g['unit']}"
             parts.append(f"{key} {g['kind']} {', '.join(f'{v:.4g}' for v in vals)}{unit}")
         lines.append(f"  {d['name']}: " + "; ".join(parts))
+    lines += variable_lines(run)
     lines.append("Modes (undamped, Hz): " + ", ".join(num(f, 3) for f in run.modes_Hz)
                  + ("" if run.stable else "  -- UNSTABLE operating point: the response is not meaningful"))
     if check is not None:
@@ -562,6 +593,8 @@ class FrfCrosscheck:
         dynamic: both sides carry the mounts' dynamic factors (MuJoCo: its slopes scaled by
             them about its operating deflections).
         printed_kinematics: the kinematics of the printed response ('' when none was given).
+        constant_factor: True when the model has frequency-dependent mounts, checked with
+            tangent x dynamic_factor there (MuJoCo does not carry those laws yet).
     """
 
     model: str
@@ -572,6 +605,7 @@ class FrfCrosscheck:
     rows: tuple[FrfCheck, ...]
     dynamic: bool = False
     printed_kinematics: str = ""
+    constant_factor: bool = False
 
     @property
     def all_agree(self) -> bool:
@@ -656,8 +690,11 @@ def frf_crosscheck(model: Model, options: Options, direction: np.ndarray, case: 
         raise ModelError(f"{model.source}: load case '{case}': the equilibrium did not converge")
     mj = build_system(model, strut=exact.strut, rotational=exact.rotational, strut_mass=exact.strut_mass)
     has_struts = system.assembly.n > 6
-    lin_mass = linearise(system, case, dynamic=dynamic, strut_mass=mj.strut_mass if has_struts else None)
-    lin_free = linearise(system, case, dynamic=dynamic)
+    # MuJoCo carries no frequency-dependent law yet: both sides use tangent x dynamic_factor there
+    lin_mass = linearise(system, case, dynamic=dynamic, strut_mass=mj.strut_mass if has_struts else None,
+                         frequency_dependent=False)
+    lin_free = linearise(system, case, dynamic=dynamic, frequency_dependent=False)
+    constant = bool(linearise(system, case, dynamic=dynamic).variable)
     dynamic = bool(lin_mass.dynamic)
     factors = slope_factors(system, mj) if dynamic else None
     direction = np.asarray(direction, dtype=complex).reshape(6)
@@ -712,7 +749,7 @@ def frf_crosscheck(model: Model, options: Options, direction: np.ndarray, case: 
                      f": largest difference {max(diffs.values()):.2e} ({'agree' if agree else 'DISAGREE'})")
     return FrfCrosscheck(model.name, STATIC if case is None else case, exact, mj.strut_mass if has_struts else 0.0,
                          structural, tuple(rows), dynamic,
-                         printed.system.options.kinematics if printed is not None else "")
+                         printed.system.options.kinematics if printed is not None else "", constant)
 
 
 def _quantities(names):
@@ -747,7 +784,10 @@ def checked_said(check: FrfCrosscheck) -> str:
                "deflections)" if check.dynamic else ", no dynamic factor")
             + (f", struts of MuJoCo's mass {check.strut_mass:.4g} kg on both sides (MuJoCo's struts need a mass; "
                "the printed ones are massless)" if check.strut_mass else "")
-            + (", loss factors as viscous eta k / w" if check.structural else ""))
+            + (", loss factors as viscous eta k / w" if check.structural else "")
+            + ("; the frequency-dependent mounts (tables, hydraulic, maxwell) as tangent x dynamic_factor with their "
+               "loss factor or damping on both sides: MuJoCo does not carry those laws yet" if check.constant_factor
+               else ""))
     return said
 
 
@@ -797,7 +837,8 @@ def cmd_frf(args, fail: Callable[[str], None]) -> int:
         print(f"error: {args.model}: load case '{args.case}': the equilibrium did not converge, so there is no "
               "operating point (pms solve gives the details)", file=sys.stderr)
         return EXIT_NOT_CONVERGED
-    run = run_frf(system, args.case, exc, dynamic=not args.no_dynamic)
+    run = run_frf(system, args.case, exc, dynamic=not args.no_dynamic,
+                  frequency_dependent=not args.constant_factor)
     bad = not_finite(run)
     if bad:
         print(f"error: {args.model}: {bad}; nothing written", file=sys.stderr)
