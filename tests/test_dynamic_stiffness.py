@@ -348,3 +348,61 @@ def test_pms_frf_says_which_mounts_are_frequency_dependent_and_flags_extrapolati
     assert const["frequency_dependent"] == []
     z, zc = np.array(out["cg"]["translation_mm"])[:, 2], np.array(const["cg"]["translation_mm"])[:, 2]
     assert abs(z[1] / zc[1] - 1) > 0.05  # the hydraulic notch changes the answer near it
+
+
+# -- pms fit-dynamic -------------------------------------------------------------------------------
+
+TRUE_SERIES = ((40.0, 0.05), (25.0, 0.005), (15.0, 0.0005))  #: (k_i N/mm, tau_i s)
+TRUE_K0 = 180.0  #: N/mm
+
+
+def _series_csv(path, k0=TRUE_K0, series=TRUE_SERIES):
+    """A table generated from a known Maxwell series, in N/mm and deg, at full precision."""
+    lines = ["# generated from a known Maxwell series", "frequency_Hz,stiffness,loss_angle_deg"]
+    for f in np.geomspace(1.0, 300.0, 25).tolist():
+        w = 2 * math.pi * f
+        k = k0 + sum(ki * 1j * w * t / (1 + 1j * w * t) for ki, t in series)
+        lines.append(f"{f!r},{k.real!r},{math.degrees(math.atan2(k.imag, k.real))!r}")
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_fit_dynamic_recovers_a_known_series_and_prints_its_model_lines(tmp_path):
+    import tomllib
+
+    _series_csv(tmp_path / "t.csv")
+    p = _pms("fit-dynamic", "t.csv", "--branches", 3, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    block = p.stdout[p.stdout.index("[mount.maxwell]"):]
+    got = tomllib.loads(block)["mount"]["maxwell"]
+    assert got["direction"] == "w"
+    assert got["k0"] == pytest.approx(TRUE_K0, rel=1e-6)
+    for (k, t), (kt, tt) in zip(got["branches"], sorted(TRUE_SERIES, key=lambda b: b[1])):
+        assert k == pytest.approx(kt, rel=1e-5) and t == pytest.approx(tt, rel=1e-5)
+    assert "RMS relative error" in p.stdout and p.stdout.count("\n") > 25  # one row per frequency
+    # pasted into a model it is read back as the same law
+    model = parse_model(BASE + block)
+    law = model.mounts[0].frequency_dependent[2]
+    assert isinstance(law, Maxwell) and law.k0 == pytest.approx(TRUE_K0 * N_PER_MM, rel=1e-6)
+
+
+def test_fit_dynamic_with_too_few_branches_says_how_far_it_misses(tmp_path):
+    _series_csv(tmp_path / "t.csv")
+    p = _pms("fit-dynamic", "t.csv", "--branches", 1, cwd=tmp_path)
+    assert p.returncode == 0
+    assert "the fit misses the table by up to" in p.stderr
+
+
+@pytest.mark.parametrize("args, message", [
+    (("none.csv", "--branches", 2), "none.csv: cannot read the file"),
+    (("t.csv", "--branches", 0), "argument --branches: must be 1 to 12, got 0"),
+    (("t.csv", "--branches", 2, "--amplitude", 0.5), "--amplitude 0.5: the table has no amplitude column"),
+    (("bad.csv", "--branches", 2), "bad.csv: line 3: the frequency -1 Hz must be above 0"),
+    (("two.csv", "--branches", 2), "2 frequencies cannot determine 2 branches and k0"),
+])
+def test_fit_dynamic_bad_input_is_one_line_and_exit_2(tmp_path, args, message):
+    _series_csv(tmp_path / "t.csv")
+    (tmp_path / "bad.csv").write_text("frequency_Hz,stiffness,loss_angle_deg\n1,100,5\n-1,120,6\n")
+    (tmp_path / "two.csv").write_text("frequency_Hz,stiffness,loss_angle_deg\n1,100,5\n10,120,6\n")
+    p = _pms("fit-dynamic", *args, cwd=tmp_path)
+    assert p.returncode == 2 and p.stdout == ""
+    assert p.stderr.count("\n") == 1 and message in p.stderr, p.stderr

@@ -8,7 +8,7 @@ module and one entry there).
     pms crosscheck MODEL [--case NAME]... [--strut ...] [--rotational ...] [--strut-mass KG]
               [--format text|json] [-o FILE]
     pms validate [--out validation/] [--models models/]
-    pms mjcf | simulate | modes | sweep | optimize | fit-curve | frf | animate ...  (pms CMD --help)
+    pms mjcf | simulate | modes | sweep | optimize | fit-curve | fit-dynamic | frf | animate ...  (pms CMD --help)
 
 Exit status of solve: 0 every case converged (and met the model's [requirements]); 3 some
 case did not converge (still printed, with converged false); 4 every case converged but a
@@ -53,7 +53,8 @@ from pms.studies.parallel import WorkerFault
 #: module of its command, so that ``pms solve`` never pays for the others' imports.
 COMMANDS: dict[str, tuple[str, ...]] = {
     "mujoco": ("mjcf", "simulate"), "modes": ("modes",), "sweep": ("sweep",),
-    "optimize": ("optimize",), "fit": ("fit-curve",), "frf": ("frf",), "animate": ("animate",)}
+    "optimize": ("optimize",), "fit": ("fit-curve",), "frf": ("frf",), "animate": ("animate",),
+    "dynamic": ("fit-dynamic",)}
 
 EXIT_OK, EXIT_DISAGREE, EXIT_USAGE, EXIT_NOT_CONVERGED, EXIT_REQUIREMENT, EXIT_UNFINISHED = 0, 1, 2, 3, 4, 5
 EXIT_SMALL_ANGLE = 6  #: solve: a paper-kinematics answer far beyond the small-angle range
