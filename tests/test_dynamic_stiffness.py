@@ -1,4 +1,4 @@
-"""Frequency-dependent mount stiffness (pms_analytic/model/dynamic.py, docs/vibration.md section 6):
+"""Frequency-dependent mount stiffness (pms_analytic/model/dynamic.py, docs/vibration.md section 8):
 the laws against their closed forms, the reader's checks and the writer's round trip, and the
 frequency response with them (pms_analytic/linear/frf.py) against the one-degree-of-freedom
 answer of a symmetric four-mount system.

@@ -1,5 +1,5 @@
 """Frequency-dependent mount stiffness: K*(w) of one mount direction (docs/vibration.md
-section 6, docs/model-format.md "Dynamic mounts").
+section 8, docs/model-format.md "Dynamic mounts").
 
 A rubber mount stiffens with frequency and its loss angle changes; a hydraulic mount has a
 notch and a peak around its inertia track's resonance.  Each law here gives the complex

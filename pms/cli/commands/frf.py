@@ -480,7 +480,7 @@ def variable_lines(run: FrfRun) -> list[str]:
     if not summary:
         return []
     out = ["Frequency-dependent stiffness K*(w) instead of tangent x dynamic_factor and the damping above "
-           "(docs/vibration.md section 6):"]
+           "(docs/vibration.md section 8):"]
     for v in summary:
         line = f"  {v.mount} {v.direction}: {v.description}"
         if v.extrapolated_Hz:
