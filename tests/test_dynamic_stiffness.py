@@ -406,3 +406,62 @@ def test_fit_dynamic_bad_input_is_one_line_and_exit_2(tmp_path, args, message):
     p = _pms("fit-dynamic", *args, cwd=tmp_path)
     assert p.returncode == 2 and p.stdout == ""
     assert p.stderr.count("\n") == 1 and message in p.stderr, p.stderr
+
+
+# -- modes with frequency-dependent stiffness, strain energy per mount ----------------------------
+
+def _bounce_root(kstar, f0: float) -> float:
+    """The f with 4 Re K*(2 pi f) = m (2 pi f)^2, by bisection around the iterated answer."""
+    from scipy.optimize import brentq
+
+    def g(f):
+        w = 2 * math.pi * f
+        return 4 * kstar(np.array([w]))[0].real - MASS * w * w
+    return brentq(g, 0.8 * f0, 1.2 * f0, xtol=1e-13)
+
+
+def _kstar(law: str):
+    kw = KW * N_PER_MM
+    if law == "hydraulic":
+        def k(w):
+            D = 40e3 + 1j * w * 300.0 - w * w * 25.0
+            return kw + 150e3 * D / (D + 150e3) - 150e3 * 40e3 / 190e3 + 1j * w * 50.0
+        return k
+    return lambda w: kw + sum(ki * 1j * w * t / (1 + 1j * w * t) for ki, t in ((60e3, 0.02), (30e3, 0.002)))
+
+
+@pytest.mark.parametrize("law", ["hydraulic", "maxwell"])
+def test_the_bounce_mode_solves_at_its_own_frequency(law):
+    """Four symmetric mounts: the bounce mode is the root of 4 Re K*(w) = m w^2 and its damping ratio
+    Im K* / (2 Re K*) there; fore-aft keeps the loss factor 0.2 of its constant factor: zeta = 0.1."""
+    from pms_analytic.linear.modal_energy import TOL_HZ, dynamic_modes
+
+    dm = dynamic_modes(analyse(parse_model(four_mounts(LAWS[law]))))
+    j = dm.dominant.index("z")
+    want = _bounce_root(_kstar(law), dm.frequencies_Hz[j])
+    assert abs(dm.frequencies_Hz[j] - want) < 10 * TOL_HZ and all(dm.converged)
+    k = _kstar(law)(np.array([2 * math.pi * want]))[0]
+    assert dm.damping_ratio[j] == pytest.approx(k.imag / (2 * k.real), rel=1e-5)
+    x = dm.dominant.index("x")
+    assert dm.damping_ratio[x] == pytest.approx(0.1, rel=1e-12)
+    assert dm.frequencies_Hz[x] == pytest.approx(dm.constant_Hz[x], abs=1e-9)  # no law along u
+    assert dm.energy.strain_energy_percent[j, :, 2].tolist() == pytest.approx([25.0] * 4, rel=1e-9)
+
+
+def test_strain_energy_shares_of_the_symmetric_modes():
+    """Bounce: each mount's w 25 %. Roll about x: per mount k_w b^2 / (4 (k_w b^2 + k_ru)) in w and
+    k_ru / (4 (k_w b^2 + k_ru)) in ru (the slopes with the dynamic factor 1.4 on translation); every mode
+    sums to 100 %; the bounce shape (z 1 mm) deflects every mount 1 mm along w."""
+    from pms_analytic.linear.modal_energy import constant_energy
+    from pms_analytic.linear.modes import operating_modes
+
+    system = analyse(parse_model(four_mounts("")))
+    m = operating_modes(system, [None])[0]
+    e = constant_energy(system, None, m)
+    assert np.nansum(e.strain_energy_percent, axis=(1, 2)).tolist() == pytest.approx([100.0] * 6, rel=1e-12)
+    z, rx = m.dominant.index("z"), m.dominant.index("rx")
+    assert e.strain_energy_percent[z, :, 2].tolist() == pytest.approx([25.0] * 4, rel=1e-12)
+    assert np.abs(e.amplitude[z, :, 2]).tolist() == pytest.approx([1.0] * 4, rel=1e-12)
+    kw, kru = 1.4 * KW * N_PER_MM * B * B, 2.0 * 180.0 / math.pi
+    assert e.strain_energy_percent[rx, :, 2].tolist() == pytest.approx([25.0 * kw / (kw + kru)] * 4, rel=1e-9)
+    assert e.strain_energy_percent[rx, :, 3].tolist() == pytest.approx([25.0 * kru / (kw + kru)] * 4, rel=1e-9)
