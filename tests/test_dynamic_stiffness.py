@@ -465,3 +465,23 @@ def test_strain_energy_shares_of_the_symmetric_modes():
     kw, kru = 1.4 * KW * N_PER_MM * B * B, 2.0 * 180.0 / math.pi
     assert e.strain_energy_percent[rx, :, 2].tolist() == pytest.approx([25.0 * kw / (kw + kru)] * 4, rel=1e-9)
     assert e.strain_energy_percent[rx, :, 3].tolist() == pytest.approx([25.0 * kru / (kw + kru)] * 4, rel=1e-9)
+
+
+def test_pms_modes_gives_the_modes_at_their_own_frequency_beside_the_constant_factor_ones(tmp_path):
+    import json
+
+    p = _pms("modes", EXAMPLE, "--format", "json", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    out = json.loads(p.stdout)
+    const = out["operating_points"][0]["frequencies_Hz"]
+    dyn = out["frequency_dependent_modes"]["static"]
+    assert sorted(dyn["constant_factor_Hz"]) == pytest.approx(const, rel=1e-12)
+    assert all(dyn["converged"]) and dyn["frequencies_Hz"] == sorted(dyn["frequencies_Hz"])
+    assert all(0 < z < 0.5 for z in dyn["damping_ratio"])
+    shares = np.array([m["strain_energy_percent"] for m in out["mode_energy"]["static"]["mounts"]])  # (nc, 6, 6)
+    assert shares.sum(axis=(0, 2)).tolist() == pytest.approx([100.0] * 6, rel=1e-9)
+    text = _pms("modes", EXAMPLE, cwd=tmp_path).stdout
+    assert "Modes at the stiffness of their own frequency" in text and "Strain energy per mount and direction" in text
+    assert "Mount deflection per mode" in text
+    plain = json.loads(_pms("modes", EXAMPLE, "--format", "json", "--constant-factor", cwd=tmp_path).stdout)
+    assert "frequency_dependent_modes" not in plain and plain["operating_points"] == out["operating_points"]

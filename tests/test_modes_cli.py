@@ -23,7 +23,9 @@ PAPER_HZ = {"paper": ["5.262", "7.500", "8.862", "11.085", "13.853", "14.313"],
 TOP_KEYS = {"model", "options", "operating_points",
             # beyond the brief's list, pinned as built: the file, whether dynamic_factor was
             # applied, and how the struts are treated
-            "source", "dynamic_factor_applied", "struts"}
+            "source", "dynamic_factor_applied", "struts",
+            # per operating point, each mount direction's strain-energy share and deflection per mode
+            "mode_energy"}
 POINT_KEYS = {"name", "stable", "frequencies_Hz", "ked_percent", "modes",
               "eigenvalue_imaginary_part"}  # the last: beyond the brief's list, as built
 MODE_KEYS = {"frequency_Hz", "shape", "dominant", "decoupling_percent"}
@@ -184,6 +186,8 @@ def test_the_crank_axis_does_not_enter_the_statics(path, tmp_path):
     (tmp_path / "with").mkdir()
     (tmp_path / "without").mkdir()
     (tmp_path / "with" / "m.toml").write_text(text)
+    for d in ("with", "without"):  # a model's CSV files are read relative to it
+        (tmp_path / d / "curves").symlink_to(path.parent / "curves")
     (tmp_path / "without" / "m.toml").write_text(
         "".join(line for line in text.splitlines(keepends=True) if not line.startswith("crank_axis")))
     for kinematics in ("paper", "exact"):

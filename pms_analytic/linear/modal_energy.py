@@ -32,8 +32,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pms_analytic.linear.frf import PINV_RCOND, Linearisation, dynamic_stiffness, linearise, variable_excess
-from pms_analytic.linear.modes import COORDINATES, NP, Modes, ked, operating_modes, shapes_field_units
+from pms_analytic.linear.frf import (
+    PINV_RCOND,
+    Linearisation,
+    dynamic_stiffness,
+    linearise,
+    variable_excess,
+)
+from pms_analytic.linear.modes import (
+    COORDINATES,
+    NP,
+    Modes,
+    ked,
+    operating_modes,
+    shapes_field_units,
+)
 from pms_analytic.model.units import DEG, MM
 
 TOL_HZ = 1e-6  #: a mode's frequency is converged when an iteration moves it less than this

@@ -57,6 +57,9 @@ def add_command(sub) -> None:
     add_option(p, "kinematics")
     p.add_argument("--no-dynamic", action="store_true",
                    help="ignore the mounts' dynamic_factor (use the static tangent stiffness)")
+    p.add_argument("--constant-factor", action="store_true",
+                   help="leave out the modes at the stiffness of their own frequency (the mounts' dynamic_stiffness "
+                        "tables, hydraulic and maxwell laws): the constant-factor modes only")
     p.add_argument("--format", choices=("text", "json", "csv"), default="text",
                    help="text: the tables of a report; json: every number; csv: one row per operating point "
                         "and mode (default: text)")
@@ -184,8 +187,78 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
             for r in [header, ["-" * w for w in widths]] + rows]
 
 
+def mode_extras(system: SolvedSystem, names: Sequence[str | None], points: list[Modes], dynamic: bool,
+                massless: bool, frequency_dependent: bool) -> dict[str, Any]:
+    """Per operating point name: 'energy' (``modal_energy.constant_energy`` of its modes;
+    massless struts only) and 'dynamic' (``modal_energy.dynamic_modes``, when some mount has
+    a frequency-dependent law, ``dynamic`` and ``frequency_dependent``)."""
+    from pms_analytic.linear.modal_energy import constant_energy, dynamic_modes
+
+    laws = any(law is not None for c in system.assembly.conns for law in c.mount.frequency_dependent)
+    out: dict[str, Any] = {}
+    for point, m in zip(names, points):
+        out[m.name] = {"energy": constant_energy(system, point, m, dynamic=dynamic) if massless else None,
+                       "dynamic": dynamic_modes(system, point) if laws and dynamic and frequency_dependent and massless
+                       else None}
+    return out
+
+
+def _energy_dict(e) -> dict[str, Any]:
+    return {"mounts": [{"name": n, "strain_energy_percent": e.strain_energy_percent[:, c].tolist(),
+                        "deflection": {"translation_mm": e.amplitude[:, c, :3].tolist(),
+                                       "rotation_deg": e.amplitude[:, c, 3:].tolist()}}
+                       for c, n in enumerate(e.mounts)],
+            "layout": "per mount: [mode][u, v, w (translational), u, v, w (rotational)]; the deflections of the mode "
+                      "shape as printed (largest CG component 1 mm or 1 deg)"}
+
+
+def extras_dict(extra: dict[str, Any]) -> dict[str, Any]:
+    """The JSON keys of ``mode_extras``: ``mode_energy`` and ``frequency_dependent_modes``
+    per operating point."""
+    out: dict[str, Any] = {"mode_energy": {k: _energy_dict(v["energy"]) for k, v in extra.items() if v["energy"]}}
+    dyn = {k: v["dynamic"] for k, v in extra.items() if v["dynamic"] is not None}
+    if dyn:
+        out["frequency_dependent_modes"] = {
+            k: {"frequencies_Hz": list(d.frequencies_Hz), "constant_factor_Hz": list(d.constant_Hz),
+                "damping_ratio": list(d.damping_ratio), "iterations": list(d.iterations),
+                "converged": list(d.converged), "dominant": list(d.dominant), "ked_percent": d.ked_percent.tolist(),
+                "shapes": d.shapes.tolist(), "energy": _energy_dict(d.energy)} for k, d in dyn.items()}
+    return out
+
+
+def energy_lines(e, title: str) -> list[str]:
+    """The strain-energy shares (mount directions holding at least 0.05 % in some mode) and
+    every mount's translational deflection per mode, as text."""
+    lines = ["", f"Strain energy per mount and direction (% of the mode's mount strain energy){title}"]
+    rows = []
+    for c, name in enumerate(e.mounts):
+        for k, d in enumerate(("u", "v", "w", "ru", "rv", "rw")):
+            col = e.strain_energy_percent[:, c, k]
+            if np.nanmax(np.abs(col)) >= 0.05:
+                rows.append([f"{name} {d}", *(num(v, 1) for v in col)])
+    lines += _table(["mount", *(f"{j + 1}" for j in range(6))], rows)
+    lines += ["", "Mount deflection per mode (mm along u, v, w; the shapes as printed)"]
+    lines += _table(["mount", *(f"{j + 1}" for j in range(6))],
+                    [[n, *("/".join(num(v, 2) for v in e.amplitude[j, c, :3]) for j in range(6))]
+                     for c, n in enumerate(e.mounts)])
+    return lines
+
+
+def dynamic_lines(d) -> list[str]:
+    """The modes at the stiffness of their own frequency beside the constant-factor ones."""
+    lines = ["", "Modes at the stiffness of their own frequency (frequency-dependent mounts; iterated to 1e-6 Hz; "
+                 "damping ratio from the complex eigenvalue, docs/vibration.md section 9)"]
+    lines += _table(["mode", "f (Hz)", "constant factor (Hz)", "change (%)", "damping ratio (%)", "dominant",
+                     "iterations"],
+                    [[str(j + 1), num(f, 3), num(c, 3), num(100 * (f / c - 1), 2) if c > 0 else "-",
+                      num(100 * z, 2), dom, str(n) + ("" if ok else " NOT CONVERGED")]
+                     for j, (f, c, z, dom, n, ok) in enumerate(zip(d.frequencies_Hz, d.constant_Hz, d.damping_ratio,
+                                                                   d.dominant, d.iterations, d.converged))])
+    return lines + energy_lines(d.energy, " at each mode's own frequency")
+
+
 def modes_text(system: SolvedSystem, points: list[Modes], dynamic: bool,
-               struts: list[StrutModes] | None = None, check=None) -> str:
+               struts: list[StrutModes] | None = None, check=None, extra: dict[str, Any] | None = None) -> str:
     """The tables an engineer pastes into a report: per operating point, the frequencies,
     dominant coordinate and decoupling, the KED matrix, the mode shapes and the TRA (and the
     struts' own modes, ``struts``; the MuJoCo check, ``check``, at the end)."""
@@ -226,6 +299,11 @@ def modes_text(system: SolvedSystem, points: list[Modes], dynamic: bool,
         if m.complex_part > 1e-9:
             lines.append(f"note: the tangent stiffness is not symmetric here (eigenvalues with a relative imaginary "
                          f"part of {m.complex_part:.2g}; the real parts are reported)")
+        more = (extra or {}).get(m.name, {})
+        if more.get("energy") is not None:
+            lines += energy_lines(more["energy"], "")
+        if more.get("dynamic") is not None:
+            lines += dynamic_lines(more["dynamic"])
         lines.append("")
     if check is not None:
         lines += check_text(check)
@@ -323,12 +401,13 @@ def cmd_modes(args) -> int:
     else:
         points = operating_modes(system, names, dynamic=dynamic)
     check = _crosscheck(system, args.strut_mass, dynamic, points, struts) if args.crosscheck else None
+    extra = mode_extras(system, names, points, dynamic, args.strut_mass is None, not args.constant_factor)
     if args.format == "json":
-        text = json.dumps(modes_dict(system, points, dynamic, struts, check), indent=2) + "\n"
+        text = json.dumps({**modes_dict(system, points, dynamic, struts, check), **extras_dict(extra)}, indent=2) + "\n"
     elif args.format == "csv":
         text = modes_csv(points, check)
     else:
-        text = modes_text(system, points, dynamic, struts, check)
+        text = modes_text(system, points, dynamic, struts, check, extra)
     if args.plot:
         write_output(args.plot, plot_shapes(system, points), inputs=model_inputs(args.model) + ([args.output] if args.output else []))
         print(f"pms modes: mode shapes of {', '.join(m.name for m in points)} written to {args.plot}", file=sys.stderr)
