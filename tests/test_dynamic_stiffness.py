@@ -68,6 +68,19 @@ def test_hydraulic_undamped_notch_and_peak():
     assert path.min() < 1e-3 * k2
 
 
+def test_hydraulic_force_on_the_body_lacks_the_fluid_inertia_force():
+    """Ground side k1 (k2 + i w c_f) / (D + k1) = powertrain side k1 D / (D + k1) + m_f w^2 k1 / (D + k1)
+    (the fluid body's equation of motion); both are the static tangent at 0 Hz."""
+    h = hydraulic()
+    k1, k2, cf = K1 * N_PER_MM, K2 * N_PER_MM, CF * N_PER_MM
+    w = np.array([0.0, 10.0, 40.0, 87.0, 300.0])
+    D = k2 + 1j * w * cf - w * w * MF
+    y = k1 / (D + k1)  # the fluid body's motion per unit deflection
+    diff = h.value(w, 2e5).stiffness - h.transfer(w, 2e5)
+    assert np.abs(diff + MF * w * w * y).max() < LAW * k1  # value - transfer = -(-m_f w^2 y)
+    assert h.transfer(np.array([0.0]), 2e5)[0] == pytest.approx(2e5, rel=LAW)
+
+
 def test_hydraulic_closed_form_at_any_frequency():
     h = hydraulic()
     k1, k2, cf, cr = K1 * N_PER_MM, K2 * N_PER_MM, CF * N_PER_MM, CR * N_PER_MM
@@ -271,8 +284,9 @@ LAWS = {
 @pytest.mark.parametrize("law", sorted(LAWS))
 def test_four_symmetric_mounts_bounce_as_one_mass_on_4_k_star(law, kinematics):
     """z / F = 1 / (4 K*(w) - m w^2) with K* the law's (the tangent 150 N/mm under the hydraulic and Maxwell
-    elements; the table alone), and each mount transmitting K*(w) z; the dynamic factor and loss factor of w
-    are replaced by the law."""
+    elements; the table alone), and each mount transmitting K*(w) z to the body (a hydraulic mount: its
+    ground side, K* less the fluid's inertia force); the dynamic factor and loss factor of w are replaced by
+    the law."""
     model = parse_model(four_mounts(LAWS[law]))
     lin = linearise(analyse(model, kinematics=kinematics))
     f = np.geomspace(0.5, 200.0, 60)
@@ -290,8 +304,11 @@ def test_four_symmetric_mounts_bounce_as_one_mass_on_4_k_star(law, kinematics):
     z = 100.0 / (4 * kstar - MASS * w ** 2)
     err = np.abs(r.cg_translation[:, 2] - z).max() / np.abs(z).max()
     assert err < CLOSED_FORM
+    transfer = kstar
+    if law == "hydraulic":  # the force on the body: the fluid path's ground side, k1 (k2 + i w c_f) / (D + k1)
+        transfer = kw - k1 * k2 / (k1 + k2) + 1j * w * cr + k1 * (k2 + 1j * w * cf) / (D + k1)
     for c in range(4):
-        assert np.abs(r.transmitted[:, c, 2] - kstar * z).max() < CLOSED_FORM * np.abs(kstar * z).max()
+        assert np.abs(r.transmitted[:, c, 2] - transfer * z).max() < CLOSED_FORM * np.abs(transfer * z).max()
     assert [v.label for v in lin.variable] == [f"m{i} w" for i in range(4)]
     assert all(d.frequency_dependent[2] == law for d in lin.damping)
 

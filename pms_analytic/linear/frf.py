@@ -44,7 +44,9 @@ has the complex stiffness K*(w) of its law instead of slope x dynamic_factor (1 
     Z(w) = K_T + i H + i w C - w^2 M + sum_v (K*_v(w) - k_v) d_v^T d_v
 
 (H and C leave that direction out), and its transmitted force is the spring's G X plus
-S_c e_j (K*_v(w) - k_v) d_v X.  A hydraulic or Maxwell law adds to the static tangent (the
+S_c e_j (T_v(w) - k_v) d_v X, with T_v the law's force on the body per unit deflection
+(``law.transfer``: K* itself for a table or a Maxwell series; for a hydraulic mount the
+ground side of the fluid path, which lacks the fluid's inertia force).  A hydraulic or Maxwell law adds to the static tangent (the
 curve's slope at the operating point without the dynamic factor); a table is the whole
 mount.  Only with ``dynamic`` (``--no-dynamic``: the static tangent alone everywhere).
 
@@ -390,16 +392,16 @@ def solve(lin: Linearisation, frequencies_hz: Sequence[float] | np.ndarray, load
 
 def transmitted(lin: Linearisation, omega: np.ndarray, X: np.ndarray) -> np.ndarray:
     """(nf, nc, 6) force (N) and moment (N m) of every connection on the side it is fixed to,
-    PCS, at the responses X (nf, n) at ``omega`` (nf,) rad/s: G X + S diag(i w c + i eta k) D X."""
+    PCS, at the responses X (nf, n) at ``omega`` (nf,) rad/s: G X + S diag(i w c + i eta k) D X,
+    a frequency-dependent direction's force on the body (``law.transfer``) in place of its spring's."""
     e = np.einsum("cjn,fn->fcj", lin.D, X)  # deflection amplitudes (nf, nc, 6)
     c = np.array([d.viscous for d in lin.damping]).reshape(len(lin.names), 6)
     eta = np.array([d.loss_factor for d in lin.damping]).reshape(len(lin.names), 6)
     w = np.asarray(omega, dtype=float)[:, None, None]
     f_damp = 1j * (w * c[None] + (eta * lin.slopes)[None]) * e  # LCS
-    if lin.variable:
-        excess = variable_excess(lin, np.asarray(omega, dtype=float).reshape(-1))
-        for i, v in enumerate(lin.variable):
-            f_damp[:, v.connection, v.direction] += excess[:, i] * e[:, v.connection, v.direction]
+    for v in lin.variable:  # the force on the body: a hydraulic mount's ground side (``law.transfer``)
+        excess = v.law.transfer(np.asarray(omega, dtype=float).reshape(-1), v.tangent) - v.in_K
+        f_damp[:, v.connection, v.direction] += excess * e[:, v.connection, v.direction]
     out = np.einsum("cjn,fn->fcj", lin.G, X)
     out[:, :, :3] += np.einsum("cij,fcj->fci", lin.S, f_damp[:, :, :3])
     out[:, :, 3:] += np.einsum("cij,fcj->fci", lin.S, f_damp[:, :, 3:])

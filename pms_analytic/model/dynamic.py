@@ -20,7 +20,9 @@ quantity a rig measures: a force Re(K* e e^{i w t}) for a deflection Re(e e^{i w
       K_h(w) = k1 D / (D + k1) - k1 k2 / (k1 + k2) + i w c_r
 
   to the static tangent (K_h(0) = 0; w -> inf with the track blocked: k1 - k1 k2/(k1 + k2)
-  = k1^2 / (k1 + k2), plus i w c_r).  Undamped, the fluid path's stiffness is zero (a notch)
+  = k1^2 / (k1 + k2), plus i w c_r).  That is the force on the powertrain's side per unit
+  deflection (``value``, what the equations of motion need); the force on the body, the
+  ground side of the fluid path (``transfer``), lacks the fluid's inertia force.  Undamped, the fluid path's stiffness is zero (a notch)
   at w^2 = k2 / m_f and infinite (a peak) at w^2 = (k1 + k2) / m_f.
 - ``Maxwell``: a generalised Maxwell series (springs k_i in series with dashpots of time
   constant tau_i, in parallel): k0 + sum_i k_i i w tau_i / (1 + i w tau_i); k0 is the static
@@ -153,6 +155,11 @@ class DynamicTable:
         ks, kd, out = self.storage_and_loss(f)
         return DynamicValue(ks * (1.0 + 1j * np.tan(kd)), out)
 
+    def transfer(self, omega: np.ndarray, tangent: float = 0.0) -> np.ndarray:
+        """The force on the body per unit deflection: ``value`` (a rig's table is the force at
+        its fixed base)."""
+        return self.value(omega, tangent).stiffness
+
     def describe(self) -> str:
         """In words, for the output."""
         unit = "deg" if self.rotational else "mm"
@@ -195,6 +202,18 @@ class Hydraulic:
         k = tangent + self.element(omega)
         return DynamicValue(k, np.zeros(k.shape, dtype=bool))
 
+    def transfer(self, omega: np.ndarray, tangent: float = 0.0) -> np.ndarray:
+        """The force on the body (the ground side) per unit deflection, N/m: the main rubber's
+        ``tangent`` - k1 k2 / (k1 + k2) + i w c_r plus the fluid path's ground side,
+        k1 (k2 + i w c_f) / (D + k1); it differs from ``value`` (the force on the powertrain's
+        side) by the fluid's inertia force m_f w^2 k1 / (D + k1)."""
+        w = np.asarray(omega, dtype=float).reshape(-1)
+        k1, k2 = self.k1, self.k2
+        D = k2 + 1j * w * self.fluid_damping - w * w * self.fluid_mass
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ground = k1 * (k2 + 1j * w * self.fluid_damping) / (D + k1)
+        return tangent - k1 * k2 / (k1 + k2) + 1j * w * self.rubber_damping + ground
+
     @property
     def notch_Hz(self) -> float:
         """The undamped notch sqrt(k2 / m_f) / (2 pi), Hz."""
@@ -236,6 +255,10 @@ class Maxwell:
         base = self.k0 if self.k0 is not None else tangent
         k = base + self.series(omega)
         return DynamicValue(k, np.zeros(k.shape, dtype=bool))
+
+    def transfer(self, omega: np.ndarray, tangent: float = 0.0) -> np.ndarray:
+        """The force on the body per unit deflection: ``value`` (massless branches)."""
+        return self.value(omega, tangent).stiffness
 
     def describe(self) -> str:
         """In words, for the output."""
