@@ -70,7 +70,7 @@ def cmd_fit_dynamic(args) -> int:
         rows = curves[0]
     else:
         want = amps[0] if args.amplitude is None else args.amplitude
-        match = [g for g in curves if math.isclose(g[0].amplitude, want, rel_tol=1e-9)]
+        match = [g for g, a in zip(curves, amps) if a is not None and math.isclose(a, want, rel_tol=1e-9)]
         if not match:
             raise ModelError(f"{args.csv}: --amplitude {want:g}: the table's amplitudes are "
                              f"{', '.join(f'{a:g}' for a in amps)} {x_shown}; fit one of them")
@@ -82,6 +82,7 @@ def cmd_fit_dynamic(args) -> int:
     f = np.array([r.frequency for r in rows])
     K = np.array([r.stiffness * (1 + 1j * math.tan(math.radians(r.loss_angle))) for r in rows]) * k_unit
     fit = dyn.fit_maxwell(f, K, args.branches)
+    k0 = float(fit.law.k0 or 0.0)  # always given by a fit
     err = fit.relative_error
     amp = "" if amps[0] is None else f", the curve of amplitude {rows[0].amplitude:g} {x_shown}"
     out = [(f"Maxwell series fitted to {args.csv} ({n} frequencies{amp}): K*(w) = k0 + sum_i k_i i w tau_i / "
@@ -103,7 +104,7 @@ def cmd_fit_dynamic(args) -> int:
             "# tangent x dynamic_factor and damping in pms modes and pms frf",
             "[mount.maxwell]",
             f'direction = "{args.direction}"',
-            f"k0 = {fit.law.k0 / k_unit:.10g}  # {shown}: the fitted stiffness at 0 Hz",
+            f"k0 = {k0 / k_unit:.10g}  # {shown}: the fitted stiffness at 0 Hz",
             "branches = [" + ", ".join(f"[{k / k_unit:.10g}, {tau:.10g}]" for k, tau in fit.law.branches)
             + f"]  # [k_i {shown}, tau_i s]"]
     print("\n".join(out))
