@@ -59,7 +59,8 @@ def static_imbalance(model, res) -> float:
 
 #: the models whose static deflections all stay in the linear range (the paper's example and
 #: the two five-range models): their static step must be the paper's, bit for bit
-LINEAR_RANGE_MODELS = ("shangguan2011", "longitudinal_4mount", "transverse_3mount_inclined")
+LINEAR_RANGE_MODELS = ("shangguan2011", "longitudinal_4mount", "transverse_3mount_inclined",
+                       "transverse_3mount_hydraulic")  # the inclined layout with dynamic mounts: the same statics
 
 
 @pytest.mark.parametrize("path", MODELS, ids=[p.stem for p in MODELS])
