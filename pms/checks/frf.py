@@ -74,6 +74,8 @@ class FrfCrosscheck:
         dynamic: both sides carry the mounts' dynamic factors (MuJoCo: its slopes scaled by
             them about its operating deflections).
         printed_kinematics: the kinematics of the printed response ('' when none was given).
+        constant_factor: True when the model has frequency-dependent mounts, checked with
+            tangent x dynamic_factor there (MuJoCo does not carry those laws yet).
     """
 
     model: str
@@ -84,6 +86,7 @@ class FrfCrosscheck:
     rows: tuple[FrfCheck, ...]
     dynamic: bool = False
     printed_kinematics: str = ""
+    constant_factor: bool = False
 
     @property
     def all_agree(self) -> bool:
@@ -166,8 +169,11 @@ def frf_crosscheck(model: Model, options: Options, direction: np.ndarray, case: 
         raise ModelError(f"{model.source}: load case '{case}': the equilibrium did not converge")
     mj = build_system(model, strut=exact.strut, rotational=exact.rotational, strut_mass=exact.strut_mass)
     has_struts = system.assembly.n > 6
-    lin_mass = linearise(system, case, dynamic=dynamic, strut_mass=mj.strut_mass if has_struts else None)
-    lin_free = linearise(system, case, dynamic=dynamic)
+    # MuJoCo carries no frequency-dependent law yet: both sides use tangent x dynamic_factor there
+    lin_mass = linearise(system, case, dynamic=dynamic, strut_mass=mj.strut_mass if has_struts else None,
+                         frequency_dependent=False)
+    lin_free = linearise(system, case, dynamic=dynamic, frequency_dependent=False)
+    constant = bool(linearise(system, case, dynamic=dynamic).variable)
     dynamic = bool(lin_mass.dynamic)
     factors = slope_factors(system, mj) if dynamic else None
     direction = np.asarray(direction, dtype=complex).reshape(6)
@@ -222,7 +228,7 @@ def frf_crosscheck(model: Model, options: Options, direction: np.ndarray, case: 
                      f": largest difference {max(diffs.values()):.2e} ({'agree' if agree else 'DISAGREE'})")
     return FrfCrosscheck(model.name, STATIC if case is None else case, exact, mj.strut_mass if has_struts else 0.0,
                          structural, tuple(rows), dynamic,
-                         printed.system.options.kinematics if printed is not None else "")
+                         printed.system.options.kinematics if printed is not None else "", constant)
 
 
 def _quantities(names):
@@ -257,7 +263,10 @@ def checked_said(check: FrfCrosscheck) -> str:
                "deflections)" if check.dynamic else ", no dynamic factor")
             + (f", struts of MuJoCo's mass {check.strut_mass:.4g} kg on both sides (MuJoCo's struts need a mass; "
                "the printed ones are massless)" if check.strut_mass else "")
-            + (", loss factors as viscous eta k / w" if check.structural else ""))
+            + (", loss factors as viscous eta k / w" if check.structural else "")
+            + ("; the frequency-dependent mounts (tables, hydraulic, maxwell) as tangent x dynamic_factor with their "
+               "loss factor or damping on both sides: MuJoCo does not carry those laws yet" if check.constant_factor
+               else ""))
     return said
 
 

@@ -8,7 +8,7 @@ module and one entry there).
     pms crosscheck MODEL [--case NAME]... [--strut ...] [--rotational ...] [--strut-mass KG]
               [--format text|json] [-o FILE]
     pms validate [--out validation/] [--models models/]
-    pms mjcf | simulate | modes | sweep | optimize | fit-curve | frf | animate | layout | view ...  (pms CMD --help)
+    pms mjcf | simulate | modes | sweep | optimize | fit-curve | fit-dynamic | frf | animate | layout | view ...  (pms CMD --help)
 
 Exit status of solve: 0 every case converged (and met the model's [requirements]); 3 some
 case did not converge (still printed, with converged false); 4 every case converged but a
@@ -53,7 +53,8 @@ from pms.studies.parallel import WorkerFault
 COMMANDS: dict[str, tuple[str, ...]] = {
     "solve": ("solve",), "crosscheck": ("crosscheck",), "validate": ("validate",), "mujoco": ("mjcf", "simulate"),
     "modes": ("modes",), "sweep": ("sweep",), "optimize": ("optimize",), "fit": ("fit-curve",), "frf": ("frf",),
-    "animate": ("animate",), "layout": ("layout",), "view": ("view",)}
+    "animate": ("animate",), "layout": ("layout",), "view": ("view",),
+    "dynamic": ("fit-dynamic",)}
 
 EXIT_USAGE, EXIT_UNFINISHED = 2, 5
 

@@ -55,9 +55,11 @@ def need_inertia(model: Model) -> None:
                          "the powertrain's inertia ([Ixx, Iyy, Izz, Ixy, Ixz, Iyz], kg m^2)")
 
 
-def run_frf(system: SolvedSystem, point: str | None, exc: Excitation, *, dynamic: bool = True) -> FrfRun:
-    """The frequency response of ``system`` at ``point`` (None: the dead weight's) to ``exc``."""
-    lin = linearise(system, point, dynamic=dynamic)
+def run_frf(system: SolvedSystem, point: str | None, exc: Excitation, *, dynamic: bool = True,
+            frequency_dependent: bool = True) -> FrfRun:
+    """The frequency response of ``system`` at ``point`` (None: the dead weight's) to ``exc``
+    (``frequency_dependent``: the mounts' tables, hydraulic and Maxwell laws where given)."""
+    lin = linearise(system, point, dynamic=dynamic, frequency_dependent=frequency_dependent)
     response = solve(lin, exc.frequencies_Hz, exc.load)
     m = operating_modes(system, [point], dynamic=dynamic)[0]
     return FrfRun(system, lin.point, exc, lin, response, tuple(m.frequencies_Hz), m.stable)

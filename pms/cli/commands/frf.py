@@ -4,7 +4,7 @@
             (--force FX FY FZ | --moment MX MY MZ | --inline4 M_REC_KG CRANK_MM ROD_MM
              [--cylinder-axis X Y Z] | --torque-pulse MEAN_NM RATIO)
             (--frequencies LIST|START:STOP:STEP | --rpm LIST|START:STOP:STEP [--order K])
-            [--no-dynamic] [--format text|json|csv] [-o FILE] [--plot FILE.png]
+            [--no-dynamic] [--constant-factor] [--format text|json|csv] [-o FILE] [--plot FILE.png]
             [--crosscheck] [--strut-mass KG]
 
 The answer is ``pms_analytic.linear.frf`` (docs/vibration.md); the excitations are
@@ -45,7 +45,10 @@ Frequencies: --frequencies 5,10,20 or 1:200:0.5 (Hz, the stop included); or --rp
 Operating point: the dead-weight equilibrium, or --case NAME's. Damping per mount: its
 loss_factor (structural, k (1 + i eta)) where the model gives one, else its viscous damping,
 given or the default the MJCF uses; the output says which. Stiffness: the tangent at the
-operating point times each mount's dynamic_factor (--no-dynamic: without).
+operating point times each mount's dynamic_factor (--no-dynamic: without); a mount direction
+with a dynamic stiffness table, a hydraulic element or a Maxwell series has its K*(w) instead
+(its damping included; a frequency outside a table is flagged extrapolated), unless
+--constant-factor (or --no-dynamic).
 
 --crosscheck: MuJoCo forced harmonically at three frequencies of the band asked for (the
 lowest, the one of the largest response per unit load, the highest), run to steady state
@@ -87,7 +90,11 @@ def add_command(sub) -> None:
     freq.add_argument("--rpm", type=functools.partial(value_list, what="rpm"), metavar="LIST",
                       help="engine speeds, rev/min: a list or START:STOP:STEP (with --order)")
     p.add_argument("--order", type=positive, metavar="K", help="the excitation order with --rpm: f = K rpm / 60")
-    p.add_argument("--no-dynamic", action="store_true", help="ignore the mounts' dynamic_factor")
+    p.add_argument("--no-dynamic", action="store_true", help="ignore the mounts' dynamic_factor (and their "
+                                                             "frequency-dependent stiffness): the static tangent")
+    p.add_argument("--constant-factor", action="store_true",
+                   help="ignore the mounts' dynamic_stiffness tables, hydraulic and maxwell elements: tangent x "
+                        "dynamic_factor and loss_factor in every direction")
     p.add_argument("--format", choices=("text", "json", "csv"), default="text",
                    help="text: tables; json: every number; csv: one row per frequency (default: text)")
     p.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of standard output")
@@ -110,7 +117,7 @@ def cmd_frf(args: argparse.Namespace, fail: Callable[[str], NoReturn]) -> int:
         print(f"error: {args.model}: load case '{args.case}': the equilibrium did not converge, so there is no "
               "operating point (pms solve gives the details)", file=sys.stderr)
         return EXIT_NOT_CONVERGED
-    run = run_frf(system, args.case, exc, dynamic=not args.no_dynamic)
+    run = run_frf(system, args.case, exc, dynamic=not args.no_dynamic, frequency_dependent=not args.constant_factor)
     bad = not_finite(run)
     if bad:
         print(f"error: {args.model}: {bad}; nothing written", file=sys.stderr)

@@ -1,7 +1,7 @@
 """``pms modes``: the six rigid-body modes at the dead-weight point and at load cases.
 
     pms modes MODEL [--case NAME]... [--static] [--kinematics paper|exact]
-              [--strut generic|simplified] [--rotational ...] [--no-dynamic]
+              [--strut generic|simplified] [--rotational ...] [--no-dynamic] [--constant-factor]
               [--format text|json|csv] [-o FILE]
               [--strut-mass KG] [--crosscheck] [--plot FILE.png]
 
@@ -28,7 +28,8 @@ from collections.abc import Sequence
 
 from pms.cli.arguments import add_model, add_option, options_from, strut_mass
 from pms.files import emit, model_inputs, write_output
-from pms.cli.formats.modes import modes_csv, modes_dict, modes_text, plot_shapes
+from pms.cli.formats.modes import extras_dict, modes_csv, modes_dict, modes_text, plot_shapes
+from pms_analytic.linear.modal_energy import mode_extras
 from pms_analytic.linear.modes import operating_modes, operating_modes_with_struts
 from pms_analytic.model.model import ModelError
 from pms_analytic.model.options import Options
@@ -52,6 +53,9 @@ def add_command(sub: argparse._SubParsersAction) -> None:
     add_option(p, "kinematics")
     p.add_argument("--no-dynamic", action="store_true",
                    help="ignore the mounts' dynamic_factor (use the static tangent stiffness)")
+    p.add_argument("--constant-factor", action="store_true",
+                   help="leave out the modes at the stiffness of their own frequency (the mounts' dynamic_stiffness "
+                        "tables, hydraulic and maxwell laws): the constant-factor modes only")
     p.add_argument("--format", choices=("text", "json", "csv"), default="text",
                    help="text: the tables of a report; json: every number; csv: one row per operating point "
                         "and mode (default: text)")
@@ -102,10 +106,13 @@ def cmd_modes(args: argparse.Namespace) -> int:
         from pms.checks.modes import check_printed
 
         check = check_printed(system, args.strut_mass, dynamic, points, struts)
+    extra = mode_extras(system, names, points, dynamic, args.strut_mass is None, not args.constant_factor)
     if args.format == "json":
-        text = json.dumps(modes_dict(system, points, dynamic, struts, check), indent=2) + "\n"
+        text = json.dumps({**modes_dict(system, points, dynamic, struts, check), **extras_dict(extra)}, indent=2) + "\n"
+    elif args.format == "csv":
+        text = modes_csv(points, check)
     else:
-        text = modes_csv(points, check) if args.format == "csv" else modes_text(system, points, dynamic, struts, check)
+        text = modes_text(system, points, dynamic, struts, check, extra)
     if args.plot:
         write_output(args.plot, plot_shapes(system, points), inputs=model_inputs(args.model) + ([args.output] if args.output else []))
         print(f"pms modes: mode shapes of {', '.join(m.name for m in points)} written to {args.plot}", file=sys.stderr)

@@ -5,6 +5,7 @@ MuJoCo cross-check (``pms.checks.frf``) goes with the text and the JSON."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 from typing import Any
 
@@ -25,6 +26,7 @@ from pms_analytic.linear.frf_run import (
     struts_text,
     transmissibility,
 )
+from pms_analytic.linear.frf import variable_summary
 from pms_analytic.model import units
 from pms_analytic.model.output import num, text_table
 from pms_analytic.statics.analysis import STATIC
@@ -57,6 +59,7 @@ def frf_dict(run: FrfRun, check: FrfCrosscheck | None = None) -> dict[str, Any]:
                        "parameters": exc.parameters},
         "damping": {"kind": damping_kind(run.lin), "mounts": damping_summary(run.lin)},
         "dynamic_factor_applied": run.lin.dynamic,
+        "frequency_dependent": [dataclasses.asdict(v) for v in variable_summary(run.lin, r.frequencies_Hz)],
         "struts": struts_text(run),
         "mode_frequencies_Hz": list(run.modes_Hz),
         "frequencies_Hz": r.frequencies_Hz.tolist(),
@@ -94,6 +97,25 @@ def frf_csv(run: FrfRun) -> str:
     return buf.getvalue()
 
 
+def variable_lines(run: FrfRun) -> list[str]:
+    """The frequency-dependent mount directions of ``run`` and the frequencies outside their
+    tables, in words (none: no line)."""
+    summary = variable_summary(run.lin, run.response.frequencies_Hz)
+    if not summary:
+        return []
+    out = ["Frequency-dependent stiffness K*(w) instead of tangent x dynamic_factor and the damping above "
+           "(docs/vibration.md section 8):"]
+    for v in summary:
+        line = f"  {v.mount} {v.direction}: {v.description}"
+        if v.extrapolated_Hz:
+            n, total = len(v.extrapolated_Hz), run.response.frequencies_Hz.size
+            at = ", ".join(f"{x:g}" for x in v.extrapolated_Hz[:6]) + (", ..." if n > 6 else "")
+            line += (f"; EXTRAPOLATED at {n} of {total} frequencies ({at} Hz): outside the table, its end values "
+                     "held there (no data)")
+        out.append(line)
+    return out
+
+
 def frf_text(run: FrfRun, check: FrfCrosscheck | None = None) -> str:
     """The tables: the operating point, excitation, damping and modes, the peaks, the CG
     amplitudes and every mount's transmitted force amplitude per frequency."""
@@ -114,6 +136,7 @@ def frf_text(run: FrfRun, check: FrfCrosscheck | None = None) -> str:
             unit = "" if "loss_factor" in g else f" {g['unit']}"
             parts.append(f"{key} {g['kind']} {', '.join(f'{v:.4g}' for v in vals)}{unit}")
         lines.append(f"  {d['name']}: " + "; ".join(parts))
+    lines += variable_lines(run)
     lines.append("Modes (undamped, Hz): " + ", ".join(num(f, 3) for f in run.modes_Hz)
                  + ("" if run.stable else "  -- UNSTABLE operating point: the response is not meaningful"))
     if check is not None:

@@ -83,8 +83,64 @@ def modes_csv(points: list[Modes], check: ModesCheck | None = None) -> str:
                         *map(repr, m.ked_percent[:, j].tolist()), share, *extra])
     return buf.getvalue()
 
+def _energy_dict(e: Any) -> dict[str, Any]:
+    return {"mounts": [{"name": n, "strain_energy_percent": e.strain_energy_percent[:, c].tolist(),
+                        "deflection": {"translation_mm": e.amplitude[:, c, :3].tolist(),
+                                       "rotation_deg": e.amplitude[:, c, 3:].tolist()}}
+                       for c, n in enumerate(e.mounts)],
+            "layout": "per mount: [mode][u, v, w (translational), u, v, w (rotational)]; the deflections of the mode "
+                      "shape as printed (largest CG component 1 mm or 1 deg)"}
+
+
+def extras_dict(extra: dict[str, Any]) -> dict[str, Any]:
+    """The JSON keys of ``modal_energy.mode_extras``: ``mode_energy`` and
+    ``frequency_dependent_modes`` per operating point."""
+    out: dict[str, Any] = {"mode_energy": {k: _energy_dict(v["energy"]) for k, v in extra.items() if v["energy"]}}
+    dyn = {k: v["dynamic"] for k, v in extra.items() if v["dynamic"] is not None}
+    if dyn:
+        out["frequency_dependent_modes"] = {
+            k: {"frequencies_Hz": list(d.frequencies_Hz), "constant_factor_Hz": list(d.constant_Hz),
+                "damping_ratio": list(d.damping_ratio), "iterations": list(d.iterations),
+                "converged": list(d.converged), "dominant": list(d.dominant), "ked_percent": d.ked_percent.tolist(),
+                "shapes": d.shapes.tolist(), "energy": _energy_dict(d.energy)} for k, d in dyn.items()}
+    return out
+
+
+def energy_lines(e: Any, title: str) -> list[str]:
+    """The strain-energy shares (mount directions holding at least 0.05 % in some mode) and
+    every mount's translational deflection per mode, as text."""
+    lines = ["", f"Strain energy per mount and direction (% of the mode's mount strain energy){title}"]
+    rows = []
+    for c, name in enumerate(e.mounts):
+        for k, d in enumerate(("u", "v", "w", "ru", "rv", "rw")):
+            col = e.strain_energy_percent[:, c, k]
+            if np.nanmax(np.abs(col)) >= 0.05:
+                rows.append([f"{name} {d}", *(num(v, 1) for v in col)])
+    lines += text_table(["mount", *(f"{j + 1}" for j in range(6))], rows)
+    lines += ["", "Mount deflection per mode (mm along u, v, w; the shapes as printed)"]
+    lines += text_table(["mount", *(f"{j + 1}" for j in range(6))],
+                        [[n, *("/".join(num(v, 2) for v in e.amplitude[j, c, :3]) for j in range(6))]
+                         for c, n in enumerate(e.mounts)])
+    return lines
+
+
+def dynamic_lines(d: Any) -> list[str]:
+    """The modes at the stiffness of their own frequency beside the constant-factor ones."""
+    lines = ["", "Modes at the stiffness of their own frequency (frequency-dependent mounts; iterated to 1e-6 Hz; "
+                 "damping ratio from the complex eigenvalue, docs/vibration.md section 9)"]
+    lines += text_table(["mode", "f (Hz)", "constant factor (Hz)", "change (%)", "damping ratio (%)", "dominant",
+                         "iterations"],
+                        [[str(j + 1), num(f, 3), num(c, 3), num(100 * (f / c - 1), 2) if c > 0 else "-",
+                          num(100 * z, 2), dom, str(n) + ("" if ok else " NOT CONVERGED")]
+                         for j, (f, c, z, dom, n, ok) in enumerate(zip(d.frequencies_Hz, d.constant_Hz,
+                                                                       d.damping_ratio, d.dominant, d.iterations,
+                                                                       d.converged))])
+    return lines + energy_lines(d.energy, " at each mode's own frequency")
+
+
 def modes_text(system: SolvedSystem, points: list[Modes], dynamic: bool,
-               struts: list[StrutModes] | None = None, check: ModesCheck | None = None) -> str:
+               struts: list[StrutModes] | None = None, check: ModesCheck | None = None,
+               extra: dict[str, Any] | None = None) -> str:
     """The tables an engineer pastes into a report: per operating point, the frequencies,
     dominant coordinate and decoupling, the KED matrix, the mode shapes and the TRA (and the
     struts' own modes, ``struts``; the MuJoCo check, ``check``, at the end)."""
@@ -125,6 +181,11 @@ def modes_text(system: SolvedSystem, points: list[Modes], dynamic: bool,
         if m.complex_part > 1e-9:
             lines.append(f"note: the tangent stiffness is not symmetric here (eigenvalues with a relative imaginary "
                          f"part of {m.complex_part:.2g}; the real parts are reported)")
+        more = (extra or {}).get(m.name, {})
+        if more.get("energy") is not None:
+            lines += energy_lines(more["energy"], "")
+        if more.get("dynamic") is not None:
+            lines += dynamic_lines(more["dynamic"])
         lines.append("")
     if check is not None:
         lines += check_text(check)
