@@ -35,7 +35,6 @@ from typing import Any
 import numpy as np
 
 from pms_analytic.linear.frf import (
-    PINV_RCOND,
     Linearisation,
     dynamic_stiffness,
     linearise,
@@ -49,6 +48,7 @@ from pms_analytic.linear.modes import (
     operating_modes,
     shapes_field_units,
 )
+from pms_analytic.model.tolerances import STRUT_PINV_RCOND as PINV_RCOND
 from pms_analytic.model.units import DEG, MM
 
 TOL_HZ = 1e-6  #: a mode's frequency is converged when an iteration moves it less than this
