@@ -46,7 +46,7 @@ _WHERE: dict[str, str] = {
     # the MuJoCo cross-checks and model
     "crosscheck": "pms.checks.statics",
     "modes_crosscheck": "pms.checks.modes",
-    "frf_crosscheck": "pms.cli.commands.frf",
+    "frf_crosscheck": "pms.checks.frf",
     "generate_mjcf": "pms_mujoco.mjcf",
     "load_system": "pms_mujoco.system",
 }
@@ -69,9 +69,9 @@ if TYPE_CHECKING:  # what the type checker and the API page see; at run time: __
     from pms_mujoco.mjcf import generate_mjcf
     from pms_mujoco.system import load_system
 
+    from pms.checks.frf import frf_crosscheck
     from pms.checks.modes import modes_crosscheck
     from pms.checks.statics import crosscheck
-    from pms.cli.commands.frf import frf_crosscheck
     from pms.studies.optimize import OptimizeResult, optimize
     from pms.studies.run import SweepResult, run_sweep
 

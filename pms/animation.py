@@ -157,7 +157,7 @@ def mode_frames(model: Model, options: Options, mode: int, frames: int) -> tuple
     x[:NP] = shape
     if x.size > NP:
         x[NP:] = -np.linalg.pinv(K[NP:, NP:], rcond=STRUT_PINV_RCOND) @ K[NP:, :NP] @ shape
-    layout = Layout(model, options.strut, options.rotational)
+    layout = Layout(model, options.strut, options.rotational_set)
     rest = layout.powertrain_points()
     d_pt = small_motion(rest, shape)
     d_struts = [small_motion(p, x[NP * (j + 1):NP * (j + 2)], centre) for j, (p, centre) in enumerate(layout.struts)]
@@ -181,7 +181,7 @@ def history_frames(model: Model, options: Options, case: str, duration: float | 
 
     mj = build_system(model, strut=options.strut, rotational=options.rotational, strut_mass=options.strut_mass)
     hist = simulate(mj, case, duration_s=duration)
-    layout = Layout(model, options.strut, options.rotational)
+    layout = Layout(model, options.strut, options.rotational_set)
     rest = layout.powertrain_points()
     idx = np.unique(np.round(np.linspace(0, len(hist.t) - 1, frames)).astype(int))
     poses = np.concatenate([hist.cg_mm * units.MM, hist.cg_deg * units.DEG], axis=1)

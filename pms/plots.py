@@ -353,8 +353,8 @@ def mode_shapes(labels: Sequence[str], mounts: np.ndarray, shapes: np.ndarray, f
             ax.scatter(*moved[1:1 + len(mounts)].T, color="#d62728", s=14)
             for k, name in enumerate(names):
                 ax.text(*moved[1 + k], name, fontsize=6)
-            for (_, _, b), a in zip(struts, p1):
-                ends = np.array([rigid_motion(a[None], scale * shapes[r, j])[0], np.asarray(b, float)])
+            for (_, _, m2), m1 in zip(struts, p1):
+                ends = np.array([rigid_motion(m1[None], scale * shapes[r, j])[0], np.asarray(m2, float)])
                 ax.plot(*ends.T, color="#8c564b", lw=2.5)
             for k, col in enumerate(AXIS_COLOURS):  # the triad at the CG
                 tip = np.eye(3)[k] * 0.3 * size

@@ -56,7 +56,7 @@ class FrfCheck:
     @property
     def worst(self) -> tuple[str, float]:
         """(quantity, its relative difference) of the largest difference."""
-        k = max(self.differences, key=self.differences.get)
+        k = max(self.differences, key=lambda q: self.differences[q])
         return k, self.differences[k]
 
 

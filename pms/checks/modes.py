@@ -196,7 +196,7 @@ def check_point(exact: SolvedSystem, mj, name: str, exact_modes: Modes, exact_st
     f_mj = mm.frequencies_hz[pt]
     rel = np.abs(f_mj / np.array(exact_modes.frequencies_Hz) - 1.0)
     s_mj = mm.frequencies_hz[rest]
-    if massless or not len(s_mj):
+    if exact_struts is None or not len(s_mj):
         s_rel = np.zeros(0)
     else:
         s_rel = np.abs(s_mj / np.array(exact_struts.frequencies_Hz) - 1.0)
@@ -227,9 +227,9 @@ def check_solved(exact: SolvedSystem, mj, strut_mass: float | None = None, *, dy
     import mujoco
 
     points = [STATIC] + [c.name for c in exact.cases]
-    if printed is not None and printed_kinematics == "exact":
+    if printed is not None and printed_kinematics == "exact" and (strut_mass is None or printed_struts is not None):
         ex = list(printed)
-        struts = list(printed_struts) if strut_mass is not None else [None] * len(points)
+        struts = list(printed_struts) if strut_mass is not None and printed_struts is not None else [None] * len(points)
     elif strut_mass is None:
         ex, struts = operating_modes(exact, points, dynamic=dynamic), [None] * len(points)
     else:
@@ -358,13 +358,13 @@ def check_text(check: ModesCheck) -> list[str]:
                          f"Hz; MuJoCo {', '.join(num(f, 1) for f in p.mujoco_strut_hz)} Hz; largest relative "
                          f"difference {max(p.strut_relative):.1e}")
     n = sum(1 for p in check.points if p.agree is not None)
-    head = f"{len(check.points)} operating point{'' if len(check.points) == 1 else 's'}, {n} compared: "
+    counted = f"{len(check.points)} operating point{'' if len(check.points) == 1 else 's'}, {n} compared: "
     if not n:
         verdict = "NOTHING WAS CHECKED (ill-posed: the exact equilibrium is not unique)"
     else:
         verdict = (("all agree" if check.all_agree else "SOME DISAGREE")
                    + f" (largest relative difference {check.max_relative:.1e})")
-    lines += ["", head + verdict]
+    lines += ["", counted + verdict]
     if not check.printed_checked:
         r, name, mode = check.printed_difference()
         lines.append(f"The printed {check.printed_kinematics}-kinematics frequencies are not checked by MuJoCo; they "

@@ -20,7 +20,7 @@ import numpy as np
 
 from pms_analytic.model import tolerances as tol
 from pms_analytic.statics.analysis import STATIC
-from pms_analytic.model.options import Options
+from pms_analytic.model.options import Options, RotationalSet, StrutModel
 from pms_analytic.linear.modes import COORDINATES, Modes, operating_modes
 
 from pms import plots
@@ -28,7 +28,7 @@ from pms.report.layout import layout_figure
 from pms.report.markdown import f1, f3, sci, table
 from pms.checks.modes import ModesCheck, check_solved, mujoco_system, ringdowns
 
-CONFIG = ("generic", "all")  #: the configuration whose modes the report shows
+CONFIG: tuple[StrutModel, RotationalSet] = ("generic", "all")  #: the configuration whose modes the report shows
 
 FIGURE_TEXT = {
     "modes_ked": "the kinetic energy distribution of the six modes (exact kinematics) at the static point and at "
@@ -104,7 +104,7 @@ def failures(run) -> list[str]:
     """What the modes section of a ``pms.report.validation.ModelRun`` reports as failing (a
     DISAGREE verdict), one phrase each; empty when everything it checks agrees."""
     mr = modes_run(run)
-    if mr.missing:
+    if mr.missing or mr.check is None:  # no modes (``missing`` says why): nothing checked
         return []
     out = [f"{run.stem}: modes at {p.name}: MuJoCo and the analytic exact kinematics disagree"
            for p in mr.check.points if p.agree is False]

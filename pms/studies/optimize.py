@@ -346,7 +346,7 @@ def optimize(model: Model | str | os.PathLike[str], study: Study | str | os.Path
     if study.objective is None:
         raise ModelError(f"{study_path}: objective: required for pms optimize ([objective] maximize = ... or "
                          f"minimize = ...; one of {', '.join(OBJECTIVES)})")
-    conns = connections(model, options.strut, options.rotational)
+    conns = connections(model, options.strut, options.rotational_set)
     idle = unused(study.parameters, conns, [s.name for s in model.struts])
     if idle:
         raise ModelError(f"{study_path}: parameter '{idle[0].name}' target: {idle[0].target!r}: the {options.strut} "

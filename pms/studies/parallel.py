@@ -28,8 +28,11 @@ import os
 import re
 import sys
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 from collections.abc import Callable, Iterable, Iterator
+
+if TYPE_CHECKING:
+    from concurrent.futures import ProcessPoolExecutor
 
 __all__ = ["Pool", "WorkerFault", "run_jobs", "address_problem", "default_workers"]
 
@@ -109,7 +112,7 @@ class Pool:
 
     def __init__(self, workers: int = 1, scheduler: Any = None):
         self.workers = workers
-        self._pool = None
+        self._pool: ProcessPoolExecutor | None = None
         self._client = None
         self._own_client = True
         if scheduler is not None and not isinstance(scheduler, str):  # a distributed.Client
@@ -208,8 +211,9 @@ class Pool:
             codes = self._exit_codes()
             retry.extend(pending.values())
             pending.clear()
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
+            if self._pool is not None:
+                self._pool.shutdown(wait=True, cancel_futures=True)
+                self._pool = None
             for i, _ in retry:
                 attempts[i] = attempts.get(i, 0) + 1
             worst = max(retry, key=lambda item: attempts[item[0]])[0]

@@ -247,7 +247,7 @@ def run_sweep(model: Model | str | os.PathLike[str], study: Study | str | os.Pat
     options = options or Options()
     out_path = os.fspath(out) if out is not None else None
     inputs = model_inputs(model_path, study_path) if model_path else [study_path]
-    conns = connections(model, options.strut, options.rotational)
+    conns = connections(model, options.strut, options.rotational_set)
     idle = unused(study.parameters, conns, [s.name for s in model.struts])
     if idle:
         p = idle[0]

@@ -147,7 +147,7 @@ def chunk_table(res: DesignResults, parameters: Sequence[Parameter], values: np.
         cols["margin_relative"] = case_col(row_verdict.relative)
         cols["case_pass"] = case_col(row_verdict.case_pass)
         cols["design_pass"] = design_col(row_verdict.design_pass)
-    if res.frequencies_Hz is not None:
+    if res.frequencies_Hz is not None and res.dominant is not None and res.decoupling_percent is not None:
         coords = [*COORDINATES, "none"]
         for j in range(6):
             cols[f"mode{j + 1}_Hz"] = design_col(res.frequencies_Hz[:, j])

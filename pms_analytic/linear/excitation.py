@@ -174,7 +174,7 @@ def _vector_text(v: Sequence[float] | np.ndarray) -> str:
     return ", ".join(num(x, 3) for x in v)
 
 
-def force_excitation(force_N: Sequence[float], at: Band, description: str | None = None) -> Excitation:
+def force_excitation(force_N: Sequence[float] | np.ndarray, at: Band, description: str | None = None) -> Excitation:
     """A harmonic force ``force_N`` (3,) (N, PCS axes) at the CG, the same at every frequency
     of ``at``; ``description``: the output's line (default: the force's components)."""
     d = unit_vector(force_N, "the force")
@@ -182,10 +182,10 @@ def force_excitation(force_N: Sequence[float], at: Band, description: str | None
     return Excitation("force", "N", np.concatenate([d, np.zeros(3)]), np.full(nf, float(np.linalg.norm(force_N))),
                       at.frequencies_Hz, at.rpm, at.order,
                       description or f"harmonic force ({_vector_text(force_N)}) N at the CG, PCS axes",
-                      {"force_N": list(force_N)})
+                      {"force_N": [float(v) for v in force_N]})
 
 
-def moment_excitation(moment_Nm: Sequence[float], at: Band, description: str | None = None) -> Excitation:
+def moment_excitation(moment_Nm: Sequence[float] | np.ndarray, at: Band, description: str | None = None) -> Excitation:
     """A harmonic moment ``moment_Nm`` (3,) (N m, PCS axes) at the CG, the same at every
     frequency of ``at``; ``description``: the output's line (default: its components)."""
     d = unit_vector(moment_Nm, "the moment")
@@ -193,7 +193,7 @@ def moment_excitation(moment_Nm: Sequence[float], at: Band, description: str | N
     return Excitation("moment", "N m", np.concatenate([np.zeros(3), d]), np.full(nf, float(np.linalg.norm(moment_Nm))),
                       at.frequencies_Hz, at.rpm, at.order,
                       description or f"harmonic moment ({_vector_text(moment_Nm)}) N m at the CG, PCS axes",
-                      {"moment_Nm": list(moment_Nm)})
+                      {"moment_Nm": [float(v) for v in moment_Nm]})
 
 
 def inline4_excitation(reciprocating_mass_kg: float, crank_radius_mm: float, rod_length_mm: float, at: Band,

@@ -254,6 +254,11 @@ class OperatingPoints(Protocol):
         """Unknowns of the system (6 per body)."""
         ...
 
+    @property
+    def dynamic_factors(self) -> dict[str, tuple[float, ...]]:
+        """Each analysed connection's six dynamic factors (u, v, w, then rotational), by name."""
+        ...
+
     def mass_matrix(self, case: str | None = None) -> np.ndarray:
         """M (n, n), SI, at the operating point."""
         ...
@@ -380,7 +385,7 @@ def operating_modes_with_struts(system: OperatingPoints, points: Sequence[str | 
     return modes_with_struts(names, K, M, strut_mass, crank)
 
 
-def has_dynamic_factor(system) -> bool:
+def has_dynamic_factor(system: OperatingPoints) -> bool:
     """Whether some connection of ``system`` (a ``SolvedSystem``) has a dynamic_factor other
     than 1 (its modes then differ with and without it)."""
-    return any(f != 1.0 for c in system.assembly.conns for f in c.mount.dynamic_factor)
+    return any(f != 1.0 for six in system.dynamic_factors.values() for f in six)

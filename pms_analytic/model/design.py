@@ -76,7 +76,7 @@ def _map_mount(model: Model, name: str, edit: Callable[[Mount], Mount]) -> Model
     return replace(model, mounts=mounts, struts=tuple(struts))
 
 
-def apply_design(model: Model, parameters: Sequence[Parameter], values: Sequence[float]) -> Model:
+def apply_design(model: Model, parameters: Sequence[Parameter], values: Sequence[float] | np.ndarray) -> Model:
     """The model with every parameter set to its value (a factor, mm or deg), applied in the
     study's order: what editing the file by hand gives."""
     for p, v in zip(parameters, values):

@@ -5,7 +5,10 @@ determine (``range_warnings``).  The file's units (mm and N, or deg and N m)."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+
+import numpy as np
 
 from pms_analytic.model.fit import FiveRangeFit, ZeroOffset
 from pms_analytic.model.model import ModelError
@@ -90,19 +93,19 @@ def fit_points(text: str, name: str, zero: str, branch: str | None, force_unit: 
     return FitData([(float(xi), float(fi - shift)) for xi, fi in zip(x, f)], first, off, zero == "subtract", branches)
 
 
-def rounded(stiffness, tuning) -> tuple[list[float], list[float]]:
+def rounded(stiffness: Sequence[float], tuning: Sequence[float]) -> tuple[list[float], list[float]]:
     """The numbers as printed: stiffnesses to 6 significant digits, tuning points to 1e-4 (mm
     or deg)."""
     return [float(f"{k:.6g}") for k in stiffness], [round(float(t), 4) + 0.0 for t in tuning]
 
 
-def toml_line(stiffness, tuning) -> str:
+def toml_line(stiffness: Sequence[float], tuning: Sequence[float]) -> str:
     """``{ stiffness = [...], tuning = [...] }`` of the ``rounded`` numbers."""
     k, t = rounded(stiffness, tuning)
     return "{ stiffness = [" + ", ".join(f"{v:g}" for v in k) + "], tuning = [" + ", ".join(f"{v:g}" for v in t) + "] }"
 
 
-def range_warnings(x, stiffness, tuning, x_unit: str, k_unit: str) -> list[str]:
+def range_warnings(x: np.ndarray, stiffness: Sequence[float], tuning: Sequence[float], x_unit: str, k_unit: str) -> list[str]:
     """A line per range of the fit that holds fewer than ``fit.MIN_RANGE_POINTS`` of the
     deflections ``x``: its stiffness is not determined by the data."""
     from pms_analytic.model.fit import MIN_RANGE_POINTS, range_points

@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from pms_analytic.model.curves import Curve
+from pms_analytic.model.curves import SpringLaw
 from pms_analytic.model.model import connections
 from pms_analytic.model.results import ModelResult, MountResult
 from pms_analytic.model.units import DEG, MM, N_PER_MM, NM_PER_DEG
@@ -48,14 +48,14 @@ class MountAtPoint:
     kinds: tuple[str, ...]
 
 
-def mount_laws(res: ModelResult) -> dict[str, tuple[Curve, ...]]:
+def mount_laws(res: ModelResult) -> dict[str, tuple[SpringLaw, ...]]:
     """The six spring laws (u v w, then about u v w) of every mount of ``res`` by name."""
     o = res.options
     return {c.name: (*c.mount.translational, *c.mount.rotational)
-            for c in connections(res.model, o.strut, o.rotational or "all")}
+            for c in connections(res.model, o.strut, o.rotational_set)}
 
 
-def at_point(res: ModelResult, mounts: Sequence[MountResult], laws: dict[str, tuple[Curve, ...]] | None = None) -> list[MountAtPoint]:
+def at_point(res: ModelResult, mounts: Sequence[MountResult], laws: dict[str, tuple[SpringLaw, ...]] | None = None) -> list[MountAtPoint]:
     """``mounts`` (of the static result or of one case of ``res``) with their spring forces
     and tangent rates, from the curves of ``res.model`` under ``res.options`` (``laws``:
     ``mount_laws(res)`` when already at hand)."""

@@ -47,7 +47,7 @@ def frf_dict(run: FrfRun, check: FrfCrosscheck | None = None) -> dict[str, Any]:
         f_amp, f_ph = _amp_phase(r.transmitted[:, c, :3])
         m_amp, m_ph = _amp_phase(r.transmitted[:, c, 3:])
         mounts.append({"name": name, "force_N": f_amp, "force_phase_deg": f_ph, "moment_Nm": m_amp,
-                       "moment_phase_deg": m_ph, "transmissibility": np.where(np.isnan(T[:, c]), None, T[:, c]).tolist()})
+                       "moment_phase_deg": m_ph, "transmissibility": [[None if np.isnan(v) else v for v in row] for row in T[:, c].tolist()]})
     out: dict[str, Any] = {
         "model": sysm.model.name, "source": sysm.model.source, "options": sysm.options.as_dict(),
         "operating_point": run.point, "stable": run.stable,

@@ -133,7 +133,7 @@ def modes_text(system: SolvedSystem, points: list[Modes], dynamic: bool,
 def _mount_points(system: SolvedSystem) -> np.ndarray:
     """(k, 3) the powertrain's mount points (PCS, m, from the CG) under the system's options."""
     o = system.options
-    return np.array([c.position for c in connections(system.model, o.strut, o.rotational)
+    return np.array([c.position for c in connections(system.model, o.strut, o.rotational_set)
                      if c.body_a == POWERTRAIN], float).reshape(-1, 3)
 
 
@@ -145,7 +145,7 @@ def plot_shapes(system: SolvedSystem, points: list[Modes]) -> bytes:
     si[..., :3] *= MM  # the shapes are in mm and deg (largest 1): back to m and rad, same shape
     si[..., 3:] *= DEG
     o = system.options
-    names = [c.name for c in connections(system.model, o.strut, o.rotational) if c.body_a == POWERTRAIN]
+    names = [c.name for c in connections(system.model, o.strut, o.rotational_set) if c.body_a == POWERTRAIN]
     cg = system.model.powertrain.cg
     struts = [(s.name, s.mount1.position - cg, s.mount2.position - cg) for s in system.model.struts] \
         if o.strut == "generic" else []
