@@ -161,7 +161,7 @@ def _static_condensed(lin: Linearisation) -> tuple[np.ndarray, np.ndarray]:
     return K[:NP, :NP] - K[:NP, NP:] @ Y, Y
 
 
-def constant_energy(system, point: str | None, modes: Modes, *, dynamic: bool = True) -> ModeEnergy:
+def constant_energy(system: Any, point: str | None, modes: Modes, *, dynamic: bool = True) -> ModeEnergy:
     """``mount_energy`` of the constant-factor ``modes`` of ``system`` at ``point`` (the
     tangent stiffness's slopes, dynamic factor included when ``dynamic``)."""
     lin = linearise(system, point, dynamic=dynamic, frequency_dependent=False)
@@ -183,7 +183,7 @@ def _assigned(vecs: np.ndarray, reference: np.ndarray, M: np.ndarray) -> np.ndar
     return out
 
 
-def dynamic_modes(system, point: str | None = None) -> DynamicModes:
+def dynamic_modes(system: Any, point: str | None = None) -> DynamicModes:
     """The modes of ``system`` at ``point`` (None or 'static', or a solved case) with every
     mode at the stiffness of its own frequency (see the module docstring): the mounts'
     frequency-dependent laws, dynamic factors, loss factors and damping as ``pms frf`` has

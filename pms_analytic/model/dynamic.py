@@ -38,6 +38,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
+from typing import Any
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -79,7 +80,7 @@ class TableCurve:
     amplitude: float | None = None
 
     @cached_property
-    def _interpolants(self):
+    def _interpolants(self) -> tuple[Any, Any]:
         from scipy.interpolate import PchipInterpolator
 
         x = np.log(self.frequency_Hz)

@@ -287,7 +287,7 @@ class _Reader:
         out: list = [None] * 6
         given: list[str] = [""] * 6
 
-        def put(i: int, law, at: str) -> None:
+        def put(i: int, law: dyn.DynamicLaw, at: str) -> None:
             if out[i] is not None:
                 self.fail(at, f"direction {dyn.DIRECTIONS[i]} has a frequency-dependent stiffness already "
                               f"({given[i]}): give one of dynamic_stiffness, hydraulic or maxwell per direction")
@@ -350,7 +350,7 @@ class _Reader:
                                       None if g[0].amplitude is None else g[0].amplitude * x_unit) for g in groups)
         amplitude = None
         if curves[0].amplitude is not None:
-            amps = [c.amplitude / x_unit for c in curves]
+            amps = [float(c.amplitude or 0.0) / x_unit for c in curves]  # every curve has one when the first has
             shown = "deg" if rotational else "mm"
             if "amplitude" in spec:
                 a = self.number(spec["amplitude"], _join(where, "amplitude"), positive=True, quantity=x_q)
