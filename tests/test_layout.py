@@ -135,12 +135,14 @@ def test_frf_rpm_of_an_engine_excitation_plots_newtons_against_rpm(paper_model, 
     """``pms frf --inline4 ... --rpm ... --plot``: the forces themselves (N) against engine
     speed, the modes at 60 f / order; a unit load stays a transmissibility against Hz."""
     from pms import plots
-    from pms.cli.commands import frf
+    from pms.cli.excitation import excitation_from
+    from pms.cli.formats.frf import plot_png
     from pms.cli.main import build_parser
+    from pms_analytic.linear.frf_run import run_frf, transmissibility
 
     args = build_parser("frf").parse_args(["frf", str(PAPER_MODEL), "--inline4", "0.45", "40", "140", "--rpm",
                                            "1000:6000:500"])
-    real = frf.plot_png(frf.run_frf(analyse(paper_model, []), None, frf.excitation_from(args, paper_model, print)))
+    real = plot_png(run_frf(analyse(paper_model, []), None, excitation_from(args, paper_model, print)))
     png_size(real)  # the order-track figure draws
     seen = {}
 
@@ -157,8 +159,8 @@ def test_frf_rpm_of_an_engine_excitation_plots_newtons_against_rpm(paper_model, 
     for argv in (["--inline4", "0.45", "40", "140", "--rpm", "1000:6000:500"],
                  ["--force", "0", "0", "1", "--frequencies", "1:40:1"]):
         args = build_parser("frf").parse_args(["frf", str(PAPER_MODEL), *argv])
-        run = frf.run_frf(system, None, frf.excitation_from(args, paper_model, fail))
-        frf.plot_png(run)
+        run = run_frf(system, None, excitation_from(args, paper_model, fail))
+        plot_png(run)
         if argv[0] == "--inline4":
             assert seen["unit"] == "N" and not seen["per_unit"] and seen["order"] == 2.0
             assert np.array_equal(seen["speeds_rpm"], np.arange(1000.0, 6001.0, 500.0))
@@ -166,4 +168,4 @@ def test_frf_rpm_of_an_engine_excitation_plots_newtons_against_rpm(paper_model, 
             assert np.allclose(seen["f"], seen["speeds_rpm"] * 2 / 60)
         else:
             assert seen["unit"] == "N/N" and seen["per_unit"] and seen["speeds_rpm"] is None
-            assert np.allclose(seen["values"], frf.transmissibility(run))
+            assert np.allclose(seen["values"], transmissibility(run))
