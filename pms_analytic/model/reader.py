@@ -111,6 +111,14 @@ class _Reader:
             self.fail(where, f"must be a list of {n} numbers, got {_show(value)}")
         return [self.number(v, f"{where}[{i}]", **kw) for i, v in enumerate(value)]
 
+    def direction(self, value: Any, where: str) -> np.ndarray:
+        """Three numbers, not all zero, as a unit vector."""
+        v = np.array(self.vector(value, where, 3))
+        if not np.abs(v).max() > 0:
+            self.fail(where, f"must not be the zero vector: {_fmt(value)}")
+        v = v / np.abs(v).max()  # first to the largest component: no overflow or underflow
+        return v / np.linalg.norm(v)
+
     def string(self, value: Any, where: str) -> str:
         if not isinstance(value, str) or not value.strip():
             self.fail(where, f"must be a non-empty string, got {_show(value)}")
@@ -469,11 +477,7 @@ class _Reader:
             self.fail("powertrain.inertia_assumed", "is set but no inertia is given")
         crank = None
         if "crank_axis" in spec:
-            crank = np.array(self.vector(spec["crank_axis"], "powertrain.crank_axis", 3))
-            if not np.abs(crank).max() > 0:
-                self.fail("powertrain.crank_axis", f"must not be the zero vector: {_fmt(spec['crank_axis'])}")
-            crank = crank / np.abs(crank).max()  # first to the largest component: no overflow or underflow
-            crank = crank / np.linalg.norm(crank)
+            crank = self.direction(spec["crank_axis"], "powertrain.crank_axis")
         return Powertrain(mass, cg, inertia, assumed, crank)
 
     def strut(self, value: Any, i: int) -> Strut:
@@ -493,15 +497,44 @@ class _Reader:
             simplified = self.mount(spec["simplified"], _join(where, "simplified"), name, defaults=m1, named=False)
         return Strut(name, m1, m2, simplified)
 
-    def load_case(self, value: Any, i: int) -> LoadCase:
+    def load_case(self, value: Any, i: int, powertrain: Powertrain, gravity: float) -> LoadCase:
+        """A ``[[load_case]]``: the raw ``force``/``moment`` plus the force m a of an
+        ``acceleration_g`` and the moment of a ``torque`` (docs/model-format.md), folded
+        into one force and one moment (N, N m)."""
         where = f"load_case[{i}]"
-        spec = self.table(value, where, {"name", "force", "moment", "description"}, ("name",))
+        spec = self.table(value, where, {"name", "force", "moment", "acceleration_g", "torque", "description"},
+                          ("name",))
         name = self.name(spec["name"], _join(where, "name"))
         where = f"load_case '{name}'"
         force = np.array(self.vector(spec.get("force", [0, 0, 0]), _join(where, "force"), 3, quantity="force"))
         moment = np.array(self.vector(spec.get("moment", [0, 0, 0]), _join(where, "moment"), 3, quantity="moment"))
+        if "acceleration_g" in spec:
+            key = _join(where, "acceleration_g")
+            a = units.acceleration(np.array(self.vector(spec["acceleration_g"], key, 3)), gravity)
+            force = force + powertrain.mass * a  # the inertia load m a at the CG
+            for c in force:
+                self.in_range(float(c), key, "force")
+        if "torque" in spec:
+            key = _join(where, "torque")
+            moment = moment + self.torque(spec["torque"], key, powertrain)
+            for c in moment:
+                self.in_range(float(c), key, "moment")
         desc = self.string(spec["description"], _join(where, "description")) if "description" in spec else ""
         return LoadCase(name, force, moment, desc)
+
+    def torque(self, value: Any, where: str, powertrain: Powertrain) -> np.ndarray:
+        """A load case's ``torque`` table as a moment vector, N m: engine_Nm x gear_ratio x
+        factor about the unit vector of ``axis`` (default: the powertrain's crank axis)."""
+        has_crank = powertrain.crank_axis is not None
+        spec = self.table(value, where, {"engine_Nm", "gear_ratio", "factor", "axis"}, ("engine_Nm",))
+        if "axis" not in spec and not has_crank:
+            self.fail(_join(where, "axis"), "required key is missing (the model has no powertrain.crank_axis to default to)")
+        engine = self.number(spec["engine_Nm"], _join(where, "engine_Nm"), quantity="moment")
+        ratio = self.number(spec.get("gear_ratio", 1.0), _join(where, "gear_ratio"), positive=True)
+        factor = self.number(spec.get("factor", 1.0), _join(where, "factor"), positive=True)
+        axis = self.direction(spec["axis"], _join(where, "axis")) if "axis" in spec \
+            else np.asarray(powertrain.crank_axis, dtype=float)
+        return engine * ratio * factor * axis
 
 
 def measured_range_problem(points: Sequence[tuple[float, float]], rotational: bool = False) -> str | None:
@@ -615,7 +648,7 @@ def parse_model(text: str, source: str = "<model>", base: str | Path | None = No
     powertrain = r.powertrain(data["powertrain"])
     mounts = tuple(r.mount(m, f"mount[{i}]", None) for i, m in enumerate(_array(r, data, "mount")))
     struts = tuple(r.strut(s, i) for i, s in enumerate(_array(r, data, "strut")))
-    cases = tuple(r.load_case(c, i) for i, c in enumerate(_array(r, data, "load_case")))
+    cases = tuple(r.load_case(c, i, powertrain, gravity) for i, c in enumerate(_array(r, data, "load_case")))
     if not mounts and not struts:
         r.fail("mount", "the model has no mount")
     _unique(r, "mount", [m.name for m in mounts] + [s.name for s in struts], "mount or strut")

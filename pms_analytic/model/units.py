@@ -29,3 +29,9 @@ def mm(value_m: Q) -> Q:
 def deg(value_rad: Q) -> Q:
     """Radians (scalar or array) to degrees."""
     return value_rad / DEG
+
+
+def acceleration(value_g: Q, gravity: float) -> Q:
+    """An acceleration in g (scalar or array) to m/s^2, with the model's ``gravity`` (m/s^2)
+    as one g."""
+    return value_g * gravity

@@ -330,6 +330,8 @@ def model_toml(model: Model, header: str = "", original: Original | None = None)
     old_cases = {c.name: c for c in was.load_cases} if was is not None else {}
     for c in model.load_cases:
         k = _Keep(_named(raw, "load_case", c.name), old_cases.get(c.name), files)
+        if "acceleration_g" in k.raw or "torque" in k.raw:  # written folded: the plain force and moment
+            k = _Keep({}, None, files)
         out += ["", "[[load_case]]", f"name = {_str(c.name)}"]
         if c.description:
             out.append(f"description = {_str(c.description)}")
