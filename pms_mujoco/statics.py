@@ -22,7 +22,7 @@ from pms_analytic.model.tolerances import STABILITY_TOL
 from pms_mujoco.forces import load_vector, mount_forces, spring_law
 from pms_mujoco.linear import frequencies
 from pms_mujoco.system import MjSystem, max_slopes, origin_slopes, poses_array, reference_linearization
-from pms_mujoco.tolerances import (DIVERGED_ROTATION, DIVERGED_TRANSLATION, NEWTON_RESIDUAL_TOL, SETTLE_POSE_TOL,
+from pms_mujoco.tolerances import (DIVERGED_TRANSLATION, NEWTON_RESIDUAL_TOL, SETTLE_POSE_TOL,
                                    SETTLE_RESIDUAL_TOL, SETTLE_VELOCITY_TOL)
 
 Vec3 = tuple[float, float, float]
@@ -249,8 +249,9 @@ def settle(system: MjSystem, case_or_load=None, *, dt: float | None = None, max_
     (qvel = qacc = 0, ``mj_inverse`` with the callback) < residual_tol (N, N m) AND
     max |qvel| < velocity_tol AND max |change of qpos| since the last check < pose_tol.
     Failure (converged False and a message): NaN/Inf or a MuJoCo bad-acceleration warning
-    (unstable time step), a body further than ``diverged_distance`` from its reference or a
-    powertrain rotation larger than DIVERGED_ROTATION rad (divergence), or max_steps reached.
+    (unstable time step), a body further than ``diverged_distance`` from its reference
+    (divergence), or max_steps reached.  A turn is no limit (a settle may pass near half a
+    turn on its way to an answer).
 
     Returns MjStatic with iterations = time steps, dt and wall_s (including the sizing).
     """
@@ -290,7 +291,7 @@ def settle(system: MjSystem, case_or_load=None, *, dt: float | None = None, max_
                     break
                 far = max(float(np.linalg.norm(q[a:a + 3] - system.reference[b])) for b, a in enumerate(qadr))
                 rot = float(np.linalg.norm(system.poses_from_qpos(q)[0, 3:]))
-                if far > too_far or rot > DIVERGED_ROTATION:
+                if far > too_far:
                     message = (f"diverged after {steps} steps at dt = {scheme.dt:.3g} s: a body moved "
                                f"{far:.3g} m, the powertrain turned {units.deg(rot):.3g} deg")
                     residual = math.nan

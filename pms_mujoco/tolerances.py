@@ -10,8 +10,9 @@ NEWTON_RESIDUAL_TOL = 1e-8  #: N, N m: MuJoCo's Newton on the inverse-dynamics r
 DIVERGED_TRANSLATION = 0.5  #: m: a body further than this beyond the reach of its turn has diverged
 #: (``statics.diverged_distance``: a turn of the powertrain about a mount carries a CG that mount's
 #: distance away; a random model turned 80 deg about mounts 0.4 m away rests 0.6 m off)
-DIVERGED_ROTATION = 3.0  #: rad: a powertrain rotation larger than this has diverged (near half a turn, where
-#: a rotation vector stops being unique; a settle may overshoot an answer of tens of degrees well
-#: past a radian on its way)
+#: (no rotation limit: the settle's powertrain turn, from its quaternion, is at most half a turn, and
+#: a turn near half a turn is no sign of divergence: a random model's settle passed 175 deg on its
+#: way to an answer that agrees with the analytic one to 2e-8 mm; a body that really runs away is
+#: caught by the distance, a NaN or the step limit)
 PRELOAD_TARGET = 1e-9  #: N, N m: the static Newton on the curves goes on until its residual is below this
 PRELOAD_CONVERGED = 1e-6  #: N, N m: the static step is converged when its residual is below this
