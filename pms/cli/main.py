@@ -30,6 +30,7 @@ import os
 import signal
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 
 def _starting(signum, frame) -> None:
@@ -38,8 +39,8 @@ def _starting(signum, frame) -> None:
     raise SystemExit(130)
 
 
-if os.path.basename(sys.argv[0] if sys.argv else "") in ("pms", "__main__.py"):  # run as the program
-    signal.signal(signal.SIGINT, _starting)  # main() puts back Python's KeyboardInterrupt
+if __name__ == "__main__" or os.path.basename(sys.argv[0] if sys.argv else "") in ("pms", "__main__.py"):
+    signal.signal(signal.SIGINT, _starting)  # run as the program; main() puts back Python's KeyboardInterrupt
 
 from pms_analytic.model.model import ModelError
 
@@ -122,7 +123,29 @@ def main(argv: Sequence[str] | None = None) -> int:
         except OSError:  # SIGHUP: the terminal may be gone
             pass
         return 130
+    finally:
+        _forget_uncaught_interrupt()
+
+
+def _forget_uncaught_interrupt() -> None:
+    """Keep the exit status that ``main`` returns under ``python -m``.
+
+    CPython (3.11, 3.12) marks a KeyboardInterrupt as uncaught when it ends a string
+    ``exec`` (as dataclasses and numba run their generated code), even one that is caught
+    and handled later; under ``python -m`` the interpreter then ends itself by SIGINT (status
+    -2) instead of the status ``main`` returned.  Every string ``exec`` clears that mark first,
+    so one more, finishing normally, clears it."""
+    exec("None")
+
+
+def run() -> NoReturn:
+    """The ``pms`` program: ``main`` on the command line, then exit with its status.  A Ctrl-C
+    that lands after ``main`` returned is ignored: the work and its message are done, and a
+    KeyboardInterrupt now would only replace the status by a traceback."""
+    status = main()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    sys.exit(status)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

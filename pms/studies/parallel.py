@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import os
 import re
+import signal
 import sys
 import time
 from typing import TYPE_CHECKING, Any
@@ -41,6 +42,7 @@ RETRIES = 2  #: a job whose local worker died is submitted again at most this ma
 CONNECT_SECONDS = 10.0  #: the time a Dask scheduler has to answer (env PMS_DASK_CONNECT_SECONDS)
 NO_WORKER_SECONDS = 60.0  #: the time a Dask cluster may be without workers (env PMS_DASK_NO_WORKER_SECONDS)
 POLL_SECONDS = 0.5  #: how often a Dask run looks at its cluster while it waits
+EXIT_STATUS_SECONDS = 2.0  #: how long a worker whose pipe closed is waited for, for its exit status
 _ADDRESS = re.compile(r"^((tcp|tls|ws|wss|ucx)://[^\s/]+|inproc://\S+)$")  # inproc: HOST/PID/N
 PR_SET_PDEATHSIG = 1  #: prctl option (linux/prctl.h)
 
@@ -63,8 +65,6 @@ def _worker_start(parent: int) -> None:
     imported in a spawned process; see ``Pool``), Ctrl-C left to the parent, and death
     with the parent (``prctl(PR_SET_PDEATHSIG, SIGKILL)`` on Linux; if the parent is
     already gone, exit at once)."""
-    import signal
-
     for v in THREAD_VARIABLES:
         os.environ[v] = "1"
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -181,8 +181,29 @@ class Pool:
         self._saved = {}
 
     def _exit_codes(self) -> list[int]:
-        procs = getattr(self._pool, "_processes", None) or {}
-        return [p.exitcode for p in list(procs.values()) if p.exitcode not in (None, 0)]
+        """The exit statuses of the pool's workers that have ended (non-zero ones).
+
+        A process's pipe closes a moment before the kernel has its exit status, and the pool
+        may notice the pipe first: an ended process is waited for (up to EXIT_STATUS_SECONDS)
+        until its status is there.  Once one worker has died the broken pool stops the others
+        with SIGTERM; those are left out when another status explains the death."""
+        from multiprocessing.connection import wait
+
+        procs = list((getattr(self._pool, "_processes", None) or {}).values())
+        try:
+            ended = set(wait([p.sentinel for p in procs], timeout=0))
+        except (OSError, ValueError):  # a process already closed
+            ended = set()
+        codes = []
+        for p in procs:
+            if p.sentinel in ended:
+                deadline = time.monotonic() + EXIT_STATUS_SECONDS
+                while p.exitcode is None and time.monotonic() < deadline:
+                    p.join(0.01)
+                if p.exitcode not in (None, 0):
+                    codes.append(p.exitcode)
+        cause = [c for c in codes if c != -signal.SIGTERM]
+        return cause or codes
 
     def _processes(self, fn, jobs) -> Iterator[tuple[int, Any]]:
         from concurrent.futures import FIRST_COMPLETED, wait
@@ -355,8 +376,6 @@ def _how(codes: list[int]) -> str:
     """How worker processes ended, from their exit codes ('killed by signal 9')."""
     if not codes:
         return "it ended abruptly"
-    import signal
-
     out = []
     for c in sorted(set(codes)):
         if c < 0:

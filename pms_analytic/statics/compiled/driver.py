@@ -24,7 +24,9 @@ from __future__ import annotations
 
 import contextlib
 import math
+import signal
 import sys
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -35,7 +37,7 @@ from numba.core import event
 from pms_analytic.statics.newton import ARMIJO, MIN_STEP, WATCHDOG
 from pms_analytic.model.tolerances import RESIDUAL_TOL, STABILITY_TOL
 
-__all__ = ["CONVERGED", "FIRST_RUN", "NEEDS_LM", "NEEDS_MIN_NORM", "NOT_CONVERGED", "first_run", "kernel", "lu_solve",
+__all__ = ["CONVERGED", "FIRST_RUN", "NEEDS_LM", "NEEDS_MIN_NORM", "NOT_CONVERGED", "first_run", "interrupt_held", "kernel", "lu_solve",
            "newton_driver", "spring", "stable", "workspace"]
 
 
@@ -59,9 +61,33 @@ class _FirstRun(event.Listener):
 
 @contextlib.contextmanager
 def first_run() -> Iterator[None]:
-    """Within it, the first compilation of a kernel (a cold cache) prints FIRST_RUN."""
-    with event.install_listener("numba:compile", _FirstRun()):
+    """Around a kernel call: the first compilation of a kernel (a cold cache) prints FIRST_RUN,
+    and a Ctrl-C is held until the call returns (``interrupt_held``)."""
+    with interrupt_held(), event.install_listener("numba:compile", _FirstRun()):
         yield
+
+
+@contextlib.contextmanager
+def interrupt_held() -> Iterator[None]:
+    """A Ctrl-C (SIGINT) within it is raised as KeyboardInterrupt when it ends, not inside.
+
+    A compiled kernel runs no Python code, so holding the signal costs nothing once it is
+    compiled; while numba compiles it, a KeyboardInterrupt raised inside numba or llvmlite
+    can land in a finalizer, where Python drops it ("Exception ignored": the run goes on as
+    if no Ctrl-C had come), or leave a half-written cache.  Only where Python's own handler
+    is in place, in the main thread; elsewhere it changes nothing."""
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
+        yield
+        return
+    came: list[int] = []
+    signal.signal(signal.SIGINT, lambda signum, frame: came.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if came:
+        raise KeyboardInterrupt
 
 
 def kernel(function=None, *, parallel: bool = False, inline: bool = False):
