@@ -176,15 +176,22 @@ def layout_scene(go, system: SolvedSystem):
     return fig
 
 
-def cases_figure(go, system: SolvedSystem, cases: Sequence[str]):
-    """Every load case's displaced shape over the layout at rest: a menu picks the case, a
-    slider the scale (x the true displacement)."""
+def _at_rest(go, system: SolvedSystem):
+    """What the animated figures draw the moving powertrain over: the connections, the strut
+    lines, the powertrain's box (corners, edges), the drawing size and the grey layout traces."""
     o = system.options
     conns = connections(system.model, o.strut, o.rotational or "all")
     struts = strut_lines(system.model, o.strut)
     corners, edges = _box(conns)
     size = plots.layout_size(conns, struts)
-    rest = _layout_traces(go, conns, struts, None, None, size, grey=True)
+    return conns, struts, corners, edges, size, _layout_traces(go, conns, struts, None, None, size, grey=True)
+
+
+def cases_figure(go, system: SolvedSystem, cases: Sequence[str]):
+    """Every load case's displaced shape over the layout at rest: a menu picks the case, a
+    slider the scale (x the true displacement)."""
+    o = system.options
+    conns, struts, corners, edges, size, rest = _at_rest(go, system)
     segs0, pts0, cg0 = _moved_geometry(conns, struts, corners, edges, None, 1.0, True)
     rest.append(_displaced_trace(go, segs0, pts0, cg0, "at rest", True))
     rest[-1].update(marker={"color": "#aaaaaa"}, line={"color": "#aaaaaa"}, meta="rest")
@@ -216,12 +223,7 @@ def cases_figure(go, system: SolvedSystem, cases: Sequence[str]):
 def modes_figure(go, system: SolvedSystem, modes: Modes):
     """The six modes at the dead weight, animated: PHASES frames per mode (one period), a
     slider that plays the mode picked."""
-    o = system.options
-    conns = connections(system.model, o.strut, o.rotational or "all")
-    struts = strut_lines(system.model, o.strut)
-    corners, edges = _box(conns)
-    size = plots.layout_size(conns, struts)
-    rest = _layout_traces(go, conns, struts, None, None, size, grey=True)
+    conns, struts, corners, edges, size, rest = _at_rest(go, system)
     shapes = np.array(modes.shapes, float)
     shapes[:, :3] *= MM  # largest component 1 in mm and deg: back to m and rad, the same shape
     shapes[:, 3:] *= DEG
