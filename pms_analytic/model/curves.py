@@ -545,6 +545,208 @@ class ScaledLaw(SpringLaw):
         return bp, origins, tuple((c * c3, c * c2, c * c1, c * c0 + shift) for c3, c2, c1, c0 in cubics)
 
 
+SPLIT_ITERATIONS = 200  #: the most Newton/bisection steps of one series split (it needs a few)
+
+
+def split(mount: SpringLaw, body: SpringLaw, x: float) -> tuple[float, float, float]:
+    """The series split of a total deflection ``x`` between a mount and its attachment (body
+    side): the mount's own deflection e_m with f_m(e_m) = f_b(x - e_m), solved by Newton's
+    method safeguarded by bisection on the bracket between 0 and ``x`` (both laws pass
+    through the origin and never fall; the attachment's slope is positive everywhere, so
+    g(e_m) = f_m(e_m) - f_b(x - e_m) rises strictly and has one root).
+
+    Returns:
+        (e_m, force, slope): the mount's deflection, the force both carry, f_m(e_m), and the
+        series slope 1 / (1/k_m + 1/k_b) there (0 where the mount's slope is 0).
+    """
+    if x == 0.0:
+        km, kb = mount.tangent(0.0), body.tangent(0.0)
+        return 0.0, 0.0, series_slope(km, kb)
+    lo, hi = (0.0, x) if x > 0.0 else (x, 0.0)
+    km0, kb0 = mount.origin_slope, body.origin_slope
+    em = x * kb0 / (km0 + kb0)  # the linear split: exact when both are linear
+    scale = abs(x)
+    for _ in range(SPLIT_ITERATIONS):
+        fm, km, _ = mount.evaluate(em)
+        fb, kb, _ = body.evaluate(x - em)
+        g = fm - fb
+        if g == 0.0:
+            break
+        if g > 0.0:
+            hi = em
+        else:
+            lo = em
+        slope = km + kb
+        step = -g / slope if slope > 0.0 else math.nan
+        nxt = em + step
+        if not lo < nxt < hi:  # Newton leaves the bracket: bisect
+            nxt = 0.5 * (lo + hi)
+        if abs(nxt - em) <= 1e-15 * scale or hi - lo <= 1e-15 * scale:
+            em = nxt
+            break
+        em = nxt
+    return em, mount.force(em), series_slope(mount.tangent(em), body.tangent(x - em))
+
+
+def series_slope(km: float, kb: float) -> float:
+    """1 / (1/k_m + 1/k_b): two slopes in series (0 when either is 0)."""
+    return km * kb / (km + kb) if km > 0.0 and kb > 0.0 else 0.0
+
+
+def _inverse(law: Curve, f: float) -> float | None:
+    """The deflection where a piecewise-linear law carries ``f`` on a rising segment, or None
+    (``f`` on a flat segment, or beyond what the law reaches)."""
+    forces = [law.force(b) for b in law.breakpoints]
+    j = bisect_left(forces, f)
+    k = law.slopes[j]
+    return (f - law.intercepts[j]) / k if k > 0.0 else None
+
+
+@dataclass(frozen=True)
+class Series(SpringLaw):
+    """A mount direction in series with its attachment (the body side: a bracket, a rail),
+    as one spring law of the total deflection e = e_m + e_b: the force f = f_m(e_m) =
+    f_b(e_b) both carry and the series slope 1/(1/k_m + 1/k_b).
+
+    ``evaluate``, ``force``, ``tangent`` and ``split`` solve the split (``split``: Newton
+    with bisection) at each call.  Two piecewise-linear laws in series are themselves
+    exactly piecewise linear (on each pair of segments e is linear in f): ``combined`` is
+    that law, built once from the pieces, and ``pieces`` gives it to ``PackedLaws`` (the
+    solvers and the compiled kernels); a test holds the two equal.  The reported index
+    (``evaluate``, ``index_name``, ``range_base``) is the mount's own: the range of its own
+    deflection on its own curve.  Both laws must be piecewise linear (five-range, linear or
+    tabulated); the attachment's slope must be positive everywhere.
+
+    Attributes:
+        mount: the mount's own law of its own deflection e_m.
+        body: the attachment's law of its deflection e_b.
+        combined: the law of e (init=False: built from the two).
+    """
+
+    mount: Curve
+    body: Curve
+    combined: Curve = field(init=False, repr=False, compare=False)
+    breakpoints: tuple[float, ...] = field(init=False, repr=False, compare=False)
+    measured: Points = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.mount, Curve) and isinstance(self.body, Curve)):
+            raise TypeError("a series law joins two piecewise-linear laws")
+        if min(self.body.slopes) <= 0.0:
+            raise ValueError("the attachment's slope must be positive everywhere")
+        object.__setattr__(self, "combined", self._combine())
+        object.__setattr__(self, "breakpoints", self.combined.breakpoints)
+        object.__setattr__(self, "measured", self.mount.measured)
+
+    def _total(self, em: float | None, eb: float | None) -> float | None:
+        return None if em is None or eb is None else em + eb
+
+    def _combine(self) -> Curve:
+        m, b = self.mount, self.body
+        if m.is_zero:
+            return Curve((), (0.0,), (0.0,), "tabulated")
+        points = {self._total(x, _inverse(b, m.force(x))) for x in m.breakpoints}
+        points |= {self._total(_inverse(m, b.force(y)), y) for y in b.breakpoints}
+        ordered = sorted(p for p in points if p is not None)
+        breaks: list[float] = []
+        for p in ordered:  # a breakpoint of each within rounding of one of the other: one
+            if not breaks or p - breaks[-1] > 1e-12 * max(abs(p), abs(breaks[-1]), 1e-300):
+                breaks.append(p)
+        samples = ([breaks[0] - 1.0] + [0.5 * (p + q) for p, q in zip(breaks, breaks[1:])] + [breaks[-1] + 1.0]
+                   if breaks else [0.0])
+        slopes, intercepts = [], []
+        for e in samples:
+            em = split(m, b, e)[0]
+            jm, jb = m.segment(em), b.segment(e - em)
+            km, dm, kb, db = m.slopes[jm], m.intercepts[jm], b.slopes[jb], b.intercepts[jb]
+            if km > 0.0:  # e = (f - D_m)/k_m + (f - D_b)/k_b
+                k = series_slope(km, kb)
+                slopes.append(k)
+                intercepts.append(k * (dm / km + db / kb))
+            else:  # a flat piece of the mount: the force is its D_m
+                slopes.append(0.0)
+                intercepts.append(dm)
+        ends = []
+        for side, bound in ((0, -math.inf), (1, math.inf)):
+            xm, yb = m.data_range[side], b.data_range[side]
+            found = [e for e in (self._total(xm, _inverse(b, m.force(xm))) if math.isfinite(xm) else None,
+                                 self._total(_inverse(m, b.force(yb)), yb) if math.isfinite(yb) else None)
+                     if e is not None]
+            ends.append((max if side == 0 else min)(found, default=bound))
+        lo, hi = ends
+        return Curve(tuple(breaks), tuple(slopes), tuple(intercepts), "tabulated", (lo, hi))
+
+    @property
+    def kind(self) -> str:
+        """The mount's kind."""
+        return self.mount.kind
+
+    @property
+    def data_range(self) -> tuple[float, float]:
+        """The total deflections at which the mount's (or the attachment's) deflection
+        reaches the end of its data."""
+        return self.combined.data_range
+
+    @property
+    def range_base(self) -> int:
+        """The mount's."""
+        return self.mount.range_base
+
+    @property
+    def index_name(self) -> str:
+        """The mount's."""
+        return self.mount.index_name
+
+    def split(self, x: float) -> tuple[float, float, float]:
+        """(e_m, force, slope) at total deflection ``x`` (module function ``split``)."""
+        return split(self.mount, self.body, x)
+
+    def evaluate(self, x: float) -> tuple[float, float, int]:
+        """Force, series slope and the mount's reported index at its own deflection."""
+        em, f, k = self.split(x)
+        return f, k, self.mount.evaluate(em)[2]
+
+    def force(self, x: float) -> float:
+        """The force both carry at total deflection ``x``."""
+        return self.split(x)[1]
+
+    def tangent(self, x: float) -> float:
+        """The series slope at total deflection ``x``."""
+        return self.split(x)[2]
+
+    @property
+    def max_slope(self) -> float:
+        """The largest slope anywhere."""
+        return self.combined.max_slope
+
+    @property
+    def is_zero(self) -> bool:
+        """True when the mount carries no force anywhere."""
+        return self.mount.is_zero
+
+    def scaled(self, x_scale: float, f_scale: float) -> Series:
+        """Both laws in other units."""
+        return Series(self.mount.scaled(x_scale, f_scale), self.body.scaled(x_scale, f_scale))
+
+    def encode(self) -> list[float]:
+        """Not defined: the MJCF carries the mount's and the attachment's laws apart."""
+        raise TypeError("a series law is written as its two laws (the mount's and the attachment's)")
+
+    def pieces(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple[Cubic, ...]]:
+        """The combined piecewise-linear law's pieces."""
+        return self.combined.pieces()
+
+
+def in_series(mount: SpringLaw, body: SpringLaw | None) -> SpringLaw:
+    """The law of a mount direction with its attachment ``body`` in series (``Series``), or
+    the mount's own law when there is no attachment stiffness (a rigid body side)."""
+    if body is None:
+        return mount
+    if not (isinstance(mount, Curve) and isinstance(body, Curve)):
+        raise TypeError("a series law joins two piecewise-linear laws")
+    return Series(mount, body)
+
+
 class PackedLaws:
     """Many spring laws of any class as one padded piecewise-cubic table: row i is law i.
 

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from pms_analytic.model.curves import ZERO, SpringLaw
+from pms_analytic.model.curves import ZERO, SpringLaw, in_series
 from pms_analytic.model.dynamic import DynamicLaw
 from pms_analytic.model.errors import ModelError  # noqa: F401  (re-exported: the error of every user mistake)
 from pms_analytic.model.options import CHOICES
@@ -50,6 +50,9 @@ class Mount:
             frequency-dependent stiffness (``pms_analytic.model.dynamic``: a table, a
             hydraulic element or a Maxwell series) or None; where given it replaces the tangent
             x dynamic_factor and the damping of that direction in ``pms modes`` and ``pms frf``.
+        body_side: per direction (u, v, w translational, u, v, w rotational) the attachment's
+            own stiffness in series with the mount (a bracket, a rail; m -> N, rad -> N m),
+            or None: a rigid body side (the default).
     """
 
     name: str
@@ -63,12 +66,26 @@ class Mount:
     loss_factor_translational: tuple[float, ...] | None = None
     loss_factor_rotational: tuple[float, ...] | None = None
     frequency_dependent: tuple[DynamicLaw | None, ...] = (None,) * 6
+    body_side: tuple[SpringLaw | None, ...] = (None,) * 6
+
+    @property
+    def laws(self) -> tuple[SpringLaw, ...]:
+        """The six laws of the total deflections (u, v, w, then about u, v, w): each
+        direction's own law in series with its attachment where it has one
+        (``curves.in_series``), else its own law."""
+        return tuple(in_series(law, body) for law, body in zip((*self.translational, *self.rotational), self.body_side))
+
+    @property
+    def has_body_side(self) -> bool:
+        """True when some direction has an attachment stiffness in series."""
+        return any(b is not None for b in self.body_side)
 
     def without_rotational(self) -> Mount:
-        """The same mount with no rotational stiffness (and no frequency-dependent law about
-        its axes)."""
+        """The same mount with no rotational stiffness (and no frequency-dependent law or
+        attachment about its axes)."""
         return replace(self, rotational=(ZERO, ZERO, ZERO),
-                       frequency_dependent=tuple(self.frequency_dependent[:3]) + (None,) * 3)
+                       frequency_dependent=tuple(self.frequency_dependent[:3]) + (None,) * 3,
+                       body_side=tuple(self.body_side[:3]) + (None,) * 3)
 
 
 @dataclass(frozen=True)

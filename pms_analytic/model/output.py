@@ -23,6 +23,8 @@ def _mount_dict(m: MountResult) -> dict[str, Any]:
         "moment_Nm": list(m.moment_Nm),
         "range": {"translational": list(m.range_translational), "rotational": list(m.range_rotational)},
         "index_kind": {"translational": list(m.index_kind[:3]), "rotational": list(m.index_kind[3:])},
+        "attachment_deflection_mm": list(m.attachment_deflection_mm),
+        "attachment_rotation_deg": list(m.attachment_rotation_deg),
     }
 
 
@@ -89,7 +91,10 @@ CSV_COLUMNS = [
 #: rate of each curve at the operating deflection
 TANGENT_COLUMNS = ["k_u_N_per_mm", "k_v_N_per_mm", "k_w_N_per_mm", "k_ru_Nm_per_deg", "k_rv_Nm_per_deg",
                    "k_rw_Nm_per_deg"]
-SOLVE_CSV_COLUMNS = CSV_COLUMNS + TANGENT_COLUMNS  #: the columns of ``to_csv``
+#: then the deflection of each mount's attachment (body side, in series; 0 where it is rigid)
+ATTACHMENT_COLUMNS = ["attachment_u_mm", "attachment_v_mm", "attachment_w_mm", "attachment_ru_deg",
+                      "attachment_rv_deg", "attachment_rw_deg"]
+SOLVE_CSV_COLUMNS = CSV_COLUMNS + TANGENT_COLUMNS + ATTACHMENT_COLUMNS  #: the columns of ``to_csv``
 
 #: the static preload table (``pms solve --preloads``, and the spreadsheet's preloads sheet)
 PRELOAD_COLUMNS = [
@@ -122,7 +127,7 @@ def csv_rows(res: ModelResult) -> list[list[Any]]:
         for m, p in zip(c.mounts, at_point(res, c.mounts, laws)):
             rows.append(head + [m.name, *m.deflection_mm, *m.rotation_deg, *m.force_N, *m.moment_Nm,
                                 *m.range_translational, *m.range_rotational, *(bool(getattr(c, f)) for f in FLAGS),
-                                *p.tangent])
+                                *p.tangent, *m.attachment_deflection_mm, *m.attachment_rotation_deg])
     return rows
 
 
@@ -225,8 +230,10 @@ def case_text(c: CaseResult, description: str = "", res: ModelResult | None = No
     t, r = c.cg_translation_mm, c.cg_rotation_deg
     lines += text_table(["xp (mm)", "yp (mm)", "zp (mm)", "alpha (deg)", "beta (deg)", "gamma (deg)"],
                     [[num(v, 3) for v in (*t, *r)]], label=False)
-    lines += ["", "Mount deflection in LCS (total: static + load, mm) and reaction on the supported body (PCS, N); "
-                  "the tangent rate of each curve at that deflection (N/mm)"]
+    own = _has_attachment(c.mounts)
+    lines += ["", ("Mount deflection in LCS (the mount's own: static + load, mm; its attachment's below)" if own else
+                   "Mount deflection in LCS (total: static + load, mm)")
+              + " and reaction on the supported body (PCS, N); the tangent rate of each curve at that deflection (N/mm)"]
     rates = [p.tangent for p in at_point(res, c.mounts)] if res is not None else [None] * len(c.mounts)
     rows = [[m.name, *(num(v, 3) for v in m.deflection_mm), *(num(v, 2) for v in m.force_N),
              indices_text(m.range_translational, m.index_kind[:3]), *_rates(k, 0)] for m, k in zip(c.mounts, rates)]
@@ -238,9 +245,27 @@ def case_text(c: CaseResult, description: str = "", res: ModelResult | None = No
                  indices_text(m.range_rotational, m.index_kind[3:]), *_rates(k, 3)] for m, k in zip(c.mounts, rates)]
         lines += text_table(["mount", "ru", "rv", "rw", "Mx", "My", "Mz", "ranges ru rv rw",
                          *_rate_head(rates, "k ru rv rw")], rows)
+    if own:
+        lines += [""] + attachment_text(c.mounts)
     for wmsg in c.warnings:
         lines.append(f"warning: {wmsg}")
     return "\n".join(lines) + "\n"
+
+
+def _has_attachment(mounts: Sequence[MountResult]) -> bool:
+    return any(any(v != 0.0 for v in m.attachment_deflection_m + m.attachment_rotation_rad) for m in mounts)
+
+
+def attachment_text(mounts: Sequence[MountResult]) -> list[str]:
+    """The attachments' (body side, in series) deflections as text lines: per mount with
+    one, along u v w (mm) and about u v w (deg) of its LCS, and the total between the two
+    bodies (the mount's own plus the attachment's)."""
+    rows = [[m.name, *(num(v, 3) for v in m.attachment_deflection_mm), *(num(v, 4) for v in m.attachment_rotation_deg),
+             *(num(a + b, 3) for a, b in zip(m.deflection_mm, m.attachment_deflection_mm))]
+            for m in mounts if any(v != 0.0 for v in m.attachment_deflection_m + m.attachment_rotation_rad)]
+    return (["Attachment (body side, in series) deflection in LCS (mm, deg) and the total u v w between the bodies "
+             "(mount + attachment, mm)"]
+            + text_table(["mount", "u", "v", "w", "ru", "rv", "rw", "total u", "total v", "total w"], rows))
 
 
 def to_text(res: ModelResult, descriptions: dict[str, str] | None = None) -> str:
@@ -254,6 +279,8 @@ def to_text(res: ModelResult, descriptions: dict[str, str] | None = None) -> str
             + ("" if res.static.converged else " (NOT CONVERGED)")]
     head += [f"warning: {w}" for w in res.static.warnings]
     head += [""] + preload_text(res)
+    if _has_attachment(res.static.mounts):
+        head += ["", "At the dead weight:"] + attachment_text(res.static.mounts)
     if not res.cases:
         head.append("No load cases: the model has no [[load_case]] (or none was asked for); only the static "
                     "equilibrium is solved.")

@@ -21,7 +21,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from pms_analytic.model import units
-from pms_analytic.model.curves import ZERO, SpringLaw, five_range, linear, pchip, tabulated
+from pms_analytic.model.curves import ZERO, Curve, SpringLaw, five_range, linear, pchip, tabulated
 from pms_analytic.model import dynamic as dyn
 from pms_analytic.model.measured import BRANCHES, CurveDataError, Row, curve_points, parse_csv, rows_from_points
 from pms_analytic.model.tolerances import COINCIDENT_TOL_MM, ORIGIN_TOL, ORTHONORMAL_TOL
@@ -37,7 +37,7 @@ ZERO_MODES = ("strict", "subtract")  #: `zero`: the curve must pass through 0, o
 MAX_TEXT_BYTES = 32 * 2**20  #: a model, study or curve file larger than this is refused before it is read
 MAX_NAME_CHARS = 100  #: the longest name of a mount, strut or load case
 MOUNT_KEYS = {"name", "position", "orientation", "translational", "rotational", "damping", "dynamic_factor",
-              "loss_factor", "dynamic_stiffness", "hydraulic", "maxwell"}
+              "loss_factor", "dynamic_stiffness", "hydraulic", "maxwell", "body_side"}
 TABLE_KEYS = {"file", "points", "amplitude"}  #: keys of one direction of [mount.dynamic_stiffness]
 HYDRAULIC_KEYS = {"direction", "k1", "k2", "fluid_mass", "fluid_damping", "rubber_damping"}
 MAXWELL_KEYS = {"direction", "branches", "k0"}
@@ -283,8 +283,39 @@ class _Reader:
         lt, lr = self._damping(spec.get("loss_factor"), _join(where, "loss_factor"), (1.0, 1.0),
                                ("loss factor", "loss factor"))
         freq = self._frequency_dependent(spec, where)
+        body = self._body_side(spec.get("body_side"), _join(where, "body_side"), (*trans, *rot))
         return Mount(name or "", position, orientation, trans, rot, dt, dr, dyn,
-                     loss_factor_translational=lt, loss_factor_rotational=lr, frequency_dependent=freq)
+                     loss_factor_translational=lt, loss_factor_rotational=lr, frequency_dependent=freq,
+                     body_side=body)
+
+    def _body_side(self, value: Any, where: str, own: Sequence[SpringLaw]) -> tuple[SpringLaw | None, ...]:
+        """The attachment's stiffness in series, per direction: ``{ translational = { w =
+        curve }, rotational = { ... } }`` with the curve forms of the mount's own directions
+        (None where not given: rigid).  Piecewise linear (five-range, linear or tabulated),
+        positive slope everywhere, and the mount's own law of that direction too."""
+        if value is None:
+            return (None,) * 6
+        spec = self.table(value, where, {"translational", "rotational"})
+        out: list[SpringLaw | None] = [None] * 6
+        for g, (group, x_unit, k_unit) in enumerate((("translational", units.MM, units.N_PER_MM),
+                                                      ("rotational", units.DEG, units.NM_PER_DEG))):
+            table = self.table(spec.get(group, {}), _join(where, group), set(DIRECTIONS))
+            for k, d in enumerate(DIRECTIONS):
+                if d not in table:
+                    continue
+                at = _join(where, f"{group}.{d}")
+                law = self.curve(table[d], at, x_unit, k_unit)
+                if not isinstance(law, Curve):
+                    self.fail(at, "an attachment in series needs a piecewise-linear curve (five-range, linear or "
+                                  "points with interpolation = 'linear'), not pchip")
+                if min(law.slopes) <= 0.0:
+                    self.fail(at, "the attachment's stiffness must be positive everywhere (leave the direction out "
+                                  "for a rigid body side)")
+                if not isinstance(own[3 * g + k], Curve):
+                    self.fail(at, f"the mount's own {group}.{d} curve is pchip: a body side in series needs a "
+                                  "piecewise-linear mount curve in that direction")
+                out[3 * g + k] = law
+        return tuple(out)
 
     # -- frequency-dependent stiffness (pms_analytic.model.dynamic) -------------------------
 

@@ -42,6 +42,10 @@ class MountStates:
         moment: (nc, 3) reaction couple of the rotational springs on side A, PCS, N m.
         range_t: (nc, 3) reported range (Table 1) or segment of each translational direction.
         range_r: (nc, 3) reported range or segment of each rotational direction.
+        attachment_t: (nc, 3) the attachments' (body side's) translational deflections, m,
+            when ``deflection`` is the mounts' own (``statics.analysis.split_states``);
+            None: every body side rigid, ``deflection`` is the total.
+        attachment_r: (nc, 3) the attachments' rotational deflections, rad (None: rigid).
     """
 
     deflection: np.ndarray
@@ -50,6 +54,8 @@ class MountStates:
     moment: np.ndarray
     range_t: np.ndarray
     range_r: np.ndarray
+    attachment_t: np.ndarray | None = None
+    attachment_r: np.ndarray | None = None
 
 
 class UnknownName(KeyError):
@@ -92,8 +98,10 @@ class MountResult:
 
     Attributes:
         name: 'engine', '<strut>/mount1', '<strut>/mount2', or '<strut>' (simplified).
-        deflection_m: total deflection (static + load) along u, v, w of its LCS, m.
-        rotation_rad: total rotational deflection about u, v, w, rad.
+        deflection_m: the mount's own deflection (static + load) along u, v, w of its LCS,
+            m: what its curves and travel requirements refer to (the total when its body
+            side is rigid).
+        rotation_rad: the mount's own rotational deflection about u, v, w, rad.
         force_N: reaction on the body it supports (mount 2: on the strut), PCS, N; the dead
             weight's share included.
         moment_Nm: reaction couple of its rotational springs on that body, PCS, N m.
@@ -102,6 +110,10 @@ class MountResult:
         range_rotational: the same about u, v, w.
         index_kind: per direction (u, v, w translational, then rotational): 'range' or
             'segment', which of the two the numbers above are.
+        attachment_deflection_m: the deflection of its attachment (body side, in series)
+            along u, v, w, m; zero where the body side is rigid.  The total deflection
+            between the two bodies is the sum of the two.
+        attachment_rotation_rad: the attachment's rotational deflection about u, v, w, rad.
     """
 
     name: str
@@ -112,6 +124,18 @@ class MountResult:
     range_translational: tuple[int, int, int]
     range_rotational: tuple[int, int, int]
     index_kind: tuple[str, ...] = ("range",) * 6
+    attachment_deflection_m: Vec3 = (0.0, 0.0, 0.0)
+    attachment_rotation_rad: Vec3 = (0.0, 0.0, 0.0)
+
+    @property
+    def attachment_deflection_mm(self) -> Vec3:
+        """``attachment_deflection_m`` in mm."""
+        return _view(self.attachment_deflection_m, MM)
+
+    @property
+    def attachment_rotation_deg(self) -> Vec3:
+        """``attachment_rotation_rad`` in deg."""
+        return _view(self.attachment_rotation_rad, DEG)
 
     @property
     def deflection_mm(self) -> Vec3:
@@ -298,6 +322,8 @@ def mount_results(names: list[str], states: MountStates,
             _ints(states.range_t[i]),
             _ints(states.range_r[i]),
             tuple(index_kinds[i]) if index_kinds is not None else ("range",) * 6,
+            *((_vec(states.attachment_t[i]), _vec(states.attachment_r[i])) if states.attachment_t is not None
+              and states.attachment_r is not None else ()),
         )
         for i, name in enumerate(names)
     )

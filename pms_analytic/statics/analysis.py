@@ -21,6 +21,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from pms_analytic.model import tolerances as tol
+from pms_analytic.model.curves import Series
 from pms_analytic.statics.assembly import Assembly, StaticState, assemble, check_static, geometry, static_steps
 from pms_analytic.statics.batch import KINEMATICS, RowSolution, solve_rows, stiffness_at
 from pms_analytic.model.design import unedited
@@ -201,6 +202,7 @@ def _case_result(asm: Assembly, kin: Kinematics, case: LoadCase, sol: RowSolutio
                         "physical; use --kinematics exact")
     beyond = extrapolation_warnings(asm, states)
     warnings += beyond
+    states = split_states(asm, states)
     if unstable:
         warnings.append("UNSTABLE equilibrium: the tangent stiffness at this answer has a negative eigenvalue "
                         "(a buckled strut or a snap-through); a small disturbance leaves it")
@@ -217,6 +219,30 @@ def _case_result(asm: Assembly, kin: Kinematics, case: LoadCase, sol: RowSolutio
 def _index_kinds(asm: Assembly) -> list[tuple[str, ...]]:
     """Per connection, the six index kinds ('range' or 'segment') of its directions."""
     return [tuple(cv.index_name for cv in (*c.mount.translational, *c.mount.rotational)) for c in asm.conns]
+
+
+def split_states(asm: Assembly, states: MountStates) -> MountStates:
+    """``states`` (total deflections) with every direction that has an attachment in
+    series split into the mount's own deflection (``deflection``, ``rotation``, and its
+    range or segment on its own curve) and the attachment's (``attachment_t``,
+    ``attachment_r``): the split of ``curves.split``.  ``states`` itself when every body
+    side is rigid."""
+    series = [i for i, law in enumerate(asm.springs.curves) if isinstance(law, Series)]
+    if not series:
+        return states
+    nc = len(asm.conns)
+    e = np.concatenate([states.deflection.reshape(-1), states.rotation.reshape(-1)])
+    index = np.concatenate([states.range_t.reshape(-1), states.range_r.reshape(-1)])
+    own = e.copy()
+    for i in series:
+        law = asm.springs.curves[i]
+        assert isinstance(law, Series)
+        own[i] = law.split(float(e[i]))[0]
+        index[i] = law.mount.evaluate(float(own[i]))[2]
+    body = e - own
+    return MountStates(own[:3 * nc].reshape(nc, 3), own[3 * nc:].reshape(nc, 3), states.force, states.moment,
+                       index[:3 * nc].reshape(nc, 3), index[3 * nc:].reshape(nc, 3),
+                       body[:3 * nc].reshape(nc, 3), body[3 * nc:].reshape(nc, 3))
 
 
 def extrapolation_warnings(asm: Assembly, states: MountStates) -> list[str]:
@@ -255,6 +281,7 @@ def _static_result(asm: Assembly, static: StaticState) -> StaticResult:
                         "N m: the curves may not carry the weight (a curve that flattens out); every result below "
                         "is measured from a state that is not an equilibrium")
     beyond = extrapolation_warnings(asm, states)
+    states = split_states(asm, states)
     t, r = cg_result(static.q[:3], static.q[3:6])
     return StaticResult(t, r, mount_results(asm.names, states, _index_kinds(asm)), tuple(warnings + beyond),
                         bool(beyond), static.converged, static.max_residual, static.iterations)

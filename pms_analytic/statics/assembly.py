@@ -124,7 +124,7 @@ def assemble(model: Model, strut: str = "generic", rotational: str = "all") -> A
     arm_a = np.array([c.position - origins[c.body_a] for c in conns]).reshape(nc, 3)
     arm_b = np.array([c.position - (origins[c.body_b] if c.body_b != GROUND else 0.0) for c in conns]).reshape(nc, 3)
     Ga, Gb, Bt, Br = (m[0] for m in deflection_maps(A[None], arm_a[None], arm_b[None], ba, bb, n))
-    springs = CurveSet([k for c in conns for k in c.mount.translational] + [k for c in conns for k in c.mount.rotational])
+    springs = CurveSet([k for c in conns for k in c.mount.laws[:3]] + [k for c in conns for k in c.mount.laws[3:]])
     Bflat = np.concatenate([Bt.reshape(3 * nc, n), Br.reshape(3 * nc, n)])
     fixed = np.array([1.0 if c.fixed_arm else 0.0 for c in conns])
     weight = np.array([0.0, 0.0, -model.powertrain.mass * model.gravity])
