@@ -61,7 +61,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from pms_analytic.statics.analysis import STATIC, SolvedSystem
+from pms_analytic.model.curves import Series
 from pms_analytic.model.dynamic import DIRECTIONS, DynamicLaw, DynamicValue
+from pms_analytic.model.results import MountStates
 from pms_analytic.model.model import GROUND, STRUT_MASS_FRACTION, ModelError, damping_reference, default_damping
 from pms_analytic.linear.modes import NP, strut_mass_matrix
 from pms_analytic.model.rotations import expmap, virtual_rotation_columns
@@ -103,7 +105,7 @@ class VariableSpring:
         connection: index of the connection.
         direction: 0-5 (u v w translational, u v w rotational).
         name: the connection's name.
-        law: the law (``pms_analytic.model.dynamic``).
+        law: the law (``pms_analytic.model.dynamic``), or a ``SeriesSpring``.
         tangent: the curve's slope at the operating point (no dynamic factor), N/m or N m/rad.
         in_K: the slope the tangent stiffness K holds for this direction (dynamic factor
             included), N/m or N m/rad.
@@ -112,7 +114,7 @@ class VariableSpring:
     connection: int
     direction: int
     name: str
-    law: DynamicLaw
+    law: DynamicLaw | SeriesSpring
     tangent: float
     in_K: float
 
@@ -124,6 +126,67 @@ class VariableSpring:
     def value(self, omega: np.ndarray) -> DynamicValue:
         """K*(w) of the law at ``omega`` (rad/s), with its extrapolation flags."""
         return self.law.value(omega, self.tangent)
+
+
+SERIES = "series"  #: the kind of a mount direction in series with its attachment
+
+
+@dataclass(frozen=True)
+class SeriesSpring:
+    """One mount direction in series with its attachment (``body_side``) in the frequency
+    domain: K(w) = 1 / (1/K_m*(w) + 1/K_b), the mount's complex stiffness K_m* in series
+    with the attachment's tangent K_b (undamped: a bracket).  K_m* is the mount's own law
+    where it has one (a table, hydraulic, Maxwell: ``inner``), else its tangent times the
+    dynamic factor with its damping, k_m s (1 + i eta) + i w c.  With a hydraulic mount the
+    force on the powertrain's side (V) and on the body's (T, without the fluid's inertia)
+    differ; the massless node between mount and attachment carries T = K_b e_b, so the pair
+    has the stiffness V K_b / (K_b + T) on the powertrain's side (``value``) and
+    T K_b / (K_b + T) on the body's (``transfer``); for every other law V = T and both are the
+    series formula.
+
+    Attributes:
+        mount_tangent: k_m, the mount curve's slope at its own operating deflection (no
+            dynamic factor), N/m or N m/rad.
+        body_tangent: K_b, the attachment's slope at its operating deflection.
+        factor: s, the dynamic factor on k_m (1 when not applied).
+        loss_factor: eta of the mount direction (structural damping; 0 if viscous).
+        viscous: c of the mount direction, N s/m or N m s/rad (0 if structural).
+        inner: the mount's own frequency-dependent law of that direction, or None.
+    """
+
+    mount_tangent: float
+    body_tangent: float
+    factor: float = 1.0
+    loss_factor: float = 0.0
+    viscous: float = 0.0
+    inner: DynamicLaw | None = None
+    kind: str = SERIES
+
+    def _mount(self, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        w = np.asarray(omega, dtype=float).reshape(-1)
+        if self.inner is not None:
+            v = self.inner.value(w, self.mount_tangent)
+            return v.stiffness, self.inner.transfer(w, self.mount_tangent), v.extrapolated
+        k = self.factor * self.mount_tangent * (1.0 + 1j * self.loss_factor) + 1j * w * self.viscous
+        return k, k, np.zeros(w.shape, dtype=bool)
+
+    def value(self, omega: np.ndarray, tangent: float = 0.0) -> DynamicValue:
+        """K(w) on the powertrain's side at ``omega`` (rad/s) (``tangent`` is not used)."""
+        V, T, ext = self._mount(omega)
+        kb = self.body_tangent
+        return DynamicValue(V * kb / (kb + T), ext)
+
+    def transfer(self, omega: np.ndarray, tangent: float = 0.0) -> np.ndarray:
+        """The force on the body per unit total deflection: T K_b / (K_b + T)."""
+        _, T, _ = self._mount(omega)
+        kb = self.body_tangent
+        return T * kb / (kb + T)
+
+    def describe(self) -> str:
+        """The pair in words."""
+        inner = f"{self.inner.kind} law" if self.inner is not None else "tangent x dynamic_factor with its damping"
+        return (f"the mount ({inner}; static tangent {self.mount_tangent:.6g} SI) in series with its attachment "
+                f"(tangent {self.body_tangent:.6g} SI): 1/(1/K_m* + 1/K_b)")
 
 
 @dataclass(frozen=True)
@@ -146,7 +209,9 @@ class Linearisation:
         dynamic: True when the dynamic factors are in K, G and the slopes.
         free_roll: True when a strut roll has no stiffness (pseudo-inverse of the struts' block).
         strut_mass: kg per strut body, or None for massless struts (the analytic model).
-        variable: the frequency-dependent mount directions (empty: none, or not applied).
+        variable: the frequency-dependent mount directions (empty: none, or not applied),
+            and the mount directions in series with an attachment (``SeriesSpring``).
+        on_ground: (nc,) per connection: fixed to the body (ground) on its side B.
     """
 
     point: str
@@ -164,6 +229,7 @@ class Linearisation:
     free_roll: bool
     strut_mass: float | None = None
     variable: tuple[VariableSpring, ...] = ()
+    on_ground: tuple[bool, ...] = ()
 
     @property
     def n(self) -> int:
@@ -245,6 +311,32 @@ def variable_springs(system: SolvedSystem, slopes: np.ndarray, dynamic: bool) ->
     return tuple(out)
 
 
+def series_springs(system: SolvedSystem, states: MountStates, slopes: np.ndarray, damping: Sequence[MountDamping],
+                   frequency_dependent: bool, dynamic: bool) -> tuple[VariableSpring, ...]:
+    """The mount directions of ``system`` in series with an attachment, as ``SeriesSpring``
+    laws at the operating point whose (total) mount states are ``states``: the split of
+    each direction's deflection there gives the mount's and the attachment's tangents; the
+    mount's dynamic factor (with ``dynamic``), its damping (``damping``) and its own
+    frequency-dependent law (with ``frequency_dependent``) go with the mount.  ``slopes``
+    (nc, 6): what the tangent stiffness holds for each direction."""
+    asm = system.assembly
+    nc = len(asm.conns)
+    e = np.concatenate([states.deflection, states.rotation], axis=1)
+    out = []
+    for c, conn in enumerate(asm.conns):
+        for j in range(6):
+            law = asm.springs.curves[3 * c + j if j < 3 else 3 * nc + 3 * c + j - 3]
+            if not isinstance(law, Series):
+                continue
+            em = law.split(float(e[c, j]))[0]
+            inner = conn.mount.frequency_dependent[j] if frequency_dependent else None
+            spring = SeriesSpring(law.mount.tangent(em), law.body.tangent(float(e[c, j]) - em),
+                                  conn.mount.dynamic_factor[j] if dynamic else 1.0,
+                                  float(damping[c].loss_factor[j]), float(damping[c].viscous[j]), inner)
+            out.append(VariableSpring(c, j, conn.name, spring, float(slopes[c, j]), float(slopes[c, j])))
+    return tuple(out)
+
+
 def linearise(system: SolvedSystem, point: str | None = None, *, dynamic: bool = True,
               strut_mass: float | None = None, frequency_dependent: bool = True) -> Linearisation:
     """The linear dynamics of ``system`` about ``point`` (None or 'static': the dead weight's
@@ -273,6 +365,10 @@ def linearise(system: SolvedSystem, point: str | None = None, *, dynamic: bool =
         S = np.array([AT[c] if asm.body_b[c] == GROUND else expmap(x[6 * asm.body_b[c] + 3:6 * asm.body_b[c] + 6]) @ AT[c]
                       for c in range(nc)]).reshape(nc, 3, 3)
     variable = variable_springs(system, slopes, dynamic) if dynamic and frequency_dependent else ()
+    series = series_springs(system, kin.mounts(x), slopes, damping, dynamic and frequency_dependent, dynamic)
+    if series:
+        taken = {(v.connection, v.direction) for v in series}
+        variable = tuple(v for v in variable if (v.connection, v.direction) not in taken) + series
     if variable:
         kinds = [[""] * 6 for _ in range(nc)]
         for v in variable:
@@ -288,7 +384,7 @@ def linearise(system: SolvedSystem, point: str | None = None, *, dynamic: bool =
     free = system.static_state.free_modes.shape[1] > 0
     factors = any(f != 1.0 for conn in asm.conns for f in conn.mount.dynamic_factor)
     return Linearisation(name, tuple(asm.names), K, M, C, H, D, G, S, slopes, damping, dynamic and factors, free,
-                         strut_mass, variable)
+                         strut_mass, variable, tuple(bool(b == GROUND) for b in asm.body_b))
 
 
 def _exact_maps(kin: Kinematics, x: np.ndarray, nc: int, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -377,18 +473,77 @@ def solve(lin: Linearisation, frequencies_hz: Sequence[float] | np.ndarray, load
     f = np.asarray(frequencies_hz, dtype=float).reshape(-1)
     F = np.broadcast_to(np.asarray(load, dtype=complex), (f.size, 6))
     w = 2.0 * np.pi * f
-    Z = dynamic_stiffness(lin, w)
-    n = lin.n
-    X = np.zeros((f.size, n), dtype=complex)
-    if n == NP:
-        X[:] = np.linalg.solve(Z, F[..., None])[..., 0]
-    else:
-        Zpp, Zps, Zsp, Zss = Z[:, :NP, :NP], Z[:, :NP, NP:], Z[:, NP:, :NP], Z[:, NP:, NP:]
-        Y = np.linalg.pinv(Zss, rcond=STRUT_PINV_RCOND) @ Zsp if lin.free_roll else np.linalg.solve(Zss, Zsp)
-        Xp = np.linalg.solve(Zpp - Zps @ Y, F[..., None])
-        X[:, :NP] = Xp[..., 0]
-        X[:, NP:] = -(Y @ Xp)[..., 0]
+    full = np.zeros((f.size, lin.n), dtype=complex)
+    full[:, :NP] = F
+    X = solve_loads(lin, w, full)
     return Response(f, np.array(F), X, transmitted(lin, w, X))
+
+
+def solve_loads(lin: Linearisation, omega: np.ndarray, load: np.ndarray) -> np.ndarray:
+    """X (nf, n): Z(w) X = load, the generalised loads ``load`` (nf, n) on every unknown at
+    ``omega`` (nf,) rad/s, the struts' block condensed exactly (see the module docstring;
+    a strut row's load goes through the condensation: X_s = Z_ss^-1 (F_s - Z_sp X_p))."""
+    w = np.asarray(omega, dtype=float).reshape(-1)
+    F = np.asarray(load, dtype=complex).reshape(w.size, lin.n)
+    Z = dynamic_stiffness(lin, w)
+    if lin.n == NP:
+        return np.linalg.solve(Z, F[..., None])[..., 0]
+    X = np.zeros((w.size, lin.n), dtype=complex)
+    Zpp, Zps, Zsp, Zss = Z[:, :NP, :NP], Z[:, :NP, NP:], Z[:, NP:, :NP], Z[:, NP:, NP:]
+    Fs = F[:, NP:, None]
+    if lin.free_roll:
+        inv = np.linalg.pinv(Zss, rcond=STRUT_PINV_RCOND)
+        Y, Ys = inv @ Zsp, inv @ Fs
+    else:
+        Y = np.linalg.solve(Zss, Zsp)
+        Ys = np.linalg.solve(Zss, Fs) if np.any(Fs != 0) else np.zeros_like(Fs)
+    Xp = np.linalg.solve(Zpp - Zps @ Y, F[:, :NP, None] - Zps @ Ys)
+    X[:, :NP] = Xp[..., 0]
+    X[:, NP:] = (Ys - Y @ Xp)[..., 0]
+    return X
+
+
+def direction_stiffness(lin: Linearisation, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(V, T), each (nf, nc, 6) complex: every connection direction's complex stiffness at
+    ``omega`` (rad/s) as Z(w) holds it, slope (1 + i eta) + i w c or the frequency-dependent
+    law's K*(w) (a series pair's 1/(1/K_m* + 1/K_b)): V on the supported side, T (the law's
+    ``transfer``) on the side it is fixed to."""
+    w = np.asarray(omega, dtype=float).reshape(-1, 1, 1)
+    c = np.array([d.viscous for d in lin.damping]).reshape(len(lin.names), 6)
+    eta = np.array([d.loss_factor for d in lin.damping]).reshape(len(lin.names), 6)
+    V = np.broadcast_to(lin.slopes * (1.0 + 1j * eta), (w.shape[0], *lin.slopes.shape)) + 1j * w * c[None]
+    T = V.copy()
+    for v in lin.variable:
+        V[:, v.connection, v.direction] = v.value(w.reshape(-1)).stiffness
+        T[:, v.connection, v.direction] = v.law.transfer(w.reshape(-1), v.tangent)
+    return V, T
+
+
+def ground_attachments(lin: Linearisation) -> np.ndarray:
+    """(nc,) True where a connection is fixed to the body (ground): where base motion enters."""
+    return np.array([bool(g) for g in lin.on_ground], dtype=bool)
+
+
+def base_response(lin: Linearisation, frequencies_hz: Sequence[float] | np.ndarray, ground: np.ndarray) -> Response:
+    """The steady response to a harmonic motion of the body (ground) at the connections'
+    ground-side points: ``ground`` (nf, nc, 3) complex displacement amplitudes, m, PCS (zero
+    for a connection not fixed to the ground), at ``frequencies_hz`` (nf,).  A connection's
+    deflection is e_c = D_c x - S_c^T u_c (translational rows), so the motion enters as the
+    load sum_c D_c^T V_c(w) S_c^T u_c (V: its complex stiffness per direction,
+    ``direction_stiffness``) and the force on the body gains -S_c T_c(w) S_c^T u_c.
+    ``Response.load`` is zero (no load at the CG)."""
+    f = np.asarray(frequencies_hz, dtype=float).reshape(-1)
+    w = 2.0 * np.pi * f
+    u = np.asarray(ground, dtype=complex).reshape(f.size, len(lin.names), 3)
+    if np.any(u[:, ~ground_attachments(lin)] != 0):
+        raise ValueError("base motion given at a connection that is not fixed to the body")
+    V, T = direction_stiffness(lin, w)
+    local = np.einsum("cji,fcj->fci", lin.S, u)  # S_c^T u_c: LCS (nf, nc, 3)
+    load = np.einsum("cjn,fcj->fn", lin.D[:, :3], V[:, :, :3] * local)
+    X = solve_loads(lin, w, load)
+    out = transmitted(lin, w, X)
+    out[:, :, :3] -= np.einsum("cij,fcj->fci", lin.S, T[:, :, :3] * local)
+    return Response(f, np.zeros((f.size, 6), dtype=complex), X, out)
 
 
 def transmitted(lin: Linearisation, omega: np.ndarray, X: np.ndarray) -> np.ndarray:

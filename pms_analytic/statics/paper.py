@@ -140,8 +140,9 @@ class RowsBase:
     def __init__(self, asm: Assembly, geo: Geometry, static: BatchStatic, eff: Effects, loads: np.ndarray,
                  design: np.ndarray, *, tangent: np.ndarray | None = None, operating: np.ndarray | None = None):
         """``loads`` (R, 6): each row's force and moment at the CG; ``design`` (R,): its
-        design.  ``tangent`` (6 nc,): the slopes times these factors about each row's
-        operating point ``operating`` (R, n) (default: the static equilibrium, x = 0)."""
+        design.  ``tangent`` (6 nc,), or (R, 6 nc) one set per row: the slopes times these
+        factors about each row's operating point ``operating`` (R, n) (default: the static
+        equilibrium, x = 0)."""
         self.asm = asm
         self.geo = geo
         self.static = static
@@ -158,7 +159,7 @@ class RowsBase:
         designs = np.unique(self.design)
         self.free_struts = sorted({s for d in designs for s in free_struts(asm, static.free_basis[d])})
         self.warnings: list[str] = []
-        self.tangent: np.ndarray | None = None  #: (6 nc,) factors on the slopes about the operating points
+        self.tangent: np.ndarray | None = None  #: (6 nc,) or (R, 6 nc) factors on the slopes about the operating points
         self._reference: np.ndarray | None = None  #: (R, 6 nc) the forces at the operating points
         if tangent is not None:  # the springs' own forces there, then the factors about them
             X = np.zeros((len(self.design), self.n)) if operating is None else np.asarray(operating, dtype=float)
@@ -174,7 +175,8 @@ class RowsBase:
         else:
             f, k = springs.evaluate_in(e, segments)
         force = 1.0 if self.scale is None else self.of(self.scale, d)
-        return scale_forces(f, k, force, self.tangent, None if self._reference is None else self._reference[rows])
+        tangent = self.tangent if self.tangent is None or self.tangent.ndim == 1 else self.tangent[rows]
+        return scale_forces(f, k, force, tangent, None if self._reference is None else self._reference[rows])
 
     def of(self, a: np.ndarray, d: np.ndarray) -> np.ndarray:
         """The rows of designs d of a per-design array a (D, ...): a itself when there is one
