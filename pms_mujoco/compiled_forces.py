@@ -50,6 +50,7 @@ from numba.core.extending import intrinsic
 from pms_analytic.model.curves import ScaledLaw
 
 from pms_mujoco.forces import load_vector
+from pms_mujoco.series import MjSeries
 from pms_mujoco.system import MjSystem
 
 # integer parameters I: header, then per connection CONN_INTS
@@ -358,6 +359,8 @@ def supported(system: MjSystem) -> bool:
     assumes), and every law has a packed form."""
     import mujoco
 
+    if any(isinstance(law, MjSeries) for c in system.connections for law in (*c.translational, *c.rotational)):
+        return False  # a mount in series with its attachment: the Python callback (series.MjSeries)
     m = system.model
     for b in system.body_ids:
         j = int(m.body_jntadr[b])
@@ -466,7 +469,8 @@ def compiled_mount_forces(system: MjSystem, data, load=None, *, damping: bool = 
         raise RuntimeError("compiled_mount_forces: a MuJoCo passive callback is already installed; "
                            "nested or concurrent use is not supported")
     if not supported(system):
-        raise RuntimeError(f"compiled_mount_forces: '{system.name}' has a body that is not a free body of the world")
+        raise RuntimeError(f"compiled_mount_forces: '{system.name}' has a body that is not a free body of the world, or a "
+                           "mount in series with its attachment (the Python callback takes those)")
     pointer = _pointer()
     cb = CompiledMountForces(system, data, load, damping, harmonic)
     previous_warning = mujoco.get_mju_user_warning()

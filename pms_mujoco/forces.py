@@ -29,6 +29,7 @@ import numpy as np
 from pms_analytic.model.curves import ScaledLaw, SpringLaw
 
 from pms_mujoco.rotations import relative_matrix, rotvec_from_matrix
+from pms_mujoco.series import MjSeries
 from pms_mujoco.system import MjSystem
 
 _ACTIVE: MountForces | None = None
@@ -87,7 +88,8 @@ def deflections(system: MjSystem, qpos: np.ndarray) -> np.ndarray:
 def scaled_slopes(system: MjSystem, qpos: np.ndarray, factors: np.ndarray) -> MjSystem:
     """``system`` with every connection's six laws turned into ``curves.ScaledLaw`` about their
     deflections at ``qpos`` (``deflections``) by ``factors`` (nc, 6; a factor of 1 leaves
-    the law as it is).  The MuJoCo model is the same object (the callback accepts it)."""
+    the law as it is); a mount in series with its attachment has the factor on its own law,
+    about the force the pair carries there.  The MuJoCo model is the same object (the callback accepts it)."""
     f = np.asarray(factors, dtype=float).reshape(len(system.connections), 6)
     if not np.all(np.isfinite(f) & (f > 0)):
         raise ValueError(f"slope factors must be positive and finite: {f.tolist()}")
@@ -97,7 +99,14 @@ def scaled_slopes(system: MjSystem, qpos: np.ndarray, factors: np.ndarray) -> Mj
         laws = []
         for j, law in enumerate((*c.translational, *c.rotational)):
             s = float(f[i, j])
-            laws.append(law if s == 1.0 else ScaledLaw(law, slope_factor=s, reference_force=float(law.force(e[i, j]))))
+            if s == 1.0:
+                laws.append(law)
+            elif isinstance(law, MjSeries):  # the factor on the mount alone, about its own deflection
+                mount = law.mount
+                laws.append(MjSeries(ScaledLaw(mount, slope_factor=s, reference_force=float(law.force(e[i, j]))),
+                                     law.body))
+            else:
+                laws.append(ScaledLaw(law, slope_factor=s, reference_force=float(law.force(e[i, j]))))
         conns.append(dataclasses.replace(c, translational=tuple(laws[:3]), rotational=tuple(laws[3:])))
     return dataclasses.replace(system, connections=tuple(conns))
 

@@ -35,6 +35,7 @@ from pms_analytic.model.model import STRUT_MASS_FRACTION, damping_rows
 from pms_analytic.model.options import Options, RotationalSet, StrutModel
 
 from pms_mujoco.rotations import quat_from_matrix
+from pms_mujoco.series import with_body_side
 
 FORMAT = "pms-mjcf 2"
 DRAFT_TIMESTEP = 2e-3  #: s: <option timestep> of the draft compiled for the preload (never written out)
@@ -136,6 +137,9 @@ def _custom(model: Model, strut: str, rotational: str, lay: _Layout, strut_mass:
             num(p + f"t{k}", encode_curve(curve))
         for k, curve in enumerate(mt.rotational):
             num(p + f"r{k}", encode_curve(curve))
+        for k, body in enumerate(mt.body_side):  # the attachment in series (body_side), where given
+            if body is not None:
+                num(p + f"{'bt' if k < 3 else 'br'}{k % 3}", encode_curve(body))
         num(p + "preload", preload[i])
         num(p + "damping", damping[i])
         num(p + "damping_given", given)
@@ -277,10 +281,11 @@ def _generate(model: Model, strut: str, rotational: str, strut_mass: float | Non
         sa = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"c{i}_a")
         sb = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"c{i}_b")
         pairs.append((sa, sb, c.body_b == GROUND))
-    k_t = np.array([[cv.origin_slope for cv in c.mount.translational] for c in lay.conns])
-    k_r = np.array([[cv.origin_slope for cv in c.mount.rotational] for c in lay.conns])
+    curves = [with_body_side((*c.mount.translational, *c.mount.rotational), c.mount.body_side)
+              for c in lay.conns]  # the weight on the curves (an attachment in series where given)
+    k_t = np.array([[cv.origin_slope for cv in cs[:3]] for cs in curves]).reshape(len(lay.conns), 3)
+    k_r = np.array([[cv.origin_slope for cv in cs[3:]] for cs in curves]).reshape(len(lay.conns), 3)
     pt = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "powertrain")
-    curves = [(*c.mount.translational, *c.mount.rotational) for c in lay.conns]  # the weight on the curves
     pre = static_preload(m, pairs, k_t, k_r, pt, model.powertrain.mass, model.source or model.name, curves)
     preload = np.concatenate([pre.translational, pre.rotational], axis=1)
     if not pre.converged:
@@ -290,7 +295,7 @@ def _generate(model: Model, strut: str, rotational: str, strut_mass: float | Non
     for w in warns:
         _warnings.warn(w, stacklevel=stacklevel)
     lin = pre.linearization
-    k_max = np.array([[cv.max_slope for cv in (*c.mount.translational, *c.mount.rotational)] for c in lay.conns])
+    k_max = np.array([[cv.max_slope for cv in cs] for cs in curves]).reshape(len(lay.conns), 6)
     largest = largest_stable_step(lin.mass, lin.combine(k_max), lin.combine(damping))
     dt = STABILITY_SAFETY * largest
     xml = _xml(model, strut, rotational, lay, strut_mass, inertia, preload, damping, warns, dt)

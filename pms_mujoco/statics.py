@@ -20,6 +20,7 @@ from pms_analytic.model.results import MountResult
 from pms_analytic.model.tolerances import STABILITY_TOL
 
 from pms_mujoco.forces import load_vector, mount_forces, spring_law
+from pms_mujoco.series import MjSeries
 from pms_mujoco.linear import frequencies
 from pms_mujoco.system import MjSystem, max_slopes, origin_slopes, poses_array, reference_linearization
 from pms_mujoco.tolerances import (DIVERGED_TRANSLATION, NEWTON_RESIDUAL_TOL, SETTLE_POSE_TOL,
@@ -104,14 +105,17 @@ def mount_states(system: MjSystem, poses=None) -> tuple[MountResult, ...]:
         e, _, F, M = spring_law(xmat[c.site_a], xmat[c.site_b], xpos[c.site_a], xpos[c.site_b],
                                 curves, c.preload, True)
         index = tuple(curves[k].evaluate(e[k])[2] for k in range(6))
+        own = [cv.own(x) if isinstance(cv, MjSeries) else x for cv, x in zip(curves, e)]  # the mount's own
+        body = [x - o for x, o in zip(e, own)]  # the attachment's (0 where the body side is rigid)
         out.append(MountResult(
             c.name,
-            _vec(e[:3]),
-            _vec(e[3:]),
+            _vec(own[:3]),
+            _vec(own[3:]),
             _vec([-x for x in F]),
             _vec([-x for x in M]),
             (index[0], index[1], index[2]), (index[3], index[4], index[5]),
             tuple(cv.index_name for cv in curves),
+            _vec(body[:3]), _vec(body[3:]),
         ))
     return tuple(out)
 

@@ -24,6 +24,7 @@ from pms_analytic.model.reader import read_text_file
 from pms_mujoco.linear import Linearization, linearize
 from pms_mujoco.mjcf import FORMAT, decode_curve, load_cases_from
 from pms_mujoco.rotations import matrix_from_rotvec, quat_from_rotvec, rotvec_from_quat
+from pms_mujoco.series import with_body_side
 
 
 @dataclass(frozen=True)
@@ -37,7 +38,9 @@ class MjConnection:
         site_a, site_b: MuJoCo site ids.
         position: mount point in the world (= PCS) at the reference pose, m.
         lcs: A (3x3), rows u, v, w in PCS (maps PCS to LCS).
-        translational, rotational: the six curves (m -> N, rad -> N m).
+        translational, rotational: the six curves (m -> N, rad -> N m) of the total
+            deflections: where the mount has an attachment in series (body_side), the pair
+            (``series.MjSeries``).
         preload: (U0 u v w m, phi0 u v w rad).
         damping: viscous damping along/about u v w (N s/m, N m s/rad).
         damping_given: (translational, rotational) given by the model (else the default).
@@ -210,6 +213,11 @@ def load_system(source: str | Path) -> MjSystem:
         raise ModelError(f"MJCF: custom data incomplete: {exc}") from None
 
 
+def _body_law(nums: dict[str, list[float]], key: str) -> SpringLaw | None:
+    """The attachment's law written under ``key`` (body_side), or None: rigid."""
+    return decode_curve(nums[key]) if key in nums else None
+
+
 def _build(xml: str, m, nums: dict[str, list[float]], texts: dict[str, str]) -> MjSystem:
     import mujoco
 
@@ -238,8 +246,10 @@ def _build(xml: str, m, nums: dict[str, list[float]], texts: dict[str, str]) -> 
             site_a=sa, site_b=sb,
             position=np.array(nums[p + "position"]),
             lcs=np.array(nums[p + "lcs"]).reshape(3, 3),
-            translational=tuple(decode_curve(nums[p + f"t{k}"]) for k in range(3)),
-            rotational=tuple(decode_curve(nums[p + f"r{k}"]) for k in range(3)),
+            translational=with_body_side(tuple(decode_curve(nums[p + f"t{k}"]) for k in range(3)),
+                                         tuple(_body_law(nums, p + f"bt{k}") for k in range(3))),
+            rotational=with_body_side(tuple(decode_curve(nums[p + f"r{k}"]) for k in range(3)),
+                                      tuple(_body_law(nums, p + f"br{k}") for k in range(3))),
             preload=tuple(nums[p + "preload"]),
             damping=tuple(nums[p + "damping"]),
             damping_given=(bool(given[0]), bool(given[1])),

@@ -28,6 +28,7 @@ from pms_analytic.model.model import Model
 from pms_analytic.model.options import Options, RotationalSet, StrutModel
 from pms_analytic.model.results import ModelResult
 from pms_analytic.model.units import DEG, MM
+from pms_mujoco.series import MjSeries
 
 DEVIATION_KEYS = ("cg_translation_mm", "cg_rotation_deg", "mount_deflection_mm", "mount_rotation_deg", "force_N")
 
@@ -237,8 +238,8 @@ def beyond_data_lines(system, answer) -> list[str]:
     the direction, the value and the data's end (mm or deg)."""
     out = []
     for conn, m in zip(system.connections, answer.mounts):
-        curves = (*conn.translational, *conn.rotational)
-        values = (*m.deflection_mm, *m.rotation_deg)
+        curves = tuple(cv.mount if isinstance(cv, MjSeries) else cv for cv in (*conn.translational, *conn.rotational))
+        values = (*m.deflection_mm, *m.rotation_deg)  # the mount's own (an attachment's apart)
         for k, (curve, v) in enumerate(zip(curves, values)):
             unit, factor = ("mm", MM) if k < 3 else ("deg", DEG)
             if curve.beyond_data(v * factor):

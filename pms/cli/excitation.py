@@ -53,6 +53,24 @@ def value_list(text: str, what: str = "value") -> np.ndarray:
     return np.array(values)
 
 
+def base_motion(text: str) -> excitation.GroundMotion:
+    """argparse type of --base-displacement and --base-acceleration: ``[MOUNT:]X,Y,Z[@PHASE]``
+    (amplitudes along Xp, Yp, Zp; the phase in deg); without MOUNT every attachment to the
+    body moves so, in phase (a body shake)."""
+    name, _, rest = text.rpartition(":")
+    vector, _, phase = rest.partition("@")
+    try:
+        values = [float(v) for v in vector.split(",")]
+        ph = float(phase) if phase.strip() else 0.0
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a base motion is [MOUNT:]X,Y,Z[@PHASE_DEG], got '{text}'") from None
+    if len(values) != 3 or not all(math.isfinite(v) for v in values + [ph]):
+        raise argparse.ArgumentTypeError(f"a base motion needs three finite amplitudes X,Y,Z, got '{text}'")
+    if not any(values):
+        raise argparse.ArgumentTypeError(f"a base motion must not be zero, got '{text}'")
+    return excitation.GroundMotion(name.strip() or None, (values[0], values[1], values[2]), ph)
+
+
 def excitation_from(args: argparse.Namespace, model: Model, fail: Callable[[str], NoReturn]) -> Excitation:
     """The excitation and the frequencies named on the command line (``fail(message)`` for a
     usage mistake: one line, exit 2; also for an excitation that is zero at every frequency:
@@ -66,6 +84,18 @@ def excitation_from(args: argparse.Namespace, model: Model, fail: Callable[[str]
 
 def _excitation(args: argparse.Namespace, model: Model, fail: Callable[[str], NoReturn]) -> Excitation:
     order = args.order
+    base = [(k, v) for k in excitation.BASE_KINDS for v in [getattr(args, k, None)] if v]
+    if base:
+        kind, motions = base[0]
+        flag = "--" + kind.replace("_", "-")
+        if args.crosscheck:
+            fail(f"{flag}: --crosscheck does not drive the body in MuJoCo yet (the analytic answer only)")
+        if args.cylinder_axis is not None:
+            fail("--cylinder-axis goes with --inline4")
+        try:
+            return excitation.base_excitation(kind, motions, excitation.band(args.frequencies, args.rpm, order))
+        except ValueError as exc:
+            fail(f"{flag}: {exc}")
     if args.inline4 is not None:
         if order is not None and order != excitation.INLINE4_ORDER:
             fail(f"--inline4 is order {excitation.INLINE4_ORDER:g} (the second-order force), not --order {order:g}")

@@ -143,6 +143,9 @@ class Excitation:
         order: the excitation order, or None.
         description: one line for the output.
         parameters: the inputs, for JSON.
+        ground: a base excitation's motions of the body (``kind`` 'base_displacement' or
+            'base_acceleration'; then ``direction`` is zero): ``GroundMotion`` s, added; empty
+            for a load at the CG.
     """
 
     kind: str
@@ -154,11 +157,90 @@ class Excitation:
     order: float | None
     description: str
     parameters: dict[str, Any]
+    ground: tuple[GroundMotion, ...] = ()
 
     @property
     def load(self) -> np.ndarray:
         """(nf, 6) the load amplitude at each frequency (N, N m)."""
         return self.amplitude[:, None] * self.direction[None, :]
+
+
+BASE_KINDS: tuple[str, ...] = ("base_displacement", "base_acceleration")  #: the base excitations
+BASE_UNITS = {"base_displacement": "mm", "base_acceleration": "m/s^2"}  #: the unit each is given in
+
+
+@dataclass(frozen=True)
+class GroundMotion:
+    """A harmonic motion of the body (ground) at mount attachments.
+
+    Attributes:
+        mount: the connection whose ground-side point moves, or None: every connection fixed
+            to the body (a body shake, all in phase).
+        amplitude: (3,) the amplitudes along Xp, Yp, Zp in the excitation's unit (mm, or
+            m/s^2 for an acceleration), >= 0.
+        phase_deg: the phase of all three, deg: the motion is amplitude cos(w t + phase).
+    """
+
+    mount: str | None
+    amplitude: tuple[float, float, float]
+    phase_deg: float = 0.0
+
+    @property
+    def complex_amplitude(self) -> np.ndarray:
+        """(3,) complex amplitudes in the excitation's unit."""
+        return np.asarray(self.amplitude, dtype=float) * np.exp(1j * math.radians(self.phase_deg))
+
+
+def base_excitation(kind: str, motions: Sequence[GroundMotion], at: Band) -> Excitation:
+    """A base excitation (``kind`` 'base_displacement', mm, or 'base_acceleration', m/s^2)
+    over the band ``at``: the body's harmonic ``motions`` at the mount attachments, added.
+    Its ``amplitude`` (the reference of the transmissibility) is the largest motion's
+    magnitude |amplitude| at every frequency.  ValueError for an unknown kind, no motion,
+    a motion that is zero or not finite, or an acceleration at 0 Hz (no displacement)."""
+    if kind not in BASE_KINDS:
+        raise ValueError(f"a base excitation is one of {', '.join(BASE_KINDS)}, not {kind!r}")
+    if not motions:
+        raise ValueError("a base excitation needs at least one motion")
+    for g in motions:
+        a = np.asarray(g.amplitude, dtype=float)
+        if a.shape != (3,) or not np.all(np.isfinite(a)) or not math.isfinite(g.phase_deg) or not np.any(a != 0):
+            raise ValueError(f"a base motion needs three finite amplitudes, not all zero, and a finite phase: "
+                             f"{list(g.amplitude)} @ {g.phase_deg:g} deg")
+    if kind == "base_acceleration" and not np.all(at.frequencies_Hz > 0):
+        raise ValueError("a base acceleration needs frequencies > 0 (at 0 Hz it has no displacement)")
+    unit = BASE_UNITS[kind]
+    ref = max(float(np.linalg.norm(g.amplitude)) for g in motions)
+    parts = [f"{g.mount or 'every attachment'}: ({_vector_text(g.amplitude)}) {unit}"
+             + (f" at {g.phase_deg:g} deg" if g.phase_deg else "") for g in motions]
+    what = "displacement" if kind == "base_displacement" else "acceleration"
+    return Excitation(kind, unit, np.zeros(6), np.full(at.frequencies_Hz.size, ref), at.frequencies_Hz, at.rpm,
+                      at.order, f"harmonic {what} of the body at the mount attachments (PCS): " + "; ".join(parts),
+                      {"motions": [{"mount": g.mount, "amplitude": list(map(float, g.amplitude)),
+                                    "phase_deg": float(g.phase_deg)} for g in motions]},
+                      tuple(motions))
+
+
+def ground_displacements(exc: Excitation, names: Sequence[str], on_ground: Sequence[bool]) -> np.ndarray:
+    """(nf, nc, 3) complex displacement amplitudes (m, PCS) of the ground-side point of each
+    connection (``names``, ``on_ground``) under the base excitation ``exc``: an acceleration
+    a is the displacement -a / w^2.  ValueError naming a motion's mount that is not a
+    connection fixed to the body."""
+    nf, nc = exc.frequencies_Hz.size, len(names)
+    u = np.zeros((nf, nc, 3), dtype=complex)
+    fixed = [n for n, g in zip(names, on_ground) if g]
+    for g in exc.ground:
+        if g.mount is None:
+            rows = [c for c in range(nc) if on_ground[c]]
+        elif g.mount in fixed:
+            rows = [list(names).index(g.mount)]
+        else:
+            raise ValueError(f"no mount '{g.mount}' fixed to the body (known: {', '.join(fixed) or 'none'})")
+        for c in rows:
+            u[:, c, :] += g.complex_amplitude[None, :]
+    if exc.kind == "base_displacement":
+        return u * units.MM
+    w = 2.0 * np.pi * exc.frequencies_Hz
+    return -u / (w * w)[:, None, None]
 
 
 def unit_vector(v: Sequence[float] | np.ndarray, what: str) -> np.ndarray:

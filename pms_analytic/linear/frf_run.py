@@ -11,11 +11,12 @@ from typing import Any
 
 import numpy as np
 
-from pms_analytic.linear.excitation import Excitation
+from pms_analytic.linear.excitation import Excitation, ground_displacements
 from pms_analytic.linear.frf import (
     STRUCTURAL,
     Linearisation,
     Response,
+    base_response,
     linearise,
     solve,
 )
@@ -58,9 +59,18 @@ def need_inertia(model: Model) -> None:
 def run_frf(system: SolvedSystem, point: str | None, exc: Excitation, *, dynamic: bool = True,
             frequency_dependent: bool = True) -> FrfRun:
     """The frequency response of ``system`` at ``point`` (None: the dead weight's) to ``exc``
-    (``frequency_dependent``: the mounts' tables, hydraulic and Maxwell laws where given)."""
+    (``frequency_dependent``: the mounts' tables, hydraulic and Maxwell laws where given); a
+    base excitation (``exc.ground``) moves the body at the attachments (``frf.base_response``;
+    ModelError naming a motion's mount that is not fixed to the body)."""
     lin = linearise(system, point, dynamic=dynamic, frequency_dependent=frequency_dependent)
-    response = solve(lin, exc.frequencies_Hz, exc.load)
+    if exc.ground:
+        try:
+            u = ground_displacements(exc, lin.names, lin.on_ground)
+        except ValueError as e:
+            raise ModelError(f"{system.model.source or system.model.name}: --{exc.kind.replace('_', '-')}: {e}") from None
+        response = base_response(lin, exc.frequencies_Hz, u)
+    else:
+        response = solve(lin, exc.frequencies_Hz, exc.load)
     m = operating_modes(system, [point], dynamic=dynamic)[0]
     return FrfRun(system, lin.point, exc, lin, response, tuple(m.frequencies_Hz), m.stable)
 
@@ -81,7 +91,8 @@ def not_finite(run: FrfRun) -> str | None:
 
 def transmissibility(run: FrfRun) -> np.ndarray:
     """(nf, nc, 3) |transmitted force component| per unit excitation amplitude (N/N, or
-    N/(N m) for a moment); NaN where the amplitude is 0."""
+    N/(N m) for a moment; a base excitation: N/mm, or N/(m/s^2)); NaN where the amplitude
+    is 0."""
     a = run.excitation.amplitude
     safe = np.where(a > 0, a, np.nan)
     return np.abs(run.response.transmitted[:, :, :3]) / safe[:, None, None]
@@ -126,6 +137,24 @@ def peaks(run: FrfRun) -> list[tuple[str, float, float, float]]:
         k = int(np.argmax(F[:, c]))
         out.append((name, float(F[k, c]), float(run.response.frequencies_Hz[k]), float(F[0, c] / a0) if a0 > 0 else math.nan))
     return out
+
+
+def transmissibility_unit(exc: Excitation) -> str:
+    """The unit of ``transmissibility`` for the excitation ``exc``: 'N/N', 'N/(N m)', 'N/mm',
+    'N/(m/s^2)'."""
+    return {"N": "N/N", "N m": "N/(N m)", "mm": "N/mm"}.get(exc.unit, f"N/({exc.unit})")
+
+
+def motion_transmissibility(run: FrfRun) -> np.ndarray | None:
+    """(nf, 3) a base excitation's CG translation amplitude over the body's (the largest
+    motion's) displacement amplitude, along Xp, Yp, Zp (the classic transmissibility
+    |X| / |Y| of a body shake); None for a load at the CG."""
+    exc = run.excitation
+    if not exc.ground:
+        return None
+    ref = exc.amplitude * units.MM if exc.kind == "base_displacement" else \
+        exc.amplitude / (2.0 * np.pi * exc.frequencies_Hz) ** 2
+    return np.abs(run.response.cg_translation) / ref[:, None]
 
 
 def cg_response(response: Response) -> np.ndarray:

@@ -278,11 +278,19 @@ def extrapolation_warnings(asm: Assembly, states: MountStates) -> list[str]:
         rot = i >= 3 * nc
         c, k = divmod(int(i) % (3 * nc), 3)
         conv, unit = (deg, "deg") if rot else (mm, "mm")
-        lo, hi = asm.springs.curves[i].data_range
-        end = hi if e[i] > hi else lo
-        out.append(f"mount '{asm.conns[c].name}' {'rotational' if rot else 'translational'}.{'uvw'[k]}: "
-                   f"deflection {conv(e[i]):.4g} {unit} lies beyond the curve's data (its "
-                   f"{'last' if e[i] > hi else 'first'} point is at {conv(end):.4g} {unit}): extrapolated")
+        law = asm.springs.curves[i]
+        parts = [("", law, float(e[i]))]
+        if isinstance(law, Series):  # the mount's own deflection on its curve, the attachment's on its
+            own = law.split(float(e[i]))[0]
+            parts = [(" (the mount's own)", law.mount, own), (" of its attachment", law.body, float(e[i]) - own)]
+        for said, curve, x in parts:
+            if not curve.beyond_data(x):
+                continue
+            lo, hi = curve.data_range
+            end = hi if x > hi else lo
+            out.append(f"mount '{asm.conns[c].name}' {'rotational' if rot else 'translational'}.{'uvw'[k]}: "
+                       f"deflection{said} {conv(x):.4g} {unit} lies beyond the curve's data (its "
+                       f"{'last' if x > hi else 'first'} point is at {conv(end):.4g} {unit}): extrapolated")
     return out
 
 

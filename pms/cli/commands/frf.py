@@ -2,7 +2,8 @@
 
     pms frf MODEL [--case NAME] [--kinematics paper|exact] [--strut ...] [--rotational ...]
             (--force FX FY FZ | --moment MX MY MZ | --inline4 M_REC_KG CRANK_MM ROD_MM
-             [--cylinder-axis X Y Z] | --torque-pulse MEAN_NM RATIO)
+             [--cylinder-axis X Y Z] | --torque-pulse MEAN_NM RATIO
+             | --base-displacement [MOUNT:]X,Y,Z[@PHASE] ... | --base-acceleration ...)
             (--frequencies LIST|START:STOP:STEP | --rpm LIST|START:STOP:STEP [--order K])
             [--no-dynamic] [--constant-factor] [--format text|json|csv] [-o FILE] [--plot FILE.png]
             [--crosscheck] [--strut-mass KG]
@@ -24,7 +25,7 @@ from collections.abc import Callable
 from typing import NoReturn
 
 from pms.cli.arguments import add_model, add_option, number, options_from, positive
-from pms.cli.excitation import excitation_from, value_list
+from pms.cli.excitation import base_motion, excitation_from, value_list
 from pms_analytic.linear.frf_run import need_inertia, not_finite, run_frf
 from pms_analytic.model.reader import read_model
 from pms_analytic.statics.analysis import analyse
@@ -37,7 +38,9 @@ axes, the same amplitude at every frequency; --inline4 M_REC_KG CRANK_MM ROD_MM,
 four's second-order unbalanced force 4 m r w^2 (r/l) along --cylinder-axis (PCS, default
 0 0 1), order 2; --torque-pulse MEAN_NM RATIO, an order's torque RATIO x MEAN_NM about the
 model's powertrain.crank_axis (its reaction on the block). The engine excitations grow or not
-with speed as their formulas say (docs/vibration.md).
+with speed as their formulas say (docs/vibration.md). Base excitation: --base-displacement
+0,0,0.1 (mm) or --base-acceleration 0,0,1 (m/s^2) moves the body at every mount attachment
+in phase; engine:0,0,0.1@90 moves one attachment with its phase (repeat, they add).
 
 Frequencies: --frequencies 5,10,20 or 1:200:0.5 (Hz, the stop included); or --rpm
 800:6000:50 with --order K (f = K rpm / 60; --inline4 is order 2).
@@ -82,6 +85,10 @@ def add_command(sub) -> None:
     load.add_argument("--torque-pulse", nargs=2, type=functools.partial(number, quantity="moment"),
                       metavar=("MEAN_NM", "RATIO"),
                       help="engine torque pulses: mean torque (N m) and the order's amplitude ratio")
+    for kind, unit in (("displacement", "mm"), ("acceleration", "m/s^2")):
+        load.add_argument(f"--base-{kind}", action="append", type=base_motion, metavar="[MOUNT:]X,Y,Z[@PHASE]",
+                          help=f"the body's harmonic {kind} ({unit}, PCS) at the mount attachments: every one in "
+                               "phase (a body shake), or MOUNT's with its phase in deg (repeat; they add)")
     p.add_argument("--cylinder-axis", nargs=3, type=number, metavar=("X", "Y", "Z"),
                    help="with --inline4: the cylinders' axis, PCS (default 0 0 1)")
     freq = p.add_mutually_exclusive_group(required=True)

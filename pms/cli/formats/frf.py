@@ -22,9 +22,11 @@ from pms_analytic.linear.frf_run import (
     cg_response,
     damping_kind,
     damping_summary,
+    motion_transmissibility,
     peaks,
     struts_text,
     transmissibility,
+    transmissibility_unit,
 )
 from pms_analytic.linear.frf import variable_summary
 from pms_analytic.model import units
@@ -68,6 +70,9 @@ def frf_dict(run: FrfRun, check: FrfCrosscheck | None = None) -> dict[str, Any]:
         "mounts": mounts,
         "phase_convention": "a quantity is amplitude * cos(w t + phase) under the load amplitude * cos(w t)",
     }
+    motion = motion_transmissibility(run)
+    if motion is not None:
+        out["motion_transmissibility"] = motion.tolist()  # (nf, 3) |CG translation| / |body displacement|
     if check is not None:
         out["crosscheck"] = crosscheck_dict(check)
     return out
@@ -79,7 +84,7 @@ def frf_csv(run: FrfRun) -> str:
     r, exc = run.response, run.excitation
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    head = ["frequency_Hz", "rpm", f"excitation_{'N' if exc.unit == 'N' else 'Nm'}"]
+    head = ["frequency_Hz", "rpm", f"excitation_{ {'N': 'N', 'N m': 'Nm', 'mm': 'mm'}.get(exc.unit, 'm_per_s2')}"]
     for col in CSV_CG:
         head += [col, col.rsplit("_", 1)[0] + "_phase_deg"]
     for name in run.lin.names:
@@ -141,7 +146,7 @@ def frf_text(run: FrfRun, check: FrfCrosscheck | None = None) -> str:
                  + ("" if run.stable else "  -- UNSTABLE operating point: the response is not meaningful"))
     if check is not None:
         lines.append(crosscheck_said(check))
-    unit = "N/N" if exc.unit == "N" else "N/(N m)"
+    unit = transmissibility_unit(exc)
     lines += ["", f"Peak transmitted force per mount (|F| = sqrt(|Fx|^2 + |Fy|^2 + |Fz|^2)); per unit excitation at "
                   f"{num(r.frequencies_Hz[0], 3)} Hz ({unit}):"]
     lines += text_table(["mount", "peak |F| (N)", "at (Hz)", "lowest-f |F|/excitation"],
@@ -155,6 +160,11 @@ def frf_text(run: FrfRun, check: FrfCrosscheck | None = None) -> str:
         rows.append([num(f, 3)] + ([num(exc.rpm[i], 1)] if exc.rpm is not None else []) + [f"{exc.amplitude[i]:.4g}"]
                     + [f"{v:.4g}" for v in cg[i]])
     lines += ["", "CG response (amplitudes)"] + text_table(head, rows, label=False)
+    motion = motion_transmissibility(run)
+    if motion is not None:
+        rows = [[num(f, 3)] + [f"{v:.4g}" for v in motion[i]] for i, f in enumerate(r.frequencies_Hz)]
+        lines += ["", "Motion transmissibility: |CG translation| / |body displacement| (the largest motion's)"]
+        lines += text_table(["f (Hz)", "x", "y", "z"], rows, label=False)
     F = np.abs(r.transmitted[:, :, :3])
     head = ["f (Hz)"] + [f"{n} {a}" for n in run.lin.names for a in ("Fx", "Fy", "Fz")]
     rows = [[num(f, 3)] + [f"{v:.4g}" for v in F[i].reshape(-1)] for i, f in enumerate(r.frequencies_Hz)]
@@ -173,7 +183,7 @@ def plot_png(run: FrfRun, title: str | None = None) -> bytes:
     point = "dead-weight equilibrium" if run.point == STATIC else f"load case '{run.point}'"
     engine = exc.kind in ("inline4", "torque_pulse") and exc.rpm is not None  # an order track: the force itself, N
     values = np.abs(run.response.transmitted[:, :, :3]) if engine else transmissibility(run)
-    unit = "N" if engine else ("N/N" if exc.unit == "N" else "N/(N m)")
+    unit = "N" if engine else transmissibility_unit(exc)
     return plots.transmissibility(run.response.frequencies_Hz, values, list(run.lin.names), run.modes_Hz, unit,
                                   title or f"{run.system.model.name}: {exc.description}; {point}",
                                   speeds_rpm=exc.rpm, order=exc.order, per_unit=not engine)
