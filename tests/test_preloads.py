@@ -14,6 +14,7 @@ import pytest
 
 from pms_analytic.model.model import connections
 from pms_analytic.model.output import (
+    ATTACHMENT_COLUMNS,
     CSV_COLUMNS,
     PRELOAD_COLUMNS,
     SOLVE_CSV_COLUMNS,
@@ -70,7 +71,8 @@ def test_csv_keeps_its_columns_and_adds_the_tangents():
     code, out, _ = pms("solve", PAPER_MODEL, "--format", "csv")
     assert code == 0
     rows = list(csv.DictReader(io.StringIO(out)))
-    assert list(rows[0]) == SOLVE_CSV_COLUMNS == CSV_COLUMNS + TANGENT_COLUMNS  # the old columns in their places
+    assert list(rows[0]) == SOLVE_CSV_COLUMNS == CSV_COLUMNS + TANGENT_COLUMNS + ATTACHMENT_COLUMNS  # the old in place
+    assert all(float(r[c]) == 0.0 for r in rows for c in ATTACHMENT_COLUMNS)  # rigid body sides
     for r in rows:
         assert float(r["k_u_N_per_mm"]) > 0 and float(r["k_w_N_per_mm"]) > 0
 

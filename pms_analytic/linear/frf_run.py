@@ -63,7 +63,7 @@ def run_frf(system: SolvedSystem, point: str | None, exc: Excitation, *, dynamic
     base excitation (``exc.ground``) moves the body at the attachments (``frf.base_response``;
     ModelError naming a motion's mount that is not fixed to the body)."""
     lin = linearise(system, point, dynamic=dynamic, frequency_dependent=frequency_dependent)
-    if exc.ground:
+    if getattr(exc, "ground", ()):  # a duck-typed excitation without it is a load at the CG
         try:
             u = ground_displacements(exc, lin.names, lin.on_ground)
         except ValueError as e:
@@ -150,7 +150,7 @@ def motion_transmissibility(run: FrfRun) -> np.ndarray | None:
     motion's) displacement amplitude, along Xp, Yp, Zp (the classic transmissibility
     |X| / |Y| of a body shake); None for a load at the CG."""
     exc = run.excitation
-    if not exc.ground:
+    if not getattr(exc, "ground", ()):
         return None
     ref = exc.amplitude * units.MM if exc.kind == "base_displacement" else \
         exc.amplitude / (2.0 * np.pi * exc.frequencies_Hz) ** 2

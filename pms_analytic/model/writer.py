@@ -197,7 +197,21 @@ def _mount_lines(m: Mount, head: str, named: bool, rotational: bool = True, keep
         lines.append("loss_factor = " + (keep.value("loss_factor", (m.loss_factor_translational, m.loss_factor_rotational),
                                                     old and (old.loss_factor_translational, old.loss_factor_rotational))
                                          or "{ " + ", ".join(loss) + " }"))
+    if m.has_body_side:
+        lines.append("body_side = " + (keep.value("body_side", m.body_side, old and old.body_side) or _body_side(m)))
     return lines
+
+
+def _body_side(m: Mount) -> str:
+    """The attachment's laws in series as an inline ``body_side`` table (the file's units)."""
+    groups = []
+    for g, (group, xu, ku) in enumerate((("translational", units.MM, units.N_PER_MM),
+                                         ("rotational", units.DEG, units.NM_PER_DEG))):
+        parts = [f"{d} = {curve_toml(law, xu, ku)}" for d, law in zip("uvw", m.body_side[3 * g:3 * g + 3])
+                 if law is not None]
+        if parts:
+            groups.append(f"{group} = {{ " + ", ".join(parts) + " }")
+    return "{ " + ", ".join(groups) + " }"
 
 
 def _dynamic_lines(m: Mount, keep: _Keep) -> list[str]:
