@@ -50,6 +50,16 @@ ground side of the fluid path, which lacks the fluid's inertia force).  A hydrau
 curve's slope at the operating point without the dynamic factor); a table is the whole
 mount.  Only with ``dynamic`` (``--no-dynamic``: the static tangent alone everywhere).
 
+A mount direction in series with its attachment (``body_side``, ``SeriesSpring``) is one of
+these directions whatever its law: K(w) = 1/(1/K_m*(w) + 1/K_b), the mount's complex
+stiffness (tangent x dynamic_factor with its damping, or its own law) in series with the
+attachment's tangent, always (``--no-dynamic`` and ``--constant-factor`` only change K_m*).
+
+Base excitation (``base_response``): the body moves by u_c at the ground-side point of each
+connection fixed to it; the deflection is e_c = D_c x - S_c^T u_c, so Z(w) X = sum_c D_c^T
+V_c(w) S_c^T u_c and the force into the body gains -S_c T_c(w) S_c^T u_c (V, T per direction:
+``direction_stiffness``).
+
 Everything here is SI; the command line converts at its edge.
 """
 
