@@ -21,6 +21,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from pms_analytic.model import tolerances as tol
+from pms_analytic.model.curves import Series, series_slope
 from pms_analytic.statics.assembly import Assembly, StaticState, assemble, check_static, geometry, static_steps
 from pms_analytic.statics.batch import KINEMATICS, RowSolution, solve_rows, stiffness_at
 from pms_analytic.model.design import unedited
@@ -135,8 +136,13 @@ class SolvedSystem(ModelResult):
             loads[i] = np.concatenate([c.force, c.moment])
         kin = self.kinematics
         tangent = self.assembly.dynamic_factors if dynamic else None
-        one = KINEMATICS[self.options.kinematics](kin.asm, kin.geo, kin.static, kin.eff, loads, np.zeros(len(cases), dtype=int),
-                        tangent=tangent, operating=X if tangent is not None else None)
+        make = KINEMATICS[self.options.kinematics]
+        design = np.zeros(len(cases), dtype=int)
+        if tangent is not None and any(isinstance(law, Series) for law in self.assembly.springs.curves):
+            plain = make(kin.asm, kin.geo, kin.static, kin.eff, loads, design)
+            tangent = series_factors(self.assembly, plain.states(X, np.arange(len(X)))[0], tangent)
+        one = make(kin.asm, kin.geo, kin.static, kin.eff, loads, design, tangent=tangent,
+                   operating=X if tangent is not None else None)
         return one, X
 
     def operating_pose(self, case: str | None = None) -> np.ndarray:
@@ -201,6 +207,7 @@ def _case_result(asm: Assembly, kin: Kinematics, case: LoadCase, sol: RowSolutio
                         "physical; use --kinematics exact")
     beyond = extrapolation_warnings(asm, states)
     warnings += beyond
+    states = split_states(asm, states)
     if unstable:
         warnings.append("UNSTABLE equilibrium: the tangent stiffness at this answer has a negative eigenvalue "
                         "(a buckled strut or a snap-through); a small disturbance leaves it")
@@ -219,6 +226,48 @@ def _index_kinds(asm: Assembly) -> list[tuple[str, ...]]:
     return [tuple(cv.index_name for cv in (*c.mount.translational, *c.mount.rotational)) for c in asm.conns]
 
 
+def series_factors(asm: Assembly, e: np.ndarray, factors: np.ndarray) -> np.ndarray:
+    """(R, 6 nc) the slope factors of the springs at total deflections e (R, 6 nc): the
+    mounts' dynamic ``factors`` (6 nc,), except that where a mount is in series with its
+    attachment the factor acts on the mount alone, so that the pair's slope goes from
+    1/(1/k_m + 1/k_b) to 1/(1/(s k_m) + 1/k_b): its factor is the ratio of the two at each
+    row's own split."""
+    out = np.broadcast_to(np.asarray(factors, dtype=float), e.shape).copy()
+    for i, law in enumerate(asm.springs.curves):
+        if not isinstance(law, Series) or factors[i] == 1.0:
+            continue
+        for r in range(e.shape[0]):
+            em = law.split(float(e[r, i]))[0]
+            km, kb = law.mount.tangent(em), law.body.tangent(float(e[r, i]) - em)
+            base = series_slope(km, kb)
+            out[r, i] = series_slope(factors[i] * km, kb) / base if base > 0.0 else 1.0
+    return out
+
+
+def split_states(asm: Assembly, states: MountStates) -> MountStates:
+    """``states`` (total deflections) with every direction that has an attachment in
+    series split into the mount's own deflection (``deflection``, ``rotation``, and its
+    range or segment on its own curve) and the attachment's (``attachment_t``,
+    ``attachment_r``): the split of ``curves.split``.  ``states`` itself when every body
+    side is rigid."""
+    series = [i for i, law in enumerate(asm.springs.curves) if isinstance(law, Series)]
+    if not series:
+        return states
+    nc = len(asm.conns)
+    e = np.concatenate([states.deflection.reshape(-1), states.rotation.reshape(-1)])
+    index = np.concatenate([states.range_t.reshape(-1), states.range_r.reshape(-1)])
+    own = e.copy()
+    for i in series:
+        law = asm.springs.curves[i]
+        assert isinstance(law, Series)
+        own[i] = law.split(float(e[i]))[0]
+        index[i] = law.mount.evaluate(float(own[i]))[2]
+    body = e - own
+    return MountStates(own[:3 * nc].reshape(nc, 3), own[3 * nc:].reshape(nc, 3), states.force, states.moment,
+                       index[:3 * nc].reshape(nc, 3), index[3 * nc:].reshape(nc, 3),
+                       body[:3 * nc].reshape(nc, 3), body[3 * nc:].reshape(nc, 3))
+
+
 def extrapolation_warnings(asm: Assembly, states: MountStates) -> list[str]:
     """One warning per mount direction whose deflection lies beyond its curve's data, naming
     the mount, the direction, the value and the data's end (mm or deg)."""
@@ -229,11 +278,19 @@ def extrapolation_warnings(asm: Assembly, states: MountStates) -> list[str]:
         rot = i >= 3 * nc
         c, k = divmod(int(i) % (3 * nc), 3)
         conv, unit = (deg, "deg") if rot else (mm, "mm")
-        lo, hi = asm.springs.curves[i].data_range
-        end = hi if e[i] > hi else lo
-        out.append(f"mount '{asm.conns[c].name}' {'rotational' if rot else 'translational'}.{'uvw'[k]}: "
-                   f"deflection {conv(e[i]):.4g} {unit} lies beyond the curve's data (its "
-                   f"{'last' if e[i] > hi else 'first'} point is at {conv(end):.4g} {unit}): extrapolated")
+        law = asm.springs.curves[i]
+        parts = [("", law, float(e[i]))]
+        if isinstance(law, Series):  # the mount's own deflection on its curve, the attachment's on its
+            own = law.split(float(e[i]))[0]
+            parts = [(" (the mount's own)", law.mount, own), (" of its attachment", law.body, float(e[i]) - own)]
+        for said, curve, x in parts:
+            if not curve.beyond_data(x):
+                continue
+            lo, hi = curve.data_range
+            end = hi if x > hi else lo
+            out.append(f"mount '{asm.conns[c].name}' {'rotational' if rot else 'translational'}.{'uvw'[k]}: "
+                       f"deflection{said} {conv(x):.4g} {unit} lies beyond the curve's data (its "
+                       f"{'last' if x > hi else 'first'} point is at {conv(end):.4g} {unit}): extrapolated")
     return out
 
 
@@ -255,6 +312,7 @@ def _static_result(asm: Assembly, static: StaticState) -> StaticResult:
                         "N m: the curves may not carry the weight (a curve that flattens out); every result below "
                         "is measured from a state that is not an equilibrium")
     beyond = extrapolation_warnings(asm, states)
+    states = split_states(asm, states)
     t, r = cg_result(static.q[:3], static.q[3:6])
     return StaticResult(t, r, mount_results(asm.names, states, _index_kinds(asm)), tuple(warnings + beyond),
                         bool(beyond), static.converged, static.max_residual, static.iterations)
