@@ -34,14 +34,45 @@ def _both(model, parameters, values, **options):
     return compiled, numpy
 
 
-def _assert_equal(a, b) -> dict:
+FIELDS = (("cg_mm", MM), ("deflection_mm", MM), ("cg_deg", DEG), ("rotation_deg", DEG),
+          ("force_N", N), ("moment_Nm", N), ("max_residual", N))
+#: the relative change of every load with which ``_round_off_spread`` measures how well the
+#: state of a case that did not converge is determined
+NUDGE = 1e-14
+
+
+def _round_off_spread(model, parameters, values, numpy) -> dict:
+    """How far the numpy engine's own answers move, in the cases that did not converge, when
+    every load is changed by NUDGE relative (round-off in the loads): per field, the largest
+    change.  Such a case reports the last equilibrium below a limit point, where the tangent
+    stiffness is nearly singular, so round-off moves it far more than a converged state
+    (transverse_3mount_hydraulic, a strut near buckling: 1e-14 of the load moves a strut's
+    rotation 1.1e-3 deg)."""
+    spread = {f: 0.0 for f, _ in FIELDS}
+    rows = ~numpy.converged
+    if not rows.any():
+        return spread
+    for sign in (1.0, -1.0):
+        k = 1.0 + sign * NUDGE
+        cases = tuple(replace(c, force=c.force * k, moment=c.moment * k) for c in model.load_cases)
+        nudged = solve_designs(replace(model, load_cases=cases), Options(kinematics="exact", engine="numpy"),
+                               parameters, values)
+        for f, _ in FIELDS:
+            d = np.abs(getattr(nudged, f)[rows] - getattr(numpy, f)[rows])
+            spread[f] = max(spread[f], float(np.nanmax(d, initial=0.0)))
+    return spread
+
+
+def _assert_equal(a, b, spread: dict | None = None) -> dict:
     """Every number within MM / DEG / N, every flag, count, range and message identical;
     returns the largest differences.  A case that ran into the wall-clock limit (a limit
     point the load stepping creeps up to, on a busy machine) stops where the clock says:
     both engines must fail it, and its numbers are not compared.  The numbers of a case that
     did not converge (the last equilibrium below a limit point, where the tangent stiffness
-    is nearly singular) are compared loosely (1e-3 mm): the compiled engine's static step
-    differs from numpy's by round-off (4e-16 m), which such a state amplifies (8e-6 mm seen)."""
+    is nearly singular) are compared within 1e-3 mm (deg, 0.1 N), or ten times what round-off
+    in the loads moves them (``spread``, from ``_round_off_spread``) where that is more: the
+    compiled engine's static step differs from numpy's by round-off (4e-16 m), which such a
+    state amplifies (8e-6 mm seen on the paper's model, 3.7e-3 deg on a strut near buckling)."""
     clock = {k for k, why in {**a.messages, **b.messages}.items() if "time limit" in why}
     keep = np.ones(a.converged.shape, dtype=bool)
     for d, k in clock:
@@ -57,12 +88,12 @@ def _assert_equal(a, b) -> dict:
                                                                      if k not in clock}
     worst = {}
     for rows, scale in ((keep & a.converged, 1.0), (keep & ~a.converged, 1e7)):
-        for f, limit in (("cg_mm", MM), ("deflection_mm", MM), ("cg_deg", DEG), ("rotation_deg", DEG),
-                         ("force_N", N), ("moment_Nm", N), ("max_residual", N)):
+        for f, limit in FIELDS:
             x, y = getattr(a, f)[rows], getattr(b, f)[rows]
             assert np.array_equal(np.isnan(x), np.isnan(y)), f
             d = float(np.nanmax(np.abs(x - y), initial=0.0))
-            assert d <= limit * scale, (f, d, "converged" if scale == 1.0 else "not converged")
+            bound = limit * scale if scale == 1.0 else max(limit * scale, 10.0 * (spread or {}).get(f, 0.0))
+            assert d <= bound, (f, d, "converged" if scale == 1.0 else "not converged")
             if scale == 1.0:
                 worst[f] = d
     return worst
@@ -82,8 +113,9 @@ def _study(model) -> str:
 def test_compiled_exact_equals_numpy_on_the_example_models(path):
     model = read_model(path)
     st = parse_study(_study(model), model)
-    a, b = _both(model, st.parameters, designs(st))
-    _assert_equal(a, b)
+    values = designs(st)
+    a, b = _both(model, st.parameters, values)
+    _assert_equal(a, b, _round_off_spread(model, st.parameters, values, b))
     assert a.converged.any()
 
 
