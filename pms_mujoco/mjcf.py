@@ -17,12 +17,20 @@ Custom data (``pms.*`` numerics and texts, SI, written with ``repr`` so they are
 format, model name and source, options, gravity, powertrain mass/CG/inertia, strut mass,
 warnings; per connection name, bodies, position, LCS matrix, six curves, preload, damping;
 per load case name, description and load.  ``load_system`` reads them back.
+
+Native springs (the section at the end): spatial tendons with the mount law linearised at the
+operating point, so that the file alone rests at its equilibrium in plain MuJoCo.  The
+operating point comes from the MuJoCo side: the reference pose with the static preload of
+``preload.static_preload`` (the equilibrium under the weight on MuJoCo's kinematics).
+``load_system`` sets their stiffness and damping to 0 (``disable_native_springs``).
 """
 
 from __future__ import annotations
 
+import math
 import warnings as _warnings
 from dataclasses import dataclass
+from typing import Any
 from collections.abc import Sequence
 from xml.sax.saxutils import quoteattr
 
@@ -148,8 +156,10 @@ def _custom(model: Model, strut: str, rotational: str, lay: _Layout, strut_mass:
 
 def _xml(model: Model, strut: str, rotational: str, lay: _Layout, strut_mass: float,
          inertia: np.ndarray, preload: np.ndarray | None, damping: np.ndarray, warns: list[str],
-         timestep: float) -> str:
-    """The MJCF text; ``preload`` None: the draft (no ``<custom>`` data)."""
+         timestep: float, native: tuple[list[NativeTendon], list[str]] | None = None) -> str:
+    """The MJCF text; ``preload`` None: the draft (no ``<custom>`` data); ``native``: the
+    native springs (``native_tendons``) to write, None: none."""
+    tendons = native[0] if native is not None else []
     g = model.gravity
     pos = [c.position for c in lay.conns]
     extent = np.max(np.abs(np.array(pos)), axis=0) if pos else np.full(3, 0.2)
@@ -163,13 +173,16 @@ def _xml(model: Model, strut: str, rotational: str, lay: _Layout, strut_mass: fl
         '  <default><geom contype="0" conaffinity="0" density="0"/></default>',
     ]
     if preload is not None:  # the draft (compiled for the preload) needs no custom data
-        lines += ["  <custom>"]
+        lines += ["  <!-- PMS CALLBACK DATA: the full mount law (curves, preload, damping), the options and",
+                  "       the load cases, read by pms_mujoco.system.load_system for its mount-force callback. -->",
+                  "  <custom>"]
         lines += ["    " + s for s in _custom(model, strut, rotational, lay, strut_mass, inertia, preload, damping, warns)]
         lines += ["  </custom>"]
     lines += ["  <worldbody>"]
     for i, c in enumerate(lay.conns):
         if c.body_b == GROUND:
             lines.append("    " + _site(f"c{i}_b", c.position, c.mount.orientation, 0.012, "0.2 0.2 0.9 1"))
+    lines += ["    " + s for s in native_sites(tendons, GROUND, np.zeros(3))]
     for b, name in enumerate(lay.names):
         origin = lay.origins[b]
         if b == 0:
@@ -194,8 +207,12 @@ def _xml(model: Model, strut: str, rotational: str, lay: _Layout, strut_mass: fl
                 lines.append("      " + _site(f"c{i}_a", rel, c.mount.orientation, 0.01, "0.9 0.2 0.2 1"))
             if c.body_b == b:
                 lines.append("      " + _site(f"c{i}_b", rel, c.mount.orientation, 0.012, "0.2 0.2 0.9 1"))
+        lines += ["      " + s for s in native_sites(tendons, b, origin)]
         lines.append("    </body>")
-    lines += ["  </worldbody>", "</mujoco>", ""]
+    lines += ["  </worldbody>"]
+    if native is not None:
+        lines += ["  " + s for s in native_tendon_section(*native)]
+    lines += ["</mujoco>", ""]
     return "\n".join(lines)
 
 
@@ -293,7 +310,8 @@ def _generate(model: Model, strut: str, rotational: str, strut_mass: float | Non
     k_max = np.array([[cv.max_slope for cv in (*c.mount.translational, *c.mount.rotational)] for c in lay.conns])
     largest = largest_stable_step(lin.mass, lin.combine(k_max), lin.combine(damping))
     dt = STABILITY_SAFETY * largest
-    xml = _xml(model, strut, rotational, lay, strut_mass, inertia, preload, damping, warns, dt)
+    native = native_tendons(lay.conns, preload, damping)
+    xml = _xml(model, strut, rotational, lay, strut_mass, inertia, preload, damping, warns, dt, native)
     return GeneratedMjcf(xml, dt, largest, tuple(warns))
 
 
@@ -305,3 +323,159 @@ def load_cases_from(values: dict[str, list[float]], texts: dict[str, str], n: in
         out.append(LoadCase(texts[f"pms.case{j}.name"], np.array(v[:3]), np.array(v[3:6]),
                             texts.get(f"pms.case{j}.description", "")))
     return tuple(out)
+
+
+# =============================================================================================
+# Native springs: MuJoCo's own springs, linearised at the operating point, so that the MJCF
+# rests at its equilibrium in plain MuJoCo (no pms callback).  ``load_system`` switches them
+# off (``disable_native_springs``): inside pms the callback carries the full mount law.
+# =============================================================================================
+
+NATIVE_PREFIX = "pms_native_"  #: name prefix of every native-spring tendon and site
+NATIVE_ARM = 10.0  #: m: length of a native tendon (opposed pairs: their geometric stiffnesses T / NATIVE_ARM cancel)
+NATIVE_GROUP = 3  #: tendon and site group of the native springs (hidden in MuJoCo's viewer by default)
+_AXES = "uvw"
+_PAIR = {1: "p", -1: "m", 0: ""}  #: name part of a tendon pair's offset (+a, -a, none)
+
+
+@dataclass(frozen=True)
+class NativeTendon:
+    """One spatial tendon of a native spring, at the reference pose (world = PCS axes).
+
+    Attributes:
+        name: tendon name (``pms_native_c<i>_<axis><offset p|m|><side f|r>``); its sites are
+            name + ``_a`` (near), ``_b`` (far).
+        body_a, body_b: pms body indices of the near site (on the mount's body A) and of the
+            far site (on body B; GROUND = the world).
+        near, far: site positions, m (far = near + NATIVE_ARM x the tendon's LCS axis).
+        stiffness: N/m; springlength: m (the tendon's rest length: its tension at the
+            reference pose is the preload's, ``stiffness * (NATIVE_ARM - springlength)``).
+        damping: N s/m along the tendon.
+    """
+
+    name: str
+    body_a: int
+    body_b: int
+    near: np.ndarray
+    far: np.ndarray
+    stiffness: float
+    springlength: float
+    damping: float
+
+
+def native_tendons(conns: Sequence[Connection], preload: np.ndarray, damping: np.ndarray
+                   ) -> tuple[list[NativeTendon], list[str]]:
+    """The native springs of ``conns``: per mount and LCS axis d, spatial tendons along d.
+
+    The mount law linearised at the operating point (the reference pose with the static
+    preload (U0, phi0), which ``preload.static_preload`` makes the equilibrium under the
+    weight on MuJoCo's own kinematics): along d the tangent k_d = f_d'(U0_d) and the force
+    f_d(U0_d); about n the tangent k_n = m_n'(phi0_n) and the moment m_n(phi0_n), with
+    (d, o, n) cyclic in (u, v, w).  A pair of near sites sits on body A at p +- a o, with
+    a = sqrt(k_n / k_d); from each, two opposed tendons ('f', 'r') run to far sites on body B
+    at +- NATIVE_ARM along d, each of stiffness k_d / 4 and damping c_d / 4: together k_d
+    along d and 2 (k_d / 2) a^2 = k_n about n (o x d = -n).  The pull on A along d of the
+    near site at +-a o is P+- = (-f_d +- m_n / a) / 2, split as tension P/2 in 'f' and
+    compression P/2 in 'r', so that A gets the preload force -f_d d at p and moment -m_n n,
+    as from the callback (``forces.spring_law``: A receives -F, -M), and the opposed
+    tendons' transverse geometric stiffness (+-T / NATIVE_ARM) cancels.  With no rotational
+    stiffness about n (a = 0) there is one near site and each tendon has k_d / 2.  The force
+    follows body B's axes, as ``spring_law``'s S_B; what the tendons differ by from the
+    linearised law is of second order in the motion.
+
+    Args:
+        conns: the connections (``model.connections``).
+        preload: (nc, 6) U0 (m) and phi0 (rad) per connection.
+        damping: (nc, 6) mount damping (N s/m, N m s/rad); the rotational damping the pair
+            gives about n is c_d k_n / k_d, not c_n.
+
+    Returns:
+        (tendons, notes): notes name the axes with no native spring (a tangent <= 0 along d,
+        or a preload moment with a zero rotational tangent).
+    """
+    out: list[NativeTendon] = []
+    notes: list[str] = []
+    for i, c in enumerate(conns):
+        lcs = np.asarray(c.mount.orientation, float)  # rows u, v, w in PCS
+        laws = (*c.mount.translational, *c.mount.rotational)
+        for d in range(3):
+            o, n = (d + 1) % 3, (d + 2) % 3
+            k_d, f_d = laws[d].tangent(float(preload[i, d])), laws[d].force(float(preload[i, d]))
+            k_n, m_n = laws[3 + n].tangent(float(preload[i, 3 + n])), laws[3 + n].force(float(preload[i, 3 + n]))
+            if not (k_d > 0.0 and math.isfinite(k_d)):
+                notes.append(f"{c.name}: no native spring along {_AXES[d]} (tangent {k_d:.6g} N/m at the preload)")
+                continue
+            a = math.sqrt(k_n / k_d) if k_n > 0.0 else 0.0
+            if a == 0.0 and m_n != 0.0:
+                notes.append(f"{c.name}: the preload moment {m_n:.6g} N m about {_AXES[n]} has no native "
+                             "spring (tangent 0 there)")
+            pairs = [(+1, 0.5), (-1, 0.5)] if a > 0.0 else [(0, 1.0)]
+            for sign, share in pairs:
+                pull = share * -f_d + (0.5 * sign * m_n / a if a > 0.0 else 0.0)  # on A along +d
+                near = np.asarray(c.position, float) + sign * a * lcs[o]
+                stem = f"{NATIVE_PREFIX}c{i}_{_AXES[d]}{_PAIR[sign]}"
+                for side, direction in (("f", 1.0), ("r", -1.0)):  # opposed: T / l cancels
+                    k = 0.5 * share * k_d
+                    tension = 0.5 * pull * direction
+                    out.append(NativeTendon(stem + side, c.body_a, c.body_b, near,
+                                            near + direction * NATIVE_ARM * lcs[d], k,
+                                            NATIVE_ARM - tension / k, 0.5 * share * float(damping[i, d])))
+    return out, notes
+
+
+def native_sites(tendons: Sequence[NativeTendon], body: int, origin: np.ndarray) -> list[str]:
+    """The ``<site>`` lines of the native tendons' ends on pms body ``body`` (GROUND: the world,
+    ``origin`` zero), positions relative to the body's ``origin``."""
+    lines = []
+    for t in tendons:
+        for end, b, p in (("_a", t.body_a, t.near), ("_b", t.body_b, t.far)):
+            if b == body:
+                lines.append(f'<site name="{t.name}{end}" pos="{fmts(np.asarray(p) - origin)}" size="0.003" '
+                             f'group="{NATIVE_GROUP}" rgba="0.2 0.7 0.3 0.6"/>')
+    return lines
+
+
+def native_tendon_section(tendons: Sequence[NativeTendon], notes: Sequence[str]) -> list[str]:
+    """The ``<tendon>`` section (with the comments that say what it is), or nothing."""
+    if not tendons:
+        return []
+    lines = [
+        "<!-- NATIVE SPRINGS (plain MuJoCo): spatial tendons, the mount law linearised at the",
+        "     operating point (the reference pose, the static equilibrium under the weight with the",
+        "     preload in pms.c<i>.preload): per mount and LCS axis d a pair of tendons along d whose",
+        "     stiffness, rest length and offset give the tangent stiffness along d and about the next",
+        "     axis but one and the preload force and moment. They let this file rest at its",
+        "     equilibrium in any MJCF reader; away from it they are the linear law only (under a full",
+        "     load case pms's answer differs). pms_mujoco.system.load_system sets their stiffness and",
+        "     damping to 0: with pms, the mount-force callback (the full nonlinear law, from the",
+        "     <custom> data) carries the mounts instead. -->",
+    ]
+    lines += [f"<!-- {_comment_text(s)} -->" for s in notes]
+    lines.append("<tendon>")
+    for t in tendons:
+        lines.append(f'  <spatial name="{t.name}" stiffness="{fmt(t.stiffness)}" springlength="{fmt(t.springlength)}" '
+                     f'damping="{fmt(t.damping)}" group="{NATIVE_GROUP}" width="0.002" rgba="0.2 0.7 0.3 0.6">')
+        lines.append(f'    <site site="{t.name}_a"/>')
+        lines.append(f'    <site site="{t.name}_b"/>')
+        lines.append("  </spatial>")
+    lines.append("</tendon>")
+    return lines
+
+
+def _comment_text(s: str) -> str:
+    """``s`` safe inside an XML comment (no ``--``)."""
+    return s.replace("--", "- -")
+
+
+def disable_native_springs(m: Any) -> int:
+    """Set the stiffness and damping of every native-spring tendon of the compiled MjModel
+    ``m`` to 0 (the pms callback carries the mounts); returns how many there were."""
+    import mujoco
+
+    count = 0
+    for t in range(m.ntendon):
+        if (mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_TENDON, t) or "").startswith(NATIVE_PREFIX):
+            m.tendon_stiffness[t] = 0.0
+            m.tendon_damping[t] = 0.0
+            count += 1
+    return count

@@ -22,7 +22,7 @@ from pms_analytic.model.model import GROUND, LoadCase, Model, ModelError, find_c
 from pms_analytic.model.reader import read_text_file
 
 from pms_mujoco.linear import Linearization, linearize
-from pms_mujoco.mjcf import FORMAT, decode_curve, load_cases_from
+from pms_mujoco.mjcf import FORMAT, decode_curve, disable_native_springs, load_cases_from
 from pms_mujoco.rotations import matrix_from_rotvec, quat_from_rotvec, rotvec_from_quat
 
 
@@ -201,6 +201,7 @@ def load_system(source: str | Path) -> MjSystem:
         m = mujoco.MjModel.from_xml_string(xml)
     except ValueError as exc:
         raise ModelError(f"MJCF: {exc}") from None
+    disable_native_springs(m)  # the callback carries the mounts; the file's native springs are for plain MuJoCo
     nums, texts = _custom_data(m)
     if texts.get("pms.format") != FORMAT:
         raise ModelError(f"MJCF: not a pms MJCF (pms.format is {texts.get('pms.format')!r}, expected {FORMAT!r})")

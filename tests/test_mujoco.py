@@ -63,7 +63,8 @@ def test_mjcf_compiles_with_the_model_masses_and_inertia(model):
     assert m.body_mass[st] == pytest.approx(1e-3 * model.powertrain.mass, rel=1e-15)
     assert m.body_gravcomp[st] == 1.0 and m.body_gravcomp[pt] == 0.0
     np.testing.assert_array_equal(m.opt.gravity, [0.0, 0.0, -model.gravity])
-    assert m.nq == 14 and m.nv == 12 and m.nsite == 8
+    native = sum(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SITE, i).startswith("pms_native_") for i in range(m.nsite))
+    assert m.nq == 14 and m.nv == 12 and m.nsite - native == 8 and native == 2 * m.ntendon  # + the native springs' ends
     assert np.all(m.geom_contype == 0) and np.all(m.geom_conaffinity == 0)
     # the strut's reference point is the midpoint of P1 P2 (PCS)
     s = model.struts[0]
