@@ -24,8 +24,9 @@ from pms_analytic.model.tolerances import STRUT_PINV_RCOND
 DRAWN_FRACTION = 0.10  #: the largest displacement is drawn as this fraction of the layout's size
 STILL_M = 1e-9  #: m: a largest displacement below this is drawn unscaled (nothing moves)
 FRAME_MS = 70  #: ms per frame
-FIGSIZE = (4.8, 4.2)  #: inches
-DPI = 72
+FIGSIZE = (8.0, 7.0)  #: inches: 880 x 770 px at DPI (a GIF at least 800 px wide)
+DPI = 110
+TITLE_PT, TEXT_PT, LABEL_PT = 13, 12, 11  #: font sizes, pt (at DPI: 20, 18, 17 px high)
 
 
 class Layout:
@@ -34,7 +35,10 @@ class Layout:
     Attributes:
         box: (8, 3) the schematic powertrain box's corners.
         powertrain: (k, 3) the powertrain's mount points (side A of its connections).
+        powertrain_names: (k,) their connections' names.
         ground: (g, 3) the body-side mount points (fixed).
+        ground_names: (g,) their connections' names, '' where the same mount is named on
+            the powertrain already (side A the powertrain).
         struts: per strut (P1, P2) (2, 3) and its centre (3,).
         size: the layout's size, m (the largest distance from the CG).
     """
@@ -44,7 +48,9 @@ class Layout:
 
         conns = connections(model, strut, rotational)
         self.powertrain = np.array([c.position for c in conns if c.body_a == POWERTRAIN], float).reshape(-1, 3)
+        self.powertrain_names = [c.name for c in conns if c.body_a == POWERTRAIN]
         self.ground = np.array([c.position for c in conns if c.body_b == GROUND], float).reshape(-1, 3)
+        self.ground_names = [c.name if c.body_a != POWERTRAIN else "" for c in conns if c.body_b == GROUND]
         half = outline_half_extents(np.array([c.position for c in conns if c.body_a == POWERTRAIN and c.body_b == GROUND]))
         self.box = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float) * half
         cg = model.powertrain.cg
@@ -103,6 +109,12 @@ def frames_png(layout: Layout, moved: Sequence[tuple[np.ndarray, list[np.ndarray
             ax.scatter(*layout.ground.T, color="0.3", s=16, marker="s")
         for ends in struts:
             ax.plot(*ends.T, color="#8c564b", lw=3.0, solid_capstyle="round")
+        for q, name in zip(pts[nb:nb + nk], layout.powertrain_names):  # every mount named where it is drawn
+            ax.text(*q, f" {name}", fontsize=LABEL_PT, color="#8b1a1a")
+        for q, name in zip(layout.ground, layout.ground_names):
+            if name:
+                ax.text(*q, f" {name}", fontsize=LABEL_PT, color="0.25")
+        ax.text(*pts[-1], " CG", fontsize=LABEL_PT)
         ax.set_xlim(c[0] - r, c[0] + r)
         ax.set_ylim(c[1] - r, c[1] + r)
         ax.set_zlim(c[2] - r, c[2] + r)
@@ -110,11 +122,13 @@ def frames_png(layout: Layout, moved: Sequence[tuple[np.ndarray, list[np.ndarray
         ax.set_xticks([])
         ax.set_yticks([])
         ax.set_zticks([])
-        ax.set_xlabel("Xp", labelpad=-12)
-        ax.set_ylabel("Yp", labelpad=-12)
-        ax.set_zlabel("Zp", labelpad=-12)
-        fig.text(0.02, 0.98, textwrap.fill(title, 80), fontsize=7, va="top")
-        fig.text(0.02, 0.03, text, fontsize=7, va="bottom")
+        ax.set_xlabel("Xp", labelpad=-10, fontsize=TEXT_PT)
+        ax.set_ylabel("Yp", labelpad=-10, fontsize=TEXT_PT)
+        ax.set_zlabel("Zp", labelpad=-10, fontsize=TEXT_PT)
+        fig.text(0.02, 0.98, textwrap.fill(title, 75), fontsize=TITLE_PT, va="top")
+        fig.text(0.02, 0.03, text, fontsize=TEXT_PT, va="bottom")
+        fig.text(0.02, 0.075, "red: mounts on the powertrain; grey squares: their body side; brown: struts; "
+                 "grey box: at rest", fontsize=LABEL_PT - 1, va="bottom", color="0.3")
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
         out.append(buf.getvalue())

@@ -29,7 +29,7 @@ def test_animate_a_mode_writes_a_gif_that_moves(tmp_path, capsys):
     assert main(["animate", str(PAPER_MODEL), "--mode", "2", "--frames", "12", "-o", str(out)]) == 0
     assert capsys.readouterr().err == ""
     frames = _frames(out)
-    assert len(frames) == 12 and frames[0].shape[0] <= 400 and frames[0].shape[1] <= 400
+    assert len(frames) == 12 and frames[0].shape[1] >= 800  # wide enough to read (issue 22)
     assert np.abs(frames[3] - frames[9]).sum() > 0  # a quarter and three quarters of a period: moved apart
     assert out.stat().st_size < 2_000_000
 
@@ -54,3 +54,17 @@ def test_animate_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, messag
     err = capsys.readouterr().err
     assert err.startswith("error: ") and len(err.strip().splitlines()) == 1 and message in err
     assert not (tmp_path / "x.gif").exists()
+
+
+def test_every_mount_is_named_in_the_frames():
+    """The labels drawn beside the points: every connection's name once (a mount on the
+    powertrain at its moving point, a strut's body-side mount at its fixed point)."""
+    from pms.animation import Layout
+    from pms_analytic.model.model import connections
+    from pms_analytic.model.reader import read_model
+
+    model = read_model(PAPER_MODEL)
+    layout = Layout(model, "generic", "all")
+    named = layout.powertrain_names + [n for n in layout.ground_names if n]
+    assert sorted(named) == sorted(c.name for c in connections(model, "generic", "all"))
+    assert "torque_strut/mount2" in layout.ground_names

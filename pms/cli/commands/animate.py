@@ -32,9 +32,11 @@ from pms_analytic.model.reader import read_model
 
 FRAMES = 36  #: frames by default (one period of a mode; evenly in time for a history)
 MAX_FRAMES = 1000  #: more frames are refused unless --max-frames raises the limit
-#: what a frame costs, measured (paper model, 2 cores at load 0.4: 100 frames in 44 s, 111 MB
-#: peak against 85 MB for 10): the figures the refusal names
-FRAME_SECONDS, FRAME_MB = 0.4, 0.3
+#: what a frame costs (the figures the refusal names): at 345 x 302 px, measured on the paper
+#: model at load 0.4, 0.4 s and 0.3 MB (100 frames in 44 s, 111 MB peak against 85 MB for 10);
+#: the 880 x 770 px frames cost 1.7x the CPU (0.275 against 0.16 CPU s a frame, 10 and 60 frames)
+#: and 1.44 MB a frame (peak 179 MB for 60 against 107 MB for 10)
+FRAME_SECONDS, FRAME_MB = 0.7, 1.5
 
 
 def add_command(sub: argparse._SubParsersAction) -> None:
