@@ -99,3 +99,12 @@ class Once(argparse.Action):
         if getattr(namespace, self.dest, None) is not None:
             parser.error(f"{option_string} is given twice: it takes exactly one {self.metavar}")
         setattr(namespace, self.dest, values)
+
+
+#: the usage error of ``--format xlsx`` without a file to write the workbook to
+XLSX_NEEDS_FILE = "argument --format: xlsx needs -o FILE.xlsx (a workbook is not text for a terminal)"
+
+
+def xlsx_to_terminal(args: argparse.Namespace) -> bool:
+    """``--format xlsx`` asked for with no ``-o FILE`` (or ``-o -``): refused (``XLSX_NEEDS_FILE``)."""
+    return args.format == "xlsx" and (not args.output or args.output == "-")

@@ -1,21 +1,30 @@
-"""Spreadsheets (``pms solve --format xlsx``): one sheet per table, the units in the header
-row, numbers written as numbers (openpyxl, imported only here, when a workbook is written).
+"""Spreadsheets (``--format xlsx`` of ``pms solve``, ``modes`` and ``frf``; ``pms sweep
+--summary``): one sheet per table, the units in the header row, numbers written as numbers
+(openpyxl, imported only here, when a workbook is written).
 
 ``Sheet`` is a table; ``workbook`` writes sheets into the bytes of an .xlsx file;
 ``solve_sheets`` gives the sheets of a solved model: its load-case matrix, the static
 preloads, the results of every case and mount, the modes with their kinetic energy
-distribution (when the model gives an inertia) and the requirements (when it has any).
+distribution (when the model gives an inertia) and the requirements (when it has any);
+``csv_sheet`` turns one of pms's CSV tables (``modes``, ``frf``) into a sheet;
+``sweep_sheets`` gives a sweep's summary.
 """
 
 from __future__ import annotations
 
+import csv
 import io
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
+from pms.studies.summary import PERCENTILES, Summary, output_rows
 from pms_analytic.linear.modes import COORDINATES, Modes
+from pms_analytic.model.options import Options
+from pms_analytic.model.study import Study
 from pms_analytic.model.output import (
     PRELOAD_COLUMNS,
     SOLVE_CSV_COLUMNS,
@@ -45,21 +54,45 @@ class Sheet:
     rows: tuple[tuple[Any, ...], ...]
 
 
+def split_unit(name: str) -> tuple[str, str]:
+    """A name of the CSV convention (``Fx_N``, ``k_u_N_per_mm``) or of a requirement's value
+    (``cg translation (mm)``) as (name, unit): (``Fx``, ``N``), (``k_u``, ``N/mm``), (``cg
+    translation``, ``mm``); a name without a unit: (name, '')."""
+    if name == "max_residual":
+        return name, "N or N m"
+    if name.endswith(")") and " (" in name:  # a requirement's value: 'cg translation (mm)'
+        base, unit = name[:-1].rsplit(" (", 1)
+        return base, unit
+    for suffix in sorted(_UNITS, key=len, reverse=True):
+        if name.endswith(suffix):
+            return name[:-len(suffix)], _UNITS[suffix]
+    return name, ""
+
+
 def header_with_units(columns: Sequence[str]) -> tuple[str, ...]:
     """CSV column names (``Fx_N``, ``k_u_N_per_mm``) as header cells with their units
     (``Fx (N)``, ``k_u (N/mm)``); a name without a unit suffix is kept."""
-    out = []
-    for c in columns:
-        if c == "max_residual":
-            out.append("max_residual (N or N m)")
-            continue
-        for suffix in sorted(_UNITS, key=len, reverse=True):
-            if c.endswith(suffix):
-                out.append(f"{c[:-len(suffix)]} ({_UNITS[suffix]})")
-                break
-        else:
-            out.append(c)
-    return tuple(out)
+    return tuple(f"{n} ({u})" if u else n for n, u in map(split_unit, columns))
+
+
+def _csv_cell(text: str) -> Any:
+    """A CSV cell as a spreadsheet value: '' empty, 'true'/'false' booleans, numbers as
+    numbers, anything else text."""
+    if text == "":
+        return None
+    if text in ("true", "false"):
+        return text == "true"
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def csv_sheet(name: str, text: str) -> Sheet:
+    """The sheet of a CSV table written by pms (its header row of the name_unit convention,
+    ``#`` comment lines left out): units in the header, numbers as numbers."""
+    rows = [r for r in csv.reader(io.StringIO(text)) if r and not r[0].startswith("#")]
+    return Sheet(name, header_with_units(rows[0]), tuple(tuple(map(_csv_cell, r)) for r in rows[1:]))
 
 
 def workbook(sheets: Sequence[Sheet]) -> bytes:
@@ -123,3 +156,29 @@ def solve_sheets(system: SolvedSystem, modes: Sequence[Modes] | None = None,
         sheets.append(requirements_sheet(requirements))
     return sheets
 
+
+
+def sweep_sheets(s: Summary, study: Study, options: Options, designs: int, cases: int) -> list[Sheet]:
+    """The sheets of ``pms sweep --summary FILE.xlsx``: the run (designs, method,
+    convergence, pass rate), the parameters, the pass count per requirement (when there is
+    one) and per output its min, ``PERCENTILES`` and max over the designs (``output_rows``,
+    the table the text summary prints)."""
+    K = cases
+    run = [("designs", designs), ("load cases", K), ("method", study.method),
+           ("seed", study.seed if study.method in ("lhs", "random") else None),
+           ("kinematics", options.kinematics), ("strut", options.strut), ("rotational", options.rotational),
+           ("designs solved", s.designs), ("cases converged", s.designs * K - s.rows_not_converged),
+           ("cases solved", s.designs * K), ("designs with every case converged", s.converged)]
+    if s.requirement_labels:
+        run.append(("designs meeting every requirement", s.passed))
+    sheets = [Sheet("sweep", ("quantity", "value"), tuple(run)),
+              Sheet("parameters", ("parameter", "target", "kind", "low", "high"),
+                    tuple((p.name, p.target, p.kind, float(p.low), float(p.high)) for p in study.parameters))]
+    if s.requirement_labels:
+        sat = s.satisfied if s.satisfied is not None else np.zeros(len(s.requirement_labels))
+        sheets.append(Sheet("requirements", ("requirement", "designs meeting it", "designs", "share (%)"),
+                            tuple((label, int(n), s.designs, 100.0 * float(n) / max(s.designs, 1))
+                                  for label, n in zip(s.requirement_labels, sat))))
+    rows = tuple((*split_unit(name), *values) for name, *values in output_rows(s))
+    sheets.append(Sheet("outputs", ("output", "unit", "min", *(f"p{p}" for p in PERCENTILES), "max"), rows))
+    return sheets

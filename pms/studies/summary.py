@@ -7,13 +7,14 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass, field
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from pms_analytic.model.options import Options
 from pms_analytic.model.study import Study
 
-__all__ = ["SAMPLE", "PERCENTILES", "Summary", "summary_text", "summary_notes"]
+__all__ = ["SAMPLE", "PERCENTILES", "Summary", "summary_text", "summary_notes", "output_rows"]
 
 SAMPLE = 100_000  #: percentiles and the figure use at most this many designs (every k-th)
 PERCENTILES = (5, 50, 95)
@@ -88,6 +89,18 @@ def summary_text(s: Summary, study: Study, options: Options, D: int, K: int, nam
     lines += ["", "Outputs over the designs" + (f" (percentiles from every {s.stride}th design, {len(V)} in all)"
                                                  if s.stride > 1 else "") + ":"]
     header = ["output", "min", *(f"p{p}" for p in PERCENTILES), "max"]
+    rows = [[name, *(f"{v:.4g}" for v in values)] for name, *values in output_rows(s)]
+    widths = [max(len(r[j]) for r in [header] + rows) for j in range(len(header))]
+    for r in [header, ["-" * w for w in widths]] + rows:
+        lines.append("  ".join(c.ljust(w) if j == 0 else c.rjust(w) for j, (c, w) in enumerate(zip(r, widths))))
+    lines += summary_notes(s.metric_names, s.high)
+    return "\n".join(lines) + "\n"
+
+
+def output_rows(s: Summary) -> list[tuple[Any, ...]]:
+    """Per output with a finite value: (name, min, the ``PERCENTILES`` from the kept designs,
+    max); min and max over every design."""
+    V = np.concatenate(s.sample_metrics) if s.sample_metrics else np.zeros((0, len(s.metric_names)))
     rows = []
     for i, name in enumerate(s.metric_names):
         col = V[:, i] if len(V) else np.zeros(0)
@@ -96,12 +109,8 @@ def summary_text(s: Summary, study: Study, options: Options, D: int, K: int, nam
             continue
         pct = np.percentile(col, PERCENTILES)
         assert s.low is not None and s.high is not None  # set with the first chunk that has a finite value
-        rows.append([name, f"{s.low[i]:.4g}", *(f"{v:.4g}" for v in pct), f"{s.high[i]:.4g}"])
-    widths = [max(len(r[j]) for r in [header] + rows) for j in range(len(header))]
-    for r in [header, ["-" * w for w in widths]] + rows:
-        lines.append("  ".join(c.ljust(w) if j == 0 else c.rjust(w) for j, (c, w) in enumerate(zip(r, widths))))
-    lines += summary_notes(s.metric_names, s.high)
-    return "\n".join(lines) + "\n"
+        rows.append((name, float(s.low[i]), *(float(v) for v in pct), float(s.high[i])))
+    return rows
 
 
 def summary_notes(metric_names: Sequence[str], high: np.ndarray | None) -> list[str]:

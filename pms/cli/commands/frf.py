@@ -4,7 +4,7 @@
             (--force FX FY FZ | --moment MX MY MZ | --inline4 M_REC_KG CRANK_MM ROD_MM
              [--cylinder-axis X Y Z] | --torque-pulse MEAN_NM RATIO)
             (--frequencies LIST|START:STOP:STEP | --rpm LIST|START:STOP:STEP [--order K])
-            [--no-dynamic] [--constant-factor] [--format text|json|csv] [-o FILE] [--plot FILE.png]
+            [--no-dynamic] [--constant-factor] [--format text|json|csv|xlsx] [-o FILE] [--plot FILE.png]
             [--crosscheck] [--strut-mass KG]
 
 The answer is ``pms_analytic.linear.frf`` (docs/vibration.md); the excitations are
@@ -23,7 +23,7 @@ import sys
 from collections.abc import Callable
 from typing import NoReturn
 
-from pms.cli.arguments import add_model, add_option, number, options_from, positive
+from pms.cli.arguments import XLSX_NEEDS_FILE, add_model, add_option, number, options_from, positive, xlsx_to_terminal
 from pms.cli.excitation import excitation_from, value_list
 from pms_analytic.linear.frf_run import need_inertia, not_finite, run_frf
 from pms_analytic.model.reader import read_model
@@ -95,8 +95,9 @@ def add_command(sub) -> None:
     p.add_argument("--constant-factor", action="store_true",
                    help="ignore the mounts' dynamic_stiffness tables, hydraulic and maxwell elements: tangent x "
                         "dynamic_factor and loss_factor in every direction")
-    p.add_argument("--format", choices=("text", "json", "csv"), default="text",
-                   help="text: tables; json: every number; csv: one row per frequency (default: text)")
+    p.add_argument("--format", choices=("text", "json", "csv", "xlsx"), default="text",
+                   help="text: tables; json: every number; csv: one row per frequency; xlsx: the CSV's table as a "
+                        "spreadsheet (needs -o FILE.xlsx) (default: text)")
     p.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of standard output")
     p.add_argument("--plot", metavar="FILE.png", help="also write the transmissibility plot (log-log)")
     p.add_argument("--crosscheck", action="store_true",
@@ -109,6 +110,8 @@ def cmd_frf(args: argparse.Namespace, fail: Callable[[str], NoReturn]) -> int:
     from pms.files import STDOUT, model_inputs, write_output
     from pms.cli.formats.frf import frf_csv, frf_dict, frf_text, plot_png
 
+    if xlsx_to_terminal(args):
+        fail(XLSX_NEEDS_FILE)
     model = read_model(args.model)
     need_inertia(model)
     exc = excitation_from(args, model, fail)
@@ -129,13 +132,18 @@ def cmd_frf(args: argparse.Namespace, fail: Callable[[str], NoReturn]) -> int:
         check = frf_crosscheck(model, options_from(args), exc.direction, args.case, band_frequencies(run),
                                dynamic=not args.no_dynamic, printed=run,
                                progress=lambda line: print(line, file=sys.stderr, flush=True))
+    text: str | bytes
     if args.format == "json":
         text = json.dumps(frf_dict(run, check), indent=2) + "\n"
+    elif args.format == "xlsx":
+        from pms.report.spreadsheet import csv_sheet, workbook
+
+        text = workbook([csv_sheet("frf", frf_csv(run))])
     else:
         text = frf_csv(run) if args.format == "csv" else frf_text(run, check)
     write_output(STDOUT if args.output is None else args.output, text, inputs=model_inputs(args.model))
     if args.plot:
         write_output(args.plot, plot_png(run), inputs=model_inputs(args.model))
-    if check is not None and args.format == "csv":
+    if check is not None and args.format in ("csv", "xlsx"):
         print("\n".join(crosscheck_lines(check)), file=sys.stderr)
     return EXIT_OK if check is None or check.all_agree else EXIT_DISAGREE

@@ -2,7 +2,7 @@
 
     pms modes MODEL [--case NAME]... [--static] [--kinematics paper|exact]
               [--strut generic|simplified] [--rotational ...] [--no-dynamic] [--constant-factor]
-              [--format text|json|csv] [-o FILE]
+              [--format text|json|csv|xlsx] [-o FILE]
               [--strut-mass KG] [--crosscheck] [--plot FILE.png]
 
 ``--strut-mass KG``: every strut a rod of that mass (``model.strut_inertia``, the inertia
@@ -22,11 +22,13 @@ are not computed).
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import NoReturn
 
-from pms.cli.arguments import add_model, add_option, options_from, strut_mass
+from pms.cli.arguments import XLSX_NEEDS_FILE, add_model, add_option, options_from, strut_mass, xlsx_to_terminal
 from pms.files import emit, model_inputs, write_output
 from pms.cli.formats.modes import extras_dict, modes_csv, modes_dict, modes_text, plot_shapes
 from pms_analytic.linear.modal_energy import mode_extras
@@ -56,9 +58,10 @@ def add_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--constant-factor", action="store_true",
                    help="leave out the modes at the stiffness of their own frequency (the mounts' dynamic_stiffness "
                         "tables, hydraulic and maxwell laws): the constant-factor modes only")
-    p.add_argument("--format", choices=("text", "json", "csv"), default="text",
+    p.add_argument("--format", choices=("text", "json", "csv", "xlsx"), default="text",
                    help="text: the tables of a report; json: every number; csv: one row per operating point "
-                        "and mode (default: text)")
+                        "and mode; xlsx: a spreadsheet (needs -o FILE.xlsx): the modes with their kinetic energy "
+                        "distribution, and with --crosscheck the CSV's rows (default: text)")
     p.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of standard output")
     p.add_argument("--strut-mass", type=strut_mass, metavar="KG", default=None,
                    help="give every strut this mass, kg (a rod, the inertia MuJoCo gives it): the six powertrain "
@@ -68,7 +71,7 @@ def add_command(sub: argparse._SubParsersAction) -> None:
                    help="check the frequencies at every operating point against MuJoCo's linearisation of its own "
                         "forces (exact kinematics, static tangent stiffness); exit status 1 when one disagrees")
     p.add_argument("--plot", metavar="FILE.png", help="draw the mode shapes of every operating point into FILE.png")
-    p.set_defaults(func=cmd_modes)
+    p.set_defaults(func=functools.partial(cmd_modes, fail=p.error))
 
 
 def solve_points(model_path: str, cases: Sequence[str] | None, options: Options) -> tuple[SolvedSystem, list[str]]:
@@ -82,8 +85,10 @@ def solve_points(model_path: str, cases: Sequence[str] | None, options: Options)
     return system, [STATIC] + names
 
 
-def cmd_modes(args: argparse.Namespace) -> int:
-    """``pms modes``; returns the exit status."""
+def cmd_modes(args: argparse.Namespace, fail: Callable[[str], NoReturn]) -> int:
+    """``pms modes``; returns the exit status (``fail``: a usage error, exit 2)."""
+    if xlsx_to_terminal(args):
+        fail(XLSX_NEEDS_FILE)
     system, names = solve_points(args.model, args.case, options_from(args))
     pt_mass = system.model.powertrain.mass
     if args.strut_mass is not None and args.strut_mass < STRUT_MASS_MIN_FRACTION * pt_mass:
@@ -107,10 +112,15 @@ def cmd_modes(args: argparse.Namespace) -> int:
 
         check = check_printed(system, args.strut_mass, dynamic, points, struts)
     extra = mode_extras(system, names, points, dynamic, args.strut_mass is None, not args.constant_factor)
+    text: str | bytes
     if args.format == "json":
         text = json.dumps({**modes_dict(system, points, dynamic, struts, check), **extras_dict(extra)}, indent=2) + "\n"
     elif args.format == "csv":
         text = modes_csv(points, check)
+    elif args.format == "xlsx":
+        from pms.report.spreadsheet import csv_sheet, modes_sheet, workbook
+
+        text = workbook([modes_sheet(points)] + ([csv_sheet("crosscheck", modes_csv(points, check))] if check else []))
     else:
         text = modes_text(system, points, dynamic, struts, check, extra)
     if args.plot:

@@ -22,7 +22,7 @@ import sys
 from typing import Any, NoReturn
 from collections.abc import Callable
 
-from pms.cli.arguments import add_model, add_option, options_from
+from pms.cli.arguments import XLSX_NEEDS_FILE, add_model, add_option, options_from, xlsx_to_terminal
 from pms.files import emit, model_inputs
 
 EXIT_OK, EXIT_NOT_CONVERGED, EXIT_REQUIREMENT = 0, 3, 4
@@ -58,10 +58,10 @@ def cmd_solve(args: argparse.Namespace, fail: Callable[[str], NoReturn]) -> int:
     from pms_analytic.model.reader import read_model
     from pms_analytic.statics.analysis import analyse
 
-    if args.format == "xlsx" and (args.preloads or not args.output or args.output == "-"):
-        fail("argument --format: xlsx " + ("does not go with --preloads (the workbook has a preloads sheet)"
-                                           if args.preloads else "needs -o FILE.xlsx (a workbook is not text for a "
-                                                                 "terminal)"))
+    if args.format == "xlsx" and args.preloads:
+        fail("argument --format: xlsx does not go with --preloads (the workbook has a preloads sheet)")
+    if xlsx_to_terminal(args):
+        fail(XLSX_NEEDS_FILE)
     model = read_model(args.model)
     options = options_from(args)
     if args.preloads:

@@ -3,6 +3,7 @@
     pms sweep MODEL STUDY [-o TABLE.csv|TABLE.parquet] [--workers N] [--scheduler ADDRESS]
               [--kinematics paper|exact] [--strut generic|simplified] [--rotational ...]
               [--chunk N] [--resume] [--limit N] [--max-designs N] [--figure FILE.png]
+              [--summary FILE.xlsx]
 
 The designs are drawn chunk by chunk (``study.Designs``: never all at once) and each chunk
 is solved in one batch on a local process (``--workers``, default every core) or on a Dask
@@ -21,7 +22,8 @@ solves every chunk.
 
 The summary (standard output): converged rows, the pass rate against the requirements (the
 model's ``[requirements]`` and the study's), per output the min, percentiles and max over the
-designs; ``--figure`` draws histograms and scatter against each parameter.
+designs; ``--figure`` draws histograms and scatter against each parameter; ``--summary
+FILE.xlsx`` writes the summary as a spreadsheet too (``pms.report.spreadsheet.sweep_sheets``).
 
 Exit status: 0 every case of every design converged and met every requirement (or none was
 set); 3 some case did not converge (its rows say converged false); 4 every case converged but
@@ -33,7 +35,10 @@ chunks kept).
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
+from collections.abc import Callable
+from typing import NoReturn
 
 import numpy as np
 
@@ -64,11 +69,16 @@ def add_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--max-designs", type=count, default=MAX_DESIGNS, metavar="N",
                    help=f"refuse a study of more designs than this (default {MAX_DESIGNS:.0e})")
     p.add_argument("--figure", metavar="FILE.png", help="histograms and scatter against each parameter")
-    p.set_defaults(func=cmd_sweep)
+    p.add_argument("--summary", metavar="FILE.xlsx",
+                   help="also write the summary as a spreadsheet: the run, the parameters, the pass count per "
+                        "requirement and per output its min, percentiles and max (units in the header)")
+    p.set_defaults(func=functools.partial(cmd_sweep, fail=p.error))
 
 
-def cmd_sweep(args: argparse.Namespace) -> int:
-    """``pms sweep``; returns the exit status."""
+def cmd_sweep(args: argparse.Namespace, fail: Callable[[str], NoReturn]) -> int:
+    """``pms sweep``; returns the exit status (``fail``: a usage error, exit 2)."""
+    if args.summary is not None and not args.summary.lower().endswith(".xlsx"):
+        fail(f"argument --summary: {args.summary!r}: a spreadsheet's name ends in .xlsx")
     from pms_analytic.model.reader import read_model
     from pms_analytic.model.study import read_study
 
@@ -78,8 +88,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     model = read_model(args.model)
     study = read_study(args.study, model)
     inputs = model_inputs(args.model, args.study)
-    if args.figure:
-        check_output(args.figure, inputs + ([args.output] if args.output else []))
+    for extra in (args.figure, args.summary):
+        if extra:
+            check_output(extra, inputs + ([args.output] if args.output else []))
     try:
         res = run_sweep(model, study, options_from(args), executor=args.scheduler or args.workers, out=args.output,
                         resume=args.resume, chunk=args.chunk, limit=args.limit, max_designs=args.max_designs,
@@ -102,6 +113,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                   if args.output else "without -o nothing is kept\n"))
     if args.figure:
         _figure(res, model.name, args.figure, inputs)
+    if args.summary:
+        from pms.files import emit
+        from pms.report.spreadsheet import sweep_sheets, workbook
+
+        emit(workbook(sweep_sheets(res.summary, res.study, res.options, res.designs, res.cases)), args.summary, inputs)
     sys.stdout.write(text)
     if not res.finished:
         print(f"error: not finished: {res.chunks_done} of {res.chunks} chunks solved (--limit {args.limit}); no table "
