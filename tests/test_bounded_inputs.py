@@ -112,7 +112,7 @@ def test_animate_refuses_a_million_frames_at_once(capsys, tmp_path):
     out = tmp_path / "a.gif"
     rc, _, err = run(capsys, "animate", PAPER, "--mode", "1", "--frames", "1000000", "-o", out)
     one_line(rc, err)
-    assert "--frames 1000000: would take about 5 days to draw (0.4 s a frame) and about 300 GB of memory" in err
+    assert "--frames 1000000: would take about 8 days to draw (0.7 s a frame) and about 1500 GB of memory" in err
     assert "the limit is 1000 frames (--max-frames N raises it)" in err
     assert not out.exists()
     rc, _, err = run(capsys, "animate", PAPER, "--mode", "1", "--frames", "20", "--max-frames", "10", "-o", out)

@@ -73,7 +73,7 @@ def cmd_animate(args: argparse.Namespace, fail: Callable[[str], NoReturn]) -> in
 
     if args.frames > args.max_frames:
         fail(f"--frames {args.frames}: would take about {_duration(args.frames * FRAME_SECONDS)} to draw "
-             f"({FRAME_SECONDS:g} s a frame) and about {args.frames * FRAME_MB / 1000:.3g} GB of memory; the limit is "
+             f"({FRAME_SECONDS:g} s a frame) and about {args.frames * FRAME_MB / 1000:.4g} GB of memory; the limit is "
              f"{args.max_frames} frames (--max-frames N raises it)")
     model = read_model(args.model)
     options = options_from(args)
