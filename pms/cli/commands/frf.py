@@ -23,7 +23,7 @@ import sys
 from collections.abc import Callable
 from typing import NoReturn
 
-from pms.cli.arguments import XLSX_NEEDS_FILE, add_model, add_option, number, options_from, positive, xlsx_to_terminal
+from pms.cli.arguments import add_model, add_option, number, options_from, positive
 from pms.cli.excitation import excitation_from, value_list
 from pms_analytic.linear.frf_run import need_inertia, not_finite, run_frf
 from pms_analytic.model.reader import read_model
@@ -109,6 +109,7 @@ def cmd_frf(args: argparse.Namespace, fail: Callable[[str], NoReturn]) -> int:
     """``pms frf``; returns the exit status."""
     from pms.files import STDOUT, model_inputs, write_output
     from pms.cli.formats.frf import frf_csv, frf_dict, frf_text, plot_png
+    from pms.cli.arguments import XLSX_NEEDS_FILE, xlsx_to_terminal
 
     if xlsx_to_terminal(args):
         fail(XLSX_NEEDS_FILE)
