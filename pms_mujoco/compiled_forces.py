@@ -53,9 +53,9 @@ from pms_mujoco.forces import load_vector
 from pms_mujoco.system import MjSystem
 
 # integer parameters I: header, then per connection CONN_INTS
-N_CONN, DAMPING, PT_BODY, PT_DOF, HARMONIC, N_LAWS, MAX_BP = range(7)
+N_CONN, DAMPING, PT_BODY, PT_DOF, HARMONIC, N_LAWS, MAX_BP, N_RECORDS = range(8)
 HEADER_INTS = 8
-CONN_INTS = 8  #: site_a, site_b, body_a, dof_a, body_b (-1: world), dof_b, rotational, spare
+CONN_INTS = 8  #: site_a, site_b, body_a, dof_a, body_b (-1: world), dof_b, rotational, time-domain laws
 # float parameters P: header, then per connection CONN_FLOATS, then the law tables
 MEAN, HARM_RE, HARM_IM, OMEGA, RAMP = 0, 6, 12, 18, 19
 HEADER_FLOATS = 20
@@ -196,18 +196,129 @@ def _point_velocity(qvel, xpos, xmat, body, dof, px, py, pz):
             qvel[dof + 2] + wx * dy - wy * dx)
 
 
+# the time-domain laws (issue 20; ``system.FluidLink``, ``system.BranchLink``): one record per
+# law in P after the law tables (``_records_base``), I[N_RECORDS] of them, each REC_HEAD floats
+# (+ 3 per Maxwell branch: k_i, tau_i, the state q_i of its dashpot)
+REC_KIND, REC_CONN, REC_DIR = 0, 1, 2
+FLUID, BRANCHES = 1.0, 2.0  #: REC_KIND
+H_K1, H_K2, H_KF, H_CF, H_OFFSET, H_BODY, H_DOF, H_ORIGIN, H_AXIS = 3, 4, 5, 6, 7, 8, 9, 10, 13
+X_N, X_TIME, X_E, X_EDOT, X_MAX_S, X_STALE = 3, 4, 5, 6, 7, 8
+REC_HEAD = 16
+CALLBACK, SAMPLE, ADVANCE, REST = 0, 1, 2, 3  #: what ``_evaluate`` does
+
+
 @njit(cache=True)
-def _evaluate(P, I, qvel, xpos, xmat, xipos, site_xpos, site_xmat, time, qfrc, out):
-    """The mount forces (and the load) at the state given: added into qfrc (the callback), or,
-    when ``out`` has 6 nc entries, each connection's force and moment on B (world, damping
-    included) written into it instead (a sample)."""
+def _records_base(I):
+    """Where the time-domain records start in P."""
+    n_laws, m = I[N_LAWS], I[MAX_BP]
+    return HEADER_FLOATS + CONN_FLOATS * I[N_CONN] + n_laws * m + n_laws * (m + 1) * 5 + 3 * n_laws
+
+
+@njit(cache=True)
+def _phi(z):
+    """phi_1..phi_4 at z <= 0 (phi_k(z) = sum_m z^m / (m + k)!): the series for |z| < 1, else
+    the recursion phi_{k+1} = (phi_k - 1 / k!) / z from phi_1 = (e^z - 1) / z."""
+    if z > -1.0:
+        out = np.zeros(4)
+        for k in range(4):
+            term = 1.0
+            for j in range(1, k + 2):
+                term /= j
+            acc = 0.0
+            for m in range(24):
+                acc += term
+                term *= z / (m + k + 2)
+            out[k] = acc
+        return out[0], out[1], out[2], out[3]
+    p1 = math.expm1(z) / z
+    p2 = (p1 - 1.0) / z
+    p3 = (p2 - 0.5) / z
+    return p1, p2, p3, (p3 - 1.0 / 6.0) / z
+
+
+@njit(cache=True)
+def _dashpot(q0, e0, ed0, e1, ed1, s, tau):
+    """The state q of a Maxwell branch's dashpot (q' = (e - q) / tau) a time s after it was q0,
+    the deflection e cubic in between (Hermite: e0, ed0 then, e1, ed1 now): exactly
+    q = e^z q0 - z sum_k s^k phi_{k+1}(z) e^(k)(0), z = -s / tau."""
+    if s <= 0.0:
+        return q0
+    z = -s / tau
+    p1, p2, p3, p4 = _phi(z)
+    s2p2 = 6.0 * (e1 - e0) - s * (4.0 * ed0 + 2.0 * ed1)  # s^2 e''(0)
+    s3p3 = 12.0 * (e0 - e1) + 6.0 * s * (ed0 + ed1)  # s^3 e'''(0)
+    return math.exp(z) * q0 - z * (p1 * e0 + s * p2 * ed0 + p3 * s2p2 + p4 * s3p3)
+
+
+@njit(cache=True)
+def _time_domain(P, I, c, E, V, xpos, qvel, time, qfrc, mode, damping, add):
+    """The time-domain laws of connection c at deflections E (6) and their rates V (6): their
+    forces along the directions (LCS, the action on B like the curves) added into ``add``;
+    CALLBACK: the fluid bodies' forces into qfrc too; SAMPLE: the force on B (a fluid path's
+    ground side); ADVANCE: every Maxwell branch's state carried to ``time`` and kept (after
+    a step); REST: the branches at rest at E (no force)."""
+    r = _records_base(I)
+    for _ in range(I[N_RECORDS]):
+        kind = P[r + REC_KIND]
+        size = REC_HEAD + (3 * int(P[r + X_N]) if kind == BRANCHES else 0)
+        if int(P[r + REC_CONN]) != c:
+            r += size
+            continue
+        j = int(P[r + REC_DIR])
+        e = E[j]
+        if kind == FLUID:
+            b, dof = int(P[r + H_BODY]), int(P[r + H_DOF])
+            y = P[r + H_OFFSET]
+            for k in range(3):
+                y += (xpos[3 * b + k] - P[r + H_ORIGIN + k]) * P[r + H_AXIS + k]
+            k1, kf = P[r + H_K1], P[r + H_KF]
+            if mode == SAMPLE:  # on the ground: the main rubber's -kf e, then k2 y + c_f y'
+                add[j] += -kf * e + P[r + H_K2] * y + P[r + H_CF] * qvel[dof]
+            elif mode == CALLBACK:
+                add[j] += k1 * (e - y) - kf * e
+                f = k1 * (e - y) - P[r + H_K2] * y
+                if damping:
+                    f -= P[r + H_CF] * qvel[dof]
+                qfrc[dof] += f
+        else:
+            s = time - P[r + X_TIME]
+            if mode != REST and (s < -1e-9 * P[r + X_MAX_S] or s > P[r + X_MAX_S]):
+                P[r + X_STALE] += 1.0
+            e0, ed0 = P[r + X_E], P[r + X_EDOT]
+            force = 0.0
+            for k in range(int(P[r + X_N])):
+                o = r + REC_HEAD + 3 * k
+                q = e if mode == REST else _dashpot(P[o + 2], e0, ed0, e, V[j], s, P[o + 1])
+                force += P[o] * (e - q)
+                if mode == ADVANCE or mode == REST:
+                    P[o + 2] = q
+            if mode == ADVANCE or mode == REST:
+                P[r + X_TIME], P[r + X_E], P[r + X_EDOT] = time, e, V[j]
+            else:
+                add[j] += force
+        r += size
+
+
+@njit(cache=True)
+def _evaluate(P, I, qvel, xpos, xmat, xipos, site_xpos, site_xmat, time, qfrc, out, mode):
+    """The mount forces (and the load) at the state given: added into qfrc (``mode`` CALLBACK),
+    or each connection's force and moment on B (world, damping included) written into
+    ``out`` (6 nc) instead (SAMPLE), or the Maxwell branch states carried to the state
+    (ADVANCE, REST: ``_time_domain``)."""
     nc = I[N_CONN]
     damping = I[DAMPING] != 0
-    sample = out.shape[0] == 6 * nc
+    sample = mode == SAMPLE
+    states = mode == ADVANCE or mode == REST
+    E = np.zeros(6)
+    V = np.zeros(6)
+    add = np.zeros(6)
     for c in range(nc):
         ci = HEADER_INTS + CONN_INTS * c
         cf = HEADER_FLOATS + CONN_FLOATS * c
         sa, sb_, ba, da, bb, db, rot = I[ci], I[ci + 1], I[ci + 2], I[ci + 3], I[ci + 4], I[ci + 5], I[ci + 6]
+        laws = I[ci + 7] != 0
+        if states and not laws:
+            continue
         pax, pay, paz = site_xpos[3 * sa], site_xpos[3 * sa + 1], site_xpos[3 * sa + 2]
         pbx, pby, pbz = site_xpos[3 * sb_], site_xpos[3 * sb_ + 1], site_xpos[3 * sb_ + 2]
         A = 9 * sa
@@ -220,6 +331,7 @@ def _evaluate(P, I, qvel, xpos, xmat, xipos, site_xpos, site_xmat, time, qfrc, o
         f1 = _law(P, I, 6 * c + 1, e1)
         f2 = _law(P, I, 6 * c + 2, e2)
         f3 = f4 = f5 = 0.0
+        r0 = r1 = r2 = 0.0
         if rot != 0:
             rel = np.empty(9)
             for i in range(3):
@@ -227,17 +339,13 @@ def _evaluate(P, I, qvel, xpos, xmat, xipos, site_xpos, site_xmat, time, qfrc, o
                     rel[3 * i + j] = (site_xmat[B + i] * site_xmat[A + j] + site_xmat[B + 3 + i] * site_xmat[A + 3 + j]
                                       + site_xmat[B + 6 + i] * site_xmat[A + 6 + j])
             r0, r1, r2 = _rotvec(rel[0], rel[1], rel[2], rel[3], rel[4], rel[5], rel[6], rel[7], rel[8])
-            f3 = _law(P, I, 6 * c + 3, r0 + P[cf + 3])
-            f4 = _law(P, I, 6 * c + 4, r1 + P[cf + 4])
-            f5 = _law(P, I, 6 * c + 5, r2 + P[cf + 5])
+            r0, r1, r2 = r0 + P[cf + 3], r1 + P[cf + 4], r2 + P[cf + 5]
+            f3 = _law(P, I, 6 * c + 3, r0)
+            f4 = _law(P, I, 6 * c + 4, r1)
+            f5 = _law(P, I, 6 * c + 5, r2)
         S = site_xmat
-        Fx = S[B] * f0 + S[B + 1] * f1 + S[B + 2] * f2
-        Fy = S[B + 3] * f0 + S[B + 4] * f1 + S[B + 5] * f2
-        Fz = S[B + 6] * f0 + S[B + 7] * f1 + S[B + 8] * f2
-        Mx = S[B] * f3 + S[B + 1] * f4 + S[B + 2] * f5
-        My = S[B + 3] * f3 + S[B + 4] * f4 + S[B + 5] * f5
-        Mz = S[B + 6] * f3 + S[B + 7] * f4 + S[B + 8] * f5
-        if damping or sample:
+        lt0 = lt1 = lt2 = lr0 = lr1 = lr2 = 0.0
+        if damping or sample or laws:
             w0, w1, w2, w3, w4, w5 = _point_velocity(qvel, xpos, xmat, ba, da, pax, pay, paz)
             if bb >= 0:
                 b0, b1, b2, b3, b4, b5 = _point_velocity(qvel, xpos, xmat, bb, db, pbx, pby, pbz)
@@ -252,6 +360,21 @@ def _evaluate(P, I, qvel, xpos, xmat, xipos, site_xpos, site_xmat, time, qfrc, o
             lr0 = S[B] * w0 + S[B + 3] * w1 + S[B + 6] * w2
             lr1 = S[B + 1] * w0 + S[B + 4] * w1 + S[B + 7] * w2
             lr2 = S[B + 2] * w0 + S[B + 5] * w1 + S[B + 8] * w2
+        if laws:
+            E[0], E[1], E[2], E[3], E[4], E[5] = e0, e1, e2, r0, r1, r2
+            V[0], V[1], V[2], V[3], V[4], V[5] = lt0, lt1, lt2, lr0, lr1, lr2
+            add[:] = 0.0
+            _time_domain(P, I, c, E, V, xpos, qvel, time, qfrc, mode, damping, add)
+            if states:
+                continue
+            f0, f1, f2, f3, f4, f5 = f0 + add[0], f1 + add[1], f2 + add[2], f3 + add[3], f4 + add[4], f5 + add[5]
+        Fx = S[B] * f0 + S[B + 1] * f1 + S[B + 2] * f2
+        Fy = S[B + 3] * f0 + S[B + 4] * f1 + S[B + 5] * f2
+        Fz = S[B + 6] * f0 + S[B + 7] * f1 + S[B + 8] * f2
+        Mx = S[B] * f3 + S[B + 1] * f4 + S[B + 2] * f5
+        My = S[B + 3] * f3 + S[B + 4] * f4 + S[B + 5] * f5
+        Mz = S[B + 6] * f3 + S[B + 7] * f4 + S[B + 8] * f5
+        if damping or sample:
             ft0, ft1, ft2 = P[cf + 6] * lt0, P[cf + 7] * lt1, P[cf + 8] * lt2
             fr0, fr1, fr2 = P[cf + 9] * lr0, P[cf + 10] * lr1, P[cf + 11] * lr2
             Fx += S[B] * ft0 + S[B + 1] * ft1 + S[B + 2] * ft2
@@ -267,7 +390,7 @@ def _evaluate(P, I, qvel, xpos, xmat, xipos, site_xpos, site_xmat, time, qfrc, o
         _apply(xpos, xmat, qfrc, ba, da, -Fx, -Fy, -Fz, -Mx, -My, -Mz, pax, pay, paz)
         if bb >= 0:
             _apply(xpos, xmat, qfrc, bb, db, Fx, Fy, Fz, Mx, My, Mz, pax, pay, paz)
-    if sample:
+    if sample or states:
         return
     fl = np.empty(6)
     for k in range(6):
@@ -339,7 +462,7 @@ def _passive(m, d):  # pragma: no cover - runs inside MuJoCo
     sxmat = carray(_f64(carray(_i64(a + s[OFFSETS + 6]), 1)[0]), 9 * nsite)
     qfrc = carray(_f64(carray(_i64(a + s[OFFSETS + 7]), 1)[0]), nv)
     time = carray(_f64(a + s[OFFSETS]), 1)[0]
-    _evaluate(P, I, qvel, xpos, xmat, xipos, sxpos, sxmat, time, qfrc, np.empty(0))
+    _evaluate(P, I, qvel, xpos, xmat, xipos, sxpos, sxmat, time, qfrc, np.empty(0), CALLBACK)
 
 
 def _pointer():
@@ -401,7 +524,10 @@ class CompiledMountForces:
                 I[ci + 4:ci + 6] = -1, -1
             else:
                 I[ci + 4:ci + 6] = conn.mj_body_b, system.dof_adr[ids[conn.mj_body_b]]
-            I[ci + 6] = int(not all(cv.is_zero for cv in conn.rotational))
+            I[ci + 6] = int(not all(cv.is_zero for cv in conn.rotational) or any(b.direction >= 3 for b in conn.branches))
+            I[ci + 7] = int(bool(conn.fluid or conn.branches))
+        records = _records(system)
+        I[N_RECORDS] = sum(1 for conn in conns for _ in (*conn.fluid, *conn.branches))
         scale = np.zeros((len(laws), 3))
         for k, law in enumerate(laws):
             if isinstance(law, ScaledLaw) and law.slope_factor is not None:
@@ -417,7 +543,8 @@ class CompiledMountForces:
             I[HARMONIC] = 1
         per_conn = np.array([[*conn.preload, *conn.damping] for conn in conns], dtype=float).reshape(-1)
         self.P = np.concatenate([head, per_conn, packed.breakpoints.ravel(), packed.origins.ravel(),
-                                 packed.coefficients.ravel(), scale.ravel()])
+                                 packed.coefficients.ravel(), scale.ravel(), records])
+        self.branches = any(conn.branches for conn in conns)
         m = system.model
         I[-2] = self.P.size
         I[-1] = int(m.nv) | (int(m.nbody) << 16) | (int(m.nsite) << 32)
@@ -433,13 +560,62 @@ class CompiledMountForces:
         included) at d's state (its kinematics and velocities must be current)."""
         out = np.empty(6 * len(self.system.connections))
         _evaluate(self.P, self.I, d.qvel, d.xpos.reshape(-1), d.xmat.reshape(-1), d.xipos.reshape(-1),
-                  d.site_xpos.reshape(-1), d.site_xmat.reshape(-1), float(d.time), np.empty(0), out)
+                  d.site_xpos.reshape(-1), d.site_xmat.reshape(-1), float(d.time), np.empty(0), out, SAMPLE)
         return out.reshape(-1, 6)
 
     def add_forces(self, d, qfrc: np.ndarray) -> None:
         """Add the forces at d's state into ``qfrc`` (what the callback does; for tests)."""
         _evaluate(self.P, self.I, d.qvel, d.xpos.reshape(-1), d.xmat.reshape(-1), d.xipos.reshape(-1),
-                  d.site_xpos.reshape(-1), d.site_xmat.reshape(-1), float(d.time), qfrc, np.empty(1))
+                  d.site_xpos.reshape(-1), d.site_xmat.reshape(-1), float(d.time), qfrc, np.empty(1), CALLBACK)
+
+    def _states(self, d, mode: int) -> None:
+        import mujoco
+
+        mujoco.mj_kinematics(self.system.model, d)
+        _evaluate(self.P, self.I, d.qvel, d.xpos.reshape(-1), d.xmat.reshape(-1), d.xipos.reshape(-1),
+                  d.site_xpos.reshape(-1), d.site_xmat.reshape(-1), float(d.time), np.empty(0), np.empty(1), mode)
+
+    def advance(self, d) -> None:
+        """After each ``mj_step``: every Maxwell branch's dashpot state carried over the step to
+        d's state (``_dashpot``, exact for a deflection cubic over the step) and kept; the
+        callback's stages within the next step start from it.  Nothing without branches."""
+        if self.branches:
+            self._states(d, ADVANCE)
+
+    def rest(self, d) -> None:
+        """Every Maxwell branch at rest at d's deflections (no branch force; done on entry)."""
+        if self.branches:
+            self._states(d, REST)
+
+    @property
+    def stale(self) -> int:
+        """Stage calls more than one step (``opt.timestep``) after the branch states were last
+        advanced, or before it: the states were not advanced (``advance``) after a step."""
+        r, n = int(_records_base(self.I)), 0
+        for _ in range(int(self.I[N_RECORDS])):
+            if self.P[r + REC_KIND] == BRANCHES:
+                n += int(self.P[r + X_STALE])
+            r += REC_HEAD + (3 * int(self.P[r + X_N]) if self.P[r + REC_KIND] == BRANCHES else 0)
+        return n
+
+
+def _records(system: MjSystem) -> np.ndarray:
+    """The time-domain records (see ``REC_HEAD``) of ``system``'s fluid paths and Maxwell
+    series, in the order of the connections; a branch's stage may lie up to one
+    ``opt.timestep`` after its state (X_MAX_S)."""
+    out: list[float] = []
+    dt = float(system.model.opt.timestep)
+    for c, conn in enumerate(system.connections):
+        for f in conn.fluid:
+            rec = [FLUID, c, f.direction, f.k1, f.k2, f.static_share, f.fluid_damping, f.offset, f.body, f.dof_adr,
+                   *f.origin, *f.axis]
+            out += rec + [0.0] * (REC_HEAD - len(rec))
+        for b in conn.branches:
+            rec = [BRANCHES, c, b.direction, len(b.branches), 0.0, 0.0, 0.0, dt * (1.0 + 1e-9), 0.0]
+            out += rec + [0.0] * (REC_HEAD - len(rec))
+            for k, tau in b.branches:
+                out += [k, tau, 0.0]
+    return np.array(out, dtype=float)
 
 
 @contextlib.contextmanager
@@ -456,6 +632,10 @@ def compiled_mount_forces(system: MjSystem, data, load=None, *, damping: bool = 
         damping: the mount damping on.
         harmonic: (F (6,) complex, omega rad/s, ramp s): the load becomes
             load + s(t) Re(F e^{i w t}) at each stage's time (see the module docstring).
+
+    With Maxwell series (``system.BranchLink``) the branches start at rest at ``data``'s
+    state and the block must call ``advance(data)`` after every ``mj_step`` (RuntimeError
+    after the block otherwise).
     """
     global _ACTIVE
     import mujoco
@@ -473,12 +653,16 @@ def compiled_mount_forces(system: MjSystem, data, load=None, *, damping: bool = 
     _SLOT[:OFFSETS] = (cb.P.ctypes.data, cb.I.ctypes.data, int(data._address), 0, 0)
     _ACTIVE = cb
     try:
+        cb.rest(data)
         mujoco.set_mju_user_warning(cb.mujoco_warnings.append)
         mujoco.set_mjcb_passive(pointer)
         yield cb
         if _SLOT[WRONG]:
             raise RuntimeError(f"compiled mount forces: called {int(_SLOT[WRONG])} times for an MjData it was not "
                                "installed for (those calls added no force)")
+        if cb.stale:
+            raise RuntimeError(f"compiled mount forces: {cb.stale} stage calls found the Maxwell branch states more "
+                               "than a step old: call advance(d) after every mj_step")
     finally:
         mujoco.set_mjcb_passive(None)
         mujoco.set_mju_user_warning(previous_warning)

@@ -105,6 +105,11 @@ def scaled_slopes(system: MjSystem, qpos: np.ndarray, factors: np.ndarray) -> Mj
 class MountForces:
     """The state of an installed callback: the system, the load and the damping switch.
 
+    A system written with ``time_domain_mounts`` has its hydraulic fluid paths here too
+    (``add_fluid``: the fluid bodies are MuJoCo's own dofs); its Maxwell branches have states
+    of their own, advanced by the compiled callback only (``compiled_forces``), and add no
+    force here: the branches at rest, as in a static solve.
+
     ``force`` and ``moment`` (N, N m, world = PCS axes) may be changed between steps (e.g. a
     load ramp); ``damping`` switches the mount damping on (dynamics) or off (statics).
     """
@@ -125,7 +130,7 @@ class MountForces:
         self._conns = [
             (c.site_a, c.site_b, c.mj_body_a, c.mj_body_b,
              (*c.translational, *c.rotational), c.preload,
-             not all(cv.is_zero for cv in c.rotational), c.damping)
+             not all(cv.is_zero for cv in c.rotational), c.damping, c.fluid)
             for c in system.connections
         ]
 
@@ -140,9 +145,11 @@ class MountForces:
         xpos = d.site_xpos.tolist()
         xmat = d.site_xmat.tolist()
         arr = np.array
-        for sa_id, sb_id, ba, bb, curves, pre, rot, damp in self._conns:
+        for sa_id, sb_id, ba, bb, curves, pre, rot, damp, fluid in self._conns:
             pa, sa, sb = xpos[sa_id], xmat[sa_id], xmat[sb_id]
-            _, _, F, M = spring_law(sa, sb, pa, xpos[sb_id], curves, pre, rot)
+            e, _, F, M = spring_law(sa, sb, pa, xpos[sb_id], curves, pre, rot)
+            if fluid:
+                F = self.add_fluid(d, fluid, e, sb, F, qfrc)
             if self.damping:
                 F, M = self.add_damping(m, d, sa_id, sb_id, bb, pa, xpos[sb_id], sb, damp, F, M)
             apply(m, d, arr([-F[0], -F[1], -F[2]]), arr([-M[0], -M[1], -M[2]]), arr(pa), ba, qfrc)
@@ -151,6 +158,23 @@ class MountForces:
         fl, ml = self.force, self.moment
         if fl[0] or fl[1] or fl[2] or ml[0] or ml[1] or ml[2]:
             apply(m, d, arr(fl), arr(ml), d.xipos[self._pt].copy(), self._pt, qfrc)
+
+    def add_fluid(self, d, fluid, e, sb, F, qfrc):
+        """F plus the hydraulic fluid paths (``system.FluidLink``) along their directions,
+        the fluid bodies' forces into qfrc (docs/vibration.md): the main rubber's -kf e and
+        k1 (e - y) on the mount, k1 (e - y) - k2 y - c_f y' on the fluid (c_f with damping),
+        y = offset + (x_fluid - origin) . axis."""
+        xb, qvel = d.xpos, d.qvel
+        for f in fluid:
+            j = f.direction
+            y = f.offset + float(np.dot(xb[f.body] - f.origin, f.axis))
+            along = f.k1 * (e[j] - y) - f.static_share * e[j]
+            F = [F[r] + sb[3 * r + j] * along for r in range(3)]
+            force = f.k1 * (e[j] - y) - f.k2 * y
+            if self.damping:
+                force -= f.fluid_damping * float(qvel[f.dof_adr])
+            qfrc[f.dof_adr] += force
+        return F
 
     def add_damping(self, m, d, sa_id, sb_id, bb, pa, pb, sb, c, F, M):
         """F, M plus the viscous mount force (world), relative velocity at p_A in the LCS."""

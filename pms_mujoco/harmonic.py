@@ -83,7 +83,8 @@ from pms_analytic.model.model import ModelError
 from pms_mujoco.dynamics import DECAY_FRACTION, MAX_STEPS
 from pms_mujoco.forces import deflections, load_vector, mount_forces, scaled_slopes, spring_law
 from pms_mujoco.rotations import rotvec_from_matrix
-from pms_mujoco.system import MjSystem, damping_coefficients, reference_linearization
+from pms_mujoco.system import MjSystem, damping_coefficients, reference_linearization, time_domain_laws
+from pms_mujoco.time_domain import at_rest, branch_poles, kinematics_at, stiffening
 
 STEPS_PER_PERIOD = 50  #: at least this many RK4 steps a period of the load
 SAMPLES_PER_PERIOD = 25  #: samples a period for the fit (harmonics up to the 23rd are rejected)
@@ -215,7 +216,9 @@ def timestep(system: MjSystem, frequency_hz: float, qpos: np.ndarray | None = No
     e = operating_deflections(system, system.model.qpos0 if qpos is None else qpos)
     k = np.array([[curve.tangent(e[i, j]) for j, curve in enumerate((*c.translational, *c.rotational))]
                   for i, c in enumerate(system.connections)]).reshape(e.shape)
-    h_max = RK4_SAFETY * rk4_stable_step(lin.mass, lin.combine(k), lin.combine(damping_coefficients(system)))
+    K_laws, C_laws = stiffening(system, lin.kinematics)  # zero without time-domain laws
+    h_max = RK4_SAFETY * rk4_stable_step(lin.mass, lin.combine(k) + K_laws,
+                                         lin.combine(damping_coefficients(system)) + C_laws)
     period = 1.0 / frequency_hz
     n = max(int(steps_per_period), int(math.ceil(period / h_max)))
     every = int(math.ceil(n / SAMPLES_PER_PERIOD))
@@ -249,8 +252,11 @@ def operating_poles(system: MjSystem, qpos: np.ndarray, load=None) -> np.ndarray
                 mujoco.mj_forward(m, d)
                 out.append(d.qfrc_passive - d.qfrc_bias)
             C[:, j] = -(out[0] - out[1]) / (2.0 * VELOCITY_STEP)
-    a = np.linalg.solve(lin.mass, np.hstack([lin.stiffness, C]))
-    lam = np.linalg.eigvals(np.block([[np.zeros((nv, nv)), np.eye(nv)], [-a[:, :nv], -a[:, nv:]]]))
+    if any(c.branches for c in system.connections):  # the branches' own states (held at rest above)
+        lam = branch_poles(system, kinematics_at(system, qpos), lin.stiffness, C, lin.mass)
+    else:
+        a = np.linalg.solve(lin.mass, np.hstack([lin.stiffness, C]))
+        lam = np.linalg.eigvals(np.block([[np.zeros((nv, nv)), np.eye(nv)], [-a[:, :nv], -a[:, nv:]]]))
     big = float(np.abs(lam).max())
     return lam[lam.imag >= -1e-12 * big]
 
@@ -289,7 +295,7 @@ def harmonic_response(system: MjSystem, frequency_hz: float, load, case: str | N
         raise ModelError(f"harmonic response: the frequency must be positive, got {frequency_hz}")
     F = np.asarray(load, dtype=complex).reshape(6)
     w = 2.0 * math.pi * f
-    qpos_op = operating_qpos(system, case)
+    qpos_op = at_rest(system, operating_qpos(system, case))  # the fluid bodies at rest there too
     mean_f, mean_m = load_vector(system.case(case) if case is not None else None)
     if slope_factors is not None:
         system = scaled_slopes(system, qpos_op, slope_factors)
@@ -328,10 +334,11 @@ def harmonic_response(system: MjSystem, frequency_hz: float, load, case: str | N
         mujoco.mj_kinematics(m, d)
         R_op = d.xmat[pt].reshape(3, 3).copy()
         x_op = d.xpos[pt].copy()
-        with _forces(sysd, d, (mean_f, mean_m), (F, w, ramp_s), callback) as (_, sample):
+        with _forces(sysd, d, (mean_f, mean_m), (F, w, ramp_s), callback) as (_, sample, after_step):
             samples, times = [], []
             while steps < total:
                 mujoco.mj_step(m, d)
+                after_step(d)
                 steps += 1
                 if steps <= ramp_steps or (steps - ramp_steps) % every:
                     continue
@@ -373,11 +380,18 @@ def _forces(system: MjSystem, d, mean, harmonic, callback: str):
 
         if supported(system):
             with compiled_mount_forces(system, d, mean, damping=True, harmonic=harmonic) as cb:
-                yield cb, functools.partial(_sample_compiled, cb)
+                yield cb, functools.partial(_sample_compiled, cb), cb.advance
             return
+    if time_domain_laws(system):
+        raise ValueError(f"'{system.name}': the time-domain mount laws (hydraulic fluid bodies, Maxwell branches) "
+                         "are stepped by the compiled callback only")
     with mount_forces(system, mean, damping=True) as cb:
         mujoco.set_mjcb_passive(_staged(cb, *harmonic, *mean))  # removed by mount_forces
-        yield cb, functools.partial(_sample, system, cb)
+        yield cb, functools.partial(_sample, system, cb), _nothing
+
+
+def _nothing(d) -> None:
+    """No state of the mounts' own to advance after a step."""
 
 
 def _sample_compiled(cb, m, d, pt: int, x_op: np.ndarray, R_op: np.ndarray) -> np.ndarray:

@@ -29,6 +29,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from pms_analytic.model.curves import SpringLaw, decode
+from pms_analytic.model.dynamic import Hydraulic, Maxwell
 from pms_analytic.model.model import GROUND, Connection, LoadCase, Model, ModelError, body_origins, connections, strut_inertia
 # the default mount damping is model data, said once there (pms frf uses the same values)
 from pms_analytic.model.model import STRUT_MASS_FRACTION, damping_rows
@@ -100,7 +101,8 @@ def _site(name: str, pos: np.ndarray, lcs: np.ndarray, size: float, rgba: str) -
 
 
 def _custom(model: Model, strut: str, rotational: str, lay: _Layout, strut_mass: float,
-            inertia: np.ndarray, preload: np.ndarray, damping: np.ndarray, warns: list[str]) -> list[str]:
+            inertia: np.ndarray, preload: np.ndarray, damping: np.ndarray, warns: list[str],
+            time_domain: bool = False) -> list[str]:
     out: list[str] = []
 
     def num(name: str, values) -> None:
@@ -139,6 +141,8 @@ def _custom(model: Model, strut: str, rotational: str, lay: _Layout, strut_mass:
         num(p + "preload", preload[i])
         num(p + "damping", damping[i])
         num(p + "damping_given", given)
+        if time_domain:
+            out += _time_domain_custom(i, c)
     for j, case in enumerate(model.load_cases):
         text(f"pms.case{j}.name", case.name)
         text(f"pms.case{j}.description", case.description)
@@ -148,8 +152,9 @@ def _custom(model: Model, strut: str, rotational: str, lay: _Layout, strut_mass:
 
 def _xml(model: Model, strut: str, rotational: str, lay: _Layout, strut_mass: float,
          inertia: np.ndarray, preload: np.ndarray | None, damping: np.ndarray, warns: list[str],
-         timestep: float) -> str:
-    """The MJCF text; ``preload`` None: the draft (no ``<custom>`` data)."""
+         timestep: float, time_domain: bool = False) -> str:
+    """The MJCF text; ``preload`` None: the draft (no ``<custom>`` data); ``time_domain``:
+    with the fluid bodies and the laws' custom data (``_time_domain_bodies``)."""
     g = model.gravity
     pos = [c.position for c in lay.conns]
     extent = np.max(np.abs(np.array(pos)), axis=0) if pos else np.full(3, 0.2)
@@ -164,7 +169,8 @@ def _xml(model: Model, strut: str, rotational: str, lay: _Layout, strut_mass: fl
     ]
     if preload is not None:  # the draft (compiled for the preload) needs no custom data
         lines += ["  <custom>"]
-        lines += ["    " + s for s in _custom(model, strut, rotational, lay, strut_mass, inertia, preload, damping, warns)]
+        lines += ["    " + s for s in _custom(model, strut, rotational, lay, strut_mass, inertia, preload, damping, warns,
+                                               time_domain)]
         lines += ["  </custom>"]
     lines += ["  <worldbody>"]
     for i, c in enumerate(lay.conns):
@@ -195,6 +201,8 @@ def _xml(model: Model, strut: str, rotational: str, lay: _Layout, strut_mass: fl
             if c.body_b == b:
                 lines.append("      " + _site(f"c{i}_b", rel, c.mount.orientation, 0.012, "0.2 0.2 0.9 1"))
         lines.append("    </body>")
+    if time_domain:
+        lines += ["    " + s for s in _time_domain_bodies(lay)]
     lines += ["  </worldbody>", "</mujoco>", ""]
     return "\n".join(lines)
 
@@ -220,14 +228,16 @@ class GeneratedMjcf:
 
 
 def generate(model: Model, options: Options | None = None, *, strut: StrutModel | None = None,
-             rotational: RotationalSet | None = None, strut_mass: float | None = None) -> GeneratedMjcf:
+             rotational: RotationalSet | None = None, strut_mass: float | None = None,
+             time_domain_mounts: bool = False) -> GeneratedMjcf:
     """``generate_mjcf`` with the timestep it wrote (arguments as there)."""
     o = Options.resolve(options, strut=strut, rotational=rotational, strut_mass=strut_mass)
-    return _generate(model, o.strut, o.rotational_set, o.strut_mass, 3)
+    return _generate(model, o.strut, o.rotational_set, o.strut_mass, 3, time_domain_mounts)
 
 
 def generate_mjcf(model: Model, options: Options | None = None, *, strut: StrutModel | None = None,
-                  rotational: RotationalSet | None = None, strut_mass: float | None = None) -> str:
+                  rotational: RotationalSet | None = None, strut_mass: float | None = None,
+                  time_domain_mounts: bool = False) -> str:
     """The MJCF text of ``model`` under the analysis options (see the module docstring).
 
     Args:
@@ -246,13 +256,18 @@ def generate_mjcf(model: Model, options: Options | None = None, *, strut: StrutM
     their own step and leave the model's as written.)  Warnings (placeholder inertia,
     ill-posed strut roll, a static step on the curves that does not converge) are emitted with
     ``warnings.warn`` and stored as ``pms.warning<j>`` texts.
+
+    ``time_domain_mounts``: the hydraulic mounts' fluid bodies and the Maxwell series in the
+    MJCF too (``_time_domain_bodies``, docs/vibration.md), for MuJoCo's time-domain harmonic
+    check of ``pms frf``; off (the default), the MJCF is the quasi-static mount of the
+    statics and modes checks, the static curve alone.
     """
     o = Options.resolve(options, strut=strut, rotational=rotational, strut_mass=strut_mass)
-    return _generate(model, o.strut, o.rotational_set, o.strut_mass, 3).xml
+    return _generate(model, o.strut, o.rotational_set, o.strut_mass, 3, time_domain_mounts).xml
 
 
 def _generate(model: Model, strut: str, rotational: str, strut_mass: float | None,
-              stacklevel: int) -> GeneratedMjcf:
+              stacklevel: int, time_domain: bool = False) -> GeneratedMjcf:
     import mujoco
 
     from pms_mujoco.linear import STABILITY_SAFETY, largest_stable_step
@@ -267,6 +282,8 @@ def _generate(model: Model, strut: str, rotational: str, strut_mass: float | Non
                      "strut is ill-posed: the strut's roll about P1P2 is held only by second-order "
                      "effects and the equilibrium is not unique")
     damping = damping_rows(model, lay.conns, inertia, strut_mass)
+    if time_domain:
+        damping = _time_domain_damping(model, lay, damping)
     draft = _xml(model, strut, rotational, lay, strut_mass, inertia, None, damping, [], DRAFT_TIMESTEP)
     if mujoco.get_mjcb_passive() is not None:
         raise RuntimeError("generate_mjcf: a MuJoCo passive callback is installed; models cannot be "
@@ -291,10 +308,82 @@ def _generate(model: Model, strut: str, rotational: str, strut_mass: float | Non
         _warnings.warn(w, stacklevel=stacklevel)
     lin = pre.linearization
     k_max = np.array([[cv.max_slope for cv in (*c.mount.translational, *c.mount.rotational)] for c in lay.conns])
+    if time_domain:
+        k_max = k_max + _time_domain_stiffening(lay)
     largest = largest_stable_step(lin.mass, lin.combine(k_max), lin.combine(damping))
     dt = STABILITY_SAFETY * largest
-    xml = _xml(model, strut, rotational, lay, strut_mass, inertia, preload, damping, warns, dt)
+    xml = _xml(model, strut, rotational, lay, strut_mass, inertia, preload, damping, warns, dt, time_domain)
     return GeneratedMjcf(xml, dt, largest, tuple(warns))
+
+
+# -- time-domain mount laws (issue 20): hydraulic fluid bodies and Maxwell series -----------
+# (written only with ``time_domain_mounts``; read back by ``system._time_domain_links``, their
+# forces in ``forces.MountForces`` (fluid paths) and ``compiled_forces`` (both, with the
+# Maxwell branch states); docs/vibration.md "MuJoCo's time-domain mounts")
+
+def _time_domain_laws(conn: Connection) -> list[tuple[int, Hydraulic | Maxwell]]:
+    """(direction, law) of every hydraulic or Maxwell law of the connection's mount."""
+    return [(j, law) for j, law in enumerate(conn.mount.frequency_dependent) if isinstance(law, (Hydraulic, Maxwell))]
+
+
+def _time_domain_damping(model: Model, lay: _Layout, damping: np.ndarray) -> np.ndarray:
+    """The damping rows with a hydraulic direction's damping the main rubber's c_r and a
+    Maxwell direction's 0 (its branches damp it), as ``pms frf`` has them; ModelError for a
+    hydraulic mount whose side B is not the ground (its fluid body is a body of the world)."""
+    out = np.array(damping, dtype=float)
+    for i, c in enumerate(lay.conns):
+        for j, law in _time_domain_laws(c):
+            if isinstance(law, Hydraulic) and c.body_b != GROUND:
+                raise ModelError(f"{model.source or model.name}: {c.name}: a hydraulic law is modelled in MuJoCo's "
+                                 "time domain only on a mount to the ground")
+            out[i, j] = law.rubber_damping if isinstance(law, Hydraulic) else 0.0
+    return out
+
+
+def _time_domain_stiffening(lay: _Layout) -> np.ndarray:
+    """(nc, 6) what the laws can add to a direction's stiffness on the body's side, N/m or
+    N m/rad, for the stable step: k1 (the fluid held) for a hydraulic law, sum k_i for a
+    Maxwell series (its branches at high frequency)."""
+    out = np.zeros((len(lay.conns), 6))
+    for i, c in enumerate(lay.conns):
+        for j, law in _time_domain_laws(c):
+            out[i, j] = law.k1 if isinstance(law, Hydraulic) else sum(k for k, _ in law.branches)
+    return out
+
+
+def _time_domain_custom(i: int, conn: Connection) -> list[str]:
+    """The ``pms.c<i>.law<j>`` numerics: [1, k1, k2, m_f, c_f, c_r] a hydraulic law (SI),
+    [2, has_k0, k0, k_1, tau_1, k_2, tau_2, ...] a Maxwell series."""
+    out = []
+    for j, law in _time_domain_laws(conn):
+        if isinstance(law, Hydraulic):
+            v = [1.0, law.k1, law.k2, law.fluid_mass, law.fluid_damping, law.rubber_damping]
+        else:
+            v = [2.0, float(law.k0 is not None), law.k0 or 0.0, *(x for b in law.branches for x in b)]
+        out.append(f'<numeric name="pms.c{i}.law{j}" data="{fmts(v)}"/>')
+    return out
+
+
+def _time_domain_bodies(lay: _Layout) -> list[str]:
+    """The fluid body of every hydraulic direction: ``fluid<i>_<j>``, a child of the world at
+    the mount point with a slide joint of the same name along the direction's LCS axis, mass
+    m_f, ``gravcomp="1"`` (the static curve carries the whole mount's weight); its springs
+    k1 (to the powertrain's mount point) and k2 and damper c_f (to the ground) are the
+    callback's forces, not MuJoCo's joint stiffness."""
+    out = []
+    for i, c in enumerate(lay.conns):
+        for j, law in _time_domain_laws(c):
+            if not isinstance(law, Hydraulic):
+                continue
+            name = f"fluid{i}_{j}"
+            axis = np.asarray(c.mount.orientation, dtype=float)[j]  # row j of A: the LCS axis in PCS
+            small = fmt(law.fluid_mass * 1e-4)
+            out += [f'<body name="{name}" pos="{fmts(c.position)}" gravcomp="1">',
+                    f'  <joint name="{name}" type="slide" axis="{fmts(axis)}"/>',
+                    f'  <inertial pos="0.0 0.0 0.0" mass="{fmt(law.fluid_mass)}" diaginertia="{small} {small} {small}"/>',
+                    f'  <geom name="{name}_column" type="sphere" size="0.015" rgba="0.2 0.6 0.9 0.8"/>',
+                    "</body>"]
+    return out
 
 
 def load_cases_from(values: dict[str, list[float]], texts: dict[str, str], n: int) -> tuple[LoadCase, ...]:

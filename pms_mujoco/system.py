@@ -27,6 +27,57 @@ from pms_mujoco.rotations import matrix_from_rotvec, quat_from_rotvec, rotvec_fr
 
 
 @dataclass(frozen=True)
+class FluidLink:
+    """A hydraulic mount's fluid path in the time domain (``mount_dynamics``; SI).
+
+    Attributes:
+        direction: the mount direction, 0-2 (u v w).
+        k1, k2: the upper-chamber and lower-chamber stiffnesses, N/m.
+        fluid_mass: m_f, kg.  fluid_damping: c_f, N s/m.  rubber_damping: c_r, N s/m (the
+            MJCF's damping of that direction).
+        body, qpos_adr, dof_adr: the fluid body's MuJoCo id and its slide joint's addresses.
+        origin: (3,) the fluid body's position at qpos0 (world), m.
+        axis: (3,) the slide joint's axis (world): the direction's LCS axis.
+        offset: y at qpos0, m: k1 / (k1 + k2) x the direction's preload (the fluid at rest
+            under the dead weight), so that y = offset + (x_fluid - origin) . axis.
+    """
+
+    direction: int
+    k1: float
+    k2: float
+    fluid_mass: float
+    fluid_damping: float
+    rubber_damping: float
+    body: int
+    qpos_adr: int
+    dof_adr: int
+    origin: np.ndarray
+    axis: np.ndarray
+    offset: float
+
+    @property
+    def static_share(self) -> float:
+        """k1 k2 / (k1 + k2), N/m: the fluid path's stiffness at rest (the static curve holds it)."""
+        return self.k1 * self.k2 / (self.k1 + self.k2)
+
+
+@dataclass(frozen=True)
+class BranchLink:
+    """A Maxwell series in the time domain (``mount_dynamics``; SI).
+
+    Attributes:
+        direction: the mount direction, 0-5 (u v w, ru rv rw).
+        branches: ((k_i N/m or N m/rad, tau_i s), ...).
+        k0: the stiffness at 0 Hz (None: the static tangent); MuJoCo's static curve carries
+            it (a check scales the curve's slope to k0 about the operating point).
+    """
+
+    direction: int
+    branches: tuple[tuple[float, float], ...]
+    k0: float | None = None
+
+
+@dataclass(frozen=True)
 class MjConnection:
     """One mount between two bodies, as the callback uses it.
 
@@ -43,6 +94,9 @@ class MjConnection:
         damping_given: (translational, rotational) given by the model (else the default).
         fixed_arm: the conventional (simplified) model's flag (information only: MuJoCo's
             kinematics are exact).
+        fluid: the hydraulic fluid paths of its directions (an MJCF written with
+            ``time_domain_mounts``; else empty).
+        branches: the Maxwell series of its directions (likewise).
     """
 
     name: str
@@ -60,6 +114,8 @@ class MjConnection:
     damping: tuple[float, ...]
     damping_given: tuple[bool, bool]
     fixed_arm: bool
+    fluid: tuple[FluidLink, ...] = ()
+    branches: tuple[BranchLink, ...] = ()
 
 
 @dataclass
@@ -244,6 +300,7 @@ def _build(xml: str, m, nums: dict[str, list[float]], texts: dict[str, str]) -> 
             damping=tuple(nums[p + "damping"]),
             damping_given=(bool(given[0]), bool(given[1])),
             fixed_arm=bool(fixed),
+            **_time_domain_links(m, nums, i),
         ))
     pt = nums["pms.powertrain"]
     warns = []
@@ -262,15 +319,51 @@ def _build(xml: str, m, nums: dict[str, list[float]], texts: dict[str, str]) -> 
         load_cases=load_cases_from(nums, texts, ncase), warnings=tuple(warns))
 
 
+# -- time-domain mount laws (issue 20: hydraulic fluid bodies, Maxwell branches) ------------
+
+def _time_domain_links(m, nums: dict[str, list[float]], i: int) -> dict[str, tuple]:
+    """``fluid`` and ``branches`` of connection ``i`` from its ``pms.c<i>.law<j>`` custom data
+    (``mjcf._time_domain_custom``): [1, k1, k2, m_f, c_f, c_r] a hydraulic fluid path (its body
+    ``fluid<i>_<j>``), [2, has_k0, k0, k_1, tau_1, ...] a Maxwell series."""
+    import mujoco
+
+    fluid, branches = [], []
+    pre = nums[f"pms.c{i}.preload"]
+    for j in range(6):
+        v = nums.get(f"pms.c{i}.law{j}")
+        if v is None:
+            continue
+        if int(v[0]) == 1:
+            k1, k2, m_f, c_f, c_r = v[1:6]
+            b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"fluid{i}_{j}")
+            if b < 0:
+                raise ModelError(f"MJCF: missing body fluid{i}_{j}")
+            jnt = int(m.body_jntadr[b])
+            fluid.append(FluidLink(j, k1, k2, m_f, c_f, c_r, b, int(m.jnt_qposadr[jnt]), int(m.jnt_dofadr[jnt]),
+                                   np.array(m.body_pos[b], dtype=float), np.array(m.jnt_axis[jnt], dtype=float),
+                                   k1 / (k1 + k2) * pre[j]))
+        else:
+            k0 = v[2] if v[1] else None
+            pairs = v[3:]
+            branches.append(BranchLink(j, tuple((pairs[2 * k], pairs[2 * k + 1]) for k in range(len(pairs) // 2)), k0))
+    return {"fluid": tuple(fluid), "branches": tuple(branches)}
+
+
+def time_domain_laws(system: MjSystem) -> bool:
+    """True when some connection carries a hydraulic fluid path or a Maxwell series."""
+    return any(c.fluid or c.branches for c in system.connections)
+
+
 def build_system(model: Model, options: Options | None = None, *, strut: StrutModel | None = None,
                  rotational: RotationalSet | None = None,
-                 strut_mass: float | None = None) -> MjSystem:
+                 strut_mass: float | None = None, time_domain_mounts: bool = False) -> MjSystem:
     """``load_system(generate_mjcf(model, options, ...))``: the usual way in from a pms Model
     (its ``<option timestep>`` is the stable dynamic step, see ``generate_mjcf``); the
     arguments as there."""
     from pms_mujoco.mjcf import generate_mjcf
 
-    return load_system(generate_mjcf(model, options, strut=strut, rotational=rotational, strut_mass=strut_mass))
+    return load_system(generate_mjcf(model, options, strut=strut, rotational=rotational, strut_mass=strut_mass,
+                                     time_domain_mounts=time_domain_mounts))
 
 
 def site_pairs(system: MjSystem) -> list[tuple[int, int, bool]]:

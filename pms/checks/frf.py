@@ -18,6 +18,7 @@ from pms_analytic.linear.frf import STRUCTURAL, Linearisation, linearise, solve
 from pms_analytic.linear.frf_run import FrfRun, cg_response, need_inertia
 from pms_analytic.linear.modes import operating_modes
 from pms_analytic.model import tolerances as tol
+from pms_analytic.model.dynamic import HYDRAULIC, MAXWELL, TABLE
 from pms_analytic.model.model import Model, ModelError
 from pms_analytic.model.options import Options
 from pms_analytic.model.output import num, text_table
@@ -74,8 +75,11 @@ class FrfCrosscheck:
         dynamic: both sides carry the mounts' dynamic factors (MuJoCo: its slopes scaled by
             them about its operating deflections).
         printed_kinematics: the kinematics of the printed response ('' when none was given).
-        constant_factor: True when the model has frequency-dependent mounts, checked with
-            tangent x dynamic_factor there (MuJoCo does not carry those laws yet).
+        constant_factor: True when the model has dynamic stiffness tables, checked with
+            tangent x dynamic_factor there (a table has no time-domain form; the hydraulic and
+            Maxwell laws are checked as they are: MuJoCo steps them in the time domain).
+        time_domain_laws: True when hydraulic or Maxwell laws are checked as they are
+            (MuJoCo: the fluid bodies and the branch states, ``pms_mujoco.time_domain``).
     """
 
     model: str
@@ -87,6 +91,7 @@ class FrfCrosscheck:
     dynamic: bool = False
     printed_kinematics: str = ""
     constant_factor: bool = False
+    time_domain_laws: bool = False
 
     @property
     def all_agree(self) -> bool:
@@ -167,21 +172,28 @@ def frf_crosscheck(model: Model, options: Options, direction: np.ndarray, case: 
     system = analyse(model, [case] if case else [], options=exact)
     if case and not system.case(case).converged:
         raise ModelError(f"{model.source}: load case '{case}': the equilibrium did not converge")
-    mj = build_system(model, strut=exact.strut, rotational=exact.rotational, strut_mass=exact.strut_mass)
+    # MuJoCo steps the hydraulic and Maxwell laws in the time domain (fluid bodies, branch states:
+    # pms_mujoco.time_domain); a table has no time-domain form: both sides use tangent x dynamic_factor there
+    laws = {law.kind for c in system.assembly.conns for law in c.mount.frequency_dependent if law is not None}
+    carried = dynamic and bool(laws & set(TIME_DOMAIN_KINDS))
+    mj = build_system(model, strut=exact.strut, rotational=exact.rotational, strut_mass=exact.strut_mass,
+                      time_domain_mounts=carried)
     has_struts = system.assembly.n > 6
-    # MuJoCo carries no frequency-dependent law yet: both sides use tangent x dynamic_factor there
     lin_mass = linearise(system, case, dynamic=dynamic, strut_mass=mj.strut_mass if has_struts else None,
-                         frequency_dependent=False)
-    lin_free = linearise(system, case, dynamic=dynamic, frequency_dependent=False)
-    constant = bool(linearise(system, case, dynamic=dynamic).variable)
+                         frequency_dependent=TIME_DOMAIN_KINDS)
+    lin_free = linearise(system, case, dynamic=dynamic, frequency_dependent=TIME_DOMAIN_KINDS)
+    constant = dynamic and TABLE in laws
     dynamic = bool(lin_mass.dynamic)
-    factors = slope_factors(system, mj) if dynamic else None
+    factors = time_domain_factors(lin_mass, slope_factors(system, mj), mj) if dynamic or carried else None
     direction = np.asarray(direction, dtype=complex).reshape(6)
     eta = np.full((len(lin_mass.names), 6), np.nan)
     for c, d in enumerate(lin_mass.damping):
         for g in (0, 1):
             if d.kinds[g] == STRUCTURAL:
                 eta[c, 3 * g:3 * g + 3] = d.loss_factor[3 * g:3 * g + 3]
+        for j, kind in enumerate(d.frequency_dependent):
+            if kind:  # the law's own damping (MuJoCo's: c_r and the fluid's c_f, or the branches)
+                eta[c, j] = np.nan
     structural = bool(np.isfinite(eta).any())
     if frequencies is None:
         modes_hz = operating_modes(system, [case], dynamic=dynamic)[0].frequencies_Hz
@@ -228,7 +240,22 @@ def frf_crosscheck(model: Model, options: Options, direction: np.ndarray, case: 
                      f": largest difference {max(diffs.values()):.2e} ({'agree' if agree else 'DISAGREE'})")
     return FrfCrosscheck(model.name, STATIC if case is None else case, exact, mj.strut_mass if has_struts else 0.0,
                          structural, tuple(rows), dynamic,
-                         printed.system.options.kinematics if printed is not None else "", constant)
+                         printed.system.options.kinematics if printed is not None else "", constant, carried)
+
+
+TIME_DOMAIN_KINDS = (HYDRAULIC, MAXWELL)  #: the laws MuJoCo steps in the time domain
+
+
+def time_domain_factors(lin: Linearisation, factors: np.ndarray, mj) -> np.ndarray:
+    """The slope factors (nc, 6, MuJoCo's connections) with every direction of a time-domain
+    law (``lin.variable``) at the factor of its law's 0 Hz stiffness: 1 (the static tangent),
+    or k0 / tangent for a Maxwell series that gives k0."""
+    out = np.array(factors, dtype=float)
+    index = {c.name: i for i, c in enumerate(mj.connections)}
+    for v in lin.variable:
+        k0 = getattr(v.law, "k0", None)
+        out[index[v.name], v.direction] = 1.0 if k0 is None else k0 / v.tangent
+    return out
 
 
 def _quantities(names):
@@ -243,6 +270,7 @@ def crosscheck_dict(check: FrfCrosscheck) -> dict[str, Any]:
             "dynamic_factor_applied": check.dynamic, "strut_mass_kg": check.strut_mass,
             "printed_kinematics": check.printed_kinematics or None, "configuration": checked_said(check),
             "structural_damping_as": "viscous eta k / omega at each frequency" if check.structural else None,
+            "time_domain_laws": check.time_domain_laws, "tables_as_constant_factor": check.constant_factor,
             "all_agree": check.all_agree,
             "frequencies": [{"frequency_Hz": r.frequency_Hz, "role": r.role, "differences": r.differences,
                              "worst": {"quantity": r.worst[0], "relative": r.worst[1]}, "phase_deg": r.phase_deg,
@@ -264,9 +292,11 @@ def checked_said(check: FrfCrosscheck) -> str:
             + (f", struts of MuJoCo's mass {check.strut_mass:.4g} kg on both sides (MuJoCo's struts need a mass; "
                "the printed ones are massless)" if check.strut_mass else "")
             + (", loss factors as viscous eta k / w" if check.structural else "")
-            + ("; the frequency-dependent mounts (tables, hydraulic, maxwell) as tangent x dynamic_factor with their "
-               "loss factor or damping on both sides: MuJoCo does not carry those laws yet" if check.constant_factor
-               else ""))
+            + (", the hydraulic and Maxwell mounts as they are (K*(w) on the frequency side; MuJoCo: a fluid body per "
+               "hydraulic mount, the Maxwell branches' states stepped)" if check.time_domain_laws else "")
+            + ("; the dynamic stiffness tables as tangent x dynamic_factor with their loss factor or damping on both "
+               "sides (a table has no time-domain form: fit it with pms fit-dynamic for a Maxwell series MuJoCo "
+               "steps)" if check.constant_factor else ""))
     return said
 
 

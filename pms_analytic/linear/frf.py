@@ -56,7 +56,7 @@ Everything here is SI; the command line converts at its edge.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 
 import numpy as np
 
@@ -230,14 +230,16 @@ def mount_damping(system: SolvedSystem) -> tuple[MountDamping, ...]:
     return tuple(out)
 
 
-def variable_springs(system: SolvedSystem, slopes: np.ndarray, dynamic: bool) -> tuple[VariableSpring, ...]:
+def variable_springs(system: SolvedSystem, slopes: np.ndarray, dynamic: bool,
+                     kinds: Collection[str] | None = None) -> tuple[VariableSpring, ...]:
     """The frequency-dependent directions of ``system``'s connections, with the slopes
     ``slopes`` (nc, 6) that the tangent stiffness holds for them (dynamic factors included
-    when ``dynamic``)."""
+    when ``dynamic``); ``kinds``: only the laws of those kinds ('table', 'hydraulic',
+    'maxwell'; None: every law)."""
     out = []
     for c, conn in enumerate(system.assembly.conns):
         for j, law in enumerate(conn.mount.frequency_dependent):
-            if law is None:
+            if law is None or (kinds is not None and law.kind not in kinds):
                 continue
             factor = conn.mount.dynamic_factor[j] if dynamic else 1.0
             k = float(slopes[c, j])
@@ -246,12 +248,14 @@ def variable_springs(system: SolvedSystem, slopes: np.ndarray, dynamic: bool) ->
 
 
 def linearise(system: SolvedSystem, point: str | None = None, *, dynamic: bool = True,
-              strut_mass: float | None = None, frequency_dependent: bool = True) -> Linearisation:
+              strut_mass: float | None = None,
+              frequency_dependent: bool | Collection[str] = True) -> Linearisation:
     """The linear dynamics of ``system`` about ``point`` (None or 'static': the dead weight's
     equilibrium; else a solved load case's), see the module docstring.  ``dynamic``: the
     mounts' dynamic factors on the slopes (as ``pms modes``) and, with
     ``frequency_dependent``, the mounts' frequency-dependent laws (tables, hydraulic, Maxwell)
-    in their directions.  ``strut_mass``: None for the analytic model's massless struts; kg to
+    in their directions (or, a collection of kinds such as ``('hydraulic', 'maxwell')``: the laws
+    of those kinds only, the others as tangent x dynamic_factor).  ``strut_mass``: None for the analytic model's massless struts; kg to
     give every strut body a mass (a rod, ``modes.strut_mass_matrix``), as MuJoCo's struts
     have, for comparing with MuJoCo.  ModelError when the model has no inertia."""
     name = STATIC if point is None else point
@@ -272,7 +276,8 @@ def linearise(system: SolvedSystem, point: str | None = None, *, dynamic: bool =
         D, G = _exact_maps(kin, x, nc, n)
         S = np.array([AT[c] if asm.body_b[c] == GROUND else expmap(x[6 * asm.body_b[c] + 3:6 * asm.body_b[c] + 6]) @ AT[c]
                       for c in range(nc)]).reshape(nc, 3, 3)
-    variable = variable_springs(system, slopes, dynamic) if dynamic and frequency_dependent else ()
+    applied = None if isinstance(frequency_dependent, bool) else frozenset(frequency_dependent)
+    variable = variable_springs(system, slopes, dynamic, applied) if dynamic and frequency_dependent else ()
     if variable:
         kinds = [[""] * 6 for _ in range(nc)]
         for v in variable:
