@@ -59,7 +59,9 @@ T_r + ln(1 / DECAY_FRACTION) / sigma (the slowest mode decayed to 1e-4) plus two
 Fitted quantities: the CG translation from the operating pose (m), the small rotation of the
 powertrain from it (rad, world axes: log(R R_op^T)), and per connection the force and moment
 on the side it is fixed to (the body, or the strut for a strut's mount 1), PCS axes, the
-damping force included (the callback's own damper, ``MountForces.add_damping``).
+damping force included (the callback's own damper, ``MountForces.add_damping``); with the
+time-domain mounts also every fluid body's displacement along its axis (m; not part of the
+settling estimate: it follows the mount's deflection).
 
 Structural damping has no time-domain form; ``equivalent_damping`` gives its viscous
 equivalent at one frequency, c = eta k / w (k the slope of MuJoCo's own curve at the
@@ -72,7 +74,7 @@ import contextlib
 import functools
 import math
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from collections.abc import Callable
 
 import numpy as np
@@ -83,7 +85,7 @@ from pms_analytic.model.model import ModelError
 from pms_mujoco.dynamics import DECAY_FRACTION, MAX_STEPS
 from pms_mujoco.forces import deflections, load_vector, mount_forces, scaled_slopes, spring_law
 from pms_mujoco.rotations import rotvec_from_matrix
-from pms_mujoco.system import MjSystem, damping_coefficients, reference_linearization, time_domain_laws
+from pms_mujoco.system import FluidLink, MjSystem, damping_coefficients, reference_linearization, time_domain_laws
 from pms_mujoco.time_domain import at_rest, branch_poles, kinematics_at, stiffening
 
 STEPS_PER_PERIOD = 50  #: at least this many RK4 steps a period of the load
@@ -112,6 +114,8 @@ class HarmonicResponse:
         cg_translation: (3,) m.   cg_rotation: (3,) rad (small, about the operating pose).
         transmitted: (nc, 6) force (N) and moment (N m) of every connection on the side it
             is fixed to, damping included.
+        fluid: (number of fluid bodies,) the displacement of every hydraulic fluid body along
+            its slide joint, m, in the order of ``fluid_links`` (empty without them).
         damping: (nc, 6) the viscous damping used (N s/m, N m s/rad).
         dt: the time step, s; steps_per_period: N; steps: steps taken; duration_s: time
             simulated, s; ramp_s: the ramp, s; window_periods: W.
@@ -139,6 +143,7 @@ class HarmonicResponse:
     transient: float
     slowest_decay: float
     wall_s: float
+    fluid: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=complex))
 
 
 def rk4_amplification(z: np.ndarray) -> np.ndarray:
@@ -362,9 +367,15 @@ def harmonic_response(system: MjSystem, frequency_hz: float, load, case: str | N
         m.dof_damping[:] = saved[2]
     a = fits[-1]
     nc = len(sysd.connections)
-    return HarmonicResponse(f, F, tuple(c.name for c in sysd.connections), a[:3], a[3:6], a[6:].reshape(nc, 6),
-                            damping, h, n, steps, steps * h, ramp_s, window, settled, transient, sigma,
-                            time.perf_counter() - t0)
+    return HarmonicResponse(f, F, tuple(c.name for c in sysd.connections), a[:3], a[3:6],
+                            a[6:6 + 6 * nc].reshape(nc, 6), damping, h, n, steps, steps * h, ramp_s, window, settled,
+                            transient, sigma, time.perf_counter() - t0, a[6 + 6 * nc:])
+
+
+def fluid_links(system: MjSystem) -> list[tuple[int, FluidLink]]:
+    """(connection index, fluid path) of every hydraulic fluid body of ``system``, in the
+    order of ``HarmonicResponse.fluid``."""
+    return [(i, fl) for i, c in enumerate(system.connections) for fl in c.fluid]
 
 
 @contextlib.contextmanager
@@ -380,7 +391,8 @@ def _forces(system: MjSystem, d, mean, harmonic, callback: str):
 
         if supported(system):
             with compiled_mount_forces(system, d, mean, damping=True, harmonic=harmonic) as cb:
-                yield cb, functools.partial(_sample_compiled, cb), cb.advance
+                adr = [fl.qpos_adr for _, fl in fluid_links(system)]
+                yield cb, functools.partial(_sample_compiled, cb, adr), cb.advance
             return
     if time_domain_laws(system):
         raise ValueError(f"'{system.name}': the time-domain mount laws (hydraulic fluid bodies, Maxwell branches) "
@@ -394,14 +406,15 @@ def _nothing(d) -> None:
     """No state of the mounts' own to advance after a step."""
 
 
-def _sample_compiled(cb, m, d, pt: int, x_op: np.ndarray, R_op: np.ndarray) -> np.ndarray:
-    """``_sample`` with the connections' forces from the compiled kernel (``cb.sample``)."""
+def _sample_compiled(cb, fluid_adr: list[int], m, d, pt: int, x_op: np.ndarray, R_op: np.ndarray) -> np.ndarray:
+    """``_sample`` with the connections' forces from the compiled kernel (``cb.sample``), then
+    the fluid bodies' joint positions (``fluid_adr``: their qpos addresses)."""
     import mujoco
 
     mujoco.mj_kinematics(m, d)
     R = d.xmat[pt].reshape(3, 3)
     return np.concatenate([d.xpos[pt] - x_op, rotvec_from_matrix((R @ R_op.T).ravel().tolist()),
-                           cb.sample(d).reshape(-1)])
+                           cb.sample(d).reshape(-1), d.qpos[fluid_adr]])
 
 
 def _staged(cb, F: np.ndarray, w: float, ramp_s: float, mean_f: list[float], mean_m: list[float]):
