@@ -59,7 +59,9 @@ T_r + ln(1 / DECAY_FRACTION) / sigma (the slowest mode decayed to 1e-4) plus two
 Fitted quantities: the CG translation from the operating pose (m), the small rotation of the
 powertrain from it (rad, world axes: log(R R_op^T)), and per connection the force and moment
 on the side it is fixed to (the body, or the strut for a strut's mount 1), PCS axes, the
-damping force included (the callback's own damper, ``MountForces.add_damping``).
+damping force included (the callback's own damper, ``MountForces.add_damping``); with the
+time-domain mounts also every fluid body's displacement along its axis (m; not part of the
+settling estimate: it follows the mount's deflection).
 
 Structural damping has no time-domain form; ``equivalent_damping`` gives its viscous
 equivalent at one frequency, c = eta k / w (k the slope of MuJoCo's own curve at the
@@ -72,7 +74,7 @@ import contextlib
 import functools
 import math
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from collections.abc import Callable
 
 import numpy as np
@@ -83,7 +85,8 @@ from pms_analytic.model.model import ModelError
 from pms_mujoco.dynamics import DECAY_FRACTION, MAX_STEPS
 from pms_mujoco.forces import deflections, load_vector, mount_forces, scaled_slopes, spring_law
 from pms_mujoco.rotations import rotvec_from_matrix
-from pms_mujoco.system import MjSystem, damping_coefficients, reference_linearization
+from pms_mujoco.system import FluidLink, MjSystem, damping_coefficients, reference_linearization, time_domain_laws
+from pms_mujoco.time_domain import at_rest, branch_poles, kinematics_at, stiffening
 
 STEPS_PER_PERIOD = 50  #: at least this many RK4 steps a period of the load
 SAMPLES_PER_PERIOD = 25  #: samples a period for the fit (harmonics up to the 23rd are rejected)
@@ -111,6 +114,8 @@ class HarmonicResponse:
         cg_translation: (3,) m.   cg_rotation: (3,) rad (small, about the operating pose).
         transmitted: (nc, 6) force (N) and moment (N m) of every connection on the side it
             is fixed to, damping included.
+        fluid: (number of fluid bodies,) the displacement of every hydraulic fluid body along
+            its slide joint, m, in the order of ``fluid_links`` (empty without them).
         damping: (nc, 6) the viscous damping used (N s/m, N m s/rad).
         dt: the time step, s; steps_per_period: N; steps: steps taken; duration_s: time
             simulated, s; ramp_s: the ramp, s; window_periods: W.
@@ -138,6 +143,7 @@ class HarmonicResponse:
     transient: float
     slowest_decay: float
     wall_s: float
+    fluid: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=complex))
 
 
 def rk4_amplification(z: np.ndarray) -> np.ndarray:
@@ -215,7 +221,9 @@ def timestep(system: MjSystem, frequency_hz: float, qpos: np.ndarray | None = No
     e = operating_deflections(system, system.model.qpos0 if qpos is None else qpos)
     k = np.array([[curve.tangent(e[i, j]) for j, curve in enumerate((*c.translational, *c.rotational))]
                   for i, c in enumerate(system.connections)]).reshape(e.shape)
-    h_max = RK4_SAFETY * rk4_stable_step(lin.mass, lin.combine(k), lin.combine(damping_coefficients(system)))
+    K_laws, C_laws = stiffening(system, lin.kinematics)  # zero without time-domain laws
+    h_max = RK4_SAFETY * rk4_stable_step(lin.mass, lin.combine(k) + K_laws,
+                                         lin.combine(damping_coefficients(system)) + C_laws)
     period = 1.0 / frequency_hz
     n = max(int(steps_per_period), int(math.ceil(period / h_max)))
     every = int(math.ceil(n / SAMPLES_PER_PERIOD))
@@ -249,8 +257,11 @@ def operating_poles(system: MjSystem, qpos: np.ndarray, load=None) -> np.ndarray
                 mujoco.mj_forward(m, d)
                 out.append(d.qfrc_passive - d.qfrc_bias)
             C[:, j] = -(out[0] - out[1]) / (2.0 * VELOCITY_STEP)
-    a = np.linalg.solve(lin.mass, np.hstack([lin.stiffness, C]))
-    lam = np.linalg.eigvals(np.block([[np.zeros((nv, nv)), np.eye(nv)], [-a[:, :nv], -a[:, nv:]]]))
+    if any(c.branches for c in system.connections):  # the branches' own states (held at rest above)
+        lam = branch_poles(system, kinematics_at(system, qpos), lin.stiffness, C, lin.mass)
+    else:
+        a = np.linalg.solve(lin.mass, np.hstack([lin.stiffness, C]))
+        lam = np.linalg.eigvals(np.block([[np.zeros((nv, nv)), np.eye(nv)], [-a[:, :nv], -a[:, nv:]]]))
     big = float(np.abs(lam).max())
     return lam[lam.imag >= -1e-12 * big]
 
@@ -289,7 +300,7 @@ def harmonic_response(system: MjSystem, frequency_hz: float, load, case: str | N
         raise ModelError(f"harmonic response: the frequency must be positive, got {frequency_hz}")
     F = np.asarray(load, dtype=complex).reshape(6)
     w = 2.0 * math.pi * f
-    qpos_op = operating_qpos(system, case)
+    qpos_op = at_rest(system, operating_qpos(system, case))  # the fluid bodies at rest there too
     mean_f, mean_m = load_vector(system.case(case) if case is not None else None)
     if slope_factors is not None:
         system = scaled_slopes(system, qpos_op, slope_factors)
@@ -328,10 +339,11 @@ def harmonic_response(system: MjSystem, frequency_hz: float, load, case: str | N
         mujoco.mj_kinematics(m, d)
         R_op = d.xmat[pt].reshape(3, 3).copy()
         x_op = d.xpos[pt].copy()
-        with _forces(sysd, d, (mean_f, mean_m), (F, w, ramp_s), callback) as (_, sample):
+        with _forces(sysd, d, (mean_f, mean_m), (F, w, ramp_s), callback) as (_, sample, after_step):
             samples, times = [], []
             while steps < total:
                 mujoco.mj_step(m, d)
+                after_step(d)
                 steps += 1
                 if steps <= ramp_steps or (steps - ramp_steps) % every:
                     continue
@@ -355,9 +367,15 @@ def harmonic_response(system: MjSystem, frequency_hz: float, load, case: str | N
         m.dof_damping[:] = saved[2]
     a = fits[-1]
     nc = len(sysd.connections)
-    return HarmonicResponse(f, F, tuple(c.name for c in sysd.connections), a[:3], a[3:6], a[6:].reshape(nc, 6),
-                            damping, h, n, steps, steps * h, ramp_s, window, settled, transient, sigma,
-                            time.perf_counter() - t0)
+    return HarmonicResponse(f, F, tuple(c.name for c in sysd.connections), a[:3], a[3:6],
+                            a[6:6 + 6 * nc].reshape(nc, 6), damping, h, n, steps, steps * h, ramp_s, window, settled,
+                            transient, sigma, time.perf_counter() - t0, a[6 + 6 * nc:])
+
+
+def fluid_links(system: MjSystem) -> list[tuple[int, FluidLink]]:
+    """(connection index, fluid path) of every hydraulic fluid body of ``system``, in the
+    order of ``HarmonicResponse.fluid``."""
+    return [(i, fl) for i, c in enumerate(system.connections) for fl in c.fluid]
 
 
 @contextlib.contextmanager
@@ -373,21 +391,30 @@ def _forces(system: MjSystem, d, mean, harmonic, callback: str):
 
         if supported(system):
             with compiled_mount_forces(system, d, mean, damping=True, harmonic=harmonic) as cb:
-                yield cb, functools.partial(_sample_compiled, cb)
+                adr = [fl.qpos_adr for _, fl in fluid_links(system)]
+                yield cb, functools.partial(_sample_compiled, cb, adr), cb.advance
             return
+    if time_domain_laws(system):
+        raise ValueError(f"'{system.name}': the time-domain mount laws (hydraulic fluid bodies, Maxwell branches) "
+                         "are stepped by the compiled callback only")
     with mount_forces(system, mean, damping=True) as cb:
         mujoco.set_mjcb_passive(_staged(cb, *harmonic, *mean))  # removed by mount_forces
-        yield cb, functools.partial(_sample, system, cb)
+        yield cb, functools.partial(_sample, system, cb), _nothing
 
 
-def _sample_compiled(cb, m, d, pt: int, x_op: np.ndarray, R_op: np.ndarray) -> np.ndarray:
-    """``_sample`` with the connections' forces from the compiled kernel (``cb.sample``)."""
+def _nothing(d) -> None:
+    """No state of the mounts' own to advance after a step."""
+
+
+def _sample_compiled(cb, fluid_adr: list[int], m, d, pt: int, x_op: np.ndarray, R_op: np.ndarray) -> np.ndarray:
+    """``_sample`` with the connections' forces from the compiled kernel (``cb.sample``), then
+    the fluid bodies' joint positions (``fluid_adr``: their qpos addresses)."""
     import mujoco
 
     mujoco.mj_kinematics(m, d)
     R = d.xmat[pt].reshape(3, 3)
     return np.concatenate([d.xpos[pt] - x_op, rotvec_from_matrix((R @ R_op.T).ravel().tolist()),
-                           cb.sample(d).reshape(-1)])
+                           cb.sample(d).reshape(-1), d.qpos[fluid_adr]])
 
 
 def _staged(cb, F: np.ndarray, w: float, ramp_s: float, mean_f: list[float], mean_m: list[float]):
