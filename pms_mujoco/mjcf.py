@@ -6,9 +6,11 @@ frame is parallel to the world at the reference pose (qpos0), so a pose is (tran
 body's reference point, rotation vector) in world axes.
 
 Bodies: ``powertrain`` (free joint, origin and centre of mass at the CG, inertia from the
-model, ``fullinertia``) and, for the generic strut model, ``strut<j>`` (free joint, origin at the
-midpoint of P1 P2, a small mass with ``gravcomp="1"`` so that the static answer is that of a
-massless strut).  Each connection i has two sites, ``c<i>_a`` on side A and ``c<i>_b`` on side
+model, ``fullinertia``), for the generic strut model ``strut<j>`` (free joint, origin at the
+midpoint of P1 P2, a small mass, or the strut's own mass and inertia where the model gives
+them, with ``gravcomp="1"`` so that the static answer is that of a weightless strut), and
+``body<i>`` for each [[body]] (a subframe: free joint, origin and centre of mass at its CG,
+its mass and inertia, its weight under gravity like the powertrain's).  Each connection i has two sites, ``c<i>_a`` on side A and ``c<i>_b`` on side
 B (on the worldbody for the ground), at the elastic centre, whose frame axes are the LCS axes
 u, v, w (site xmat columns).  Geoms are for looking only: contype = conaffinity = 0 and
 ``inertiafromgeom="false"``, so the explicit ``<inertial>`` is authoritative.
@@ -29,7 +31,8 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from pms_analytic.model.curves import SpringLaw, decode
-from pms_analytic.model.model import GROUND, Connection, LoadCase, Model, ModelError, body_origins, connections, strut_inertia
+from pms_analytic.model.model import (GROUND, Connection, LoadCase, Model, ModelError, body_names, body_origins, connections,
+                                      strut_inertia)
 # the default mount damping is model data, said once there (pms frf uses the same values)
 from pms_analytic.model.model import STRUT_MASS_FRACTION, damping_rows
 from pms_analytic.model.options import Options, RotationalSet, StrutModel
@@ -89,8 +92,29 @@ class _Layout:
 def _layout(model: Model, strut: str, rotational: str) -> _Layout:
     conns = connections(model, strut, rotational)
     origins = body_origins(model, strut)
-    names = ["powertrain"] + [f"strut{j}" for j in range(len(origins) - 1)]
+    ns = len(model.struts) if strut == "generic" else 0
+    names = ["powertrain"] + [f"strut{j}" for j in range(ns)] + [f"body{i}" for i in range(len(model.bodies))]
     return _Layout(conns, origins, names)
+
+
+def body_inertia(model: Model, i: int) -> tuple[np.ndarray, list[str]]:
+    """The 3x3 inertia of [[body]] i about its CG (PCS), kg m^2, and warnings (a placeholder,
+    as for the powertrain, when the model gives none)."""
+    b = model.bodies[i]
+    if b.inertia is not None:
+        return np.asarray(b.inertia, float), []
+    v = b.mass * PLACEHOLDER_RADIUS ** 2 / 2.5
+    return np.eye(3) * v, [f"{model.source or model.name}: body '{b.name}' inertia not given: using a placeholder "
+                           f"{v:.4g} kg m^2 about each axis (statics do not depend on it; dynamics do)"]
+
+
+def strut_body(model: Model, j: int, strut_mass: float) -> tuple[float, np.ndarray]:
+    """(mass kg, inertia 3x3 kg m^2 about its centre) of strut j's body: the model's where it
+    gives a mass, else a rod of ``strut_mass``."""
+    s = model.struts[j]
+    if s.mass is not None and s.inertia_tensor is not None:
+        return s.mass, s.inertia_tensor
+    return strut_mass, strut_inertia(strut_mass, s.mount1.position, s.mount2.position)
 
 
 def _site(name: str, pos: np.ndarray, lcs: np.ndarray, size: float, rgba: str) -> str:
@@ -122,8 +146,9 @@ def _custom(model: Model, strut: str, rotational: str, lay: _Layout, strut_mass:
     num("pms.counts", [len(lay.origins), len(lay.conns), len(model.load_cases)])
     for j, w in enumerate(warns):
         text(f"pms.warning{j}", w)
+    labels = body_names(model, strut)
     for b, name in enumerate(lay.names):  # MuJoCo body name -> the model's name
-        text(f"pms.body{b}", f"{name} {'powertrain' if b == 0 else model.struts[b - 1].name}")
+        text(f"pms.body{b}", f"{name} {labels[b]}")
     for i, c in enumerate(lay.conns):
         mt = c.mount
         given = [float(mt.damping_translational is not None), float(mt.damping_rotational is not None)]
@@ -179,13 +204,21 @@ def _xml(model: Model, strut: str, rotational: str, lay: _Layout, strut_mass: fl
                          f'fullinertia="{_fullinertia(inertia)}"/>')
             lines.append(f'      <geom name="powertrain_block" type="box" size="{fmts(half)}" '
                          'rgba="0.6 0.6 0.65 0.5"/>')
+        elif name.startswith("body"):  # a [[body]]: a subframe with its own mass and weight
+            i = int(name[4:])
+            lines.append(f'    <body name="{name}" pos="{fmts(origin)}">')
+            lines.append(f'      <freejoint name="{name}"/>')
+            lines.append(f'      <inertial pos="0.0 0.0 0.0" mass="{fmt(model.bodies[i].mass)}" '
+                         f'fullinertia="{_fullinertia(body_inertia(model, i)[0])}"/>')
+            lines.append(f'      <geom name="{name}_frame" type="box" size="0.2 0.3 0.03" rgba="0.3 0.6 0.3 0.4"/>')
         else:
-            s = model.struts[b - 1]
+            j = int(name[5:])
+            s = model.struts[j]
             p1, p2 = s.mount1.position - model.powertrain.cg - origin, s.mount2.position - model.powertrain.cg - origin
+            sm, si = strut_body(model, j, strut_mass)
             lines.append(f'    <body name="{name}" pos="{fmts(origin)}" gravcomp="1">')
             lines.append(f'      <freejoint name="{name}"/>')
-            lines.append(f'      <inertial pos="0.0 0.0 0.0" mass="{fmt(strut_mass)}" '
-                         f'fullinertia="{_fullinertia(strut_inertia(strut_mass, p1, p2))}"/>')
+            lines.append(f'      <inertial pos="0.0 0.0 0.0" mass="{fmt(sm)}" fullinertia="{_fullinertia(si)}"/>')
             lines.append(f'      <geom name="{name}_rod" type="capsule" fromto="{fmts([*p1, *p2])}" '
                          'size="0.012" rgba="0.8 0.5 0.2 1"/>')
         for i, c in enumerate(lay.conns):
@@ -262,6 +295,8 @@ def _generate(model: Model, strut: str, rotational: str, strut_mass: float | Non
         strut_mass = STRUT_MASS_FRACTION * model.powertrain.mass
     lay = _layout(model, strut, rotational)
     inertia, warns = powertrain_inertia(model)
+    for i in range(len(model.bodies)):
+        warns += body_inertia(model, i)[1]
     if strut == "generic" and rotational == "none" and model.struts:
         warns.append(f"{model.source or model.name}: exact kinematics with no rotational stiffness at a "
                      "strut is ill-posed: the strut's roll about P1P2 is held only by second-order "
@@ -281,7 +316,9 @@ def _generate(model: Model, strut: str, rotational: str, strut_mass: float | Non
     k_r = np.array([[cv.origin_slope for cv in c.mount.rotational] for c in lay.conns])
     pt = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "powertrain")
     curves = [(*c.mount.translational, *c.mount.rotational) for c in lay.conns]  # the weight on the curves
-    pre = static_preload(m, pairs, k_t, k_r, pt, model.powertrain.mass, model.source or model.name, curves)
+    others = [(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"body{i}"), b.mass) for i, b in enumerate(model.bodies)]
+    pre = static_preload(m, pairs, k_t, k_r, pt, model.powertrain.mass, model.source or model.name, curves,
+                         others=others)
     preload = np.concatenate([pre.translational, pre.rotational], axis=1)
     if not pre.converged:
         warns.append(f"{model.source or model.name}: the static step on the mount curves did not converge "

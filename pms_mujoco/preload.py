@@ -103,7 +103,8 @@ def carry_weight(B: np.ndarray, curves, q: np.ndarray, w: np.ndarray) -> tuple[n
 
 
 def static_preload(m, site_pairs: Sequence[tuple[int, int, bool]], k_t: np.ndarray, k_r: np.ndarray,
-                   powertrain_body: int, mass: float, source: str = "model", curves=None) -> Preload:
+                   powertrain_body: int, mass: float, source: str = "model", curves=None,
+                   others: Sequence[tuple[int, float]] = ()) -> Preload:
     """Solve the static step at the reference pose (qpos0) of the compiled model ``m``.
 
     Args:
@@ -115,6 +116,8 @@ def static_preload(m, site_pairs: Sequence[tuple[int, int, bool]], k_t: np.ndarr
         source: name used in error messages.
         curves: per connection the six spring laws (t u v w, r u v w; SI): the weight is then
             carried on the curves (``carry_weight``); None: origin slopes only.
+        others: (MuJoCo body id, mass kg) of the other bodies whose weight counts (the
+            [[body]] subframes; the struts are gravity-compensated), at their centres of mass.
 
     Raises ModelError when the powertrain itself is a mechanism (names the free direction).
     """
@@ -127,6 +130,9 @@ def static_preload(m, site_pairs: Sequence[tuple[int, int, bool]], k_t: np.ndarr
     jp = np.zeros((3, m.nv))
     mujoco.mj_jacBodyCom(m, d, jp, None, powertrain_body)
     w = jp.T @ (mass * np.asarray(m.opt.gravity, float))
+    for body, body_mass in others:
+        mujoco.mj_jacBodyCom(m, d, jp, None, body)
+        w = w + jp.T @ (body_mass * np.asarray(m.opt.gravity, float))
     _, s, vt = np.linalg.svd(K)
     null = vt[s <= MECHANISM_RCOND * s[0]].T if s[0] > 0 else np.eye(m.nv)
     pt_dofs = slice(int(m.body_dofadr[powertrain_body]), int(m.body_dofadr[powertrain_body]) + 6)

@@ -198,13 +198,14 @@ def settle_scheme(system: MjSystem, dt: float | None = None, courant: float = 1.
     w_pt = float(frequencies(Km[pt, pt], M[pt, pt]).max())
     ms: float | None = None
     inertia = 0.0
-    for a in system.dof_adr[1:]:
+    strut_dofs = [system.dof_adr[b] for b in system.strut_bodies]  # a [[body]] keeps its own mass
+    for a in strut_dofs:
         t, r = slice(a, a + 3), slice(a + 3, a + 6)
         lt, lr = float(np.linalg.eigvalsh(Km[t, t]).max()), float(np.linalg.eigvalsh(Km[r, r]).max())
         ms = max(ms or 0.0, lt / w_pt ** 2)
         inertia = max(inertia, lr / w_pt ** 2)
     if ms is not None:
-        for a in system.dof_adr[1:]:
+        for a in strut_dofs:
             M[a:a + 3, :] = M[:, a:a + 3] = 0.0
             M[a + 3:a + 6, :] = M[:, a + 3:a + 6] = 0.0
             M[a:a + 3, a:a + 3] = ms * np.eye(3)
@@ -264,7 +265,7 @@ def settle(system: MjSystem, case_or_load=None, *, dt: float | None = None, max_
     d = mujoco.MjData(m)
     probe = mujoco.MjData(m)
     d.qpos[:] = m.qpos0
-    struts = list(system.body_ids[1:])
+    struts = [system.body_ids[b] for b in system.strut_bodies]
     saved = (m.opt.timestep, m.dof_damping.copy(), m.body_mass[struts].copy(), m.body_inertia[struts].copy())
     bad = int(mujoco.mjtWarning.mjWARN_BADQACC)
     steps, residual, message, ok = 0, math.inf, "", False

@@ -75,7 +75,8 @@ class MjSystem:
         powertrain_mass: kg; powertrain_cg_vcs: m; inertia: 3x3 kg m^2 (PCS, about the CG).
         strut_mass: kg per strut body.
         body_names: MuJoCo names of the moving bodies (powertrain first).
-        body_labels: the model's names of those bodies ('powertrain', then the strut names).
+        body_labels: the model's names of those bodies ('powertrain', the strut names, the
+            [[body]] names).
         body_ids: MuJoCo body ids of the moving bodies; qpos_adr / dof_adr: their free joints.
         reference: (nb, 3) reference positions of the bodies' origins (world), m.
         connections: the mounts.
@@ -109,6 +110,11 @@ class MjSystem:
     def nb(self) -> int:
         """Number of moving bodies."""
         return len(self.body_ids)
+
+    @property
+    def strut_bodies(self) -> list[int]:
+        """pms indices of the strut bodies (gravity-compensated; MuJoCo names 'strut<j>')."""
+        return [b for b, n in enumerate(self.body_names) if n.startswith("strut")]
 
     @property
     def preload(self) -> np.ndarray:
@@ -215,7 +221,7 @@ def _build(xml: str, m, nums: dict[str, list[float]], texts: dict[str, str]) -> 
 
     nb, nc, ncase = (int(x) for x in nums["pms.counts"])
     strut, rotational = texts["pms.options"].split()
-    names = ["powertrain"] + [f"strut{j}" for j in range(nb - 1)]
+    names = [texts[f"pms.body{b}"].split(" ", 1)[0] for b in range(nb)]  # powertrain, strut<j>, body<i>
     ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in names]
     if min(ids) < 0:
         raise ModelError(f"MJCF: missing body among {names}")

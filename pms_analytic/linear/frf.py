@@ -213,7 +213,7 @@ def mount_damping(system: SolvedSystem) -> tuple[MountDamping, ...]:
     strut_mass = system.options.strut_mass or STRUT_MASS_FRACTION * model.powertrain.mass
     out = []
     for conn in system.assembly.conns:
-        ct, cr = default_damping(conn, *damping_reference(model, conn, inertia, strut_mass))
+        ct, cr = default_damping(conn, *damping_reference(model, conn, inertia, strut_mass, system.assembly.strut))
         mt = conn.mount
         viscous, eta, kinds = [], [], []
         for c, loss, given in ((ct, mt.loss_factor_translational, mt.damping_translational),

@@ -25,7 +25,9 @@ ROTATIONAL_SETS = CHOICES["rotational"]  #: the rotational sets (defined in opti
 
 
 GROUND = -1  #: body index of the vehicle body / cradle (fixed)
-POWERTRAIN = 0  #: body index of the powertrain; strut j is body j + 1
+POWERTRAIN = 0  #: body index of the powertrain; strut j is body j + 1, then the [[body]] bodies
+RESERVED_BODIES = ("powertrain", "ground")  #: names a [[body]] may not take (a mount's `between`)
+DEFAULT_BETWEEN = ("powertrain", "ground")  #: what a mount joins when its file gives no `between`
 
 
 @dataclass(frozen=True)
@@ -50,6 +52,9 @@ class Mount:
             frequency-dependent stiffness (``pms_analytic.model.dynamic``: a table, a
             hydraulic element or a Maxwell series) or None; where given it replaces the tangent
             x dynamic_factor and the damping of that direction in ``pms modes`` and ``pms frf``.
+        between: the names of the two bodies it joins, side A (whose motion relative to side
+            B is the deflection) then side B (whose frame carries the LCS): 'powertrain',
+            'ground' or a [[body]]'s name (ordinary mounts; a strut's mounts ignore it).
     """
 
     name: str
@@ -63,6 +68,7 @@ class Mount:
     loss_factor_translational: tuple[float, ...] | None = None
     loss_factor_rotational: tuple[float, ...] | None = None
     frequency_dependent: tuple[DynamicLaw | None, ...] = (None,) * 6
+    between: tuple[str, str] = DEFAULT_BETWEEN
 
     def without_rotational(self) -> Mount:
         """The same mount with no rotational stiffness (and no frequency-dependent law about
@@ -73,7 +79,7 @@ class Mount:
 
 @dataclass(frozen=True)
 class Strut:
-    """A torque strut: a massless link with mount 1 to the powertrain, mount 2 to the body.
+    """A torque strut: a link with mount 1 to the powertrain, mount 2 to the body.
 
     Attributes:
         name: the strut's name.
@@ -81,12 +87,29 @@ class Strut:
         mount2: the mount between strut and vehicle body (at P2).
         simplified: the single mount of the conventional model (docs/method.md section 6), or
             None when the file gives none.
+        mass: kg, or None (massless: the paper's strut, condensed in the dynamics).
+        inertia: 3x3 about its centre (the midpoint of P1 P2), PCS axes, kg m^2, or None (with
+            a mass: the rod of ``strut_inertia``).
+        between: the bodies mount1 and mount2 join besides the strut ('powertrain', 'ground'
+            or a [[body]]'s name): by default the powertrain and the ground.
     """
 
     name: str
     mount1: Mount
     mount2: Mount
     simplified: Mount | None
+    mass: float | None = None
+    inertia: np.ndarray | None = None
+    between: tuple[str, str] = DEFAULT_BETWEEN
+
+    @property
+    def inertia_tensor(self) -> np.ndarray | None:
+        """The strut body's inertia about its centre (3x3, kg m^2): the given one, the rod of
+        ``strut_inertia`` for a given mass without one, None when massless."""
+        if self.mass is None:
+            return None
+        return self.inertia if self.inertia is not None else strut_inertia(self.mass, self.mount1.position,
+                                                                          self.mount2.position)
 
     @property
     def centre(self) -> np.ndarray:
@@ -112,6 +135,27 @@ class Powertrain:
     inertia: np.ndarray | None = None
     inertia_assumed: bool = False
     crank_axis: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class Body:
+    """An intermediate rigid body (a subframe, an engine cradle): joined to the powertrain,
+    the ground or other bodies only by the mounts that name it in their ``between``; its
+    weight acts at its CG; no load case acts on it.
+
+    Attributes:
+        name: the body's name (not 'powertrain' or 'ground').
+        mass: kg.
+        cg: centre of gravity at static equilibrium, VCS, m (the body's reference point).
+        inertia: 3x3 inertia tensor about its CG, PCS axes, kg m^2, or None (statics only).
+        inertia_assumed: True when the file marks the inertia as an assumed value.
+    """
+
+    name: str
+    mass: float
+    cg: np.ndarray
+    inertia: np.ndarray | None = None
+    inertia_assumed: bool = False
 
 
 @dataclass(frozen=True)
@@ -145,6 +189,7 @@ class Model:
         load_cases: the load cases.
         requirements: the design requirements of the file's [requirements] table
             (``pms_analytic.model.requirements``); empty when it has none.
+        bodies: the intermediate rigid bodies ([[body]]: subframes), in the file's order.
     """
 
     name: str
@@ -155,6 +200,7 @@ class Model:
     struts: tuple[Strut, ...] = ()
     load_cases: tuple[LoadCase, ...] = field(default=())
     requirements: tuple[Requirement, ...] = field(default=())
+    bodies: tuple[Body, ...] = field(default=())
 
     def case(self, name: str) -> LoadCase:
         """The load case called ``name``; ModelError naming the known cases otherwise."""
@@ -193,6 +239,16 @@ class Connection:
     fixed_arm: bool = False
 
 
+def body_index(model: Model, strut: str = "generic") -> dict[str, int]:
+    """Body index of every name a mount's ``between`` may give: 'powertrain' 0, 'ground'
+    GROUND, and the [[body]] bodies after the strut bodies (generic: 1 + len(struts) + i;
+    simplified, which has no strut body: 1 + i)."""
+    first = 1 + (len(model.struts) if strut == "generic" else 0)
+    out = {"powertrain": POWERTRAIN, "ground": GROUND}
+    out.update({b.name: first + i for i, b in enumerate(model.bodies)})
+    return out
+
+
 def connections(model: Model, strut: str = "generic", rotational: str = "all") -> list[Connection]:
     """The spring connections of ``model`` under the analysis options.
 
@@ -203,15 +259,20 @@ def connections(model: Model, strut: str = "generic", rotational: str = "all") -
             no rotational stiffness anywhere, fixed moment arms).
         rotational: for 'generic' only: 'all' (set I), 'strut-mount1' (set II: only each
             strut's mount 1 keeps its rotational stiffness) or 'none' (set III).
+
+    Each mount joins the two bodies of its ``between`` (``body_index``); a strut's mount1 its
+    ``between[0]`` and the strut, mount2 the strut and its ``between[1]``.
     """
     for key, value in (("strut", strut), ("rotational", rotational)):
         if value not in CHOICES[key]:
             raise ModelError(f"option {key}: must be one of {', '.join(CHOICES[key])}, got {value!r}")
     cg = model.powertrain.cg
+    index = body_index(model, strut)
     out: list[Connection] = []
     if strut == "simplified":
         for m in model.mounts:
-            out.append(Connection(m.name, POWERTRAIN, GROUND, m.position - cg, m.without_rotational(), True))
+            out.append(Connection(m.name, index[m.between[0]], index[m.between[1]], m.position - cg,
+                                  m.without_rotational(), True))
         for s in model.struts:
             if s.simplified is None:
                 raise ModelError(
@@ -219,26 +280,62 @@ def connections(model: Model, strut: str = "generic", rotational: str = "all") -
                     "'simplified' needs the strut's `simplified` table"
                 )
             sm = s.simplified.without_rotational()
-            out.append(Connection(s.name, POWERTRAIN, GROUND, sm.position - cg, sm, True))
+            out.append(Connection(s.name, index[s.between[0]], index[s.between[1]], sm.position - cg, sm, True))
         return out
     keep_ordinary = rotational == "all"
     for m in model.mounts:
-        out.append(Connection(m.name, POWERTRAIN, GROUND, m.position - cg, m if keep_ordinary else m.without_rotational()))
+        out.append(Connection(m.name, index[m.between[0]], index[m.between[1]], m.position - cg,
+                              m if keep_ordinary else m.without_rotational()))
     for j, s in enumerate(model.struts):
         m1 = s.mount1 if rotational in ("all", "strut-mount1") else s.mount1.without_rotational()
         m2 = s.mount2 if keep_ordinary else s.mount2.without_rotational()
-        out.append(Connection(f"{s.name}/mount1", POWERTRAIN, j + 1, m1.position - cg, m1))
-        out.append(Connection(f"{s.name}/mount2", j + 1, GROUND, m2.position - cg, m2))
+        out.append(Connection(f"{s.name}/mount1", index[s.between[0]], j + 1, m1.position - cg, m1))
+        out.append(Connection(f"{s.name}/mount2", j + 1, index[s.between[1]], m2.position - cg, m2))
     return out
 
 
 def body_origins(model: Model, strut: str = "generic") -> np.ndarray:
     """Reference points of the moving bodies in PCS, m: row 0 the powertrain CG (the origin),
-    row j + 1 strut j's centre (generic only; the simplified model has no strut body)."""
+    row j + 1 strut j's centre (generic only; the simplified model has no strut body), then
+    each [[body]]'s CG."""
     rows = [np.zeros(3)]
     if strut == "generic":
         rows += [s.centre - model.powertrain.cg for s in model.struts]
+    rows += [b.cg - model.powertrain.cg for b in model.bodies]
     return np.array(rows)
+
+
+def body_names(model: Model, strut: str = "generic") -> list[str]:
+    """The moving bodies' names in the order of the unknowns (``body_origins``)."""
+    return ["powertrain"] + ([s.name for s in model.struts] if strut == "generic" else []) + \
+        [b.name for b in model.bodies]
+
+
+def body_masses(model: Model, strut: str = "generic") -> np.ndarray:
+    """(nb,) mass of every moving body, kg, in the order of the unknowns: the powertrain, each
+    strut (0 when massless), each [[body]]."""
+    struts = [s.mass or 0.0 for s in model.struts] if strut == "generic" else []
+    return np.array([model.powertrain.mass, *struts, *(b.mass for b in model.bodies)], dtype=float)
+
+
+def gravity_load(model: Model, strut: str = "generic", gravity: float | None = None,
+                 powertrain_mass: float | None = None) -> np.ndarray:
+    """(6 nb,) the weight of every body as generalized forces (N along -Z at each body's
+    reference point, which is its CG: no moment), with ``gravity`` (default the model's) and
+    the powertrain's mass ``powertrain_mass`` (default the model's; a design may scale it).
+    The powertrain and every [[body]] carry their weight; a strut carries none (its mass,
+    where given, enters the dynamics only: the paper's strut is massless in the statics, and
+    MuJoCo's strut bodies are gravity-compensated)."""
+    m = np.array([model.powertrain.mass if powertrain_mass is None else powertrain_mass,
+                  *([0.0] * (len(model.struts) if strut == "generic" else 0)), *(b.mass for b in model.bodies)])
+    w = np.zeros((len(m), 6))
+    w[:, 2] = -m * (model.gravity if gravity is None else gravity)
+    return w.reshape(-1)
+
+
+def has_massive_bodies(model: Model) -> bool:
+    """Whether a body other than the powertrain carries a weight in the statics (a [[body]])."""
+    return bool(model.bodies)
 
 
 def strut_inertia(mass: float, p1: np.ndarray, p2: np.ndarray) -> np.ndarray:
@@ -275,22 +372,37 @@ def default_damping(conn: Connection, m_ref: float, i_ref: float) -> tuple[list[
     return ct, cr
 
 
-def damping_reference(model: Model, conn: Connection, inertia: np.ndarray, strut_mass: float) -> tuple[float, float]:
+def damping_reference(model: Model, conn: Connection, inertia: np.ndarray, strut_mass: float,
+                      strut: str = "generic") -> tuple[float, float]:
     """(m_ref kg, i_ref kg m^2) for ``default_damping``: the lightest moving body of ``conn``
-    (a strut body of ``strut_mass`` kg shaped as ``strut_inertia``, or the powertrain with
-    the inertia ``inertia``, 3x3 kg m^2)."""
-    bodies = [b for b in (conn.body_a, conn.body_b) if b != GROUND]
-    if any(b > 0 for b in bodies):
-        s = model.struts[max(bodies) - 1]
-        i = strut_inertia(strut_mass, s.mount1.position, s.mount2.position)
-        return strut_mass, float(np.linalg.eigvalsh(i).min())
-    return model.powertrain.mass, float(np.linalg.eigvalsh(inertia).min())
+    (a strut body of ``strut_mass`` kg shaped as ``strut_inertia``, a [[body]] with its own
+    mass and inertia, or the powertrain with the inertia ``inertia``, 3x3 kg m^2), body
+    indices as under the strut model ``strut``."""
+    ns = len(model.struts) if strut == "generic" else 0
+    refs = []
+    for b in (conn.body_a, conn.body_b):
+        if b == GROUND:
+            continue
+        if 1 <= b <= ns:
+            s = model.struts[b - 1]
+            i = strut_inertia(strut_mass, s.mount1.position, s.mount2.position)
+            refs.append((strut_mass, float(np.linalg.eigvalsh(i).min())))
+        elif b > ns:
+            body = model.bodies[b - 1 - ns]
+            ib = body.inertia if body.inertia is not None else inertia * (body.mass / model.powertrain.mass)
+            refs.append((body.mass, float(np.linalg.eigvalsh(ib).min())))
+        else:
+            refs.append((model.powertrain.mass, float(np.linalg.eigvalsh(inertia).min())))
+    return min(refs)
 
 
 def damping_rows(model: Model, conns: Sequence[Connection], inertia: np.ndarray, strut_mass: float) -> np.ndarray:
     """(nc, 6) mount damping (N s/m along u v w, N m s/rad about u v w) of ``conns``:
-    ``default_damping`` with ``damping_reference`` (what the MJCF carries)."""
-    rows = [np.concatenate(default_damping(c, *damping_reference(model, c, inertia, strut_mass))) for c in conns]
+    ``default_damping`` with ``damping_reference`` (what the MJCF carries; the strut model is
+    the generic one when a connection is a strut's mount, '<strut>/mount1')."""
+    strut = "generic" if any("/" in c.name for c in conns) else "simplified"
+    rows = [np.concatenate(default_damping(c, *damping_reference(model, c, inertia, strut_mass, strut)))
+            for c in conns]
     return np.array(rows, dtype=float).reshape(len(conns), 6)
 
 

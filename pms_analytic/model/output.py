@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from pms_analytic.model.operating import at_point, mount_laws, preloads
-from pms_analytic.model.results import CaseResult, ModelResult, MountResult
+from pms_analytic.model.results import BodyPose, CaseResult, ModelResult, MountResult
 
 FORMATS: tuple[str, ...] = ("text", "json", "csv")
 
@@ -67,6 +67,8 @@ def result_dict(res: ModelResult) -> dict[str, Any]:
             "converged": res.static.converged,
             "iterations": res.static.iterations,
             "max_residual": res.static.max_residual,
+            "bodies": [{"name": b.name, "translation_mm": list(b.translation_mm), "rotation_deg": list(b.rotation_deg)}
+                       for b in res.static.bodies],
         },
         "cases": [case_dict(c) for c in res.cases],
     }
@@ -213,6 +215,18 @@ def preload_text(res: ModelResult) -> list[str]:
     return lines
 
 
+def _body_lines(res: ModelResult | None, poses: Sequence[BodyPose], what: str) -> list[str]:
+    """The [[body]] bodies' (subframes') displacements at their CG, PCS axes (none without
+    such bodies)."""
+    names = {b.name for b in res.model.bodies} if res is not None else set()
+    rows = [[p.name, *(num(v, 3) for v in p.translation_mm), *(num(v, 4) for v in p.rotation_deg)]
+            for p in poses if p.name in names]
+    if not rows:
+        return []
+    return ["", f"Body {what}, at each body's CG (PCS)"] + text_table(
+        ["body", "x (mm)", "y (mm)", "z (mm)", "rx (deg)", "ry (deg)", "rz (deg)"], rows)
+
+
 def case_text(c: CaseResult, description: str = "", res: ModelResult | None = None) -> str:
     """One case as the paper lays out Tables 7 and 9 (CG table, then the mount table); with
     ``res`` (the result it belongs to) each direction's tangent rate beside its range."""
@@ -225,6 +239,7 @@ def case_text(c: CaseResult, description: str = "", res: ModelResult | None = No
     t, r = c.cg_translation_mm, c.cg_rotation_deg
     lines += text_table(["xp (mm)", "yp (mm)", "zp (mm)", "alpha (deg)", "beta (deg)", "gamma (deg)"],
                     [[num(v, 3) for v in (*t, *r)]], label=False)
+    lines += _body_lines(res, c.bodies, "displacement from the static equilibrium")
     lines += ["", "Mount deflection in LCS (total: static + load, mm) and reaction on the supported body (PCS, N); "
                   "the tangent rate of each curve at that deflection (N/mm)"]
     rates = [p.tangent for p in at_point(res, c.mounts)] if res is not None else [None] * len(c.mounts)
@@ -252,6 +267,7 @@ def to_text(res: ModelResult, descriptions: dict[str, str] | None = None) -> str
             + ", ".join(num(v, 3) for v in res.static.cg_translation_mm) + " mm; rotation "
             + ", ".join(num(v, 4) for v in res.static.cg_rotation_deg) + " deg"
             + ("" if res.static.converged else " (NOT CONVERGED)")]
+    head += _body_lines(res, res.static.bodies, "static sag under the weights (from the unloaded mounts)")
     head += [f"warning: {w}" for w in res.static.warnings]
     head += [""] + preload_text(res)
     if not res.cases:

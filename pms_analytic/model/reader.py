@@ -25,7 +25,7 @@ from pms_analytic.model.curves import ZERO, SpringLaw, five_range, linear, pchip
 from pms_analytic.model import dynamic as dyn
 from pms_analytic.model.measured import BRANCHES, CurveDataError, Row, curve_points, parse_csv, rows_from_points
 from pms_analytic.model.tolerances import COINCIDENT_TOL_MM, ORIGIN_TOL, ORTHONORMAL_TOL
-from pms_analytic.model.model import LIMITS, LoadCase, Model, ModelError, Mount, Powertrain, Strut
+from pms_analytic.model.model import DEFAULT_BETWEEN, LIMITS, RESERVED_BODIES, Body, LoadCase, Model, ModelError, Mount, Powertrain, Strut
 from pms_analytic.model.requirements import CG_COMPONENTS, DIRECTIONS as REQ_DIRECTIONS, FORCE_COMPONENTS, QUANTITIES, TABLES, Requirement
 
 DIRECTIONS = ("u", "v", "w")
@@ -37,7 +37,9 @@ ZERO_MODES = ("strict", "subtract")  #: `zero`: the curve must pass through 0, o
 MAX_TEXT_BYTES = 32 * 2**20  #: a model, study or curve file larger than this is refused before it is read
 MAX_NAME_CHARS = 100  #: the longest name of a mount, strut or load case
 MOUNT_KEYS = {"name", "position", "orientation", "translational", "rotational", "damping", "dynamic_factor",
-              "loss_factor", "dynamic_stiffness", "hydraulic", "maxwell"}
+              "loss_factor", "dynamic_stiffness", "hydraulic", "maxwell", "between"}
+BODY_KEYS = {"name", "mass", "cg", "inertia", "inertia_assumed"}  #: keys of a [[body]]
+STRUT_KEYS = {"name", "mount1", "mount2", "simplified", "mass", "inertia", "between"}  #: keys of a [[strut]]
 TABLE_KEYS = {"file", "points", "amplitude"}  #: keys of one direction of [mount.dynamic_stiffness]
 HYDRAULIC_KEYS = {"direction", "k1", "k2", "fluid_mass", "fluid_damping", "rubber_damping"}
 MAXWELL_KEYS = {"direction", "branches", "k0"}
@@ -261,7 +263,7 @@ class _Reader:
 
     def mount(self, value: Any, where: str, name: str | None, *, defaults: Mount | None = None,
               named: bool = True) -> Mount:
-        allowed = MOUNT_KEYS if named else MOUNT_KEYS - {"name"}
+        allowed = MOUNT_KEYS if named else MOUNT_KEYS - {"name", "between"}
         required = ("name", "position") if named else (() if defaults else ("position",))
         if named and isinstance(value, dict) and "name" in value:
             name = self.name(value["name"], _join(where, "name"), mount=True)
@@ -283,8 +285,53 @@ class _Reader:
         lt, lr = self._damping(spec.get("loss_factor"), _join(where, "loss_factor"), (1.0, 1.0),
                                ("loss factor", "loss factor"))
         freq = self._frequency_dependent(spec, where)
+        between = self.between(spec["between"], _join(where, "between")) if "between" in spec else DEFAULT_BETWEEN
         return Mount(name or "", position, orientation, trans, rot, dt, dr, dyn,
-                     loss_factor_translational=lt, loss_factor_rotational=lr, frequency_dependent=freq)
+                     loss_factor_translational=lt, loss_factor_rotational=lr, frequency_dependent=freq,
+                     between=between)
+
+    def between(self, value: Any, where: str) -> tuple[str, str]:
+        """A ``between``: two different body names (checked against the [[body]] names once
+        every body is read: ``check_between``)."""
+        if not isinstance(value, list) or len(value) != 2 or not all(isinstance(v, str) for v in value):
+            self.fail(where, f"must be a list of two body names (e.g. [\"powertrain\", \"subframe\"]), got {_show(value)}")
+        a, b = (self.name(v, f"{where}[{i}]") for i, v in enumerate(value))
+        if a == b:
+            self.fail(where, f"must name two different bodies, got {_show(value)}")
+        return a, b
+
+    def inertia(self, value: Any, where: str) -> np.ndarray:
+        """Six numbers [Ixx, Iyy, Izz, Ixy, Ixz, Iyz] (kg m^2) as a tensor, checked: positive
+        definite, inside the physical range, the triangle inequality."""
+        ixx, iyy, izz, ixy, ixz, iyz = self.vector(value, where, 6, quantity="inertia")
+        inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+        ev = np.linalg.eigvalsh(inertia)
+        if ev.min() <= 0:
+            self.fail(where, f"must be positive definite (principal moments {_fmt(ev)}): {_fmt(value)}")
+        p = np.sort(ev)
+        if p[0] < LIMITS["inertia"].smallest:
+            self.fail(where, f"the smallest principal moment {p[0]:g} kg m^2 is below "
+                      f"{LIMITS['inertia'].smallest:g}: outside the physical range of an inertia (docs/model-format.md)")
+        if p[0] + p[1] < p[2] * (1 - 1e-9):
+            self.fail(where, f"principal moments {_fmt(p)} violate the triangle inequality (no real body has them)")
+        return inertia
+
+    def body(self, value: Any, i: int) -> Body:
+        """A ``[[body]]``: an intermediate rigid body (a subframe)."""
+        where = f"body[{i}]"
+        spec = self.table(value, where, BODY_KEYS, ("name", "mass", "cg"))
+        name = self.name(spec["name"], _join(where, "name"), mount=True)
+        if name in RESERVED_BODIES:
+            self.fail(_join(where, "name"), f"'{name}' is reserved (a mount's `between` names the powertrain and "
+                      "the ground by it): give the body another name")
+        where = f"body '{name}'"
+        mass = self.number(spec["mass"], _join(where, "mass"), positive=True, quantity="mass")
+        cg = np.array(self.vector(spec["cg"], _join(where, "cg"), 3, quantity="length")) * units.MM
+        inertia = self.inertia(spec["inertia"], _join(where, "inertia")) if "inertia" in spec else None
+        assumed = self.boolean(spec.get("inertia_assumed", False), _join(where, "inertia_assumed"))
+        if assumed and inertia is None:
+            self.fail(_join(where, "inertia_assumed"), "is set but no inertia is given")
+        return Body(name, mass, cg, inertia, assumed)
 
     # -- frequency-dependent stiffness (pms_analytic.model.dynamic) -------------------------
 
@@ -459,19 +506,7 @@ class _Reader:
                           ("mass", "cg"))
         mass = self.number(spec["mass"], "powertrain.mass", positive=True, quantity="mass")
         cg = np.array(self.vector(spec["cg"], "powertrain.cg", 3, quantity="length")) * units.MM
-        inertia = None
-        if "inertia" in spec:
-            ixx, iyy, izz, ixy, ixz, iyz = self.vector(spec["inertia"], "powertrain.inertia", 6, quantity="inertia")
-            inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
-            ev = np.linalg.eigvalsh(inertia)
-            if ev.min() <= 0:
-                self.fail("powertrain.inertia", f"must be positive definite (principal moments {_fmt(ev)}): {_fmt(spec['inertia'])}")
-            p = np.sort(ev)
-            if p[0] < LIMITS["inertia"].smallest:
-                self.fail("powertrain.inertia", f"the smallest principal moment {p[0]:g} kg m^2 is below "
-                          f"{LIMITS['inertia'].smallest:g}: outside the physical range of an inertia (docs/model-format.md)")
-            if p[0] + p[1] < p[2] * (1 - 1e-9):
-                self.fail("powertrain.inertia", f"principal moments {_fmt(p)} violate the triangle inequality (no real body has them)")
+        inertia = self.inertia(spec["inertia"], "powertrain.inertia") if "inertia" in spec else None
         assumed = self.boolean(spec.get("inertia_assumed", False), "powertrain.inertia_assumed")
         if assumed and inertia is None:
             self.fail("powertrain.inertia_assumed", "is set but no inertia is given")
@@ -482,7 +517,7 @@ class _Reader:
 
     def strut(self, value: Any, i: int) -> Strut:
         where = f"strut[{i}]"
-        spec = self.table(value, where, {"name", "mount1", "mount2", "simplified"}, ("name", "mount1", "mount2"))
+        spec = self.table(value, where, STRUT_KEYS, ("name", "mount1", "mount2"))
         name = self.name(spec["name"], _join(where, "name"), mount=True)
         where = f"strut '{name}'"
         m1 = self.mount(spec["mount1"], _join(where, "mount1"), f"{name}/mount1", named=False)
@@ -495,7 +530,13 @@ class _Reader:
                 self.fail(_join(where, "simplified.rotational"), "the simplified (conventional) strut model has "
                           "no rotational stiffness: remove this key (it would be ignored)")
             simplified = self.mount(spec["simplified"], _join(where, "simplified"), name, defaults=m1, named=False)
-        return Strut(name, m1, m2, simplified)
+        mass = self.number(spec["mass"], _join(where, "mass"), positive=True, quantity="strut mass") \
+            if "mass" in spec else None
+        inertia = self.inertia(spec["inertia"], _join(where, "inertia")) if "inertia" in spec else None
+        if inertia is not None and mass is None:
+            self.fail(_join(where, "inertia"), "is given without the strut's `mass` (a massless strut has no inertia)")
+        between = self.between(spec["between"], _join(where, "between")) if "between" in spec else DEFAULT_BETWEEN
+        return Strut(name, m1, m2, simplified, mass, inertia, between)
 
     def load_case(self, value: Any, i: int, powertrain: Powertrain, gravity: float) -> LoadCase:
         """A ``[[load_case]]``: the raw ``force``/``moment`` plus the force m a of an
@@ -639,7 +680,7 @@ def parse_model(text: str, source: str = "<model>", base: str | Path | None = No
     directory for a source that is not a path)."""
     r = _Reader(source, Path(base) if base is not None else None)
     data = load_toml(text, source)
-    r.table(data, "", {"model", "powertrain", "mount", "strut", "load_case", "requirements"}, ("powertrain",))
+    r.table(data, "", {"model", "powertrain", "mount", "strut", "load_case", "requirements", "body"}, ("powertrain",))
     head = r.table(data.get("model", {}), "model", {"name", "gravity", "description"})
     name = r.string(head["name"], "model.name") if "name" in head else Path(source).stem
     gravity = r.number(head.get("gravity", 9.80665), "model.gravity", positive=True, quantity="gravity")
@@ -648,6 +689,9 @@ def parse_model(text: str, source: str = "<model>", base: str | Path | None = No
     powertrain = r.powertrain(data["powertrain"])
     mounts = tuple(r.mount(m, f"mount[{i}]", None) for i, m in enumerate(_array(r, data, "mount")))
     struts = tuple(r.strut(s, i) for i, s in enumerate(_array(r, data, "strut")))
+    bodies = tuple(r.body(b, i) for i, b in enumerate(_array(r, data, "body")))
+    _unique(r, "body", [b.name for b in bodies], "body")
+    check_between(r, mounts, struts, bodies)
     cases = tuple(r.load_case(c, i, powertrain, gravity) for i, c in enumerate(_array(r, data, "load_case")))
     if not mounts and not struts:
         r.fail("mount", "the model has no mount")
@@ -655,7 +699,39 @@ def parse_model(text: str, source: str = "<model>", base: str | Path | None = No
     _unique(r, "load_case", [c.name for c in cases], "load case")
     reqs = parse_requirements(r, data.get("requirements"), "requirements", mount_names(mounts, struts),
                               [c.name for c in cases], powertrain.inertia is not None)
-    return Model(name, source, gravity, powertrain, mounts, struts, cases, reqs)
+    return Model(name, source, gravity, powertrain, mounts, struts, cases, reqs, bodies)
+
+
+def check_between(r: _Reader, mounts: Sequence[Mount], struts: Sequence[Strut], bodies: Sequence[Body]) -> None:
+    """Every ``between`` names 'powertrain', 'ground' or a [[body]] (with a "did you mean"),
+    every [[body]] is joined by some mount or strut, and each holds on to the ground through
+    some chain of mounts (else it could fall freely: a mechanism)."""
+    known = [*RESERVED_BODIES, *(b.name for b in bodies)]
+    pairs: list[tuple[str, str]] = []
+    for where, between in [*((f"mount '{m.name}'", m.between) for m in mounts),
+                           *((f"strut '{s.name}'", s.between) for s in struts)]:
+        for i, body in enumerate(between):
+            if body not in known:
+                hint = difflib.get_close_matches(body, known, n=1)
+                r.fail(_join(where, f"between[{i}]"), f"no body '{body}'" + (
+                    f" (did you mean '{hint[0]}'?)" if hint else f" (known: {', '.join(known)})"))
+        pairs.append(between)
+    grounded = {"ground"}
+    grew = True
+    while grew:  # the bodies that a chain of mounts ties to the ground
+        grew = False
+        for a, b in pairs:
+            if (a in grounded) != (b in grounded):
+                grounded |= {a, b}
+                grew = True
+    for b in bodies:
+        if not any(b.name in p for p in pairs):
+            r.fail(f"body '{b.name}'", "no mount or strut joins it (name it in a mount's `between`)")
+        if b.name not in grounded:
+            r.fail(f"body '{b.name}'", "no chain of mounts ties it to the ground (give it a bushing with "
+                   f"between = [\"{b.name}\", \"ground\"]): it would fall freely")
+    if "powertrain" not in grounded:
+        r.fail("mount", "no chain of mounts ties the powertrain to the ground (every `between` leaves it out)")
 
 
 def mount_names(mounts: Sequence[Mount], struts: Sequence[Strut]) -> list[str]:

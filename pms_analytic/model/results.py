@@ -227,6 +227,8 @@ class StaticResult:
         max_residual: that residual, N or N m.
         iterations: Newton iterations on the curves after the linear (k3) solution; 0 when
             every static deflection lies in the linear range (the paper's static step).
+        bodies: every moving body's static displacement under the weight (the powertrain,
+            the struts, each [[body]]), m and rad.
     """
 
     cg_translation_m: Vec3
@@ -237,6 +239,7 @@ class StaticResult:
     converged: bool = True
     max_residual: float = 0.0
     iterations: int = 0
+    bodies: tuple[BodyPose, ...] = ()
 
     @property
     def cg_translation_mm(self) -> Vec3:

@@ -28,7 +28,7 @@ import numpy as np
 from pms_analytic.model import units
 from pms_analytic.model.curves import Curve, Pchip, SpringLaw
 from pms_analytic.model.dynamic import DIRECTIONS, DynamicTable, Hydraulic, Maxwell
-from pms_analytic.model.model import Model, Mount
+from pms_analytic.model.model import DEFAULT_BETWEEN, Model, Mount
 from pms_analytic.model.requirements import Requirement
 
 
@@ -146,12 +146,20 @@ class _Keep:
         return table.get(d) if isinstance(table, dict) else None
 
 
+def _inertia(I: np.ndarray) -> str:
+    """A 3x3 inertia tensor as the file's six numbers [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]."""
+    I = np.asarray(I)
+    return _vec([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])
+
+
 def _mount_lines(m: Mount, head: str, named: bool, rotational: bool = True, keep: _Keep | None = None) -> list[str]:
     keep = keep or _Keep({}, None, {})
     old = keep.old
     lines = [head]
     if named:
         lines.append(f"name = {_str(m.name)}")
+        if tuple(m.between) != DEFAULT_BETWEEN:
+            lines.append(f"between = [{_str(m.between[0])}, {_str(m.between[1])}]")
     lines.append("position = " + (keep.value("position", m.position, old and old.position)
                                   or _vec(np.asarray(m.position) / units.MM)))
     if not keep.absent("orientation", m.orientation, old and old.orientation):
@@ -305,14 +313,22 @@ def model_toml(model: Model, header: str = "", original: Original | None = None)
     out += ["mass = " + (keep.value("mass", pt.mass, old and old.mass) or _num(pt.mass)),
             "cg = " + (keep.value("cg", pt.cg, old and old.cg) or _vec(np.asarray(pt.cg) / units.MM))]
     if pt.inertia is not None:
-        I = np.asarray(pt.inertia)
-        out.append("inertia = " + (keep.value("inertia", pt.inertia, old and old.inertia)
-                                   or _vec([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])))
+        out.append("inertia = " + (keep.value("inertia", pt.inertia, old and old.inertia) or _inertia(pt.inertia)))
         if pt.inertia_assumed:
             out.append("inertia_assumed = true")
     if pt.crank_axis is not None:
         out.append("crank_axis = " + (keep.value("crank_axis", pt.crank_axis, old and old.crank_axis)
                                       or _vec(pt.crank_axis)))
+    old_bodies = {b.name: b for b in was.bodies} if was is not None else {}
+    for b in model.bodies:
+        k = _Keep(_named(raw, "body", b.name), old_bodies.get(b.name), files)
+        out += ["", "[[body]]", f"name = {_str(b.name)}",
+                "mass = " + (k.value("mass", b.mass, k.old and k.old.mass) or _num(b.mass)),
+                "cg = " + (k.value("cg", b.cg, k.old and k.old.cg) or _vec(np.asarray(b.cg) / units.MM))]
+        if b.inertia is not None:
+            out.append("inertia = " + (k.value("inertia", b.inertia, k.old and k.old.inertia) or _inertia(b.inertia)))
+            if b.inertia_assumed:
+                out.append("inertia_assumed = true")
     old_mounts = {m.name: m for m in was.mounts} if was is not None else {}
     for m in model.mounts:
         k = _Keep(_named(raw, "mount", m.name), old_mounts.get(m.name), files)
@@ -321,6 +337,12 @@ def model_toml(model: Model, header: str = "", original: Original | None = None)
     for s in model.struts:
         rs, os_ = _named(raw, "strut", s.name), old_struts.get(s.name)
         out += ["", "[[strut]]", f"name = {_str(s.name)}"]
+        if tuple(s.between) != DEFAULT_BETWEEN:
+            out.append(f"between = [{_str(s.between[0])}, {_str(s.between[1])}]")
+        if s.mass is not None:
+            out.append(f"mass = {_num(s.mass)}")
+        if s.inertia is not None:
+            out.append(f"inertia = {_inertia(s.inertia)}")
         for part in ("mount1", "mount2", "simplified"):
             mount = getattr(s, part)
             if mount is None:

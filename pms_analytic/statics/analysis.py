@@ -209,7 +209,7 @@ def _case_result(asm: Assembly, kin: Kinematics, case: LoadCase, sol: RowSolutio
     t, r = cg_result(*kin.cg(out.x))
     return CaseResult(case.name, out.converged, out.iterations, out.max_residual, t, r,
                       mount_results(asm.names, states, _index_kinds(asm)), tuple(warnings), out.message,
-                      out.strategy, body_poses(["powertrain"] + asm.strut_names, out.x),
+                      out.strategy, body_poses(asm.bodies, out.x),
                       ill_posed=kin.ill_posed, unstable=unstable,
                       extrapolated=bool(beyond), small_angle_exceeded=small_angle)
 
@@ -257,4 +257,5 @@ def _static_result(asm: Assembly, static: StaticState) -> StaticResult:
     beyond = extrapolation_warnings(asm, states)
     t, r = cg_result(static.q[:3], static.q[3:6])
     return StaticResult(t, r, mount_results(asm.names, states, _index_kinds(asm)), tuple(warnings + beyond),
-                        bool(beyond), static.converged, static.max_residual, static.iterations)
+                        bool(beyond), static.converged, static.max_residual, static.iterations,
+                        body_poses(asm.bodies, static.q))

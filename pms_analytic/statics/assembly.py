@@ -4,7 +4,9 @@ step (docs/method.md sections 5.1 and 7.1) that both kinematics start from, for 
 D = 1 design with no edits; ``static_step`` is that design's).
 
 Unknowns are stacked body by body: x[6 b : 6 b + 6] = (t, theta) of body b, b = 0 the
-powertrain (at its CG, PCS) and b = j + 1 strut j (at its centre, SCS).  SI throughout.
+powertrain (at its CG, PCS), b = j + 1 strut j (at its centre, SCS), then each [[body]] (a
+subframe, at its CG).  Every body with a mass carries its weight at its reference point.
+SI throughout.
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ import numpy as np
 from pms_analytic.model import tolerances as tol
 from pms_analytic.model.curves import CurveSet
 from pms_analytic.model.design import Effects, unedited
-from pms_analytic.model.model import GROUND, Connection, Model, ModelError, body_origins, connections
+from pms_analytic.model.model import (GROUND, Connection, Model, ModelError, body_names, body_origins, connections,
+                                      gravity_load)
 from pms_analytic.model.tolerances import MECHANISM_RCOND
 
 
@@ -70,6 +73,11 @@ class Assembly:
         B: (6 nc, n) Bt and Br stacked, flat.
         Ga, Gb: (nc, 3, n) small-angle motion of the mount point on side A / B (eq 4).
         weight: (3,) the powertrain weight, N.
+        gravity_load: (n,) the weight of every body as generalized forces (N at each body's
+            reference point, its CG; zero for a massless strut), N.
+        bodies: the moving bodies' names in the order of the unknowns.
+        rigid: (nb,) True for a body that must not be a mechanism (the powertrain and every
+            [[body]]; a strut may spin about its axis in set III).
     """
 
     model: Model
@@ -91,6 +99,9 @@ class Assembly:
     Ga: np.ndarray
     Gb: np.ndarray
     weight: np.ndarray
+    gravity_load: np.ndarray
+    bodies: list[str]
+    rigid: np.ndarray
 
     @property
     def names(self) -> list[str]:
@@ -128,8 +139,21 @@ def assemble(model: Model, strut: str = "generic", rotational: str = "all") -> A
     Bflat = np.concatenate([Bt.reshape(3 * nc, n), Br.reshape(3 * nc, n)])
     fixed = np.array([1.0 if c.fixed_arm else 0.0 for c in conns])
     weight = np.array([0.0, 0.0, -model.powertrain.mass * model.gravity])
+    rigid = np.ones(nb, dtype=bool)
+    if strut == "generic":
+        rigid[1:1 + len(model.struts)] = False
     return Assembly(model, strut, rotational, conns, origins, n, A, ba, bb, arm_a, arm_b, fixed,
-                    springs, Bt, Br, Bflat, Ga, Gb, weight)
+                    springs, Bt, Br, Bflat, Ga, Gb, weight, gravity_load(model, strut), body_names(model, strut), rigid)
+
+
+def design_weights(asm: Assembly, mass_scale: np.ndarray, gravity: float) -> np.ndarray:
+    """(D, n) the weight of every body of D designs as generalized forces, N: the powertrain's
+    mass times each design's ``mass_scale`` (D,), the other bodies' as in the model, under
+    ``gravity`` (m/s^2)."""
+    base = gravity_load(asm.model, asm.strut, gravity)
+    w = np.broadcast_to(base, (len(mass_scale), asm.n)).copy()
+    w[:, 2] = -asm.model.powertrain.mass * np.asarray(mass_scale, dtype=float) * gravity
+    return w
 
 
 @dataclass
@@ -267,8 +291,11 @@ def geometry(asm: Assembly, eff: Effects) -> Geometry:
     pos = p0 + eff.position - eff.cg[:, None, :]
     G = A.shape[0]
     origins = np.broadcast_to(asm.origins[None], (G, nb, 3)).copy()
-    for j in range(1, nb):  # a strut's centre: the midpoint of its two mounts
-        m1 = int(np.flatnonzero(asm.body_b == j)[0])
+    for j in range(1, nb):
+        if asm.rigid[j]:  # a [[body]]: its CG stays where it is, the PCS origin moves with the powertrain's CG
+            origins[:, j] -= eff.cg
+            continue
+        m1 = int(np.flatnonzero(asm.body_b == j)[0])  # a strut's centre: the midpoint of its two mounts
         m2 = int(np.flatnonzero(asm.body_a == j)[0])
         origins[:, j] += 0.5 * (eff.position[:, m1] + eff.position[:, m2]) - eff.cg
     pad = np.concatenate([origins, np.zeros((G, 1, 3))], axis=1)  # the ground: the PCS origin
@@ -288,7 +315,8 @@ class BatchStatic:
         e0: (D, 6 nc) static deflections (translational, then rotational), m and rad.
         f0: (D, 6 nc) static spring forces on the (scaled) curves, N and N m.
         k0: (D, 6 nc) the curves' slopes there.
-        weight: (D, 3) the powertrain weight, N.
+        weight: (D, n) the weight of every body as generalized forces (``design_weights``;
+            [:, :3] the powertrain's), N.
         free: (D,) number of mechanism modes (a set III strut roll: min-norm steps).
         converged: (D,) the static residual is below RESIDUAL_TOL.
         max_residual: (D,) that residual, N or N m.
@@ -348,10 +376,7 @@ def _static_steps(asm: Assembly, geo: Geometry, eff: Effects, gravity: float) ->
     k3 = asm.springs.origin_slopes * eff.spring_scale  # (D, 6 nc)
     B = geo.B[gi] if G > 1 else np.broadcast_to(geo.B, (D,) + geo.B.shape[1:])
     K = np.einsum("dim,di,din->dmn", B, k3, B)  # eq 8-11 with fixed arms: sum B^T diag(k3) B
-    weight = np.zeros((D, 3))
-    weight[:, 2] = -asm.model.powertrain.mass * eff.mass_scale * gravity
-    w = np.zeros((D, n))
-    w[:, :3] = weight
+    w = weight = design_weights(asm, eff.mass_scale, gravity)
     u, s, vt = np.linalg.svd(K)
     cut = MECHANISM_RCOND * s[:, :1]
     nullmask = s < cut
@@ -359,10 +384,11 @@ def _static_steps(asm: Assembly, geo: Geometry, eff: Effects, gravity: float) ->
     valid = np.isfinite(s).all(axis=1) & (s[:, 0] > 0)
     mechanism = ~(s[:, 0] > 0)  # no stiffness at all
     bases = []
+    rigid_rows = np.repeat(asm.rigid, 6)
     for d in range(D):
         null = vt[d][nullmask[d]].T if free[d] else np.zeros((n, 0))
-        if null.shape[1] and np.linalg.norm(null[:6]) > 1e-6:
-            mechanism[d] = True  # the powertrain itself is a mechanism
+        if null.shape[1] and np.linalg.norm(null[rigid_rows]) > 1e-6:
+            mechanism[d] = True  # the powertrain (or a [[body]]) itself is a mechanism
         bases.append(null)
     valid &= ~mechanism
     inv_s = np.where(nullmask, 0.0, 1.0 / np.where(s == 0, 1.0, s))
@@ -404,10 +430,16 @@ def check_static(asm: Assembly, static: BatchStatic) -> None:
     for d in np.flatnonzero(~static.valid):
         if static.mechanism[d]:
             null = static.free_basis[d]
-            pt = null[:6] if np.linalg.norm(null[:6]) > 1e-6 else np.eye(asm.n)[:6]  # the powertrain part of each mode
+            b = 0  # the rigid body that takes the largest part in the mechanism modes
+            if null.shape[1]:
+                parts = [np.linalg.norm(null[6 * j:6 * j + 6]) if asm.rigid[j] else 0.0 for j in range(asm.n // 6)]
+                b = int(np.argmax(parts))
+            pt = null[6 * b:6 * b + 6] if null.shape[1] and np.linalg.norm(null[6 * b:6 * b + 6]) > 1e-6 \
+                else np.eye(asm.n)[:6]
             v = pt[:, np.argmax(np.linalg.norm(pt, axis=0))]
             k = int(np.argmax(np.abs(v)))
-            raise ModelError(f"{src}: mount: the powertrain is a mechanism: no mount resists its "
+            what = "the powertrain" if b == 0 else f"body '{asm.bodies[b]}'"
+            raise ModelError(f"{src}: mount: {what} is a mechanism: no mount resists its "
                              f"{DIRECTION_NAMES[k]} (the static stiffness matrix is singular)")
         for what, values in (("deflection", static.e0[d, :3 * nc]), ("rotation", static.e0[d, 3 * nc:]),
                              ("force", static.f0[d, :3 * nc])):

@@ -26,17 +26,19 @@ The kinematics are ``kinematics.PaperKinematics`` and ``exact.ExactKinematics`` 
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, replace
 from collections.abc import Sequence
 
 import numpy as np
 
 from pms_analytic.model import tolerances as tol
-from pms_analytic.statics.assembly import Assembly, BatchStatic, Geometry, assemble, geometry, static_steps
+from pms_analytic.statics.assembly import (Assembly, BatchStatic, Geometry, assemble, design_weights, geometry,
+                                           static_steps)
 from pms_analytic.model.design import Effects, effects
 from pms_analytic.statics.exact import ExactKinematics
 from pms_analytic.statics.paper import Kinematics, PaperKinematics
-from pms_analytic.model.model import Model
+from pms_analytic.model.model import Model, has_massive_bodies
 from pms_analytic.linear.modes import condense, eigen, frequencies_hz, is_stable, ked
 from pms_analytic.model.options import Options
 from pms_analytic.model.rotations import virtual_rotation_columns
@@ -44,7 +46,7 @@ from pms_analytic.statics.newton import Outcome, solve_step
 from pms_analytic.model.study import Parameter
 from pms_analytic.model.units import deg, mm
 
-__all__ = ["BatchStatic", "DesignResults", "Geometry", "KINEMATICS", "RowSolution", "design_modes", "geometry",
+__all__ = ["BatchStatic", "COMPILED_FALLBACK", "CompiledFallback", "DesignResults", "Geometry", "KINEMATICS", "RowSolution", "design_modes", "geometry",
            "solve_designs", "solve_rows", "static_steps", "static_steps_compiled", "stiffness_at", "unstable_rows",
            "warm_up"]
 
@@ -217,8 +219,7 @@ def static_steps_compiled(asm: Assembly, geo: Geometry, eff: Effects, gravity: f
 
     D, n = eff.spring_scale.shape[0], asm.n
     G = geo.B.shape[0]
-    weight = np.zeros((D, 3))
-    weight[:, 2] = -asm.model.powertrain.mass * eff.mass_scale * gravity
+    weight = design_weights(asm, eff.mass_scale, gravity)
     geometry_of = np.arange(D) if G > 1 else np.zeros(D, dtype=int)
     q, e0, f0, k0, worst, iterations, done = compiled_static.solve(geo.B, geometry_of, asm.springs,
                                                                    eff.spring_scale, weight)
@@ -277,6 +278,15 @@ def _compiled_rows(asm: Assembly, geo: Geometry, static: BatchStatic, eff: Effec
     return out
 
 
+class CompiledFallback(UserWarning):
+    """The compiled engine was asked for a model it does not take; the numpy engine solved it."""
+
+
+COMPILED_FALLBACK = ("engine compiled: the compiled kernels carry the powertrain's weight only; this model has "
+                     "other bodies with a weight (a [[body]]), so the numpy engine solves it "
+                     "(the same equations)")
+
+
 def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter], values: np.ndarray,
                   with_modes: bool = False) -> DesignResults:
     """Solve every design (``values`` (D, P) of ``parameters``) for every load case of
@@ -285,6 +295,9 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
     point.  Row (d, k) is what ``analyse(apply_design(model, parameters, values[d]))`` gives
     for case k, to round-off."""
     asm = assemble(model, options.strut, options.rotational_set)
+    if options.engine == "compiled" and has_massive_bodies(model):
+        warnings.warn(COMPILED_FALLBACK, CompiledFallback, stacklevel=2)
+        options = replace(options, engine="numpy")
     cases = list(model.load_cases)
     K, nc, n = len(cases), len(asm.conns), asm.n
     eff = effects(parameters, values, asm.conns, [s.name for s in model.struts], [c.name for c in cases])

@@ -82,14 +82,14 @@ class Kinematics(Protocol):
 
 
 class ExternalLoads:
-    """The generalized loads of R rows (n per row): the weight of each row's design, always
-    fully on, plus its case's force and moment at the powertrain CG times its load factor
-    ``scale`` (1 by default; the solver's load stepping lowers it).  Nothing acts on the
-    struts (massless)."""
+    """The generalized loads of R rows (n per row): the weight of every body of each row's
+    design (``weight`` (R, n), or (R, 3): the powertrain's alone), always fully on, plus its
+    case's force and moment at the powertrain CG times its load factor ``scale`` (1 by
+    default; the solver's load stepping lowers it).  No load case acts on the other bodies."""
 
     def __init__(self, weight: np.ndarray, load: np.ndarray, n: int):
         self.base = np.zeros((len(load), n))
-        self.base[:, :3] = weight
+        self.base[:, :weight.shape[-1]] = weight
         self.load = np.zeros((len(load), n))
         self.load[:, :6] = load
         self.scale = np.ones(len(load))
