@@ -104,8 +104,10 @@ class DynamicModes:
 
 def _condensed(lin: Linearisation, omega: float) -> tuple[np.ndarray, np.ndarray]:
     """(K_c (6, 6) complex, Y (ns, 6)) at ``omega``: the complex stiffness Z(w) + w^2 M_pp
-    condensed onto the powertrain, and the struts' recovery x_s = -Y x_p."""
-    Z = dynamic_stiffness(lin, np.array([omega]))[0] + omega * omega * lin.M
+    condensed onto the powertrain, and the other bodies' recovery x_s = -Y x_p (their own
+    inertia -w^2 M_ss stays in Z_ss: a subframe's or a massive strut's)."""
+    Z = dynamic_stiffness(lin, np.array([omega]))[0]
+    Z[:NP, :NP] += omega * omega * lin.M[:NP, :NP]
     if lin.n == NP:
         return Z, np.zeros((0, NP))
     Zpp, Zps, Zsp, Zss = Z[:NP, :NP], Z[:NP, NP:], Z[NP:, :NP], Z[NP:, NP:]
@@ -124,12 +126,15 @@ def _si(shape_field: np.ndarray) -> np.ndarray:
     return np.concatenate([shape_field[:3] * MM, shape_field[3:] * DEG])
 
 
-def mount_energy(lin: Linearisation, shapes: np.ndarray, omegas: np.ndarray | None = None) -> ModeEnergy:
+def mount_energy(lin: Linearisation, shapes: np.ndarray, omegas: np.ndarray | None = None,
+                 inertia_at: np.ndarray | None = None) -> ModeEnergy:
     """``ModeEnergy`` of the CG mode shapes ``shapes`` (6, 6) (rows, mm and deg) at the
     operating point of ``lin``: the struts recovered at each mode's ``omegas`` (rad/s; None:
     the static condensation of the tangent stiffness, as ``pms modes`` condenses), each
     frequency-dependent direction's storage stiffness Re K*(w) at that frequency (None: the
-    slopes of ``lin``)."""
+    slopes of ``lin``).  ``inertia_at`` (rad/s, one per mode): in the static condensation,
+    the other bodies' own inertia at that frequency (K_ss - w^2 M_ss: a subframe, a strut
+    with a mass; nothing for massless struts)."""
     nm = shapes.shape[0]
     nc = len(lin.names)
     se = np.zeros((nm, nc, 6))
@@ -137,7 +142,8 @@ def mount_energy(lin: Linearisation, shapes: np.ndarray, omegas: np.ndarray | No
     for j in range(nm):
         w = 0.0 if omegas is None else float(omegas[j])
         xp = _si(shapes[j])
-        _, Y = _condensed(lin, w) if omegas is not None else _static_condensed(lin)
+        _, Y = _condensed(lin, w) if omegas is not None else _static_condensed(
+            lin, 0.0 if inertia_at is None else float(inertia_at[j]))
         x = np.concatenate([xp, np.real(-(Y @ xp))])
         e = np.einsum("cjn,n->cj", lin.D, x)
         k = lin.slopes.copy()
@@ -152,12 +158,13 @@ def mount_energy(lin: Linearisation, shapes: np.ndarray, omegas: np.ndarray | No
     return ModeEnergy(tuple(lin.names), se, amp)
 
 
-def _static_condensed(lin: Linearisation) -> tuple[np.ndarray, np.ndarray]:
-    """The static condensation of the real tangent stiffness (``modes.condense``)."""
+def _static_condensed(lin: Linearisation, omega: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """The static condensation of the real tangent stiffness (``modes.condense``), the other
+    bodies' inertia at ``omega`` (rad/s) kept in their block (zero for massless struts)."""
     K = lin.K
     if lin.n == NP:
         return K, np.zeros((0, NP))
-    Y = np.linalg.pinv(K[NP:, NP:], rcond=1e-12) @ K[NP:, :NP]
+    Y = np.linalg.pinv(K[NP:, NP:] - omega * omega * lin.M[NP:, NP:], rcond=1e-12) @ K[NP:, :NP]
     return K[:NP, :NP] - K[:NP, NP:] @ Y, Y
 
 
@@ -165,7 +172,7 @@ def constant_energy(system: Any, point: str | None, modes: Modes, *, dynamic: bo
     """``mount_energy`` of the constant-factor ``modes`` of ``system`` at ``point`` (the
     tangent stiffness's slopes, dynamic factor included when ``dynamic``)."""
     lin = linearise(system, point, dynamic=dynamic, frequency_dependent=False)
-    return mount_energy(lin, modes.shapes)
+    return mount_energy(lin, modes.shapes, inertia_at=2.0 * math.pi * np.asarray(modes.frequencies_Hz))
 
 
 def _assigned(vecs: np.ndarray, reference: np.ndarray, M: np.ndarray) -> np.ndarray:

@@ -24,14 +24,14 @@ M (B, n, n) or (n, n); the powertrain is unknowns 0..5, the struts follow.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Protocol
+from dataclasses import dataclass, replace
+from typing import Any, Protocol
 
 import numpy as np
 
 from pms_analytic.model import tolerances as tol
 from pms_analytic.model.tolerances import SYMMETRY_RTOL
-from pms_analytic.model.model import Model
+from pms_analytic.model.model import Model, mass_matrix
 from pms_analytic.model.options import Options
 from pms_analytic.model.units import deg, mm
 
@@ -213,10 +213,15 @@ def is_stable(K: np.ndarray) -> np.ndarray:
 
 def modes(names: list[str], K: np.ndarray, M: np.ndarray, crank_axis: np.ndarray | None = None) -> list[Modes]:
     """The modes of B operating points: K (B, n, n) tangent stiffnesses (SI, struts after
-    the powertrain), M (B, n, n) or (n, n) mass matrices (struts massless), names (B,),
-    crank_axis (3,) for every point or (B, 3) one per point (PCS, any length), or None."""
+    the powertrain), M (B, n, n) or (n, n) mass matrices, names (B,), crank_axis (3,) for
+    every point or (B, 3) one per point (PCS, any length), or None.  With massless bodies
+    besides the powertrain (the paper's struts) they are condensed statically; where another
+    body has a mass (a subframe, a strut with a mass) the powertrain's six modes come from the
+    whole eigenproblem (``modes_with_bodies``)."""
     K = np.asarray(K, dtype=float)
     M = np.broadcast_to(np.asarray(M, dtype=float), K.shape)
+    if massive_dofs(M)[NP:].any():  # a subframe or a strut with a mass: the whole eigenproblem
+        return modes_with_bodies(names, K, M, crank_axis)[0]
     Kc = condense(K)
     Mc = M[..., :NP, :NP]
     lam, phi, imag = eigen(Kc, Mc)
@@ -259,8 +264,14 @@ class OperatingPoints(Protocol):
         """Each analysed connection's six dynamic factors (u, v, w, then rotational), by name."""
         ...
 
-    def mass_matrix(self, case: str | None = None) -> np.ndarray:
-        """M (n, n), SI, at the operating point."""
+    def mass_matrix(self, case: str | None = None, strut_mass: float | None = None) -> np.ndarray:
+        """M (n, n), SI, at the operating point (``strut_mass``: kg for the struts the file
+        leaves massless)."""
+        ...
+
+    @property
+    def assembly(self) -> Any:
+        """The assembled system (``statics.assembly.Assembly``: its ``bodies`` names)."""
         ...
 
     def tangent_stiffnesses(self, cases: Sequence[str | None], *, dynamic: bool = False) -> np.ndarray:
@@ -314,42 +325,85 @@ class StrutModes:
 
 def strut_mass_matrix(system: OperatingPoints, point: str | None, strut_mass: float) -> np.ndarray:
     """M (n, n), SI, of a ``SolvedSystem`` at ``point`` (None or 'static', or a case name)
-    with every strut body a rod of ``strut_mass`` kg (``model.strut_inertia``, about its
-    centre, the strut's reference point), turned with the strut at that point in exact
-    kinematics; the powertrain's blocks as ``mass_matrix``.  Without strut bodies (the
-    simplified model) it is ``mass_matrix``."""
-    from pms_analytic.model.model import strut_inertia
-    from pms_analytic.model.rotations import expmap
-
-    M = system.mass_matrix(point)
-    x = system.solution(point)
-    exact = system.options.kinematics == "exact"
-    for j in range(system.n // NP - 1):
-        s = system.model.struts[j]
-        a = NP * (j + 1)
-        R = expmap(x[a + 3:a + 6]) if exact else np.eye(3)
-        M[a:a + 3, a:a + 3] = strut_mass * np.eye(3)
-        M[a + 3:a + 6, a + 3:a + 6] = R @ strut_inertia(strut_mass, s.mount1.position, s.mount2.position) @ R.T
-    return M
+    with every strut the file leaves massless a rod of ``strut_mass`` kg
+    (``model.strut_inertia``, about its centre, the strut's reference point), turned with the
+    strut at that point in exact kinematics; the other blocks as ``mass_matrix``.  Without
+    strut bodies (the simplified model) it is ``mass_matrix``."""
+    return system.mass_matrix(point, strut_mass)
 
 
-def modes_with_struts(names: list[str], K: np.ndarray, M: np.ndarray, strut_mass: float,
-                      crank_axis: np.ndarray | None = None) -> tuple[list[Modes], list[StrutModes]]:
-    """The modes of B operating points with massive struts: K phi = w^2 M phi on all n
-    unknowns (K (B, n, n) tangent stiffnesses, M (B, n, n) with the struts' mass, SI).  The
-    six modes with the largest share of kinetic energy in the powertrain are its modes
-    (reported as ``modes`` reports them: shapes at the CG, KED of the powertrain's
-    coordinates as a share of the mode's whole kinetic energy, the TRA from the powertrain's
-    part of the shapes and the condensed stiffness); the others are the struts' own."""
+def massive_dofs(M: np.ndarray) -> np.ndarray:
+    """(n,) True for the unknowns with a mass or an inertia (a non-zero diagonal of M, (n, n)
+    or (B, n, n): the first point's; every point has the same bodies)."""
+    M = np.asarray(M, dtype=float)
+    return np.diagonal(M.reshape(-1, *M.shape[-2:])[0]) > 0
+
+
+def condense_dofs(K: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """Static condensation of every unknown not in ``keep`` (indices): K (B, n, n) ->
+    (B, k, k), K_kk - K_kd K_dd^+ K_dk (pseudo-inverse: a free strut roll carries nothing)."""
+    K = np.asarray(K, dtype=float)
+    drop = np.setdiff1d(np.arange(K.shape[-1]), keep)
+    Kkk = K[..., keep[:, None], keep]
+    if not drop.size:
+        return Kkk.copy()
+    Kkd, Kdk, Kdd = K[..., keep[:, None], drop], K[..., drop[:, None], keep], K[..., drop[:, None], drop]
+    return Kkk - Kkd @ np.linalg.pinv(Kdd, rcond=tol.STRUT_PINV_RCOND) @ Kdk
+
+
+@dataclass(frozen=True)
+class BodyModes:
+    """Every mode of the bodies with a mass at one operating point (the powertrain, a
+    subframe, the struts with a mass; massless struts condensed), and where each lives.
+
+    Attributes:
+        name: the operating point ('static' or the load case's name).
+        bodies: the bodies' names in the order of the unknowns (massless ones included: they
+            take no kinetic energy).
+        frequencies_Hz: every mode, ascending, Hz (6 per massive body).
+        body: per mode, the body with the largest share of its kinetic energy (the body it
+            lives on).
+        body_share_percent: (nbodies, nmodes) each body's share of each mode's kinetic
+            energy, % (columns sum to 100).
+        ked_percent: (6 nbodies, nmodes) the KED per coordinate (x y z rx ry rz of each body
+            in turn, at its reference point), % (columns sum to 100).
+        powertrain_modes: indices (into the modes) of the six reported as the powertrain's.
+    """
+
+    name: str
+    bodies: tuple[str, ...]
+    frequencies_Hz: tuple[float, ...]
+    body: tuple[str, ...]
+    body_share_percent: np.ndarray
+    ked_percent: np.ndarray
+    powertrain_modes: tuple[int, ...]
+
+
+def modes_with_bodies(names: list[str], K: np.ndarray, M: np.ndarray, crank_axis: np.ndarray | None = None,
+                      bodies: Sequence[str] | None = None) -> tuple[list[Modes], list[BodyModes]]:
+    """The modes of B operating points with every body that has a mass: the unknowns without
+    mass condensed statically (``condense_dofs``), then K phi = w^2 M phi on the rest (K (B,
+    n, n), M (B, n, n), SI).  The six modes with the largest share of kinetic energy in the
+    powertrain are its modes (reported as ``modes`` reports them: shapes at the CG, KED of the
+    powertrain's coordinates as a share of the mode's whole kinetic energy, the TRA from the
+    powertrain's part of the shapes and the condensed stiffness); every mode is in the
+    ``BodyModes`` (``bodies``: the names of the 6-blocks, default 'body<j>')."""
     K = np.asarray(K, dtype=float)
     M = np.broadcast_to(np.asarray(M, dtype=float), K.shape)
-    lam, vec, imag = eigen(K, M)
-    Mvec = M @ vec
-    total = np.einsum("bij,bij->bj", vec, Mvec)
-    pt_share = np.einsum("bij,bij->bj", vec[:, :NP], Mvec[:, :NP]) / total
+    n = K.shape[-1]
+    keep = np.flatnonzero(massive_dofs(M))
+    Kk, Mk = condense_dofs(K, keep), M[..., keep[:, None], keep]
+    lam, vec, imag = eigen(Kk, Mk)
+    full = np.zeros(K.shape[:-2] + (n, len(keep)))
+    full[..., keep, :] = vec  # the massless unknowns take no kinetic energy
+    Mvec = M @ full
+    total = np.einsum("bij,bij->bj", full, Mvec)
+    energy = full * Mvec / total[:, None, :]  # (B, n, m) per coordinate, fraction
+    per_body = energy.reshape(len(names), n // NP, NP, -1).sum(axis=2)  # (B, nb, m)
+    pt_share = per_body[:, 0]
     sel = np.sort(np.argsort(-pt_share, axis=-1, kind="stable")[:, :NP], axis=-1)  # (B, 6)
-    phi = np.take_along_axis(vec, sel[:, None, :], -1)  # (B, n, 6)
-    E = 100.0 * phi[:, :NP] * (M @ phi)[:, :NP] / np.einsum("bij,bij->bj", phi, M @ phi)[:, None, :]
+    phi = np.take_along_axis(full, sel[:, None, :], -1)  # (B, n, 6)
+    E = 100.0 * np.take_along_axis(energy, sel[:, None, :], -1)[:, :NP]
     f = frequencies_hz(np.take_along_axis(lam, sel, -1))
     Kc, Mc, phi_pt = condense(K), M[:, :NP, :NP], phi[:, :NP]
     shapes = shapes_field_units(phi_pt)
@@ -360,21 +414,81 @@ def modes_with_struts(names: list[str], K: np.ndarray, M: np.ndarray, strut_mass
     if crank_axis is not None:
         cranks = np.broadcast_to(np.asarray(crank_axis, dtype=float), (len(names), 3))
         tras = list(_torque_roll_axes(Kc, Mc, phi_pt, cranks))
-    pts, struts = [], []
+    labels = tuple(bodies) if bodies is not None else tuple(f"body{j}" for j in range(n // NP))
+    pts, every = [], []
     for b, name in enumerate(names):
-        rest = np.setdiff1d(np.arange(K.shape[-1]), sel[b])
         pts.append(Modes(name, bool(stable[b]), tuple(f[b].tolist()), shapes[b], E[b],
                          tuple(COORDINATES[i] for i in dom[b]), tuple(decoupling[b].tolist()), tras[b],
                          float(imag[b])))
-        struts.append(StrutModes(name, float(strut_mass), tuple(frequencies_hz(lam[b, rest]).tolist()),
-                                 tuple((100.0 * (1.0 - pt_share[b, sel[b]])).tolist())))
+        every.append(BodyModes(name, labels, tuple(frequencies_hz(lam[b]).tolist()),
+                               tuple(labels[i] for i in np.argmax(per_body[b], axis=0)), 100.0 * per_body[b],
+                               100.0 * energy[b], tuple(int(i) for i in sel[b])))
+    return pts, every
+
+
+def operating_body_modes(system: OperatingPoints, points: Sequence[str | None], *, dynamic: bool = True,
+                         strut_mass: float | None = None) -> list[BodyModes]:
+    """Every mode of the bodies with a mass of a ``SolvedSystem`` at each operating point
+    (``modes_with_bodies``; ``strut_mass``: kg for the struts the file leaves massless)."""
+    points = list(points)
+    M = np.array([system.mass_matrix(p, strut_mass) for p in points])
+    K = system.tangent_stiffnesses(points, dynamic=dynamic)
+    names = ["static" if p is None else p for p in points]
+    return modes_with_bodies(names, K, M, None, system.assembly.bodies)[1]
+
+
+MASSLESS_STRUT_LIMIT = 0.05  #: the massless struts' answer is said to differ beyond this relative difference
+
+
+def massless_strut_difference(system: OperatingPoints, points: Sequence[str | None], *,
+                              dynamic: bool = True) -> list[str]:
+    """Where the file gives a strut a mass: one line per operating point whose six powertrain
+    frequencies with the struts massless (condensed, the paper's struts) differ from those
+    with their mass by more than MASSLESS_STRUT_LIMIT (relative), naming the mode; [] when
+    no strut has a mass or none differs so much."""
+    model = system.model
+    if not any(s.mass is not None for s in model.struts) or system.assembly.strut != "generic":
+        return []
+    points = list(points)
+    K = system.tangent_stiffnesses(points, dynamic=dynamic)
+    names = ["static" if p is None else p for p in points]
+    heavy = modes(names, K, np.array([system.mass_matrix(p) for p in points]))
+    light = replace(model, struts=tuple(replace(s, mass=None, inertia=None) for s in model.struts))
+    M0 = np.array([mass_matrix(light, "generic", None if system.options.kinematics != "exact"
+                               else system.solution(p).reshape(-1, 6)[:, 3:]) for p in points])
+    bare = modes(names, K, M0)
+    out = []
+    for h, b in zip(heavy, bare):
+        rel = [abs(x - y) / abs(x) if x else 0.0 for x, y in zip(h.frequencies_Hz, b.frequencies_Hz)]
+        j = int(np.argmax(rel))
+        if rel[j] > MASSLESS_STRUT_LIMIT:
+            out.append(f"{h.name}: with the struts massless (the paper's model) mode {j + 1} would be at "
+                       f"{b.frequencies_Hz[j]:.3f} Hz instead of {h.frequencies_Hz[j]:.3f} Hz ({100 * rel[j]:.1f} % off, "
+                       f"beyond {100 * MASSLESS_STRUT_LIMIT:g} %): the struts' mass matters here")
+    return out
+
+
+def modes_with_struts(names: list[str], K: np.ndarray, M: np.ndarray, strut_mass: float,
+                      crank_axis: np.ndarray | None = None) -> tuple[list[Modes], list[StrutModes]]:
+    """The modes of B operating points with massive struts: ``modes_with_bodies`` (K (B, n,
+    n) tangent stiffnesses, M (B, n, n) with the struts' mass, SI); the modes that are not the
+    powertrain's six are the struts' own (and a subframe's), with the share of every
+    powertrain mode's kinetic energy outside the powertrain."""
+    pts, every = modes_with_bodies(names, K, M, crank_axis)
+    struts = []
+    for name, e in zip(names, every):
+        sel = list(e.powertrain_modes)
+        rest = [i for i in range(len(e.frequencies_Hz)) if i not in sel]
+        struts.append(StrutModes(name, float(strut_mass), tuple(e.frequencies_Hz[i] for i in rest),
+                                 tuple(float(100.0 - e.body_share_percent[0, i]) for i in sel)))
     return pts, struts
 
 
 def operating_modes_with_struts(system: OperatingPoints, points: Sequence[str | None], strut_mass: float, *,
                                 dynamic: bool = True) -> tuple[list[Modes], list[StrutModes]]:
-    """``operating_modes`` with every strut a rod of ``strut_mass`` kg (``strut_mass_matrix``,
-    ``modes_with_struts``): the powertrain's six modes and the struts' own, per point."""
+    """``operating_modes`` with every strut the file leaves massless a rod of ``strut_mass`` kg
+    (``strut_mass_matrix``, ``modes_with_struts``): the powertrain's six modes and the others
+    (the struts' own, a subframe's), per point."""
     points = list(points)
     M = np.array([strut_mass_matrix(system, p, strut_mass) for p in points])
     K = system.tangent_stiffnesses(points, dynamic=dynamic)

@@ -19,6 +19,7 @@ from pms_analytic.model.dynamic import DynamicLaw
 from pms_analytic.model.errors import ModelError  # noqa: F401  (re-exported: the error of every user mistake)
 from pms_analytic.model.options import CHOICES
 from pms_analytic.model.requirements import Requirement
+from pms_analytic.model.rotations import expmap
 
 STRUT_MODELS = CHOICES["strut"]  #: the strut models (defined in options)
 ROTATIONAL_SETS = CHOICES["rotational"]  #: the rotational sets (defined in options)
@@ -336,6 +337,45 @@ def gravity_load(model: Model, strut: str = "generic", gravity: float | None = N
 def has_massive_bodies(model: Model) -> bool:
     """Whether a body other than the powertrain carries a weight in the statics (a [[body]])."""
     return bool(model.bodies)
+
+
+def mass_matrix(model: Model, strut: str = "generic", rotations: np.ndarray | None = None,
+                strut_mass: float | None = None, powertrain_mass: float | None = None,
+                powertrain_inertia: np.ndarray | None = None) -> np.ndarray:
+    """M (n, n), SI (kg, kg m^2): per moving body blkdiag(m I3, R I R^T) at its reference
+    point (its CG; a strut's centre), in the order of the unknowns: the powertrain, each strut
+    (generic; its own mass and inertia where the file gives them, else a rod of
+    ``strut_mass`` kg, else massless: zero blocks), each [[body]].  ``rotations`` (nb, 3):
+    each body's rotation vector at the operating point (exact kinematics), or None (the
+    reference axes).  ``powertrain_mass`` / ``powertrain_inertia``: a design's (default the
+    model's).  ModelError naming the missing inertia (the powertrain's or a body's)."""
+    src = model.source or model.name
+    pt = model.powertrain
+    inertia = pt.inertia if powertrain_inertia is None else powertrain_inertia
+    if inertia is None:
+        raise ModelError(f"{src}: powertrain.inertia: not given; the mass matrix (modes, dynamics) needs it")
+    blocks: list[tuple[float, np.ndarray]] = [(pt.mass if powertrain_mass is None else powertrain_mass,
+                                               np.asarray(inertia, dtype=float))]
+    if strut == "generic":
+        for s in model.struts:
+            if s.mass is not None:
+                blocks.append((s.mass, s.inertia_tensor))  # type: ignore[arg-type]
+            elif strut_mass is not None:
+                blocks.append((strut_mass, strut_inertia(strut_mass, s.mount1.position, s.mount2.position)))
+            else:
+                blocks.append((0.0, np.zeros((3, 3))))
+    for b in model.bodies:
+        if b.inertia is None:
+            raise ModelError(f"{src}: body '{b.name}' inertia: not given; the mass matrix (modes, dynamics) needs "
+                             "every body's inertia")
+        blocks.append((b.mass, np.asarray(b.inertia, dtype=float)))
+    n = 6 * len(blocks)
+    M = np.zeros((n, n))
+    for j, (m, I) in enumerate(blocks):
+        R = expmap(np.asarray(rotations[j], dtype=float)) if rotations is not None else np.eye(3)
+        M[6 * j:6 * j + 3, 6 * j:6 * j + 3] = m * np.eye(3)
+        M[6 * j + 3:6 * j + 6, 6 * j + 3:6 * j + 6] = R @ I @ R.T
+    return M
 
 
 def strut_inertia(mass: float, p1: np.ndarray, p2: np.ndarray) -> np.ndarray:

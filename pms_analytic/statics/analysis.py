@@ -25,7 +25,7 @@ from pms_analytic.statics.assembly import Assembly, StaticState, assemble, check
 from pms_analytic.statics.batch import KINEMATICS, RowSolution, solve_rows, stiffness_at
 from pms_analytic.model.design import unedited
 from pms_analytic.statics.paper import Kinematics
-from pms_analytic.model.model import LoadCase, Model, ModelError
+from pms_analytic.model.model import LoadCase, Model, mass_matrix as body_mass_matrix
 from pms_analytic.model.options import KinematicsName, Method, Options, RotationalSet, StrutModel
 from pms_analytic.model.results import CaseResult, ModelResult, MountStates, StaticResult, body_poses, cg_result, mount_results
 from pms_analytic.model.rotations import expmap
@@ -146,20 +146,17 @@ class SolvedSystem(ModelResult):
             return np.eye(3)
         return expmap(self.solution(case)[3:6])
 
-    def mass_matrix(self, case: str | None = None) -> np.ndarray:
-        """M (n, n), SI (kg, kg m^2): blkdiag(m I3, I_cg) of the powertrain at its CG in PCS
-        axes, the inertia turned with the powertrain at the operating point of ``case`` in
-        exact kinematics (R I R^T); the struts are massless (their blocks are zero).
-        ModelError naming powertrain.inertia when the model has no inertia."""
-        pt = self.model.powertrain
-        if pt.inertia is None:
-            raise ModelError(f"{self.model.source or self.model.name}: powertrain.inertia: not given; the mass "
-                             "matrix (modes, dynamics) needs it")
-        R = self.operating_pose(case)
-        M = np.zeros((self.assembly.n, self.assembly.n))
-        M[:3, :3] = pt.mass * np.eye(3)
-        M[3:6, 3:6] = R @ pt.inertia @ R.T
-        return M
+    def mass_matrix(self, case: str | None = None, strut_mass: float | None = None) -> np.ndarray:
+        """M (n, n), SI (kg, kg m^2): blkdiag(m I3, I) of every moving body at its reference
+        point (``model.mass_matrix``: the powertrain at its CG in PCS axes, each [[body]] at
+        its CG, each strut with the mass and inertia the file gives it, or a rod of
+        ``strut_mass`` kg, else massless: zero blocks), each inertia turned with its body at
+        the operating point of ``case`` in exact kinematics (R I R^T).  ModelError naming the
+        missing inertia when the model has none."""
+        rotations = None
+        if self.options.kinematics == "exact":
+            rotations = self.solution(case).reshape(-1, 6)[:, 3:]
+        return body_mass_matrix(self.model, self.assembly.strut, rotations, strut_mass)
 
 
 def analyse(model: Model, cases: Sequence[str] | None = None, *, options: Options | None = None,

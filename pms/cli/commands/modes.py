@@ -28,9 +28,11 @@ from collections.abc import Sequence
 
 from pms.cli.arguments import add_model, add_option, options_from, strut_mass
 from pms.files import emit, model_inputs, write_output
+from pms.cli.formats.body_modes import body_modes_dict, body_modes_lines
 from pms.cli.formats.modes import extras_dict, modes_csv, modes_dict, modes_text, plot_shapes
 from pms_analytic.linear.modal_energy import mode_extras
-from pms_analytic.linear.modes import operating_modes, operating_modes_with_struts
+from pms_analytic.linear.modes import (massless_strut_difference, operating_body_modes, operating_modes,
+                                       operating_modes_with_struts)
 from pms_analytic.model.model import ModelError
 from pms_analytic.model.options import Options
 from pms_analytic.model.reader import read_model
@@ -107,12 +109,18 @@ def cmd_modes(args: argparse.Namespace) -> int:
 
         check = check_printed(system, args.strut_mass, dynamic, points, struts)
     extra = mode_extras(system, names, points, dynamic, args.strut_mass is None, not args.constant_factor)
+    model = system.model
+    several = bool(model.bodies) or any(s.mass is not None for s in model.struts) or args.strut_mass is not None
+    every = operating_body_modes(system, names, dynamic=dynamic, strut_mass=args.strut_mass) if several else []
+    notes = massless_strut_difference(system, names, dynamic=dynamic)
     if args.format == "json":
-        text = json.dumps({**modes_dict(system, points, dynamic, struts, check), **extras_dict(extra)}, indent=2) + "\n"
+        text = json.dumps({**modes_dict(system, points, dynamic, struts, check), **extras_dict(extra),
+                           **(body_modes_dict(every, notes) if several else {})}, indent=2) + "\n"
     elif args.format == "csv":
         text = modes_csv(points, check)
     else:
-        text = modes_text(system, points, dynamic, struts, check, extra)
+        text = modes_text(system, points, dynamic, struts, check, extra) + "\n".join(
+            [""] + body_modes_lines(every, notes) if several else [])
     if args.plot:
         write_output(args.plot, plot_shapes(system, points), inputs=model_inputs(args.model) + ([args.output] if args.output else []))
         print(f"pms modes: mode shapes of {', '.join(m.name for m in points)} written to {args.plot}", file=sys.stderr)
