@@ -15,8 +15,10 @@ loaded point K need not be symmetric (the load keeps its world directions).
 
 Modes (``modes_of``).  ``massless``: the strut dofs are condensed statically,
 K = Kpp - Kps Kss^+ Ksp (pseudo-inverse: a strut roll that nothing holds carries nothing),
-with the powertrain's 6 x 6 block of M; otherwise K phi = w^2 M phi on all nv dofs with the
-struts' own mass (the MJCF's strut bodies).  The shapes are returned in world axes: with
+with the kept dofs' block of M (the powertrain's, first, and a subframe's: a [[body]] keeps
+its mass; so does a strut whose mass the model gives, when the caller names only the others);
+otherwise K phi = w^2 M phi on all nv dofs with the struts' own mass (the MJCF's strut
+bodies).  The shapes are returned in world axes: with
 T = blkdiag(I, R_b) per body (R_b the body's rotation), phi_world = T phi and
 M_world = T M T^T, K_world = T K T^T, the congruence that leaves the frequencies unchanged;
 so the powertrain's shapes and kinetic energy distribution are in the PCS axes of the
@@ -37,6 +39,7 @@ Nothing here uses pms_analytic's kinematics or modes (see ``pms.layers``).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -64,6 +67,8 @@ class MjLinearization:
         rotations: (nb, 3, 3) each moving body's rotation (body to world) at the pose.
         dof_adr: first dof of each moving body (powertrain first).
         load: (force N, moment N m) applied at the CG, world axes.
+        strut_bodies: indices (into ``dof_adr``) of the strut bodies: the dofs a massless
+            reading condenses (a subframe keeps its mass).
     """
 
     qpos: np.ndarray
@@ -73,6 +78,7 @@ class MjLinearization:
     rotations: np.ndarray
     dof_adr: tuple[int, ...]
     load: tuple[tuple[float, ...], tuple[float, ...]]
+    strut_bodies: tuple[int, ...] = ()
 
     def to_world(self) -> np.ndarray:
         """T (nv, nv) = blkdiag(I3, R_b) per body: qvel space to world axes (x_world = T x)."""
@@ -89,7 +95,7 @@ class MjModes:
 
     Attributes:
         massless: the strut dofs were condensed (their mass ignored).
-        lam: (k,) w^2 ascending, rad^2/s^2 (k = 6 when massless, nv otherwise).
+        lam: (k,) w^2 ascending, rad^2/s^2 (k = 6 when massless without a subframe, nv otherwise).
         frequencies_hz: (k,) f = sign(w^2) sqrt(|w^2|) / 2 pi, Hz.
         shapes: (n, k) mode shapes as columns, world axes, SI (n = 6 when massless, nv).
         mass: (n, n) the mass matrix in world axes (M_world = T M T^T).
@@ -110,7 +116,7 @@ class MjModes:
 
     def powertrain_modes(self) -> np.ndarray:
         """Indices of the six modes with the largest powertrain share, ascending in frequency."""
-        if self.massless:
+        if self.massless and len(self.lam) == 6:
             return np.arange(6)
         return np.sort(np.argsort(-self.powertrain_share, kind="stable")[:6])
 
@@ -161,7 +167,7 @@ def linearize_at(system: MjSystem, qpos: np.ndarray | None = None, load=None, h:
         mujoco.mj_fullM(m, d, M)
     rotations = np.array([d.xmat[b].reshape(3, 3) for b in system.body_ids])
     return MjLinearization(q0, K, M, residual, rotations, tuple(system.dof_adr),
-                           (tuple(load[0]), tuple(load[1])))
+                           (tuple(load[0]), tuple(load[1])), tuple(system.strut_bodies))
 
 
 def condense(K: np.ndarray, keep: np.ndarray) -> np.ndarray:
@@ -191,19 +197,26 @@ def frequencies_hz(lam: np.ndarray) -> np.ndarray:
     return np.sign(lam) * np.sqrt(np.abs(lam)) / (2.0 * math.pi)
 
 
-def modes_of(lin: MjLinearization, massless: bool = True) -> MjModes:
+def modes_of(lin: MjLinearization, massless: bool = True, condensed: Sequence[int] | None = None) -> MjModes:
     """The modes of ``lin`` in world axes (see the module docstring): the strut dofs condensed
-    (``massless``) or kept with their mass."""
+    (``massless``; the powertrain's and a subframe's dofs kept, the powertrain's first) or kept
+    with their mass.  ``condensed``: the strut bodies (indices into ``lin.dof_adr``) that
+    ``massless`` condenses (default every strut body; a strut left out keeps its mass)."""
     T = lin.to_world()
     Kw = T @ lin.stiffness @ T.T
     Mw = T @ lin.mass @ T.T
     pt = np.arange(lin.dof_adr[0], lin.dof_adr[0] + 6)
     if massless:
-        K, M = condense(Kw, pt), Mw[np.ix_(pt, pt)]
+        bodies = lin.strut_bodies if condensed is None else tuple(condensed)
+        struts = [d for b in bodies for d in range(lin.dof_adr[b], lin.dof_adr[b] + 6)]
+        others = [d for d in range(Kw.shape[0]) if d not in struts and d not in pt]
+        keep = np.concatenate([pt, np.array(others, dtype=int)])  # the powertrain's rows first
+        K, M = condense(Kw, keep), Mw[np.ix_(keep, keep)]
+        pt = np.arange(6)
     else:
         K, M = Kw, Mw
     lam, phi, imag = eigen(K, M)
-    if massless:
+    if massless and len(lam) == 6:
         share = np.ones(len(lam))
     else:
         total = np.einsum("ij,ij->j", phi, M @ phi)
@@ -215,7 +228,7 @@ def modes_of(lin: MjLinearization, massless: bool = True) -> MjModes:
 def powertrain_shape(modes: MjModes, lin: MjLinearization, j: int) -> np.ndarray:
     """The powertrain's six components (world axes, SI) of mode ``j``."""
     if modes.massless:
-        return modes.shapes[:, j].copy()
+        return modes.shapes[:6, j].copy()
     a = lin.dof_adr[0]
     return modes.shapes[a:a + 6, j].copy()
 

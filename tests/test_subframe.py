@@ -288,3 +288,85 @@ def test_mujoco_has_the_subframe_as_a_body_and_the_crosscheck_agrees():
     closed = -500e3 * (1 / ka + 1 / kb)  # mm: the series pair under the load case
     assert cc.exact_result.cases[0].cg_translation_mm[2] == pytest.approx(closed, rel=1e-9)
     assert cc.cases[0].newton_cg[0][2] == pytest.approx(closed, rel=1e-9)
+
+
+def test_frf_keeps_a_strut_mass_and_says_where_the_massless_answer_differs():
+    """pms frf keeps a strut with a mass as a body: the x response of the strut model is the
+    two-body closed form; the massless answer is said to differ where it does by > 5 %."""
+    from pms_analytic.linear.excitation import band, force_excitation
+    from pms_analytic.linear.frf_run import run_frf
+
+    system = analyse(strut_model(25.0, ka=300.0, kb=100.0), [])
+    run = run_frf(system, None, force_excitation([1.0, 0, 0], band(np.linspace(1.0, 40.0, 40))))
+    assert run.notes and all("struts massless" in n for n in run.notes)
+    quiet = run_frf(system, None, force_excitation([1.0, 0, 0], band([0.1, 0.2])))
+    assert quiet.notes == ()
+    # undamped struts, default-damped mounts: check the closed form with the damping off
+    lin = replace(run.lin, C=0 * run.lin.C, H=0 * run.lin.H)
+    f = np.array([2.0, 9.0, 30.0])
+    w = 2 * np.pi * f
+    x = solve(lin, f, np.array([1.0, 0, 0, 0, 0, 0])).x
+    k0, ka, kb, m1, ms = 100e3, 300e3, 100e3, 100.0, 25.0
+    det = (k0 + ka - m1 * w ** 2) * (ka + kb - ms * w ** 2) - ka ** 2
+    np.testing.assert_allclose(x[:, 0].real, (ka + kb - ms * w ** 2) / det, rtol=1e-9)
+
+
+def test_a_subframe_the_mounts_do_not_hold_is_named_as_the_mechanism():
+    """Bushings and mounts vertical only, the powertrain held sideways by a mount of its own:
+    the subframe turns freely about Zp (and slides in x, y); the error names it, both kinematics."""
+    loose = (two_mass_text().replace(ALL, "").replace(ROT, "")
+             .replace("translational.u = { linear = 900.0 }\ntranslational.v = { linear = 900.0 }\n", ""))
+    loose += ("\n[[mount]]\nname = 'side'\nposition = [0, 0, 100]\ntranslational.u = { linear = 100 }\n"
+              f"translational.v = {{ linear = 100 }}\n{ROT}")
+    for kinematics in ("paper", "exact"):
+        with pytest.raises(ModelError) as e:
+            analyse(parse_model(loose, "x.toml"), kinematics=kinematics)
+        assert str(e.value) == ("x.toml: mount: body 'subframe' is a mechanism: no mount resists its rotation about "
+                                "Zp (the static stiffness matrix is singular)")
+
+
+def test_mujoco_modes_check_covers_the_subframe_and_a_strut_with_its_own_mass():
+    """MuJoCo's linearisation keeps the subframe (and a strut the file gives a mass), condensing
+    only the massless struts: its twelve modes agree with the analytic ones within MODES_REL,
+    the subframe's vertical mode among them at the two-mass closed form."""
+    pytest.importorskip("mujoco")
+    from pms.checks.modes import modes_crosscheck
+    from pms_analytic.model import tolerances as tol
+
+    check = modes_crosscheck(parse_model(two_mass_text(), "sub.toml"))
+    lam, _ = two_mass_vertical(K1, K2)
+    high = np.sqrt(lam[1]) / (2 * np.pi)  # the subframe's vertical mode, Hz
+    for p in check.points:
+        assert p.agree and len(p.mujoco_hz) == 6 and len(p.mujoco_strut_hz) == 6 and len(p.exact_other_hz) == 6
+        assert max(p.relative + p.strut_relative) <= tol.MODES_REL
+        assert np.min(np.abs(np.array(p.mujoco_strut_hz) - high)) < 1e-6 * high
+    # the strut of 25 kg (its own mass in the file) is kept on both sides, not condensed
+    heavy = modes_crosscheck(strut_model(25.0, ka=300.0, kb=100.0))
+    p = heavy.points[0]
+    assert p.agree and len(p.mujoco_strut_hz) == 6 and max(p.relative + p.strut_relative) <= tol.MODES_REL
+    ms, k0, ka, kb = 25.0, 100e3, 300e3, 100e3
+    K = np.array([[k0 + ka, -ka], [-ka, ka + kb]])
+    low = np.sqrt(np.sort(np.linalg.eigvals(np.linalg.solve(np.diag([100.0, ms]), K)).real)[0]) / (2 * np.pi)
+    assert np.min(np.abs(np.array(p.mujoco_hz) - low)) < 1e-6 * low  # the two-body x mode, not the massless one
+
+
+def test_mujoco_frequency_response_check_reaches_the_subframe_modes():
+    """The frf check of the two-mass model (default damping) forces MuJoCo at half the lowest
+    mode, the one the load moves most and twice the highest of all twelve (the subframe's):
+    every amplitude, the bushings' forces into the body among them, within FRF_REL."""
+    pytest.importorskip("mujoco")
+    from pms.checks.frf import frf_crosscheck
+    from pms_analytic.model import tolerances as tol
+    from pms_analytic.model.options import Options
+
+    model = parse_model(two_mass_text().replace(UNDAMPED, ""), "sub.toml")
+    every = operating_body_modes(analyse(model, [], kinematics="exact"), [None], dynamic=True)[0].frequencies_Hz
+    check = frf_crosscheck(model, Options(), np.array([0.2, 0.1, 1.0, 0.01, 0.02, 0.0]))
+    assert [r.role for r in check.rows] == ["below the modes", "near mode 3", "above the modes"]
+    assert check.rows[0].frequency_Hz == pytest.approx(0.5 * every[0], rel=1e-12)
+    assert check.rows[2].frequency_Hz == pytest.approx(2.0 * every[-1], rel=1e-12) and every[-1] > 100.0
+    assert check.strut_mass == 0.0  # no strut: nothing is given MuJoCo's strut mass
+    for r in check.rows:
+        assert r.agree and r.mujoco.settled and max(r.differences.values()) <= tol.FRF_REL
+        assert any(q.startswith("b") for q in r.differences)  # the bushings are compared
+    assert check.all_agree

@@ -16,7 +16,7 @@ import numpy as np
 
 from pms_analytic.linear.frf import STRUCTURAL, Linearisation, linearise, solve
 from pms_analytic.linear.frf_run import FrfRun, cg_response, need_inertia
-from pms_analytic.linear.modes import operating_modes
+from pms_analytic.linear.modes import operating_body_modes
 from pms_analytic.model import tolerances as tol
 from pms_analytic.model.model import Model, ModelError
 from pms_analytic.model.options import Options
@@ -96,14 +96,15 @@ class FrfCrosscheck:
 
 def check_frequencies(modes_hz: Sequence[float], lin: Linearisation, direction: np.ndarray) -> list[tuple[float, str]]:
     """Three frequencies: half the lowest mode, the mode at which ``direction`` moves the CG
-    most (mm and deg), twice the highest mode."""
+    most (mm and deg), twice the highest mode (``modes_hz``: ascending, every body's: the
+    powertrain's six, a subframe's)."""
     f = np.array([m for m in modes_hz if m > 0])
     if not f.size:
         raise ModelError("cross-check: no mode with a positive frequency (an unstable operating point)")
     r = solve(lin, f, direction)
     size = np.linalg.norm(np.abs(cg_response(r)), axis=1)
     k = int(np.argmax(size))
-    return [(0.5 * float(f.min()), "below the modes"), (float(f[k]), f"near mode {k + 1 + (6 - f.size)}"),
+    return [(0.5 * float(f.min()), "below the modes"), (float(f[k]), f"near mode {k + 1 + (len(modes_hz) - f.size)}"),
             (2.0 * float(f.max()), "above the modes")]
 
 
@@ -168,7 +169,7 @@ def frf_crosscheck(model: Model, options: Options, direction: np.ndarray, case: 
     if case and not system.case(case).converged:
         raise ModelError(f"{model.source}: load case '{case}': the equilibrium did not converge")
     mj = build_system(model, strut=exact.strut, rotational=exact.rotational, strut_mass=exact.strut_mass)
-    has_struts = system.assembly.n > 6
+    has_struts = bool(system.assembly.strut_names)  # strut bodies (a subframe is not one)
     # MuJoCo carries no frequency-dependent law yet: both sides use tangent x dynamic_factor there
     lin_mass = linearise(system, case, dynamic=dynamic, strut_mass=mj.strut_mass if has_struts else None,
                          frequency_dependent=False)
@@ -184,7 +185,8 @@ def frf_crosscheck(model: Model, options: Options, direction: np.ndarray, case: 
                 eta[c, 3 * g:3 * g + 3] = d.loss_factor[3 * g:3 * g + 3]
     structural = bool(np.isfinite(eta).any())
     if frequencies is None:
-        modes_hz = operating_modes(system, [case], dynamic=dynamic)[0].frequencies_Hz
+        # every body's modes with its own mass (a subframe's too), the struts without one massless
+        modes_hz = operating_body_modes(system, [case], dynamic=dynamic)[0].frequencies_Hz
         chosen = check_frequencies(modes_hz, lin_mass, direction)
     else:
         chosen = [(float(f[0]), str(f[1])) if isinstance(f, tuple) else (float(f), "given") for f in frequencies]
@@ -262,7 +264,8 @@ def checked_said(check: FrfCrosscheck) -> str:
             + (", the mounts' dynamic_factor on both sides (MuJoCo's slopes scaled by it about its operating "
                "deflections)" if check.dynamic else ", no dynamic factor")
             + (f", struts of MuJoCo's mass {check.strut_mass:.4g} kg on both sides (MuJoCo's struts need a mass; "
-               "the printed ones are massless)" if check.strut_mass else "")
+               "the printed ones are massless, a strut the model gives a mass excepted: it has its own everywhere)"
+               if check.strut_mass else "")
             + (", loss factors as viscous eta k / w" if check.structural else "")
             + ("; the frequency-dependent mounts (tables, hydraulic, maxwell) as tangent x dynamic_factor with their "
                "loss factor or damping on both sides: MuJoCo does not carry those laws yet" if check.constant_factor

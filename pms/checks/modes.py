@@ -15,8 +15,10 @@ What is compared is the configuration of the printed table, as far as MuJoCo can
   (``pms_mujoco.forces.scaled_slopes``) before it linearises, so both sides carry the
   mounts' ``dynamic_factor`` (or neither, ``dynamic=False``);
 - strut mass: massless struts (the default) are condensed on both sides (MuJoCo's strut dofs
-  condensed, their mass ignored); with a strut mass both sides keep the struts' mass and
-  inertia (``model.strut_inertia``) and the struts' own modes are compared too.
+  condensed, their mass ignored); a strut whose ``mass`` the model gives keeps it on both
+  sides, and a [[body]] (a subframe) always keeps its own; with a strut mass both sides keep
+  the struts' mass and inertia (``model.strut_inertia``) and the struts' own modes are
+  compared too.
 
 Required: every frequency to ``tolerances.MODES_REL`` relative.  An exact equilibrium that is
 ill-posed (no rotational stiffness at a strut) is reported, not required to agree; nor is a
@@ -39,7 +41,14 @@ import numpy as np
 from pms_analytic.model import tolerances as tol
 from pms_analytic.statics.analysis import STATIC, SolvedSystem, analyse
 from pms_analytic.model.model import Model
-from pms_analytic.linear.modes import Modes, StrutModes, has_dynamic_factor, operating_modes, operating_modes_with_struts
+from pms_analytic.linear.modes import (
+    Modes,
+    StrutModes,
+    has_dynamic_factor,
+    operating_body_modes,
+    operating_modes,
+    operating_modes_with_struts,
+)
 from pms_analytic.model.options import Options
 from pms_analytic.model.output import num, text_table
 
@@ -56,7 +65,9 @@ class PointCheck:
         mujoco_strut_hz: MuJoCo's strut modes, Hz (empty when massless).
         mujoco_ked: (6, 6) MuJoCo's KED, % (rows x y z rx ry rz in PCS axes, columns modes).
         relative: per powertrain mode |f_MuJoCo / f_exact - 1|.
-        strut_relative: the same for the strut modes (empty when massless).
+        strut_relative: the same for the strut modes (with the struts massless: for the modes
+            of the bodies that keep a mass, a subframe or a strut the model gives a mass;
+            empty when there is none).
         ked_difference: largest |KED_MuJoCo - KED_exact|, percentage points.
         mass_difference: largest |M_MuJoCo - M_exact| of the powertrain's block in PCS axes
             (MuJoCo's, turned from its body-frame rotations: T M T^T), relative to its largest
@@ -65,6 +76,9 @@ class PointCheck:
         mujoco_converged: MuJoCo's static solve converged.
         ill_posed: the exact equilibrium is not unique (no agreement required).
         agree: every frequency within MODES_REL (None when ill-posed).
+        exact_other_hz: with the struts massless, the analytic modes that are not the
+            powertrain's six (a subframe's, a strut's the model gives a mass), Hz; empty
+            otherwise (the strut modes are then ``exact_struts``).
     """
 
     name: str
@@ -81,6 +95,7 @@ class PointCheck:
     mujoco_converged: bool
     ill_posed: bool
     agree: bool | None
+    exact_other_hz: tuple[float, ...] = ()
 
     @property
     def max_relative(self) -> float:
@@ -182,6 +197,14 @@ def _ked(shapes: np.ndarray, M: np.ndarray) -> np.ndarray:
     return 100.0 * (shapes * Mphi)[:6] / np.einsum("ij,ij->j", shapes, Mphi)[None, :]
 
 
+def massless_strut_bodies(model: Model, mj) -> tuple[int, ...]:
+    """The strut bodies of the MuJoCo system ``mj`` (indices into its moving bodies) whose strut
+    the model leaves massless: the ones a massless reading condenses (a strut given a ``mass``
+    keeps it on both sides, as the analytic modes do)."""
+    given = {s.name for s in model.struts if s.mass is not None}
+    return tuple(b for b in mj.strut_bodies if mj.body_labels[b] not in given)
+
+
 def check_point(exact: SolvedSystem, mj, name: str, exact_modes: Modes, exact_struts: StrutModes | None,
                 ill_posed: bool, converged: bool, factors: np.ndarray | None = None) -> PointCheck:
     """Compare ``exact_modes`` (and ``exact_struts``) of ``exact`` at ``name`` with MuJoCo's
@@ -191,15 +214,21 @@ def check_point(exact: SolvedSystem, mj, name: str, exact_modes: Modes, exact_st
 
     static, lin = mujoco_point(mj, name, factors)
     massless = exact_struts is None
-    mm = modes_of(lin, massless=massless)
+    mm = modes_of(lin, massless=massless, condensed=massless_strut_bodies(exact.model, mj))
     pt, rest = mm.powertrain_modes(), mm.strut_modes()
     f_mj = mm.frequencies_hz[pt]
     rel = np.abs(f_mj / np.array(exact_modes.frequencies_Hz) - 1.0)
     s_mj = mm.frequencies_hz[rest]
-    if exact_struts is None or not len(s_mj):
-        s_rel = np.zeros(0)
-    else:
+    other: tuple[float, ...] = ()
+    if exact_struts is None and len(s_mj):  # a subframe, a strut with the model's mass: their modes too
+        every = operating_body_modes(exact, [None if name == STATIC else name], dynamic=factors is not None)[0]
+        other = tuple(f for i, f in enumerate(every.frequencies_Hz) if i not in every.powertrain_modes)
+    if exact_struts is not None and len(s_mj):
         s_rel = np.abs(s_mj / np.array(exact_struts.frequencies_Hz) - 1.0)
+    elif other and len(other) == len(s_mj):
+        s_rel = np.abs(s_mj / np.array(other) - 1.0)
+    else:
+        s_rel = np.full(len(s_mj), np.inf) if len(s_mj) else np.zeros(0)  # MuJoCo has modes the analytic side has not
     ked = _ked(mm.shapes[:, pt], mm.mass)
     a = lin.dof_adr[0]
     T = lin.to_world()
@@ -210,7 +239,7 @@ def check_point(exact: SolvedSystem, mj, name: str, exact_modes: Modes, exact_st
     return PointCheck(name, exact_modes, exact_struts, tuple(f_mj.tolist()), tuple(s_mj.tolist()), ked,
                       tuple(rel.tolist()), tuple(s_rel.tolist()), float(np.abs(ked - exact_modes.ked_percent).max()),
                       float(np.abs(m_mj - m_an).max() / np.abs(m_an).max()), float(static.max_residual),
-                      bool(static.converged), ill_posed, None if ill_posed else ok)
+                      bool(static.converged), ill_posed, None if ill_posed else ok, other)
 
 
 def check_solved(exact: SolvedSystem, mj, strut_mass: float | None = None, *, dynamic: bool = False,
@@ -303,7 +332,8 @@ def check_dict(check: ModesCheck) -> dict[str, Any]:
                                   "exact_frequencies_Hz": list(p.exact.frequencies_Hz),
                                   "mujoco_frequencies_Hz": list(p.mujoco_hz),
                                   "relative_difference": list(p.relative),
-                                  "exact_strut_modes_Hz": list(p.exact_struts.frequencies_Hz) if p.exact_struts else [],
+                                  "exact_strut_modes_Hz": (list(p.exact_struts.frequencies_Hz) if p.exact_struts
+                                                           else list(p.exact_other_hz)),
                                   "mujoco_strut_modes_Hz": list(p.mujoco_strut_hz),
                                   "strut_relative_difference": list(p.strut_relative),
                                   "ked_difference_points": p.ked_difference,
@@ -311,11 +341,17 @@ def check_dict(check: ModesCheck) -> dict[str, Any]:
                                   "mujoco_converged": p.mujoco_converged} for p in check.points]}
 
 
+def _mass_said(check: ModesCheck) -> str:
+    """The struts' mass in the check, in words."""
+    if check.strut_mass_kg is None:
+        return "struts massless unless the model gives them a mass (MuJoCo's other strut dofs condensed)"
+    return f"struts {check.strut_mass_kg:g} kg on both sides"
+
+
 def check_said(check: ModesCheck) -> str:
     """In words, what the MuJoCo check compared (the line above the main table)."""
     dyn = "with the mounts' dynamic_factor on both sides" if check.dynamic else "static tangent stiffness"
-    mass = ("struts massless (MuJoCo's strut dofs condensed)" if check.strut_mass_kg is None
-            else f"struts {check.strut_mass_kg:g} kg on both sides")
+    mass = _mass_said(check)
     if check.printed_checked:
         return f"MuJoCo check (at the end): these frequencies themselves (exact kinematics, {dyn}, {mass})"
     r, name, mode = check.printed_difference()
@@ -328,8 +364,7 @@ def check_text(check: ModesCheck) -> list[str]:
     """The MuJoCo check as text lines: per operating point and mode, the exact and MuJoCo
     frequencies and their relative difference (and the printed paper-kinematics frequency
     beside them when that is not the one checked), then the verdict."""
-    mass = ("struts massless (MuJoCo's strut dofs condensed)" if check.strut_mass_kg is None
-            else f"struts {check.strut_mass_kg:g} kg on both sides")
+    mass = _mass_said(check)
     dyn = ("the mounts' dynamic_factor on both sides (MuJoCo's slopes scaled by it about its own operating "
            "deflections)" if check.dynamic else "static tangent stiffness on both sides")
     what = ("the printed frequencies" if check.printed_checked else
@@ -357,6 +392,11 @@ def check_text(check: ModesCheck) -> list[str]:
             lines.append(f"{p.name}: strut modes, exact {', '.join(num(f, 1) for f in p.exact_struts.frequencies_Hz)} "
                          f"Hz; MuJoCo {', '.join(num(f, 1) for f in p.mujoco_strut_hz)} Hz; largest relative "
                          f"difference {max(p.strut_relative):.1e}")
+        elif p.exact_other_hz or p.mujoco_strut_hz:
+            lines.append(f"{p.name}: the other bodies' modes (a subframe's, the struts' with the model's mass), exact "
+                         f"{', '.join(num(f, 1) for f in p.exact_other_hz)} Hz; MuJoCo "
+                         f"{', '.join(num(f, 1) for f in p.mujoco_strut_hz)} Hz; largest relative difference "
+                         f"{max(p.strut_relative, default=0.0):.1e}")
     n = sum(1 for p in check.points if p.agree is not None)
     counted = f"{len(check.points)} operating point{'' if len(check.points) == 1 else 's'}, {n} compared: "
     if not n:

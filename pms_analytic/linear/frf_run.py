@@ -6,7 +6,7 @@ read off it: the transmissibility, each mount's peak force, the damping used.  S
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -19,7 +19,7 @@ from pms_analytic.linear.frf import (
     linearise,
     solve,
 )
-from pms_analytic.linear.modes import operating_modes
+from pms_analytic.linear.modes import MASSLESS_STRUT_LIMIT, massless_strut_mass_matrix, operating_modes
 from pms_analytic.model import units
 from pms_analytic.model.model import Model, ModelError
 from pms_analytic.statics.analysis import SolvedSystem
@@ -35,8 +35,10 @@ class FrfRun:
         excitation: the load.
         lin: the linearisation.
         response: the response.
-        modes_Hz: the six undamped mode frequencies at the point (struts condensed).
+        modes_Hz: the six undamped mode frequencies at the point (the powertrain's; massless
+            struts condensed).
         stable: the operating point's tangent stiffness has no negative eigenvalue.
+        notes: what the output must say besides (the struts' mass, ``strut_mass_notes``).
     """
 
     system: SolvedSystem
@@ -46,6 +48,7 @@ class FrfRun:
     response: Response
     modes_Hz: tuple[float, ...]
     stable: bool
+    notes: tuple[str, ...] = ()
 
 
 def need_inertia(model: Model) -> None:
@@ -62,7 +65,30 @@ def run_frf(system: SolvedSystem, point: str | None, exc: Excitation, *, dynamic
     lin = linearise(system, point, dynamic=dynamic, frequency_dependent=frequency_dependent)
     response = solve(lin, exc.frequencies_Hz, exc.load)
     m = operating_modes(system, [point], dynamic=dynamic)[0]
-    return FrfRun(system, lin.point, exc, lin, response, tuple(m.frequencies_Hz), m.stable)
+    notes = strut_mass_notes(system, point, lin, response, exc)
+    return FrfRun(system, lin.point, exc, lin, response, tuple(m.frequencies_Hz), m.stable, tuple(notes))
+
+
+def strut_mass_notes(system: SolvedSystem, point: str | None, lin: Linearisation, response: Response,
+                     exc: Excitation) -> list[str]:
+    """Where the file gives a strut a mass (kept as a body): one line per connection whose
+    transmitted force with the struts massless (condensed, the paper's struts) differs from the
+    massive answer by more than MASSLESS_STRUT_LIMIT of its largest amplitude in the band
+    asked for, naming the frequency; [] otherwise."""
+    if not any(s.mass is not None for s in system.model.struts) or system.assembly.strut != "generic":
+        return []
+    bare = solve(replace(lin, M=massless_strut_mass_matrix(system, point)), exc.frequencies_Hz, exc.load)
+    out = []
+    for c, name in enumerate(lin.names):
+        heavy = np.linalg.norm(response.transmitted[:, c, :3], axis=1)
+        diff = np.linalg.norm(response.transmitted[:, c, :3] - bare.transmitted[:, c, :3], axis=1)
+        top = float(heavy.max()) if heavy.size else 0.0
+        if top > 0 and float(diff.max()) > MASSLESS_STRUT_LIMIT * top:
+            k = int(np.argmax(diff))
+            out.append(f"mount '{name}': with the struts massless (the paper's model) its force would differ by "
+                       f"{100 * diff[k] / top:.1f} % of its peak at {response.frequencies_Hz[k]:g} Hz (beyond "
+                       f"{100 * MASSLESS_STRUT_LIMIT:g} %): the struts' mass is kept here")
+    return out
 
 
 def not_finite(run: FrfRun) -> str | None:
@@ -111,6 +137,8 @@ def damping_kind(lin: Linearisation) -> str:
 
 def struts_text(run: FrfRun) -> str:
     """How the struts enter: massless bodies condensed at each frequency, or none."""
+    if any(s.mass is not None for s in run.system.model.struts) and run.lin.n > 6:
+        return "with the mass the file gives them as bodies (a strut without one massless), condensed exactly at each frequency"
     if run.lin.n > 6:
         return "massless, condensed exactly at each frequency"
     return "no strut body (the simplified model: one mount per strut)" if run.system.model.struts else "none"

@@ -437,6 +437,15 @@ def operating_body_modes(system: OperatingPoints, points: Sequence[str | None], 
     return modes_with_bodies(names, K, M, None, system.assembly.bodies)[1]
 
 
+def massless_strut_mass_matrix(system: OperatingPoints, point: str | None) -> np.ndarray:
+    """``mass_matrix`` of a ``SolvedSystem`` at ``point`` with every strut massless (the
+    paper's struts), whatever mass the file gives them."""
+    model = system.model
+    light = replace(model, struts=tuple(replace(s, mass=None, inertia=None) for s in model.struts))
+    rotations = None if system.options.kinematics != "exact" else system.solution(point).reshape(-1, 6)[:, 3:]
+    return mass_matrix(light, system.assembly.strut, rotations)
+
+
 MASSLESS_STRUT_LIMIT = 0.05  #: the massless struts' answer is said to differ beyond this relative difference
 
 
@@ -453,10 +462,7 @@ def massless_strut_difference(system: OperatingPoints, points: Sequence[str | No
     K = system.tangent_stiffnesses(points, dynamic=dynamic)
     names = ["static" if p is None else p for p in points]
     heavy = modes(names, K, np.array([system.mass_matrix(p) for p in points]))
-    light = replace(model, struts=tuple(replace(s, mass=None, inertia=None) for s in model.struts))
-    M0 = np.array([mass_matrix(light, "generic", None if system.options.kinematics != "exact"
-                               else system.solution(p).reshape(-1, 6)[:, 3:]) for p in points])
-    bare = modes(names, K, M0)
+    bare = modes(names, K, np.array([massless_strut_mass_matrix(system, p) for p in points]))
     out = []
     for h, b in zip(heavy, bare):
         rel = [abs(x - y) / abs(x) if x else 0.0 for x, y in zip(h.frequencies_Hz, b.frequencies_Hz)]

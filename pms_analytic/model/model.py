@@ -415,7 +415,8 @@ def default_damping(conn: Connection, m_ref: float, i_ref: float) -> tuple[list[
 def damping_reference(model: Model, conn: Connection, inertia: np.ndarray, strut_mass: float,
                       strut: str = "generic") -> tuple[float, float]:
     """(m_ref kg, i_ref kg m^2) for ``default_damping``: the lightest moving body of ``conn``
-    (a strut body of ``strut_mass`` kg shaped as ``strut_inertia``, a [[body]] with its own
+    (a strut body with the model's mass and inertia where it gives them, else of
+    ``strut_mass`` kg shaped as ``strut_inertia``; a [[body]] with its own
     mass and inertia, or the powertrain with the inertia ``inertia``, 3x3 kg m^2), body
     indices as under the strut model ``strut``."""
     ns = len(model.struts) if strut == "generic" else 0
@@ -425,8 +426,9 @@ def damping_reference(model: Model, conn: Connection, inertia: np.ndarray, strut
             continue
         if 1 <= b <= ns:
             s = model.struts[b - 1]
-            i = strut_inertia(strut_mass, s.mount1.position, s.mount2.position)
-            refs.append((strut_mass, float(np.linalg.eigvalsh(i).min())))
+            ms, i = (s.mass, s.inertia_tensor) if s.mass is not None and s.inertia_tensor is not None else \
+                (strut_mass, strut_inertia(strut_mass, s.mount1.position, s.mount2.position))
+            refs.append((ms, float(np.linalg.eigvalsh(i).min())))
         elif b > ns:
             body = model.bodies[b - 1 - ns]
             ib = body.inertia if body.inertia is not None else inertia * (body.mass / model.powertrain.mass)

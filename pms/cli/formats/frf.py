@@ -61,6 +61,7 @@ def frf_dict(run: FrfRun, check: FrfCrosscheck | None = None) -> dict[str, Any]:
         "dynamic_factor_applied": run.lin.dynamic,
         "frequency_dependent": [dataclasses.asdict(v) for v in variable_summary(run.lin, r.frequencies_Hz)],
         "struts": struts_text(run),
+        "strut_mass_warnings": list(run.notes),
         "mode_frequencies_Hz": list(run.modes_Hz),
         "frequencies_Hz": r.frequencies_Hz.tolist(),
         "cg": {"translation_mm": t_amp, "rotation_deg": r_amp, "translation_phase_deg": t_ph,
@@ -127,6 +128,7 @@ def frf_text(run: FrfRun, check: FrfCrosscheck | None = None) -> str:
              "stiffness: tangent at the operating point" + (" times the mounts' dynamic_factor" if run.lin.dynamic else ""),
              f"Excitation: {exc.description}",
              f"Struts: {struts_text(run)}",
+             *(f"warning: {n}" for n in run.notes),
              f"Damping ({damping_kind(run.lin)}):"]
     for d in damping_summary(run.lin):
         parts = []
