@@ -408,13 +408,30 @@ def test_example_models_ked_and_frequencies_at_every_operating_point(path, kinem
     assert [m.name for m in out] == ["static"] + points[1:]
     K = system.tangent_stiffnesses(points, dynamic=True)
     for md, Kb, p in zip(out, K, points):
-        assert np.abs(md.ked_percent.sum(axis=0) - 100.0).max() < 100 * ROUND_OFF, md.name
-        # the frequencies of an independent solve: struts condensed by least squares, scipy's
-        # generalized (non-symmetric) eigen solver
-        Kpp, Kps, Ksp, Kss = Kb[:6, :6], Kb[:6, 6:], Kb[6:, :6], Kb[6:, 6:]
-        Kc = Kpp - Kps @ np.linalg.lstsq(Kss, Ksp, rcond=1e-12)[0] if Kss.size else Kpp
-        lam = np.sort(eig(Kc, system.mass_matrix(p)[:6, :6], right=False).real)
-        assert rel(md.frequencies_Hz, _hz(lam)) < ROUND_OFF, md.name
+        M = system.mass_matrix(p)
+        if not model.bodies:
+            assert np.abs(md.ked_percent.sum(axis=0) - 100.0).max() < 100 * ROUND_OFF, md.name
+        # the frequencies of an independent solve: the massless struts condensed by least
+        # squares, scipy's generalized (non-symmetric) eigen solver on the bodies with a mass
+        keep = np.flatnonzero(np.diag(M) > 0)
+        drop = np.setdiff1d(np.arange(len(M)), keep)
+        Kkk, Kkd, Kdk, Kdd = Kb[np.ix_(keep, keep)], Kb[np.ix_(keep, drop)], Kb[np.ix_(drop, keep)], Kb[np.ix_(drop, drop)]
+        Kc = Kkk - Kkd @ np.linalg.lstsq(Kdd, Kdk, rcond=1e-12)[0] if drop.size else Kkk
+        Mk = M[np.ix_(keep, keep)]
+        lam, vec = eig(Kc, Mk)
+        order = np.argsort(lam.real)
+        lam, vec = lam.real[order], vec[:, order]
+        if not model.bodies:
+            assert rel(md.frequencies_Hz, _hz(lam)) < ROUND_OFF, md.name
+        else:  # the powertrain's six among all the modes; a subframe takes some of their energy
+            every = _hz(lam)
+            for f, ked in zip(md.frequencies_Hz, md.ked_percent.T):
+                j = int(np.argmin(np.abs(every - f)))
+                assert abs(every[j] - f) < ROUND_OFF * f, md.name
+                v = vec[:, j] * np.conj(vec[np.argmax(np.abs(vec[:, j])), j])
+                v = v.real
+                share = 100.0 * (v[:6] @ Mk[:6, :6] @ v[:6]) / (v @ Mk @ v)
+                assert ked.sum() == pytest.approx(share, abs=1e-6), md.name
         assert md.stable, md.name
 
 

@@ -720,9 +720,9 @@ def check_between(r: _Reader, mounts: Sequence[Mount], struts: Sequence[Strut], 
     grew = True
     while grew:  # the bodies that a chain of mounts ties to the ground
         grew = False
-        for a, b in pairs:
-            if (a in grounded) != (b in grounded):
-                grounded |= {a, b}
+        for side_a, side_b in pairs:
+            if (side_a in grounded) != (side_b in grounded):
+                grounded |= {side_a, side_b}
                 grew = True
     for b in bodies:
         if not any(b.name in p for p in pairs):

@@ -432,7 +432,8 @@ def check_static(asm: Assembly, static: BatchStatic) -> None:
             null = static.free_basis[d]
             b = 0  # the rigid body that takes the largest part in the mechanism modes
             if null.shape[1]:
-                parts = [np.linalg.norm(null[6 * j:6 * j + 6]) if asm.rigid[j] else 0.0 for j in range(asm.n // 6)]
+                parts = np.array([np.linalg.norm(null[6 * j:6 * j + 6]) if asm.rigid[j] else 0.0
+                                  for j in range(asm.n // 6)])
                 b = int(np.argmax(parts))
             pt = null[6 * b:6 * b + 6] if null.shape[1] and np.linalg.norm(null[6 * b:6 * b + 6]) > 1e-6 \
                 else np.eye(asm.n)[:6]
