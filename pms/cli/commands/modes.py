@@ -30,9 +30,11 @@ from typing import NoReturn
 
 from pms.cli.arguments import XLSX_NEEDS_FILE, add_model, add_option, options_from, strut_mass, xlsx_to_terminal
 from pms.files import emit, model_inputs, write_output
+from pms.cli.formats.body_modes import body_modes_dict, body_modes_lines
 from pms.cli.formats.modes import extras_dict, modes_csv, modes_dict, modes_text, plot_shapes
 from pms_analytic.linear.modal_energy import mode_extras
-from pms_analytic.linear.modes import operating_modes, operating_modes_with_struts
+from pms_analytic.linear.modes import (massless_strut_difference, operating_body_modes, operating_modes,
+                                       operating_modes_with_struts)
 from pms_analytic.model.model import ModelError
 from pms_analytic.model.options import Options
 from pms_analytic.model.reader import read_model
@@ -113,8 +115,13 @@ def cmd_modes(args: argparse.Namespace, fail: Callable[[str], NoReturn]) -> int:
         check = check_printed(system, args.strut_mass, dynamic, points, struts)
     extra = mode_extras(system, names, points, dynamic, args.strut_mass is None, not args.constant_factor)
     text: str | bytes
+    model = system.model
+    several = bool(model.bodies) or any(s.mass is not None for s in model.struts) or args.strut_mass is not None
+    every = operating_body_modes(system, names, dynamic=dynamic, strut_mass=args.strut_mass) if several else []
+    notes = massless_strut_difference(system, names, dynamic=dynamic)
     if args.format == "json":
-        text = json.dumps({**modes_dict(system, points, dynamic, struts, check), **extras_dict(extra)}, indent=2) + "\n"
+        text = json.dumps({**modes_dict(system, points, dynamic, struts, check), **extras_dict(extra),
+                           **(body_modes_dict(every, notes) if several else {})}, indent=2) + "\n"
     elif args.format == "csv":
         text = modes_csv(points, check)
     elif args.format == "xlsx":
@@ -122,7 +129,8 @@ def cmd_modes(args: argparse.Namespace, fail: Callable[[str], NoReturn]) -> int:
 
         text = workbook([modes_sheet(points)] + ([csv_sheet("crosscheck", modes_csv(points, check))] if check else []))
     else:
-        text = modes_text(system, points, dynamic, struts, check, extra)
+        text = modes_text(system, points, dynamic, struts, check, extra) + "\n".join(
+            [""] + body_modes_lines(every, notes) if several else [])
     if args.plot:
         write_output(args.plot, plot_shapes(system, points), inputs=model_inputs(args.model) + ([args.output] if args.output else []))
         print(f"pms modes: mode shapes of {', '.join(m.name for m in points)} written to {args.plot}", file=sys.stderr)
