@@ -58,7 +58,8 @@ def static_imbalance(model, res) -> float:
 #: the models whose static deflections all stay in the linear range (the paper's example and
 #: the two five-range models): their static step must be the paper's, bit for bit
 LINEAR_RANGE_MODELS = ("shangguan2011", "longitudinal_4mount", "transverse_3mount_inclined",
-                       "transverse_3mount_hydraulic")  # the inclined layout with dynamic mounts: the same statics
+                       "transverse_3mount_hydraulic",  # the inclined layout with dynamic mounts: the same statics
+                       "transverse_subframe")
 
 
 @pytest.mark.parametrize("path", MODELS, ids=[p.stem for p in MODELS])
@@ -75,8 +76,7 @@ def test_inside_the_linear_range_it_is_exactly_the_paper_step(path, strut, rotat
     st = static_step(asm)
     k0 = asm.springs.origin_slopes
     K = asm.B.T @ (k0[:, None] * asm.B)
-    w = np.zeros(asm.n)
-    w[:3] = asm.weight
+    w = asm.gravity_load  # every body's weight (a subframe's too)
     q = np.linalg.lstsq(K, w, rcond=1e-9)[0]
     e_k3 = asm.B @ q
     inside = np.array_equal(asm.springs.segments(e_k3), asm.springs.segments(np.zeros_like(e_k3)))
