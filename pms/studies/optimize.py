@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from pms_analytic.model.design import unused
+from pms_analytic.model.design import has_frequency_dependent, unused
 from pms_analytic.model.model import Model, ModelError, connections
 from pms_analytic.model.options import Options
 from pms_analytic.model.requirements import Requirement
@@ -103,7 +103,8 @@ def evaluate_batch(problem: Problem, X: np.ndarray) -> Evaluation:
 
     res = solve_designs(problem.model, problem.options, problem.study.parameters, np.asarray(X, dtype=float),
                         problem.with_modes)
-    metrics = design_metrics(case_quantities(res), res.frequencies_Hz, res.decoupling_percent)
+    metrics = design_metrics(case_quantities(res), res.frequencies_Hz, res.decoupling_percent, res.dynamic_Hz,
+                             res.damping_ratio)
     obj = metrics[:, DESIGN_METRICS.index(_objective(problem.study).name)]
     checks, _ = evaluate(res, problem.study.constraints)
     B = len(X)
@@ -215,7 +216,15 @@ def reference_report(model: Model, options: Options, study: Study, x: np.ndarray
     modes = operating_modes(system, [None])[0] if edited.powertrain.inertia is not None else None
     freq = np.array(modes.frequencies_Hz).reshape(1, 6) if modes else None
     dec = np.array(modes.decoupling_percent).reshape(1, 6) if modes else None
-    obj = design_metrics(solved_quantities(system), freq, dec)[0, DESIGN_METRICS.index(_objective(study).name)]
+    hz = zeta = None
+    if modes and has_frequency_dependent(edited):  # the modes at their own frequency, as pms modes
+        from pms_analytic.linear.modal_energy import dynamic_modes
+
+        dm = dynamic_modes(system)
+        ok = np.array(dm.converged, dtype=bool)
+        hz = np.where(ok, dm.frequencies_Hz, np.nan).reshape(1, 6)
+        zeta = np.where(ok, dm.damping_ratio, np.nan).reshape(1, 6)
+    obj = design_metrics(solved_quantities(system), freq, dec, hz, zeta)[0, DESIGN_METRICS.index(_objective(study).name)]
     constraints = []
     for chk in check_solved(system, study.constraints):
         r = chk.requirement

@@ -7,7 +7,8 @@ order, one row per design, load case and mount; then ``static_converged``; with
 requirements ``requirement`` (the governing one for that case), ``margin`` (in its unit),
 ``margin_relative``, ``case_pass`` and ``design_pass``; with modes ``mode<j>_Hz``,
 ``mode<j>_dominant`` and ``mode<j>_decoupling_percent`` for j = 1..6 (the design's, on
-each of its rows).
+each of its rows), and where the model has frequency-dependent laws ``mode<j>_dynamic_Hz``
+and ``mode<j>_damping_ratio`` (the modes at their own frequency).
 
 A chunk's result travels from its worker as buffers: the table already encoded as Parquet
 (``ChunkOutput.table``, bytes, with its SHA-256) and the per-design numbers as numpy arrays,
@@ -154,6 +155,10 @@ def chunk_table(res: DesignResults, parameters: Sequence[Parameter], values: np.
             cols[f"mode{j + 1}_dominant"] = _dictionary(design_col(np.where(res.dominant[:, j] < 0, 6,
                                                                             res.dominant[:, j])), coords)
             cols[f"mode{j + 1}_decoupling_percent"] = design_col(res.decoupling_percent[:, j])
+    if res.dynamic_Hz is not None and res.damping_ratio is not None:
+        for j in range(6):
+            cols[f"mode{j + 1}_dynamic_Hz"] = design_col(res.dynamic_Hz[:, j])
+            cols[f"mode{j + 1}_damping_ratio"] = design_col(res.damping_ratio[:, j])
     assert set(list(cols)[1 + len(parameters) + len(CSV_COLUMNS):]) <= RESERVED  # the names a parameter may not take
     return pa.table(cols)
 
@@ -208,6 +213,7 @@ def run_chunk(job: ChunkJob) -> ChunkOutput:
     converged = res.static_converged & (res.converged.all(axis=1) if res.converged.size else True)
     design_pass = rv.design_pass & converged if rv is not None else converged
     table = parquet_bytes(chunk_table(res, job.parameters, job.values, job.start, rv))
-    metrics = design_metrics(case_quantities(res), res.frequencies_Hz, res.decoupling_percent)
+    metrics = design_metrics(case_quantities(res), res.frequencies_Hz, res.decoupling_percent, res.dynamic_Hz,
+                             res.damping_ratio)
     return ChunkOutput(job.index, table, hashlib.sha256(table).hexdigest(), metrics, required, satisfied,
                        design_pass, converged, int((~res.converged).sum()))

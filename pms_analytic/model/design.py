@@ -13,7 +13,18 @@ the same edits of many designs at once as arrays, for the batched solve
 - the mass and inertia scales multiply them; the CG offset moves the CG (and so the PCS
   origin: every mount's position relative to the CG changes by minus the offset);
 - a load scale multiplies a load case's force and moment (``loads``: every case).  Load
-  cases are forces and moments, not accelerations: scaling the mass leaves them alone.
+  cases are forces and moments, not accelerations: scaling the mass leaves them alone;
+- a hydraulic scale multiplies that value (k1, k2, fluid_mass, fluid_damping or
+  rubber_damping) of every hydraulic law of the mount; a table's scale its storage stiffness
+  K' at every frequency and amplitude (the loss angle stays); a Maxwell scale k0 (where
+  given) and every k_i (the time constants stay).  These change the dynamics only;
+- a body-side scale multiplies the forces of that direction's attachment curve (its
+  deflections stay), which changes the series law of the pair.
+
+``effects`` expresses what the batch's shared spring laws take as a factor on each spring's
+force; a design that changes a law otherwise (an attachment's curve, or a curve of a
+direction in series with an attachment: the pair's law is not a multiple of the old one)
+goes through ``apply_design`` one by one (``per_design``).
 """
 
 from __future__ import annotations
@@ -24,8 +35,9 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from pms_analytic.model.dynamic import DynamicLaw, DynamicTable, Hydraulic, Maxwell
 from pms_analytic.model.model import Connection, Model, Mount
-from pms_analytic.model.study import Parameter
+from pms_analytic.model.study import Parameter, study_mounts
 from pms_analytic.model.units import DEG, MM
 
 
@@ -43,7 +55,30 @@ def axis_rotation(axis: int, angle_rad: np.ndarray | float) -> np.ndarray:
     return Q
 
 
+def _scaled_law(law: DynamicLaw | None, p: Parameter, value: float) -> DynamicLaw | None:
+    """A frequency-dependent law with the parameter's scale applied (None stays None)."""
+    if p.field == "hydraulic" and isinstance(law, Hydraulic):
+        return replace(law, **{p.curve_group: getattr(law, p.curve_group) * value})
+    if p.field == "dynamic_stiffness" and isinstance(law, DynamicTable):
+        return replace(law, curves=tuple(replace(c, storage=c.storage * value) for c in law.curves))
+    if p.field == "maxwell" and isinstance(law, Maxwell):
+        return replace(law, branches=tuple((k * value, tau) for k, tau in law.branches),
+                       k0=None if law.k0 is None else law.k0 * value)
+    return law
+
+
 def _edit_mount(m: Mount, p: Parameter, value: float) -> Mount:
+    if p.field == "hydraulic":
+        return replace(m, frequency_dependent=tuple(_scaled_law(law, p, value) for law in m.frequency_dependent))
+    if p.field in ("dynamic_stiffness", "maxwell"):
+        laws = list(m.frequency_dependent)
+        laws[p.direction] = _scaled_law(laws[p.direction], p, value)
+        return replace(m, frequency_dependent=tuple(laws))
+    if p.field == "body_side":
+        body = list(m.body_side)
+        law = body[p.direction]
+        body[p.direction] = None if law is None else law.scaled(1.0, value)
+        return replace(m, body_side=tuple(body))
     if p.field == "curve":
         curves = list(getattr(m, p.curve_group))
         curves[p.index] = curves[p.index].scaled(1.0, value)
@@ -158,8 +193,8 @@ def effects(parameters: Sequence[Parameter], values: np.ndarray, conns: Sequence
         v = values[:, j]
         if p.mount is not None:
             c = index.get(p.mount)
-            if c is None:
-                continue
+            if c is None or p.field in ("hydraulic", "dynamic_stiffness", "maxwell", "body_side"):
+                continue  # a dynamic law (not in the statics), or an attachment (``per_design``)
             if p.field == "curve":
                 spring[:, (0 if p.curve_group == "translational" else 3 * nc) + 3 * c + p.index] *= v
             elif p.field == "position":
@@ -180,6 +215,25 @@ def effects(parameters: Sequence[Parameter], values: np.ndarray, conns: Sequence
         else:
             loads[:, list(case_names).index(p.load_case)] *= v
     return Effects(spring, pos, rot, mass, inertia, cg, loads, geometry)
+
+
+def per_design(parameters: Sequence[Parameter], model: Model) -> bool:
+    """True when some parameter changes a spring law in a way that is not a factor on its
+    force (``Effects.spring_scale``): an attachment's curve (``body_side``), or a curve of a
+    mount direction in series with an attachment.  Such designs are solved one by one,
+    each as the model edited by hand (``apply_design``)."""
+    mounts = dict(study_mounts(model))
+    return any(p.field == "body_side" or (p.field == "curve" and p.mount is not None
+                                          and mounts[p.mount].body_side[p.direction] is not None)
+               for p in parameters)
+
+
+def has_frequency_dependent(model: Model) -> bool:
+    """True when some mount of ``model`` (a strut's too) has a frequency-dependent law (a
+    table, a hydraulic or a Maxwell law): what a parameter on such a law changes (the
+    statics and the constant-factor modes do not see it; the modes at their own frequency
+    do)."""
+    return any(law is not None for _, m in study_mounts(model) for law in m.frequency_dependent)
 
 
 def unused(parameters: Sequence[Parameter], conns: Sequence[Connection], strut_names: Sequence[str]) -> list[Parameter]:

@@ -15,7 +15,18 @@ Targets (``Parameter.target``):
   own local axis, right-handed;
 - ``powertrain.mass`` and ``powertrain.inertia`` with ``scale``; ``powertrain.cg.<x|y|z>``
   with ``offset`` (mm);
-- ``loads`` (every load case) or ``load_case.<name>`` with ``scale``.
+- ``loads`` (every load case) or ``load_case.<name>`` with ``scale``;
+- ``<mount>.hydraulic.<k1|k2|fluid_mass|fluid_damping|rubber_damping>`` with ``scale``:
+  that value of the mount's hydraulic law (every direction that has one; dynamics only);
+- ``<mount>.dynamic_stiffness.<u|v|w|ru|rv|rw>`` with ``scale``: that direction's table's
+  storage stiffness (the loss angle stays; dynamics only);
+- ``<mount>.maxwell.<u|v|w|ru|rv|rw>`` with ``scale``: k0 (where given) and every k_i of
+  that direction's Maxwell series (dynamics only);
+- ``<mount>.body_side.<translational|rotational>.<u|v|w>`` with ``scale``: the forces of
+  that direction's attachment curve (statics and dynamics).
+
+A target on a mount without that key (no hydraulic law, no table or series on that
+direction, a rigid attachment there) is refused.
 
 A strut's mounts are ``<strut>/mount1`` and ``<strut>/mount2`` (the generic model) and
 ``<strut>/simplified`` (its one mount in the simplified model).
@@ -31,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from pms_analytic.model import units
+from pms_analytic.model.dynamic import DynamicTable, Hydraulic, Maxwell
 from pms_analytic.model.model import Model
 from pms_analytic.model.reader import _join, _Reader, _show, load_toml, parse_requirements, read_text_file, requirement
 from pms_analytic.model.requirements import QUANTITIES, Requirement
@@ -40,7 +52,14 @@ CURVE_GROUPS = ("translational", "rotational")
 AXES = {"position": ("x", "y", "z"), "orientation": ("u", "v", "w"), "translational": ("u", "v", "w"),
         "rotational": ("u", "v", "w"), "cg": ("x", "y", "z")}
 KIND_OF_FIELD = {"curve": "scale", "position": "offset", "orientation": "angle", "mass": "scale",
-                 "inertia": "scale", "cg": "offset", "loads": "scale", "load_case": "scale"}
+                 "inertia": "scale", "cg": "offset", "loads": "scale", "load_case": "scale",
+                 "hydraulic": "scale", "dynamic_stiffness": "scale", "maxwell": "scale", "body_side": "scale"}
+#: the values of a hydraulic law a study may scale (the model keys of ``[mount.hydraulic]``)
+HYDRAULIC_KEYS = ("k1", "k2", "fluid_mass", "fluid_damping", "rubber_damping")
+#: the directions of a table or a Maxwell series (the keys of ``[mount.dynamic_stiffness]``)
+DYNAMIC_DIRECTIONS = ("u", "v", "w", "ru", "rv", "rw")
+#: targets that change a mount's frequency-dependent law only (the statics do not see them)
+DYNAMIC_FIELDS = ("hydraulic", "dynamic_stiffness", "maxwell")
 UNITS = {"scale": "", "offset": "mm", "angle": "deg"}
 OBJECTIVES: dict[str, str] = {
     "min_decoupling_percent": "the smallest dominant-KED share over the six modes at the dead-weight point, %",
@@ -49,8 +68,10 @@ OBJECTIVES: dict[str, str] = {
     "max_cg_rotation_deg": "the largest CG rotation (magnitude) over the load cases, deg",
     "max_mount_travel_mm": "the largest |deflection| of any mount direction (u, v, w) over the load cases, mm",
     "max_mount_force_N": "the largest mount reaction (magnitude) over the load cases, N",
+    "min_damping_ratio": "the smallest modal damping ratio of the six modes at their own frequency (a model with "
+                         "dynamic_stiffness, hydraulic or maxwell laws)",
 }
-MODE_OBJECTIVES = ("min_decoupling_percent", "mean_decoupling_percent")
+MODE_OBJECTIVES = ("min_decoupling_percent", "mean_decoupling_percent", "min_damping_ratio")
 DEFAULT_LEVELS = 3
 
 
@@ -61,14 +82,16 @@ class Parameter:
     Attributes:
         name: its column in the result table.
         target: what it changes, as written (see the module docstring).
-        field: 'curve', 'position', 'orientation', 'mass', 'inertia', 'cg', 'loads' or
-            'load_case'.
+        field: 'curve', 'position', 'orientation', 'mass', 'inertia', 'cg', 'loads',
+            'load_case', 'hydraulic', 'dynamic_stiffness', 'maxwell' or 'body_side'.
         kind: 'scale' (a factor), 'offset' (mm added) or 'angle' (deg turned).
         low, high: the bounds, in the kind's unit.
         mount: the mount's name as the study gives it ('engine', 'torque_strut/mount1',
             'torque_strut/simplified'), or None.
-        group: 'translational' or 'rotational' for a curve, else None.
-        axis: 0..2 (u v w or x y z), or None.
+        group: 'translational' or 'rotational' for a curve or a body side; the key
+            (``HYDRAULIC_KEYS``) of a hydraulic law; else None.
+        axis: 0..2 (u v w or x y z); 0..5 (u v w ru rv rw) for a table or a Maxwell series;
+            or None.
         case: the load case of 'load_case', else None.
         levels: grid levels of this parameter (None: the study's ``levels``).
     """
@@ -95,11 +118,22 @@ class Parameter:
 
     @property
     def curve_group(self) -> str:
-        """``group`` of a curve parameter ('translational' or 'rotational'); ValueError
-        otherwise."""
+        """``group`` of a curve or body-side parameter ('translational' or 'rotational'), or
+        the key of a hydraulic one; ValueError otherwise."""
         if self.group is None:
             raise ValueError(f"parameter '{self.name}' ({self.target}) is not a curve's")
         return self.group
+
+    @property
+    def direction(self) -> int:
+        """The direction of a curve or body-side parameter among a mount's six (u v w
+        translational, u v w rotational), or of a table or Maxwell one; ValueError
+        otherwise."""
+        if self.field in ("curve", "body_side"):
+            return self.index + (3 if self.curve_group == "rotational" else 0)
+        if self.field in ("dynamic_stiffness", "maxwell"):
+            return self.index
+        raise ValueError(f"parameter '{self.name}' ({self.target}) has no mount direction")
 
     @property
     def load_case(self) -> str:
@@ -237,6 +271,10 @@ def parse_study(text: str, model: Model, source: str = "<study>", sampled: bool 
             r.fail(_join("objective", sense), f"must be one of {', '.join(OBJECTIVES)}, got {_show(name)}")
         if name in MODE_OBJECTIVES and not has_inertia:
             r.fail(_join("objective", sense), f"{name!r} needs the modes, and the model gives no powertrain.inertia")
+        if name == "min_damping_ratio" and not any(law is not None for _, m in study_mounts(model)
+                                                   for law in m.frequency_dependent):
+            r.fail(_join("objective", sense), f"{name!r} needs the modes at their own frequency, and no mount of the "
+                                              "model has a dynamic_stiffness, hydraulic or maxwell law")
         objective = Objective(name, sense)
     constraints = []
     raw_c = data.get("constraint", [])
@@ -275,7 +313,10 @@ DESIGN_COLUMN = "design"
 STATIC_COLUMNS = ("static_converged",)
 REQUIREMENT_COLUMNS = ("requirement", "margin", "margin_relative", "case_pass", "design_pass")
 MODE_COLUMNS = tuple(f"mode{j}_{what}" for j in range(1, 7) for what in ("Hz", "dominant", "decoupling_percent"))
-RESERVED = {DESIGN_COLUMN, *STATIC_COLUMNS, *REQUIREMENT_COLUMNS, *MODE_COLUMNS}  #: names a parameter may not take
+#: with modes and a model with frequency-dependent laws: the modes at their own frequency
+DYNAMIC_MODE_COLUMNS = tuple(f"mode{j}_{what}" for j in range(1, 7) for what in ("dynamic_Hz", "damping_ratio"))
+RESERVED = {DESIGN_COLUMN, *STATIC_COLUMNS, *REQUIREMENT_COLUMNS, *MODE_COLUMNS,
+            *DYNAMIC_MODE_COLUMNS}  #: names a parameter may not take
 #: characters a parameter name (a CSV header) may not hold: the separator, the quote, line breaks
 HEADER_UNSAFE = {",", '"', "\n", "\r"}
 
@@ -337,12 +378,18 @@ def _edited_range_problem(model: Model, fld: str, mount: str | None, group: str 
     elif fld in ("loads", "load_case"):
         for c in model.load_cases:
             values += [("force", float(v)) for v in c.force] + [("moment", float(v)) for v in c.moment]
-    elif fld == "curve" and mount is not None:
-        for m in _study_mounts(model):
-            if m[0] == mount:
-                curves, q, unit = ((m[1].translational, "stiffness", units.N_PER_MM) if group == "translational"
-                                   else (m[1].rotational, "rotational stiffness", units.NM_PER_DEG))
-                values = [(q, c.max_slope / unit) for c in curves if not c.is_zero]
+    elif fld in ("curve", "body_side") and mount is not None:
+        m = dict(study_mounts(model))[mount]
+        own = m.translational if group == "translational" else m.rotational
+        body = m.body_side[:3] if group == "translational" else m.body_side[3:]
+        q, unit = ("stiffness", units.N_PER_MM) if group == "translational" else ("rotational stiffness",
+                                                                                  units.NM_PER_DEG)
+        values = [(q, c.max_slope / unit) for c in (own if fld == "curve" else body) if c is not None and not c.is_zero]
+    elif fld == "hydraulic" and mount is not None and group is not None:
+        q, unit = {"k1": ("stiffness", units.N_PER_MM), "k2": ("stiffness", units.N_PER_MM),
+                   "fluid_mass": ("mass", 1.0)}.get(group, ("damping", units.N_PER_MM))  # N s/mm: 1e3 N s/m
+        values = [(q, float(getattr(law, group)) / unit) for law in dict(study_mounts(model))[mount].frequency_dependent
+                  if isinstance(law, Hydraulic)]
     for scale in (low, high):
         for q, v in values:
             problem = LIMITS[q].problem(v * scale, zero_allowed=q not in ("mass", "inertia"))
@@ -351,7 +398,7 @@ def _edited_range_problem(model: Model, fld: str, mount: str | None, group: str 
     return None
 
 
-def _study_mounts(model: Model) -> list[tuple[str, Any]]:
+def study_mounts(model: Model) -> list[tuple[str, Any]]:
     """(study name, mount) of every mount a study can target (strut mounts as STRUT/mount1,
     STRUT/mount2, STRUT/simplified)."""
     out: list[tuple[str, Any]] = [(m.name, m) for m in model.mounts]
@@ -382,11 +429,28 @@ def _target(r: _Reader, target: str, where: str,
         if case not in known:
             r.fail(where, f"{target!r}: no load case {case!r} (known: {', '.join(known) or 'none'})")
         return "load_case", None, None, None, case
+    law_target = _mount_law_target(r, target, where, model)
+    if law_target is not None:
+        return law_target
     parts = target.rsplit(".", 2)
     if len(parts) != 3:
         r.fail(where, f"{target!r}: not a target (e.g. 'engine.translational.w', 'engine.position.z', "
                       "'engine.orientation.u', 'powertrain.mass', 'loads', 'load_case.NAME')")
     mount, group, ax = parts
+    _known_mount(r, target, where, mount, model)
+    if group not in AXES or group == "cg":
+        r.fail(where, f"{target!r}: after the mount comes translational, rotational, position, orientation, "
+                      f"hydraulic, dynamic_stiffness, maxwell or body_side, not {group!r}")
+    if ax not in AXES[group]:
+        r.fail(where, f"{target!r}: {group} is along {', '.join(AXES[group])}, not {ax!r}")
+    fld = "curve" if group in CURVE_GROUPS else group
+    if mount.endswith("/simplified") and fld == "curve" and group == "rotational":
+        r.fail(where, f"{target!r}: the simplified strut model has no rotational stiffness")
+    return fld, mount, group if fld == "curve" else None, AXES[group].index(ax), None
+
+
+def _known_mount(r: _Reader, target: str, where: str, mount: str, model: Model) -> None:
+    """Fail unless ``mount`` is a name a study may target (``mount_targets``)."""
     known = mount_targets(model)
     if mount not in known:
         import difflib
@@ -394,15 +458,43 @@ def _target(r: _Reader, target: str, where: str,
         hint = difflib.get_close_matches(mount, known, n=1)
         r.fail(where, f"{target!r}: no mount {mount!r}" + (f" (did you mean {hint[0]!r}?)" if hint else
                                                             f" (known: {', '.join(known)})"))
-    if group not in AXES or group == "cg":
-        r.fail(where, f"{target!r}: after the mount comes translational, rotational, position or orientation, "
-                      f"not {group!r}")
-    if ax not in AXES[group]:
-        r.fail(where, f"{target!r}: {group} is along {', '.join(AXES[group])}, not {ax!r}")
-    fld = "curve" if group in CURVE_GROUPS else group
-    if mount.endswith("/simplified") and fld == "curve" and group == "rotational":
-        r.fail(where, f"{target!r}: the simplified strut model has no rotational stiffness")
-    return fld, mount, group if fld == "curve" else None, AXES[group].index(ax), None
+
+
+def _mount_law_target(r: _Reader, target: str, where: str,
+                      model: Model) -> tuple[str, str | None, str | None, int | None, str | None] | None:
+    """(field, mount, group, axis, None) of a hydraulic, table, Maxwell or body-side target
+    (see the module docstring), checked against that mount's keys; None for any other
+    target."""
+    for key in ("body_side", "hydraulic", "dynamic_stiffness", "maxwell"):
+        marker = f".{key}."
+        if marker not in target:
+            continue
+        mount, rest = target.rsplit(marker, 1)
+        _known_mount(r, target, where, mount, model)
+        m = dict(study_mounts(model))[mount]
+        if key == "body_side":
+            group, _, ax = rest.partition(".")
+            if group not in CURVE_GROUPS or ax not in AXES[group]:
+                r.fail(where, f"{target!r}: a body side is <mount>.body_side.<translational|rotational>.<u|v|w>")
+            axis = AXES[group].index(ax)
+            if m.body_side[axis + (3 if group == "rotational" else 0)] is None:
+                r.fail(where, f"{target!r}: mount {mount!r} has no body_side.{group}.{ax} in the model (its "
+                              "attachment is rigid there): nothing to scale")
+            return "body_side", mount, group, axis, None
+        if key == "hydraulic":
+            if rest not in HYDRAULIC_KEYS:
+                r.fail(where, f"{target!r}: a hydraulic law's value is one of {', '.join(HYDRAULIC_KEYS)}, not {rest!r}")
+            if not any(isinstance(law, Hydraulic) for law in m.frequency_dependent):
+                r.fail(where, f"{target!r}: mount {mount!r} has no hydraulic law ([mount.hydraulic]) in the model")
+            return "hydraulic", mount, rest, None, None
+        if rest not in DYNAMIC_DIRECTIONS:
+            r.fail(where, f"{target!r}: {key} is along {', '.join(DYNAMIC_DIRECTIONS)}, not {rest!r}")
+        axis = DYNAMIC_DIRECTIONS.index(rest)
+        kind = DynamicTable if key == "dynamic_stiffness" else Maxwell
+        if not isinstance(m.frequency_dependent[axis], kind):
+            r.fail(where, f"{target!r}: mount {mount!r} has no {key}.{rest} in the model ([mount.{key}])")
+        return key, mount, None, axis, None
+    return None
 
 
 def mount_targets(model: Model) -> list[str]:

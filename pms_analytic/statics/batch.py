@@ -26,14 +26,15 @@ The kinematics are ``kinematics.PaperKinematics`` and ``exact.ExactKinematics`` 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from collections.abc import Sequence
 
 import numpy as np
 
 from pms_analytic.model import tolerances as tol
 from pms_analytic.statics.assembly import Assembly, BatchStatic, Geometry, assemble, geometry, static_steps
-from pms_analytic.model.design import Effects, effects
+from pms_analytic.model.curves import Series
+from pms_analytic.model.design import Effects, apply_design, effects, has_frequency_dependent, per_design
 from pms_analytic.statics.exact import ExactKinematics
 from pms_analytic.statics.paper import Kinematics, PaperKinematics
 from pms_analytic.model.model import Model
@@ -163,6 +164,11 @@ class DesignResults:
             or None when not asked for.
         dominant: (D, 6) index (0..5: x y z rx ry rz) of each mode's largest KED entry.
         decoupling_percent: (D, 6) that entry, %.
+        dynamic_Hz: (D, 6) with modes and a model with frequency-dependent laws (tables,
+            hydraulic, Maxwell): the modes at the stiffness of their own frequency
+            (``modal_energy.dynamic_modes``, as ``pms modes`` prints them), ascending; NaN
+            where the iteration did not converge; None otherwise.
+        damping_ratio: (D, 6) their modal damping ratios (None with ``dynamic_Hz``).
     """
 
     cases: tuple[str, ...]
@@ -187,6 +193,8 @@ class DesignResults:
     frequencies_Hz: np.ndarray | None = None
     dominant: np.ndarray | None = None
     decoupling_percent: np.ndarray | None = None
+    dynamic_Hz: np.ndarray | None = None
+    damping_ratio: np.ndarray | None = None
 
     @property
     def cg_mm(self) -> np.ndarray:
@@ -277,13 +285,48 @@ def _compiled_rows(asm: Assembly, geo: Geometry, static: BatchStatic, eff: Effec
     return out
 
 
+def _stacked(parts: Sequence[DesignResults]) -> DesignResults:
+    """The results of designs solved apart, as one (design d of part d)."""
+    first = parts[0]
+    out: dict = {"cases": first.cases, "mounts": first.mounts,
+                 "messages": {(d, k): why for d, r in enumerate(parts) for (_, k), why in r.messages.items()}}
+    for f in fields(DesignResults):
+        if f.name not in out:
+            values = [getattr(r, f.name) for r in parts]
+            out[f.name] = None if values[0] is None else np.concatenate(values)
+    return DesignResults(**out)
+
+
+def _own_deflections(asm: Assembly, e: np.ndarray, j: np.ndarray) -> None:
+    """In place, the total deflections ``e`` (..., 6 nc) of every spring that is a mount in
+    series with its attachment replaced by the mount's own (``curves.split``), and its
+    reported index ``j`` by the mount's on its own curve: what ``pms solve`` reports
+    (``analysis.split_states``); NaN rows (not solved) stay."""
+    for i, law in enumerate(asm.springs.curves):
+        if not isinstance(law, Series):
+            continue
+        flat_e, flat_j = e[..., i].reshape(-1), j[..., i].reshape(-1)
+        for r in np.flatnonzero(np.isfinite(flat_e)):
+            own = law.split(float(flat_e[r]))[0]
+            flat_e[r], flat_j[r] = own, law.mount.evaluate(own)[2]
+        e[..., i], j[..., i] = flat_e.reshape(e.shape[:-1]), flat_j.reshape(j.shape[:-1])
+
+
 def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter], values: np.ndarray,
                   with_modes: bool = False) -> DesignResults:
     """Solve every design (``values`` (D, P) of ``parameters``) for every load case of
     ``model`` under ``options`` (kinematics, strut, rotational; Newton with load stepping),
     in one batch; with ``with_modes``, also the six modes of each design at its dead-weight
-    point.  Row (d, k) is what ``analyse(apply_design(model, parameters, values[d]))`` gives
-    for case k, to round-off."""
+    point (and, where the model has frequency-dependent laws, the modes at their own
+    frequency: ``dynamic_Hz``).  Row (d, k) is what ``analyse(apply_design(model, parameters,
+    values[d]))`` gives for case k, to round-off; a mount in series with its attachment
+    reports its own deflection, as ``pms solve``.  Designs that change a law the batch
+    cannot express as a force factor (``design.per_design``: an attachment's curve) are
+    solved one by one, each as the model edited by hand."""
+    if parameters and per_design(parameters, model):
+        values = np.asarray(values, dtype=float).reshape(-1, len(parameters))
+        return _stacked([solve_designs(apply_design(model, parameters, v), options, (), np.zeros((1, 0)), with_modes)
+                         for v in values])
     asm = assemble(model, options.strut, options.rotational_set)
     cases = list(model.load_cases)
     K, nc, n = len(cases), len(asm.conns), asm.n
@@ -321,6 +364,7 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
         for f in flags:
             flags[f][design, kk] = out[f]
     e, F, M, j = states
+    _own_deflections(asm, e, j)
     et, er = e[..., :3 * nc].reshape(D, K, nc, 3), e[..., 3 * nc:].reshape(D, K, nc, 3)
     res = DesignResults(tuple(c.name for c in cases), tuple(asm.names), conv, iters, maxres,
                         X[..., :3], X[..., 3:6], et, er, F, M,
@@ -330,7 +374,31 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
     if with_modes:
         freq, dom, dec = design_modes(model, asm, geo, static, eff, options.kinematics)
         res = replace(res, frequencies_Hz=freq, dominant=dom, decoupling_percent=dec)
+        if has_frequency_dependent(model):
+            hz, zeta = own_frequency_modes(model, options, parameters, np.asarray(values, dtype=float).reshape(D, -1),
+                                           static.valid)
+            res = replace(res, dynamic_Hz=hz, damping_ratio=zeta)
     return res
+
+
+def own_frequency_modes(model: Model, options: Options, parameters: Sequence[Parameter], values: np.ndarray,
+                        valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The modes at the stiffness of their own frequency of every design (``values`` (D, P)),
+    each solved as the model edited by hand (``apply_design``, then
+    ``modal_energy.dynamic_modes`` at its dead weight, as ``pms modes``): frequencies (D, 6)
+    Hz, ascending, and modal damping ratios (D, 6); NaN for a design whose static step is not
+    ``valid`` (D,) and for a mode whose iteration did not converge."""
+    from pms_analytic.linear.modal_energy import dynamic_modes  # the linear layer builds on this one
+    from pms_analytic.statics.analysis import analyse
+
+    D = values.shape[0]
+    hz, zeta = np.full((D, 6), np.nan), np.full((D, 6), np.nan)
+    for d in np.flatnonzero(valid):
+        dm = dynamic_modes(analyse(apply_design(model, parameters, values[d]), [], options=options))
+        ok = np.array(dm.converged, dtype=bool)
+        hz[d] = np.where(ok, dm.frequencies_Hz, np.nan)
+        zeta[d] = np.where(ok, dm.damping_ratio, np.nan)
+    return hz, zeta
 
 
 def design_modes(model: Model, asm: Assembly, geo: Geometry, static: BatchStatic, eff: Effects,
@@ -346,7 +414,13 @@ def design_modes(model: Model, asm: Assembly, geo: Geometry, static: BatchStatic
     dsg = np.flatnonzero(static.valid)
     if not dsg.size:
         return f, dom, dec
-    kin = KINEMATICS[kinematics](asm, geo, static, eff, np.zeros((dsg.size, 6)), dsg, tangent=asm.dynamic_factors)
+    make, loads, tangent = KINEMATICS[kinematics], np.zeros((dsg.size, 6)), asm.dynamic_factors
+    if tangent is not None and any(isinstance(law, Series) for law in asm.springs.curves):
+        from pms_analytic.statics.analysis import series_factors  # analysis builds on this module
+
+        plain = make(asm, geo, static, eff, loads, dsg)  # the dynamic factor on the mount alone, as pms modes
+        tangent = series_factors(asm, plain.states(np.zeros((dsg.size, n)), np.arange(dsg.size))[0], tangent)
+    kin = make(asm, geo, static, eff, loads, dsg, tangent=tangent)
     Kt = stiffness_at(kin, np.zeros((dsg.size, n)), np.arange(dsg.size))
     pt = model.powertrain
     Mm = np.zeros((dsg.size, 6, 6))
