@@ -6,6 +6,7 @@ that model, and a target on a mount without that key is one line at reading."""
 from __future__ import annotations
 
 import csv
+import json
 import math
 import shutil
 from dataclasses import replace
@@ -150,6 +151,7 @@ def test_a_sweep_of_hydraulic_and_table_scales_sees_them_in_the_modes_at_their_o
     assert np.ptp(res.dynamic_Hz[:, 5]) > 1.0
 
 
+@pytest.mark.slow
 def test_the_sweep_table_has_the_modes_at_their_own_frequency(tmp_path, hydraulic):
     study = tmp_path / "s.toml"
     study.write_text(study_text(("k2", "engine.hydraulic.k2", 0.5, 2.0), method="grid", modes=True))
@@ -282,3 +284,27 @@ def test_a_body_side_scale_outside_the_physical_range_is_refused(tmp_path):
     model = read_model(body_side_model(tmp_path))
     with pytest.raises(ModelError, match=r"parameter 'p' scale: \[1e-13, 2.0\]: at 1e-13 the stiffness must be"):
         parse_study(study_text(("p", "engine.body_side.translational.w", 1e-13, 2.0)), model, "s.toml")
+
+
+@pytest.mark.slow
+def test_pms_optimize_seeks_the_damping_of_the_modes_at_their_own_frequency(tmp_path):
+    study = tmp_path / "s.toml"
+    study.write_text('[study]\nseed = 3\n[[parameter]]\nname = "cf"\ntarget = "engine.hydraulic.fluid_damping"\n'
+                     'scale = [0.5, 3.0]\n[[parameter]]\nname = "k1"\ntarget = "engine.hydraulic.k1"\n'
+                     'scale = [0.7, 1.5]\n[objective]\nmaximize = "min_damping_ratio"\n')
+    written = tmp_path / "best.toml"
+    rc, out, err = run_pms("optimize", HYDRAULIC_MODEL, study, "--generations", "2", "--popsize", "3", "--workers", "1",
+                           "--format", "json", "--write-model", written, cwd=ROOT)
+    assert rc == 0, err
+    got = json.loads(out)
+    best = dynamic_modes(analyse(read_model(written), []))
+    nominal = dynamic_modes(analyse(read_model(HYDRAULIC_MODEL), []))
+    assert got["objective"]["value"] == pytest.approx(min(best.damping_ratio), rel=1e-9)
+    assert got["objective"]["before"] == pytest.approx(min(nominal.damping_ratio), rel=1e-9)
+
+
+def test_min_damping_ratio_needs_a_frequency_dependent_law():
+    with pytest.raises(ModelError, match=r"objective.maximize: 'min_damping_ratio' needs the modes at their own "
+                                         r"frequency, and no mount of the model has"):
+        parse_study(study_text(("l", "loads", 0.9, 1.1)) + '[objective]\nmaximize = "min_damping_ratio"\n',
+                    read_model(PAPER_MODEL), "s.toml")

@@ -25,7 +25,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from pms_analytic.model.design import unused
+from pms_analytic.model.design import has_frequency_dependent, per_design, unused
 from pms_analytic.model.model import Model, ModelError, connections
 from pms_analytic.model.options import Options
 from pms_analytic.model.requirements import Requirement
@@ -47,6 +47,11 @@ __all__ = ["MAX_DESIGNS", "Executor", "SweepInterrupted", "SweepResult", "chunk_
 ROW_SECONDS = {("paper", "numpy"): 130e-6, ("paper", "compiled"): 15e-6,
                ("exact", "numpy"): 430e-6, ("exact", "compiled"): 50e-6}
 MODES_SECONDS = 100e-6  #: the modes of one design (numpy on either engine)
+#: a design solved on its own (``design.per_design``: an attachment's scale), measured on the
+#: paper's model with attachments, 6 cases, paper kinematics; and the modes at their own
+#: frequency of one design (a model with frequency-dependent laws: the hydraulic example)
+ALONE_SECONDS = 0.02
+OWN_FREQUENCY_SECONDS = 0.15
 TASK_SECONDS = 0.020  #: a task's round trip on a worker (measured: Dask 4-18 ms, local processes 1-5 ms)
 OVERHEAD = 0.10  #: a chunk takes at least TASK_SECONDS / OVERHEAD
 MIN_CHUNKS = 16  #: and the designs are cut into at least this many chunks when that keeps to it
@@ -60,20 +65,30 @@ LHS_MAX_BYTES = 2 << 30  #: an LHS is drawn at once (study.Designs): at most thi
 Executor = None | int | str | Any
 
 
-def design_seconds(cases: int, options: Options, with_modes: bool) -> float:
-    """The measured solve time of one design (s): its cases and, when asked, its modes."""
+def design_seconds(cases: int, options: Options, with_modes: bool, extra: float = 0.0) -> float:
+    """The measured solve time of one design (s): its cases and, when asked, its modes, plus
+    ``extra`` (``extra_seconds``)."""
     row = ROW_SECONDS.get((options.kinematics, getattr(options, "engine", "numpy")), ROW_SECONDS["exact", "numpy"])
-    return cases * row + (MODES_SECONDS if with_modes else 0.0) + 1e-6
+    return cases * row + (MODES_SECONDS if with_modes else 0.0) + extra + 1e-6
 
 
-def chunk_size(designs: int, cases: int, options: Options, with_modes: bool = False, given: int | None = None) -> int:
+def extra_seconds(model: Model, study: Study, with_modes: bool) -> float:
+    """What a design of ``study`` costs beyond the batch (s): solved on its own
+    (``design.per_design``), and its modes at their own frequency (with modes, on a model
+    with frequency-dependent laws)."""
+    return ((ALONE_SECONDS if per_design(study.parameters, model) else 0.0)
+            + (OWN_FREQUENCY_SECONDS if with_modes and has_frequency_dependent(model) else 0.0))
+
+
+def chunk_size(designs: int, cases: int, options: Options, with_modes: bool = False, given: int | None = None,
+               extra: float = 0.0) -> int:
     """Designs per chunk: ``given``, else the fewest that keep a task's round trip under
     ``OVERHEAD`` of its solve time (from the measured time per design), more when that still
     leaves ``MIN_CHUNKS`` chunks, at most ``MAX_CHUNK_ROWS`` design-cases; never from the
     workers, so that a local and a distributed run cut the same chunks."""
     if given:
         return given
-    floor = math.ceil(TASK_SECONDS / OVERHEAD / design_seconds(cases, options, with_modes))
+    floor = math.ceil(TASK_SECONDS / OVERHEAD / design_seconds(cases, options, with_modes, extra))
     cap = max(1, MAX_CHUNK_ROWS // max(cases, 1))
     return int(max(1, min(designs, cap, max(floor, math.ceil(designs / MIN_CHUNKS)))))
 
@@ -271,9 +286,10 @@ def run_sweep(model: Model | str | os.PathLike[str], study: Study | str | os.Pat
     if with_modes and model.powertrain.inertia is None:
         raise ModelError(f"{study_path}: outputs.modes: the modes need powertrain.inertia, which {model_path} does "
                          "not give")
-    _work_limits(study, D, K, options, with_modes, max_designs)
+    extra = extra_seconds(model, study, with_modes)
+    _work_limits(study, D, K, options, with_modes, max_designs, extra)
     given = chunk or study.chunk
-    C = chunk_size(D, K, options, with_modes, given)
+    C = chunk_size(D, K, options, with_modes, given, extra)
     lock = TableLock(out_path).acquire() if out_path is not None else None
     try:
         parts = None
@@ -283,20 +299,21 @@ def run_sweep(model: Model | str | os.PathLike[str], study: Study | str | os.Pat
             want = fingerprint(model_path, study_path, inputs, options, D, C)
             parts = open_parts(out_path, want, resume, bool(given), model_path, study_path)
             C = want["chunk"]  # an interrupted run's, when it chose another
-        run = _Run(model, study, options, len(conns), reqs, with_modes, D, C, parts, out_path, inputs)
+        run = _Run(model, study, options, len(conns), reqs, with_modes, D, C, parts, out_path, inputs, extra)
         return run.go(executor, limit, keep_table and out_path is None, progress)
     finally:
         if lock is not None:
             lock.release()
 
 
-def _work_limits(study: Study, D: int, K: int, options: Options, with_modes: bool, max_designs: int) -> None:
+def _work_limits(study: Study, D: int, K: int, options: Options, with_modes: bool, max_designs: int,
+                 extra: float = 0.0) -> None:
     """Refuse at once a study that asks for more than the limits (naming the count, the
     cost and how to go past it)."""
     what = {"lhs": "study.samples", "random": "study.samples", "grid": "the grid's levels",
             "corners": "the corners (2^parameters)"}[study.method]
     if D > max_designs:
-        seconds = D * design_seconds(K, options, with_modes)
+        seconds = D * design_seconds(K, options, with_modes, extra)
         raise ModelError(f"{study.source}: {what}: {D:.4g} designs x {K} load cases, about {_duration(seconds)} of "
                          f"solving on one core ({options.kinematics} kinematics), over the limit of "
                          f"{max_designs:.4g} designs: raise it with --max-designs N (the designs are drawn and "
@@ -330,6 +347,7 @@ class _Run:
     parts: Parts | None
     out: str | None
     inputs: list[str]
+    extra: float = 0.0  #: seconds per design beyond the batch (``extra_seconds``)
 
     def go(self, executor: Executor, limit: int | None, keep: bool, progress: bool | None) -> SweepResult:
         """Solve the chunks not done (``parts``: those on disk) and write the table."""
@@ -360,7 +378,7 @@ class _Run:
         given = executor if isinstance(executor, int) and not isinstance(executor, bool) else None
         scheduler = executor if executor is not None and given is None else None
         workers = given or default_workers()
-        if executor is None and todo_designs * design_seconds(K, self.options, self.with_modes) < IN_PROCESS_SECONDS:
+        if executor is None and todo_designs * design_seconds(K, self.options, self.with_modes, self.extra) < IN_PROCESS_SECONDS:
             workers = 1  # by default a small sweep runs here: workers would cost more to start than they save
         workers = min(workers, max(1, len(todo)))
 
