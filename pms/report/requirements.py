@@ -14,13 +14,13 @@ from pms_analytic.model.requirements import CaseQuantities, Check, Requirement, 
 
 
 def solved_quantities(system) -> CaseQuantities:
-    """A solved system's cases as the (1, K, ...) arrays the requirements are checked on."""
+    """A solved system's cases as the (1, K, ...) arrays the requirements are checked on (SI)."""
     cases = system.cases
     mounts = tuple(m.name for m in cases[0].mounts) if cases else tuple(system.assembly.names)
     K, nc = len(cases), len(mounts)
-    cg = np.array([c.cg_translation_mm for c in cases]).reshape(1, K, 3)
-    rot = np.array([c.cg_rotation_deg for c in cases]).reshape(1, K, 3)
-    dfl = np.array([[m.deflection_mm for m in c.mounts] for c in cases]).reshape(1, K, nc, 3)
+    cg = np.array([c.cg_translation_m for c in cases]).reshape(1, K, 3)
+    rot = np.array([c.cg_rotation_rad for c in cases]).reshape(1, K, 3)
+    dfl = np.array([[m.deflection_m for m in c.mounts] for c in cases]).reshape(1, K, nc, 3)
     frc = np.array([[m.force_N for m in c.mounts] for c in cases]).reshape(1, K, nc, 3)
     conv = np.array([c.converged for c in cases], dtype=bool).reshape(1, K)
     return CaseQuantities(tuple(c.name for c in cases), mounts, cg, rot, dfl, frc, conv)
@@ -46,18 +46,24 @@ def check_solved(system, requirements: Sequence[Requirement]) -> list[Check]:
 
 def check_rows(checks: list[Check], cases: Sequence[str]) -> list[dict[str, Any]]:
     """One entry per requirement and case it applies to (one per mode requirement): what
-    was limited, the value, the limits, the margin and whether it holds."""
+    was limited, the value, the limits, the margin (in the field's unit, ``unit``) and
+    whether it holds; an engine-speed window also gives ``keep`` and its ``order``, ``rpm``
+    and ``factor``."""
     out = []
     for c in checks:
         r = c.requirement
-        base = {"requirement": r.label, "quantity": r.quantity, "unit": r.unit, "mount": r.mount,
-                "component": r.component, "mode": r.mode, "min": r.min, "max": r.max}
+        base: dict[str, Any] = {"requirement": r.label, "quantity": r.quantity, "unit": r.unit, "mount": r.mount,
+                "component": r.component, "mode": r.mode, "min": r.min_in_unit, "max": r.max_in_unit}
+        if r.speed is not None:
+            base |= {"keep": r.speed.keep, "order": r.speed.order, "rpm": [r.speed.rpm_min, r.speed.rpm_max],
+                     "factor": r.speed.factor}
         if r.per_mode:
             items: list[tuple[str | None, int]] = [(None, 0)]
         else:
             items = [(name, k) for k, name in enumerate(cases) if c.applies[k]]
+        values, margins = c.value_in_unit, c.margin_in_unit
         for name, k in items:
-            v, m = float(c.value[0, k]), float(c.margin[0, k])
+            v, m = float(values[0, k]), float(margins[0, k])
             out.append({**base, "case": name, "value": None if np.isnan(v) else v,
                         "margin": None if np.isnan(m) else m, "satisfied": bool(c.satisfied[0, k])})
     return out
@@ -70,7 +76,8 @@ def requirements_text(rows: list[dict[str, Any]]) -> str:
     head = ["requirement", "case", "value", "limits", "margin", ""]
     body = []
     for r in rows:
-        lim = (f"[{r['min']:g}, {r['max']:g}]" if r["min"] is not None and r["max"] is not None else
+        lim = ((f"outside [{r['min']:g}, {r['max']:g}]" if r.get("keep") == "outside" else f"[{r['min']:g}, {r['max']:g}]")
+               if r["min"] is not None and r["max"] is not None else
                f"<= {r['max']:g}" if r["max"] is not None else f">= {r['min']:g}")
         body.append([r["requirement"], r["case"] or "(modes)",
                      "n/a" if r["value"] is None else f"{r['value']:.4g}", f"{lim} {r['unit']}",

@@ -25,8 +25,8 @@ def design_metrics(quantities: CaseQuantities, frequencies_Hz: np.ndarray | None
     Parameters
     ----------
     quantities : CaseQuantities
-        The designs' load cases: (D, K, ...) CG motion (mm, deg), mount deflections (mm) and
-        forces (N), and which case converged.
+        The designs' load cases: (D, K, ...) CG motion, mount deflections and forces (SI,
+        read through its mm and deg views), and which case converged.
     frequencies_Hz : numpy.ndarray, optional
         (D, 6) the modes' frequencies, Hz (None: the modal metrics are NaN).
     decoupling_percent : numpy.ndarray, optional

@@ -72,8 +72,8 @@ class Evaluation:
 
     Attributes:
         objective: (B,) the objective's value (its unit; NaN: not converged).
-        values: (B, C) each constraint's governing value.
-        margins: (B, C) each constraint's margin (its unit).
+        values: (B, C) each constraint's governing value, SI.
+        margins: (B, C) each constraint's margin, SI.
         relative: (B, C) margins over the limits' magnitude.
         converged: (B,) every case (and the static step) converged.
     """
@@ -219,12 +219,15 @@ def reference_report(model: Model, options: Options, study: Study, x: np.ndarray
     constraints = []
     for chk in check_solved(system, study.constraints):
         r = chk.requirement
-        m, v, k = chk.worst()
+        m, v, k = chk.worst()  # SI; shown in the field's unit
         constraints.append({"quantity": r.quantity, "label": r.label, "mount": r.mount, "direction": r.component
                             if r.quantity.startswith("mount_") else None, "component": r.component, "mode": r.mode,
-                            "cases": list(r.cases) if r.cases else None, "min": r.min, "max": r.max,
-                            "value": float(v[0]), "margin": float(m[0]), "satisfied": bool(chk.satisfied.all()),
-                            "unit": r.unit, "case": None if r.per_mode else system.cases[int(k[0])].name})
+                            "cases": list(r.cases) if r.cases else None, "min": r.min_in_unit, "max": r.max_in_unit,
+                            "value": float(r.in_unit(v[0])), "margin": float(r.in_unit(m[0])),
+                            "satisfied": bool(chk.satisfied.all()), "unit": r.unit,
+                            "case": None if r.per_mode else system.cases[int(k[0])].name}
+                           | ({"keep": r.speed.keep, "order": r.speed.order, "rpm": [r.speed.rpm_min, r.speed.rpm_max],
+                               "factor": r.speed.factor} if r.speed is not None else {}))
     return DesignReport(edited, float(obj), constraints, system.all_converged,
                         list(modes.frequencies_Hz) if modes else None,
                         list(modes.decoupling_percent) if modes else None, list(modes.dominant) if modes else None)

@@ -70,7 +70,8 @@ class ChunkOutput:
         table: the chunk's rows in the sweep's layout, encoded as a Parquet file (bytes).
         table_sha256: the SHA-256 of ``table`` (hex), kept in the sweep's manifest.
         metrics: (Dc, len(DESIGN_METRICS)) per-design numbers (NaN where not computed).
-        required: (Dc, len(requirements)) each requirement's governing value per design.
+        required: (Dc, len(requirements)) each requirement's governing value per design, in
+            its field unit (mm, deg, N, Hz, %).
         satisfied: (Dc, len(requirements)) each requirement holds for the design.
         design_pass: (Dc,) every requirement holds and every case converged.
         converged: (Dc,) every case of the design converged (and its static step).
@@ -89,8 +90,8 @@ class ChunkOutput:
 
 
 def case_quantities(res: DesignResults) -> CaseQuantities:
-    """The per-case quantities of the requirements, from the results."""
-    return CaseQuantities(res.cases, res.mounts, res.cg_mm, res.cg_deg, res.deflection_mm, res.force_N,
+    """The per-case quantities of the requirements, from the results (SI)."""
+    return CaseQuantities(res.cases, res.mounts, res.cg_m, res.cg_rad, res.deflection_m, res.force_N,
                           res.converged)
 
 
@@ -203,7 +204,7 @@ def run_chunk(job: ChunkJob) -> ChunkOutput:
     satisfied = np.ones((D, len(checks)), dtype=bool)
     for i, c in enumerate(checks):
         m, v, _ = c.worst()
-        required[:, i] = v
+        required[:, i] = c.requirement.in_unit(v)  # the summary's figures: in the field's unit
         satisfied[:, i] = c.satisfied.all(axis=1)
     converged = res.static_converged & (res.converged.all(axis=1) if res.converged.size else True)
     design_pass = rv.design_pass & converged if rv is not None else converged

@@ -26,7 +26,8 @@ from pms_analytic.model import dynamic as dyn
 from pms_analytic.model.measured import BRANCHES, CurveDataError, Row, curve_points, parse_csv, rows_from_points
 from pms_analytic.model.tolerances import COINCIDENT_TOL_MM, ORIGIN_TOL, ORTHONORMAL_TOL
 from pms_analytic.model.model import LIMITS, LoadCase, Model, ModelError, Mount, Powertrain, Strut
-from pms_analytic.model.requirements import CG_COMPONENTS, DIRECTIONS as REQ_DIRECTIONS, FORCE_COMPONENTS, QUANTITIES, TABLES, Requirement
+from pms_analytic.model.requirements import (CG_COMPONENTS, DIRECTIONS as REQ_DIRECTIONS, FORCE_COMPONENTS, KEEP,
+                                            QUANTITIES, TABLES, EngineSpeed, Requirement, si_per_unit)
 
 DIRECTIONS = ("u", "v", "w")
 
@@ -688,11 +689,10 @@ def parse_requirements(r: _Reader, value: Any, where: str, mounts: Sequence[str]
             at = f"{where}.{kind}[{i}]"
             if kind in ("frequency", "decoupling") and not has_inertia:
                 r.fail(at, "the modes need powertrain.inertia, which the model does not give")
-            if kind == "decoupling" and isinstance(item, dict) and "mode" not in item:
-                out += [requirement(r, {**item, "mode": m}, at, TABLES[kind], mounts, cases, f"{kind} mode {m}")
-                        for m in range(1, 7)]
-                continue
             quantity = TABLES[kind]
+            if kind in ("frequency", "decoupling"):
+                out += mode_requirements(r, item, at, quantity, mounts, cases, kind)
+                continue
             if kind == "cg" and isinstance(item, dict):
                 comp = item.get("component", "translation")
                 if comp not in CG_TABLE_COMPONENTS:
@@ -704,13 +704,62 @@ def parse_requirements(r: _Reader, value: Any, where: str, mounts: Sequence[str]
     return tuple(out)
 
 
+#: the keys of a frequency window given in engine speed (docs/model-format.md)
+SPEED_KEYS = {"order", "rpm", "keep", "factor"}
+
+
+def mode_requirements(r: _Reader, value: Any, where: str, quantity: str, mounts: Sequence[str],
+                      cases: Sequence[str], kind: str) -> list[Requirement]:
+    """A mode requirement: one, or one per mode (1..6) for a decoupling limit or an
+    engine-speed window that names no ``mode``."""
+    every = isinstance(value, dict) and "mode" not in value and (
+        (quantity == "decoupling_percent" and kind != "constraint") or
+        (quantity == "frequency_Hz" and bool(SPEED_KEYS & set(value))))
+    if not every:
+        return [requirement(r, value, where, quantity, mounts, cases, kind)]
+    return [requirement(r, {**value, "mode": m}, where, quantity, mounts, cases,
+                        kind if kind == "constraint" else f"{kind} mode {m}") for m in range(1, 7)]
+
+
+def engine_speed(r: _Reader, spec: dict, where: str) -> EngineSpeed:
+    """A frequency window in engine speed: ``order`` (> 0), ``rpm`` (a speed > 0 or
+    [min, max], min < max), ``keep`` (outside, inside, below, above; default outside) and
+    ``factor`` (> 0, default 1); never with ``min`` or ``max`` (those are Hz)."""
+    for k in ("min", "max"):
+        if k in spec:
+            r.fail(_join(where, k), "give either min/max (Hz) or an engine-speed window (order and rpm), not both")
+    for k in ("order", "rpm"):
+        if k not in spec:
+            r.fail(_join(where, k), "required key is missing (an engine-speed window needs `order` and `rpm`)")
+    order = r.number(spec["order"], _join(where, "order"), positive=True)
+    rpm = spec["rpm"]
+    single = not isinstance(rpm, list)
+    if single:
+        lo = hi = r.number(rpm, _join(where, "rpm"), positive=True)
+    else:
+        if len(rpm) != 2:
+            r.fail(_join(where, "rpm"), f"must be an engine speed or [min, max] in rpm, got {_show(rpm)}")
+        lo, hi = (r.number(v, f"{_join(where, 'rpm')}[{i}]", positive=True) for i, v in enumerate(rpm))
+        if not lo < hi:
+            r.fail(_join(where, "rpm"), f"min must be below max: {lo:g}, {hi:g}")
+    keep = r.choice(spec, "keep", where, KEEP, "outside")
+    if single and keep in ("outside", "inside"):
+        r.fail(_join(where, "keep"), f"one engine speed ({lo:g} rpm) has no band to keep {keep} of: give "
+                                     "rpm = [min, max], or keep = \"below\" or \"above\"")
+    factor = r.number(spec.get("factor", 1.0), _join(where, "factor"), positive=True)
+    return EngineSpeed(order, lo, hi, keep, factor, single)
+
+
 def requirement(r: _Reader, value: Any, where: str, quantity: str, mounts: Sequence[str], cases: Sequence[str],
                 kind: str) -> Requirement:
     """One limit on ``quantity`` from a table with its selectors (mount and direction, a
-    component, a mode, cases) and ``min`` and/or ``max`` in the quantity's unit."""
+    component, a mode, cases) and ``min`` and/or ``max`` in the quantity's field unit, held
+    in SI; or, for a frequency, an engine-speed window (``engine_speed``)."""
     need = QUANTITIES[quantity][1]
     allowed = {"min", "max", "cases"} | {"mount": {"mount", "direction"}, "mount-component": {"mount", "component"},
                                          "component": {"component"}, "mode": {"mode"}}[need]
+    if quantity == "frequency_Hz":
+        allowed |= SPEED_KEYS
     spec = r.table(value, where, allowed | ({"quantity"} if kind == "constraint" else set()),
                    {"mount": ("mount", "direction"), "mount-component": ("mount",), "component": (),
                     "mode": ("mode",)}[need])
@@ -741,17 +790,25 @@ def requirement(r: _Reader, value: Any, where: str, quantity: str, mounts: Seque
             if not isinstance(c, str) or c not in cases:
                 r.fail(_join(where, "cases"), f"no load case {_show(c)} (known: {', '.join(cases) or 'none'})")
         sel = tuple(v)
-    lo = r.number(spec["min"], _join(where, "min")) if "min" in spec else None
-    hi = r.number(spec["max"], _join(where, "max")) if "max" in spec else None
-    if lo is None and hi is None:
-        r.fail(where, "give `min`, `max` or both (in " + QUANTITIES[quantity][0] + ")")
-    if lo is not None and hi is not None and not lo < hi:
-        r.fail(_join(where, "min"), f"must be below max: min {lo:g}, max {hi:g}")
+    speed = engine_speed(r, spec, where) if quantity == "frequency_Hz" and SPEED_KEYS & set(spec) else None
+    if speed is not None:
+        lo, hi = speed.limits_Hz
+    else:
+        lo = r.number(spec["min"], _join(where, "min")) if "min" in spec else None
+        hi = r.number(spec["max"], _join(where, "max")) if "max" in spec else None
+        if lo is None and hi is None:
+            r.fail(where, "give `min`, `max` or both (in " + QUANTITIES[quantity][0] + ")" +
+                   (", or `order` and `rpm`" if quantity == "frequency_Hz" else ""))
+        if lo is not None and hi is not None and not lo < hi:
+            r.fail(_join(where, "min"), f"must be below max: min {lo:g}, max {hi:g}")
     shown = component if component != "magnitude" else (
         {"cg_translation_mm": "translation", "cg_rotation_deg": "rotation"}.get(quantity, "magnitude"))
     what = " ".join(str(p) for p in (quantity if kind == "constraint" else kind, mount, shown,
-                                       f"mode {mode}" if mode and "mode" not in kind else None) if p)
-    return Requirement(quantity, what, mount, component, mode, sel, lo, hi)
+                                       f"mode {mode}" if mode and "mode" not in kind else None,
+                                       speed.text() if speed is not None else None) if p)
+    unit = si_per_unit(quantity)  # the limits held in SI from here on
+    return Requirement(quantity, what, mount, component, mode, sel, None if lo is None else lo * unit,
+                       None if hi is None else hi * unit, speed is not None and speed.keep == "outside", speed)
 
 
 def _array(r: _Reader, data: dict, key: str) -> list:

@@ -23,6 +23,17 @@ The margin of a requirement is its distance to the nearest limit, positive insid
 divided by the limit's magnitude (so that margins of different units compare).  Over several
 load cases the worst case governs.
 
+The limits are read in those units and held in SI (m, rad, N, Hz, %) from then on: the
+quantities they are checked on are SI (``CaseQuantities``), and so are a check's values and
+margins (``Check``); the field's units are views (``Requirement.min_in_unit``,
+``Check.value_in_unit``, ``Check.margin_in_unit``), through ``units`` (the one place that
+converts).
+
+A frequency window may also be given in engine speed (``EngineSpeed``): an engine order over
+an rpm range, f = rpm / 60 x order (x a factor), with the mode kept outside, inside, below or
+above it.  Its limits are held in Hz like any other; ``outside`` windows have the margin
+``max(min - value, value - max)`` (positive outside the band).
+
 Everything here is pure: the reader builds ``Requirement`` objects (``reader.py``, model
 files; ``study.py``, study files) and ``evaluate`` works on arrays of results.
 """
@@ -32,6 +43,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from pms_analytic.model import units
+
+__all__ = ["QUANTITIES", "MODE_QUANTITIES", "DIRECTIONS", "FORCE_COMPONENTS", "CG_COMPONENTS", "TABLES", "KEEP",
+           "EngineSpeed", "Requirement", "CaseQuantities", "Check", "RowVerdict", "margin", "scale", "case_values",
+           "applies", "mode_values", "check", "verdict", "on_mounts", "si_per_unit"]
 
 #: quantity -> (unit, what it needs: 'mount' (+ direction u/v/w), 'mount-component',
 #: 'component' (CG), 'mode')
@@ -44,6 +61,8 @@ QUANTITIES: dict[str, tuple[str, str]] = {
     "frequency_Hz": ("Hz", "mode"),
     "decoupling_percent": ("%", "mode"),
 }
+#: the field's unit -> SI per that unit (what a limit is multiplied by at reading)
+_SI_PER_UNIT = {"mm": units.MM, "deg": units.DEG, "N": 1.0, "Hz": 1.0, "%": 1.0}
 MODE_QUANTITIES = ("frequency_Hz", "decoupling_percent")  #: per design, at the dead-weight point
 DIRECTIONS = ("u", "v", "w")
 FORCE_COMPONENTS = ("x", "y", "z", "magnitude")
@@ -59,6 +78,55 @@ TABLES: dict[str, str] = {
     "decoupling": "decoupling_percent",
 }
 
+#: where an engine-speed window keeps a mode: out of the band, in it, below its lowest or
+#: above its highest frequency
+KEEP = ("outside", "inside", "below", "above")
+
+
+def si_per_unit(quantity: str) -> float:
+    """SI per field unit of a quantity (``units.MM`` for mm, ``units.DEG`` for deg, else 1)."""
+    return _SI_PER_UNIT[QUANTITIES[quantity][0]]
+
+
+@dataclass(frozen=True)
+class EngineSpeed:
+    """A frequency window given in engine speed: the engine order ``order`` over the speeds
+    ``rpm_min``..``rpm_max`` (equal for one speed), f = rpm / 60 x order x factor, Hz.
+
+    Attributes:
+        order: the engine order (2 for the firing order of a four-cylinder four-stroke).
+        rpm_min: the lowest engine speed, rpm.
+        rpm_max: the highest engine speed, rpm (``rpm_min`` for one speed).
+        keep: 'outside', 'inside', 'below' or 'above' the band (``KEEP``).
+        factor: what the order's frequency is multiplied by (0.5: half of it).
+        single: the speed was given as one number (the writer writes it so).
+    """
+
+    order: float
+    rpm_min: float
+    rpm_max: float
+    keep: str = "outside"
+    factor: float = 1.0
+    single: bool = False
+
+    @property
+    def band_Hz(self) -> tuple[float, float]:
+        """The band's lowest and highest frequency, Hz: rpm / 60 x order x factor."""
+        return (self.rpm_min / 60.0 * self.order * self.factor, self.rpm_max / 60.0 * self.order * self.factor)
+
+    @property
+    def limits_Hz(self) -> tuple[float | None, float | None]:
+        """(min, max) of the requirement, Hz: the band (outside, inside), its lowest
+        frequency as the max (below), its highest as the min (above)."""
+        lo, hi = self.band_Hz
+        return {"outside": (lo, hi), "inside": (lo, hi), "below": (None, lo), "above": (hi, None)}[self.keep]
+
+    def text(self) -> str:
+        """'outside order 2 at 700-900 rpm' (with 'x 0.5' for a factor)."""
+        rpm = f"{self.rpm_min:g}" if self.single else f"{self.rpm_min:g}-{self.rpm_max:g}"
+        return (f"{self.keep} order {self.order:g}" + (f" x {self.factor:g}" if self.factor != 1.0 else "") +
+                f" at {rpm} rpm")
+
 
 @dataclass(frozen=True)
 class Requirement:
@@ -72,8 +140,10 @@ class Requirement:
             translation; alpha/beta/gamma/magnitude for CG rotation; None for modes.
         mode: 1..6 (ascending frequency) for the mode quantities, else None.
         cases: the load cases it applies to (None: every case).
-        min: lower limit in the quantity's unit, or None.
-        max: upper limit in the quantity's unit, or None.
+        min: lower limit, SI (m, rad, N, Hz, %), or None.
+        max: upper limit, SI, or None.
+        outside: the value must lie outside [min, max] (an engine-speed band to keep out of).
+        speed: the engine-speed window the frequency limits were given as, or None.
     """
 
     quantity: str
@@ -84,11 +154,32 @@ class Requirement:
     cases: tuple[str, ...] | None = None
     min: float | None = None
     max: float | None = None
+    outside: bool = False
+    speed: EngineSpeed | None = None
 
     @property
     def unit(self) -> str:
-        """The unit of the quantity (mm, deg, N, Hz, %)."""
+        """The field's unit of the quantity (mm, deg, N, Hz, %), what it is shown in."""
         return QUANTITIES[self.quantity][0]
+
+    @property
+    def si_per_unit(self) -> float:
+        """SI per field unit of the quantity (``units.MM``, ``units.DEG`` or 1)."""
+        return si_per_unit(self.quantity)
+
+    def in_unit(self, value_si: np.ndarray) -> np.ndarray:
+        """SI values (an array) of the quantity in its field unit."""
+        return np.asarray(value_si, dtype=float) / self.si_per_unit
+
+    @property
+    def min_in_unit(self) -> float | None:
+        """``min`` in the field's unit, as it was read (``units.field_number``)."""
+        return None if self.min is None else units.field_number(self.min, self.si_per_unit)
+
+    @property
+    def max_in_unit(self) -> float | None:
+        """``max`` in the field's unit, as it was read."""
+        return None if self.max is None else units.field_number(self.max, self.si_per_unit)
 
     @property
     def per_mode(self) -> bool:
@@ -96,28 +187,32 @@ class Requirement:
         return self.quantity in MODE_QUANTITIES
 
     def limits_text(self) -> str:
-        """'<= 9 mm', '>= 5 Hz', 'in [-12, 8] mm'."""
-        if self.min is not None and self.max is not None:
-            return f"in [{self.min:g}, {self.max:g}] {self.unit}"
-        if self.max is not None:
-            return f"<= {self.max:g} {self.unit}"
-        return f">= {self.min:g} {self.unit}"
+        """'<= 9 mm', '>= 5 Hz', 'in [-12, 8] mm', 'outside [23.33, 30] Hz', in the field's unit."""
+        lo, hi = self.min_in_unit, self.max_in_unit
+        if lo is not None and hi is not None:
+            return f"{'outside' if self.outside else 'in'} [{lo:g}, {hi:g}] {self.unit}"
+        if hi is not None:
+            return f"<= {hi:g} {self.unit}"
+        return f">= {lo:g} {self.unit}"
 
 
 def margin(req: Requirement, value: np.ndarray) -> np.ndarray:
-    """The margin (same shape as ``value``, in the quantity's unit): the smaller of
-    ``max - value`` and ``value - min``; NaN where the value is NaN (not computed)."""
+    """The margin (same shape as ``value``, SI like it): the smaller of ``max - value`` and
+    ``value - min``; for an ``outside`` band the larger of ``min - value`` and ``value -
+    max`` (positive outside); NaN where the value is NaN (not computed)."""
     value = np.asarray(value, dtype=float)
     out = np.full(value.shape, np.inf)
-    if req.max is not None:
+    if req.outside and req.min is not None and req.max is not None:
+        out = np.maximum(req.min - value, value - req.max)
+    elif req.max is not None:
         out = np.minimum(out, req.max - value)
-    if req.min is not None:
+    if req.min is not None and not req.outside:
         out = np.minimum(out, value - req.min)
     return np.where(np.isnan(value), np.nan, out)
 
 
 def scale(req: Requirement) -> float:
-    """What a margin is divided by to make it relative: the largest |limit| (1 when every
+    """What a margin is divided by to make it relative: the largest |limit| (SI; 1 when every
     limit is 0)."""
     lims = [abs(v) for v in (req.min, req.max) if v is not None]
     big = max(lims) if lims else 1.0
@@ -126,25 +221,41 @@ def scale(req: Requirement) -> float:
 
 @dataclass(frozen=True)
 class CaseQuantities:
-    """What the per-case requirements are evaluated on, for D designs and K load cases.
+    """What the per-case requirements are evaluated on, for D designs and K load cases, SI;
+    the views ``cg_mm``, ``cg_deg`` and ``deflection_mm`` in the field's units.
 
     Attributes:
         cases: the K case names.
         mounts: the nc reported mount names.
-        cg_mm: (D, K, 3) CG translation, mm.
-        cg_deg: (D, K, 3) CG rotation, deg.
-        deflection_mm: (D, K, nc, 3) mount deflections u v w, mm.
+        cg_m: (D, K, 3) CG translation, m.
+        cg_rad: (D, K, 3) CG rotation, rad.
+        deflection_m: (D, K, nc, 3) mount deflections u v w, m.
         force_N: (D, K, nc, 3) mount reactions (PCS), N.
         converged: (D, K) the case converged (a value that did not is NaN for the checks).
     """
 
     cases: tuple[str, ...]
     mounts: tuple[str, ...]
-    cg_mm: np.ndarray
-    cg_deg: np.ndarray
-    deflection_mm: np.ndarray
+    cg_m: np.ndarray
+    cg_rad: np.ndarray
+    deflection_m: np.ndarray
     force_N: np.ndarray
     converged: np.ndarray
+
+    @property
+    def cg_mm(self) -> np.ndarray:
+        """``cg_m`` in mm."""
+        return units.mm(self.cg_m)
+
+    @property
+    def cg_deg(self) -> np.ndarray:
+        """``cg_rad`` in deg."""
+        return units.deg(self.cg_rad)
+
+    @property
+    def deflection_mm(self) -> np.ndarray:
+        """``deflection_m`` in mm."""
+        return units.mm(self.deflection_m)
 
 
 def _component(values: np.ndarray, names: tuple[str, ...], component: str) -> np.ndarray:
@@ -154,11 +265,11 @@ def _component(values: np.ndarray, names: tuple[str, ...], component: str) -> np
 
 
 def case_values(req: Requirement, q: CaseQuantities) -> np.ndarray:
-    """The quantity of a per-case requirement, (D, K), in its unit; NaN for a case that did
+    """The quantity of a per-case requirement, (D, K), SI; NaN for a case that did
     not converge and for the cases it does not apply to.  KeyError naming the mount when the
     solved system has no such mount (e.g. a strut mount under the simplified strut model)."""
     if req.quantity in ("cg_translation_mm", "cg_rotation_deg"):
-        src = q.cg_mm if req.quantity == "cg_translation_mm" else q.cg_deg
+        src = q.cg_m if req.quantity == "cg_translation_mm" else q.cg_rad
         v = _component(src, CG_COMPONENTS[req.quantity], req.component or "magnitude")
     else:
         if req.mount not in q.mounts:
@@ -167,7 +278,7 @@ def case_values(req: Requirement, q: CaseQuantities) -> np.ndarray:
         if req.quantity == "mount_force_N":
             v = _component(q.force_N[:, :, c], ("x", "y", "z"), req.component or "magnitude")
         else:
-            v = q.deflection_mm[:, :, c, DIRECTIONS.index(req.component)]
+            v = q.deflection_m[:, :, c, DIRECTIONS.index(req.component)]
             if req.quantity == "mount_travel_mm":
                 v = np.abs(v)
     v = np.where(q.converged, v, np.nan)
@@ -198,8 +309,8 @@ class Check:
     Attributes:
         requirement: what was checked.
         value: (D, K) per case (NaN where it does not apply or did not converge), or (D, 1)
-            for a mode requirement; in the requirement's unit.
-        margin: (D, K) or (D, 1) margins, same unit (NaN where not evaluated).
+            for a mode requirement; SI (m, rad, N, Hz, %).
+        margin: (D, K) or (D, 1) margins, SI (NaN where not evaluated).
         applies: (K,) or (1,) where it applies.
     """
 
@@ -207,6 +318,16 @@ class Check:
     value: np.ndarray
     margin: np.ndarray
     applies: np.ndarray
+
+    @property
+    def value_in_unit(self) -> np.ndarray:
+        """``value`` in the requirement's field unit (mm, deg, N, Hz, %)."""
+        return self.requirement.in_unit(self.value)
+
+    @property
+    def margin_in_unit(self) -> np.ndarray:
+        """``margin`` in the requirement's field unit."""
+        return self.requirement.in_unit(self.margin)
 
     @property
     def relative(self) -> np.ndarray:
@@ -255,7 +376,8 @@ class RowVerdict:
         governing: (D, K) label of the requirement with the smallest relative margin among
             those that apply to the case (the per-case ones and the design's mode ones); ''
             when none applies.
-        margin: (D, K) its margin, in its own unit (NaN when none applies).
+        margin: (D, K) its margin, in its own field unit (mm, deg, N, Hz, %: the sweep
+            table's column; NaN when none applies).
         relative: (D, K) its relative margin.
         case_pass: (D, K) every requirement that applies to this case holds (and it
             converged).
@@ -279,7 +401,7 @@ def verdict(checks: list[Check], converged: np.ndarray) -> RowVerdict:
     case_pass = np.array(converged, dtype=bool)
     for c in checks:
         rel = np.broadcast_to(c.relative, (D, K)) if c.requirement.per_mode else c.relative
-        mar = np.broadcast_to(c.margin, (D, K)) if c.requirement.per_mode else c.margin
+        mar = np.broadcast_to(c.margin_in_unit, (D, K)) if c.requirement.per_mode else c.margin_in_unit
         app = np.broadcast_to(c.applies if c.requirement.per_mode else c.applies[None, :], (D, K))
         ok = np.broadcast_to(c.satisfied, (D, K))
         case_pass &= ok

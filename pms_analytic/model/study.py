@@ -32,7 +32,7 @@ import numpy as np
 
 from pms_analytic.model import units
 from pms_analytic.model.model import Model
-from pms_analytic.model.reader import _join, _Reader, _show, load_toml, parse_requirements, read_text_file, requirement
+from pms_analytic.model.reader import _join, _Reader, _show, load_toml, mode_requirements, parse_requirements, read_text_file
 from pms_analytic.model.requirements import QUANTITIES, Requirement
 
 METHODS: tuple[str, ...] = ("grid", "lhs", "random", "corners")
@@ -250,7 +250,7 @@ def parse_study(text: str, model: Model, source: str = "<study>", sampled: bool 
             r.fail(_join(at, "quantity"), f"must be one of {', '.join(QUANTITIES)}, got {_show(q)}")
         if q in ("frequency_Hz", "decoupling_percent") and not has_inertia:
             r.fail(_join(at, "quantity"), f"{q!r} needs the modes, and the model gives no powertrain.inertia")
-        constraints.append(requirement(r, spec, at, q, names, cases, "constraint"))
+        constraints += mode_requirements(r, spec, at, q, names, cases, "constraint")
     return Study(source, method, samples, int(seed), levels, tuple(params), modes, reqs, objective,
                  tuple(constraints), chunk)
 

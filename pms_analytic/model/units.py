@@ -31,6 +31,31 @@ def deg(value_rad: Q) -> Q:
     return value_rad / DEG
 
 
+def field_number(value_si: float, unit: float) -> float:
+    """An SI number in the field's unit (``unit``: SI per field unit, e.g. ``MM``), chosen so
+    that it converts back to exactly ``value_si`` (``result * unit == value_si``) whenever
+    such a number lies within a few ulps of ``value_si / unit``: of those, the one with the
+    shortest decimal form.  So a limit read as ``x`` mm (stored ``x * MM``) is shown and
+    written as ``x`` again, and a file written from the SI number reads back bit for bit.
+    A number with no exact preimage is ``value_si / unit``."""
+    value_si, unit = float(value_si), float(unit)
+    y = value_si / unit
+    if unit == 1.0 or not math.isfinite(y):
+        return y
+    best: float | None = None
+    z = y
+    for _ in range(4):  # y and 3 ulps below
+        if z * unit == value_si and (best is None or len(repr(z)) < len(repr(best))):
+            best = z
+        z = math.nextafter(z, -math.inf)
+    z = math.nextafter(y, math.inf)
+    for _ in range(3):  # 3 ulps above
+        if z * unit == value_si and (best is None or len(repr(z)) < len(repr(best))):
+            best = z
+        z = math.nextafter(z, math.inf)
+    return y if best is None else best
+
+
 def acceleration(value_g: Q, gravity: float) -> Q:
     """An acceleration in g (scalar or array) to m/s^2, with the model's ``gravity`` (m/s^2)
     as one g."""

@@ -272,10 +272,17 @@ def _requirement_line(r: Requirement) -> tuple[str, str]:
         parts += [f"mount = {_str(mount)}", f"direction = {_str(component)}"]
     if r.cases is not None:
         parts.append("cases = [" + ", ".join(_str(c) for c in r.cases) + "]")
-    if r.min is not None:
-        parts.append(f"min = {_num(r.min)}")
-    if r.max is not None:
-        parts.append(f"max = {_num(r.max)}")
+    sp = r.speed
+    if sp is not None:  # an engine-speed window: its order and speeds, which read back to the same limits
+        rpm = _num(sp.rpm_min) if sp.single else f"[{_num(sp.rpm_min)}, {_num(sp.rpm_max)}]"
+        parts += [f"order = {_num(sp.order)}", f"rpm = {rpm}", f"keep = {_str(sp.keep)}"]
+        if sp.factor != 1.0:
+            parts.append(f"factor = {_num(sp.factor)}")
+    else:  # the limits in the file's unit, as read (units.field_number: they read back bit for bit)
+        if r.min_in_unit is not None:
+            parts.append(f"min = {_num(r.min_in_unit)}")
+        if r.max_in_unit is not None:
+            parts.append(f"max = {_num(r.max_in_unit)}")
     return table, "{ " + ", ".join(parts) + " }"
 
 

@@ -51,8 +51,9 @@ def case_kinematics(asm: Assembly, cases: Sequence[LoadCase], kinematics: str = 
 class SolvedSystem(ModelResult):
     """A model solved under one set of options, with its working state (SI inside).
 
-    The inherited fields (model, options, static, cases) are the printed results, in the
-    field's units; the fields below are what they were computed from.
+    The inherited fields (model, options, static, cases) are the printed results, SI with
+    views in the field's units (``results``); the fields below are what they were computed
+    from.
 
     Attributes:
         assembly: the connections of the model under the options, as arrays.

@@ -56,7 +56,8 @@ def result_text(model: Model, study: Study, d: dict[str, Any]) -> str:
         lines.append(f"  {p.name} ({p.target}) = {d['parameters'][p.name]:.6g}{unit}   bounds [{p.low:g}, {p.high:g}]")
     rows = [["objective: " + o["name"], f"{o['before']:.4g}", f"{o['value']:.4g}", "", ""]]
     for c in d["constraints"]:
-        lim = (f"[{c['min']:g}, {c['max']:g}]" if c["min"] is not None and c["max"] is not None else
+        lim = (("outside " if c.get("keep") == "outside" else "") + f"[{c['min']:g}, {c['max']:g}]"
+               if c["min"] is not None and c["max"] is not None else
                f"<= {c['max']:g}" if c["max"] is not None else f">= {c['min']:g}")
         rows.append([f"{c['label']} ({c['unit']})", f"{c['before']:.4g}", f"{c['value']:.4g}", lim,
                      f"{c['margin']:.4g} {'ok' if c['satisfied'] else 'FAIL'}"])
