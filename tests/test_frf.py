@@ -28,6 +28,7 @@ import pytest
 
 from pms_analytic.linear import excitation
 from pms_analytic.model import tolerances as tol
+from pms_analytic.model import units
 from pms_analytic.statics.analysis import analyse
 from pms_analytic.linear.frf import STRUCTURAL, VISCOUS_DEFAULT, linearise, solve
 from pms_analytic.model.model import LoadCase, connections
@@ -249,7 +250,7 @@ def test_inline_four_second_order_force_from_the_crank_kinematics():
     assert abs(spectrum[1]) < 1e-9 * F2  # first order: cancelled
     assert abs(spectrum[2].imag) < 1e-9 * F2 and spectrum[2].real > 0  # cos 2 theta, + along the axis at TDC
     assert abs(spectrum[2].real / F2 - (1 + lam ** 2 / 4)) < 2 * 15 * lam ** 4 / 128
-    assert excitation.order_frequency(rpm, 2) == pytest.approx(100.0, rel=1e-15)
+    assert units.order_frequency(rpm, 2) == pytest.approx(100.0, rel=1e-15)
     assert excitation.torque_pulse(-200.0, 0.3) == pytest.approx(60.0)
     with pytest.raises(ValueError):
         excitation.inline4_second_order(m, 0.2, 0.1, rpm)

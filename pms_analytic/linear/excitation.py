@@ -48,6 +48,7 @@ import numpy as np
 
 from pms_analytic.model import units
 from pms_analytic.model.output import num
+from pms_analytic.model.units import order_frequency
 
 INLINE4_ORDER = 2.0  #: the order of an inline four's unbalanced (second-order) force
 #: a higher frequency is refused: far above any mount model, and (w^2 M) stays finite
@@ -57,12 +58,6 @@ MAX_FREQUENCY_HZ = 1e6
 def crank_speed(rpm: float | np.ndarray) -> np.ndarray:
     """Crankshaft angular speed w, rad/s, of an engine speed in rev/min (scalar or array)."""
     return 2.0 * math.pi * np.asarray(rpm, dtype=float) / 60.0
-
-
-def order_frequency(rpm: float | np.ndarray, order: float) -> np.ndarray:
-    """f = order * rpm / 60, Hz: the frequency of excitation order ``order`` (cycles per
-    revolution) at engine speed ``rpm`` (rev/min; scalar or array)."""
-    return float(order) * np.asarray(rpm, dtype=float) / 60.0
 
 
 def inline4_second_order(reciprocating_mass: float, crank_radius: float, rod_length: float,

@@ -111,8 +111,10 @@ class EngineSpeed:
 
     @property
     def band_Hz(self) -> tuple[float, float]:
-        """The band's lowest and highest frequency, Hz: rpm / 60 x order x factor."""
-        return (self.rpm_min / 60.0 * self.order * self.factor, self.rpm_max / 60.0 * self.order * self.factor)
+        """The band's lowest and highest frequency, Hz: rpm / 60 x order x factor
+        (``units.order_frequency`` of the order x factor)."""
+        k = self.order * self.factor
+        return float(units.order_frequency(self.rpm_min, k)), float(units.order_frequency(self.rpm_max, k))
 
     @property
     def limits_Hz(self) -> tuple[float | None, float | None]:

@@ -56,6 +56,13 @@ def field_number(value_si: float, unit: float) -> float:
     return y if best is None else best
 
 
+def order_frequency(rpm: float | np.ndarray, order: float) -> np.ndarray:
+    """f = order * rpm / 60, Hz: the frequency of excitation order ``order`` (cycles per
+    revolution) at engine speed ``rpm`` (rev/min; scalar or array): engine speeds as the field
+    gives them, in the frequencies of the analysis."""
+    return float(order) * np.asarray(rpm, dtype=float) / 60.0
+
+
 def acceleration(value_g: Q, gravity: float) -> Q:
     """An acceleration in g (scalar or array) to m/s^2, with the model's ``gravity`` (m/s^2)
     as one g."""
