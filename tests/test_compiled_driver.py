@@ -75,4 +75,4 @@ def test_every_kernel_cache_is_tied_to_all_kernel_modules():
         assert stamp[1] == compiled.SOURCES_STAMP
     names = [name for name, _, _ in compiled.SOURCES_STAMP]
     assert {"statics/compiled/driver.py", "statics/compiled/paper.py", "statics/compiled/static.py",
-            "statics/compiled/exact.py", "statics/newton.py", "model/tolerances.py"} <= set(names)
+            "statics/compiled/exact.py", "model/tolerances.py", "model/units.py"} <= set(names)

@@ -451,7 +451,8 @@ def _kstar(law: str):
 def test_the_bounce_mode_solves_at_its_own_frequency(law):
     """Four symmetric mounts: the bounce mode is the root of 4 Re K*(w) = m w^2 and its damping ratio
     Im K* / (2 Re K*) there; fore-aft keeps the loss factor 0.2 of its constant factor: zeta = 0.1."""
-    from pms_analytic.linear.modal_energy import TOL_HZ, dynamic_modes
+    from pms_analytic.linear.modal_energy import dynamic_modes
+    from pms_analytic.model.tolerances import TOL_HZ
 
     dm = dynamic_modes(analyse(parse_model(four_mounts(LAWS[law]))))
     j = dm.dominant.index("z")

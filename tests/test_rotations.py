@@ -12,13 +12,13 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from pms_analytic.model.rotations import (
-    SMALL_ANGLE,
     expmap,
     left_jacobian,
     left_jacobian_inverse,
     logmap,
     virtual_rotation_columns,
 )
+from pms_analytic.model.tolerances import SMALL_ANGLE
 
 EPS = np.finfo(float).eps
 I3 = np.eye(3)

@@ -28,7 +28,7 @@ from pms_analytic.model import tolerances as tol
 from pms_analytic.statics.analysis import case_kinematics
 from pms_analytic.statics.assembly import assemble
 from pms_analytic.model.reader import parse_model, read_model
-from pms_analytic.statics.newton import MIN_LOAD_STEP, load_stepping, newton, range_iteration
+from pms_analytic.statics.newton import load_stepping, newton, range_iteration
 from pms_analytic.model.units import DEG, MM, N_PER_MM, deg, mm
 
 from .equilibrium import CHECK_TOL, ROUND_OFF_MM, ROUND_OFF_N, assert_verified, compatibility_error, \
@@ -209,7 +209,7 @@ def test_load_stepping_stops_at_the_load_the_curve_can_carry(name):
     assert T_STOP[2] * MM < e <= T_STOP[3] * MM
     lam_star = (CAP + MASS_STOP * G) / F_BEYOND
     lam = (carried + MASS_STOP * G) / F_BEYOND
-    assert lam_star - 2 * MIN_LOAD_STEP < lam <= lam_star + tol.RESIDUAL_TOL / F_BEYOND
+    assert lam_star - 2 * tol.MIN_LOAD_STEP < lam <= lam_star + tol.RESIDUAL_TOL / F_BEYOND
 
 
 def test_load_stepping_honours_its_deadline():

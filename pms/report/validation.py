@@ -159,10 +159,6 @@ def _cells(quantities: Sequence[str], values: dict[str, np.ndarray], fmt: Callab
     return cells
 
 
-#: deviations closer than this (mm, deg or N) tie; the first in table order is named
-TIE = 1e-6
-
-
 def _worst(items: Sequence[Compared], quantity: str, which: str) -> tuple[float, Compared | None, int]:
     """Largest |deviation| of ``quantity`` among ``items`` ('paper' or 'exact'), the entry
     and component index where it is (0.0, None, 0 when there is none).  Near ties (a strut's
@@ -172,8 +168,8 @@ def _worst(items: Sequence[Compared], quantity: str, which: str) -> tuple[float,
     if not devs:
         return 0.0, None, 0
     top = max(float(d.max()) for _, d in devs)
-    c, d = next((c, d) for c, d in devs if d.max() >= top - TIE)
-    return top, c, int(np.flatnonzero(d >= top - TIE)[0])
+    c, d = next((c, d) for c, d in devs if d.max() >= top - tol.WORST_TIE)
+    return top, c, int(np.flatnonzero(d >= top - tol.WORST_TIE)[0])
 
 
 def _where(c: Compared | None, k: int, tables: PaperTables) -> str:

@@ -65,8 +65,7 @@ from pms_analytic.model.dynamic import DIRECTIONS, DynamicLaw, DynamicValue
 from pms_analytic.model.model import GROUND, STRUT_MASS_FRACTION, ModelError, damping_reference, default_damping
 from pms_analytic.linear.modes import NP, strut_mass_matrix
 from pms_analytic.model.rotations import expmap, virtual_rotation_columns
-from pms_analytic.model.tolerances import STRUT_PINV_RCOND
-from pms_analytic.statics.newton import FD_STEP
+from pms_analytic.model.tolerances import FD_STEP, STRUT_PINV_RCOND
 from pms_analytic.statics.paper import Kinematics
 
 VISCOUS_GIVEN = "viscous (given)"

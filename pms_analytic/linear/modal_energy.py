@@ -48,10 +48,9 @@ from pms_analytic.linear.modes import (
     operating_modes,
     shapes_field_units,
 )
-from pms_analytic.model.tolerances import STRUT_PINV_RCOND as PINV_RCOND
+from pms_analytic.model.tolerances import TOL_HZ, STRUT_PINV_RCOND as PINV_RCOND
 from pms_analytic.model.units import DEG, MM
 
-TOL_HZ = 1e-6  #: a mode's frequency is converged when an iteration moves it less than this
 MAX_ITERATIONS = 60  #: iterations per mode before it is reported not converged
 
 

@@ -33,11 +33,10 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from pms_analytic.model.curves import Curve, five_range
+from pms_analytic.model.tolerances import MIN_GAP, REFINE_TOL
 
 GRID = 5  #: grid points per tuning-point axis of the first search (5^4 evaluations)
 STARTS = 4  #: coordinate descents (each polished by Nelder-Mead), from the best grid points
-REFINE_TOL = 1e-9  #: Nelder-Mead stops at this change of its parameters (logistic shares) and
-#: of the squared error relative to sum f^2
 MAX_ITER = 2000  #: Nelder-Mead iterations per start
 #: the local fit of F(0) (``zero_offset``) uses at most this many points nearest to deflection 0,
 #: those inside a window where a first fit's law has no kink (but at least ``MIN_NEAR_ZERO``)
@@ -52,8 +51,6 @@ FALSE_REFUSAL = 1e-4
 #: a range of a fit holding fewer points than this is not determined by the data (two points
 #: fix its slope exactly, with nothing left to check it against)
 MIN_RANGE_POINTS = 3
-MIN_GAP = 1e-3  #: smallest gap between tuning points, relative to the data's span (so that tuning
-#: points printed to 1e-4 mm or deg stay apart)
 
 
 @dataclass(frozen=True)

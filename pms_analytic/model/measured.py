@@ -30,15 +30,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from pms_analytic.model.tolerances import DEFLECTION_RESOLUTION
+
 #: the branches of a loop: the rows of rising deflection, those of falling deflection, or the
 #: mean of both; then the older names of the first two, still accepted
 BRANCHES: tuple[str, ...] = ("rising", "falling", "mean", "loading", "unloading")
 #: older branch names -> what they name ('loading' was the rising stroke, whatever the mount)
 BRANCH_ALIASES: dict[str, str] = {"loading": "rising", "unloading": "falling"}
-#: deflections of one branch closer than this times the data's span are refused: a rig does
-#: not resolve them, and a slope across them is not a measurement (1e-9: a 20 mm stroke
-#: resolved to 20 pm; points closer than that are a typing or export error)
-DEFLECTION_RESOLUTION = 1e-9
 QUOTE_CHARS = 30  #: a field quoted in a message is cut to this many characters
 SEPARATORS = (";", "\t", ",")  #: column separators, in the order they are looked for in a row
 #: a number as a rig writes it: digits with an optional decimal point and exponent (no

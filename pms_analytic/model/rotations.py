@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-SMALL_ANGLE = 1e-4  #: below this angle (rad) the series forms are used
+from pms_analytic.model.tolerances import SMALL_ANGLE  # rad: below it the series forms are used
 
 
 def expmap(theta: np.ndarray) -> np.ndarray:

@@ -15,6 +15,42 @@ MAX_RANGE_ITERATIONS = 50
 #: wall-clock limit of one load case's solve, s (never a hang)
 MAX_SOLVE_SECONDS = 10.0
 
+# -- Newton on the load cases (statics.newton and its compiled twin, statics.compiled) ----------
+#: sufficient decrease of the merit 0.5 |r|^2 along a Newton step (Armijo's constant): a
+#: backtracking step is taken once the merit falls by at least 2 ARMIJO t of itself
+ARMIJO = 1e-4
+#: full Newton steps allowed without a new low of the merit before the relapse to the best
+#: point and backtracking (the watchdog)
+WATCHDOG = 4
+#: first load increment of the load stepping (fraction of the load)
+FIRST_LOAD_STEP = 0.25
+#: smallest load increment (fraction of the load) before load stepping gives up
+MIN_LOAD_STEP = 1e-3
+#: Newton iterations allowed for one load increment of the load stepping
+STEP_ITERATIONS = 30
+#: smallest backtracking step (fraction of the Newton step) before the Levenberg-Marquardt
+#: fallback
+MIN_STEP = 2.0**-30
+#: forward-difference step (m or rad, relative to max(1, |x|)) of a Jacobian where a
+#: kinematics has no analytic one, and of the frequency response's velocity derivative
+FD_STEP = 1e-7
+
+# -- the static step's Newton on the curves (statics.assembly and statics.compiled.static) -----
+#: N, N m: the static Newton goes on to round-off below this
+STATIC_TARGET = 1e-3 * RESIDUAL_TOL
+#: Newton steps of the static step allowed without a new lowest residual (round-off reached)
+STATIC_STALL = 3
+#: bisections of the static step's line step (relative accuracy 2^-60)
+STATIC_BISECTIONS = 60
+
+#: rad: below this rotation angle the maps of SO(3) (model.rotations and the compiled exact
+#: kinematics) use their series forms (the closed forms lose digits as 1 - cos a -> 0)
+SMALL_ANGLE = 1e-4
+
+#: Hz: a mode solved at the stiffness of its own frequency (linear.modal_energy) is converged
+#: when an iteration moves its frequency less than this
+TOL_HZ = 1e-6
+
 #: a paper-kinematics answer that turns any body further than this (deg) is outside the
 #: small-angle range of eq 4; it is flagged (and may not be the only root of eq 29)
 SMALL_ANGLE_LIMIT_DEG = 10.0
@@ -47,29 +83,45 @@ COINCIDENT_TOL_MM = 1e-6
 #: a measured curve (model file or pms fit-curve): |F(0)| up to this times the largest |force|
 #: counts as passing through the origin (round-off)
 ORIGIN_TOL = 1e-9
+#: a measured curve: deflections of one branch closer than this times the data's span are
+#: refused: a rig does not resolve them, and a slope across them is not a measurement (1e-9: a
+#: 20 mm stroke resolved to 20 pm; points closer than that are a typing or export error)
+DEFLECTION_RESOLUTION = 1e-9
+
+# -- the five-range fit of a measured curve (model.fit, pms fit-curve) -------------------------
+#: Nelder-Mead stops at this change of its parameters (logistic shares) and of the squared
+#: error relative to sum f^2
+REFINE_TOL = 1e-9
+#: smallest gap between tuning points, relative to the data's span (so that tuning points
+#: printed to 1e-4 mm or deg stay apart)
+MIN_GAP = 1e-3
+
+#: the validation report names the worst deviation of a quantity; deviations closer than this
+#: (mm, deg or N) tie, and the first in table order is named (round-off cannot change which)
+WORST_TIE = 1e-6
 
 #: agreement of the paper kinematics with the published generic rows (docs/example-shangguan2011.md)
-PAPER_CG_MM = 0.01
-PAPER_CG_DEG = 0.01
-PAPER_DEFLECTION_MM = 0.02
-PAPER_FORCE_N = 2.0
+PAPER_CG_MM = 0.01  #: mm, each CG translation
+PAPER_CG_DEG = 0.01  #: deg, each CG rotation
+PAPER_DEFLECTION_MM = 0.02  #: mm, each mount deflection
+PAPER_FORCE_N = 2.0  #: N, each mount force
 
 #: newton and range-iteration answers must agree to
-METHODS_AGREE_MM = 1e-6
-METHODS_AGREE_DEG = 1e-6
-METHODS_AGREE_N = 1e-5
+METHODS_AGREE_MM = 1e-6  #: mm, CG translation and mount deflections
+METHODS_AGREE_DEG = 1e-6  #: deg, rotations
+METHODS_AGREE_N = 1e-5  #: N, mount forces
 
 #: cross-check agreement, exact kinematics vs MuJoCo
-CROSSCHECK_MM = 1e-3
-CROSSCHECK_DEG = 1e-4
-CROSSCHECK_N = 0.05
-INVERSE_RESIDUAL = 1e-3
+CROSSCHECK_MM = 1e-3  #: mm, CG translation and mount deflections
+CROSSCHECK_DEG = 1e-4  #: deg, rotations
+CROSSCHECK_N = 0.05  #: N, mount forces
+INVERSE_RESIDUAL = 1e-3  #: N, N m: each side's equilibrium residual at the other's answer (several equilibria)
 #: two equilibria are taken for distinct ones (the cross-check's 'several equilibria') only
 #: when they are at least this far apart (mm in the CG or a mount, or deg); a difference
 #: beyond the cross-check tolerances and below these is a disagreement (measured: the
 #: distinct equilibria of random models lie tens of mm and degrees apart)
-DISTINCT_EQUILIBRIA_MM = 1.0
-DISTINCT_EQUILIBRIA_DEG = 1.0
+DISTINCT_EQUILIBRIA_MM = 1.0  #: mm, in the CG or a mount
+DISTINCT_EQUILIBRIA_DEG = 1.0  #: deg
 
 #: modes: MuJoCo's frequencies (central differences of its own forces, step 1e-6) against the
 #: analytic exact-kinematics ones (its analytic Jacobian), relative: measured at most 2.3e-10
@@ -89,13 +141,13 @@ FRF_REL = 5e-3
 #: the load of that cross-check is scaled so that the largest mount deflection amplitude is this
 #: (m, 0.01 mm) or the largest rotation amplitude this (rad, 0.01 deg): on the linear part of the
 #: curves, so that MuJoCo's nonlinear forces answer as the linearisation does
-FRF_CHECK_DEFLECTION_M = 1e-5
-FRF_CHECK_ROTATION_RAD = 0.01 * DEG
+FRF_CHECK_DEFLECTION_M = 1e-5  #: m, the largest mount deflection amplitude
+FRF_CHECK_ROTATION_RAD = 0.01 * DEG  #: rad, or the largest rotation amplitude
 
 #: ``pms solve`` in paper kinematics also solves the exact kinematics (what MuJoCo checks) and
 #: names each case whose answers differ by more than this (mm of CG translation or mount
 #: deflection, deg of rotation): the engineering tolerance of a mount layout (rig curves and
 #: snubber clearances are given to about 0.1 mm, and 0.1 deg moves a mount 300 mm from the CG by
 #: 0.5 mm), below which the choice of kinematics changes no design decision
-PAPER_EXACT_MM = 0.1
-PAPER_EXACT_DEG = 0.1
+PAPER_EXACT_MM = 0.1  #: mm, CG translation or mount deflection
+PAPER_EXACT_DEG = 0.1  #: deg, rotation

@@ -17,7 +17,7 @@ from pms_analytic.model import tolerances as tol
 from pms_analytic.model.curves import CurveSet
 from pms_analytic.model.design import Effects, unedited
 from pms_analytic.model.model import GROUND, Connection, Model, ModelError, body_origins, connections
-from pms_analytic.model.tolerances import MECHANISM_RCOND
+from pms_analytic.model.tolerances import MECHANISM_RCOND, STATIC_BISECTIONS, STATIC_STALL, STATIC_TARGET
 
 
 def skew(r: np.ndarray) -> np.ndarray:
@@ -223,11 +223,6 @@ def carry_on_curves(asm: Assembly, q: np.ndarray, w: np.ndarray) -> tuple[np.nda
         stalled = 0 if worst < best else stalled + 1
         best = min(best, worst)
     return q, it, worst
-
-
-STATIC_TARGET = 1e-3 * tol.RESIDUAL_TOL  #: N, N m: the static Newton goes on to round-off below this
-STATIC_STALL = 3  #: Newton steps allowed without a new lowest residual (round-off reached)
-STATIC_BISECTIONS = 60  #: bisections of the line step (relative accuracy 2^-60)
 
 
 @dataclass

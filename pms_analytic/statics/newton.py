@@ -17,18 +17,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from pms_analytic.model import tolerances as tol
-from pms_analytic.model.tolerances import LSTSQ_RCOND
+from pms_analytic.model.tolerances import (ARMIJO, FD_STEP, FIRST_LOAD_STEP, LSTSQ_RCOND, MIN_LOAD_STEP, MIN_STEP,
+                                           STEP_ITERATIONS, WATCHDOG)
 from pms_analytic.statics.paper import Kinematics
 from pms_analytic.model.rotations import principal_rotation_vector
 
 METHODS: tuple[str, ...] = ("newton", "range-iteration")
-ARMIJO = 1e-4  #: sufficient decrease of the merit 0.5 |r|^2 along a Newton step
-WATCHDOG = 4  #: full Newton steps allowed without a new low of the merit
-FIRST_LOAD_STEP = 0.25  #: first load increment of the load stepping (fraction of the load)
-MIN_LOAD_STEP = 1e-3  #: smallest load increment before load stepping gives up
-STEP_ITERATIONS = 30  #: Newton iterations allowed for one load increment
-MIN_STEP = 2.0**-30  #: smallest line-search step before the Levenberg-Marquardt fallback
-FD_STEP = 1e-7  #: forward-difference step (m or rad) where a kinematics has no Jacobian
 
 
 @dataclass

@@ -34,8 +34,7 @@ import numpy as np
 from numba import njit
 from numba.core import event
 
-from pms_analytic.statics.newton import ARMIJO, MIN_STEP, WATCHDOG
-from pms_analytic.model.tolerances import RESIDUAL_TOL, STABILITY_TOL
+from pms_analytic.model.tolerances import ARMIJO, MIN_STEP, RESIDUAL_TOL, STABILITY_TOL, WATCHDOG
 
 __all__ = ["CONVERGED", "FIRST_RUN", "NEEDS_LM", "NEEDS_MIN_NORM", "NOT_CONVERGED", "first_run", "interrupt_held", "kernel", "lu_solve",
            "newton_driver", "spring", "stable", "workspace"]
@@ -114,7 +113,7 @@ def kernel(function=None, *, parallel: bool = False, inline: bool = False):
 
 #: the modules whose constants the kernels compile in (limits, tolerances, units), relative
 #: to pms_analytic/
-CONSTANT_SOURCES = ("statics/assembly.py", "statics/newton.py", "model/tolerances.py", "model/units.py")
+CONSTANT_SOURCES = ("model/tolerances.py", "model/units.py")
 
 
 def _sources_stamp() -> tuple:

@@ -30,9 +30,9 @@ import numpy as np
 
 from pms_analytic.statics.compiled import driver as compiled
 from pms_analytic.statics.compiled.driver import CONVERGED, NOT_CONVERGED, kernel, spring
-from pms_analytic.model.rotations import SMALL_ANGLE, principal_rotation_vector
-from pms_analytic.statics.newton import FIRST_LOAD_STEP, MIN_LOAD_STEP, STEP_ITERATIONS
-from pms_analytic.model.tolerances import MAX_NEWTON_ITERATIONS, RESIDUAL_TOL
+from pms_analytic.model.rotations import principal_rotation_vector
+from pms_analytic.model.tolerances import (FIRST_LOAD_STEP, MAX_NEWTON_ITERATIONS, MIN_LOAD_STEP, RESIDUAL_TOL, SMALL_ANGLE,
+                                           STEP_ITERATIONS)
 
 __all__ = ["NEWTON", "LOAD_STEPPING", "FALLBACK"]
 

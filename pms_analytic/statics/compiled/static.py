@@ -25,9 +25,9 @@ import math
 
 import numpy as np
 
-from pms_analytic.statics.assembly import MECHANISM_RCOND, STATIC_BISECTIONS, STATIC_STALL, STATIC_TARGET
 from pms_analytic.statics.compiled.driver import first_run, kernel, spring
-from pms_analytic.model.tolerances import MAX_NEWTON_ITERATIONS
+from pms_analytic.model.tolerances import (MAX_NEWTON_ITERATIONS, MECHANISM_RCOND, STATIC_BISECTIONS, STATIC_STALL,
+                                           STATIC_TARGET)
 
 EPS = 2.0**-52  #: the line step's zero is found to this relative bracket (the numpy bisection's accuracy)
 DONE = 0  #: the kernel's static step is final
