@@ -9,6 +9,9 @@ The public API is this package's ``__all__``; each name is imported when it is f
     model = pms.read_model("models/shangguan2011.toml")
     system = pms.analyse(model, options=pms.Options(kinematics="exact"))
     dead_weight = pms.operating_modes(system, [None])[0]
+    at = pms.band(rpm=range(800, 6001, 100), order=2)            # 2nd order, 26.7-200 Hz
+    shake = pms.inline4_excitation(0.45, 40.0, 140.0, at)        # kg, crank radius and rod, mm
+    response = pms.frequency_response(system, shake.frequencies_Hz, shake.load)
     result = pms.run_sweep(model, "models/studies/shangguan2011_lhs.toml", out="table.parquet")
 
 Below it: ``pms_analytic`` (the model, the statics, the linear analysis), ``pms_mujoco`` (the
@@ -31,12 +34,16 @@ _WHERE: dict[str, str] = {
     # the statics
     "analyse": "pms_analytic.statics.analysis",
     "SolvedSystem": "pms_analytic.statics.analysis",
-    # the linear analysis: modes, frequency response, engine excitations
+    # the linear analysis: modes, frequency response, and the excitations it answers
     "operating_modes": "pms_analytic.linear.modes",
     "frequency_response": "pms_analytic.linear.frf",
-    "order_frequency": "pms_analytic.linear.excitation",
-    "inline4_second_order": "pms_analytic.linear.excitation",
-    "torque_pulse": "pms_analytic.linear.excitation",
+    "order_frequency": "pms_analytic.model.units",
+    "band": "pms_analytic.linear.excitation",
+    "Excitation": "pms_analytic.linear.excitation",
+    "force_excitation": "pms_analytic.linear.excitation",
+    "moment_excitation": "pms_analytic.linear.excitation",
+    "inline4_excitation": "pms_analytic.linear.excitation",
+    "torque_pulse_excitation": "pms_analytic.linear.excitation",
     # design studies
     "read_study": "pms_analytic.model.study",
     "run_sweep": "pms.studies.run",
@@ -52,18 +59,21 @@ _WHERE: dict[str, str] = {
 }
 
 __all__ = [
-    "ModelError", "OptimizeResult", "Options", "SolvedSystem", "SweepResult", "analyse", "crosscheck", "frequency_response",
-    "frf_crosscheck", "generate_mjcf", "inline4_second_order", "load_system", "modes_crosscheck", "operating_modes",
-    "optimize", "order_frequency", "read_model", "read_study", "run_sweep", "torque_pulse",
+    "Excitation", "ModelError", "OptimizeResult", "Options", "SolvedSystem", "SweepResult", "analyse", "band",
+    "crosscheck", "force_excitation", "frequency_response", "frf_crosscheck", "generate_mjcf", "inline4_excitation",
+    "load_system", "modes_crosscheck", "moment_excitation", "operating_modes", "optimize", "order_frequency",
+    "read_model", "read_study", "run_sweep", "torque_pulse_excitation",
 ]
 
 if TYPE_CHECKING:  # what the type checker and the API page see; at run time: __getattr__
-    from pms_analytic.linear.excitation import inline4_second_order, order_frequency, torque_pulse
+    from pms_analytic.linear.excitation import (Excitation, band, force_excitation, inline4_excitation,
+                                                moment_excitation, torque_pulse_excitation)
     from pms_analytic.linear.frf import frequency_response
     from pms_analytic.linear.modes import operating_modes
     from pms_analytic.model.model import ModelError
     from pms_analytic.model.options import Options
     from pms_analytic.model.reader import read_model
+    from pms_analytic.model.units import order_frequency
     from pms_analytic.model.study import read_study
     from pms_analytic.statics.analysis import SolvedSystem, analyse
     from pms_mujoco.mjcf import generate_mjcf

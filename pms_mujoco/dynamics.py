@@ -44,9 +44,9 @@ from pms_mujoco.forces import load_vector, mount_forces, spring_law
 from pms_mujoco.linear import STABILITY_SAFETY, Modes, damped_modes, largest_stable_step
 from pms_mujoco.linear import spectral_radius  # noqa: F401  (re-exported: the stability test of one step)
 from pms_mujoco.system import MjSystem, damping_coefficients, max_slopes, origin_slopes, reference_linearization
+from pms_mujoco.tolerances import DECAY_FRACTION
 
 MAX_STEPS = 1_000_000  #: ``simulate`` refuses longer runs (about 1-3 min of wall time per 1e6 steps)
-DECAY_FRACTION = 1e-4  #: default duration: the slowest mode's amplitude falls to this fraction
 PROGRESS_CALLS = 200  #: ``simulate`` reports progress about this many times per run
 
 ProgressFn = Callable[[int, int], None]  #: progress(steps done, steps in all)

@@ -80,22 +80,20 @@ import numpy as np
 from pms_analytic.model import units
 from pms_analytic.model.model import ModelError
 
-from pms_mujoco.dynamics import DECAY_FRACTION, MAX_STEPS
+from pms_mujoco.dynamics import MAX_STEPS
 from pms_mujoco.forces import deflections, load_vector, mount_forces, scaled_slopes, spring_law
 from pms_mujoco.rotations import rotvec_from_matrix
 from pms_mujoco.system import MjSystem, damping_coefficients, reference_linearization
+from pms_mujoco.tolerances import DECAY_FRACTION, FIT_RCOND, QUIET, SETTLE_TOL, VELOCITY_STEP
 
 STEPS_PER_PERIOD = 50  #: at least this many RK4 steps a period of the load
 SAMPLES_PER_PERIOD = 25  #: samples a period for the fit (harmonics up to the 23rd are rejected)
 RK4_SAFETY = 0.8  #: the step is at most this x the largest stable RK4 step
 WINDOW_S = 0.1  #: s: a fit window lasts about this (whole periods, at least one)
 RAMP_CYCLES = 2.0  #: the load's ramp lasts this many periods of the lowest mode
-SETTLE_TOL = 1e-4  #: the transient left, relative to the largest amplitude of a quantity
-VELOCITY_STEP = 1e-3  #: m/s or rad/s: the central-difference step of the damping matrix
 TRANSIENT_DEAD = 50.0  #: a free mode decayed by e^-50 within a window is not fitted
 RESONANCE_BINS = 1.0  #: a free mode within this many 1 / T_w of the load's frequency is not fitted
 WINDOW_LOW_PERIODS = 2.0  #: a fit window lasts at least this many periods of the lowest mode
-FIT_RCOND = 1e-12  #: relative cut-off of the fit's singular values
 PROGRESS_S = 2.0  #: s of wall time between progress reports
 
 
@@ -446,9 +444,6 @@ def fit_harmonic(t: np.ndarray, y: np.ndarray, omega: float, poles: np.ndarray |
     scale = np.abs(basis).max(axis=0)
     coef = np.linalg.lstsq(basis / scale, y, rcond=FIT_RCOND)[0] / scale[:, None]
     return coef[1] - 1j * coef[2]
-
-
-QUIET = 1e-6  #: a quantity below this fraction of the largest of its kind is not compared (it does not move)
 
 
 def quantities(names: tuple[str, ...] | list[str]) -> list[tuple[str, str, slice]]:

@@ -27,9 +27,10 @@ import numpy as np
 
 from pms_analytic.model.dynamic import Hydraulic
 
+from pms_mujoco.tolerances import HYDRAULIC_SETTLE_TOL as SETTLE_TOL
+
 STEPS_PER_PERIOD = 400  #: RK4 steps per period of the load (the error ~ (w h)^4 / 120: ~1e-8)
 WINDOW_PERIODS = 4  #: periods per fitted window
-SETTLE_TOL = 1e-6  #: two successive windows' amplitudes agree to this, each relative to itself: settled
 MAX_SECONDS = 200.0  #: simulated time before a run stops unsettled
 RAMP_PERIODS = 10  #: the load rises over this many periods
 

@@ -22,9 +22,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from pms_mujoco.tolerances import STABLE_RADIUS
+
 SitePairs = Sequence[tuple[int, int, bool]]  #: per connection (site on A, site on B, B is the world)
 STABILITY_SAFETY = 0.5  #: the dynamic time step = this x the largest stable step
-STABLE_RADIUS = 1.0 + 1e-12  #: a step is stable when the spectral radius is at most this
 BISECTION_STEPS = 40  #: bisection steps of ``largest_stable_step`` (relative accuracy 2^-40)
 
 

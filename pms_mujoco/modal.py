@@ -43,13 +43,8 @@ import numpy as np
 
 from pms_mujoco.forces import mount_forces
 from pms_mujoco.system import MjSystem
-
-FD_STEP = 1e-6  #: m or rad: the central-difference step of the stiffness
-PINV_RCOND = 1e-12  #: relative cut-off of the strut block's pseudo-inverse
-TIMESTEP_SHIFT = 1e-5  #: largest relative frequency shift of semi-implicit Euler allowed in a ringdown
-MAX_RINGDOWN_STEP = 1e-4  #: s: the ringdown's time step is at most this
-RINGDOWN_AMPLITUDE = 1e-5  #: m or rad: the largest component of the initial displacement
-RINGDOWN_PERIODS = 3.0  #: periods simulated per mode
+from pms_mujoco.tolerances import (FD_STEP, MAX_RINGDOWN_STEP, PINV_RCOND, RINGDOWN_AMPLITUDE, RINGDOWN_PERIODS,
+                                   TIMESTEP_SHIFT)
 
 
 @dataclass(frozen=True)

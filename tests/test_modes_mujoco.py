@@ -28,6 +28,7 @@ from pms_analytic.linear.modes import operating_modes, operating_modes_with_stru
 from pms_analytic.model.options import Options
 from pms_analytic.model.reader import read_model
 from pms_mujoco import modal
+from pms_mujoco import tolerances as mj_tol
 from tests.conftest import PAPER_MODEL, ROOT, run_pms
 
 #: the three example models and, per model, one loaded case (the largest drive torque and a
@@ -116,7 +117,7 @@ def test_ringdown_rings_at_the_linear_frequency_paper_model(checks):
     assert len(rings) == 6
     for r in rings:
         assert r.crossings >= 6 and abs(r.decay - 1.0) < 1e-3
-        assert r.shift < modal.TIMESTEP_SHIFT  # the step keeps Euler's own shift below 1e-5
+        assert r.shift < mj_tol.TIMESTEP_SHIFT  # the step keeps Euler's own shift below 1e-5
         assert abs(r.relative_error) <= tol.RINGDOWN_REL, r
         # what is left is the integrator's predicted shift, not a modelling difference
         assert abs(r.relative_error - r.shift) < 1e-5, r
@@ -145,7 +146,7 @@ def test_zero_crossing_frequency_of_a_sampled_cosine():
 def test_semi_implicit_shift_and_accurate_step():
     w = 2 * math.pi * 40.0
     h = modal.accurate_timestep(w)
-    assert modal.semi_implicit_shift(w, h) < modal.TIMESTEP_SHIFT and h <= modal.MAX_RINGDOWN_STEP
+    assert modal.semi_implicit_shift(w, h) < mj_tol.TIMESTEP_SHIFT and h <= mj_tol.MAX_RINGDOWN_STEP
     # (2/h) asin(w h / 2) / w - 1 = (w h)^2 / 24 + 3 (w h)^4 / 640 + ...
     assert abs(modal.semi_implicit_shift(w, 1e-4) - (w * 1e-4) ** 2 / 24) < 1e-3 * (w * 1e-4) ** 2 / 24
 
