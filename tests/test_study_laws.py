@@ -27,6 +27,7 @@ from pms_analytic.model.study import designs, parse_study
 from pms_analytic.model.writer import model_toml
 from pms_analytic.statics.analysis import analyse
 from pms_analytic.statics.batch import solve_designs
+from pms.studies.sweep import solve_study_designs
 from tests.conftest import PAPER_MODEL, ROOT, run_pms
 from tests.test_body_side import linear
 
@@ -136,7 +137,7 @@ def test_a_sweep_of_hydraulic_and_table_scales_sees_them_in_the_modes_at_their_o
                      hydraulic)
     values = designs(st)
     assert len(values) == 4
-    res = solve_designs(hydraulic, Options(), st.parameters, values, with_modes=True)
+    res = solve_study_designs(hydraulic, Options(), st.parameters, values, with_modes=True)
     assert res.dynamic_Hz is not None and res.damping_ratio is not None and res.frequencies_Hz is not None
     for d in range(4):
         edited = tmp_path / f"d{d}.toml"

@@ -97,11 +97,9 @@ class Evaluation:
 
 def evaluate_batch(problem: Problem, X: np.ndarray) -> Evaluation:
     """Solve the designs X (B, P) in one batch and evaluate objective and constraints."""
-    from pms_analytic.statics.batch import solve_designs
+    from pms.studies.sweep import case_quantities, evaluate, solve_study_designs
 
-    from pms.studies.sweep import case_quantities, evaluate
-
-    res = solve_designs(problem.model, problem.options, problem.study.parameters, np.asarray(X, dtype=float),
+    res = solve_study_designs(problem.model, problem.options, problem.study.parameters, np.asarray(X, dtype=float),
                         problem.with_modes)
     metrics = design_metrics(case_quantities(res), res.frequencies_Hz, res.decoupling_percent, res.dynamic_Hz,
                              res.damping_ratio)

@@ -23,6 +23,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from dataclasses import replace
+
+from pms_analytic.linear.modal_energy import dynamic_modes
+from pms_analytic.model.design import apply_design, has_frequency_dependent
+from pms_analytic.statics.analysis import analyse
 from pms_analytic.statics.batch import DesignResults, solve_designs
 from pms_analytic.model.model import Model
 from pms_analytic.linear.modes import COORDINATES
@@ -200,9 +205,39 @@ def evaluate(res: DesignResults, requirements: Sequence[Requirement]) -> tuple[l
     return checks, verdict(checks, res.converged & res.static_converged[:, None])
 
 
+def own_frequency_modes(model: Model, options: Options, parameters: Sequence[Parameter], values: np.ndarray,
+                        valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The modes at the stiffness of their own frequency of every design (``values`` (D, P)),
+    each solved as the model edited by hand (``apply_design``, then
+    ``modal_energy.dynamic_modes`` at its dead weight, as ``pms modes``): frequencies (D, 6)
+    Hz, ascending, and modal damping ratios (D, 6); NaN for a design whose static step is not
+    ``valid`` (D,) and for a mode whose iteration did not converge."""
+    D = values.shape[0]
+    hz, zeta = np.full((D, 6), np.nan), np.full((D, 6), np.nan)
+    for d in np.flatnonzero(valid):
+        dm = dynamic_modes(analyse(apply_design(model, parameters, values[d]), [], options=options))
+        ok = np.array(dm.converged, dtype=bool)
+        hz[d] = np.where(ok, dm.frequencies_Hz, np.nan)
+        zeta[d] = np.where(ok, dm.damping_ratio, np.nan)
+    return hz, zeta
+
+
+def solve_study_designs(model: Model, options: Options, parameters: Sequence[Parameter], values: np.ndarray,
+                        with_modes: bool = False) -> DesignResults:
+    """``batch.solve_designs``; with ``with_modes`` on a model with frequency-dependent laws
+    (tables, hydraulic, Maxwell), also every design's modes at their own frequency
+    (``dynamic_Hz``, ``damping_ratio``: ``own_frequency_modes``)."""
+    res = solve_designs(model, options, parameters, values, with_modes)
+    if with_modes and has_frequency_dependent(model):
+        values = np.asarray(values, dtype=float).reshape(res.converged.shape[0], -1)
+        hz, zeta = own_frequency_modes(model, options, parameters, values, res.static_converged)
+        res = replace(res, dynamic_Hz=hz, damping_ratio=zeta)
+    return res
+
+
 def run_chunk(job: ChunkJob) -> ChunkOutput:
     """Solve one chunk and build its table and per-design numbers (a worker's whole job)."""
-    res = solve_designs(job.model, job.options, job.parameters, job.values, job.with_modes)
+    res = solve_study_designs(job.model, job.options, job.parameters, job.values, job.with_modes)
     checks, rv = evaluate(res, job.requirements)
     D = job.values.shape[0]
     required = np.full((D, len(checks)), np.nan)

@@ -21,8 +21,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from pms_analytic.model import tolerances as tol
-from pms_analytic.model.curves import Series, series_slope
-from pms_analytic.statics.assembly import Assembly, StaticState, assemble, check_static, geometry, static_steps
+from pms_analytic.model.curves import Series
+from pms_analytic.statics.assembly import (Assembly, StaticState, assemble, check_static, geometry, series_factors,
+                                           static_steps)
 from pms_analytic.statics.batch import KINEMATICS, RowSolution, solve_rows, stiffness_at
 from pms_analytic.model.design import unedited
 from pms_analytic.statics.paper import Kinematics
@@ -222,24 +223,6 @@ def _case_result(asm: Assembly, kin: Kinematics, case: LoadCase, sol: RowSolutio
 def _index_kinds(asm: Assembly) -> list[tuple[str, ...]]:
     """Per connection, the six index kinds ('range' or 'segment') of its directions."""
     return [tuple(cv.index_name for cv in (*c.mount.translational, *c.mount.rotational)) for c in asm.conns]
-
-
-def series_factors(asm: Assembly, e: np.ndarray, factors: np.ndarray) -> np.ndarray:
-    """(R, 6 nc) the slope factors of the springs at total deflections e (R, 6 nc): the
-    mounts' dynamic ``factors`` (6 nc,), except that where a mount is in series with its
-    attachment the factor acts on the mount alone, so that the pair's slope goes from
-    1/(1/k_m + 1/k_b) to 1/(1/(s k_m) + 1/k_b): its factor is the ratio of the two at each
-    row's own split."""
-    out = np.broadcast_to(np.asarray(factors, dtype=float), e.shape).copy()
-    for i, law in enumerate(asm.springs.curves):
-        if not isinstance(law, Series) or factors[i] == 1.0:
-            continue
-        for r in range(e.shape[0]):
-            em = law.split(float(e[r, i]))[0]
-            km, kb = law.mount.tangent(em), law.body.tangent(float(e[r, i]) - em)
-            base = series_slope(km, kb)
-            out[r, i] = series_slope(factors[i] * km, kb) / base if base > 0.0 else 1.0
-    return out
 
 
 def split_states(asm: Assembly, states: MountStates) -> MountStates:

@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from pms_analytic.model import tolerances as tol
-from pms_analytic.model.curves import CurveSet
+from pms_analytic.model.curves import CurveSet, Series, series_slope
 from pms_analytic.model.design import Effects, unedited
 from pms_analytic.model.model import (GROUND, Connection, Model, ModelError, body_names, body_origins, connections,
                                       gravity_load)
@@ -453,4 +453,22 @@ def free_struts(asm: Assembly, free_modes: np.ndarray) -> list[str]:
         block = free_modes[6 * (j + 1) : 6 * (j + 2)]
         if block.size and np.linalg.norm(block) > 1e-6:
             out.append(name)
+    return out
+
+
+def series_factors(asm: Assembly, e: np.ndarray, factors: np.ndarray) -> np.ndarray:
+    """(R, 6 nc) the slope factors of the springs at total deflections e (R, 6 nc): the
+    mounts' dynamic ``factors`` (6 nc,), except that where a mount is in series with its
+    attachment the factor acts on the mount alone, so that the pair's slope goes from
+    1/(1/k_m + 1/k_b) to 1/(1/(s k_m) + 1/k_b): its factor is the ratio of the two at each
+    row's own split."""
+    out = np.broadcast_to(np.asarray(factors, dtype=float), e.shape).copy()
+    for i, law in enumerate(asm.springs.curves):
+        if not isinstance(law, Series) or factors[i] == 1.0:
+            continue
+        for r in range(e.shape[0]):
+            em = law.split(float(e[r, i]))[0]
+            km, kb = law.mount.tangent(em), law.body.tangent(float(e[r, i]) - em)
+            base = series_slope(km, kb)
+            out[r, i] = series_slope(factors[i] * km, kb) / base if base > 0.0 else 1.0
     return out

@@ -34,9 +34,9 @@ import numpy as np
 
 from pms_analytic.model import tolerances as tol
 from pms_analytic.statics.assembly import (Assembly, BatchStatic, Geometry, assemble, design_weights, geometry,
-                                           static_steps)
+                                           series_factors, static_steps)
 from pms_analytic.model.curves import Series
-from pms_analytic.model.design import Effects, apply_design, effects, has_frequency_dependent, per_design
+from pms_analytic.model.design import Effects, apply_design, effects, per_design
 from pms_analytic.statics.exact import ExactKinematics
 from pms_analytic.statics.paper import Kinematics, PaperKinematics
 from pms_analytic.model.model import Model, has_massive_bodies
@@ -166,10 +166,11 @@ class DesignResults:
             or None when not asked for.
         dominant: (D, 6) index (0..5: x y z rx ry rz) of each mode's largest KED entry.
         decoupling_percent: (D, 6) that entry, %.
-        dynamic_Hz: (D, 6) with modes and a model with frequency-dependent laws (tables,
-            hydraulic, Maxwell): the modes at the stiffness of their own frequency
-            (``modal_energy.dynamic_modes``, as ``pms modes`` prints them), ascending; NaN
-            where the iteration did not converge; None otherwise.
+        dynamic_Hz: (D, 6) the modes at the stiffness of their own frequency, on a model with
+            frequency-dependent laws (tables, hydraulic, Maxwell), ascending, NaN where the
+            iteration did not converge: filled in by the studies
+            (``pms.studies.sweep.solve_study_designs``, with ``modal_energy.dynamic_modes``
+            as ``pms modes`` prints them); None from ``solve_designs``.
         damping_ratio: (D, 6) their modal damping ratios (None with ``dynamic_Hz``).
     """
 
@@ -325,8 +326,8 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
     """Solve every design (``values`` (D, P) of ``parameters``) for every load case of
     ``model`` under ``options`` (kinematics, strut, rotational; Newton with load stepping),
     in one batch; with ``with_modes``, also the six modes of each design at its dead-weight
-    point (and, where the model has frequency-dependent laws, the modes at their own
-    frequency: ``dynamic_Hz``).  Row (d, k) is what ``analyse(apply_design(model, parameters,
+    point (the modes at their own frequency, ``dynamic_Hz``, are the studies' to add:
+    ``pms.studies.sweep.solve_study_designs``).  Row (d, k) is what ``analyse(apply_design(model, parameters,
     values[d]))`` gives for case k, to round-off; a mount in series with its attachment
     reports its own deflection, as ``pms solve``.  Designs that change a law the batch
     cannot express as a force factor (``design.per_design``: an attachment's curve) are
@@ -385,31 +386,7 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
     if with_modes:
         freq, dom, dec = design_modes(model, asm, geo, static, eff, options.kinematics)
         res = replace(res, frequencies_Hz=freq, dominant=dom, decoupling_percent=dec)
-        if has_frequency_dependent(model):
-            hz, zeta = own_frequency_modes(model, options, parameters, np.asarray(values, dtype=float).reshape(D, -1),
-                                           static.valid)
-            res = replace(res, dynamic_Hz=hz, damping_ratio=zeta)
     return res
-
-
-def own_frequency_modes(model: Model, options: Options, parameters: Sequence[Parameter], values: np.ndarray,
-                        valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The modes at the stiffness of their own frequency of every design (``values`` (D, P)),
-    each solved as the model edited by hand (``apply_design``, then
-    ``modal_energy.dynamic_modes`` at its dead weight, as ``pms modes``): frequencies (D, 6)
-    Hz, ascending, and modal damping ratios (D, 6); NaN for a design whose static step is not
-    ``valid`` (D,) and for a mode whose iteration did not converge."""
-    from pms_analytic.linear.modal_energy import dynamic_modes  # the linear layer builds on this one
-    from pms_analytic.statics.analysis import analyse
-
-    D = values.shape[0]
-    hz, zeta = np.full((D, 6), np.nan), np.full((D, 6), np.nan)
-    for d in np.flatnonzero(valid):
-        dm = dynamic_modes(analyse(apply_design(model, parameters, values[d]), [], options=options))
-        ok = np.array(dm.converged, dtype=bool)
-        hz[d] = np.where(ok, dm.frequencies_Hz, np.nan)
-        zeta[d] = np.where(ok, dm.damping_ratio, np.nan)
-    return hz, zeta
 
 
 def design_modes(model: Model, asm: Assembly, geo: Geometry, static: BatchStatic, eff: Effects,
@@ -427,8 +404,6 @@ def design_modes(model: Model, asm: Assembly, geo: Geometry, static: BatchStatic
         return f, dom, dec
     make, loads, tangent = KINEMATICS[kinematics], np.zeros((dsg.size, 6)), asm.dynamic_factors
     if tangent is not None and any(isinstance(law, Series) for law in asm.springs.curves):
-        from pms_analytic.statics.analysis import series_factors  # analysis builds on this module
-
         plain = make(asm, geo, static, eff, loads, dsg)  # the dynamic factor on the mount alone, as pms modes
         tangent = series_factors(asm, plain.states(np.zeros((dsg.size, n)), np.arange(dsg.size))[0], tangent)
     kin = make(asm, geo, static, eff, loads, dsg, tangent=tangent)
