@@ -14,8 +14,6 @@ Tolerances:
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -26,7 +24,7 @@ from pms_analytic.model.model import ModelError
 from pms_analytic.model.reader import parse_model, read_model
 from pms_analytic.model.writer import model_toml
 from pms_analytic.statics.analysis import analyse
-from tests.conftest import ROOT
+from tests.conftest import ROOT, run_pms
 
 N_PER_MM = 1.0e3
 LAW = 1e-12
@@ -246,8 +244,7 @@ def test_bad_tables_are_one_line_naming_the_file_and_line(tmp_path, csv, message
 def test_pms_solve_refuses_a_bad_table_with_exit_2(tmp_path):
     (tmp_path / "dyn.csv").write_text("frequency_Hz,stiffness,loss_angle_deg\n5,100,5\n3,120,6\n")
     (tmp_path / "m.toml").write_text(BASE + 'dynamic_stiffness = { w = { file = "dyn.csv" } }\n')
-    p = subprocess.run([sys.executable, "-m", "pms.cli", "solve", "m.toml"], cwd=tmp_path, capture_output=True,
-                       text=True, check=False, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
+    p = _pms("solve", "m.toml", cwd=tmp_path)
     assert p.returncode == 2
     assert p.stderr.count("\n") == 1 and "dynamic_stiffness.w.file: dyn.csv: line 3: the frequency 3 Hz" in p.stderr
 
@@ -343,8 +340,8 @@ def test_extrapolated_frequencies_are_flagged():
 # -- pms frf as a user runs it --------------------------------------------------------------------
 
 def _pms(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "pms.cli", *map(str, args)], cwd=cwd, capture_output=True, text=True,
-                          check=False, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
+    """``pms ARGS`` in ``cwd`` (in the test process: ``run_pms`` of tests/conftest.py)."""
+    return run_pms(*args, cwd=cwd)
 
 
 def test_pms_frf_says_which_mounts_are_frequency_dependent_and_flags_extrapolation(tmp_path):

@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import re
 import struct
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -19,15 +17,13 @@ from pms.plots import (
 )
 from pms_analytic.model.model import connections
 from pms_analytic.statics.analysis import analyse
-from tests.conftest import PAPER_MODEL
+from tests.conftest import PAPER_MODEL, run_pms
 
 
 def pms(*args):
-    """Run ``pms`` as a user would; returns (exit status, stdout, stderr)."""
-    p = subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], check=False, capture_output=True, text=True,
-                       timeout=300)
-    assert "Traceback" not in p.stderr and "Traceback" not in p.stdout, p.stderr
-    return p.returncode, p.stdout, p.stderr
+    """Run ``pms`` as a user would (in the test process: ``run_pms`` of tests/conftest.py);
+    returns (exit status, stdout, stderr), never a traceback."""
+    return run_pms(*args)
 
 
 def png_size(data: bytes) -> tuple[int, int]:

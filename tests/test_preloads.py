@@ -6,8 +6,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -21,17 +19,15 @@ from pms_analytic.model.output import (
 )
 from pms_analytic.model.units import MM, N_PER_MM
 from pms_analytic.statics.analysis import analyse
-from tests.conftest import PAPER_MODEL, ROOT
+from tests.conftest import PAPER_MODEL, ROOT, run_pms
 
 MEASURED = ROOT / "models" / "transverse_3mount_measured.toml"
 
 
 def pms(*args):
-    """Run ``pms`` as a user would; returns (exit status, stdout, stderr)."""
-    p = subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], check=False, capture_output=True, text=True,
-                       timeout=300)
-    assert "Traceback" not in p.stderr and "Traceback" not in p.stdout, p.stderr
-    return p.returncode, p.stdout, p.stderr
+    """Run ``pms`` as a user would (in the test process: ``run_pms`` of tests/conftest.py);
+    returns (exit status, stdout, stderr), never a traceback."""
+    return run_pms(*args)
 
 
 def test_text_starts_with_the_preload_table():
