@@ -5,9 +5,11 @@
   text) for the property-based tests (tests/test_fuzz.py, tests/test_crosscheck.py);
 - ``FUZZ_COUNTS``: what the property-based tests tallied, printed in the terminal summary;
 - ``pms``: the ``pms`` command run in the test process as a user runs it (see ``run_pms``);
-- the markers: ``mujoco`` on every test of a file that runs MuJoCo, ``slow`` on the tests
-  named in ``SLOW`` (each takes more than a few seconds), so that ``pytest -m "not slow"``
-  is the fast loop.
+- the markers: ``mujoco`` on every test that ran MuJoCo, ``slow`` on every test measured
+  over SLOW_SECONDS of CPU (tests/measured.tsv), so that ``pytest -m "not slow"`` is the
+  fast loop;
+- under pytest-xdist (``-n 2``): the signal, kill and wall-clock tests in one group, run one
+  after another on one worker, and the tests of a module-scoped fixture on one worker.
 """
 
 from __future__ import annotations
@@ -211,9 +213,37 @@ def _measured() -> dict[str, tuple[float, bool]]:
     return out
 
 
+#: the files whose tests send signals, kill processes, start servers or bound a wall-clock
+#: time: under pytest-xdist they run one after another on one worker (the group ``timing``)
+TIMING_FILES = ("test_sweep_faults.py", "test_view.py", "test_hard_cases.py", "test_solver.py")
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_cmdline_main(config):
+    """``-n N`` (pytest-xdist) distributes by the groups of ``_xdist_group`` (``--dist
+    loadgroup``) unless another ``--dist`` is given."""
+    if getattr(config.option, "numprocesses", None) and getattr(config.option, "dist", None) == "no":
+        config.option.dist = "loadgroup"
+
+
+def _xdist_group(item) -> str | None:
+    """The worker group of a test under ``pytest -n N``: ``timing`` for TIMING_FILES; the
+    file itself for a test that uses a module-scoped fixture (computed once, on one worker);
+    none for the rest (any worker)."""
+    path = Path(str(item.fspath))
+    if path.name in TIMING_FILES:
+        return "timing"
+    info = getattr(item, "_fixtureinfo", None)
+    defs = info.name2fixturedefs.values() if info is not None else ()
+    if any(d and d[-1].scope == "module" for d in defs):
+        return path.name
+    return None
+
+
 def pytest_collection_modifyitems(config, items):
     """Mark ``slow`` the tests measured slower than SLOW_SECONDS and ``mujoco`` those that
-    ran MuJoCo (tests/measured.tsv); a test's own ``pytestmark`` adds to these."""
+    ran MuJoCo (tests/measured.tsv); a test's own ``pytestmark`` adds to these.  Under
+    pytest-xdist, each test also gets its ``xdist_group`` (``_xdist_group``)."""
     measured = _measured()
     for item in items:
         cpu, mj = measured.get(item.nodeid, (0.0, False))
@@ -221,6 +251,9 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.slow)
         if mj:
             item.add_marker(pytest.mark.mujoco)
+        group = _xdist_group(item)
+        if group is not None:
+            item.add_marker(pytest.mark.xdist_group(group))
 
 
 class _Measure:
@@ -282,6 +315,8 @@ class _Measure:
 
 def pytest_configure(config):
     path = config.getoption("--measure-markers", None)
+    if path and (getattr(config.option, "numprocesses", None) or hasattr(config, "workerinput")):
+        raise pytest.UsageError("--measure-markers measures every test in one process: add -n 0")
     if path:
         config.pluginmanager.register(_Measure(Path(path).resolve()), "pms-measure-markers")
 

@@ -20,6 +20,7 @@ from pms_analytic.model.reader import parse_model, read_model
 from pms_analytic.model.study import designs, parse_study
 
 from .conftest import FUZZ_COUNTS, models
+from .engines import round_off_spread
 from .test_hard_cases import HARD_LOADS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,31 +37,6 @@ def _both(model, parameters, values, **options):
 
 FIELDS = (("cg_mm", MM), ("deflection_mm", MM), ("cg_deg", DEG), ("rotation_deg", DEG),
           ("force_N", N), ("moment_Nm", N), ("max_residual", N))
-#: the relative change of every load with which ``_round_off_spread`` measures how well the
-#: state of a case that did not converge is determined
-NUDGE = 1e-14
-
-
-def _round_off_spread(model, parameters, values, numpy) -> dict:
-    """How far the numpy engine's own answers move, in the cases that did not converge, when
-    every load is changed by NUDGE relative (round-off in the loads): per field, the largest
-    change.  Such a case reports the last equilibrium below a limit point, where the tangent
-    stiffness is nearly singular, so round-off moves it far more than a converged state
-    (transverse_3mount_hydraulic, a strut near buckling: 1e-14 of the load moves a strut's
-    rotation 1.1e-3 deg)."""
-    spread = {f: 0.0 for f, _ in FIELDS}
-    rows = ~numpy.converged
-    if not rows.any():
-        return spread
-    for sign in (1.0, -1.0):
-        k = 1.0 + sign * NUDGE
-        cases = tuple(replace(c, force=c.force * k, moment=c.moment * k) for c in model.load_cases)
-        nudged = solve_designs(replace(model, load_cases=cases), Options(kinematics="exact", engine="numpy"),
-                               parameters, values)
-        for f, _ in FIELDS:
-            d = np.abs(getattr(nudged, f)[rows] - getattr(numpy, f)[rows])
-            spread[f] = max(spread[f], float(np.nanmax(d, initial=0.0)))
-    return spread
 
 
 def _assert_equal(a, b, spread: dict | None = None) -> dict:
@@ -70,7 +46,7 @@ def _assert_equal(a, b, spread: dict | None = None) -> dict:
     both engines must fail it, and its numbers are not compared.  The numbers of a case that
     did not converge (the last equilibrium below a limit point, where the tangent stiffness
     is nearly singular) are compared within 1e-3 mm (deg, 0.1 N), or ten times what round-off
-    in the loads moves them (``spread``, from ``_round_off_spread``) where that is more: the
+    in the loads moves them (``spread``, from ``engines.round_off_spread``) where that is more: the
     compiled engine's static step differs from numpy's by round-off (4e-16 m), which such a
     state amplifies (8e-6 mm seen on the paper's model, 3.7e-3 deg on a strut near buckling)."""
     clock = {k for k, why in {**a.messages, **b.messages}.items() if "time limit" in why}
@@ -115,7 +91,7 @@ def test_compiled_exact_equals_numpy_on_the_example_models(path):
     st = parse_study(_study(model), model)
     values = designs(st)
     a, b = _both(model, st.parameters, values)
-    _assert_equal(a, b, _round_off_spread(model, st.parameters, values, b))
+    _assert_equal(a, b, round_off_spread(model, Options(kinematics="exact"), st.parameters, values, b))
     assert a.converged.any()
 
 

@@ -30,6 +30,7 @@ from pms_analytic.model.study import designs, parse_study
 from pms_analytic.model.units import MM
 
 from .conftest import FUZZ_COUNTS, ROOT, models
+from .engines import round_off_spread
 
 EXAMPLE_MODELS = sorted((ROOT / "models").glob("*.toml"))
 MM_TOL = 1e-10  #: mm and deg
@@ -54,18 +55,31 @@ def rotation_tol_deg(model) -> float:
     return max(MM_TOL, float(np.degrees(MM_TOL / max(size_mm, 1e-300))))
 
 
-def assert_same(a, b, rotation_tol: float = MM_TOL) -> None:
+def assert_same(a, b, rotation_tol: float = MM_TOL, spread: dict | None = None) -> None:
     """Two DesignResults agree: numbers to MM_TOL / N_TOL (rotations to ``rotation_tol``
-    deg, see ``rotation_tol_deg``; NaN where the other is NaN), everything else exactly."""
+    deg, see ``rotation_tol_deg``; NaN where the other is NaN), everything else exactly.
+    The numbers and iteration counts of a case that did not converge (a stalled load
+    stepping's last equilibrium below a limit point) are round-off's to decide: with
+    ``spread`` (``engines.round_off_spread``: how far a 1e-14 change of the loads moves the
+    numpy engine's own answers there) they are compared within ten times that (numbers) and
+    twice it (iterations) where that is more."""
+    stalled = ~a.converged
+    spread = spread or {}
     for name, bound in (("cg_mm", MM_TOL), ("cg_deg", rotation_tol), ("deflection_mm", MM_TOL),
                         ("rotation_deg", rotation_tol),
                         ("force_N", N_TOL), ("moment_Nm", N_TOL), ("max_residual", N_TOL)):
         x, y = getattr(a, name), getattr(b, name)
         assert np.array_equal(np.isnan(x), np.isnan(y)), name
-        diff = float(np.max(np.abs(x - y), initial=0.0, where=~np.isnan(x)))
+        d = np.abs(x - y)
+        diff = float(np.max(d, initial=0.0, where=~np.isnan(x) & ~stalled[(...,) + (None,) * (d.ndim - 2)]))
         LARGEST[name] = max(LARGEST.get(name, 0.0), diff)
         assert diff <= bound, f"{name}: the engines differ by {diff:.3g}"
-    for name in ("converged", "iterations", "range_t", "range_r", "ill_posed", "unstable", "extrapolated",
+        loose = max(bound, 10.0 * spread.get(name, 0.0))
+        worst = float(np.max(d, initial=0.0, where=~np.isnan(x) & stalled[(...,) + (None,) * (d.ndim - 2)]))
+        assert worst <= loose, f"{name}: the engines differ by {worst:.3g} in a case that did not converge"
+    assert np.array_equal(a.iterations[~stalled], b.iterations[~stalled]), "iterations"
+    assert np.abs(a.iterations - b.iterations)[stalled].max(initial=0) <= 2 * spread.get("iterations", 0.0), "iterations"
+    for name in ("converged", "range_t", "range_r", "ill_posed", "unstable", "extrapolated",
                  "small_angle_exceeded", "static_converged"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     assert a.messages.keys() == b.messages.keys()
@@ -133,7 +147,7 @@ def test_engines_agree_on_random_models():
         values = np.array([[1.0, 0.0], [load, angle]])
         a = solve_designs(model, Options(strut=strut), params, values)
         b = solve_designs(model, Options(strut=strut, engine="compiled"), params, values)
-        assert_same(a, b, rotation_tol_deg(model))
+        assert_same(a, b, rotation_tol_deg(model), round_off_spread(model, Options(strut=strut), params, values, a))
         counts["models"] += 1
         counts["rows"] += a.converged.size
         counts["converged"] += int(a.converged.sum())
@@ -172,10 +186,6 @@ def test_parallel_variant_gives_the_serial_answers():
     assert one.finished.all()
 
 
-def _run(code: str, env: dict, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=cwd, timeout=600)
-
-
 SOLVE = ("import sys, numpy as np\n"
          "from pms_analytic.statics.batch import solve_designs\n"
          "from pms_analytic.model.options import Options\n"
@@ -195,17 +205,6 @@ def _answer(proc: subprocess.CompletedProcess) -> tuple[float, bool]:
     return float(diff), ok == "True"
 
 
-def test_first_run_says_it_compiles_once_and_a_warm_cache_says_nothing(tmp_path):
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), PYTHONPATH=str(ROOT))
-    cold = _run(SOLVE, env, ROOT)
-    assert cold.stderr == "compiling the batch kernel, first run only\n"
-    warm = _run(SOLVE, env, ROOT)
-    assert warm.stderr == ""
-    for proc in (cold, warm):
-        diff, ok = _answer(proc)
-        assert ok and diff <= MM_TOL
-
-
 def _as_user_without_rights() -> list[str]:
     """The command prefix that runs a subprocess where chmod a-w holds: nothing for an
     ordinary user, ``setpriv`` to 'nobody' for root (whom no permission bit stops)."""
@@ -222,11 +221,12 @@ def _as_user_without_rights() -> list[str]:
     return prefix
 
 
-def test_a_read_only_install_still_solves():
+def test_a_read_only_install_still_solves_and_a_first_run_says_it_compiles_once():
     """A copy of the package in a read-only folder: without NUMBA_CACHE_DIR the kernels cannot
     be cached there (numba falls back to its per-user cache folder), with it they are cached
-    in that folder, and with neither writable they are compiled in memory; the answer is
-    right every time."""
+    in that folder (the first run says it compiles, once; the next, from that cache, says
+    nothing), and with neither writable they are compiled in memory; the answer is right
+    every time.  (Each cold cache costs a compilation, some 30 s of CPU: one test holds them.)"""
     prefix = _as_user_without_rights()
     model = str(ROOT / "models" / "shangguan2011.toml")
     code = SOLVE.replace("sys.argv[1] if len(sys.argv) > 1 else 'models/shangguan2011.toml'", repr(model))
@@ -246,9 +246,13 @@ def test_a_read_only_install_still_solves():
             return subprocess.run(prefix + [sys.executable, "-c", code], capture_output=True, text=True,
                                   env=dict(env, **extra), cwd=tmp, timeout=600)
 
-        for extra in ({}, {"NUMBA_CACHE_DIR": str(cache)}):
-            diff, ok = _answer(run(extra))
+        for extra, said in (({}, None), ({"NUMBA_CACHE_DIR": str(cache)}, "compiling the batch kernel, first run only\n"),
+                            ({"NUMBA_CACHE_DIR": str(cache)}, "")):  # the same cache again: warm
+            proc = run(extra)
+            diff, ok = _answer(proc)
             assert ok and diff <= MM_TOL
+            if said is not None:
+                assert proc.stderr == said
         assert not list(pkg.rglob("*.nbi"))
         assert any(cache.rglob("*.nbi")) and any(home.rglob("*.nbi"))
         os.chmod(home, 0o555)  # nowhere to cache at all: compiled in memory, still right

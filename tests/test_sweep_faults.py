@@ -21,7 +21,7 @@ import pytest
 
 from pms_analytic.model.model import ModelError
 from pms_analytic.model.study import Designs, designs, parse_study
-from tests.conftest import PAPER_MODEL, ROOT
+from tests.conftest import PAPER_MODEL, ROOT, PmsRun, run_pms
 
 psutil = pytest.importorskip("psutil")
 
@@ -54,15 +54,15 @@ def env() -> dict:
     return {**os.environ, "PYTHONPATH": str(ROOT)}
 
 
-def pms(*args, timeout: float = 120, **kw) -> subprocess.CompletedProcess:
-    """``pms`` in a subprocess; never a traceback."""
-    p = subprocess.run([sys.executable, "-m", "pms.cli.main", *map(str, args)], capture_output=True, text=True,
-                       timeout=timeout, cwd=ROOT, env={**env(), **kw.pop("extra_env", {})}, **kw)
-    assert "Traceback" not in p.stderr + p.stdout, p.stderr
-    return p
+def pms(*args, timeout: float = 120, extra_env: dict | None = None) -> PmsRun:
+    """``pms`` from the project folder, in the test process (``run_pms`` of tests/conftest.py:
+    exit status, output and error as a user sees them); never a traceback.  The runs that
+    are signalled or killed start a process of their own (``start``)."""
+    return run_pms(*args, cwd=ROOT, env=extra_env, timeout=timeout)
 
 
 def start(*args, **kw) -> subprocess.Popen:
+    """``python -m pms.cli.main ARGS`` in a process of its own (for the signals and kills)."""
     return subprocess.Popen([sys.executable, "-m", "pms.cli.main", *map(str, args)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env(), **kw)
 

@@ -1,0 +1,45 @@
+"""What the engine-equality tests (tests/test_compiled_paper.py, tests/test_compiled_exact.py)
+share: how well the answers of a case that did not converge are determined at all.
+
+Such a case reports the last equilibrium below a limit point (load stepping stalled: a strut
+buckling, a load the curves cannot carry), where the tangent stiffness is nearly singular,
+so round-off moves its state, and the number of iterations it took to get there, far more
+than a converged state's.  ``round_off_spread`` measures that on the numpy engine itself:
+every load changed by ``NUDGE`` relative, the largest change of each field over the cases
+that did not converge.  Measured: a strut near buckling on transverse_3mount_hydraulic
+(exact kinematics) moves 1.1e-3 deg; a random model's stalled cases (paper kinematics) move
+9e-4 mm and take 45 instead of 47 iterations.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+
+from pms_analytic.model.options import Options
+from pms_analytic.statics.batch import DesignResults, solve_designs
+
+#: the relative change of every load with which ``round_off_spread`` probes a state
+NUDGE = 1e-14
+#: the fields ``round_off_spread`` measures
+FIELDS = ("cg_mm", "deflection_mm", "cg_deg", "rotation_deg", "force_N", "moment_Nm", "max_residual", "iterations")
+
+
+def round_off_spread(model, options: Options, parameters: Sequence, values: np.ndarray,
+                     numpy: DesignResults) -> dict[str, float]:
+    """Per field of FIELDS, the largest change of the numpy engine's answers ``numpy`` (of
+    ``model``, ``options``, ``parameters``, ``values``) over the cases that did not converge
+    when every load is changed by +-NUDGE relative; all zero when every case converged."""
+    spread = dict.fromkeys(FIELDS, 0.0)
+    rows = ~numpy.converged
+    if not rows.any():
+        return spread
+    for k in (1.0 + NUDGE, 1.0 - NUDGE):
+        cases = tuple(replace(c, force=c.force * k, moment=c.moment * k) for c in model.load_cases)
+        nudged = solve_designs(replace(model, load_cases=cases), replace(options, engine="numpy"), parameters, values)
+        for f in FIELDS:
+            d = np.abs(np.asarray(getattr(nudged, f), dtype=float)[rows] - np.asarray(getattr(numpy, f), dtype=float)[rows])
+            spread[f] = max(spread[f], float(np.nanmax(d, initial=0.0)))
+    return spread
