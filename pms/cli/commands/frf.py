@@ -10,9 +10,7 @@
 
 The answer is ``pms_analytic.linear.frf`` (docs/vibration.md); the excitations are
 ``pms_analytic.linear.excitation``; ``--crosscheck`` runs MuJoCo in the time domain
-(``pms_mujoco.harmonic``) at three frequencies and compares.  Exit status: 0; 1 the
-cross-check disagrees; 2 bad input or usage (one line on stderr); 3 the operating point's
-solve did not converge.
+(``pms_mujoco.harmonic``) at three frequencies and compares.  Exit statuses: ``EPILOG``.
 """
 
 from __future__ import annotations
@@ -24,7 +22,7 @@ import sys
 from collections.abc import Callable
 from typing import NoReturn
 
-from pms.cli.arguments import add_model, add_option, number, options_from, positive
+from pms.cli.arguments import XLSX_NEEDS_FILE, add_model, add_option, number, options_from, positive, xlsx_to_terminal
 from pms.cli.excitation import base_motion, excitation_from, value_list
 from pms_analytic.linear.frf_run import need_inertia, not_finite, run_frf
 from pms_analytic.model.reader import read_model
@@ -53,13 +51,10 @@ with a dynamic stiffness table, a hydraulic element or a Maxwell series has its 
 (its damping included; a frequency outside a table is flagged extrapolated), unless
 --constant-factor (or --no-dynamic).
 
---crosscheck: MuJoCo forced harmonically at three frequencies of the band asked for (the
-lowest, the one of the largest response per unit load, the highest), run to steady state
-(RK4, at least 50 steps a period; its own free modes fitted alongside so that a transient is
-not taken for the response), against this frequency response in exact kinematics (MuJoCo
-has no small-angle form), the dynamic factor as printed (MuJoCo scales its slopes by it),
-the struts with MuJoCo's strut mass, within 0.5 %. The line above the tables and the check's
-own table say how far the printed response is from the checked one. Progress on stderr.
+--crosscheck: MuJoCo forced harmonically, run to steady state, at the band's lowest, largest-
+response and highest frequency, against this response in exact kinematics with MuJoCo's
+strut mass, within 0.5 % (docs/vibration.md); the output says how far the printed response
+is from the checked one. Progress on stderr.
 
 Exit status: 0; 1 the cross-check disagrees; 2 bad input; 3 the operating point did not
 converge."""
@@ -116,8 +111,6 @@ def cmd_frf(args: argparse.Namespace, fail: Callable[[str], NoReturn]) -> int:
     """``pms frf``; returns the exit status."""
     from pms.files import STDOUT, model_inputs, write_output
     from pms.cli.formats.frf import frf_csv, frf_dict, frf_text, plot_png
-    from pms.cli.arguments import XLSX_NEEDS_FILE, xlsx_to_terminal
-
     if xlsx_to_terminal(args):
         fail(XLSX_NEEDS_FILE)
     model = read_model(args.model)
