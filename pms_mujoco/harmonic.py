@@ -376,6 +376,72 @@ def fluid_links(system: MjSystem) -> list[tuple[int, FluidLink]]:
     return [(i, fl) for i, c in enumerate(system.connections) for fl in c.fluid]
 
 
+@dataclass(frozen=True)
+class MountReading:
+    """One direction of one mount read off a harmonic run as a rig reads it (``read_mount``).
+
+    Attributes:
+        stiffness: the force the mount puts on the ground along the direction per unit
+            deflection, complex (N/m or N m/rad): the blocked transfer stiffness a rig measures.
+        drive: the force on the powertrain's side per unit deflection (N/m): for a hydraulic
+            direction tangent - k1 k2 / (k1 + k2) + i w c_r + k1 (1 - y / e) from the fluid
+            body's own displacement y (it differs from ``stiffness`` by the fluid's inertia
+            force); ``stiffness`` for every other direction.
+        deflection: the deflection amplitude e along the direction, complex (m or rad).
+        spread: how many times the run's transient estimate (relative to each quantity's
+            largest component) the relative error of ``stiffness`` can be: the transient
+            carried to e and to the force.
+    """
+
+    stiffness: complex
+    drive: complex
+    deflection: complex
+    spread: float
+
+
+def operating_tangent(system: MjSystem, connection: int, direction: int) -> float:
+    """The slope (N/m or N m/rad, no factor) of MuJoCo's own static curve of ``direction``
+    (0-5) of ``connection`` at its deflection in the reference pose, the fluid bodies at rest."""
+    e0 = operating_deflections(system, at_rest(system, operating_qpos(system, None)))
+    conn = system.connections[connection]
+    return float((*conn.translational, *conn.rotational)[direction].tangent(float(e0[connection, direction])))
+
+
+def read_mount(system: MjSystem, h: HarmonicResponse, connection: int, direction: int) -> MountReading:
+    """``direction`` (0-5, the mount's LCS) of ``connection`` (a mount between the powertrain
+    and the ground) from the run ``h``, as a rig reads one mount: the deflection amplitude from
+    the CG's translation and rotation (dx + theta x r and theta, into the ground site's LCS,
+    exact to first order in the amplitude) and the force on the ground along it (the sampled
+    force of the connection in that LCS).  Nothing of the analytic frequency response is used."""
+    import mujoco
+
+    m, d = system.model, mujoco.MjData(system.model)
+    d.qpos[:] = m.qpos0
+    mujoco.mj_kinematics(m, d)
+    conn = system.connections[connection]
+    S = d.site_xmat[conn.site_b].reshape(3, 3)  # the ground site: fixed
+    r = d.site_xpos[conn.site_a] - d.xpos[system.body_ids[0]]
+    j = int(direction)
+    if j < 3:
+        motion = h.cg_translation + np.cross(h.cg_rotation, r)
+        e = complex((S.T @ motion)[j])
+        F = complex((S.T @ h.transmitted[connection, :3])[j])
+        left_e = (np.abs(h.cg_translation).max() + np.abs(h.cg_rotation).max() * np.linalg.norm(r)) / abs(e)
+        left_F = np.abs(h.transmitted[connection, :3]).max() / abs(F)
+    else:
+        e = complex((S.T @ h.cg_rotation)[j - 3])
+        F = complex((S.T @ h.transmitted[connection, 3:])[j - 3])
+        left_e = np.abs(h.cg_rotation).max() / abs(e)
+        left_F = np.abs(h.transmitted[connection, 3:]).max() / abs(F)
+    drive = F / e
+    for k, (c, fl) in enumerate(fluid_links(system)):
+        if c == connection and fl.direction == j:
+            w = 2.0 * math.pi * h.frequency_Hz
+            drive = (operating_tangent(system, connection, j) - fl.static_share + 1j * w * fl.rubber_damping
+                     + fl.k1 * (1.0 - complex(h.fluid[k]) / e))
+    return MountReading(F / e, complex(drive), e, float(left_e + left_F))
+
+
 @contextlib.contextmanager
 def _forces(system: MjSystem, d, mean, harmonic, callback: str):
     """The mount forces with the staged harmonic load installed for the block, and the

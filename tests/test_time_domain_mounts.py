@@ -272,39 +272,22 @@ LOAD = np.array([0.0, 0.0, 1.0, 0.0, 0.2, 0.0])
 
 
 def _at_mount(mj, h, c, j):
-    """(K, e, budget) of direction j of connection c from the run h: K = force on the ground
-    per unit deflection (complex), e the deflection amplitude (m or rad), budget the
-    relative error allowed (see above)."""
-    m, d = mj.model, mujoco.MjData(mj.model)
-    d.qpos[:] = m.qpos0
-    mujoco.mj_kinematics(m, d)
-    conn = mj.connections[c]
-    S = d.site_xmat[conn.site_b].reshape(3, 3)  # the ground site: fixed
-    r = d.site_xpos[conn.site_a] - d.xpos[mj.body_ids[0]]
-    if j < 3:
-        motion = h.cg_translation + np.cross(h.cg_rotation, r)
-        e = (S.T @ motion)[j]
-        F = (S.T @ h.transmitted[c, :3])[j]
-        left_e = (np.abs(h.cg_translation).max() + np.abs(h.cg_rotation).max() * np.linalg.norm(r)) / abs(e)
-        left_F = np.abs(h.transmitted[c, :3]).max() / abs(F)
-    else:
-        e = (S.T @ h.cg_rotation)[j - 3]
-        F = (S.T @ h.transmitted[c, 3:])[j - 3]
-        left_e = np.abs(h.cg_rotation).max() / abs(e)
-        left_F = np.abs(h.transmitted[c, 3:]).max() / abs(F)
+    """(K, drive, budget) of direction j of connection c from the run h (``read_mount``): K =
+    force on the ground per unit deflection (complex), drive the force on the powertrain's
+    side per unit deflection, budget the relative error allowed (see above)."""
+    from pms_mujoco.harmonic import read_mount
+
+    r = read_mount(mj, h, c, j)
     w = 2 * math.pi * h.frequency_Hz
-    budget = RK4_ALLOWANCE * (w * h.dt) ** 4 / 120 + h.transient * (left_e + left_F)
-    return complex(F / e), complex(e), float(budget)
+    budget = RK4_ALLOWANCE * (w * h.dt) ** 4 / 120 + h.transient * r.spread
+    return r.stiffness, r.drive, float(budget)
 
 
 def _tangent(mj, c, j):
     """MuJoCo's own curve's slope at the operating deflection (the static curve, SI)."""
-    from pms_mujoco.harmonic import operating_deflections, operating_qpos
-    from pms_mujoco.time_domain import at_rest
+    from pms_mujoco.harmonic import operating_tangent
 
-    e0 = operating_deflections(mj, at_rest(mj, operating_qpos(mj, None)))
-    conn = mj.connections[c]
-    return (*conn.translational, *conn.rotational)[j].tangent(float(e0[c, j]))
+    return operating_tangent(mj, c, j)
 
 
 def _close(got, want):
@@ -323,7 +306,6 @@ def test_hydraulic_mount_in_the_time_domain_is_its_k_star(hydraulic_system):
     law = model.mounts[0].frequency_dependent[2]
     assert isinstance(law, Hydraulic)
     kt = _tangent(mj, 0, 2)
-    kf = law.k1 * law.k2 / (law.k1 + law.k2)
     ((c, fl),) = fluid_links(mj)
     assert c == 0 and fl.direction == 2
     drive = {}
@@ -331,8 +313,7 @@ def test_hydraulic_mount_in_the_time_domain_is_its_k_star(hydraulic_system):
         h = harmonic_response(mj, f, VERTICAL)
         assert h.settled and h.fluid.shape == (1,)
         w = 2 * math.pi * f
-        K, e, budget = _at_mount(mj, h, 0, 2)
-        K_drive = kt - kf + 1j * w * law.rubber_damping + law.k1 * (1.0 - h.fluid[0] / e)
+        K, K_drive, budget = _at_mount(mj, h, 0, 2)
         ground, want = law.transfer(w, kt)[0], law.value(w, kt).stiffness[0]
         print(f"hydraulic at {f:.4g} Hz: |K*| {abs(K_drive) / 1e3:.1f} N/mm, loss angle "
               f"{math.degrees(np.angle(K_drive)):.2f} deg; relative difference {_close(K_drive, want):.2e} "
