@@ -97,7 +97,7 @@ def _scaled(inertia: np.ndarray | None, factor: float) -> np.ndarray | None:
     return None if inertia is None else inertia * factor
 
 
-def _map_mount(model: Model, name: str, edit: Callable[[Mount], Mount]) -> Model:
+def map_mount(model: Model, name: str, edit: Callable[[Mount], Mount]) -> Model:
     """``model`` with the mount that a study calls ``name`` replaced by ``edit(mount)``."""
     mounts = tuple(edit(m) if m.name == name else m for m in model.mounts)
     struts = []
@@ -117,7 +117,7 @@ def apply_design(model: Model, parameters: Sequence[Parameter], values: Sequence
     for p, v in zip(parameters, values):
         v = float(v)
         if p.mount is not None:
-            model = _map_mount(model, p.mount, partial(_edit_mount, p=p, value=v))
+            model = map_mount(model, p.mount, partial(_edit_mount, p=p, value=v))
         elif p.field == "mass":
             model = replace(model, powertrain=replace(model.powertrain, mass=model.powertrain.mass * v))
         elif p.field == "inertia":
