@@ -9,6 +9,7 @@ from __future__ import annotations
 import io
 import textwrap
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -472,6 +473,119 @@ def transmissibility(frequencies: np.ndarray, ratios: np.ndarray, names: Sequenc
     for ax in axes[1]:
         ax.set_xlabel(f"engine speed (rpm), order {order:g}" if rpm and order else "frequency (Hz)")
     axes[0, 0].legend(fontsize=7, loc="best")
+    fig.suptitle(textwrap.fill(title, 110), fontsize=10)
+    fig.tight_layout()
+    return _png(fig)
+
+
+# -- frequency-dependent mounts ---------------------------------------------------------------
+
+@dataclass(frozen=True)
+class StiffnessSeries:
+    """One curve (or set of points) of a dynamic stiffness panel.
+
+    Attributes:
+        label: the legend's text.
+        style: 'line', 'dashed', 'points' (circles) or 'mujoco' (crosses).
+        frequency_Hz: (n,) Hz.   storage: (n,) K' in the panel's unit.   loss_deg: (n,) deg.
+    """
+
+    label: str
+    style: str
+    frequency_Hz: np.ndarray
+    storage: np.ndarray
+    loss_deg: np.ndarray
+
+
+@dataclass(frozen=True)
+class StiffnessPanel:
+    """One mount direction of ``dynamic_stiffness``.
+
+    Attributes:
+        title: the column's title.   unit: K's unit ('N/mm', 'N m/deg').
+        series: the curves and points.
+        marks: (Hz, label, line style) vertical lines.
+        error: (frequencies Hz, error %) of a fit, or None.
+    """
+
+    title: str
+    unit: str
+    series: tuple[StiffnessSeries, ...]
+    marks: tuple[tuple[float, str, str], ...] = ()
+    error: tuple[np.ndarray, np.ndarray] | None = None
+
+
+def dynamic_stiffness(panels: Sequence[StiffnessPanel], title: str) -> bytes:
+    """Per panel (a column) the storage stiffness and the loss angle against log f, and a third
+    row with the fit's error (%) where some panel has one."""
+    plt = _pyplot()
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+
+    n = max(len(panels), 1)
+    rows = 3 if any(p.error is not None for p in panels) else 2
+    fig, axes = plt.subplots(rows, n, figsize=(5.5 * n, 2.8 * rows + 0.6), squeeze=False, sharex="col")
+    styles = {"line": {"ls": "-", "lw": 1.5}, "dashed": {"ls": "--", "lw": 1.3},
+              "points": {"ls": "none", "marker": "o", "ms": 5, "mfc": "none"},
+              "mujoco": {"ls": "none", "marker": "x", "ms": 8, "mew": 2}}
+    for col, p in enumerate(panels):
+        for row, key in enumerate(("storage", "loss_deg")):
+            ax = axes[row, col]
+            for s in p.series:
+                ax.plot(s.frequency_Hz, getattr(s, key), label=s.label, **styles[s.style])
+            for f, label, ls in p.marks:
+                ax.axvline(f, color="0.4", lw=0.8, ls=ls, label=f"{label} {f:.3g} Hz" if row == 0 else None)
+            ax.set_ylabel(f"K' ({p.unit})" if key == "storage" else "loss angle (deg)")
+        axes[0, col].set_title(textwrap.fill(p.title, 60))
+        axes[0, col].legend(fontsize=7, loc="best")
+        if rows == 3:
+            ax = axes[2, col]
+            if p.error is not None:
+                ax.plot(p.error[0], p.error[1], color="#d62728", lw=1.3)
+                ax.set_ylabel("|K* fit - K* table| / |K* table| (%)")
+            else:
+                ax.set_axis_off()
+        for ax in axes[:, col]:
+            ax.set_xscale("log")
+            ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:g}"))
+            ax.xaxis.set_minor_formatter(NullFormatter())
+        axes[rows - 1, col].set_xlabel("frequency (Hz)")
+        axes[1, col].set_xlabel("frequency (Hz)")
+    fig.suptitle(textwrap.fill(title, 110), fontsize=10)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def response_pair(frequencies: np.ndarray, a: np.ndarray, b: np.ndarray, names: Sequence[str],
+                  labels: tuple[str, str], marks: Sequence[tuple[float, str]], ylabel: str, title: str) -> bytes:
+    """Log-log, one panel per mount: two responses ``a`` and ``b`` (nf, nmounts) against
+    frequency (Hz; zero ones left out), solid and dashed, with vertical ``marks`` (Hz, label)."""
+    plt = _pyplot()
+    from matplotlib.ticker import FuncFormatter, NullFormatter, NullLocator
+
+    f = np.asarray(frequencies, float)
+    keep = f > 0
+    n = max(len(names), 1)
+    cols = 2 if n > 1 else 1
+    nrows = (n + cols - 1) // cols
+    fig, axes = plt.subplots(nrows, cols, figsize=(5.5 * cols, 3.3 * nrows), squeeze=False, sharex=True)
+    for c, name in enumerate(names):
+        ax = axes.flat[c]
+        ax.plot(f[keep], np.asarray(a)[keep, c], "-", lw=1.5, label=labels[0])
+        ax.plot(f[keep], np.asarray(b)[keep, c], "--", lw=1.3, label=labels[1])
+        for fm, label in marks:
+            ax.axvline(fm, color="0.5", lw=0.7, ls=":", label=f"{label} {fm:.3g} Hz")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_title(name)
+        ax.set_ylabel(ylabel)
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:g}"))
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.yaxis.set_minor_locator(NullLocator())
+    for ax in list(axes.flat)[n:]:
+        ax.set_axis_off()
+    for ax in axes[-1]:
+        ax.set_xlabel("frequency (Hz)")
+    axes.flat[0].legend(fontsize=7, loc="best")
     fig.suptitle(textwrap.fill(title, 110), fontsize=10)
     fig.tight_layout()
     return _png(fig)
