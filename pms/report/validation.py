@@ -21,6 +21,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from pms.report import paper, modes as report_modes, vibration as report_vibration
+from pms.report import dynamic_mounts as report_dynamic
 from pms import plots
 from pms.report.paper import CG_QUANTITIES, COMPONENTS, MOUNT_QUANTITIES, UNITS, Entry, PaperTables
 from pms_analytic.model import tolerances as tol
@@ -626,6 +627,7 @@ def figures(run: ModelRun) -> dict[str, bytes]:
     out[f"{run.stem}_crosscheck.png"] = plots.crosscheck_deviations(names, devs, f"MuJoCo vs the analytic exact answer: {label}")
     out.update(report_modes.figures(run))
     out.update(report_vibration.figures(run))
+    out.update(report_dynamic.figures(run))
     return out
 
 
@@ -683,6 +685,7 @@ def render(runs: Sequence[ModelRun], mujoco_version: str, models_dir: str = "mod
         lines += [f"### {n}.{sec} Modes", ""] + report_modes.modes_section(run)
         sec += 1
         lines += [f"### {n}.{sec} Vibration: transmissibility and the MuJoCo check", ""] + report_vibration.vibration_section(run)
+        lines += report_dynamic.dynamic_mounts_section(run)
         sec += 1
         lines += [f"### {n}.{sec} Figures", ""]
         for key, text in FIGURE_TEXT.items():
@@ -707,6 +710,7 @@ def failures(runs: Sequence[ModelRun]) -> list[str]:
             out += [f"{run.stem}: Table {n}: the paper kinematics are not within the tolerance of the published numbers"
                     for n in tables.table_numbers() if not published_within([c for c in compared if c.entry.table == n])]
         out += report_modes.failures(run) + report_vibration.failures(run)
+        out += report_dynamic.failures(run)
     return out
 
 
