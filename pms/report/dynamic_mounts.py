@@ -49,7 +49,7 @@ from pms_analytic.linear.frf_run import FrfRun, run_frf, transmissibility
 from pms_analytic.model import tolerances as tol
 from pms_analytic.model.design import map_mount
 from pms_analytic.model.dynamic import DIRECTIONS, HYDRAULIC, TABLE, DynamicTable, Hydraulic, MaxwellFit, fit_maxwell
-from pms_analytic.model.model import Model
+from pms_analytic.model.model import GROUND, POWERTRAIN, Model
 from pms_analytic.model.units import N_PER_MM
 from pms_mujoco.harmonic import HarmonicResponse, harmonic_response, operating_tangent, read_mount
 from pms_mujoco.system import MjSystem, build_system
@@ -335,6 +335,9 @@ def _compute(run) -> DynamicRun:
     cc = run.checks[CONFIG]
     springs = linearise(cc.paper, None).variable
     f = np.geomspace(F_LOW, F_HIGH, POINTS)
+    conns = cc.paper.assembly.conns
+    # MuJoCo reads a mount as a rig where it joins the powertrain to the ground (read_mount)
+    rig = {v.label for v in springs if conns[v.connection].body_a == POWERTRAIN and conns[v.connection].body_b == GROUND}
     hydraulic = [v for v in springs if v.law.kind == HYDRAULIC]
     tables = [v for v in springs if v.law.kind == TABLE]
     marks = {}
@@ -356,8 +359,9 @@ def _compute(run) -> DynamicRun:
         if hydraulic:
             mj = build_system(run.model, strut=cc.exact.options.strut, rotational=cc.exact.options.rotational,
                               strut_mass=cc.exact.options.strut_mass, time_domain_mounts=True)
-            hydraulic_rig = _hydraulic_rig(check, mj, hydraulic)
-    maxwell_rig = _maxwell_rig(run.model, fits) if fits else {}
+            hydraulic_rig = _hydraulic_rig(check, mj, [v for v in hydraulic if v.label in rig])
+    read = {label: tf for label, tf in fits.items() if label in rig}
+    maxwell_rig = _maxwell_rig(run.model, read) if read else {}
     return DynamicRun(tuple(springs), f, marks, fits, laws, constant, check, hydraulic_rig, maxwell_rig)
 
 
