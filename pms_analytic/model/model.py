@@ -356,6 +356,33 @@ def has_massive_bodies(model: Model) -> bool:
     return bool(model.bodies)
 
 
+def on_rigid_ground(model: Model) -> Model:
+    """The same powertrain with every [[body]] (a subframe) taken out and the ground in its
+    place: each mount or strut end that joins a [[body]] is re-attached to the ground at the
+    same point in the same frame (its ``between`` names 'ground' instead), every mount or
+    strut then joining the ground to itself (a subframe's bushings) is removed, and the
+    bodies go.  The load cases (which act at the powertrain only) are kept; the requirements
+    are not (they may name what is removed).  A model without a [[body]] is returned as it
+    is.  For comparing a powertrain on a subframe with the same powertrain on rigid ground
+    (``pms.report.subframe``)."""
+    if not model.bodies:
+        return model
+    moved = {b.name for b in model.bodies}
+
+    def grounded(between: tuple[str, str]) -> tuple[str, str]:
+        a, b = between
+        return ("ground" if a in moved else a, "ground" if b in moved else b)
+
+    mounts = tuple(replace(m, between=grounded(m.between)) for m in model.mounts
+                   if grounded(m.between) != ("ground", "ground"))
+    struts = tuple(replace(s, between=grounded(s.between)) for s in model.struts
+                   if grounded(s.between) != ("ground", "ground"))
+    removed = [m.name for m in model.mounts if grounded(m.between) == ("ground", "ground")]
+    return replace(model, name=f"{model.name}, on rigid ground (without {', '.join(sorted(moved))}"
+                   + (f" and {', '.join(removed)}" if removed else "") + ")",
+                   mounts=mounts, struts=struts, bodies=(), requirements=())
+
+
 def mass_matrix(model: Model, strut: str = "generic", rotations: np.ndarray | None = None,
                 strut_mass: float | None = None, powertrain_mass: float | None = None,
                 powertrain_inertia: np.ndarray | None = None) -> np.ndarray:
