@@ -21,6 +21,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from pms.report import paper, modes as report_modes, vibration as report_vibration
+from pms.report import subframe as report_subframe
 from pms import plots
 from pms.report.paper import CG_QUANTITIES, COMPONENTS, MOUNT_QUANTITIES, UNITS, Entry, PaperTables
 from pms_analytic.model import tolerances as tol
@@ -626,6 +627,7 @@ def figures(run: ModelRun) -> dict[str, bytes]:
     out[f"{run.stem}_crosscheck.png"] = plots.crosscheck_deviations(names, devs, f"MuJoCo vs the analytic exact answer: {label}")
     out.update(report_modes.figures(run))
     out.update(report_vibration.figures(run))
+    out.update(report_subframe.figures(run))
     return out
 
 
@@ -684,6 +686,8 @@ def render(runs: Sequence[ModelRun], mujoco_version: str, models_dir: str = "mod
         sec += 1
         lines += [f"### {n}.{sec} Vibration: transmissibility and the MuJoCo check", ""] + report_vibration.vibration_section(run)
         sec += 1
+        lines += report_subframe.subframe_section(run, f"{n}.{sec}")  # a model with a [[body]] only
+        sec += bool(run.model.bodies)
         lines += [f"### {n}.{sec} Figures", ""]
         for key, text in FIGURE_TEXT.items():
             fname = f"{run.stem}_{key}.png"
@@ -706,7 +710,7 @@ def failures(runs: Sequence[ModelRun]) -> list[str]:
             compared = compare_published(run, tables)
             out += [f"{run.stem}: Table {n}: the paper kinematics are not within the tolerance of the published numbers"
                     for n in tables.table_numbers() if not published_within([c for c in compared if c.entry.table == n])]
-        out += report_modes.failures(run) + report_vibration.failures(run)
+        out += report_modes.failures(run) + report_vibration.failures(run) + report_subframe.failures(run)
     return out
 
 
