@@ -210,3 +210,17 @@ def test_every_frequency_response_check_agrees(run, sr):
     for check in (vertical, sr.moment_check):
         assert len(check.rows) == 3 and check.all_agree
         assert max(r.worst[1] for r in check.rows) <= tol.FRF_REL
+
+
+def test_the_twin_re_attaches_either_side_of_a_mount_on_the_subframe(tmp_path):
+    """A mount with the subframe on its side A (its LCS on the powertrain) goes to the ground
+    on that side; the bushings (subframe to ground) go; the twin solves."""
+    text = SUBFRAME.read_text(encoding="utf-8").replace(
+        'name = "engine"\n', 'name = "engine"\nbetween = ["subframe", "powertrain"]\n', 1)
+    (tmp_path / "m.toml").write_text(text, encoding="utf-8")
+    twin = on_rigid_ground(read_model(tmp_path / "m.toml"))
+    assert [(m.name, m.between) for m in twin.mounts] == [("engine", ("ground", "powertrain")),
+                                                          ("transmission", ("powertrain", "ground"))]
+    assert twin.requirements == () and "on rigid ground" in twin.name
+    solved = analyse(twin, options=Options(kinematics="exact", method="newton"))
+    assert solved.static.converged and all(c.converged for c in solved.cases)
