@@ -232,7 +232,8 @@ def static_steps_compiled(asm: Assembly, geo: Geometry, eff: Effects, gravity: f
     geometry_of = np.arange(D) if G > 1 else np.zeros(D, dtype=int)
     q, e0, f0, k0, worst, iterations, done = compiled_static.solve(geo.B, geometry_of, asm.springs,
                                                                    eff.spring_scale, weight)
-    bases = [np.zeros((n, 0)) for _ in range(D)]
+    no_modes = np.zeros((n, 0))  # one empty basis shared by every design without mechanism modes (it holds no number)
+    bases = [no_modes] * D
     out = BatchStatic(q, e0, f0, k0, weight, np.zeros(D, dtype=int), done & (worst < tol.RESIDUAL_TOL), worst,
                       iterations, done.copy(), bases, np.zeros(D, dtype=bool))
     rest = np.flatnonzero(~done)
@@ -367,14 +368,15 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
             out = _compiled_rows(asm, geo, static, eff, loads, design, options.kinematics)
         else:
             out = _numpy_rows(asm, geo, static, eff, loads, design, options.kinematics, singular)
-        X[design, kk], conv[design, kk], iters[design, kk], maxres[design, kk] = (
-            out["X"], out["converged"], out["iterations"], out["max_residual"])
         for i, why in out["messages"].items():
             messages[(int(design[i]), int(kk[i]))] = why
-        for s_, key in zip(states, ("e", "F", "M", "j")):
-            s_[design, kk] = out[key]
-        for f in flags:
-            flags[f][design, kk] = out[f]
+        whole = dsg.size == D  # every design: the rows are every (d, k) in order, copied without an index
+        for target, key in ((X, "X"), (conv, "converged"), (iters, "iterations"), (maxres, "max_residual"),
+                            *zip(states, ("e", "F", "M", "j")), *((flags[f], f) for f in flags)):
+            if whole:
+                target[...] = out[key].reshape(target.shape)
+            else:
+                target[design, kk] = out[key]
     e, F, M, j = states
     _own_deflections(asm, e, j)
     et, er = e[..., :3 * nc].reshape(D, K, nc, 3), e[..., 3 * nc:].reshape(D, K, nc, 3)
