@@ -21,12 +21,14 @@ Figures, per design and load case (us) unless said otherwise:
 With ``--engines`` it measures only the engines, in one run: ``pms sweep`` of N LHS designs
 (a mount moved, curve scales) x 6 cases of the paper model, one worker, warm kernel cache,
 per design-case end to end less the process start-up (a 2-design sweep with the same
-engine), with the numpy engine and the compiled one, beside the paper's plain method (the
-range iteration, ``analyse`` on the edited models); then the same compiled sweep on
+engine, run alternately with it), with the numpy engine and the compiled one, and the same
+chunk in this process (``sweep.run_chunk``), beside the paper's plain method (the range
+iteration, ``analyse`` on the edited models); then the same compiled sweep on
 models/transverse_3mount_measured.toml (pchip and loop-mean curves) against that model with
 every measured curve replaced by its five-range fit (``fit.fit_five_range``).
 
-Each figure is the median of ``--repeat`` runs; the ratios are baseline / ours.
+Each wall figure is the median of ``--repeat`` runs, each CPU figure the least (other jobs
+on the machine only add to it); the ratios are baseline / ours.
 """
 
 from __future__ import annotations
@@ -145,25 +147,51 @@ def five_range_twin(model):
     return replace(model, mounts=mounts)
 
 
-def sweep_seconds(model_path: Path, study_path: Path, engine: str, out: Path, repeat: int) -> tuple[float, float]:
-    """Median wall and CPU time (user + system of the process) of ``pms sweep`` with one
-    worker (its first run warms the cache).  On a loaded machine the CPU time is the steadier
-    figure: the wall time also counts the waits for a core."""
+def sweep_net(model_path: Path, study_path: Path, tiny_path: Path, engine: str, out: Path,
+              repeat: int) -> tuple[float, float, float, float]:
+    """``pms sweep`` with one worker of the study and of a 2-design one (the process start-up,
+    reading, kernel loading and writing that do not grow with the designs), run alternately
+    ``repeat`` times after one warm-up each (which also fills the kernel cache): (median wall
+    of the study, median wall of the tiny one, least CPU (user + system) of the study, least
+    CPU of the tiny one), s.  On a shared machine the least CPU is the steadier figure: other
+    jobs add to it, never take from it, while the wall time also counts the waits for a core."""
     import resource
 
-    cmd = [sys.executable, "-m", "pms.cli.main", "sweep", str(model_path), str(study_path), "-o", str(out),
-           "--workers", "1", "--engine", engine]
-    subprocess.run(cmd, check=True, capture_output=True)
-    cpu = []
+    def cmd(study: Path) -> list[str]:
+        return [sys.executable, "-m", "pms.cli.main", "sweep", str(model_path), str(study), "-o", str(out),
+                "--workers", "1", "--engine", engine]
 
-    def once():
+    def once(study: Path) -> tuple[float, float]:
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        subprocess.run(cmd, check=True, capture_output=True)
+        t0 = time.perf_counter()
+        subprocess.run(cmd(study), check=True, capture_output=True)
+        wall = time.perf_counter() - t0
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
-        cpu.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
+        return wall, after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
 
-    wall = median_time(once, repeat)
-    return wall, float(np.median(cpu))
+    once(study_path)
+    once(tiny_path)
+    big, tiny = [], []
+    for _ in range(repeat):
+        big.append(once(study_path))
+        tiny.append(once(tiny_path))
+    return (float(np.median([w for w, _ in big])), float(np.median([w for w, _ in tiny])),
+            min(c for _, c in big), min(c for _, c in tiny))
+
+
+def in_process(model, st, V, engine: str, repeat: int) -> float:
+    """Least CPU time per design-case of one chunk of every design in this process
+    (``sweep.run_chunk``: the batch, the requirements, the table encoded as Parquet), s."""
+    from pms.studies.sweep import ChunkJob, run_chunk
+
+    job = ChunkJob(0, model, Options(engine=engine), st.parameters, V, 0, False, ())
+    run_chunk(job)
+    best = np.inf
+    for _ in range(repeat):
+        c0 = time.process_time()
+        run_chunk(job)
+        best = min(best, time.process_time() - c0)
+    return best / (len(V) * len(model.load_cases))
 
 
 def engines(args) -> None:
@@ -177,15 +205,18 @@ def engines(args) -> None:
         big, tiny = tmp / "study.toml", tmp / "tiny.toml"
         big.write_text(study_text(args.designs, True))
         tiny.write_text(study_text(2, True))
-        net, cpu = {}, {}
-        for engine in ("numpy", "compiled"):
-            t, c = sweep_seconds(MODEL, big, engine, tmp / "t.parquet", args.repeat)
-            t0, c0 = sweep_seconds(MODEL, tiny, engine, tmp / "s.parquet", args.repeat)
-            net[engine], cpu[engine] = (t - t0) / (args.designs * K), (c - c0) / (args.designs * K)
-            print(f"pms sweep, {engine:8s} engine: {t:7.2f} s ({c:6.2f} s CPU), start-up {t0:5.2f} s ({c0:5.2f} s CPU); "
-                  f"load average {os.getloadavg()[0]:.1f}")
         st = parse_study(study_text(args.designs, True), model)
         V = designs(st)
+        net, cpu, inner = {}, {}, {}
+        for engine in ("numpy", "compiled"):
+            t, t0, c, c0 = sweep_net(MODEL, big, tiny, engine, tmp / "t.parquet", args.repeat)
+            net[engine], cpu[engine] = (t - t0) / (args.designs * K), (c - c0) / (args.designs * K)
+            inner[engine] = in_process(model, st, V, engine, args.repeat)
+            print(f"pms sweep, {engine:8s} engine: {t:7.2f} s (least CPU {c:6.2f} s), start-up {t0:5.2f} s "
+                  f"({c0:5.2f} s); in one process {inner[engine] * 1e6:.1f} us CPU per design-case; "
+                  f"load average {os.getloadavg()[0]:.1f}")
+        print(f"  in one process (run_chunk, least CPU): compiled {inner['compiled'] * 1e6:.1f} us, numpy "
+              f"{inner['numpy'] * 1e6:.1f} us per design-case, numpy / compiled = {inner['numpy'] / inner['compiled']:.1f}")
         m = min(args.plain, len(V))
         plain_opts = Options(method="range-iteration")
         c_start = time.process_time()
@@ -209,8 +240,7 @@ def engines(args) -> None:
         per, per_cpu = {}, {}
         for name, path in (("measured curves (pchip, loop mean)", ROOT / "models" / "transverse_3mount_measured.toml"),
                            ("their five-range fits", twin)):
-            t, c = sweep_seconds(path, tmp / "ms.toml", "compiled", tmp / "m.parquet", args.repeat)
-            t0, c0 = sweep_seconds(path, tmp / "mt.toml", "compiled", tmp / "m2.parquet", args.repeat)
+            t, t0, c, c0 = sweep_net(path, tmp / "ms.toml", tmp / "mt.toml", "compiled", tmp / "m.parquet", args.repeat)
             per[name], per_cpu[name] = (t - t0) / (args.designs * Km), (c - c0) / (args.designs * Km)
             print(f"  transverse_3mount_measured, {name:36s} {per[name] * 1e6:7.1f} us per design-case "
                   f"({per_cpu[name] * 1e6:.1f} CPU)")
