@@ -146,10 +146,8 @@ def chunk_table(res: DesignResults, parameters: Sequence[Parameter], values: np.
     assert list(cols)[1 + len(parameters):] == CSV_COLUMNS
     cols["static_converged"] = design_col(res.static_converged)
     if row_verdict is not None:
-        labels = sorted(set(row_verdict.governing.reshape(-1).tolist()))
-        lookup = {s: i for i, s in enumerate(labels)}
-        idx = np.array([lookup[s] for s in row_verdict.governing.reshape(-1)], dtype=np.int32)
-        cols["requirement"] = _dictionary(np.repeat(idx, nc), labels)
+        labels, idx = np.unique(row_verdict.governing.reshape(-1), return_inverse=True)  # sorted, as str sorts
+        cols["requirement"] = _dictionary(np.repeat(idx, nc), labels.tolist())
         cols["margin"] = case_col(row_verdict.margin)
         cols["margin_relative"] = case_col(row_verdict.relative)
         cols["case_pass"] = case_col(row_verdict.case_pass)
