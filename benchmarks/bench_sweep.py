@@ -2,6 +2,7 @@
 kinematics, each beside baselines measured in the same run.
 
     python benchmarks/bench_sweep.py [--designs N] [--loop N] [--plain N] [--exact-cases N] [--engines]
+                                     [--kinematics paper|exact]
 
 Figures, per design and load case (us) unless said otherwise:
 
@@ -21,11 +22,15 @@ Figures, per design and load case (us) unless said otherwise:
 With ``--engines`` it measures only the engines, in one run: ``pms sweep`` of N LHS designs
 (a mount moved, curve scales) x 6 cases of the paper model, one worker, warm kernel cache,
 per design-case end to end less the process start-up (a 2-design sweep with the same
-engine, run alternately with it), with the numpy engine and the compiled one, and the same
-chunk in this process (``sweep.run_chunk``), beside the paper's plain method (the range
+engine, run alternately with it), with the numpy engine and the compiled one, and in this
+process the same chunk (``sweep.run_chunk``) and the same sweep less a 2-design one
+(``run_sweep``, the table written, the kernels already loaded: the start-up's own spread,
+about 0.1 s of CPU under load, does not enter it), beside the paper's plain method (the range
 iteration, ``analyse`` on the edited models); then the same compiled sweep on
 models/transverse_3mount_measured.toml (pchip and loop-mean curves) against that model with
-every measured curve replaced by its five-range fit (``fit.fit_five_range``).
+every measured curve replaced by its five-range fit (``fit.fit_five_range``).  With
+``--kinematics exact`` these sweeps use the exact kinematics (the plain baseline stays the
+paper's range iteration).
 
 Each wall figure is the median of ``--repeat`` runs, each CPU figure the least (other jobs
 on the machine only add to it); the ratios are baseline / ours.
@@ -148,7 +153,7 @@ def five_range_twin(model):
 
 
 def sweep_net(model_path: Path, study_path: Path, tiny_path: Path, engine: str, out: Path,
-              repeat: int) -> tuple[float, float, float, float]:
+              repeat: int, kinematics: str = "paper") -> tuple[float, float, float, float]:
     """``pms sweep`` with one worker of the study and of a 2-design one (the process start-up,
     reading, kernel loading and writing that do not grow with the designs), run alternately
     ``repeat`` times after one warm-up each (which also fills the kernel cache): (median wall
@@ -159,7 +164,7 @@ def sweep_net(model_path: Path, study_path: Path, tiny_path: Path, engine: str, 
 
     def cmd(study: Path) -> list[str]:
         return [sys.executable, "-m", "pms.cli.main", "sweep", str(model_path), str(study), "-o", str(out),
-                "--workers", "1", "--engine", engine]
+                "--workers", "1", "--engine", engine, "--kinematics", kinematics]
 
     def once(study: Path) -> tuple[float, float]:
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -179,12 +184,12 @@ def sweep_net(model_path: Path, study_path: Path, tiny_path: Path, engine: str, 
             min(c for _, c in big), min(c for _, c in tiny))
 
 
-def in_process(model, st, V, engine: str, repeat: int) -> float:
+def in_process(model, st, V, engine: str, repeat: int, kinematics: str = "paper") -> float:
     """Least CPU time per design-case of one chunk of every design in this process
     (``sweep.run_chunk``: the batch, the requirements, the table encoded as Parquet), s."""
     from pms.studies.sweep import ChunkJob, run_chunk
 
-    job = ChunkJob(0, model, Options(engine=engine), st.parameters, V, 0, False, ())
+    job = ChunkJob(0, model, Options(engine=engine, kinematics=kinematics), st.parameters, V, 0, False, ())
     run_chunk(job)
     best = np.inf
     for _ in range(repeat):
@@ -192,6 +197,32 @@ def in_process(model, st, V, engine: str, repeat: int) -> float:
         run_chunk(job)
         best = min(best, time.process_time() - c0)
     return best / (len(V) * len(model.load_cases))
+
+
+def warm_sweep(big: Path, tiny: Path, rows: int, engine: str, out: Path, repeat: int,
+               kinematics: str = "paper") -> float:
+    """``run_sweep`` (what ``pms sweep`` runs, the table written to ``out``) of the study and
+    of the 2-design one in this process once the kernels are loaded, alternately ``repeat``
+    times: the least CPU of the study less the least of the tiny one, per design-case of the
+    study's ``rows`` (designs x cases), s.
+    The process start-up (interpreter, imports, the kernels' cache) is not in it, and the
+    difference is not buried under that start-up's own spread."""
+    from pms.studies.run import run_sweep
+
+    opts = Options(engine=engine, kinematics=kinematics)
+
+    def once(study: Path) -> float:
+        c0 = time.process_time()
+        run_sweep(MODEL, study, opts, executor=1, out=out)
+        return time.process_time() - c0
+
+    once(tiny)
+    once(big)
+    a, b = [], []
+    for _ in range(repeat):
+        a.append(once(big))
+        b.append(once(tiny))
+    return (min(a) - min(b)) / rows
 
 
 def engines(args) -> None:
@@ -207,16 +238,20 @@ def engines(args) -> None:
         tiny.write_text(study_text(2, True))
         st = parse_study(study_text(args.designs, True), model)
         V = designs(st)
-        net, cpu, inner = {}, {}, {}
+        net, cpu, inner, warm = {}, {}, {}, {}
         for engine in ("numpy", "compiled"):
-            t, t0, c, c0 = sweep_net(MODEL, big, tiny, engine, tmp / "t.parquet", args.repeat)
+            t, t0, c, c0 = sweep_net(MODEL, big, tiny, engine, tmp / "t.parquet", args.repeat, args.kinematics)
             net[engine], cpu[engine] = (t - t0) / (args.designs * K), (c - c0) / (args.designs * K)
-            inner[engine] = in_process(model, st, V, engine, args.repeat)
-            print(f"pms sweep, {engine:8s} engine: {t:7.2f} s (least CPU {c:6.2f} s), start-up {t0:5.2f} s "
+            inner[engine] = in_process(model, st, V, engine, args.repeat, args.kinematics)
+            warm[engine] = warm_sweep(big, tiny, args.designs * K, engine, tmp / "w.parquet", args.repeat,
+                                       args.kinematics)
+            print(f"pms sweep, {args.kinematics} kinematics, {engine:8s} engine: {t:7.2f} s (least CPU {c:6.2f} s), start-up {t0:5.2f} s "
                   f"({c0:5.2f} s); in one process {inner[engine] * 1e6:.1f} us CPU per design-case; "
                   f"load average {os.getloadavg()[0]:.1f}")
-        print(f"  in one process (run_chunk, least CPU): compiled {inner['compiled'] * 1e6:.1f} us, numpy "
-              f"{inner['numpy'] * 1e6:.1f} us per design-case, numpy / compiled = {inner['numpy'] / inner['compiled']:.1f}")
+        for what, fig in (("one chunk in this process (run_chunk)", inner),
+                          ("run_sweep in this process, less a 2-design one", warm)):
+            print(f"  {what}, least CPU: compiled {fig['compiled'] * 1e6:.1f} us, numpy {fig['numpy'] * 1e6:.1f} us "
+                  f"per design-case, numpy / compiled = {fig['numpy'] / fig['compiled']:.1f}")
         m = min(args.plain, len(V))
         plain_opts = Options(method="range-iteration")
         c_start = time.process_time()
@@ -240,7 +275,8 @@ def engines(args) -> None:
         per, per_cpu = {}, {}
         for name, path in (("measured curves (pchip, loop mean)", ROOT / "models" / "transverse_3mount_measured.toml"),
                            ("their five-range fits", twin)):
-            t, t0, c, c0 = sweep_net(path, tmp / "ms.toml", tmp / "mt.toml", "compiled", tmp / "m.parquet", args.repeat)
+            t, t0, c, c0 = sweep_net(path, tmp / "ms.toml", tmp / "mt.toml", "compiled", tmp / "m.parquet", args.repeat,
+                                     args.kinematics)
             per[name], per_cpu[name] = (t - t0) / (args.designs * Km), (c - c0) / (args.designs * Km)
             print(f"  transverse_3mount_measured, {name:36s} {per[name] * 1e6:7.1f} us per design-case "
                   f"({per_cpu[name] * 1e6:.1f} CPU)")
@@ -256,6 +292,8 @@ def main() -> None:
     ap.add_argument("--exact-cases", type=int, default=400)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--engines", action="store_true", help="only the engines' comparison (module docstring)")
+    ap.add_argument("--kinematics", choices=("paper", "exact"), default="paper",
+                    help="the kinematics of the --engines sweeps (the plain baseline is the paper's)")
     args = ap.parse_args()
     model = read_model(MODEL)
     K = len(model.load_cases)
