@@ -248,8 +248,14 @@ scale = [0.85, 1.15]
 '''
 
 
+#: how a slow study is swept: exact kinematics on the numpy engine (sweep's default engine is
+#: the compiled one, whose first run in a fresh checkout compiles for a minute: a fault test
+#: must not depend on that)
+SLOW_ARGS = ("--kinematics", "exact", "--engine", "numpy")
+
+
 def slow_study(tmp_path: Path, n: int = 1200) -> Path:
-    """A sweep that takes a few seconds on two local workers (exact kinematics, numpy)."""
+    """A sweep that takes a few seconds on two local workers (with SLOW_ARGS)."""
     p = tmp_path / "slow.toml"
     p.write_text(SLOW.format(n=n))
     return p
@@ -258,7 +264,7 @@ def slow_study(tmp_path: Path, n: int = 1200) -> Path:
 @pytest.mark.slow
 def test_sigkill_of_the_main_process_takes_its_workers_and_frees_a_pipe(tmp_path):
     table = tmp_path / "t.parquet"
-    proc = start("sweep", PAPER_MODEL, slow_study(tmp_path, 600), "-o", table, "--kinematics", "exact",
+    proc = start("sweep", PAPER_MODEL, slow_study(tmp_path, 600), "-o", table, *SLOW_ARGS,
                  "--workers", 2, "--chunk", 50)
     assert wait_for(lambda: len(children(proc.pid)) >= 2 and done_chunks(table) >= 1, 90)
     workers = children(proc.pid)
@@ -273,7 +279,7 @@ def test_sigkill_of_the_main_process_takes_its_workers_and_frees_a_pipe(tmp_path
     stale.write_bytes(b"x" * 1000)
     p = pms("sweep", PAPER_MODEL, slow_study(tmp_path, 40), "-o", tmp_path / "small.csv", "--workers", 1)
     assert p.returncode == 0
-    p = pms("sweep", PAPER_MODEL, slow_study(tmp_path, 600), "-o", table, "--kinematics", "exact", "--workers", 2,
+    p = pms("sweep", PAPER_MODEL, slow_study(tmp_path, 600), "-o", table, *SLOW_ARGS, "--workers", 2,
             "--chunk", 50, "--resume", timeout=180)
     assert p.returncode == 0, p.stderr
     assert not stale.exists() and pq.read_table(table).num_rows == 600 * 6 * 4  # 4 mounts: 3 and the strut
@@ -284,9 +290,9 @@ def test_a_killed_local_worker_is_replaced_and_its_chunk_solved_again(tmp_path):
     table = tmp_path / "t.csv"
     study = slow_study(tmp_path, 600)
     ref = tmp_path / "ref.csv"
-    assert pms("sweep", PAPER_MODEL, study, "-o", ref, "--kinematics", "exact", "--workers", 1,
+    assert pms("sweep", PAPER_MODEL, study, "-o", ref, *SLOW_ARGS, "--workers", 1,
                "--chunk", 50).returncode == 0
-    proc = start("sweep", PAPER_MODEL, study, "-o", table, "--kinematics", "exact", "--workers", 2, "--chunk", 50)
+    proc = start("sweep", PAPER_MODEL, study, "-o", table, *SLOW_ARGS, "--workers", 2, "--chunk", 50)
     assert wait_for(lambda: len(children(proc.pid)) >= 2 and done_chunks(table) >= 1, 90)
     victim = [c for c in children(proc.pid) if "multiprocessing" in " ".join(c.cmdline())][-1]
     victim.kill()
@@ -299,7 +305,7 @@ def test_a_killed_local_worker_is_replaced_and_its_chunk_solved_again(tmp_path):
 @pytest.mark.slow
 def test_a_worker_that_keeps_dying_stops_the_run_with_one_line(tmp_path):
     table = tmp_path / "t.csv"
-    proc = start("sweep", PAPER_MODEL, slow_study(tmp_path, 400), "-o", table, "--kinematics", "exact",
+    proc = start("sweep", PAPER_MODEL, slow_study(tmp_path, 400), "-o", table, *SLOW_ARGS,
                  "--workers", 2, "--chunk", 50)
     stop = threading.Event()
 
@@ -360,14 +366,14 @@ def test_a_dask_worker_killed_mid_sweep_and_then_a_stopped_scheduler(tmp_path):
     distributed = pytest.importorskip("distributed")
     study = slow_study(tmp_path, 160)
     ref = tmp_path / "ref.csv"
-    assert pms("sweep", PAPER_MODEL, study, "-o", ref, "--kinematics", "exact", "--workers", 1,
+    assert pms("sweep", PAPER_MODEL, study, "-o", ref, *SLOW_ARGS, "--workers", 1,
                "--chunk", 10).returncode == 0
     table = tmp_path / "t.csv"
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None,
                                   processes=True) as cluster:
         with distributed.Client(cluster) as client:
             pids = list(client.run(os.getpid).values())
-        proc = start("sweep", PAPER_MODEL, study, "-o", table, "--kinematics", "exact", "--chunk", 10,
+        proc = start("sweep", PAPER_MODEL, study, "-o", table, *SLOW_ARGS, "--chunk", 10,
                      "--scheduler", cluster.scheduler_address)
         assert wait_for(lambda: done_chunks(table) >= 1, 90)
         os.kill(pids[0], signal.SIGKILL)  # the nanny starts another; the scheduler retries its task
@@ -375,7 +381,7 @@ def test_a_dask_worker_killed_mid_sweep_and_then_a_stopped_scheduler(tmp_path):
         assert proc.returncode == 0, err
         assert table.read_bytes() == ref.read_bytes()
         table2 = tmp_path / "t2.csv"
-        proc = start("sweep", PAPER_MODEL, study, "-o", table2, "--kinematics", "exact", "--chunk", 10,
+        proc = start("sweep", PAPER_MODEL, study, "-o", table2, *SLOW_ARGS, "--chunk", 10,
                      "--scheduler", cluster.scheduler_address)
         assert wait_for(lambda: done_chunks(table2) >= 1, 90)
         cluster.scheduler.stop() if hasattr(cluster.scheduler, "stop") else None
@@ -452,7 +458,7 @@ def test_a_second_sweep_into_the_same_table_is_refused_and_the_first_is_unharmed
     study = slow_study(tmp_path, 600)
     table = tmp_path / "t.csv"
     ref = tmp_path / "ref.csv"
-    slow = ("--kinematics", "exact", "--engine", "numpy")  # the first sweep must outlast the second's start-up
+    slow = SLOW_ARGS  # the first sweep must outlast the second's start-up
     assert pms("sweep", PAPER_MODEL, study, "-o", ref, *slow, "--workers", 1, "--chunk", 50).returncode == 0
     first = start("sweep", PAPER_MODEL, study, "-o", table, *slow, "--workers", 1, "--chunk", 50)
     assert wait_for(lambda: Path(f"{table}.lock").exists() and done_chunks(table) >= 1, 60)
