@@ -33,13 +33,16 @@ def round_off_spread(model, options: Options, parameters: Sequence, values: np.n
     ``model``, ``options``, ``parameters``, ``values``) over the cases that did not converge
     when every load is changed by +-NUDGE relative; all zero when every case converged."""
     spread = dict.fromkeys(FIELDS, 0.0)
-    rows = ~numpy.converged
-    if not rows.any():
+    designs = np.flatnonzero((~numpy.converged).any(axis=1))  # only these are solved again
+    if not designs.size:
         return spread
+    rows = ~numpy.converged[designs]
+    values = np.asarray(values, dtype=float).reshape(numpy.converged.shape[0], -1)[designs]
     for k in (1.0 + NUDGE, 1.0 - NUDGE):
         cases = tuple(replace(c, force=c.force * k, moment=c.moment * k) for c in model.load_cases)
         nudged = solve_designs(replace(model, load_cases=cases), replace(options, engine="numpy"), parameters, values)
         for f in FIELDS:
-            d = np.abs(np.asarray(getattr(nudged, f), dtype=float)[rows] - np.asarray(getattr(numpy, f), dtype=float)[rows])
-            spread[f] = max(spread[f], float(np.nanmax(d, initial=0.0)))
+            a = np.asarray(getattr(nudged, f), dtype=float)
+            b = np.asarray(getattr(numpy, f), dtype=float)[designs]
+            spread[f] = max(spread[f], float(np.nanmax(np.abs(a - b)[rows], initial=0.0)))
     return spread
