@@ -256,16 +256,24 @@ MASS = 150.0
 KW = 150.0  #: N/mm, the static curve's w slope
 
 
-def four_mounts(law: str) -> str:
+def four_mount_model(mount_lines: tuple[str, ...] = (), tail: str = "") -> str:
+    """MASS kg on four equal linear mounts in the CG's plane at (+-A, +-B) from it (w KW N/mm),
+    each mount with ``mount_lines`` added, then ``tail`` (load cases, requirements): the
+    vertical mode is one mass on 4 KW."""
     out = ["[model]", 'name = "four"', "gravity = 9.81", "[powertrain]", f"mass = {MASS}", "cg = [1000, 0, 400]",
            "inertia = [8, 9, 10, 0, 0, 0]"]
     for i, (sx, sy) in enumerate([(1, 1), (1, -1), (-1, 1), (-1, -1)]):
         out += ["[[mount]]", f'name = "m{i}"', f"position = [{1000 + sx * A * 1e3}, {sy * B * 1e3}, 400]",
                 "translational.u = { linear = 80 }", "translational.v = { linear = 90 }",
                 f"translational.w = {{ linear = {KW} }}", "rotational.u = { linear = 2 }",
-                "rotational.v = { linear = 3 }", "rotational.w = { linear = 4 }",
-                "dynamic_factor = { translational = 1.4 }", "loss_factor = { translational = 0.2 }", law]
-    return "\n".join(out) + "\n"
+                "rotational.v = { linear = 3 }", "rotational.w = { linear = 4 }", *mount_lines]
+    return "\n".join(out) + "\n" + tail
+
+
+def four_mounts(law: str) -> str:
+    """``four_mount_model`` with dynamic factors, loss factors and the frequency-dependent ``law``."""
+    return four_mount_model(("dynamic_factor = { translational = 1.4 }", "loss_factor = { translational = 0.2 }",
+                             law))
 
 
 LAWS = {

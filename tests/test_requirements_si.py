@@ -23,25 +23,15 @@ from pms.report.requirements import check_rows, check_solved
 from pms.studies.optimize import Problem, evaluate_batch
 from pms.studies.sweep import ChunkJob, run_chunk
 from tests.conftest import PAPER_MODEL
+from tests.test_dynamic_stiffness import KW, MASS, four_mount_model
 
-A, B = 0.25, 0.30  #: m, the mounts at (+-A, +-B, 0) from the CG
-MASS = 150.0  #: kg
-KW = 150.0  #: N/mm, every mount's vertical rate
 F_BOUNCE = math.sqrt(4 * KW * units.N_PER_MM / MASS) / (2 * math.pi)  #: Hz, the vertical mode: 10.066
 
 
 def four_mounts(requirements: str = "") -> str:
-    """Four equal linear mounts in the CG's plane, symmetric about it: the vertical mode is one
-    mass on 4 KW, f = sqrt(4 KW / m) / 2 pi."""
-    out = ["[model]", 'name = "four"', "gravity = 9.81", "[powertrain]", f"mass = {MASS}", "cg = [1000, 0, 400]",
-           "inertia = [8, 9, 10, 0, 0, 0]"]
-    for i, (sx, sy) in enumerate([(1, 1), (1, -1), (-1, 1), (-1, -1)]):
-        out += ["[[mount]]", f'name = "m{i}"', f"position = [{1000 + sx * A * 1e3}, {sy * B * 1e3}, 400]",
-                "translational.u = { linear = 80 }", "translational.v = { linear = 90 }",
-                f"translational.w = {{ linear = {KW} }}", "rotational.u = { linear = 2 }",
-                "rotational.v = { linear = 3 }", "rotational.w = { linear = 4 }"]
-    out += ["[[load_case]]", 'name = "up"', "force = [0, 0, 300]"]
-    return "\n".join(out) + "\n" + requirements
+    """Four equal linear mounts in the CG's plane, symmetric about it (``four_mount_model``), a
+    load case and ``requirements``: the vertical mode is one mass on 4 KW, f = sqrt(4 KW / m) / 2 pi."""
+    return four_mount_model(tail='[[load_case]]\nname = "up"\nforce = [0, 0, 300]\n' + requirements)
 
 
 @pytest.fixture(scope="module")
