@@ -172,6 +172,19 @@ def _engine(check, model, name="engine"):
     return out
 
 
+def _agreeing_engine_mount(check, model) -> list[float]:
+    """Every row of ``check`` settled and within FRF_REL, the engine mount's force too (phase
+    within 0.05 deg); returns each row's distance of the constant-factor answer (``_engine``)."""
+    out = []
+    for r, (force, phase, constant) in zip(check.rows, _engine(check, model)):
+        assert r.mujoco.settled
+        assert max(r.differences.values()) <= tol.FRF_REL
+        assert force <= tol.FRF_REL
+        assert phase < 0.05 and r.phase_deg < 0.1
+        out.append(constant)
+    return out
+
+
 def test_crosscheck_reproduces_the_hydraulic_notch_and_peak():
     from pms.checks.frf import frf_crosscheck
 
@@ -182,11 +195,7 @@ def test_crosscheck_reproduces_the_hydraulic_notch_and_peak():
     check = frf_crosscheck(model, Options(), VERTICAL, frequencies=freqs, dynamic=True)
     assert check.time_domain_laws and check.constant_factor  # the table stays constant-factor
     assert check.all_agree
-    for r, (force, phase, constant) in zip(check.rows, _engine(check, model)):
-        assert r.mujoco.settled
-        assert max(r.differences.values()) <= tol.FRF_REL
-        assert force <= tol.FRF_REL
-        assert phase < 0.05 and r.phase_deg < 0.1
+    for constant in _agreeing_engine_mount(check, model):
         assert constant > 5 * tol.FRF_REL  # the hydraulic law matters there (measured 0.25, 2.0): MuJoCo carries it
 
 
@@ -221,11 +230,7 @@ def test_crosscheck_steps_maxwell_branches(tmp_path):
     check = frf_crosscheck(model, Options(), VERTICAL, frequencies=[4.0, 12.0], dynamic=True)
     assert check.time_domain_laws and not check.constant_factor
     assert check.all_agree
-    for r, (force, phase, constant) in zip(check.rows, _engine(check, model)):
-        assert r.mujoco.settled
-        assert max(r.differences.values()) <= tol.FRF_REL
-        assert force <= tol.FRF_REL
-        assert phase < 0.05 and r.phase_deg < 0.1
+    for constant in _agreeing_engine_mount(check, model):
         assert constant > 5 * tol.FRF_REL  # k0 and the branches matter (measured 0.035, 0.18)
 
 
