@@ -71,11 +71,12 @@ def assert_same(a, b, rotation_tol: float = MM_TOL, spread: dict | None = None) 
         x, y = getattr(a, name), getattr(b, name)
         assert np.array_equal(np.isnan(x), np.isnan(y)), name
         d = np.abs(x - y)
-        diff = float(np.max(d, initial=0.0, where=~np.isnan(x) & ~stalled[(...,) + (None,) * (d.ndim - 2)]))
+        case_stalled = stalled[(...,) + (None,) * (d.ndim - 2)]  # (D, K) against each number of a case
+        diff = float(np.max(d, initial=0.0, where=~np.isnan(x) & ~case_stalled))
         LARGEST[name] = max(LARGEST.get(name, 0.0), diff)
         assert diff <= bound, f"{name}: the engines differ by {diff:.3g}"
         loose = max(bound, 10.0 * spread.get(name, 0.0))
-        worst = float(np.max(d, initial=0.0, where=~np.isnan(x) & stalled[(...,) + (None,) * (d.ndim - 2)]))
+        worst = float(np.max(d, initial=0.0, where=~np.isnan(x) & case_stalled))
         assert worst <= loose, f"{name}: the engines differ by {worst:.3g} in a case that did not converge"
     assert np.array_equal(a.iterations[~stalled], b.iterations[~stalled]), "iterations"
     assert np.abs(a.iterations - b.iterations)[stalled].max(initial=0) <= 2 * spread.get("iterations", 0.0), "iterations"
