@@ -18,12 +18,10 @@ never as pickled Python objects per row.
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from collections.abc import Sequence
 
 import numpy as np
-
-from dataclasses import replace
 
 from pms_analytic.linear.modal_energy import dynamic_modes
 from pms_analytic.model.design import apply_design, has_frequency_dependent
@@ -40,7 +38,7 @@ from pms.studies.metrics import DESIGN_METRICS, design_metrics
 from pms.studies.summary import summary_notes  # the summary's footnotes, named here as before
 
 __all__ = ["DESIGN_METRICS", "ChunkJob", "ChunkOutput", "case_quantities", "chunk_table", "parquet_bytes", "evaluate",
-           "run_chunk", "summary_notes"]
+           "own_frequency_modes", "run_chunk", "solve_study_designs", "summary_notes"]
 
 @dataclass(frozen=True)
 class ChunkJob:
