@@ -218,14 +218,6 @@ def _measured() -> dict[str, tuple[float, bool]]:
 TIMING_FILES = ("test_sweep_faults.py", "test_view.py", "test_hard_cases.py", "test_solver.py")
 
 
-@pytest.hookimpl(tryfirst=True)
-def pytest_cmdline_main(config):
-    """``-n N`` (pytest-xdist) distributes by the groups of ``_xdist_group`` (``--dist
-    loadgroup``) unless another ``--dist`` is given."""
-    if getattr(config.option, "numprocesses", None) and getattr(config.option, "dist", None) == "no":
-        config.option.dist = "loadgroup"
-
-
 def _xdist_group(item) -> str | None:
     """The worker group of a test under ``pytest -n N``: ``timing`` for TIMING_FILES; the
     file itself for a test that uses a module-scoped fixture (computed once, on one worker);

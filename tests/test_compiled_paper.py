@@ -229,11 +229,12 @@ def test_a_read_only_install_still_solves_and_a_first_run_says_it_compiles_once(
     nothing), and with neither writable they are compiled in memory; the answer is right
     every time.  (Each cold cache costs a compilation, some 30 s of CPU: one test holds them.)"""
     prefix = _as_user_without_rights()
-    model = str(ROOT / "models" / "shangguan2011.toml")
-    code = SOLVE.replace("sys.argv[1] if len(sys.argv) > 1 else 'models/shangguan2011.toml'", repr(model))
     with tempfile.TemporaryDirectory() as tmp:  # readable by that user (pytest's tmp_path is not)
         tmp = Path(tmp)
         os.chmod(tmp, 0o755)
+        model = tmp / "shangguan2011.toml"  # a copy: the checkout may be in a folder that user cannot read
+        shutil.copyfile(ROOT / "models" / "shangguan2011.toml", model)
+        code = SOLVE.replace("sys.argv[1] if len(sys.argv) > 1 else 'models/shangguan2011.toml'", repr(str(model)))
         pkg, home, cache = tmp / "site", tmp / "home", tmp / "cache"
         shutil.copytree(ROOT / "pms_analytic", pkg / "pms_analytic", ignore=shutil.ignore_patterns("__pycache__"))
         for d in (home, cache):
