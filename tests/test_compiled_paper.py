@@ -223,11 +223,13 @@ def _as_user_without_rights() -> list[str]:
 
 
 def test_a_read_only_install_still_solves_and_a_first_run_says_it_compiles_once():
-    """A copy of the package in a read-only folder: without NUMBA_CACHE_DIR the kernels cannot
-    be cached there (numba falls back to its per-user cache folder), with it they are cached
+    """A copy of the package in a read-only folder: with NUMBA_CACHE_DIR the kernels are cached
     in that folder (the first run says it compiles, once; the next, from that cache, says
-    nothing), and with neither writable they are compiled in memory; the answer is right
-    every time.  (Each cold cache costs a compilation, some 30 s of CPU: one test holds them.)"""
+    nothing); without it numba falls back to its per-user cache folder (here the same
+    folder, so that run is warm too and says nothing: it found the kernels there, not beside
+    the read-only sources); with no writable folder at all they are compiled in memory; the
+    answer is right every time.  (Each cold cache costs a compilation, some 20 s of CPU:
+    two here.)"""
     prefix = _as_user_without_rights()
     with tempfile.TemporaryDirectory() as tmp:  # readable by that user (pytest's tmp_path is not)
         tmp = Path(tmp)
@@ -235,9 +237,10 @@ def test_a_read_only_install_still_solves_and_a_first_run_says_it_compiles_once(
         model = tmp / "shangguan2011.toml"  # a copy: the checkout may be in a folder that user cannot read
         shutil.copyfile(ROOT / "models" / "shangguan2011.toml", model)
         code = SOLVE.replace("sys.argv[1] if len(sys.argv) > 1 else 'models/shangguan2011.toml'", repr(str(model)))
-        pkg, home, cache = tmp / "site", tmp / "home", tmp / "cache"
+        pkg, home = tmp / "site", tmp / "home"
+        cache = home / ".cache" / "numba"  # numba's per-user cache folder (XDG_CACHE_HOME below)
         shutil.copytree(ROOT / "pms_analytic", pkg / "pms_analytic", ignore=shutil.ignore_patterns("__pycache__"))
-        for d in (home, cache):
+        for d in (home, home / ".cache", cache):
             d.mkdir()
             os.chmod(d, 0o777)
         subprocess.run(["chmod", "-R", "a-w,a+rX", str(pkg)], check=True)
@@ -248,15 +251,15 @@ def test_a_read_only_install_still_solves_and_a_first_run_says_it_compiles_once(
             return subprocess.run(prefix + [sys.executable, "-c", code], capture_output=True, text=True,
                                   env=dict(env, **extra), cwd=tmp, timeout=600)
 
-        for extra, said in (({}, None), ({"NUMBA_CACHE_DIR": str(cache)}, "compiling the batch kernel, first run only\n"),
-                            ({"NUMBA_CACHE_DIR": str(cache)}, "")):  # the same cache again: warm
+        for extra, said in (({"NUMBA_CACHE_DIR": str(cache)}, "compiling the batch kernel, first run only\n"),
+                            ({"NUMBA_CACHE_DIR": str(cache)}, ""),  # the same cache again: warm
+                            ({}, "")):  # the per-user folder, which holds them
             proc = run(extra)
             diff, ok = _answer(proc)
             assert ok and diff <= MM_TOL
-            if said is not None:
-                assert proc.stderr == said
+            assert proc.stderr == said
         assert not list(pkg.rglob("*.nbi"))
-        assert any(cache.rglob("*.nbi")) and any(home.rglob("*.nbi"))
+        assert any(cache.rglob("*.nbi"))
         os.chmod(home, 0o555)  # nowhere to cache at all: compiled in memory, still right
         subprocess.run(["chmod", "-R", "a-w", str(home)], check=True)
         diff, ok = _answer(run({}))
