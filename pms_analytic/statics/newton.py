@@ -99,20 +99,41 @@ def _directions(J: np.ndarray, r: np.ndarray, singular: bool) -> np.ndarray:
     return np.stack([np.linalg.lstsq(Ji, -ri, rcond=LSTSQ_RCOND)[0] for Ji, ri in zip(J, r)])
 
 
+def _damping_factors() -> tuple[float, ...]:
+    """The damping factors mu of ``_levenberg_marquardt`` in the order they are tried: 1e-6
+    raised tenfold while below 1e12 (as the repeated products round them)."""
+    mus, mu = [], 1e-6
+    while mu < 1e12:
+        mus.append(mu)
+        mu *= 10.0
+    return tuple(mus)
+
+
+_LM_MUS = _damping_factors()
+#: trials of one case evaluated in one residual call: the line search's and the damping's
+_TRIALS_PER_CALL = 8
+#: the most trial rows (all cases) in one residual call of the line search
+_TRIAL_ROWS = 256
+
+
 def _levenberg_marquardt(kin, x, row, r, J, segments):
-    """A damped Gauss-Newton step (J^T J + mu diag) dx = -J^T r for one case, mu raised until
-    the merit drops; None if no mu does."""
+    """A damped Gauss-Newton step (J^T J + mu diag) dx = -J^T r for one case, mu raised
+    tenfold from 1e-6 until the merit drops; None if no mu below 1e12 does.  The trials are
+    evaluated a few at a time in one stacked solve and one residual call (the first mu that
+    lowers the merit is taken, as trying them one by one would)."""
     phi = 0.5 * r @ r
     JtJ = J.T @ J
     g = J.T @ r
-    d = np.maximum(np.diag(JtJ), 1e-12 * max(np.diag(JtJ).max(), 1.0))
-    mu = 1e-6
-    while mu < 1e12:
-        xt = x + np.linalg.solve(JtJ + mu * np.diag(d), -g)
-        rt = kin.residual(xt[None], np.array([row]), None if segments is None else segments[None], jacobian=False)[0][0]
-        if np.isfinite(rt).all() and 0.5 * rt @ rt < phi:
-            return xt
-        mu *= 10.0
+    D = np.diag(np.maximum(np.diag(JtJ), 1e-12 * max(np.diag(JtJ).max(), 1.0)))
+    seg = None if segments is None else segments[None]
+    for start in range(0, len(_LM_MUS), _TRIALS_PER_CALL):
+        mus = np.array(_LM_MUS[start : start + _TRIALS_PER_CALL])
+        xt = x + np.linalg.solve(JtJ + mus[:, None, None] * D, -g[None, :, None])[..., 0]
+        rows = np.full(len(mus), row)
+        rt = kin.residual(xt, rows, None if seg is None else np.repeat(seg, len(mus), axis=0), jacobian=False)[0]
+        for k in range(len(mus)):
+            if np.isfinite(rt[k]).all() and 0.5 * rt[k] @ rt[k] < phi:
+                return xt[k]
     return None
 
 
@@ -210,17 +231,28 @@ def newton(kin: Kinematics, x0: np.ndarray, rows: np.ndarray | None = None, *,
         t = np.ones(active.size)
         phi_start = phi[active]
         while pending.size:  # Armijo backtracking for the careful cases
+            # each case's next trial steps t, t/2, t/4, ... (down to MIN_STEP) in one residual
+            # call: the first that passes is the one trying them one by one would take
             idx = active[pending]
-            xt = x[idx] + t[pending, None] * dx[pending]
-            # the trial's residual alone (most trials are rejected); the Jacobian only where accepted
-            rt = kin.residual(xt, rows[idx], seg(idx), jacobian=False)[0]
-            phit = 0.5 * np.einsum("bi,bi->b", rt, rt)
-            ok = np.isfinite(phit) & (phit <= phi_start[pending] * (1.0 - 2.0 * ARMIJO * t[pending]))
+            per = max(1, min(_TRIALS_PER_CALL, _TRIAL_ROWS // pending.size))
+            ts = t[pending, None] * 0.5 ** np.arange(per)  # exact: powers of two
+            valid = ts >= MIN_STEP
+            xt = x[idx, None, :] + ts[:, :, None] * dx[pending, None, :]
+            # the trials' residuals alone (most trials are rejected); the Jacobian only where accepted
+            counts = valid.sum(axis=1)
+            rv = kin.residual(xt[valid], np.repeat(rows[idx], counts),
+                              None if segments is None else np.repeat(segments[idx], counts, axis=0), jacobian=False)[0]
+            phit = np.full(ts.shape, np.nan)
+            phit[valid] = 0.5 * np.einsum("bi,bi->b", rv, rv)
+            passed = valid & np.isfinite(phit) & (phit <= phi_start[pending, None] * (1.0 - 2.0 * ARMIJO * ts))
+            ok = passed.any(axis=1)
             acc = idx[ok]
             if acc.size:
-                commit(acc, xt[ok], *_evaluate(kin, xt[ok], rows[acc], seg(acc)))
+                first = np.argmax(passed[ok], axis=1)
+                xa = xt[ok, first]
+                commit(acc, xa, *_evaluate(kin, xa, rows[acc], seg(acc)))
+            t[pending[~ok]] = ts[~ok, -1] * 0.5
             pending = pending[~ok]
-            t[pending] *= 0.5
             for p in pending[t[pending] < MIN_STEP]:  # no decrease along the step: damped Gauss-Newton
                 i = active[p]
                 used_lm[i] = True
@@ -273,7 +305,8 @@ def load_stepping_rows(kin: Kinematics, x0: np.ndarray, rows: np.ndarray, *, sin
     """Continuation in the load factor for several cases at once (x0 (B, n): each case's
     equilibrium at no load, ``rows`` (B,) its row in ``kin``): the load is applied in
     increments, each solved by Newton from the previous equilibrium; an increment that fails
-    is halved, one that converges lets the next one double.  A case stops when its full load
+    is halved (the increment tried: the last one is cut to reach the full load), one that
+    converges lets the next one double.  A case stops when its full load
     converges, its increment falls below ``MIN_LOAD_STEP`` or its time runs out.
 
     Every case has its own load factor, increment and stop: each round solves the next
@@ -324,7 +357,9 @@ def load_stepping_rows(kin: Kinematics, x0: np.ndarray, rows: np.ndarray, *, sin
                         outcome[i] = Outcome(x[i].copy(), True, int(total[i]), float(o.max_residual), "",
                                              f"load stepping ({steps[i]} increments)")
                     continue
-                step[i] *= 0.5
+                # halve the increment that failed (the one tried may have been cut to the full load:
+                # halving the nominal one would retry the same increment)
+                step[i] = 0.5 * min(step[i], 1.0 - lam[i])
                 late = out_of_time(i)
                 if step[i] < MIN_LOAD_STEP or late:
                     why = "time limit reached" if late else f"increment below {MIN_LOAD_STEP:g}"

@@ -342,7 +342,7 @@ def _solve_row(problem, base, load, x, xt, work, K, S, Ti):
                 continue
             if st != NOT_CONVERGED:
                 return FALLBACK, iterations, increments, worst, False
-            step *= 0.5
+            step = 0.5 * min(step, 1.0 - lam)  # the increment tried halved (as newton.load_stepping_rows)
             if step < MIN_LOAD_STEP:  # stalled: the numpy path says where and why
                 return FALLBACK, iterations, increments, worst, False
         _loads(base, load, 1.0, ext)
