@@ -20,17 +20,8 @@ from pms_analytic.model.curves import CurveSet, Series, series_slope
 from pms_analytic.model.design import Effects, unedited
 from pms_analytic.model.model import (GROUND, Connection, Model, ModelError, body_names, body_origins, connections,
                                       gravity_load)
+from pms_analytic.model.rotations import skew
 from pms_analytic.model.tolerances import MECHANISM_RCOND, STATIC_BISECTIONS, STATIC_STALL, STATIC_TARGET
-
-
-def skew(r: np.ndarray) -> np.ndarray:
-    """[r~] of eq 6, so that [r~] v = r x v; works on (..., 3) stacks."""
-    r = np.asarray(r)
-    z = np.zeros(r.shape[:-1])
-    x, y, w = r[..., 0], r[..., 1], r[..., 2]
-    return np.stack(
-        [np.stack([z, -w, y], -1), np.stack([w, z, -x], -1), np.stack([-y, x, z], -1)], -2
-    )
 
 
 def deflection_maps(A: np.ndarray, arm_a: np.ndarray, arm_b: np.ndarray, body_a: np.ndarray,

@@ -21,11 +21,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from pms_analytic.statics.assembly import Assembly, BatchStatic, Geometry, skew
+from pms_analytic.statics.assembly import Assembly, BatchStatic, Geometry
 from pms_analytic.model.design import Effects
 from pms_analytic.statics.paper import RowsBase, cross
 from pms_analytic.model.model import GROUND
-from pms_analytic.model.rotations import expmap, left_jacobian, left_jacobian_inverse, logmap
+from pms_analytic.model.rotations import expmap, left_jacobian, left_jacobian_inverse, logmap, skew
+
+_I3 = np.eye(3)
+#: rows of one evaluation of the Jacobian blocks (measured: about 1.5 times faster per row at
+#: 64 than at 400, whose temporaries no longer fit the cache)
+JACOBIAN_ROWS = 64
 
 
 class ExactKinematics(RowsBase):
@@ -68,13 +73,15 @@ class ExactKinematics(RowsBase):
         return out[:, :self.nb].reshape(R, self.n)
 
     def _assemble_jacobian(self, blocks: np.ndarray) -> np.ndarray:
-        """(R, 4, nc, 6, 6) blocks (aa, ab, ba, bb) -> J (R, n, n)."""
+        """Per-connection Jacobians (R, nc, 12, 12) (``exact_blocks``) -> J (R, n, n)."""
         R = blocks.shape[0]
         J = np.zeros((R, self.nb, 6, self.nb, 6))
         for (p, q), items in self._pairs.items():
-            acc = blocks[:, items[0][0], items[0][1]].copy()
-            for blk, c in items[1:]:
-                acc += blocks[:, blk, c]
+            acc = None
+            for blk, c in items:
+                i, j = 6 * (blk // 2), 6 * (blk % 2)
+                block = blocks[:, c, i : i + 6, j : j + 6]
+                acc = block.copy() if acc is None else acc.__iadd__(block)
             J[:, p, :, q, :] = acc
         return J.reshape(R, self.n, self.n)
 
@@ -83,39 +90,53 @@ class ExactKinematics(RowsBase):
         d = self.design[rows]
         A, arm_a, arm_b, origins = self._geo(d)
         q = x.reshape(R, nb, 6)
-        c = np.concatenate([origins + q[:, :, :3], np.zeros((R, 1, 3))], axis=1)
-        Rm = np.concatenate([expmap(q[:, :, 3:]), np.broadcast_to(np.eye(3), (R, 1, 3, 3))], axis=1)
+        c = np.zeros((R, nb + 1, 3))  # the ground: a motionless last body
+        c[:, :nb] = origins + q[:, :, :3]
+        Rm = np.empty((R, nb + 1, 3, 3))
+        Rm[:, :nb] = expmap(q[:, :, 3:])
+        Rm[:, nb] = _I3
         cA, RA, cB, RB = c[:, self.ia], Rm[:, self.ia], c[:, self.ib], Rm[:, self.ib]
-        la = np.einsum("rcij,rcj->rci", RA, arm_a)  # p_A - c_A
+        la = (RA @ arm_a[..., None])[..., 0]  # p_A - c_A
         pA = cA + la
-        pB = cB + np.einsum("rcij,rcj->rci", RB, arm_b)
+        pB = cB + (RB @ arm_b[..., None])[..., 0]
         RBT = np.swapaxes(RB, -1, -2)
-        Q = RBT @ RA
+        AR = A @ RBT  # A_m R_B^T; its transpose R_B A_m^T maps the LCS forces to the world
         w = pA - pB
         e0 = self.of(self.e0, d)
-        U = np.einsum("rcij,rcjk,rck->rci", A, RBT, w) + e0[:, :3 * nc].reshape(-1, nc, 3)
-        th = logmap(Q)
-        phi = np.einsum("rcij,rcj->rci", A, th) + e0[:, 3 * nc:].reshape(-1, nc, 3)
-        e = np.concatenate([U.reshape(R, 3 * nc), phi.reshape(R, 3 * nc)], axis=1)
+        e = np.empty((R, 2, nc, 3))
+        e[:, 0] = (AR @ w[..., None])[..., 0]
+        th = logmap(RBT @ RA)
+        e[:, 1] = (A @ th[..., None])[..., 0]
+        e = e.reshape(R, 6 * nc) + e0
         f, k = self._springs(e, d, rows, segments)
-        RBAT = RB @ np.swapaxes(A, -1, -2)
-        ft, fr = f[:, :3 * nc].reshape(R, nc, 3), f[:, 3 * nc:].reshape(R, nc, 3)
-        F = np.einsum("rcij,rcj->rci", RBAT, ft)
-        M = np.einsum("rcij,rcj->rci", RBAT, fr)
-        return dict(d=d, A=A, arm_a=arm_a, arm_b=arm_b, q=q, RA=RA, RB=RB, RBT=RBT, la=la, pA=pA, cB=cB, w=w,
-                    th=th, e=e, k=k, ft=ft, fr=fr, F=F, M=M, RBAT=RBAT)
+        RBAT = np.swapaxes(AR, -1, -2)
+        FM = RBAT @ f.reshape(R, 2, nc, 3).transpose(0, 2, 3, 1)  # (R, nc, 3, 2): F and M as columns
+        F, M = FM[..., 0], FM[..., 1]
+        return dict(d=d, A=A, q=q, RBT=RBT, AR=AR, la=la, pA=pA, cB=cB, th=th, e=e, k=k, F=F, M=M, RBAT=RBAT)
 
     def residual(self, x, rows, segments=None, jacobian=True):
         """Equilibrium residual (R, n) and its analytic Jacobian (R, n, n)."""
         s = self._state(x, rows, segments)
         F, M, la, pA, cB = s["F"], s["M"], s["la"], s["pA"], s["cB"]
         lb = pA - cB
-        ca = np.concatenate([-F, -cross(la, F) - M], axis=-1)
-        cb = np.concatenate([F, cross(lb, F) + M], axis=-1)
-        r = self._scatter(ca, cb) + self.ext(rows)  # the load and the weight at the current CG: no moment
+        g = np.empty((F.shape[0], self.nc, 2, 6))  # the generalized forces on side A and side B
+        g[..., 0, :3] = -F
+        g[..., 1, :3] = F
+        g[..., 3:] = cross(np.stack([la, lb], axis=2), F[:, :, None, :])
+        g[..., 0, 3:] += M
+        g[..., 0, 3:] *= -1.0
+        g[..., 1, 3:] += M
+        r = self._scatter(g[..., 0, :], g[..., 1, :]) + self.ext(rows)  # the load and the weight at the current CG: no moment
         if not jacobian:
             return r, None
-        return r, self._assemble_jacobian(exact_blocks(s, self.nc, self.ia, self.ib))
+        R = x.shape[0]
+        if R <= JACOBIAN_ROWS:
+            return r, self._assemble_jacobian(exact_blocks(s, self.nc, self.ia, self.ib))
+        J = np.empty((R, self.n, self.n))  # a few rows at a time: the blocks' temporaries stay in cache
+        for lo in range(0, R, JACOBIAN_ROWS):
+            part = {k: v[lo : lo + JACOBIAN_ROWS] if v.shape[0] == R else v for k, v in s.items()}
+            J[lo : lo + JACOBIAN_ROWS] = self._assemble_jacobian(exact_blocks(part, self.nc, self.ia, self.ib))
+        return r, J
 
     def states(self, X: np.ndarray, rows: np.ndarray):
         """Deflections e (R, 6 nc), reactions on the supported body F, M (R, nc, 3) (world
@@ -126,8 +147,9 @@ class ExactKinematics(RowsBase):
 
 
 def exact_blocks(s: dict, nc: int, ia: np.ndarray, ib: np.ndarray) -> np.ndarray:
-    """The 6 x 6 Jacobian blocks (R, 4, nc, 6, 6) (aa, ab, ba, bb) of the exact residual at
-    the state ``s`` of ``ExactKinematics._state``.
+    """The Jacobian of every connection's generalized forces (R, nc, 12, 12) at the state
+    ``s`` of ``ExactKinematics._state``: rows and columns side A's 6 then side B's 6, so
+    that its 6 x 6 blocks are (aa, ab / ba, bb).
 
     Variations are written as small world rotations omega = J_l(theta) dtheta of each body
     (d/dtheta = d/domega J_l).  With l_A = p_A - c_A, l_B = p_A - c_B, w = p_A - p_B and
@@ -135,32 +157,40 @@ def exact_blocks(s: dict, nc: int, ia: np.ndarray, ib: np.ndarray) -> np.ndarray
     - dt_B + [l_B~] omega_B), d th = J_l(th)^-1 R_B^T (omega_A - omega_B), and
     dF = R_B A^T diag(k) dU - [F~] omega_B, dM = R_B A^T diag(k_r) A d th - [M~] omega_B.
     Side A takes -F and -l_A x F - M, side B +F and l_B x F + M."""
-    A, RBT, la, th, k = s["A"], s["RBT"], s["la"], s["th"], s["k"]
+    A, RBT, AR, la, th, k = s["A"], s["RBT"], s["AR"], s["la"], s["th"], s["k"]
     F, M, RBAT, q = s["F"], s["M"], s["RBAT"], s["q"]
     R = F.shape[0]
     kt = k[:, :3 * nc].reshape(R, nc, 3)
     kr = k[:, 3 * nc:].reshape(R, nc, 3)
-    lb = s["pA"] - s["cB"]
-    Jl = np.concatenate([left_jacobian(q[:, :, 3:]),
-                         np.broadcast_to(np.eye(3), (R, 1, 3, 3))], axis=1)
-    JA, JB = Jl[:, ia], Jl[:, ib]
-    Sla, Slb, SF, SM = skew(la), skew(lb), skew(F), skew(M)
-    Tt = (RBAT * kt[..., None, :]) @ A @ RBT  # dF/d(dp)
-    dF_tA, dF_wA, dF_tB, dF_wB = Tt, -Tt @ Sla, -Tt, Tt @ Slb - SF
+    S = skew(np.stack([la, s["pA"] - s["cB"], F, M], axis=2))  # (R, nc, 4, 3, 3)
+    Sla, SF, SM = S[:, :, 0], S[:, :, 2], S[:, :, 3]
+    Tt = (RBAT * kt[..., None, :]) @ AR  # dF/d(dp)
     Tr = (RBAT * kr[..., None, :]) @ A @ left_jacobian_inverse(th) @ RBT
-    dM_wA, dM_wB = Tr, -Tr - SM
-    eye = np.broadcast_to(np.eye(3), Tt.shape)
-    dmA = (-Sla @ dF_tA, -SF @ Sla - Sla @ dF_wA - dM_wA, -Sla @ dF_tB, -Sla @ dF_wB - dM_wB)
-    dmB = (-SF + Slb @ dF_tA, SF @ Sla + Slb @ dF_wA + dM_wA, SF @ eye + Slb @ dF_tB, Slb @ dF_wB + dM_wB)
-    blocks = np.empty((R, 4, nc, 6, 6))
-    for blk, (force_sign, dm, col) in enumerate(((-1.0, dmA, 0), (-1.0, dmA, 1), (1.0, dmB, 0), (1.0, dmB, 1))):
-        dFt, dFw = (dF_tA, dF_wA) if col == 0 else (dF_tB, dF_wB)
-        Jc = JA if col == 0 else JB
-        blocks[:, blk, :, :3, :3] = force_sign * dFt
-        blocks[:, blk, :, :3, 3:] = force_sign * dFw @ Jc
-        blocks[:, blk, :, 3:, :3] = dm[2 * col]
-        blocks[:, blk, :, 3:, 3:] = dm[2 * col + 1] @ Jc
-    return blocks
+    nb = q.shape[1]
+    Jl = np.empty((R, nb + 1, 3, 3))  # the ground's: the identity
+    Jl[:, :nb] = left_jacobian(q[:, :, 3:])
+    Jl[:, nb] = _I3
+    TS = Tt[:, :, None] @ S[:, :, :2]  # Tt [l_A~], Tt [l_B~]
+    SFla = SF @ Sla
+    # every omega column times J_l of its body (d/dtheta = d/domega J_l): first the ones that
+    # the [l~] products below reuse, then dM's and the arms' (-[F~][l_A~] omega_A)
+    wA = np.stack([-TS[:, :, 0], Tr + SFla], axis=2) @ Jl[:, ia, None]
+    wB = np.stack([TS[:, :, 1] - SF, Tr + SM], axis=2) @ Jl[:, ib, None]
+    dF = np.concatenate([Tt, wA[:, :, 0], -Tt, wB[:, :, 0]], axis=-1)  # (R, nc, 3, 12)
+    lF = S[:, :, :2] @ dF[:, :, None]  # [l_A~] dF, [l_B~] dF
+    # rows: the generalized forces (-F, -l_A x F - M) on A, (F, l_B x F + M) on B; columns:
+    # (dt_A, omega_A, dt_B, omega_B); dM = Tr omega_A - (Tr + [M~]) omega_B, and the arms
+    # at fixed F: -d l_A x F = -[F~][l_A~] omega_A on A, d l_B x F = -[F~] d l_B on B
+    G = np.empty((R, nc, 12, 12))
+    G[:, :, 0:3], G[:, :, 6:9] = -dF, dF
+    G[:, :, 3:6], G[:, :, 9:12] = -lF[:, :, 0], lF[:, :, 1]
+    G[:, :, 3:6, 3:6] -= wA[:, :, 1]
+    G[:, :, 3:6, 9:12] += wB[:, :, 1]
+    G[:, :, 9:12, 3:6] += wA[:, :, 1]
+    G[:, :, 9:12, 9:12] -= wB[:, :, 1]
+    G[:, :, 9:12, 0:3] -= SF
+    G[:, :, 9:12, 6:9] += SF
+    return G
 
 
 def ill_posed_warnings(free_struts: list[str]) -> list[str]:

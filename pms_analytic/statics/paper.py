@@ -31,10 +31,11 @@ from typing import Protocol
 
 import numpy as np
 
-from pms_analytic.statics.assembly import Assembly, BatchStatic, Geometry, free_struts, skew
+from pms_analytic.statics.assembly import Assembly, BatchStatic, Geometry, free_struts
 from pms_analytic.model.curves import scale_forces
 from pms_analytic.model.design import Effects
 from pms_analytic.model.results import MountStates
+from pms_analytic.model.rotations import skew
 
 
 class Kinematics(Protocol):
