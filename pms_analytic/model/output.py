@@ -5,7 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from pms_analytic.model.operating import at_point, mount_laws, preloads
@@ -76,9 +76,88 @@ def result_dict(res: ModelResult) -> dict[str, Any]:
     }
 
 
+def json_text(obj: Any) -> str:
+    """``json.dumps(obj, indent=2)``, the same text, written faster: with an indent the
+    standard library encodes in Python, one generator per value; here each list of floats
+    (most of a result) is joined in one go.  Anything but dicts with string keys, lists,
+    tuples, strings, numbers, booleans and None goes to ``json.dumps`` itself."""
+    try:
+        out: list[str] = []
+        _write_json(obj, "\n", out)
+        return "".join(out)
+    except _NotPlain:
+        return json.dumps(obj, indent=2)
+
+
+class _NotPlain(Exception):
+    """A value ``json_text`` leaves to ``json.dumps``."""
+
+
+_string: Callable[[str], str] = json.encoder.encode_basestring_ascii
+_float = float.__repr__
+
+
+def _json_float(v: float) -> str:
+    if v != v:
+        return "NaN"
+    if v in (float("inf"), float("-inf")):
+        return "Infinity" if v > 0 else "-Infinity"
+    return _float(v)
+
+
+#: the text of a scalar by its exact type (bool before int: a bool is an int)
+_SCALARS: dict[type, Callable[[Any], str]] = {str: _string, float: _json_float, int: int.__repr__, bool: lambda v: "true" if v else "false",
+            type(None): lambda v: "null"}
+
+
+def _write_json(o: Any, nl: str, out: list[str]) -> None:
+    """Append the JSON text of ``o`` (indented as ``json.dumps(indent=2)``) at the line break
+    and indent ``nl`` of its level."""
+    scalar = _SCALARS.get(type(o))
+    if scalar is not None:
+        out.append(scalar(o))
+        return
+    inner = nl + "  "
+    sep = "," + inner
+    if isinstance(o, (list, tuple)):
+        if not o:
+            out.append("[]")
+        elif all(type(v) is float for v in o):  # the common leaf: a vector
+            text = sep.join(map(_float, o))
+            if "n" in text:  # nan or inf: their JSON names
+                text = sep.join(map(_json_float, o))
+            out.append("[" + inner + text + nl + "]")
+        elif all(type(v) in _SCALARS for v in o):
+            out.append("[" + inner + sep.join([_SCALARS[type(v)](v) for v in o]) + nl + "]")
+        else:
+            out.append("[" + inner)
+            for i, v in enumerate(o):
+                if i:
+                    out.append(sep)
+                _write_json(v, inner, out)
+            out.append(nl + "]")
+    elif isinstance(o, dict):
+        if not o:
+            out.append("{}")
+            return
+        out.append("{" + inner)
+        for i, (k, v) in enumerate(o.items()):
+            if type(k) is not str:
+                raise _NotPlain
+            scalar = _SCALARS.get(type(v))
+            if scalar is not None:
+                out.append((sep if i else "") + _string(k) + ": " + scalar(v))
+                continue
+            out.append((sep if i else "") + _string(k) + ": ")
+            _write_json(v, inner, out)
+        out.append(nl + "}")
+    else:
+        raise _NotPlain
+
+
 def to_json(res: ModelResult) -> str:
     """JSON text of a result."""
-    return json.dumps(result_dict(res), indent=2) + "\n"
+    return json_text(result_dict(res)) + "\n"
 
 
 CSV_COLUMNS = [

@@ -81,11 +81,6 @@ def _vec(a: Iterable[float]) -> Vec3:
     return x, y, z
 
 
-def _ints(a: Iterable[int]) -> tuple[int, int, int]:
-    i, j, k = (int(v) for v in a)
-    return i, j, k
-
-
 def _view(si: Vec3, unit: float) -> Vec3:
     """An SI vector in the field's unit (``unit``: SI per field unit, ``units.MM`` or ``units.DEG``)."""
     return si[0] / unit, si[1] / unit, si[2] / unit
@@ -311,25 +306,24 @@ def find_mount(mounts: tuple[MountResult, ...], name: str) -> MountResult:
     return find_named(mounts, name, "mount")
 
 
+def _vectors(a: np.ndarray, kind: type = float) -> list:
+    """The rows of an (m, 3) array as tuples of Python numbers (``kind``: float or int), one
+    conversion for the whole array."""
+    return [(x, y, z) for x, y, z in np.asarray(a, dtype=kind).tolist()]
+
+
 def mount_results(names: list[str], states: MountStates,
                   index_kinds: Sequence[Sequence[str]] | None = None) -> tuple[MountResult, ...]:
     """Mount states (SI arrays) as results; ``index_kinds[c]`` the six index kinds ('range'
     or 'segment') of connection c (default: all 'range')."""
-    return tuple(
-        MountResult(
-            name,
-            _vec(states.deflection[i]),
-            _vec(states.rotation[i]),
-            _vec(states.force[i]),
-            _vec(states.moment[i]),
-            _ints(states.range_t[i]),
-            _ints(states.range_r[i]),
-            tuple(index_kinds[i]) if index_kinds is not None else ("range",) * 6,
-            *((_vec(states.attachment_t[i]), _vec(states.attachment_r[i])) if states.attachment_t is not None
-              and states.attachment_r is not None else ()),
-        )
-        for i, name in enumerate(names)
-    )
+    t, r, f, m = (_vectors(a) for a in (states.deflection, states.rotation, states.force, states.moment))
+    jt, jr = _vectors(states.range_t, int), _vectors(states.range_r, int)
+    kinds = [tuple(k) for k in index_kinds] if index_kinds is not None else [("range",) * 6] * len(names)
+    if states.attachment_t is None or states.attachment_r is None:
+        return tuple(MountResult(name, t[i], r[i], f[i], m[i], jt[i], jr[i], kinds[i]) for i, name in enumerate(names))
+    at, ar = _vectors(states.attachment_t), _vectors(states.attachment_r)
+    return tuple(MountResult(name, t[i], r[i], f[i], m[i], jt[i], jr[i], kinds[i], at[i], ar[i])
+                 for i, name in enumerate(names))
 
 
 def cg_result(translation: np.ndarray, rotation: np.ndarray) -> tuple[Vec3, Vec3]:
@@ -339,5 +333,6 @@ def cg_result(translation: np.ndarray, rotation: np.ndarray) -> tuple[Vec3, Vec3
 
 def body_poses(names: list[str], x: np.ndarray) -> tuple[BodyPose, ...]:
     """Body displacements x (6 per body, m and rad) as poses (SI)."""
-    q = x.reshape(-1, 6)
-    return tuple(BodyPose(n, _vec(q[i, :3]), _vec(q[i, 3:])) for i, n in enumerate(names))
+    q = np.asarray(x, dtype=float).reshape(-1, 6)
+    t, r = _vectors(q[:, :3]), _vectors(q[:, 3:])
+    return tuple(BodyPose(n, t[i], r[i]) for i, n in enumerate(names))

@@ -54,7 +54,7 @@ def cmd_solve(args: argparse.Namespace, fail: Callable[[str], NoReturn]) -> int:
         far_beyond_small_angles,
         paper_vs_exact,
     )
-    from pms_analytic.model.output import render
+    from pms_analytic.model.output import json_text, render
     from pms_analytic.model.reader import read_model
     from pms_analytic.statics.analysis import analyse
 
@@ -80,10 +80,10 @@ def cmd_solve(args: argparse.Namespace, fail: Callable[[str], NoReturn]) -> int:
         more, lines, failed = solve_requirements(model, res, options, args.format == "text")
         extra.update(more)
         notes += lines
-    if args.format == "json":
+    if args.format == "json" and extra:
         import json
 
-        text = json.dumps({**json.loads(text), **extra}, indent=2) + "\n"
+        text = json_text({**json.loads(text), **extra}) + "\n"
     elif notes:
         text += "\n".join(notes) + "\n"
     if args.format == "xlsx":
