@@ -14,8 +14,8 @@ SKEW9 = np.zeros((3, 9))
 for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
     SKEW9[_k, 3 * _i + _j] = -1.0  # [v~]_ij = -eps_ijk v_k
     SKEW9[_k, 3 * _j + _i] = 1.0
-#: v = R.flat @ VEE9: half the skew part of R as a vector, 0.5 (R32 - R23, R13 - R31, R21 - R12)
-VEE9 = 0.5 * SKEW9.T
+#: R.flat @ VEE9 = (R32 - R23, R13 - R31, R21 - R12): twice the skew part of R as a vector
+VEE9 = SKEW9.T.copy()
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -56,7 +56,7 @@ def logmap(R: np.ndarray) -> np.ndarray:
     """Rotation vector theta (..., 3), rad, of rotation matrices R (..., 3, 3); angles below
     pi - 1e-6 (a mount is never turned that far)."""
     R = np.asarray(R, dtype=float)
-    v = R.reshape(R.shape[:-2] + (9,)) @ VEE9  # 0.5 (R32 - R23, ...): halving is exact
+    v = 0.5 * (R.reshape(R.shape[:-2] + (9,)) @ VEE9)  # 0.5 (R32 - R23, ...), each difference rounded once
     sin_a = np.sqrt(np.add.reduce(v * v, axis=-1))  # |v| (as np.linalg.norm, fewer calls)
     cos_a = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
     a = np.arctan2(sin_a, cos_a)
