@@ -778,7 +778,7 @@ class PackedLaws:
 
     def segments(self, x: np.ndarray) -> np.ndarray:
         """0-based segment of each deflection x (..., n)."""
-        return np.count_nonzero(x[..., None] > self.breakpoints, axis=-1)
+        return np.add.reduce(x[..., None] > self.breakpoints, axis=-1, dtype=np.intp)  # count_nonzero, fewer calls
 
     def evaluate_in(self, x: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Forces and slopes with each law held on segment ``j`` (0-based): that segment's

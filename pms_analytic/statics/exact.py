@@ -122,7 +122,7 @@ class ExactKinematics(RowsBase):
         g = np.empty((F.shape[0], self.nc, 2, 6))  # the generalized forces on side A and side B
         g[..., 0, :3] = -F
         g[..., 1, :3] = F
-        g[..., 3:] = cross(np.stack([la, lb], axis=2), F[:, :, None, :])
+        g[..., 3:] = cross(_stack2(la, lb), F[:, :, None, :])
         g[..., 0, 3:] += M
         g[..., 0, 3:] *= -1.0
         g[..., 1, 3:] += M
@@ -162,7 +162,7 @@ def exact_blocks(s: dict, nc: int, ia: np.ndarray, ib: np.ndarray) -> np.ndarray
     R = F.shape[0]
     kt = k[:, :3 * nc].reshape(R, nc, 3)
     kr = k[:, 3 * nc:].reshape(R, nc, 3)
-    S = skew(np.stack([la, s["pA"] - s["cB"], F, M], axis=2))  # (R, nc, 4, 3, 3)
+    S = skew(np.concatenate([a[:, :, None] for a in (la, s["pA"] - s["cB"], F, M)], axis=2))  # (R, nc, 4, 3, 3)
     Sla, SF, SM = S[:, :, 0], S[:, :, 2], S[:, :, 3]
     Tt = (RBAT * kt[..., None, :]) @ AR  # dF/d(dp)
     Tr = (RBAT * kr[..., None, :]) @ A @ left_jacobian_inverse(th) @ RBT
@@ -174,8 +174,8 @@ def exact_blocks(s: dict, nc: int, ia: np.ndarray, ib: np.ndarray) -> np.ndarray
     SFla = SF @ Sla
     # every omega column times J_l of its body (d/dtheta = d/domega J_l): first the ones that
     # the [l~] products below reuse, then dM's and the arms' (-[F~][l_A~] omega_A)
-    wA = np.stack([-TS[:, :, 0], Tr + SFla], axis=2) @ Jl[:, ia, None]
-    wB = np.stack([TS[:, :, 1] - SF, Tr + SM], axis=2) @ Jl[:, ib, None]
+    wA = _stack2(-TS[:, :, 0], Tr + SFla) @ Jl[:, ia, None]
+    wB = _stack2(TS[:, :, 1] - SF, Tr + SM) @ Jl[:, ib, None]
     dF = np.concatenate([Tt, wA[:, :, 0], -Tt, wB[:, :, 0]], axis=-1)  # (R, nc, 3, 12)
     lF = S[:, :, :2] @ dF[:, :, None]  # [l_A~] dF, [l_B~] dF
     # rows: the generalized forces (-F, -l_A x F - M) on A, (F, l_B x F + M) on B; columns:
@@ -191,6 +191,11 @@ def exact_blocks(s: dict, nc: int, ia: np.ndarray, ib: np.ndarray) -> np.ndarray
     G[:, :, 9:12, 0:3] -= SF
     G[:, :, 9:12, 6:9] += SF
     return G
+
+
+def _stack2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """np.stack([a, b], axis=2) in one C call (np.stack's checks cost more than the copy here)."""
+    return np.concatenate([a[:, :, None], b[:, :, None]], axis=2)
 
 
 def ill_posed_warnings(free_struts: list[str]) -> list[str]:
