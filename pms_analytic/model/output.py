@@ -106,8 +106,20 @@ def _json_float(v: float) -> str:
 
 
 #: the text of a scalar by its exact type (bool before int: a bool is an int)
-_SCALARS: dict[type, Callable[[Any], str]] = {str: _string, float: _json_float, int: int.__repr__, bool: lambda v: "true" if v else "false",
-            type(None): lambda v: "null"}
+_SCALARS: dict[type, Callable[[Any], str]] = {str: _string, float: _json_float, int: int.__repr__,
+                                              bool: lambda v: "true" if v else "false", type(None): lambda v: "null"}
+_FLOATS = {float}
+
+
+def _scalars_text(o: list | tuple, sep: str) -> str | None:
+    """The items of a non-empty list of scalars joined by ``sep``; None if some item is not one."""
+    types = set(map(type, o))
+    if types == _FLOATS:  # the common leaf: a vector
+        text = sep.join(map(_float, o))
+        return sep.join(map(_json_float, o)) if "n" in text else text  # nan or inf: their JSON names
+    if types <= _SCALARS.keys():
+        return sep.join([_SCALARS[type(v)](v) for v in o])
+    return None
 
 
 def _write_json(o: Any, nl: str, out: list[str]) -> None:
@@ -122,33 +134,37 @@ def _write_json(o: Any, nl: str, out: list[str]) -> None:
     if isinstance(o, (list, tuple)):
         if not o:
             out.append("[]")
-        elif all(type(v) is float for v in o):  # the common leaf: a vector
-            text = sep.join(map(_float, o))
-            if "n" in text:  # nan or inf: their JSON names
-                text = sep.join(map(_json_float, o))
+            return
+        text = _scalars_text(o, sep)
+        if text is not None:
             out.append("[" + inner + text + nl + "]")
-        elif all(type(v) in _SCALARS for v in o):
-            out.append("[" + inner + sep.join([_SCALARS[type(v)](v) for v in o]) + nl + "]")
-        else:
-            out.append("[" + inner)
-            for i, v in enumerate(o):
-                if i:
-                    out.append(sep)
-                _write_json(v, inner, out)
-            out.append(nl + "]")
+            return
+        out.append("[" + inner)
+        for i, v in enumerate(o):
+            if i:
+                out.append(sep)
+            _write_json(v, inner, out)
+        out.append(nl + "]")
     elif isinstance(o, dict):
         if not o:
             out.append("{}")
             return
-        out.append("{" + inner)
-        for i, (k, v) in enumerate(o.items()):
+        lead = "{" + inner
+        for k, v in o.items():
             if type(k) is not str:
                 raise _NotPlain
+            key = lead + _string(k) + ": "
+            lead = sep
             scalar = _SCALARS.get(type(v))
             if scalar is not None:
-                out.append((sep if i else "") + _string(k) + ": " + scalar(v))
+                out.append(key + scalar(v))
                 continue
-            out.append((sep if i else "") + _string(k) + ": ")
+            if type(v) is list and v:  # a list of scalars in one piece
+                text = _scalars_text(v, sep + "  ")
+                if text is not None:
+                    out.append(key + "[" + inner + "  " + text + inner + "]")
+                    continue
+            out.append(key)
             _write_json(v, inner, out)
         out.append(nl + "}")
     else:

@@ -186,12 +186,25 @@ def analyse(model: Model, cases: Sequence[str] | None = None, *, options: Option
     kin = case_kinematics(asm, selected, options.kinematics)
     static = kin.static.state(0, asm, kin.geo)
     sol = solve_rows(kin, options.method, singular=static.free_modes.shape[1] > 0)
-    results = tuple(_case_result(asm, kin, case, sol, i) for i, case in enumerate(selected))
+    shared = _SharedResults(asm, sol)
+    results = tuple(_case_result(asm, kin, case, sol, i, shared) for i, case in enumerate(selected))
     return SolvedSystem(model, options, _static_result(asm, static), results, asm, static, kin, sol.X,
                         tuple(sol.outcomes))
 
 
-def _case_result(asm: Assembly, kin: Kinematics, case: LoadCase, sol: RowSolution, i: int) -> CaseResult:
+class _SharedResults:
+    """What every case's result needs of the assembly, found once for all the rows of ``sol``:
+    the index kinds, whether some direction has an attachment in series, and which rows
+    have a deflection beyond its curve's data."""
+
+    def __init__(self, asm: Assembly, sol: RowSolution):
+        self.kinds = _index_kinds(asm)
+        self.series = any(isinstance(law, Series) for law in asm.springs.curves)
+        self.beyond: np.ndarray = np.count_nonzero(asm.springs.beyond_data(sol.e), axis=-1) > 0
+
+
+def _case_result(asm: Assembly, kin: Kinematics, case: LoadCase, sol: RowSolution, i: int,
+                 shared: _SharedResults) -> CaseResult:
     """Row i's printed result (load case ``case``), with its flags and warnings."""
     nc = len(asm.conns)
     out, e, unstable = sol.outcomes[i], sol.e[i], bool(sol.unstable[i])
@@ -204,9 +217,10 @@ def _case_result(asm: Assembly, kin: Kinematics, case: LoadCase, sol: RowSolutio
         warnings.append(f"a body turns {sol.turn_deg[i]:.1f} deg, beyond the small-angle range of the paper "
                         f"kinematics ({tol.SMALL_ANGLE_LIMIT_DEG:g} deg): this root of eq 29 may not be unique or "
                         "physical; use --kinematics exact")
-    beyond = extrapolation_warnings(asm, states)
+    beyond = extrapolation_warnings(asm, states) if shared.beyond[i] else []
     warnings += beyond
-    states = split_states(asm, states)
+    if shared.series:
+        states = split_states(asm, states)
     if unstable:
         warnings.append("UNSTABLE equilibrium: the tangent stiffness at this answer has a negative eigenvalue "
                         "(a buckled strut or a snap-through); a small disturbance leaves it")
@@ -214,7 +228,7 @@ def _case_result(asm: Assembly, kin: Kinematics, case: LoadCase, sol: RowSolutio
         warnings.append(f"NOT CONVERGED: {out.message}; max residual {out.max_residual:.3g} N or N m")
     t, r = cg_result(*kin.cg(out.x))
     return CaseResult(case.name, out.converged, out.iterations, out.max_residual, t, r,
-                      mount_results(asm.names, states, _index_kinds(asm)), tuple(warnings), out.message,
+                      mount_results(asm.names, states, shared.kinds), tuple(warnings), out.message,
                       out.strategy, body_poses(asm.bodies, out.x),
                       ill_posed=kin.ill_posed, unstable=unstable,
                       extrapolated=bool(beyond), small_angle_exceeded=small_angle)
