@@ -18,6 +18,7 @@ curves, compatibility), which are themselves shown to reject a wrong answer."""
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -281,3 +282,29 @@ def test_the_checks_reject_a_wrong_answer():
     m.deflection_mm = (m.deflection_mm[0] + 0.001, m.deflection_mm[1], m.deflection_mm[2])
     assert compatibility_error(model, res, case)[0] == pytest.approx(0.001, rel=1e-6)
     assert compatibility_error(model, res_w, case_w)[0] < ROUND_OFF_MM
+
+
+def test_load_stepping_never_retries_an_increment_that_failed(monkeypatch):
+    """An increment that fails is halved as tried: the last increment, cut to reach the full
+    load, is not retried unchanged (the same Newton from the same state fails the same way).
+    On the paper model with a load Newton fails at in full (exact kinematics; case r110 of
+    benchmarks/bench_exact.py, whose stepping retried three increments), every round of the
+    stepping solves a (start, target) pair of its own, and the case converges."""
+    import pms_analytic.statics.newton as solver
+
+    model = read_model(Path(__file__).parents[1] / "models" / "shangguan2011.toml")
+    hard = replace(model.load_cases[0], force=np.array([4903.994724708471, -4467.664214164285, 2932.3440882767886]),
+                   moment=np.array([-98.74253648450602, -1487.1681774615452, -538.0893197612941]))
+    kin = kinematics(replace(model, load_cases=(hard,)), "exact")
+    assert not newton(kin, np.zeros((1, kin.n)))[0].converged
+    rounds: list[tuple[bytes, float]] = []
+    inner = solver.newton
+
+    def recording(k, x0, rows=None, **kw):
+        rounds.append((np.asarray(x0).tobytes(), float(k.ext.scale[rows[0]])))
+        return inner(k, x0, rows, **kw)
+
+    monkeypatch.setattr(solver, "newton", recording)
+    out = load_stepping(kin, np.zeros(kin.n), 0)
+    assert out.converged, out.message
+    assert len(rounds) >= 3 and len(set(rounds)) == len(rounds)
