@@ -1,23 +1,28 @@
 """Benchmark: the exact kinematics at speed, each figure beside its baseline in the same run.
 
     python benchmarks/bench_exact.py [--cases 400] [--designs 2000] [--repeat 3]
+                                     [--baseline DIR] [--no-sweep]
 
 (a) ``pms solve --kinematics exact --format json`` on a model of the paper's system with
     ``--cases`` random load cases of larger loads (seeded: forces up to 8 g per axis, moments
     up to 15 times the engine torque per axis), in-process from reading the file to the
     JSON text, per case, with the breakdown (read, Newton at the full load, load stepping,
-    stability and results, JSON); the baseline: the same solve with the failed cases load
-    stepped one at a time (the code before batched load stepping).
+    stability and results, JSON) in wall time and the total in CPU time.  With
+    ``--baseline DIR`` (another checkout of the package, e.g. ``git worktree add DIR main``)
+    the same measurement runs there too, in a subprocess taking turns with this one.
 (b) exact kinematics in a design sweep (``batch.solve_designs``), ``--designs`` LHS designs
     of models/studies/shangguan2011_lhs.toml x 6 cases: per design-case, the compiled engine
-    (warm cache) against the numpy engine (on a tenth of the designs).
+    (warm cache) against the numpy engine (on a tenth of the designs); ``--no-sweep`` skips it.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -54,32 +59,11 @@ def random_cases_model(path: Path, cases: int, seed: int = 0) -> None:
     path.write_text("".join(out))
 
 
-def one_at_a_time(kin, x0, method="newton", *, singular=False):
-    """``solver.solve_step`` as it was: each failed case load stepped alone."""
-    x0 = np.array(x0, dtype=float, ndmin=2)
-    outs = solver.newton(kin, x0, singular=singular)
-    for i, o in enumerate(outs):
-        o.strategy = "newton"
-        if not o.converged:
-            retry = solver.load_stepping(kin, x0[i], i, singular=singular)
-            if retry.converged:
-                retry.iterations += o.iterations
-                outs[i] = retry
-            else:
-                o.message = f"{o.message}; then {retry.message}"
-    X = np.array([o.x for o in outs])
-    worst = np.max(np.abs(kin.residual(X, np.arange(len(outs)), jacobian=False)[0]), axis=1)
-    for o, w in zip(outs, worst):
-        if o.converged and not w < 1e-6:
-            o.converged = False
-        o.max_residual = float(w)
-    return outs
-
-
 def solve_json(path: Path, phases: dict) -> str:
     """``pms solve --kinematics exact --format json`` in-process, timing its phases."""
     import pms_analytic.statics.analysis as analysis
 
+    c0 = time.process_time()
     t0 = time.perf_counter()
     model = read_model(path)
     t1 = time.perf_counter()
@@ -106,6 +90,7 @@ def solve_json(path: Path, phases: dict) -> str:
     t2 = time.perf_counter()
     text = render(res, "json", {c.name: c.description for c in model.load_cases})
     t3 = time.perf_counter()
+    phases["cpu"] = time.process_time() - c0
     phases.update(read=t1 - t0, newton=spent["newton"] - spent["stepping"], stepping=spent["stepping"],
                   rest=(t2 - t1) - spent["newton"], json=t3 - t2, total=t3 - t0,
                   converged=sum(c.converged for c in res.cases),
@@ -113,42 +98,59 @@ def solve_json(path: Path, phases: dict) -> str:
     return text
 
 
+def part_a(path: Path) -> dict:
+    """One measurement of (a): the phases (s) and counts."""
+    ph: dict = {}
+    solve_json(path, ph)
+    return ph
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", type=int, default=400)
     ap.add_argument("--designs", type=int, default=2000)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--baseline", type=Path, help="another checkout: (a) measured there too, in turns")
+    ap.add_argument("--no-sweep", action="store_true", help="skip (b) (it compiles the kernel on a cold cache)")
+    ap.add_argument("--part-a", type=Path, help=argparse.SUPPRESS)  # one (a) on this file, as JSON (the baseline's)
     args = ap.parse_args()
+    if args.part_a:
+        print(json.dumps(part_a(args.part_a)))
+        return
     print(f"machine: {cpu_name()}, {platform.python_implementation()} {platform.python_version()}, "
           f"numpy {np.__version__}; load average {os.getloadavg()[0]:.2f}")
 
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "random.toml"
         random_cases_model(path, args.cases)
-        batched = solver.solve_step
-        rows = []
-        for label, step in (("batched load stepping", batched), ("one at a time (baseline)", one_at_a_time)):
-            import pms_analytic.statics.analysis as analysis
-
-            analysis.solve_step = step
-            try:
-                best = None
-                for _ in range(args.repeat):
-                    ph: dict = {}
-                    solve_json(path, ph)
-                    best = ph if best is None or ph["total"] < best["total"] else best
-            finally:
-                analysis.solve_step = batched
-            rows.append((label, best))
+        runs: dict[str, list[dict]] = {"this checkout": []}
+        if args.baseline:
+            runs[f"baseline ({args.baseline})"] = []
+        env = {**os.environ, "PYTHONPATH": str(args.baseline.resolve()) if args.baseline else "",
+               "PYTHONDONTWRITEBYTECODE": "1"}
+        for _ in range(args.repeat):  # in turns, so that a change of the machine's load hits both
+            runs["this checkout"].append(part_a(path))
+            if args.baseline:
+                out = subprocess.run([sys.executable, __file__, "--part-a", str(path)], env=env, check=True,
+                                     capture_output=True, text=True, cwd=args.baseline).stdout
+                runs[f"baseline ({args.baseline})"].append(json.loads(out.splitlines()[-1]))
         print(f"\n(a) pms solve --kinematics exact --format json, {args.cases} random cases "
-              f"(best of {args.repeat}), ms per case:")
-        print(f"{'':26s} {'total':>7s} {'read':>6s} {'newton':>7s} {'stepping':>8s} {'rest':>6s} {'json':>6s}"
-              "  converged  stepped")
-        for label, ph in rows:
+              f"(best of {args.repeat}), ms per case (wall; cpu: the total's CPU time):")
+        print(f"{'':26s} {'total':>7s} {'cpu':>6s} {'read':>6s} {'newton':>7s} {'stepping':>8s} {'rest':>6s} "
+              f"{'json':>6s}  converged  stepped")
+        best = {}
+        for label, phs in runs.items():
+            ph = best[label] = min(phs, key=lambda p: p["total"])
             per = {k: 1e3 * v / args.cases for k, v in ph.items() if isinstance(v, float)}
-            print(f"{label:26s} {per['total']:7.2f} {per['read']:6.2f} {per['newton']:7.2f} {per['stepping']:8.2f} "
-                  f"{per['rest']:6.2f} {per['json']:6.2f}  {ph['converged']:9d}  {ph['stepped']:7d}")
-        print(f"baseline / batched: {rows[1][1]['total'] / rows[0][1]['total']:.2f}x")
+            print(f"{label[:26]:26s} {per['total']:7.2f} {per['cpu']:6.2f} {per['read']:6.2f} {per['newton']:7.2f} "
+                  f"{per['stepping']:8.2f} {per['rest']:6.2f} {per['json']:6.2f}  {ph['converged']:9d}  "
+                  f"{ph['stepped']:7d}")
+        if args.baseline:
+            base = best[f"baseline ({args.baseline})"]
+            print(f"baseline / this: {base['total'] / best['this checkout']['total']:.2f}x wall, "
+                  f"{base['cpu'] / best['this checkout']['cpu']:.2f}x cpu; load average {os.getloadavg()[0]:.2f}")
+    if args.no_sweep:
+        return
 
     model = read_model(MODEL)
     st = read_study(STUDY, model)
