@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 from numba.core import event
+from numba.extending import register_jitable
 
 from pms_analytic.model.tolerances import ARMIJO, MIN_STEP, RESIDUAL_TOL, STABILITY_TOL, WATCHDOG
 
@@ -89,15 +90,22 @@ def interrupt_held() -> Iterator[None]:
         raise KeyboardInterrupt
 
 
-def kernel(function=None, *, parallel: bool = False, inline: bool = False):
+def kernel(function=None, *, parallel: bool = False, inline: bool = False, helper: bool = False):
     """``numba.njit`` with the project's settings: cached on disk, no Python objects.
 
     Use it bare (``@kernel``) or as ``@kernel(parallel=True)``.  A serial and a parallel
     variant of one kernel must be two Python functions: numba gives two dispatchers of one
     function one cache entry.  ``inline`` puts a small helper's code into each caller
     (numba's ``inline="always"``) instead of compiling it on its own: every separately
-    compiled function costs its own pass through the compiler, and once more for each
-    constant argument it is called with (numba specialises on literal integers)."""
+    compiled function costs its own pass through the compiler.  ``helper`` compiles a
+    function that only kernels call once per argument types (numba's ``register_jitable``):
+    a called ``njit`` dispatcher is compiled once more for each distinct constant integer
+    argument (numba specialises on literal integers: ``_mm(W, QQ, RBT, RA)`` with slot
+    constants was compiled 25 times), a helper is not; it is cached inside the kernels that
+    call it, and Python calls the plain function."""
+    if helper:  # no Python entry of its own (no wrapper to compile), no cache entry of its own
+        register = register_jitable(no_cpython_wrapper=True, no_cfunc_wrapper=True)
+        return register if function is None else register(function)
     settings = {"parallel": parallel, "inline": "always" if inline else "never"}
 
     def cached(f):
@@ -326,7 +334,7 @@ def half_square(r: np.ndarray) -> float:
     return 0.5 * s
 
 
-def newton_driver(evaluate):
+def newton_driver(evaluate, inline: bool = True):
     """The globalized Newton of ``solver.newton`` for one row, compiled around a residual.
 
     ``evaluate(problem, x, r, J, jacobian)`` is a ``@kernel`` that writes the residual (n,)
@@ -349,12 +357,16 @@ def newton_driver(evaluate):
     work.  At a CONVERGED return the last evaluation was at the final x, so anything
     ``evaluate`` leaves in ``problem`` is of the final state too.
 
-    Each factory call makes a new kernel; call it once per residual, at import.  It is
-    inlined into the entry point that calls it (compiled once there, not once on its own and
-    again in the caller); the entry point is what is cached.
+    Each factory call makes a new kernel; call it once per residual, at import.  With
+    ``inline`` (for one call site) it is inlined into the kernel that calls it (compiled once
+    there, not once on its own and again in the caller); without, it is a ``helper``:
+    compiled once, whatever the number of call sites, and cached inside the entry point
+    that calls it.  numba inlines a function by deep-copying its IR, once per call site, at
+    a cost that grows faster than its size: the exact kernel (two call sites) compiled in
+    37-42 s with the driver inlined, about 20 s without.
     """
 
-    @kernel(inline=True)
+    @kernel(inline=inline, helper=not inline)
     def newton(problem, x, work, max_iterations):
         r, J, LU, dx, best_x, xt, rt, Jt = work
         n = x.shape[0]

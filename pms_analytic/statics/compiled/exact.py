@@ -47,7 +47,7 @@ FALLBACK = 2  #: left to the numpy path (min-norm or LM step needed, stalled, fa
 SLOTS = 29
 
 
-@kernel
+@kernel(helper=True)
 def _mm(W, o, a, b):
     """W[o] = W[a] @ W[b] (the sum over k in order, as numpy's matmul)."""
     for i in range(3):
@@ -55,7 +55,7 @@ def _mm(W, o, a, b):
             W[o, i, j] = W[a, i, 0] * W[b, 0, j] + W[a, i, 1] * W[b, 1, j] + W[a, i, 2] * W[b, 2, j]
 
 
-@kernel
+@kernel(helper=True)
 def _skew(W, o, v0, v1, v2):
     """W[o] = [v~] (assembly.skew)."""
     W[o, 0, 0] = 0.0
@@ -69,7 +69,7 @@ def _skew(W, o, v0, v1, v2):
     W[o, 2, 2] = 0.0
 
 
-@kernel
+@kernel(helper=True)
 def _rotation(t0, t1, t2, out, b, kind):
     """out[b] (3, 3) at the rotation vector t: kind 0 the exponential map
     (``rotations.expmap``, Rodrigues), 1 the left Jacobian J_l (``batch._left_jacobians``),
@@ -112,7 +112,7 @@ def _rotation(t0, t1, t2, out, b, kind):
         out[b, 2, 2] = 1.0 + c2 * q22
 
 
-@kernel
+@kernel(helper=True)
 def _lin(W, o, ca, a, cb, b):
     """W[o] = ca W[a] + cb W[b]."""
     for i in range(3):
@@ -120,7 +120,7 @@ def _lin(W, o, ca, a, cb, b):
             W[o, i, j] = ca * W[a, i, j] + cb * W[b, i, j]
 
 
-@kernel
+@kernel(helper=True)
 def _add_block(J, ro, co, W, force, sign_t, rot_f, sign_w, m0, m1, Jc):
     """One 6 x 6 block of a connection into J at rows ro, columns co: [sign_t W[force],
     sign_w W[rot_f] @ W[Jc]; W[m0], W[m1] @ W[Jc]] (``exact.exact_blocks``)."""
@@ -133,7 +133,7 @@ def _add_block(J, ro, co, W, force, sign_t, rot_f, sign_w, m0, m1, Jc):
             J[ro + 3 + i, co + 3 + j] += W[m1, i, 0] * W[Jc, 0, j] + W[m1, i, 1] * W[Jc, 1, j] + W[m1, i, 2] * W[Jc, 2, j]
 
 
-@kernel
+@kernel(helper=True)
 def evaluate(problem, x, r, J, jacobian):
     """The exact-kinematics residual (n,) at x into r and, with ``jacobian``, dr/dx (n, n)
     into J (``exact.ExactKinematics.residual``, docs/method.md 5.4); the mount deflections,
@@ -297,17 +297,17 @@ def evaluate(problem, x, r, J, jacobian):
         r[i] += ext[i]
 
 
-_newton = compiled.newton_driver(evaluate)
+_newton = compiled.newton_driver(evaluate, inline=False)  # two call sites in _solve_row
 
 
-@kernel
+@kernel(helper=True)
 def _loads(base, load, factor, ext):
     """ext = base + factor load (``batch.ExternalRows``)."""
     for i in range(ext.shape[0]):
         ext[i] = base[i] + factor * load[i]
 
 
-@kernel
+@kernel(inline=True)
 def _solve_row(problem, base, load, x, xt, work, K, S, Ti):
     """One row: Newton at the full load, else load stepping; then the check, states and
     stability.  Returns (status, iterations, increments, max_residual, unstable)."""
