@@ -307,13 +307,33 @@ def _loads(base, load, factor, ext):
         ext[i] = base[i] + factor * load[i]
 
 
+@kernel(helper=True)
+def _unstable(x, J, K, S, Ti):
+    """The stability test of the final state x with its Jacobian J (``modes.is_stable`` on
+    the tangent stiffness); K, S (n, n) and Ti (nb, 3, 3) are scratch.  A helper of its own,
+    so that ``_rotation`` is compiled once: numba compiles a helper once per set of the
+    caller's compile flags, and the other callers of ``_rotation`` are helpers."""
+    n = x.shape[0]
+    nb = n // 6
+    # K_T = -J, its rotational columns mapped to small rotations: K T^-1 (batch.stiffness_at)
+    for b in range(nb):
+        _rotation(x[6 * b + 3], x[6 * b + 4], x[6 * b + 5], Ti, b, 2)
+    for i in range(n):
+        for b in range(nb):
+            for j in range(3):
+                K[i, 6 * b + j] = -J[i, 6 * b + j]
+            for j in range(3):
+                o = 6 * b + 3
+                K[i, o + j] = (-J[i, o]) * Ti[b, 0, j] + (-J[i, o + 1]) * Ti[b, 1, j] + (-J[i, o + 2]) * Ti[b, 2, j]
+    return not compiled.stable(K, S)
+
+
 @kernel(inline=True)
 def _solve_row(problem, base, load, x, xt, work, K, S, Ti):
     """One row: Newton at the full load, else load stepping; then the check, states and
     stability.  Returns (status, iterations, increments, max_residual, unstable)."""
     ext = problem[8]
     n = x.shape[0]
-    nb = n // 6
     _loads(base, load, 1.0, ext)
     for i in range(n):
         x[i] = 0.0
@@ -348,22 +368,12 @@ def _solve_row(problem, base, load, x, xt, work, K, S, Ti):
         _loads(base, load, 1.0, ext)
     elif status != CONVERGED:
         return FALLBACK, iterations, 0, worst, False
-    r, J = work[0], work[1]
-    evaluate(problem, x, r, J, True)  # the final state, every spring on its own segment
-    worst = compiled.max_abs(r)
+    # the final state, every spring on its own segment: no iteration, one evaluation (r, J)
+    # and max |r| (evaluate is called only inside _newton: compiled once)
+    _, _, worst = _newton(problem, x, work, 0)
     if not worst < RESIDUAL_TOL:
         return FALLBACK, iterations, increments, worst, False
-    # K_T = -J, its rotational columns mapped to small rotations: K T^-1 (batch.stiffness_at)
-    for b in range(nb):
-        _rotation(x[6 * b + 3], x[6 * b + 4], x[6 * b + 5], Ti, b, 2)
-    for i in range(n):
-        for b in range(nb):
-            for j in range(3):
-                K[i, 6 * b + j] = -J[i, 6 * b + j]
-            for j in range(3):
-                o = 6 * b + 3
-                K[i, o + j] = (-J[i, o]) * Ti[b, 0, j] + (-J[i, o + 1]) * Ti[b, 1, j] + (-J[i, o + 2]) * Ti[b, 2, j]
-    return how, iterations, increments, worst, not compiled.stable(K, S)
+    return how, iterations, increments, worst, _unstable(x, work[1], K, S, Ti)
 
 
 @kernel

@@ -34,7 +34,7 @@ DONE = 0  #: the kernel's static step is final
 NUMPY = 1  #: the design is left to the numpy ``static_steps``
 
 
-@kernel
+@kernel(helper=True)
 def _residual(B, q, w, scale, breakpoints, origins, coefficients, e, f, k, r):
     """r = w - B^T F(B q) at q (``assembly.static_residual``), with the deflections e, the
     forces f and the slopes k (scaled) it leaves."""
@@ -96,7 +96,7 @@ def _substitute(LU, piv, b, x):
         x[i] = v / LU[i, i]
 
 
-@kernel
+@kernel(helper=True)
 def _certain_solve(K, rhs, dx, LU, piv, col, unit):
     """dx = K^-1 rhs when K is certainly far from singular (|K|_F |K^-1|_F <= 1 /
     MECHANISM_RCOND, |K^-1|_F from its columns); False otherwise.  One LU factorisation
