@@ -14,7 +14,16 @@ kernel; every compiled kinematics wraps its own residual in it.  Compile-time ru
 here: a kernel that Python calls (an entry point) is a plain module-level function (a
 closure such as the driver is cached only inside the entry point that calls it), there are
 as few entry points as variants (each one re-optimises everything it calls), and no slice
-assignment in a kernel (its broadcasting checks cost seconds of compilation).  numba's cache
+assignment in a kernel (its broadcasting checks cost seconds of compilation).  Measured on
+the exact kernel (cold cache, 37-42 s of CPU down to about 20): a function that only kernels
+call is a ``kernel(helper=True)``, compiled once per argument types (a called ``@kernel`` is
+compiled again for every distinct constant integer argument); as few compiled layers as
+possible between an entry point and its residual (every separately compiled function links
+all it calls, and LLVM optimises and generates code for all of it again: 1.5-2.5 s a layer);
+``inline`` only for a function that is small or called once (numba copies the inlined IR per
+call site, at a cost that grows faster than its size); and the callers of a helper either all
+helpers or all kernels (numba compiles a helper once per set of its caller's compile flags).
+numba's cache
 checks only the source file of the function it caches; ``kernel`` ties every kernel's cache
 to all the kernel modules (``SOURCES_STAMP``), so that an edit of the driver or the spring
 law recompiles the entry points that call them.
