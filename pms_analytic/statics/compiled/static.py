@@ -145,10 +145,12 @@ def _certain_solve(K, rhs, dx, LU, piv, col, unit):
     return True
 
 
-@kernel(inline=True)
+@kernel(helper=True)
 def _slope(Bq, Bdq, dq_w, t, scale, breakpoints, origins, coefficients):
     """-dq . r(q + t dq) = -dq . w + (B dq) . F(B q + t B dq): the potential energy's slope
-    along dq (``assembly._line_step``), from the deflections B q and their rates B dq."""
+    along dq (``assembly._line_step``), from the deflections B q and their rates B dq.  A
+    helper, not inlined at its two call sites: 1 s less of cold compilation, the same run
+    time."""
     s = -dq_w
     for i in range(Bq.shape[0]):
         f, _, _ = spring(Bq[i] + t * Bdq[i], i, breakpoints, origins, coefficients)
