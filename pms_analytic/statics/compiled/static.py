@@ -34,7 +34,7 @@ DONE = 0  #: the kernel's static step is final
 NUMPY = 1  #: the design is left to the numpy ``static_steps``
 
 
-@kernel
+@kernel(helper=True)
 def _residual(B, q, w, scale, breakpoints, origins, coefficients, e, f, k, r):
     """r = w - B^T F(B q) at q (``assembly.static_residual``), with the deflections e, the
     forces f and the slopes k (scaled) it leaves."""
@@ -96,7 +96,7 @@ def _substitute(LU, piv, b, x):
         x[i] = v / LU[i, i]
 
 
-@kernel
+@kernel(helper=True)
 def _certain_solve(K, rhs, dx, LU, piv, col, unit):
     """dx = K^-1 rhs when K is certainly far from singular (|K|_F |K^-1|_F <= 1 /
     MECHANISM_RCOND, |K^-1|_F from its columns); False otherwise.  One LU factorisation
@@ -145,10 +145,12 @@ def _certain_solve(K, rhs, dx, LU, piv, col, unit):
     return True
 
 
-@kernel(inline=True)
+@kernel(helper=True)
 def _slope(Bq, Bdq, dq_w, t, scale, breakpoints, origins, coefficients):
     """-dq . r(q + t dq) = -dq . w + (B dq) . F(B q + t B dq): the potential energy's slope
-    along dq (``assembly._line_step``), from the deflections B q and their rates B dq."""
+    along dq (``assembly._line_step``), from the deflections B q and their rates B dq.  A
+    helper, not inlined at its two call sites: 1 s less of cold compilation, the same run
+    time."""
     s = -dq_w
     for i in range(Bq.shape[0]):
         f, _, _ = spring(Bq[i] + t * Bdq[i], i, breakpoints, origins, coefficients)
