@@ -27,7 +27,7 @@ FIRST_LOAD_STEP = 0.25
 #: smallest load increment (fraction of the load) before load stepping gives up
 MIN_LOAD_STEP = 1e-3
 #: Newton iterations allowed for one load increment of the load stepping
-STEP_ITERATIONS = 10
+STEP_ITERATIONS = 30
 #: smallest backtracking step (fraction of the Newton step) before the Levenberg-Marquardt
 #: fallback
 MIN_STEP = 2.0**-30
