@@ -11,15 +11,17 @@ saying so, what fails) and solves only the others.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import hashlib
 import json
 import os
 import shutil
+import stat
 import sys
 from pathlib import Path
 from typing import Any
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 
@@ -29,7 +31,7 @@ from pms_analytic.model.options import Options
 from pms.files import atomic_write, clean_stale, open_output, pid_alive
 
 __all__ = ["PARTS_FORMAT", "FREE_OPTIONS", "TableLock", "Parts", "fingerprint", "differences", "open_parts",
-           "assemble_table"]
+           "assemble_table", "TableJoin", "streamed"]
 
 PARTS_FORMAT = "pms-sweep-parts 2"
 
@@ -320,39 +322,107 @@ def open_parts(table: str, want: dict, resume: bool, given_chunk: bool, model_pa
     return parts
 
 
+def streamed(output: str) -> bool:
+    """The table ``output`` can be joined while the sweep runs (``TableJoin``): a regular file
+    or a new one, written to a temporary file renamed at the end; a FIFO or a device is
+    written into only once every chunk is there (``assemble_table``)."""
+    try:
+        return stat.S_ISREG(os.stat(output).st_mode)
+    except FileNotFoundError:
+        return True
+    except OSError:
+        return False
+
+
+class TableJoin:
+    """The join of the chunk files of ``parts`` (a folder) into ``output`` (.parquet or .csv),
+    in design order, one chunk at a time through ``files.open_output`` (a temporary file
+    renamed by ``finish``; a FIFO written into).
+
+    ``add(done)`` appends every chunk that is next in order and in ``done`` (chunks finish in
+    any order), so a sweep can join its chunks while the others are being solved instead of
+    after the last one; ``abort`` drops what was written (the temporary file is removed; the
+    chunk files stay for a resume)."""
+
+    def __init__(self, parts: Path, nchunks: int, output: str, inputs: Sequence[str] = ()):
+        self.parts, self.nchunks, self.output = parts, nchunks, output
+        self.parquet = Path(output).suffix.lower() == ".parquet"
+        self.next = 0  #: the first chunk not yet written
+        self._writer: Any = None
+        self._stack = contextlib.ExitStack()
+        self._fh = self._stack.enter_context(open_output(output, inputs))
+
+    def _named(self, exc: OSError) -> OSError:
+        """A full disk, a closed FIFO: the error names the user's table, not a library's stream."""
+        return OSError(exc.errno, exc.strerror or str(exc).split(". Detail")[0], self.output)
+
+    def add(self, done: Iterable[int]) -> None:
+        """Write the chunks in ``done`` that follow the last one written, in order."""
+        import pyarrow.csv as pacsv
+        import pyarrow.parquet as pq
+
+        from pms.studies.sweep import parquet_options
+
+        done = set(done)
+        try:
+            while self.next < self.nchunks and self.next in done:
+                t = pq.read_table(self.parts / f"{_stem(self.next)}.parquet")
+                if self._writer is None:
+                    if self.parquet:
+                        self._writer = pq.ParquetWriter(self._fh, t.schema, **parquet_options(t.schema))
+                    else:
+                        self._writer = pacsv.CSVWriter(self._fh, t.schema,
+                                                       write_options=pacsv.WriteOptions(quoting_header="none"))
+                self._writer.write_table(t)
+                self.next += 1
+        except OSError as exc:
+            raise self._named(exc) from None
+
+    def finish(self) -> None:
+        """Close the table (every chunk written) and put it in place."""
+        assert self.next == self.nchunks, "every chunk is written before the table is closed"
+        try:
+            if self._writer is not None:
+                w, self._writer = self._writer, None
+                w.close()
+        except OSError as exc:
+            self.abort()
+            raise self._named(exc) from None
+        self._stack.close()
+
+    def abort(self) -> None:
+        """Stop writing and remove the temporary file (nothing is raised)."""
+        if self._writer is not None:
+            try:
+                self._writer.close()
+            except OSError:
+                pass
+            self._writer = None
+        stop = _JoinAborted()
+        try:
+            self._stack.__exit__(_JoinAborted, stop, None)
+        except (_JoinAborted, OSError):
+            pass
+
+
+class _JoinAborted(Exception):
+    """Thrown into the output's context to make it drop the temporary file."""
+
+
 def assemble_table(parts: Path, nchunks: int, output: str, inputs: Sequence[str] = ()) -> None:
     """Join the chunk files, in order, into ``output`` (.parquet or .csv), streaming one chunk
-    at a time, through ``files.open_output`` (a temporary file renamed at the end; a FIFO
-    written into)."""
-    import pyarrow.csv as pacsv
-    import pyarrow.parquet as pq
-
-    from pms.studies.sweep import parquet_options
-
-    parquet = Path(output).suffix.lower() == ".parquet"
-    with open_output(output, inputs) as fh:
-        writer = None
+    at a time (``TableJoin``); a Parquet table of one chunk is that chunk's file, copied."""
+    if Path(output).suffix.lower() == ".parquet" and nchunks == 1:  # copied, not decoded and encoded again
         try:
-            if parquet and nchunks == 1:  # the one chunk's file is the table: copied, not decoded and encoded again
-                with open(parts / f"{_stem(0)}.parquet", "rb") as src:
-                    shutil.copyfileobj(src, fh, 1 << 20)
-                nchunks = 0
-            for i in range(nchunks):
-                t = pq.read_table(parts / f"{_stem(i)}.parquet")
-                if writer is None:
-                    if parquet:
-                        writer = pq.ParquetWriter(fh, t.schema, **parquet_options(t.schema))
-                    else:
-                        writer = pacsv.CSVWriter(fh, t.schema, write_options=pacsv.WriteOptions(quoting_header="none"))
-                writer.write_table(t)
-            if writer is not None:
-                w, writer = writer, None
-                w.close()
-        except OSError as exc:  # a full disk, a closed FIFO: name the user's table, not a library's stream
+            with open_output(output, inputs) as fh, open(parts / f"{_stem(0)}.parquet", "rb") as src:
+                shutil.copyfileobj(src, fh, 1 << 20)
+        except OSError as exc:
             raise OSError(exc.errno, exc.strerror or str(exc).split(". Detail")[0], output) from None
-        finally:
-            if writer is not None:
-                try:
-                    writer.close()
-                except OSError:
-                    pass
+        return
+    join = TableJoin(parts, nchunks, output, inputs)
+    try:
+        join.add(range(nchunks))
+    except BaseException:
+        join.abort()
+        raise
+    join.finish()

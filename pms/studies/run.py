@@ -32,8 +32,8 @@ from pms_analytic.model.requirements import Requirement
 from pms_analytic.model.study import Designs, Study, design_count
 
 from pms.files import check_output, clean_stale, model_inputs
-from pms.studies.parallel import WorkerFault, address_problem, default_workers, run_jobs
-from pms.studies.parts import Parts, TableLock, assemble_table, fingerprint, open_parts
+from pms.studies.parallel import Pool, WorkerFault, address_problem, default_workers
+from pms.studies.parts import Parts, TableJoin, TableLock, assemble_table, fingerprint, open_parts, streamed
 from pms.studies.summary import SAMPLE, Summary, summary_text
 
 if TYPE_CHECKING:
@@ -351,7 +351,7 @@ class _Run:
 
     def go(self, executor: Executor, limit: int | None, keep: bool, progress: bool | None) -> SweepResult:
         """Solve the chunks not done (``parts``: those on disk) and write the table."""
-        from pms.studies.sweep import DESIGN_METRICS, ChunkJob, run_chunk
+        from pms.studies.sweep import DESIGN_METRICS, ChunkJob, run_chunk, warm_up_chunk
 
         D, C, K, parts, source = self.D, self.C, len(self.model.load_cases), self.parts, Designs(self.study)
         nchunks = max(1, math.ceil(D / C)) if D else 0
@@ -391,33 +391,52 @@ class _Run:
         bar = _progress(todo_designs, progress)
         stopped = None
         kept: dict[int, bytes] = {}
-        if workers > 1 and scheduler is None and todo:  # compiled here once, loaded from the cache by the workers
-            from pms_analytic.statics.batch import warm_up
-
-            warm_up(self.model, self.options, self.study.parameters, source.block(0, 1))
+        join = None  # the table joined while the chunks are solved (a sweep of many chunks into a file)
         try:
-            for _, out in run_jobs(run_chunk, jobs(), workers, scheduler):
-                start = out.index * C
-                if parts is not None:
-                    parts.save(out)
-                elif keep:
-                    kept[out.index] = out.table
-                summary.add(start, source.block(start, start + C), np.hstack([out.metrics, out.required]),
-                            out.satisfied, out.design_pass, out.converged, out.rows_not_converged)
-                done.add(out.index)
-                bar.update(len(out.converged))
+            if parts is not None and self.out is not None and limit is None and nchunks > 1 and streamed(self.out):
+                join = TableJoin(parts.dir, nchunks, self.out, self.inputs)
+                join.add(done)  # the chunks of an interrupted run, as far as they go in order
+            with Pool(workers, scheduler) as pool:
+                if workers > 1 and scheduler is None and todo:
+                    # one worker compiles the kernels (or loads them) alone; the others, started after it, load them
+                    # from the disk cache it filled; this process never imports numba (about 150 MB resident)
+                    first = next(jobs())
+                    list(pool.run(warm_up_chunk, [first]))
+                for _, out in pool.run(run_chunk, jobs()):
+                    start = out.index * C
+                    if parts is not None:
+                        parts.save(out)
+                    elif keep:
+                        kept[out.index] = out.table
+                    summary.add(start, source.block(start, start + C), np.hstack([out.metrics, out.required]),
+                                out.satisfied, out.design_pass, out.converged, out.rows_not_converged)
+                    done.add(out.index)
+                    if join is not None:
+                        join.add(done)
+                    bar.update(len(out.converged))
         except KeyboardInterrupt:
+            if join is not None:
+                join.abort()
             bar.close()
             where = f"; the finished chunks are in {parts.dir}: continue with --resume" if parts is not None else ""
             raise SweepInterrupted(f"interrupted after {len(done)} of {nchunks} chunks{where}", len(done), nchunks,
                                    str(parts.dir) if parts is not None else None) from None
         except WorkerFault as exc:
             stopped = str(exc)
+        except BaseException:
+            if join is not None:
+                join.abort()
+            raise
         bar.close()
         finished = stopped is None and len(done) == nchunks
+        if join is not None and not finished:
+            join.abort()
         path = table = None
         if finished and parts is not None and self.out is not None:
-            assemble_table(parts.dir, nchunks, self.out, self.inputs)
+            if join is not None:
+                join.finish()
+            else:
+                assemble_table(parts.dir, nchunks, self.out, self.inputs)
             shutil.rmtree(parts.dir)
             path = self.out
         elif finished and keep:

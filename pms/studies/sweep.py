@@ -26,7 +26,7 @@ import numpy as np
 from pms_analytic.linear.modal_energy import dynamic_modes
 from pms_analytic.model.design import apply_design, has_frequency_dependent
 from pms_analytic.statics.analysis import analyse
-from pms_analytic.statics.batch import DesignResults, solve_designs
+from pms_analytic.statics.batch import DesignResults, solve_designs, warm_up
 from pms_analytic.model.model import Model
 from pms_analytic.linear.modes import COORDINATES
 from pms_analytic.model.options import Options
@@ -38,7 +38,7 @@ from pms.studies.metrics import DESIGN_METRICS, design_metrics
 from pms.studies.summary import summary_notes  # the summary's footnotes, named here as before
 
 __all__ = ["DESIGN_METRICS", "ChunkJob", "ChunkOutput", "case_quantities", "chunk_table", "parquet_bytes", "evaluate",
-           "own_frequency_modes", "run_chunk", "solve_study_designs", "summary_notes"]
+           "own_frequency_modes", "run_chunk", "solve_study_designs", "summary_notes", "warm_up_chunk"]
 
 @dataclass(frozen=True)
 class ChunkJob:
@@ -249,3 +249,11 @@ def run_chunk(job: ChunkJob) -> ChunkOutput:
                              res.damping_ratio)
     return ChunkOutput(job.index, table, hashlib.sha256(table).hexdigest(), metrics, required, satisfied,
                        design_pass, converged, int((~res.converged).sum()))
+
+
+def warm_up_chunk(job: ChunkJob) -> None:
+    """``batch.warm_up`` on the chunk's model, options and first design: run alone on one
+    worker before the other workers start, it compiles the compiled engine's kernels (or loads
+    them from the disk cache), so that the others load them from the cache instead of each
+    compiling them."""
+    warm_up(job.model, job.options, job.parameters, job.values[:1])
