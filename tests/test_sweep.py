@@ -517,3 +517,48 @@ def test_every_case_of_a_large_batch_has_its_own_time_budget(monkeypatch):
     assert all(o.converged for o in outs)
     late = solver.newton(kin, np.zeros((len(cases), asm.n)), deadline=float(next(ticks)) + 3.0)
     assert not any(o.converged for o in late) and "time limit" in late[0].message  # an explicit deadline holds
+
+
+def test_the_table_joined_while_the_chunks_arrive_is_the_table_joined_at_the_end(tmp_path):
+    """parts.TableJoin: chunks that finish out of order are written in design order as soon as
+    the ones before them are there; the file is byte for byte the end-of-run join's, and an
+    aborted join leaves no temporary file behind."""
+    from pms.studies.parts import TableJoin, assemble_table
+
+    study = tmp_path / "s.toml"
+    study.write_text(EVERYTHING.format(n=10, seed=5))
+    part = tmp_path / "p.parquet"
+    rc, _ = run("sweep", PAPER_MODEL, study, "-o", part, "--chunk", 2, "--workers", "1", "--limit", 8)
+    parts = tmp_path / "p.parquet.parts"
+    assert rc == 5 and len(list(parts.glob("chunk-*.parquet"))) == 4  # unfinished: chunks 0..3 kept for a resume
+    for suffix in (".parquet", ".csv"):
+        at_end, streamed = tmp_path / f"end{suffix}", tmp_path / f"streamed{suffix}"
+        assemble_table(parts, 4, str(at_end))
+        join = TableJoin(parts, 4, str(streamed))
+        for arrived in ({2}, {2, 1}, {2, 1, 0}, {0, 1, 2, 3}):
+            join.add(arrived)
+            assert join.next == min(set(range(5)) - arrived)
+        join.finish()
+        assert streamed.read_bytes() == at_end.read_bytes()
+    join = TableJoin(parts, 4, str(tmp_path / "dropped.parquet"))
+    join.add({0, 1})
+    join.abort()
+    assert not list(tmp_path.glob("*dropped*"))
+
+
+def test_a_sweep_on_worker_processes_keeps_numba_out_of_the_main_process(tmp_path):
+    """The compiled kernels are warmed up on a worker, not in the main process (numba and the
+    loaded kernels cost it about 150 MB resident)."""
+    import subprocess
+    import sys
+
+    study = tmp_path / "s.toml"
+    study.write_text(EVERYTHING.format(n=8, seed=2))
+    code = ("import sys; from pms.cli.main import main; rc = main(sys.argv[1:]); "
+            "print('numba imported' if 'numba' in sys.modules else 'no numba'); sys.exit(rc)")
+    done = subprocess.run([sys.executable, "-c", code, "sweep", str(PAPER_MODEL), str(study), "-o",
+                           str(tmp_path / "t.parquet"), "--chunk", "2", "--workers", "2", "--engine", "compiled"],
+                          capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().endswith("no numba")
+    assert (tmp_path / "t.parquet").stat().st_size > 0
