@@ -322,6 +322,21 @@ def _own_deflections(asm: Assembly, e: np.ndarray, j: np.ndarray) -> None:
         e[..., i], j[..., i] = flat_e.reshape(e.shape[:-1]), flat_j.reshape(j.shape[:-1])
 
 
+def _unsolved(names: Sequence[str], shapes: dict, D: int, K: int) -> dict[str, np.ndarray]:
+    """The rows of ``solve_designs`` before any is solved: NaN states, zero iterations and
+    segments, every flag False (the (D, K) shape unless ``shapes`` gives another)."""
+    out = {}
+    for key in names:
+        shape = shapes.get(key, (D, K))
+        if key in ("iterations", "j"):
+            out[key] = np.zeros(shape, dtype=int)
+        elif key in ("X", "max_residual", "e", "F", "M"):
+            out[key] = np.full(shape, np.nan)
+        else:
+            out[key] = np.zeros(shape, dtype=bool)
+    return out
+
+
 def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter], values: np.ndarray,
                   with_modes: bool = False) -> DesignResults:
     """Solve every design (``values`` (D, P) of ``parameters``) for every load case of
@@ -349,14 +364,11 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
     static = (static_steps_compiled if options.engine == "compiled" else static_steps)(asm, geo, eff, model.gravity)
     base = np.array([np.concatenate([c.force, c.moment]) for c in cases]).reshape(K, 6)
     loads_all = (eff.load_scale[:, :, None] * base[None]).reshape(D * K, 6)
-    conv = np.zeros((D, K), dtype=bool)
-    iters = np.zeros((D, K), dtype=int)
-    maxres = np.full((D, K), np.nan)
-    X = np.full((D, K, n), np.nan)
+    names = ("X", "converged", "iterations", "max_residual", "e", "F", "M", "j", "ill_posed", "unstable",
+             "extrapolated", "small_angle_exceeded")
+    shapes = {"X": (D, K, n), "e": (D, K, 6 * nc), "F": (D, K, nc, 3), "M": (D, K, nc, 3), "j": (D, K, 6 * nc)}
+    rows: dict[str, np.ndarray] = {}  # each of ``names`` per (design, case): NaN, 0 or False where not solved
     messages: dict = {}
-    states = [np.full((D, K, 6 * nc), np.nan), np.full((D, K, nc, 3), np.nan), np.full((D, K, nc, 3), np.nan),
-              np.zeros((D, K, 6 * nc), dtype=int)]
-    flags = {f: np.zeros((D, K), dtype=bool) for f in ("ill_posed", "unstable", "extrapolated", "small_angle_exceeded")}
     for singular in (False, True):
         dsg = np.flatnonzero(static.valid & ((static.free > 0) == singular))
         if not dsg.size or not K:
@@ -370,14 +382,17 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
             out = _numpy_rows(asm, geo, static, eff, loads, design, options.kinematics, singular)
         for i, why in out["messages"].items():
             messages[(int(design[i]), int(kk[i]))] = why
-        whole = dsg.size == D  # every design: the rows are every (d, k) in order, copied without an index
-        for target, key in ((X, "X"), (conv, "converged"), (iters, "iterations"), (maxres, "max_residual"),
-                            *zip(states, ("e", "F", "M", "j")), *((flags[f], f) for f in flags)):
-            if whole:
-                target[...] = out[key].reshape(target.shape)
-            else:
-                target[design, kk] = out[key]
-    e, F, M, j = states
+        if dsg.size == D:  # every design: the rows are every (d, k) in order, taken as they are
+            rows = {key: out[key].reshape(shapes.get(key, (D, K))) for key in names}
+            continue
+        if not rows:
+            rows = _unsolved(names, shapes, D, K)
+        for key in names:
+            rows[key][design, kk] = out[key]
+    if not rows:
+        rows = _unsolved(names, shapes, D, K)
+    X, conv, iters, maxres, e, F, M, j = (rows[key] for key in names[:8])
+    flags = {f: rows[f] for f in names[8:]}
     _own_deflections(asm, e, j)
     et, er = e[..., :3 * nc].reshape(D, K, nc, 3), e[..., 3 * nc:].reshape(D, K, nc, 3)
     res = DesignResults(tuple(c.name for c in cases), tuple(asm.names), conv, iters, maxres,
