@@ -5,6 +5,7 @@ imports."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -362,6 +363,13 @@ def test_a_dask_cluster_without_workers_is_said_and_then_stops(tmp_path):
 
 
 @pytest.mark.slow
+def _close_within(cluster, seconds: float) -> None:
+    """Close a LocalCluster, waiting at most ``seconds`` (its shutdown has hung once on a
+    loaded machine; the test's subject is the sweep, not Dask's teardown)."""
+    with contextlib.suppress(TimeoutError):
+        cluster.close(timeout=seconds)
+
+
 def test_a_dask_worker_killed_mid_sweep_and_then_a_stopped_scheduler(tmp_path):
     distributed = pytest.importorskip("distributed")
     study = slow_study(tmp_path, 160)
@@ -369,8 +377,9 @@ def test_a_dask_worker_killed_mid_sweep_and_then_a_stopped_scheduler(tmp_path):
     assert pms("sweep", PAPER_MODEL, study, "-o", ref, *SLOW_ARGS, "--workers", 1,
                "--chunk", 10).returncode == 0
     table = tmp_path / "t.csv"
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None,
-                                  processes=True) as cluster:
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None,
+                                       processes=True)
+    try:
         with distributed.Client(cluster) as client:
             pids = list(client.run(os.getpid).values())
         proc = start("sweep", PAPER_MODEL, study, "-o", table, *SLOW_ARGS, "--chunk", 10,
@@ -384,10 +393,11 @@ def test_a_dask_worker_killed_mid_sweep_and_then_a_stopped_scheduler(tmp_path):
         proc = start("sweep", PAPER_MODEL, study, "-o", table2, *SLOW_ARGS, "--chunk", 10,
                      "--scheduler", cluster.scheduler_address)
         assert wait_for(lambda: done_chunks(table2) >= 1, 90)
-        cluster.scheduler.stop() if hasattr(cluster.scheduler, "stop") else None
-        cluster.close()
         t0 = time.monotonic()
-        _, err = proc.communicate(timeout=90)
+        _close_within(cluster, 60)  # its workers, then its scheduler (Scheduler.stop() alone keeps
+        _, err = proc.communicate(timeout=90)  # the client's comm open: Dask then took 30 s to say so)
+    finally:
+        _close_within(cluster, 60)
     assert time.monotonic() - t0 < 60
     errors = [line for line in err.splitlines() if line.startswith("error:")]
     assert proc.returncode == 5 and len(errors) == 1 and "--resume" in errors[0], err
