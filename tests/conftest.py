@@ -235,8 +235,14 @@ def _xdist_group(item) -> str | None:
 def pytest_collection_modifyitems(config, items):
     """Mark ``slow`` the tests measured slower than SLOW_SECONDS and ``mujoco`` those that
     ran MuJoCo (tests/measured.tsv); a test's own ``pytestmark`` adds to these.  Under
-    pytest-xdist, each test also gets its ``xdist_group`` (``_xdist_group``)."""
+    pytest-xdist, each test also gets its ``xdist_group`` (``_xdist_group``), and the groups
+    run first, the one measured longest first (xdist hands out work in this order): the full
+    ``pms validate`` then starts at once on one worker while the other runs the rest, instead
+    of last, beside an idle worker; and the kernels that worker compiles meanwhile are in the
+    cache when the first one gets to tests that use them."""
     measured = _measured()
+    group_cpu: Counter[str] = Counter()
+    groups = {}
     for item in items:
         cpu, mj = measured.get(item.nodeid, (0.0, False))
         if cpu > SLOW_SECONDS:
@@ -246,6 +252,9 @@ def pytest_collection_modifyitems(config, items):
         group = _xdist_group(item)
         if group is not None:
             item.add_marker(pytest.mark.xdist_group(group))
+            group_cpu[group] += cpu
+        groups[item.nodeid] = group
+    items.sort(key=lambda item: (groups[item.nodeid] is None, -group_cpu[groups[item.nodeid] or ""]))
 
 
 class _Measure:
