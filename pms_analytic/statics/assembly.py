@@ -123,8 +123,10 @@ def assemble(model: Model, strut: str = "generic", rotational: str = "all") -> A
     A = np.array([c.mount.orientation for c in conns]).reshape(nc, 3, 3)
     ba = np.array([c.body_a for c in conns], dtype=int)
     bb = np.array([c.body_b for c in conns], dtype=int)
-    arm_a = np.array([c.position - origins[c.body_a] for c in conns]).reshape(nc, 3)
-    arm_b = np.array([c.position - (origins[c.body_b] if c.body_b != GROUND else 0.0) for c in conns]).reshape(nc, 3)
+    # the mount point relative to each side's reference: its CG, or the world origin for the
+    # ground (on either side: ``origins[GROUND]`` would be the last body's)
+    arm_a, arm_b = (np.array([c.position - (origins[body] if body != GROUND else 0.0)
+                              for c, body in zip(conns, bodies)]).reshape(nc, 3) for bodies in (ba, bb))
     Ga, Gb, Bt, Br = (m[0] for m in deflection_maps(A[None], arm_a[None], arm_b[None], ba, bb, n))
     springs = CurveSet([k for c in conns for k in c.mount.laws[:3]] + [k for c in conns for k in c.mount.laws[3:]])
     Bflat = np.concatenate([Bt.reshape(3 * nc, n), Br.reshape(3 * nc, n)])
