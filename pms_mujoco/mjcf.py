@@ -194,6 +194,10 @@ def _xml(model: Model, strut: str, rotational: str, lay: _Layout, strut_mass: fl
     """The MJCF text; ``preload`` None: the draft (no ``<custom>`` data); ``native``: the
     native springs (``native_tendons``) to write, None: none; ``time_domain``: with the
     fluid bodies and the laws' custom data (``_time_domain_bodies``)."""
+    for c in lay.conns:  # the callback and its sites take the ground on side B only (the default)
+        if c.body_a == GROUND:
+            raise ModelError(f"{model.source or model.name}: mount '{c.name}': between = [\"ground\", ...]: the MuJoCo "
+                             "model takes the ground on side B only: swap the sides and mirror the curves")
     tendons = native[0] if native is not None else []
     g = model.gravity
     pos = [c.position for c in lay.conns]

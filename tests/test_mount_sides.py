@@ -22,7 +22,7 @@ from pms_analytic.model.options import Options
 from pms_analytic.model.reader import parse_model
 from pms_analytic.statics.analysis import analyse
 from pms_analytic.statics.assembly import assemble
-from tests.conftest import PAPER_MODEL
+from tests.conftest import PAPER_MODEL, run_pms
 
 AS_IS = PAPER_MODEL.read_text(encoding="utf-8")
 W = "translational.w = { stiffness = [800, 300, 60, 300, 800], tuning = [-14, -9, 2, 5] }"
@@ -80,3 +80,14 @@ def test_the_dead_weight_is_the_exact_kinematics_equilibrium_too():
     res = analyse(zero, options=Options(kinematics="exact"))
     assert res.cases[0].converged and res.cases[0].iterations == 0
     assert max(abs(v) for v in res.cases[0].cg_translation_mm) <= 1e-9
+
+
+def test_the_mujoco_model_refuses_the_ground_on_side_a_in_one_line(tmp_path):
+    """The MuJoCo side (its sites and mount callback) takes the ground on side B only: one
+    line naming the file and the mount, exit status 2, no file written."""
+    path = tmp_path / "reversed.toml"
+    path.write_text(REVERSED, encoding="utf-8")
+    rc, out, err = run_pms("mjcf", path, "-o", tmp_path / "m.xml")
+    assert rc == 2 and out == "" and not (tmp_path / "m.xml").exists()
+    assert err == (f"error: {path}: mount 'engine': between = [\"ground\", ...]: the MuJoCo model takes the ground "
+                   "on side B only: swap the sides and mirror the curves\n")
