@@ -152,6 +152,19 @@ def five_range_twin(model):
     return replace(model, mounts=mounts)
 
 
+def alternately(once, first, second, repeat: int) -> tuple[list, list]:
+    """``once`` of ``first`` and of ``second`` taken in turns ``repeat`` times, after one
+    untimed run of each (imports, caches): the two lists of what it returned, so that a load
+    change on the machine falls on both alike."""
+    once(first)
+    once(second)
+    a, b = [], []
+    for _ in range(repeat):
+        a.append(once(first))
+        b.append(once(second))
+    return a, b
+
+
 def sweep_net(model_path: Path, study_path: Path, tiny_path: Path, engine: str, out: Path,
               repeat: int, kinematics: str = "paper") -> tuple[float, float, float, float]:
     """``pms sweep`` with one worker of the study and of a 2-design one (the process start-up,
@@ -174,12 +187,7 @@ def sweep_net(model_path: Path, study_path: Path, tiny_path: Path, engine: str, 
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         return wall, after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
 
-    once(study_path)
-    once(tiny_path)
-    big, tiny = [], []
-    for _ in range(repeat):
-        big.append(once(study_path))
-        tiny.append(once(tiny_path))
+    big, tiny = alternately(once, study_path, tiny_path, repeat)
     return (float(np.median([w for w, _ in big])), float(np.median([w for w, _ in tiny])),
             min(c for _, c in big), min(c for _, c in tiny))
 
@@ -216,12 +224,7 @@ def warm_sweep(big: Path, tiny: Path, rows: int, engine: str, out: Path, repeat:
         run_sweep(MODEL, study, opts, executor=1, out=out)
         return time.process_time() - c0
 
-    once(tiny)
-    once(big)
-    a, b = [], []
-    for _ in range(repeat):
-        a.append(once(big))
-        b.append(once(tiny))
+    a, b = alternately(once, big, tiny, repeat)
     return (min(a) - min(b)) / rows
 
 
