@@ -123,10 +123,8 @@ def assemble(model: Model, strut: str = "generic", rotational: str = "all") -> A
     A = np.array([c.mount.orientation for c in conns]).reshape(nc, 3, 3)
     ba = np.array([c.body_a for c in conns], dtype=int)
     bb = np.array([c.body_b for c in conns], dtype=int)
-    # the mount point relative to each side's reference: its CG, or the world origin for the
-    # ground (on either side: ``origins[GROUND]`` would be the last body's)
-    arm_a, arm_b = (np.array([c.position - (origins[body] if body != GROUND else 0.0)
-                              for c, body in zip(conns, bodies)]).reshape(nc, 3) for bodies in (ba, bb))
+    positions = np.array([c.position for c in conns]).reshape(1, nc, 3)
+    arm_a, arm_b = (arm[0] for arm in mount_arms(positions, origins[None], ba, bb))
     Ga, Gb, Bt, Br = (m[0] for m in deflection_maps(A[None], arm_a[None], arm_b[None], ba, bb, n))
     springs = CurveSet([k for c in conns for k in c.mount.laws[:3]] + [k for c in conns for k in c.mount.laws[3:]])
     Bflat = np.concatenate([Bt.reshape(3 * nc, n), Br.reshape(3 * nc, n)])
@@ -267,6 +265,17 @@ class Geometry:
     Gb: np.ndarray
 
 
+def mount_arms(positions: np.ndarray, origins: np.ndarray, body_a: np.ndarray,
+               body_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The mount points (G, nc, 3) relative to side A's and side B's reference (G, nc, 3)
+    each, m: a body's origin (``origins`` (G, nb, 3)), or the PCS origin for the ground, on
+    either side."""
+    G, nb = origins.shape[:2]
+    pad = np.concatenate([origins, np.zeros((G, 1, 3))], axis=1)  # the ground: the PCS origin
+    return (positions - pad[:, np.where(body_a == GROUND, nb, body_a)],
+            positions - pad[:, np.where(body_b == GROUND, nb, body_b)])
+
+
 def geometry(asm: Assembly, eff: Effects) -> Geometry:
     """The stacked geometry of the designs of ``eff`` (one shared geometry, the assembly's,
     when no design moves or turns a mount or the CG)."""
@@ -286,9 +295,7 @@ def geometry(asm: Assembly, eff: Effects) -> Geometry:
         m1 = int(np.flatnonzero(asm.body_b == j)[0])  # a strut's centre: the midpoint of its two mounts
         m2 = int(np.flatnonzero(asm.body_a == j)[0])
         origins[:, j] += 0.5 * (eff.position[:, m1] + eff.position[:, m2]) - eff.cg
-    pad = np.concatenate([origins, np.zeros((G, 1, 3))], axis=1)  # the ground: the PCS origin
-    arm_a = pos - pad[:, np.where(asm.body_a == GROUND, nb, asm.body_a)]
-    arm_b = pos - pad[:, np.where(asm.body_b == GROUND, nb, asm.body_b)]
+    arm_a, arm_b = mount_arms(pos, origins, asm.body_a, asm.body_b)
     Ga, Gb, Bt, Br = deflection_maps(A, arm_a, arm_b, asm.body_a, asm.body_b, n)
     B = np.concatenate([Bt.reshape(G, 3 * nc, n), Br.reshape(G, 3 * nc, n)], axis=1)
     return Geometry(A, arm_a, arm_b, origins, Bt, Br, B, Ga, Gb)
