@@ -5,6 +5,7 @@ relapses and the backtracking runs, and the same stop where the residual cannot 
 import numpy as np
 
 from pms_analytic.statics.compiled import driver as compiled
+from pms_analytic.model.tolerances import NEWTON_STALL
 from pms_analytic.statics.newton import newton
 
 
@@ -25,7 +26,36 @@ _newton = compiled.newton_driver(_arctan)
 
 @compiled.kernel
 def _solve(a, x, max_iterations):
-    return _newton((a,), x, compiled.workspace(x.shape[0]), max_iterations)
+    return _newton((a,), x, compiled.workspace(x.shape[0]), max_iterations, 0)
+
+
+@compiled.kernel
+def _cubic(problem, x, r, J, jacobian):
+    (c,) = problem
+    r[0] = x[0] ** 3 - 2.0 * x[0] + c[0]
+    if jacobian:
+        J[0, 0] = 3.0 * x[0] ** 2 - 2.0
+
+
+_newton_cubic = compiled.newton_driver(_cubic)
+
+
+@compiled.kernel
+def _solve_cubic(c, x, max_iterations, stall):
+    return _newton_cubic((c,), x, compiled.workspace(1), max_iterations, stall)
+
+
+class _Cubic:
+    """x^3 - 2 x + c = 0 for solver.newton."""
+
+    analytic_jacobian = True
+
+    def __init__(self, c):
+        self.c = c
+
+    def residual(self, x, rows, segments=None, jacobian=True):
+        r = x**3 - 2.0 * x + self.c[rows][:, None]
+        return r, (3.0 * x**2 - 2.0)[:, :, None] if jacobian else None
 
 
 class _Arctan:
@@ -56,6 +86,21 @@ def test_driver_takes_the_steps_of_solver_newton():
         assert iterations == o.iterations
         assert np.max(np.abs(x - o.x)) < 1e-12 and worst == o.max_residual
     assert max(o.iterations for o in ref) > 6  # the hard rows went through the relapse
+
+
+def test_driver_stops_where_the_residual_stalls_as_solver_newton_does():
+    # x^3 - 2x + 2 from 0: full Newton steps cycle 0, 1, 0, 1 (the watchdog relapses), then
+    # backtracking creeps towards the merit's local minimum at sqrt(2/3) (|r| = 0.91, no
+    # root there): stopped once |r| has not halved in NEWTON_STALL iterations
+    c = np.array([2.0, 0.5])
+    ref = newton(_Cubic(c), np.zeros((2, 1)), stall=NEWTON_STALL)
+    assert not ref[0].converged and ref[0].message.startswith("stalled") and ref[1].converged
+    assert ref[0].iterations < 50 and abs(ref[0].x[0] - (2 / 3) ** 0.5) < 0.1
+    for i, o in enumerate(ref):
+        x = np.zeros(1)
+        status, iterations, worst = _solve_cubic(c[i:i + 1], x, 50, NEWTON_STALL)
+        assert status == (compiled.CONVERGED if o.converged else compiled.NOT_CONVERGED)
+        assert iterations == o.iterations and x[0] == o.x[0] and worst == o.max_residual
 
 
 def test_driver_stops_on_the_iteration_limit():

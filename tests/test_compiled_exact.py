@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 
+from pms_analytic.statics.analysis import analyse
 from pms_analytic.statics.batch import solve_designs
 from pms_analytic.model.model import LoadCase
 from pms_analytic.model.options import Options
@@ -102,7 +103,9 @@ def test_compiled_load_stepping_equals_numpy(paper_model):
     model = replace(paper_model, load_cases=cases)
     a, b = _both(model, [], np.zeros((1, 0)))
     _assert_equal(a, b)
-    assert a.converged.all() and (a.iterations > 50).all()  # every case went through load stepping
+    assert a.converged.all()
+    solved = analyse(model, options=Options(kinematics="exact"))  # every case went through load stepping
+    assert all(solved.case(c.name).strategy.startswith("load stepping") for c in cases)
 
 
 #: a load on the paper model whose full-load Newton fails without needing a
@@ -112,8 +115,9 @@ KERNEL_STEPPED = ([4068.890513167064, -7062.869615511076, 1674.117873893924],
 
 
 def test_the_kernel_steps_the_loads_itself(paper_model):
-    """A case finished by load stepping inside the kernel (not handed to numpy), with the
-    numpy engine's answer; the cases whose Newton needs Levenberg-Marquardt are handed back."""
+    """Cases finished by load stepping inside the kernel (not handed to numpy), with the
+    numpy engine's answers and iteration counts; a case whose Newton needs
+    Levenberg-Marquardt is handed back (h3 of HARD_LOADS: its full-load Newton needs one)."""
     from pms_analytic.statics.compiled import exact as compiled_exact
     from pms_analytic.statics.assembly import assemble
     from pms_analytic.statics.batch import geometry, static_steps
@@ -126,11 +130,12 @@ def test_the_kernel_steps_the_loads_itself(paper_model):
     static = static_steps(asm, geo, eff, paper_model.gravity)
     loads = np.array([np.concatenate([c.force, c.moment]) for c in cases])
     out = compiled_exact.solve_batch(asm, geo, static, eff, loads, np.zeros(len(cases), dtype=int))
-    assert out["fallback"].tolist() == [True] * len(HARD_LOADS) + [False]
-    assert out["increments"][-1] >= 2 and out["converged"][-1]
-    a, b = _both(replace(paper_model, load_cases=tuple(cases[-1:])), [], np.zeros((1, 0)))
+    stepped = ~out["fallback"]
+    assert stepped[-1] and not stepped.all()  # both: stepped in the kernel, and handed back
+    assert (out["increments"][stepped] >= 2).all() and out["converged"][stepped].all()
+    a, b = _both(replace(paper_model, load_cases=tuple(cases)), [], np.zeros((1, 0)))
     _assert_equal(a, b)
-    assert a.iterations[0, 0] == out["iterations"][-1]
+    assert a.iterations[0, stepped].tolist() == out["iterations"][stepped].tolist()
 
 
 @settings(max_examples=12, deadline=None, derandomize=True,

@@ -18,7 +18,7 @@ import numpy as np
 
 from pms_analytic.model import tolerances as tol
 from pms_analytic.model.tolerances import (ARMIJO, FD_STEP, FIRST_LOAD_STEP, LSTSQ_RCOND, MIN_LOAD_STEP, MIN_STEP,
-                                           STEP_ITERATIONS, WATCHDOG)
+                                           NEWTON_STALL, STEP_ITERATIONS, WATCHDOG)
 from pms_analytic.statics.paper import Kinematics
 from pms_analytic.model.rotations import principal_rotation_vector
 
@@ -139,14 +139,18 @@ def _levenberg_marquardt(kin, x, row, r, J, segments):
 
 def newton(kin: Kinematics, x0: np.ndarray, rows: np.ndarray | None = None, *,
            segments: np.ndarray | None = None, singular: bool = False,
-           max_iterations: int = tol.MAX_NEWTON_ITERATIONS, deadline: float | None = None) -> list[Outcome]:
+           max_iterations: int = tol.MAX_NEWTON_ITERATIONS, deadline: float | None = None,
+           stall: int | None = None) -> list[Outcome]:
     """Globalized Newton on a batch x0 (B, n).
 
     Globalization by a watchdog (Chamberlain, Powell et al. 1982): full Newton steps are taken
     while the merit 0.5 |r|^2 reaches a new low at least every ``WATCHDOG`` steps (a full step
     on a piecewise-linear curve often raises the residual once, then lands); a case that stops
     making progress goes back to its best point and continues with Armijo backtracking, and
-    where backtracking finds no decrease, with a Levenberg-Marquardt step.
+    where backtracking finds no decrease, with a Levenberg-Marquardt step.  A case whose
+    residual |r| has not halved over ``NEWTON_STALL`` iterations stops there (full steps that
+    cycle through the same kinks, backtracking that creeps along one): not converged, for
+    the load stepping to take.
 
     ``rows`` names the load case of each row (default 0..B-1); ``segments`` (B, 6 nc) holds
     every spring on a fixed segment (a fixed-range system); ``singular`` asks for
@@ -170,6 +174,7 @@ def newton(kin: Kinematics, x0: np.ndarray, rows: np.ndarray | None = None, *,
     since_best = np.zeros(B, dtype=int)
     careful = np.zeros(B, dtype=bool)  # True once a case has left the watchdog's full steps
     iterations = np.zeros(B, dtype=int)
+    recent = np.full((stall or 1, B), np.inf)  # each case's merit of the last ``stall`` iterations, a ring
     done = np.zeros(B, dtype=bool)
     converged = np.zeros(B, dtype=bool)
     messages = [""] * B
@@ -200,8 +205,13 @@ def newton(kin: Kinematics, x0: np.ndarray, rows: np.ndarray | None = None, *,
         if per_case and n_active:
             spent += (now - clock) / n_active
         clock = now
+        if stall:  # |r| not halved in ``stall`` iterations
+            stalled = ~done & (phi > 0.25 * recent[it % stall])
+            recent[it % stall] = phi
         if it == max_iterations:
             stop(np.flatnonzero(~done), it, f"no convergence in {max_iterations} iterations")
+        elif stall and stalled.any():
+            stop(np.flatnonzero(stalled), it, f"stalled: |r| did not halve in {stall} iterations")
         elif per_case:
             if spent > tol.MAX_SOLVE_SECONDS:
                 stop(np.flatnonzero(~done), it, f"time limit of {tol.MAX_SOLVE_SECONDS:g} s reached")
@@ -304,7 +314,9 @@ def load_stepping_rows(kin: Kinematics, x0: np.ndarray, rows: np.ndarray, *, sin
                        deadline: float | None = None) -> list[Outcome]:
     """Continuation in the load factor for several cases at once (x0 (B, n): each case's
     equilibrium at no load, ``rows`` (B,) its row in ``kin``): the load is applied in
-    increments, each solved by Newton from the previous equilibrium; an increment that fails
+    increments, each solved by Newton from the secant predictor (the line through the last
+    two equilibria, the first increment from x0, extended to the increment's load factor:
+    where the path bends at a kink it still starts nearer than the last equilibrium); an increment that fails
     is halved (the increment tried: the last one is cut to reach the full load), one that
     converges lets the next one double.  A case stops when its full load
     converges, its increment falls below ``MIN_LOAD_STEP`` or its time runs out.
@@ -320,6 +332,7 @@ def load_stepping_rows(kin: Kinematics, x0: np.ndarray, rows: np.ndarray, *, sin
     scale = kin.ext.scale
     full = scale[rows].copy()
     lam = np.zeros(B)
+    x_prev, lam_prev = x.copy(), np.zeros(B)
     step = np.full(B, FIRST_LOAD_STEP)
     total = np.zeros(B, dtype=int)
     steps = np.zeros(B, dtype=int)
@@ -343,7 +356,11 @@ def load_stepping_rows(kin: Kinematics, x0: np.ndarray, rows: np.ndarray, *, sin
             # no round outlasts the case with the most time left (its share of the round)
             until = clock + float(np.max(tol.MAX_SOLVE_SECONDS - spent[active])) * active.size if per_case \
                 else deadline
-            res = newton(kin, x[active], rows[active], singular=singular, max_iterations=STEP_ITERATIONS,
+            # the secant predictor: the path through the last two equilibria extended to the target
+            gone = lam[active] - lam_prev[active]
+            w = np.where(gone > 0, (target - lam[active]) / np.where(gone > 0, gone, 1.0), 0.0)
+            start = x[active] + w[:, None] * (x[active] - x_prev[active])
+            res = newton(kin, start, rows[active], singular=singular, max_iterations=STEP_ITERATIONS,
                          deadline=until)
             spent[active] += (time.perf_counter() - clock) / active.size
             for a, i in enumerate(active):
@@ -351,6 +368,7 @@ def load_stepping_rows(kin: Kinematics, x0: np.ndarray, rows: np.ndarray, *, sin
                 total[i] += o.iterations
                 last_message[i], last_residual[i] = o.message, o.max_residual
                 if o.converged:
+                    x_prev[i], lam_prev[i] = x[i], lam[i]
                     lam[i], x[i], steps[i] = target[a], o.x, steps[i] + 1
                     step[i] *= 2.0
                     if lam[i] >= 1.0:
@@ -392,7 +410,7 @@ def solve_step(kin: Kinematics, x0: np.ndarray, method: str = "newton", *, singu
     paper's procedure, case by case, with no fallback (it reports its failures)."""
     x0 = np.array(x0, dtype=float, ndmin=2)
     if method == "newton":
-        outs = newton(kin, x0, singular=singular)
+        outs = newton(kin, x0, singular=singular, stall=NEWTON_STALL)
         for o in outs:
             o.strategy = "newton"
         hard = np.array([i for i, o in enumerate(outs) if not o.converged], dtype=int)

@@ -44,7 +44,7 @@ from numba import njit
 from numba.core import event
 from numba.extending import register_jitable
 
-from pms_analytic.model.tolerances import ARMIJO, MIN_STEP, RESIDUAL_TOL, STABILITY_TOL, WATCHDOG
+from pms_analytic.model.tolerances import ARMIJO, MIN_STEP, NEWTON_STALL, RESIDUAL_TOL, STABILITY_TOL, WATCHDOG
 
 __all__ = ["CONVERGED", "FIRST_RUN", "NEEDS_LM", "NEEDS_MIN_NORM", "NOT_CONVERGED", "first_run", "interrupt_held", "kernel", "lu_solve",
            "newton_driver", "spring", "stable", "workspace"]
@@ -301,10 +301,11 @@ NEEDS_LM = 3  #: backtracking found no decrease: the numpy path's Levenberg-Marq
 @kernel(inline=True)
 def workspace(n: int) -> tuple:
     """The scratch arrays of one ``newton`` call for n unknowns, allocated once per chunk:
-    (r, J, LU, dx, best_x, xt, rt, Jt).  After ``newton`` returns, r (n,) and J (n, n) hold
-    the residual and Jacobian at the final x."""
+    (r, J, LU, dx, best_x, xt, rt, Jt, recent: the merits of the last ``stall`` iterations,
+    at most NEWTON_STALL).  After ``newton`` returns, r (n,) and J (n, n) hold the residual and
+    Jacobian at the final x."""
     return (np.empty(n), np.empty((n, n)), np.empty((n, n)), np.empty(n), np.empty(n), np.empty(n),
-            np.empty(n), np.empty((n, n)))
+            np.empty(n), np.empty((n, n)), np.empty(NEWTON_STALL))
 
 
 @kernel(inline=True)
@@ -349,8 +350,8 @@ def newton_driver(evaluate, inline: bool = True):
     ``evaluate(problem, x, r, J, jacobian)`` is a ``@kernel`` that writes the residual (n,)
     at x into r and, when ``jacobian``, its Jacobian dr/dx (n, n) into J; ``problem`` is
     whatever it needs (a tuple of arrays and numbers, passed through untouched).  The
-    returned kernel ``newton(problem, x, work, max_iterations) -> (status, iterations,
-    worst)`` starts from x (n,) and leaves the final state in x, its residual and Jacobian
+    returned kernel ``newton(problem, x, work, max_iterations, stall) -> (status,
+    iterations, worst)`` starts from x (n,) and leaves the final state in x, its residual and Jacobian
     in ``work`` (``workspace(n)``).
 
     The same steps as ``solver.newton``: full Newton steps while the merit 0.5 |r|^2
@@ -358,7 +359,8 @@ def newton_driver(evaluate, inline: bool = True):
     Armijo backtracking (sufficient decrease ARMIJO) down to a step of MIN_STEP; the stop
     rules (a converged row: max |r| < RESIDUAL_TOL, checked at the top of each iteration on
     the residual of the current x, so the answer is judged on its own final state with every
-    spring on the segment its deflection is on; the iteration limit; a non-finite residual
+    spring on the segment its deflection is on; the iteration limit; with ``stall`` > 0
+    (at most NEWTON_STALL), |r| not halved over ``stall`` iterations; a non-finite residual
     after the relapse).  What the numpy path does beyond that (the minimum-norm step of a
     singular Jacobian, Levenberg-Marquardt, load stepping) ends the row with status
     NEEDS_MIN_NORM, NEEDS_LM or NOT_CONVERGED for the caller to hand that row to
@@ -376,9 +378,11 @@ def newton_driver(evaluate, inline: bool = True):
     """
 
     @kernel(inline=inline, helper=not inline)
-    def newton(problem, x, work, max_iterations):
-        r, J, LU, dx, best_x, xt, rt, Jt = work
+    def newton(problem, x, work, max_iterations, stall):
+        r, J, LU, dx, best_x, xt, rt, Jt, recent = work
         n = x.shape[0]
+        for k in range(NEWTON_STALL):
+            recent[k] = math.inf
         evaluate(problem, x, r, J, True)
         phi = half_square(r)
         best_phi = phi
@@ -391,7 +395,11 @@ def newton_driver(evaluate, inline: bool = True):
                 return CONVERGED, it, worst
             if careful and not math.isfinite(worst):
                 return NOT_CONVERGED, it, worst
-            if it == max_iterations:
+            stalled = False
+            if stall > 0:  # |r| not halved in ``stall`` iterations
+                stalled = phi > 0.25 * recent[it % stall]
+                recent[it % stall] = phi
+            if it == max_iterations or stalled:
                 return NOT_CONVERGED, it, worst
             if phi < best_phi:  # the watchdog: a new low resets the count
                 best_phi = phi

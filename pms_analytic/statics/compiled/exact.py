@@ -7,7 +7,7 @@ solve around it (section 5.5): per row, the residual and its analytic Jacobian
 its inverse), the globalized Newton of ``solver.newton`` (``compiled.newton_driver``),
 load stepping where Newton fails at the full load (``solver.load_stepping_rows``: first
 increment FIRST_LOAD_STEP, halved on a failure, doubled after a success, STEP_ITERATIONS
-Newton iterations per increment), the final residual check on the final state, the mount
+Newton iterations per increment from the secant predictor), the final residual check on the final state, the mount
 states, the stability test on the tangent stiffness with the rotation map of
 ``batch.stiffness_at`` (``compiled.stable``: ``modes.is_stable``'s test) and the
 extrapolation flag.
@@ -31,8 +31,8 @@ import numpy as np
 from pms_analytic.statics.compiled import driver as compiled
 from pms_analytic.statics.compiled.driver import CONVERGED, NOT_CONVERGED, kernel, spring
 from pms_analytic.model.rotations import principal_rotation_vector
-from pms_analytic.model.tolerances import (FIRST_LOAD_STEP, MAX_NEWTON_ITERATIONS, MIN_LOAD_STEP, RESIDUAL_TOL, SMALL_ANGLE,
-                                           STEP_ITERATIONS)
+from pms_analytic.model.tolerances import (FIRST_LOAD_STEP, MAX_NEWTON_ITERATIONS, MIN_LOAD_STEP, NEWTON_STALL, RESIDUAL_TOL,
+                                           SMALL_ANGLE, STEP_ITERATIONS)
 
 __all__ = ["NEWTON", "LOAD_STEPPING", "FALLBACK"]
 
@@ -329,7 +329,7 @@ def _unstable(x, J, K, S, Ti):
 
 
 @kernel(inline=True)
-def _solve_row(problem, base, load, x, xt, work, K, S, Ti):
+def _solve_row(problem, base, load, x, xt, xp, work, K, S, Ti):
     """One row: Newton at the full load, else load stepping; then the check, states and
     stability.  Returns (status, iterations, increments, max_residual, unstable)."""
     ext = problem[8]
@@ -337,25 +337,31 @@ def _solve_row(problem, base, load, x, xt, work, K, S, Ti):
     _loads(base, load, 1.0, ext)
     for i in range(n):
         x[i] = 0.0
-    status, iterations, worst = _newton(problem, x, work, MAX_NEWTON_ITERATIONS)
+    status, iterations, worst = _newton(problem, x, work, MAX_NEWTON_ITERATIONS, NEWTON_STALL)
     how = NEWTON
     increments = 0
     if status == NOT_CONVERGED:  # load stepping from the static equilibrium (x = 0)
         how = LOAD_STEPPING
         lam = 0.0
+        lam_prev = 0.0
         step = FIRST_LOAD_STEP
         for i in range(n):
             x[i] = 0.0
+            xp[i] = 0.0
         while lam < 1.0:
             target = min(1.0, lam + step)
             _loads(base, load, 1.0 * target, ext)
+            gone = lam - lam_prev  # the secant predictor (as newton.load_stepping_rows)
+            w = (target - lam) / gone if gone > 0 else 0.0
             for i in range(n):
-                xt[i] = x[i]
-            st, its, worst = _newton(problem, xt, work, STEP_ITERATIONS)
+                xt[i] = x[i] + w * (x[i] - xp[i])
+            st, its, worst = _newton(problem, xt, work, STEP_ITERATIONS, 0)
             iterations += its
             if st == CONVERGED:
+                lam_prev = lam
                 lam = target
                 for i in range(n):
+                    xp[i] = x[i]
                     x[i] = xt[i]
                 increments += 1
                 step *= 2.0
@@ -370,7 +376,7 @@ def _solve_row(problem, base, load, x, xt, work, K, S, Ti):
         return FALLBACK, iterations, 0, worst, False
     # the final state, every spring on its own segment: no iteration, one evaluation (r, J)
     # and max |r| (evaluate is called only inside _newton: compiled once)
-    _, _, worst = _newton(problem, x, work, 0)
+    _, _, worst = _newton(problem, x, work, 0, 0)
     if not worst < RESIDUAL_TOL:
         return FALLBACK, iterations, increments, worst, False
     return how, iterations, increments, worst, _unstable(x, work[1], K, S, Ti)
@@ -403,6 +409,7 @@ def solve_chunk(ia, ib, A, arm_a, arm_b, origins, gidx, e0, scale, weight, loads
     e = np.empty(6 * nc)
     seg = np.empty(6 * nc, dtype=np.int64)
     xt = np.empty(n)
+    xp = np.empty(n)
     K = np.empty((n, n))
     S = np.empty((n, n))
     work = compiled.workspace(n)
@@ -416,7 +423,7 @@ def solve_chunk(ia, ib, A, arm_a, arm_b, origins, gidx, e0, scale, weight, loads
         problem = (ia, ib, A[g], arm_a[g], arm_b[g], origins[g], e0[d], scale[d], ext, bp, lo, co, W, V, Rb, Jl,
                    e, seg, Fw, Mw)
         x = X[row]
-        how, its, incs, worst, bad = _solve_row(problem, base, load, x, xt, work, K, S, Ti)
+        how, its, incs, worst, bad = _solve_row(problem, base, load, x, xt, xp, work, K, S, Ti)
         status[row] = how
         iterations[row] = its
         increments[row] = incs

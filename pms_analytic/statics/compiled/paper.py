@@ -24,7 +24,7 @@ from numba import prange
 
 from pms_analytic.statics.compiled import driver as compiled
 from pms_analytic.statics.compiled.driver import CONVERGED, kernel, newton_driver, spring
-from pms_analytic.model.tolerances import MAX_NEWTON_ITERATIONS, SMALL_ANGLE_LIMIT_DEG
+from pms_analytic.model.tolerances import MAX_NEWTON_ITERATIONS, NEWTON_STALL, SMALL_ANGLE_LIMIT_DEG
 from pms_analytic.model.units import DEG
 
 
@@ -310,7 +310,7 @@ def solve_rows(r0, r1, nb, nc, ia, ib, A, arm_a, arm_b, geometry_of, moving, e0,
         x = X[row]
         for i in range(n):
             x[i] = 0.0
-        st, it, worst = _newton(problem, x, work, MAX_NEWTON_ITERATIONS)
+        st, it, worst = _newton(problem, x, work, MAX_NEWTON_ITERATIONS, NEWTON_STALL)
         status[row] = st
         iterations[row] = it
         max_residual[row] = worst
