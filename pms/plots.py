@@ -31,9 +31,14 @@ def _pyplot():
     return plt
 
 
-def _png(fig) -> bytes:
+def _png(fig, crop: bool = False) -> bytes:
+    """The figure as PNG bytes, as laid out (``tight_layout`` fits it to the figure): one
+    draw; or with ``crop`` cut to what is drawn (``bbox_inches="tight"``: a whole extra draw,
+    for a figure that is not laid out)."""
+    if not crop:  # ``tight_layout`` leaves a placeholder engine, for which savefig draws once more
+        fig.set_layout_engine(None)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None}, bbox_inches="tight")
+    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None}, bbox_inches="tight" if crop else None)
     _pyplot().close(fig)
     return buf.getvalue()
 
@@ -108,10 +113,20 @@ def mount_curves(conns: Sequence[Connection], static: np.ndarray, points: dict[s
     for ax in axes.flat:  # every label once, whichever panel has it
         for h, lab in zip(*ax.get_legend_handles_labels()):
             legend.setdefault(lab, h)
+    # the title, then the legend above the panels, inside the figure; margins in inches (a
+    # tight_layout of the many panels would cost two more passes over every tick label)
+    width, height = fig.get_figwidth(), fig.get_figheight()
+    title_in, legend_in = 0.35, 0.1 + 0.22 * -(-len(legend) // 8)
+    fig.suptitle(title, y=1.0 - 0.08 / height, va="top")
     fig.legend(list(legend.values()), list(legend), loc="upper center", ncol=min(len(legend), 8),
-               bbox_to_anchor=(0.5, 1.0))
-    fig.suptitle(title, y=1.03)
-    fig.tight_layout(rect=(0, 0, 1, 0.97))
+               bbox_to_anchor=(0.5, 1.0 - title_in / height))
+    left, right, bottom, top = 0.95, 0.15, 0.5, title_in + legend_in + 0.25
+    gap_w, gap_h = 0.95, 0.85  # between panels: tick labels and a label; a label and a title
+    rows, cols = axes.shape
+    panel_w = (width - left - right - gap_w * (cols - 1)) / cols
+    panel_h = (height - bottom - top - gap_h * (rows - 1)) / rows
+    fig.subplots_adjust(left=left / width, right=1.0 - right / width, bottom=bottom / height,
+                        top=1.0 - top / height, wspace=gap_w / panel_w, hspace=gap_h / panel_h)
     return _png(fig)
 
 
@@ -250,7 +265,7 @@ def ked_heatmaps(points: Sequence[str], ked: np.ndarray, frequencies: np.ndarray
     if image is not None:
         fig.colorbar(image, ax=axes.ravel().tolist(), shrink=0.6, label="kinetic energy (%)")
     fig.suptitle(textwrap.fill(title + " (columns: mode, frequency Hz; entries of 5 % and more printed)", 100))
-    return _png(fig)
+    return _png(fig, crop=True)  # the colour bar's axes: no tight_layout
 
 
 def frequency_shifts(points: Sequence[str], frequencies: np.ndarray, title: str) -> bytes:
