@@ -31,16 +31,19 @@ def deflection_maps(A: np.ndarray, arm_a: np.ndarray, arm_b: np.ndarray, body_a:
     the ground), Ga, Gb (G, nc, 3, n), and the deflections e = B x, Bt = A (Ga - Gb) (eq 7,
     14-15 for strut mount 1, 25 for mount 2) and Br = A (theta_A - theta_B), (G, nc, 3, n)."""
     G, nc = A.shape[0], A.shape[1]
-    Ga, Gb, Ha, Hb = (np.zeros((G, nc, 3, n)) for _ in range(4))
+    Ga, Gb, Bt, Br = (np.zeros((G, nc, 3, n)) for _ in range(4))
     for c in range(nc):
-        for body, arm, Gs, Hs in ((body_a[c], arm_a[:, c], Ga, Ha), (body_b[c], arm_b[:, c], Gb, Hb)):
+        for body, arm, Gs, sign in ((body_a[c], arm_a[:, c], Ga, 1.0), (body_b[c], arm_b[:, c], Gb, -1.0)):
             if body == GROUND:
                 continue
             o = 6 * body
             Gs[:, c, :, o:o + 3] = np.eye(3)
             Gs[:, c, :, o + 3:o + 6] = -skew(arm)
-            Hs[:, c, :, o + 3:o + 6] = np.eye(3)
-    return Ga, Gb, A @ (Ga - Gb), A @ (Ha - Hb)
+            # A (Ga - Gb) block by block (the other columns are zero): the same sums, fewer terms
+            Bt[:, c, :, o:o + 3] += sign * A[:, c]
+            Bt[:, c, :, o + 3:o + 6] += sign * (A[:, c] @ Gs[:, c, :, o + 3:o + 6])
+            Br[:, c, :, o + 3:o + 6] += sign * A[:, c]
+    return Ga, Gb, Bt, Br
 
 
 @dataclass
