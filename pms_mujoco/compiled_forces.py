@@ -27,8 +27,11 @@ found once per process by looking for their known values in a fresh MjData
 (``_data_offsets``).  The parameters live in two arrays whose addresses a module-level slot
 holds while the callback is installed (``compiled_mount_forces``), with those offsets; the
 compiled code finds the slot through an external symbol (``llvm.add_symbol``), so it has no
-constants of the process and numba caches it on disk like the kernels.  A call for another
-MjData than the one installed for adds nothing and is counted, and the context raises.  tests/test_compiled_forces.py holds the kernel equal to ``MountForces`` (qfrc_passive
+constants of the process and numba caches it on disk like the kernels.  The callback serves
+the MjData it is installed for and, if given, one more (``also``: e.g. the second MjData on
+which ``statics.settle`` evaluates the residual); a call for any other MjData adds nothing
+and is counted, and the context raises.  The held load is ``P[MEAN:MEAN + 6]``, read on
+every call: ``force`` and ``moment`` of ``CompiledMountForces`` write it in place.  tests/test_compiled_forces.py holds the kernel equal to ``MountForces`` (qfrc_passive
 to round-off over random poses and velocities of the example models).
 
 numba is imported here only, and this module only when a compiled callback is used.
@@ -49,8 +52,8 @@ from numba.core.extending import intrinsic
 
 from pms_analytic.model.curves import ScaledLaw
 
+from pms_mujoco.forces import compiled_supported as supported  # where it is said (no numba there)
 from pms_mujoco.forces import load_vector
-from pms_mujoco.series import MjSeries
 from pms_mujoco.system import MjSystem
 
 # integer parameters I: header, then per connection CONN_INTS
@@ -63,8 +66,9 @@ HEADER_FLOATS = 20
 CONN_FLOATS = 12  #: preload (6), damping (6)
 _FIELDS = ("qvel", "xpos", "xmat", "xipos", "site_xpos", "site_xmat", "qfrc_passive")
 
-# the slot: where the installed callback's parameters are, and MjData's field offsets
-FLOATS, INTS, DATA, CALLS, WRONG, OFFSETS = 0, 1, 2, 3, 4, 5  #: OFFSETS: time, then _FIELDS
+# the slot: where the installed callback's parameters are, the MjData it serves (DATA, and
+# DATA2 when a second one is given, else 0), and MjData's field offsets
+FLOATS, INTS, DATA, CALLS, WRONG, DATA2, OFFSETS = 0, 1, 2, 3, 4, 5, 6  #: OFFSETS: time, then _FIELDS
 SLOT_SIZE = OFFSETS + 1 + len(_FIELDS)
 _SLOT = np.zeros(SLOT_SIZE, dtype=np.int64)
 _SLOT_SYMBOL = "pms_mujoco_compiled_forces_slot"
@@ -446,7 +450,7 @@ def _passive(m, d):  # pragma: no cover - runs inside MuJoCo
     """The callback MuJoCo calls: the slot says where the parameters and MjData's fields are."""
     s = carray(_i64(_slot_address()), SLOT_SIZE)
     a = _address(d)
-    if a != s[DATA]:
+    if a != s[DATA] and a != s[DATA2]:
         s[WRONG] += 1
         return
     s[CALLS] += 1
@@ -477,35 +481,24 @@ def _pointer():
     return _POINTER
 
 
-def supported(system: MjSystem) -> bool:
-    """True when every moving body has one free joint, child of the world (what ``_apply``
-    assumes), and every law has a packed form."""
-    import mujoco
-
-    if any(isinstance(law, MjSeries) for c in system.connections for law in (*c.translational, *c.rotational)):
-        return False  # a mount in series with its attachment: the Python callback (series.MjSeries)
-    m = system.model
-    for b in system.body_ids:
-        j = int(m.body_jntadr[b])
-        if (int(m.body_jntnum[b]) != 1 or int(m.body_parentid[b]) != 0
-                or int(m.jnt_type[j]) != int(mujoco.mjtJoint.mjJNT_FREE) or np.any(m.jnt_pos[j] != 0)):
-            return False
-    return True
-
-
 class CompiledMountForces:
     """The parameters of an installed compiled callback (``compiled_mount_forces``).
 
     Attributes:
         system: the system.  P, I: the float and integer parameters the kernel reads.
+        data, also: the MjData the callback serves (``also`` None or a second one).
         mujoco_warnings: MuJoCo warnings raised inside the block.
+
+    ``force`` and ``moment`` (lists of 3 floats, N and N m, world = PCS axes, at the CG) are
+    the held load and may be set between calls, as on ``forces.MountForces``.
     """
 
-    def __init__(self, system: MjSystem, data, load, damping: bool, harmonic=None):
+    def __init__(self, system: MjSystem, data, load, damping: bool, harmonic=None, also=None):
         from pms_analytic.model.curves import PackedLaws
 
         self.system = system
         self.data = data
+        self.also = also
         self.mujoco_warnings: list[str] = []
         conns = system.connections
         nc = len(conns)
@@ -555,8 +548,26 @@ class CompiledMountForces:
 
     @property
     def calls(self) -> int:
-        """Callback calls for the installed MjData so far."""
+        """Callback calls for the MjData served (``data`` and ``also``) so far."""
         return int(_SLOT[CALLS])
+
+    @property
+    def force(self) -> list[float]:
+        """The held force at the CG, N, world (= PCS) axes."""
+        return [float(x) for x in self.P[MEAN:MEAN + 3]]
+
+    @force.setter
+    def force(self, value) -> None:
+        self.P[MEAN:MEAN + 3] = _three(value, "force")
+
+    @property
+    def moment(self) -> list[float]:
+        """The held moment, N m, world (= PCS) axes."""
+        return [float(x) for x in self.P[MEAN + 3:MEAN + 6]]
+
+    @moment.setter
+    def moment(self, value) -> None:
+        self.P[MEAN + 3:MEAN + 6] = _three(value, "moment")
 
     def sample(self, d) -> np.ndarray:
         """(nc, 6) each connection's force and moment on B (world, N and N m, damping
@@ -602,6 +613,14 @@ class CompiledMountForces:
         return n
 
 
+def _three(value, what: str) -> list[float]:
+    """Three finite floats (written into P in place: the kernel reads it on every call)."""
+    v = [float(x) for x in value]
+    if len(v) != 3 or not all(math.isfinite(x) for x in v):
+        raise ValueError(f"compiled mount forces: {what} must be 3 finite floats, got {value!r}")
+    return v
+
+
 def _records(system: MjSystem) -> np.ndarray:
     """The time-domain records (see ``REC_HEAD``) of ``system``'s fluid paths and Maxwell
     series, in the order of the connections; a branch's stage may lie up to one
@@ -623,7 +642,7 @@ def _records(system: MjSystem) -> np.ndarray:
 
 @contextlib.contextmanager
 def compiled_mount_forces(system: MjSystem, data, load=None, *, damping: bool = False,
-                          harmonic=None) -> Iterator[CompiledMountForces]:
+                          harmonic=None, also=None) -> Iterator[CompiledMountForces]:
     """Install the compiled mount-force callback for ``system`` stepping the MjData ``data``
     for the ``with`` block (as ``forces.mount_forces``: compile models before, removed in
     ``finally``, nesting refused, MuJoCo's warnings collected in ``mujoco_warnings``).
@@ -635,6 +654,9 @@ def compiled_mount_forces(system: MjSystem, data, load=None, *, damping: bool = 
         damping: the mount damping on.
         harmonic: (F (6,) complex, omega rad/s, ramp s): the load becomes
             load + s(t) Re(F e^{i w t}) at each stage's time (see the module docstring).
+        also: a second MjData of the same model the callback serves too (e.g. one on which a
+            residual is evaluated while ``data`` steps); refused with Maxwell series (their
+            states follow ``data`` alone).
 
     With Maxwell series (``system.BranchLink``) the branches start at rest at ``data``'s
     state and the block must call ``advance(data)`` after every ``mj_step`` (RuntimeError
@@ -651,10 +673,16 @@ def compiled_mount_forces(system: MjSystem, data, load=None, *, damping: bool = 
     if not supported(system):
         raise RuntimeError(f"compiled_mount_forces: '{system.name}' has a body that is not a free body of the world, or a "
                            "mount in series with its attachment (the Python callback takes those)")
+    if also is not None and any(c.branches for c in system.connections):
+        raise ValueError("compiled_mount_forces: a second MjData (also) with Maxwell series: their states follow one "
+                         "MjData only")
+    if also is not None and (also is data or also.model is not data.model):
+        raise ValueError("compiled_mount_forces: also must be another MjData of the same model")
     pointer = _pointer()
-    cb = CompiledMountForces(system, data, load, damping, harmonic)
+    cb = CompiledMountForces(system, data, load, damping, harmonic, also)
     previous_warning = mujoco.get_mju_user_warning()
-    _SLOT[:OFFSETS] = (cb.P.ctypes.data, cb.I.ctypes.data, int(data._address), 0, 0)
+    _SLOT[:OFFSETS] = (cb.P.ctypes.data, cb.I.ctypes.data, int(data._address), 0, 0,
+                       0 if also is None else int(also._address))
     _ACTIVE = cb
     try:
         cb.rest(data)

@@ -30,7 +30,7 @@ from pms_analytic.model.curves import ScaledLaw, SpringLaw
 
 from pms_mujoco.rotations import relative_matrix, rotvec_from_matrix
 from pms_mujoco.series import MjSeries
-from pms_mujoco.system import MjSystem
+from pms_mujoco.system import MjSystem, time_domain_laws
 
 _ACTIVE: MountForces | None = None
 
@@ -259,6 +259,38 @@ def mount_forces(system: MjSystem, load=None, *, damping: bool = False) -> Itera
         mujoco.set_mjcb_passive(None)
         mujoco.set_mju_user_warning(previous_warning)
         _ACTIVE = None
+
+
+def compiled_supported(system: MjSystem) -> bool:
+    """True when the compiled callback (``compiled_forces``) takes ``system``: every moving
+    body has one free joint, child of the world (what its kernel assumes), and every law has
+    a packed form (not a mount in series with its attachment, ``series.MjSeries``)."""
+    import mujoco
+
+    if any(isinstance(law, MjSeries) for c in system.connections for law in (*c.translational, *c.rotational)):
+        return False
+    m = system.model
+    for b in system.body_ids:
+        j = int(m.body_jntadr[b])
+        if (int(m.body_jntnum[b]) != 1 or int(m.body_parentid[b]) != 0
+                or int(m.jnt_type[j]) != int(mujoco.mjtJoint.mjJNT_FREE) or np.any(m.jnt_pos[j] != 0)):
+            return False
+    return True
+
+
+def undamped_mount_forces(system: MjSystem, data, load=None, *, also=None):
+    """The mount forces without damping and with ``load`` held (a context manager as
+    ``mount_forces``; its object's ``force`` and ``moment`` may be set between calls), for
+    the MjData ``data`` and, if given, a second one ``also``: the compiled callback
+    (``compiled_forces``: the same forces to round-off, without the interpreter in every
+    call) where it takes the system (``compiled_supported``) and no law has a state of its
+    own (``system.time_domain_laws``), else the Python one (``mount_forces``, which serves
+    any MjData of the model).  numba is imported only when the compiled one is used."""
+    if not time_domain_laws(system) and compiled_supported(system):
+        from pms_mujoco.compiled_forces import compiled_mount_forces
+
+        return compiled_mount_forces(system, data, load, damping=False, also=also)
+    return mount_forces(system, load, damping=False)
 
 
 def callback_installed() -> bool:

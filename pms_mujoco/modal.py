@@ -44,8 +44,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pms_mujoco.forces import mount_forces
-from pms_mujoco.system import MjSystem, time_domain_laws
+from pms_mujoco.forces import mount_forces, undamped_mount_forces
+from pms_mujoco.system import MjSystem
 from pms_mujoco.tolerances import (FD_STEP, MAX_RINGDOWN_STEP, PINV_RCOND, RINGDOWN_AMPLITUDE, RINGDOWN_PERIODS,
                                    TIMESTEP_SHIFT)
 
@@ -288,19 +288,6 @@ def zero_crossing_frequency(t: np.ndarray, y: np.ndarray) -> tuple[float, int]:
     return (idx.size - 1) / (2.0 * (tc[-1] - tc[0])), int(idx.size)
 
 
-def _free_vibration_forces(system: MjSystem, d, load):
-    """The mount forces (no damping) with ``load`` held, for stepping ``d``: the compiled
-    callback (``compiled_forces``, the same forces to round-off, without the interpreter in
-    every step) where it takes the system and no law has a state of its own, else the Python
-    one (``forces.mount_forces``)."""
-    if not time_domain_laws(system):
-        from pms_mujoco.compiled_forces import compiled_mount_forces, supported
-
-        if supported(system):
-            return compiled_mount_forces(system, d, load, damping=False)
-    return mount_forces(system, load, damping=False)
-
-
 def ringdown(system: MjSystem, lin: MjLinearization, modes: MjModes, j: int,
              amplitude: float = RINGDOWN_AMPLITUDE, periods: float = RINGDOWN_PERIODS,
              dt: float | None = None) -> Ringdown:
@@ -335,7 +322,7 @@ def ringdown(system: MjSystem, lin: MjLinearization, modes: MjModes, j: int,
         d.qpos[:] = lin.qpos
         mujoco.mj_integratePos(m, d.qpos, phi_q, 1.0)
         d.qvel[:] = 0.0
-        with _free_vibration_forces(system, d, lin.load):
+        with undamped_mount_forces(system, d, lin.load):
             for k in range(n_steps + 1):
                 mujoco.mj_differentiatePos(m, dq, 1.0, lin.qpos, d.qpos)
                 ys[k] = float(dq @ weight) / norm
