@@ -19,7 +19,7 @@ from pms_analytic.model import units
 from pms_analytic.model.results import MountResult
 from pms_analytic.model.tolerances import STABILITY_TOL
 
-from pms_mujoco.forces import load_vector, mount_forces, spring_law
+from pms_mujoco.forces import load_vector, spring_law, undamped_mount_forces
 from pms_mujoco.series import MjSeries
 from pms_mujoco.linear import frequencies
 from pms_mujoco.system import MjSystem, max_slopes, origin_slopes, poses_array, reference_linearization
@@ -140,7 +140,7 @@ def inverse_residual(system: MjSystem, poses=None, load=None) -> float:
     load = _resolve_load(system, load)
     d = mujoco.MjData(system.model)
     qpos = system.qpos_from_poses(poses_array(system, poses))
-    with mount_forces(system, load):
+    with undamped_mount_forces(system, d, load):
         r = _residual_at_qpos(system, d, qpos)
     return float(np.max(np.abs(r)))
 
@@ -282,7 +282,7 @@ def settle(system: MjSystem, case_or_load=None, *, dt: float | None = None, max_
         if struts:
             m.body_mass[struts] = scheme.strut_mass
             m.body_inertia[struts] = scheme.strut_inertia
-        with mount_forces(system, load) as cb:
+        with undamped_mount_forces(system, d, load, also=probe) as cb:
             while True:
                 for _ in range(check_every):
                     mujoco.mj_step(m, d)
@@ -497,7 +497,7 @@ def newton_static(system: MjSystem, case_or_load=None, *, qpos0: np.ndarray | No
     def stable_at(q) -> bool:
         return stiffness_min_eigenvalue(_jacobian(system, d, q, eps, scratch)) > -STABILITY_TOL
 
-    with mount_forces(system, load) as cb:
+    with undamped_mount_forces(system, d, load) as cb:
         x = start.copy()
         ok, it, r, message = _newton_iterations(system, d, x, tol, max_iter, eps)
         stable = None
