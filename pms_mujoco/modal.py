@@ -322,7 +322,7 @@ def ringdown(system: MjSystem, lin: MjLinearization, modes: MjModes, j: int,
         d.qpos[:] = lin.qpos
         mujoco.mj_integratePos(m, d.qpos, phi_q, 1.0)
         d.qvel[:] = 0.0
-        with undamped_mount_forces(system, d, lin.load):
+        with undamped_mount_forces(system, d, lin.load, stepping=True):
             for k in range(n_steps + 1):
                 mujoco.mj_differentiatePos(m, dq, 1.0, lin.qpos, d.qpos)
                 ys[k] = float(dq @ weight) / norm

@@ -282,7 +282,7 @@ def settle(system: MjSystem, case_or_load=None, *, dt: float | None = None, max_
         if struts:
             m.body_mass[struts] = scheme.strut_mass
             m.body_inertia[struts] = scheme.strut_inertia
-        with undamped_mount_forces(system, d, load, also=probe) as cb:
+        with undamped_mount_forces(system, d, load, also=probe, stepping=True) as cb:
             while True:
                 for _ in range(check_every):
                     mujoco.mj_step(m, d)

@@ -7,6 +7,8 @@ stepping (which sets the held load in place); the compiled callback serves the t
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import warnings
 
 import mujoco
@@ -35,7 +37,7 @@ def _system(path):
         return model, build_system(model)
 
 
-def _python_forces(system, data, load=None, *, also=None):
+def _python_forces(system, data, load=None, *, also=None, stepping=False):
     """What ``undamped_mount_forces`` gives where the compiled callback does not apply."""
     return forces.mount_forces(system, load, damping=False)
 
@@ -142,3 +144,20 @@ def test_the_compiled_callback_serves_a_second_mjdata_and_refuses_a_third():
     with pytest.raises(ValueError, match="another MjData of the same model"):
         with compiled_mount_forces(system, d, also=d):
             pass
+
+
+def test_numba_is_loaded_for_a_settle_not_for_a_lone_newton_solve():
+    """A Newton solve or a residual alone keeps the Python callback (loading numba and the
+    compiled callback cost more than its few hundred calls: ``pms modes --crosscheck``, the
+    end of ``pms dynamic``); a settle loads the compiled one."""
+    code = ("import sys, warnings\nwarnings.simplefilter('ignore')\n"
+            "from pms_analytic.model.reader import read_model\nfrom pms_mujoco import statics\n"
+            "from pms_mujoco.system import build_system\n"
+            "model = read_model(sys.argv[1]); mj = build_system(model); case = model.case('typical1')\n"
+            "n = statics.newton_static(mj, case); r = statics.inverse_residual(mj, n.poses, case)\n"
+            "print(n.converged, n.iterations, r < statics.NEWTON_RESIDUAL_TOL, 'numba' in sys.modules)\n"
+            "s = statics.settle(mj, case)\nprint(s.converged, 'numba' in sys.modules)\n")
+    p = subprocess.run([sys.executable, "-c", code, str(ROOT / "models" / "shangguan2011.toml")],
+                       capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.split("\n")[:2] == ["True 6 True False", "True True"], p.stdout + p.stderr
