@@ -146,6 +146,7 @@ def test_the_compiled_callback_serves_a_second_mjdata_and_refuses_a_third():
             pass
 
 
+@pytest.mark.mujoco  # in a subprocess (the measured markers see no MuJoCo call here)
 def test_numba_is_loaded_for_a_settle_not_for_a_lone_newton_solve():
     """A Newton solve or a residual alone keeps the Python callback (loading numba and the
     compiled callback cost more than its few hundred calls: ``pms modes --crosscheck``, the
