@@ -5,6 +5,8 @@ import csv
 import io
 import json
 import re
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -110,6 +112,15 @@ def test_strut_mass_must_be_positive_and_finite(value):
 def test_version():
     rc, out, _ = pms("--version")
     assert rc == 0 and out.startswith("pms ")
+
+
+def test_python_dash_m_pms_is_the_pms_command(tmp_path):
+    """``python -m pms`` (what a user tries where the ``pms`` script is not on PATH) runs the
+    command, as ``python -m pms.cli`` does."""
+    runs = [subprocess.run([sys.executable, "-m", module, "--version"], capture_output=True, text=True, cwd=tmp_path,
+                           timeout=60) for module in ("pms", "pms.cli")]
+    assert [r.returncode for r in runs] == [0, 0] and runs[0].stdout == runs[1].stdout
+    assert runs[0].stdout.startswith("pms ") and runs[0].stderr == ""
 
 
 def test_help_states_the_defaults_and_explains_every_option():
