@@ -28,7 +28,8 @@ process the same chunk (``sweep.run_chunk``) and the same sweep less a 2-design 
 about 0.1 s of CPU under load, does not enter it), beside the paper's plain method (the range
 iteration, ``analyse`` on the edited models); then the same compiled sweep on
 models/transverse_3mount_measured.toml (pchip and loop-mean curves) against that model with
-every measured curve replaced by its five-range fit (``fit.fit_five_range``).  With
+every measured curve replaced by its five-range fit (``fit.fit_five_range``), end to end and
+as one chunk in this process.  With
 ``--kinematics exact`` these sweeps use the exact kinematics (the plain baseline stays the
 paper's range iteration).
 
@@ -285,6 +286,14 @@ def engines(args) -> None:
                   f"({per_cpu[name] * 1e6:.1f} CPU)")
         (a, b), (ac, bc) = per.values(), per_cpu.values()
         print(f"  measured / five-range: {a / b:.2f}x ({ac / bc:.2f}x CPU); load average {os.getloadavg()[0]:.1f}")
+        # the same comparison in this process (one chunk of every design, least CPU): free of
+        # the start-up's spread, which the difference of two pms sweep runs carries
+        ms = parse_study(mount_study_text(measured, args.designs), measured)
+        chunk = {name: in_process(m, parse_study(mount_study_text(m, args.designs), m), designs(ms), "compiled",
+                                  args.repeat, args.kinematics)
+                 for name, m in (("measured", measured), ("five-range", read_model(twin)))}
+        print(f"  one chunk in this process, least CPU: measured {chunk['measured'] * 1e6:.1f} us, five-range "
+              f"{chunk['five-range'] * 1e6:.1f} us per design-case: {chunk['measured'] / chunk['five-range']:.2f}x")
 
 
 def main() -> None:

@@ -44,7 +44,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pms_mujoco.forces import mount_forces, undamped_mount_forces
+from pms_mujoco.callbacks import undamped_mount_forces
+from pms_mujoco.forces import mount_forces
 from pms_mujoco.system import MjSystem
 from pms_mujoco.tolerances import (FD_STEP, MAX_RINGDOWN_STEP, PINV_RCOND, RINGDOWN_AMPLITUDE, RINGDOWN_PERIODS,
                                    TIMESTEP_SHIFT)

@@ -19,7 +19,8 @@ from pms_analytic.model import units
 from pms_analytic.model.results import MountResult
 from pms_analytic.model.tolerances import STABILITY_TOL
 
-from pms_mujoco.forces import load_vector, spring_law, undamped_mount_forces
+from pms_mujoco.callbacks import undamped_mount_forces
+from pms_mujoco.forces import load_vector, spring_law
 from pms_mujoco.series import MjSeries
 from pms_mujoco.linear import frequencies
 from pms_mujoco.system import MjSystem, max_slopes, origin_slopes, poses_array, reference_linearization

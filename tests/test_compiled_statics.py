@@ -1,6 +1,6 @@
 """The MuJoCo statics (pms_mujoco/statics.py: ``settle``, ``newton_static``,
 ``inverse_residual``) with the compiled mount-force callback (pms_mujoco/compiled_forces.py,
-chosen by ``forces.undamped_mount_forces``) give the Python callback's answers: the same
+chosen by ``callbacks.undamped_mount_forces``) give the Python callback's answers: the same
 iterations, poses and residuals to round-off, on example models and through Newton's load
 stepping (which sets the held load in place); the compiled callback serves the two MjData
 ``settle`` uses and still refuses a third."""
