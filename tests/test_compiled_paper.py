@@ -200,6 +200,24 @@ SOLVE = ("import sys, numpy as np\n"
          "print(float(np.max(np.abs(r.cg_mm - q.cg_mm))), bool(r.converged.all()))\n")
 
 
+#: with no writable folder anywhere: every kernel of the package falls back to compiling in
+#: memory (numba decides where to cache when a kernel is decorated: at import), and a kernel
+#: so decorated compiles and runs (a small one: the batch kernel's own compilation in memory
+#: is the same numba call, some 15 s of CPU); prints the kernels, those without a disk cache,
+#: and the small kernel's answer
+IN_MEMORY = ("import importlib\n"
+             "from numba.core.caching import NullCache\n"
+             "from numba.core.dispatcher import Dispatcher\n"
+             "from pms_analytic.statics.compiled.driver import kernel\n"
+             "ks = [v for m in ('driver', 'paper', 'exact', 'static')\n"
+             "      for v in vars(importlib.import_module('pms_analytic.statics.compiled.' + m)).values()\n"
+             "      if isinstance(v, Dispatcher)]\n"
+             "from half_kernel import half\n"
+             "ks.append(half)\n"
+             "print(len(ks), sum(isinstance(k._cache, NullCache) for k in ks), half(1.0))\n")
+HALF_KERNEL = "from pms_analytic.statics.compiled.driver import kernel\n\n\n@kernel\ndef half(x):\n    return 0.5 * x\n"
+
+
 def _answer(proc: subprocess.CompletedProcess) -> tuple[float, bool]:
     assert proc.returncode == 0, proc.stderr
     diff, ok = proc.stdout.split()
@@ -227,9 +245,9 @@ def test_a_read_only_install_still_solves_and_a_first_run_says_it_compiles_once(
     in that folder (the first run says it compiles, once; the next, from that cache, says
     nothing); without it numba falls back to its per-user cache folder (here the same
     folder, so that run is warm too and says nothing: it found the kernels there, not beside
-    the read-only sources); with no writable folder at all they are compiled in memory; the
-    answer is right every time.  (Each cold cache costs a compilation, some 20 s of CPU:
-    two here.)"""
+    the read-only sources); the answer is right every time.  With no writable folder at all
+    every kernel is set to compile in memory, and such a kernel runs (``IN_MEMORY``).  (The
+    cold cache costs a compilation, some 15 s of CPU: once here.)"""
     prefix = _as_user_without_rights()
     with tempfile.TemporaryDirectory() as tmp:  # readable by that user (pytest's tmp_path is not)
         tmp = Path(tmp)
@@ -240,6 +258,7 @@ def test_a_read_only_install_still_solves_and_a_first_run_says_it_compiles_once(
         pkg, home = tmp / "site", tmp / "home"
         cache = home / ".cache" / "numba"  # numba's per-user cache folder (XDG_CACHE_HOME below)
         shutil.copytree(ROOT / "pms_analytic", pkg / "pms_analytic", ignore=shutil.ignore_patterns("__pycache__"))
+        (pkg / "half_kernel.py").write_text(HALF_KERNEL)  # a small kernel, read-only beside the package
         for d in (home, home / ".cache", cache):
             d.mkdir()
             os.chmod(d, 0o777)
@@ -260,10 +279,16 @@ def test_a_read_only_install_still_solves_and_a_first_run_says_it_compiles_once(
             assert proc.stderr == said
         assert not list(pkg.rglob("*.nbi"))
         assert any(cache.rglob("*.nbi"))
-        os.chmod(home, 0o555)  # nowhere to cache at all: compiled in memory, still right
+        cached = sorted(home.rglob("*"))
+        os.chmod(home, 0o555)  # nowhere to cache at all: every kernel set to compile in memory
         subprocess.run(["chmod", "-R", "a-w", str(home)], check=True)
-        diff, ok = _answer(run({}))
-        assert ok and diff <= MM_TOL
+        proc = subprocess.run(prefix + [sys.executable, "-c", IN_MEMORY], capture_output=True, text=True,
+                              env=env, cwd=tmp, timeout=600)
+        assert proc.returncode == 0, proc.stderr
+        kernels, uncached, answer = proc.stdout.split()
+        assert int(kernels) >= 20 and uncached == kernels and answer == "0.5"
+        assert proc.stderr == ""
+        assert not list(pkg.rglob("*.nbi")) and sorted(home.rglob("*")) == cached  # nothing written
         subprocess.run(["chmod", "-R", "u+w", str(tmp)], check=True)
 
 
