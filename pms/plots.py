@@ -31,16 +31,27 @@ def _pyplot():
     return plt
 
 
-def _png(fig, crop: bool = False) -> bytes:
-    """The figure as PNG bytes, as laid out (``tight_layout`` fits it to the figure): one
-    draw; or with ``crop`` cut to what is drawn (``bbox_inches="tight"``: a whole extra draw,
-    for a figure that is not laid out)."""
-    if not crop:  # ``tight_layout`` leaves a placeholder engine, for which savefig draws once more
-        fig.set_layout_engine(None)
+def _png(fig) -> bytes:
+    """The figure as PNG bytes, as laid out (by ``tight_layout`` or ``_margins``): one draw
+    (``bbox_inches="tight"`` would add a whole draw to find what to crop)."""
+    fig.set_layout_engine(None)  # ``tight_layout`` leaves a placeholder engine, for which savefig draws once more
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None}, bbox_inches="tight" if crop else None)
+    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
     _pyplot().close(fig)
     return buf.getvalue()
+
+
+def _margins(fig, shape: tuple[int, int], left: float, right: float, bottom: float, top: float,
+             gap_w: float, gap_h: float) -> None:
+    """Place a grid of ``shape`` (rows, columns) panels by margins and gaps between panels in
+    inches: what ``tight_layout`` finds, without its two passes over every tick label of
+    a figure of many panels."""
+    width, height = fig.get_figwidth(), fig.get_figheight()
+    rows, cols = shape
+    panel_w = (width - left - right - gap_w * (cols - 1)) / cols
+    panel_h = (height - bottom - top - gap_h * (rows - 1)) / rows
+    fig.subplots_adjust(left=left / width, right=1.0 - right / width, bottom=bottom / height,
+                        top=1.0 - top / height, wspace=gap_w / panel_w, hspace=gap_h / panel_h)
 
 
 def cg_bars(cases: Sequence[str], values: dict[str, np.ndarray], title: str) -> bytes:
@@ -113,20 +124,14 @@ def mount_curves(conns: Sequence[Connection], static: np.ndarray, points: dict[s
     for ax in axes.flat:  # every label once, whichever panel has it
         for h, lab in zip(*ax.get_legend_handles_labels()):
             legend.setdefault(lab, h)
-    # the title, then the legend above the panels, inside the figure; margins in inches (a
-    # tight_layout of the many panels would cost two more passes over every tick label)
-    width, height = fig.get_figwidth(), fig.get_figheight()
+    # the title, then the legend above the panels, inside the figure
+    height = fig.get_figheight()
     title_in, legend_in = 0.35, 0.1 + 0.22 * -(-len(legend) // 8)
     fig.suptitle(title, y=1.0 - 0.08 / height, va="top")
     fig.legend(list(legend.values()), list(legend), loc="upper center", ncol=min(len(legend), 8),
                bbox_to_anchor=(0.5, 1.0 - title_in / height))
-    left, right, bottom, top = 0.95, 0.15, 0.5, title_in + legend_in + 0.25
-    gap_w, gap_h = 0.95, 0.85  # between panels: tick labels and a label; a label and a title
-    rows, cols = axes.shape
-    panel_w = (width - left - right - gap_w * (cols - 1)) / cols
-    panel_h = (height - bottom - top - gap_h * (rows - 1)) / rows
-    fig.subplots_adjust(left=left / width, right=1.0 - right / width, bottom=bottom / height,
-                        top=1.0 - top / height, wspace=gap_w / panel_w, hspace=gap_h / panel_h)
+    # between panels: tick labels and a label (across), a label and a title (down)
+    _margins(fig, axes.shape, 0.95, 0.15, 0.5, title_in + legend_in + 0.25, 0.95, 0.85)
     return _png(fig)
 
 
@@ -245,7 +250,11 @@ def ked_heatmaps(points: Sequence[str], ked: np.ndarray, frequencies: np.ndarray
     n = max(len(points), 1)
     ncol = min(n, 4)
     nrow = -(-n // ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(3.4 * ncol, 3.2 * nrow), squeeze=False)
+    wrapped = textwrap.fill(title + " (columns: mode, frequency Hz; entries of 5 % and more printed)", 100)
+    title_in = 0.2 + 0.2 * (wrapped.count("\n") + 1)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.4 * ncol, 3.0 * nrow + title_in), squeeze=False)
+    # between panels: the rows' labels (across), two lines of tick labels and a title (down)
+    _margins(fig, axes.shape, 0.45, 0.1, 0.55, title_in + 0.3, 0.45, 0.85)
     image = None
     for k, ax in enumerate(axes.flat):
         if k >= len(points):
@@ -264,8 +273,8 @@ def ked_heatmaps(points: Sequence[str], ked: np.ndarray, frequencies: np.ndarray
         ax.set_title(points[k], fontsize=9)
     if image is not None:
         fig.colorbar(image, ax=axes.ravel().tolist(), shrink=0.6, label="kinetic energy (%)")
-    fig.suptitle(textwrap.fill(title + " (columns: mode, frequency Hz; entries of 5 % and more printed)", 100))
-    return _png(fig, crop=True)  # the colour bar's axes: no tight_layout
+    fig.suptitle(wrapped, y=1.0 - 0.1 / fig.get_figheight(), va="top")
+    return _png(fig)
 
 
 def frequency_shifts(points: Sequence[str], frequencies: np.ndarray, title: str) -> bytes:
@@ -488,8 +497,9 @@ def transmissibility(frequencies: np.ndarray, ratios: np.ndarray, names: Sequenc
     for ax in axes[1]:
         ax.set_xlabel(f"engine speed (rpm), order {order:g}" if rpm and order else "frequency (Hz)")
     axes[0, 0].legend(fontsize=7, loc="best")
-    fig.suptitle(textwrap.fill(title, 110), fontsize=10)
-    fig.tight_layout()
+    wrapped = textwrap.fill(title, 110)
+    fig.suptitle(wrapped, fontsize=10, y=1.0 - 0.1 / fig.get_figheight(), va="top")
+    _margins(fig, axes.shape, 0.85, 0.15, 0.55, 0.25 + 0.2 * (wrapped.count("\n") + 1), 0.85, 0.3)
     return _png(fig)
 
 
