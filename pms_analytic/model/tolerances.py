@@ -22,9 +22,10 @@ ARMIJO = 1e-4
 #: full Newton steps allowed without a new low of the merit before the relapse to the best
 #: point and backtracking (the watchdog)
 WATCHDOG = 4
-#: a case's Newton gives up once its residual |r| has not halved over this many iterations
-#: (the merit not quartered): full steps cycling through the same kinks, or backtracking
-#: creeping along a kink; a load case goes on to load stepping, an increment is halved
+#: at the full load, a case's Newton gives up once its residual |r| has not halved over this
+#: many iterations (the merit not quartered): full steps cycling through the same kinks, or
+#: backtracking creeping along a kink; the case goes on to load stepping, whose increments
+#: keep all STEP_ITERATIONS (a slow, steady Newton is often the way through there)
 NEWTON_STALL = 10
 #: first load increment of the load stepping (fraction of the load)
 FIRST_LOAD_STEP = 0.25

@@ -147,10 +147,10 @@ def newton(kin: Kinematics, x0: np.ndarray, rows: np.ndarray | None = None, *,
     while the merit 0.5 |r|^2 reaches a new low at least every ``WATCHDOG`` steps (a full step
     on a piecewise-linear curve often raises the residual once, then lands); a case that stops
     making progress goes back to its best point and continues with Armijo backtracking, and
-    where backtracking finds no decrease, with a Levenberg-Marquardt step.  A case whose
-    residual |r| has not halved over ``NEWTON_STALL`` iterations stops there (full steps that
-    cycle through the same kinks, backtracking that creeps along one): not converged, for
-    the load stepping to take.
+    where backtracking finds no decrease, with a Levenberg-Marquardt step.  With ``stall``
+    (``solve_step`` gives NEWTON_STALL at the full load), a case whose residual |r| has not
+    halved over ``stall`` iterations stops there (full steps that cycle through the same
+    kinks, backtracking that creeps along one): not converged, for the load stepping to take.
 
     ``rows`` names the load case of each row (default 0..B-1); ``segments`` (B, 6 nc) holds
     every spring on a fixed segment (a fixed-range system); ``singular`` asks for
@@ -205,12 +205,13 @@ def newton(kin: Kinematics, x0: np.ndarray, rows: np.ndarray | None = None, *,
         if per_case and n_active:
             spent += (now - clock) / n_active
         clock = now
+        stalled = np.zeros(B, dtype=bool)
         if stall:  # |r| not halved in ``stall`` iterations
             stalled = ~done & (phi > 0.25 * recent[it % stall])
             recent[it % stall] = phi
         if it == max_iterations:
             stop(np.flatnonzero(~done), it, f"no convergence in {max_iterations} iterations")
-        elif stall and stalled.any():
+        elif stalled.any():
             stop(np.flatnonzero(stalled), it, f"stalled: |r| did not halve in {stall} iterations")
         elif per_case:
             if spent > tol.MAX_SOLVE_SECONDS:
