@@ -41,6 +41,13 @@ def _png(fig) -> bytes:
     return buf.getvalue()
 
 
+def _top_title(fig, text: str, **kwargs) -> float:
+    """The figure's title, its first line 0.1 in below the top edge; returns the inches its
+    lines take (0.2 each) with that space, for ``_margins``."""
+    fig.suptitle(text, y=1.0 - 0.1 / fig.get_figheight(), va="top", **kwargs)
+    return 0.1 + 0.2 * (text.count("\n") + 1)
+
+
 def _margins(fig, shape: tuple[int, int], left: float, right: float, bottom: float, top: float,
              gap_w: float, gap_h: float) -> None:
     """Place a grid of ``shape`` (rows, columns) panels by margins and gaps between panels in
@@ -125,11 +132,10 @@ def mount_curves(conns: Sequence[Connection], static: np.ndarray, points: dict[s
         for h, lab in zip(*ax.get_legend_handles_labels()):
             legend.setdefault(lab, h)
     # the title, then the legend above the panels, inside the figure
-    height = fig.get_figheight()
-    title_in, legend_in = 0.35, 0.1 + 0.22 * -(-len(legend) // 8)
-    fig.suptitle(title, y=1.0 - 0.08 / height, va="top")
+    title_in = _top_title(fig, title) + 0.05
+    legend_in = 0.1 + 0.22 * -(-len(legend) // 8)
     fig.legend(list(legend.values()), list(legend), loc="upper center", ncol=min(len(legend), 8),
-               bbox_to_anchor=(0.5, 1.0 - title_in / height))
+               bbox_to_anchor=(0.5, 1.0 - title_in / fig.get_figheight()))
     # between panels: tick labels and a label (across), a label and a title (down)
     _margins(fig, axes.shape, 0.95, 0.15, 0.5, title_in + legend_in + 0.25, 0.95, 0.85)
     return _png(fig)
@@ -251,10 +257,11 @@ def ked_heatmaps(points: Sequence[str], ked: np.ndarray, frequencies: np.ndarray
     ncol = min(n, 4)
     nrow = -(-n // ncol)
     wrapped = textwrap.fill(title + " (columns: mode, frequency Hz; entries of 5 % and more printed)", 100)
-    title_in = 0.2 + 0.2 * (wrapped.count("\n") + 1)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(3.4 * ncol, 3.0 * nrow + title_in), squeeze=False)
+    lines = wrapped.count("\n") + 1
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.4 * ncol, 3.0 * nrow + 0.2 + 0.2 * lines), squeeze=False)
+    title_in = _top_title(fig, wrapped)
     # between panels: the rows' labels (across), two lines of tick labels and a title (down)
-    _margins(fig, axes.shape, 0.45, 0.1, 0.55, title_in + 0.3, 0.45, 0.85)
+    _margins(fig, axes.shape, 0.45, 0.1, 0.55, title_in + 0.4, 0.45, 0.85)
     image = None
     for k, ax in enumerate(axes.flat):
         if k >= len(points):
@@ -273,7 +280,6 @@ def ked_heatmaps(points: Sequence[str], ked: np.ndarray, frequencies: np.ndarray
         ax.set_title(points[k], fontsize=9)
     if image is not None:
         fig.colorbar(image, ax=axes.ravel().tolist(), shrink=0.6, label="kinetic energy (%)")
-    fig.suptitle(wrapped, y=1.0 - 0.1 / fig.get_figheight(), va="top")
     return _png(fig)
 
 
@@ -497,9 +503,8 @@ def transmissibility(frequencies: np.ndarray, ratios: np.ndarray, names: Sequenc
     for ax in axes[1]:
         ax.set_xlabel(f"engine speed (rpm), order {order:g}" if rpm and order else "frequency (Hz)")
     axes[0, 0].legend(fontsize=7, loc="best")
-    wrapped = textwrap.fill(title, 110)
-    fig.suptitle(wrapped, fontsize=10, y=1.0 - 0.1 / fig.get_figheight(), va="top")
-    _margins(fig, axes.shape, 0.85, 0.15, 0.55, 0.25 + 0.2 * (wrapped.count("\n") + 1), 0.85, 0.3)
+    title_in = _top_title(fig, textwrap.fill(title, 110), fontsize=10)
+    _margins(fig, axes.shape, 0.85, 0.15, 0.55, title_in + 0.15, 0.85, 0.3)
     return _png(fig)
 
 
