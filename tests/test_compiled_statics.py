@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from pms_analytic.model.reader import read_model
-from pms_mujoco import forces, statics
+from pms_mujoco import callbacks, forces, statics
 from pms_mujoco.compiled_forces import compiled_mount_forces
 from pms_mujoco.system import build_system
 from tests.conftest import ROOT
@@ -49,7 +49,7 @@ def _no_python_forces(*args, **kwargs):
 def _both(monkeypatch, run):
     """``run()`` with the compiled callback (the Python one refused), then with the Python one."""
     with monkeypatch.context() as mp:
-        mp.setattr(forces, "mount_forces", _no_python_forces)
+        mp.setattr(callbacks, "mount_forces", _no_python_forces)  # the name the chooser calls
         compiled = run()
     with monkeypatch.context() as mp:
         mp.setattr(statics, "undamped_mount_forces", _python_forces)
