@@ -288,10 +288,10 @@ def engines(args) -> None:
         print(f"  measured / five-range: {a / b:.2f}x ({ac / bc:.2f}x CPU); load average {os.getloadavg()[0]:.1f}")
         # the same comparison in this process (one chunk of every design, least CPU): free of
         # the start-up's spread, which the difference of two pms sweep runs carries
-        ms = parse_study(mount_study_text(measured, args.designs), measured)
-        chunk = {name: in_process(m, parse_study(mount_study_text(m, args.designs), m), designs(ms), "compiled",
-                                  args.repeat, args.kinematics)
-                 for name, m in (("measured", measured), ("five-range", read_model(twin)))}
+        chunk = {}
+        for name, m in (("measured", measured), ("five-range", read_model(twin))):
+            sm = parse_study(mount_study_text(m, args.designs), m)  # the same designs (the same seed)
+            chunk[name] = in_process(m, sm, designs(sm), "compiled", args.repeat, args.kinematics)
         print(f"  one chunk in this process, least CPU: measured {chunk['measured'] * 1e6:.1f} us, five-range "
               f"{chunk['five-range'] * 1e6:.1f} us per design-case: {chunk['measured'] / chunk['five-range']:.2f}x")
 
