@@ -7,9 +7,10 @@ way (the link stays a link); anything else (a FIFO, a device) is opened and writ
 a shell's ``>`` would.  A path that is one of the command's inputs is refused: every command
 passes what it read (``model_inputs``: the model and every file it names, its CSV curves
 included; the study).  Every error names the user's path, never the temporary file.
-``check_output`` makes the same checks before any work is done, and ``open_output`` is the
-streaming form (a table written chunk by chunk).  A temporary file is named
-``.NAME.<pid>.<random>.tmp`` beside its target; one left by a killed process (its pid gone)
+``check_output`` makes the same checks before any work is done; ``open_output`` is the
+streaming form (a table written chunk by chunk); ``link_output`` puts a file already written
+and synced at an output by a hard link (a sweep's one-chunk table).  A temporary file is
+named ``.NAME.<pid>.<random>.tmp`` beside its target; one left by a killed process (its pid gone)
 is removed by the next write to that target.
 """
 
@@ -203,11 +204,7 @@ def _atomic(user: str) -> Iterator[BinaryIO]:
         with os.fdopen(fd, "wb") as fh:
             yield fh
             fh.flush()
-            if old is None:
-                os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
-            else:
-                _copy_owner(tmp, old)  # before the mode: chown may clear the set-id bits
-                os.chmod(tmp, stat.S_IMODE(old.st_mode))
+            _take_mode(tmp, old)
             os.fsync(fh.fileno())
         os.replace(tmp, real)
     except BaseException as exc:
@@ -218,6 +215,58 @@ def _atomic(user: str) -> Iterator[BinaryIO]:
         if isinstance(exc, OSError):
             raise _named(exc, user) from None
         raise
+
+
+def link_output(source: str | Path, path: str | Path, inputs: Sequence[str | Path] = ()) -> bool:
+    """Put the regular file ``source`` at the output ``path`` as ``atomic_write`` would put
+    its bytes there, by a hard link instead of a copy (the bytes were written, and synced to
+    the disk, once already); ``source`` is left in place.  False, with nothing changed, where
+    a link cannot do it (``path`` is standard output, a FIFO or a device, or on another file
+    system than ``source``): the caller then copies."""
+    if isinstance(path, str) and path == STDOUT:
+        return False
+    user = os.fspath(path)
+    check_output(user, inputs)
+    real = os.path.realpath(user)
+    try:
+        old: os.stat_result | None = os.stat(real)
+    except FileNotFoundError:
+        old = None
+    except OSError as exc:
+        raise _named(exc, user) from None
+    if old is not None and not stat.S_ISREG(old.st_mode):
+        return False
+    if old is not None and not os.access(real, os.W_OK):  # as '>' would refuse it
+        raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), user)
+    target_dir, name = os.path.split(real)
+    clean_stale(target_dir or ".", name)
+    tmp = os.path.join(target_dir or ".", f".{name}.{os.getpid()}.{os.urandom(4).hex()}.tmp")
+    try:
+        os.link(source, tmp)
+    except OSError:
+        return False
+    try:
+        _take_mode(tmp, old)
+        os.replace(tmp, real)
+    except BaseException as exc:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        if isinstance(exc, OSError):
+            raise _named(exc, user) from None
+        raise
+    return True
+
+
+def _take_mode(tmp: str, old: os.stat_result | None) -> None:
+    """Give the temporary file ``tmp`` the mode (and, as far as permitted, the owner) of the
+    file it replaces, ``old``, or for a new file the usual ``0666 & ~umask``."""
+    if old is None:
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600
+    else:
+        _copy_owner(tmp, old)  # before the mode: chown may clear the set-id bits
+        os.chmod(tmp, stat.S_IMODE(old.st_mode))
 
 
 def clean_stale(folder: str | Path, name: str) -> list[str]:

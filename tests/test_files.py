@@ -355,3 +355,47 @@ def test_write_output_refuses_an_input_with_output_error(tmp_path):
     assert inp.read_text() == "x"
     files.write_output(tmp_path / "other.txt", "y", inputs=[inp, tmp_path / "missing.toml"])
     assert (tmp_path / "other.txt").read_text() == "y"
+
+
+def test_link_output_puts_the_file_there_without_a_copy(tmp_path):
+    """A sweep's one-chunk table: the chunk's file linked at the output (the same inode, so
+    no byte copied and none synced twice), with the usual mode, the source left, no temporary."""
+    src = tmp_path / "chunk.parquet"
+    files.atomic_write(src, b"PAR1 table bytes")
+    out = tmp_path / "table.parquet"
+    assert files.link_output(src, out)
+    assert out.read_bytes() == b"PAR1 table bytes"
+    assert out.stat().st_ino == src.stat().st_ino
+    assert (out.stat().st_mode & 0o777) == (0o666 & ~files._umask())
+    assert sorted(os.listdir(tmp_path)) == ["chunk.parquet", "table.parquet"]
+
+
+def test_link_output_keeps_the_mode_of_the_file_it_replaces(tmp_path):
+    src = tmp_path / "chunk.parquet"
+    files.atomic_write(src, b"new")
+    out = tmp_path / "table.parquet"
+    out.write_bytes(b"old")
+    out.chmod(0o640)
+    assert files.link_output(src, out)
+    assert out.read_bytes() == b"new" and (out.stat().st_mode & 0o777) == 0o640
+
+
+def test_link_output_declines_a_fifo_and_standard_output(tmp_path):
+    """Where a link cannot stand for the bytes, nothing is changed and the caller copies."""
+    src = tmp_path / "chunk.parquet"
+    files.atomic_write(src, b"bytes")
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    assert not files.link_output(src, fifo)
+    assert not files.link_output(src, "-")
+    assert sorted(os.listdir(tmp_path)) == ["chunk.parquet", "pipe"]
+
+
+def test_link_output_refuses_an_input(tmp_path):
+    src = tmp_path / "chunk.parquet"
+    files.atomic_write(src, b"bytes")
+    model = tmp_path / "m.toml"
+    model.write_text("x")
+    with pytest.raises(files.OutputError):
+        files.link_output(src, model, inputs=[model])
+    assert model.read_text() == "x"

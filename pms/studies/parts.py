@@ -28,7 +28,7 @@ import numpy as np
 from pms_analytic.model.model import ModelError
 from pms_analytic.model.options import Options
 
-from pms.files import atomic_write, clean_stale, open_output, pid_alive
+from pms.files import atomic_write, clean_stale, link_output, open_output, pid_alive
 
 __all__ = ["PARTS_FORMAT", "FREE_OPTIONS", "TableLock", "Parts", "fingerprint", "differences", "open_parts",
            "assemble_table", "TableJoin", "streamed"]
@@ -411,8 +411,12 @@ class _JoinAborted(Exception):
 
 def assemble_table(parts: Path, nchunks: int, output: str, inputs: Sequence[str] = ()) -> None:
     """Join the chunk files, in order, into ``output`` (.parquet or .csv), streaming one chunk
-    at a time (``TableJoin``); a Parquet table of one chunk is that chunk's file, copied."""
-    if Path(output).suffix.lower() == ".parquet" and nchunks == 1:  # copied, not decoded and encoded again
+    at a time (``TableJoin``); a Parquet table of one chunk is that chunk's file, linked
+    (``files.link_output``: no copy, no second sync of the same bytes) or, where a link cannot
+    be made, copied."""
+    if Path(output).suffix.lower() == ".parquet" and nchunks == 1:  # not decoded and encoded again
+        if link_output(parts / f"{_stem(0)}.parquet", output, inputs):
+            return
         try:
             with open_output(output, inputs) as fh, open(parts / f"{_stem(0)}.parquet", "rb") as src:
                 shutil.copyfileobj(src, fh, 1 << 20)
