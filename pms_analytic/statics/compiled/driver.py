@@ -99,7 +99,8 @@ def interrupt_held() -> Iterator[None]:
         raise KeyboardInterrupt
 
 
-def kernel(function=None, *, parallel: bool = False, inline: bool = False, helper: bool = False):
+def kernel(function=None, *, parallel: bool = False, inline: bool = False, helper: bool = False,
+           refcounts: bool = True):
     """``numba.njit`` with the project's settings: cached on disk, no Python objects.
 
     Use it bare (``@kernel``) or as ``@kernel(parallel=True)``.  A serial and a parallel
@@ -111,11 +112,18 @@ def kernel(function=None, *, parallel: bool = False, inline: bool = False, helpe
     a called ``njit`` dispatcher is compiled once more for each distinct constant integer
     argument (numba specialises on literal integers: ``_mm(W, QQ, RBT, RA)`` with slot
     constants was compiled 25 times), a helper is not; it is cached inside the kernels that
-    call it, and Python calls the plain function."""
+    call it, and Python calls the plain function.  ``refcounts=False`` compiles a kernel
+    without numba's reference counts (its ``_nrt=False``): for a function called very often
+    that allocates nothing and keeps no array past its return, where every array it takes
+    out of a tuple costs an atomic increment and decrement per call (the paper residual,
+    called six times a row with 25 arrays in its problem tuple: a tenth of the batch
+    kernel's time; numba refuses to compile such a kernel if it allocates)."""
     if helper:  # no Python entry of its own (no wrapper to compile), no cache entry of its own
         register = register_jitable(no_cpython_wrapper=True, no_cfunc_wrapper=True)
         return register if function is None else register(function)
     settings = {"parallel": parallel, "inline": "always" if inline else "never"}
+    if not refcounts:
+        settings["_nrt"] = False
 
     def cached(f):
         try:

@@ -75,7 +75,7 @@ KT, KR, KSA, KSB, SRAKT, SRAKSA, SDFSA, SRBKT, SRAKSB, SRBKSA, SRBKSB, SDFSB = r
 SLOTS = 12
 
 
-@kernel
+@kernel(refcounts=False)
 def evaluate(problem, x, r, J, jacobian):
     """The residual r (n,) at x (n,) of one row and, with ``jacobian``, its Jacobian J (n, n):
     ``kinematics.PaperKinematics.residual`` for one row.  Leaves the deflections, the forces on
