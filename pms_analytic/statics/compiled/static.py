@@ -10,10 +10,14 @@ instead of sixty) until the residual is below
 STATIC_TARGET or stops falling.  A design the kernel does not take is marked for the numpy
 ``static_steps``: one whose k3 or tangent stiffness is not certainly far from singular
 (``MECHANISM_RCOND``: a mechanism, or a slope of zero, solved minimum-norm there), or whose
-state is not finite.  The certificate: s_min >= 1 / |K^-1|_F and s_max <= |K|_F, so
-|K|_F |K^-1|_F <= 1 / MECHANISM_RCOND proves that no singular value is below
+state is not finite.  The certificate: s_min >= 1 / |K^-1|_F, s_max <= |K|_F, and with
+K = P^T L U (the factors the solve uses) |K^-1|_F = |U^-1 L^-1|_F <= |U^-1|_F |L^-1|_F, so
+|K|_F |U^-1|_F |L^-1|_F <= 1 / MECHANISM_RCOND proves that no singular value is below
 MECHANISM_RCOND s_max (the numpy path's cut), and the two paths then solve the same
-full-rank systems.
+full-rank systems.  The two triangular inverses cost a sixth of the n solves that
+|K^-1|_F itself takes (the static step of 2000 designs of the paper model: 7.2 ms instead
+of 11.3); the bound is looser, by 2.4 to 5.4 times on the k3 systems of the six example
+models, which it still puts 6e-4 or less of the way to the cut.
 
 Importing this module imports numba: only ``batch.solve_designs`` does, for the compiled
 engine.
@@ -97,10 +101,11 @@ def _substitute(LU, piv, b, x):
 
 
 @kernel(helper=True)
-def _certain_solve(K, rhs, dx, LU, piv, col, unit):
-    """dx = K^-1 rhs when K is certainly far from singular (|K|_F |K^-1|_F <= 1 /
-    MECHANISM_RCOND, |K^-1|_F from its columns); False otherwise.  One LU factorisation
-    with partial pivoting (multipliers kept below the diagonal), then substitutions."""
+def _certain_solve(K, rhs, dx, LU, piv, col):
+    """dx = K^-1 rhs when K is certainly far from singular (|K|_F |U^-1|_F |L^-1|_F <= 1 /
+    MECHANISM_RCOND, from the triangular inverses of K's factors); False otherwise.  One LU
+    factorisation with partial pivoting (multipliers kept below the diagonal), then
+    substitutions."""
     n = K.shape[0]
     norm_k = 0.0
     for a in range(n):
@@ -128,15 +133,31 @@ def _certain_solve(K, rhs, dx, LU, piv, col, unit):
             if m != 0.0:
                 for j in range(k + 1, n):
                     LU[i, j] -= m * LU[k, j]
-    norm_inv = 0.0
+    # |K^-1|_F = |U^-1 L^-1 P|_F <= |U^-1|_F |L^-1|_F, each from its triangular inverse
+    # (column a of L^-1 by forward substitution, of U^-1 by back substitution)
+    norm_l = 0.0
     for a in range(n):
-        for b in range(n):
-            unit[b] = 0.0
-        unit[a] = 1.0
-        _substitute(LU, piv, unit, col)
-        for b in range(n):
-            norm_inv += col[b] * col[b]
-    if not math.sqrt(norm_k) * math.sqrt(norm_inv) <= 1.0 / MECHANISM_RCOND:
+        for b in range(a):
+            col[b] = 0.0
+        col[a] = 1.0
+        for b in range(a + 1, n):
+            v = 0.0
+            for j in range(a, b):
+                v -= LU[b, j] * col[j]
+            col[b] = v
+        for b in range(a, n):
+            norm_l += col[b] * col[b]
+    norm_u = 0.0
+    for a in range(n):
+        col[a] = 1.0 / LU[a, a]
+        for b in range(a - 1, -1, -1):
+            v = 0.0
+            for j in range(b + 1, a + 1):
+                v -= LU[b, j] * col[j]
+            col[b] = v / LU[b, b]
+        for b in range(a + 1):
+            norm_u += col[b] * col[b]
+    if not math.sqrt(norm_k) * math.sqrt(norm_l) * math.sqrt(norm_u) <= 1.0 / MECHANISM_RCOND:
         return False
     _substitute(LU, piv, rhs, dx)
     for b in range(n):
@@ -173,7 +194,6 @@ def static_designs(B, geometry_of, origin_slopes, scale, weight, breakpoints, or
     r = np.empty(n)
     dq = np.empty(n)
     col = np.empty(n)
-    unit = np.empty(n)
     Bdq = np.empty(m)
     piv = np.empty(n, dtype=np.int64)
     k3 = np.empty(m)
@@ -192,7 +212,7 @@ def static_designs(B, geometry_of, origin_slopes, scale, weight, breakpoints, or
             k3[i] = origin_slopes[i] * s[i]
         _stiffness(Bd, k3, K)  # eq 8-11, fixed arms
         status[d] = NUMPY
-        if not _certain_solve(K, w, x, LU, piv, col, unit):
+        if not _certain_solve(K, w, x, LU, piv, col):
             continue
         # Newton on the curves from the k3 solution (assembly.carry_on_curves)
         big = _residual(Bd, x, w, s, breakpoints, origins, coefficients, e, f, k, r)
@@ -200,7 +220,7 @@ def static_designs(B, geometry_of, origin_slopes, scale, weight, breakpoints, or
         ok = True
         while big > STATIC_TARGET and it < MAX_NEWTON_ITERATIONS and stalled < STATIC_STALL:
             _stiffness(Bd, k, K)
-            if not _certain_solve(K, r, dq, LU, piv, col, unit):
+            if not _certain_solve(K, r, dq, LU, piv, col):
                 ok = False
                 break
             descent = 0.0
@@ -248,7 +268,10 @@ def static_designs(B, geometry_of, origin_slopes, scale, weight, breakpoints, or
             best = min(best, big)
         if not ok:
             continue
-        _residual(Bd, x, w, s, breakpoints, origins, coefficients, e0[d], f0[d], k0[d], r)
+        for i in range(m):  # the last residual was at the final x: its deflections, forces and slopes
+            e0[d, i] = e[i]
+            f0[d, i] = f[i]
+            k0[d, i] = k[i]
         finite = True
         for i in range(m):
             finite = finite and math.isfinite(e0[d, i]) and math.isfinite(f0[d, i])
