@@ -22,7 +22,10 @@ Figures, per design and load case (us) unless said otherwise:
 With ``--engines`` it measures only the engines, in one run: ``pms sweep`` of N LHS designs
 (a mount moved, curve scales) x 6 cases of the paper model, one worker, warm kernel cache,
 per design-case end to end less the process start-up (a 2-design sweep with the same
-engine, run alternately with it), with the numpy engine and the compiled one, and in this
+engine, run alternately with it), with the numpy engine and the compiled one, each as the
+command run in this process (``pms.cli.main.main``: everything the command does, the
+interpreter's start-up and imports excluded; the figure the targets speak of) and as two
+processes (whose difference also carries the start-up's own spread), and in this
 process the same chunk (``sweep.run_chunk``) and the same sweep less a 2-design one
 (``run_sweep``, the table written, the kernels already loaded: the start-up's own spread,
 about 0.1 s of CPU under load, does not enter it), beside the paper's plain method (the range
@@ -229,6 +232,33 @@ def warm_sweep(big: Path, tiny: Path, rows: int, engine: str, out: Path, repeat:
     return (min(a) - min(b)) / rows
 
 
+def command_net(model_path: Path, big: Path, tiny: Path, rows: int, engine: str, out: Path, repeat: int,
+                kinematics: str = "paper") -> tuple[float, float]:
+    """``pms sweep`` itself (``pms.cli.main.main``: the files read, the designs drawn, every
+    chunk solved, the Parquet table written and synced, the summary printed) in this process,
+    of the study and of the 2-design one alternately ``repeat`` times after a warm-up of
+    each, one worker: (median wall, least CPU) of the study less those of the tiny one, per
+    design-case of the study's ``rows``, s.  End to end without the process start-up
+    (interpreter, imports, the kernels' cache), which is the same for both and whose own
+    spread (+-75 ms between runs) the difference of two processes carries."""
+    import contextlib
+    import io
+
+    from pms.cli.main import main as pms
+
+    def once(study: Path) -> tuple[float, float]:
+        c0, t0 = time.process_time(), time.perf_counter()
+        with contextlib.redirect_stdout(io.StringIO()):
+            status = pms(["sweep", str(model_path), str(study), "-o", str(out), "--workers", "1", "--engine", engine,
+                          "--kinematics", kinematics])
+        assert status == 0, status
+        return time.perf_counter() - t0, time.process_time() - c0
+
+    a, b = alternately(once, big, tiny, repeat)
+    return ((float(np.median([w for w, _ in a])) - float(np.median([w for w, _ in b]))) / rows,
+            (min(c for _, c in a) - min(c for _, c in b)) / rows)
+
+
 def engines(args) -> None:
     """The ``--engines`` benchmark (module docstring)."""
     from pms_analytic.model.writer import model_toml
@@ -242,10 +272,12 @@ def engines(args) -> None:
         tiny.write_text(study_text(2, True))
         st = parse_study(study_text(args.designs, True), model)
         V = designs(st)
-        net, cpu, inner, warm = {}, {}, {}, {}
+        net, cpu, inner, warm, cmd, cmd_cpu = {}, {}, {}, {}, {}, {}
         for engine in ("numpy", "compiled"):
             t, t0, c, c0 = sweep_net(MODEL, big, tiny, engine, tmp / "t.parquet", args.repeat, args.kinematics)
             net[engine], cpu[engine] = (t - t0) / (args.designs * K), (c - c0) / (args.designs * K)
+            cmd[engine], cmd_cpu[engine] = command_net(MODEL, big, tiny, args.designs * K, engine, tmp / "c.parquet",
+                                                       args.repeat, args.kinematics)
             inner[engine] = in_process(model, st, V, engine, args.repeat, args.kinematics)
             warm[engine] = warm_sweep(big, tiny, args.designs * K, engine, tmp / "w.parquet", args.repeat,
                                        args.kinematics)
@@ -262,13 +294,18 @@ def engines(args) -> None:
         t_plain = median_time(lambda: [analyse(apply_design(model, st.parameters, V[d]), options=plain_opts)
                                        for d in range(m)], 1) / (m * K)
         c_plain = (time.process_time() - c_start) / (m * K)
-        print(f"  {'what':44s} {'us per design-case':>19s} {'(CPU)':>8s} {'numpy / it':>11s} {'(CPU)':>7s} "
+        print(f"  {'what':62s} {'us per design-case':>19s} {'(CPU)':>8s} {'numpy / it':>11s} {'(CPU)':>7s} "
               f"{'plain / it':>11s} {'(CPU)':>7s}")
-        for name, t, c in (("pms sweep, compiled engine", net["compiled"], cpu["compiled"]),
-                           ("pms sweep, numpy engine", net["numpy"], cpu["numpy"]),
-                           (f"the paper's range iteration ({m} designs)", t_plain, c_plain)):
-            print(f"  {name:44s} {t * 1e6:19.1f} {c * 1e6:8.1f} {net['numpy'] / t:11.1f} {cpu['numpy'] / c:7.1f} "
+        for name, t, c, ref, ref_cpu in (
+                ("pms sweep, compiled engine (in this process)", cmd["compiled"], cmd_cpu["compiled"], cmd, cmd_cpu),
+                ("pms sweep, numpy engine (in this process)", cmd["numpy"], cmd_cpu["numpy"], cmd, cmd_cpu),
+                ("pms sweep, compiled engine (processes)", net["compiled"], cpu["compiled"], net, cpu),
+                ("pms sweep, numpy engine (processes)", net["numpy"], cpu["numpy"], net, cpu),
+                (f"the paper's range iteration ({m} designs)", t_plain, c_plain, cmd, cmd_cpu)):
+            print(f"  {name:62s} {t * 1e6:19.1f} {c * 1e6:8.1f} {ref['numpy'] / t:11.1f} {ref_cpu['numpy'] / c:7.1f} "
                   f"{t_plain / t:11.0f} {c_plain / c:7.0f}")
+        print("  (in this process: the pms sweep command less a 2-design one, its start-up excluded; processes: two "
+              "pms sweep processes, start-up spread included)")
 
         measured = read_model(ROOT / "models" / "transverse_3mount_measured.toml")
         twin = tmp / "five_range.toml"
