@@ -322,7 +322,15 @@ def engines(args) -> None:
             print(f"  transverse_3mount_measured, {name:36s} {per[name] * 1e6:7.1f} us per design-case "
                   f"({per_cpu[name] * 1e6:.1f} CPU)")
         (a, b), (ac, bc) = per.values(), per_cpu.values()
-        print(f"  measured / five-range: {a / b:.2f}x ({ac / bc:.2f}x CPU); load average {os.getloadavg()[0]:.1f}")
+        print(f"  measured / five-range, processes: {a / b:.2f}x ({ac / bc:.2f}x CPU); load average "
+              f"{os.getloadavg()[0]:.1f}")
+        here = {name: command_net(path, tmp / "ms.toml", tmp / "mt.toml", args.designs * Km, "compiled",
+                                  tmp / "mc.parquet", args.repeat, args.kinematics)
+                for name, path in (("measured", ROOT / "models" / "transverse_3mount_measured.toml"),
+                                   ("five-range", twin))}
+        (a, ac), (b, bc) = here.values()
+        print(f"  the pms sweep command in this process, less a 2-design one: measured {a * 1e6:.1f} us ({ac * 1e6:.1f} "
+              f"CPU), five-range {b * 1e6:.1f} us ({bc * 1e6:.1f} CPU) per design-case: {a / b:.2f}x ({ac / bc:.2f}x CPU)")
         # the same comparison in this process (one chunk of every design, least CPU): free of
         # the start-up's spread, which the difference of two pms sweep runs carries
         chunk = {}
