@@ -44,8 +44,8 @@ __all__ = ["MAX_DESIGNS", "Executor", "SweepInterrupted", "SweepResult", "chunk_
 
 #: measured solve time per design-case (s) by (kinematics, engine), chunk included (table,
 #: requirements); benchmarks/bench_sweep.py and the compiled-kernel figures of the README
-ROW_SECONDS = {("paper", "numpy"): 130e-6, ("paper", "compiled"): 15e-6,
-               ("exact", "numpy"): 430e-6, ("exact", "compiled"): 50e-6}
+ROW_SECONDS = {("paper", "numpy"): 145e-6, ("paper", "compiled"): 13e-6,
+               ("exact", "numpy"): 275e-6, ("exact", "compiled"): 42e-6}
 MODES_SECONDS = 100e-6  #: the modes of one design (numpy on either engine)
 #: a design solved on its own (``design.per_design``: an attachment's scale), measured on the
 #: paper's model with attachments, 6 cases, paper kinematics; and the modes at their own
