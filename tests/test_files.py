@@ -399,3 +399,29 @@ def test_link_output_refuses_an_input(tmp_path):
     with pytest.raises(files.OutputError):
         files.link_output(src, model, inputs=[model])
     assert model.read_text() == "x"
+
+
+def test_link_output_follows_a_symlink_and_keeps_it(tmp_path):
+    src = tmp_path / "chunk.parquet"
+    files.atomic_write(src, b"new")
+    (tmp_path / "real").mkdir()
+    target = tmp_path / "real" / "table.parquet"
+    target.write_bytes(b"old")
+    link = tmp_path / "table.parquet"
+    link.symlink_to(target)
+    assert files.link_output(src, link)
+    assert link.is_symlink() and target.read_bytes() == b"new"
+    assert os.listdir(tmp_path / "real") == ["table.parquet"]
+
+
+def test_link_output_declines_another_file_system(tmp_path):
+    """A hard link cannot cross file systems: nothing is made there, and the caller copies."""
+    import tempfile
+
+    if not os.path.isdir("/dev/shm") or os.stat("/dev/shm").st_dev == os.stat(tmp_path).st_dev:
+        pytest.skip("no second file system to write into")
+    src = tmp_path / "chunk.parquet"
+    files.atomic_write(src, b"bytes")
+    with tempfile.TemporaryDirectory(dir="/dev/shm") as other:
+        assert not files.link_output(src, os.path.join(other, "table.parquet"))
+        assert os.listdir(other) == []
