@@ -185,36 +185,19 @@ def open_output(path: str | Path, inputs: Sequence[str | Path] = ()) -> Iterator
 @contextlib.contextmanager
 def _atomic(user: str) -> Iterator[BinaryIO]:
     """The temporary file of an atomic write of ``user`` (see ``atomic_write``)."""
-    real = os.path.realpath(user)
-    try:
-        old = os.stat(real)
-    except FileNotFoundError:
-        old = None
-    except OSError as exc:
-        raise _named(exc, user) from None
-    if old is not None and not os.access(real, os.W_OK):  # as '>' would refuse it
-        raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), user)
+    real, old = _destination(user)
     target_dir, name = os.path.split(real)
-    clean_stale(target_dir or ".", name)
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{name}.{os.getpid()}.", suffix=".tmp", dir=target_dir or ".")
     except OSError as exc:
         raise _named(exc, user) from None
-    try:
+    with _dropped_on_failure(tmp, user):
         with os.fdopen(fd, "wb") as fh:
             yield fh
             fh.flush()
             _take_mode(tmp, old)
             os.fsync(fh.fileno())
         os.replace(tmp, real)
-    except BaseException as exc:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        if isinstance(exc, OSError):
-            raise _named(exc, user) from None
-        raise
 
 
 def link_output(source: str | Path, path: str | Path, inputs: Sequence[str | Path] = ()) -> bool:
@@ -227,6 +210,25 @@ def link_output(source: str | Path, path: str | Path, inputs: Sequence[str | Pat
         return False
     user = os.fspath(path)
     check_output(user, inputs)
+    real, old = _destination(user)
+    if old is not None and not stat.S_ISREG(old.st_mode):
+        return False
+    target_dir, name = os.path.split(real)
+    tmp = os.path.join(target_dir or ".", f".{name}.{os.getpid()}.{os.urandom(4).hex()}.tmp")
+    try:
+        os.link(source, tmp)
+    except OSError:
+        return False
+    with _dropped_on_failure(tmp, user):
+        _take_mode(tmp, old)
+        os.replace(tmp, real)
+    return True
+
+
+def _destination(user: str) -> tuple[str, os.stat_result | None]:
+    """(the real path a write of ``user`` replaces, its ``os.stat`` or None when it does not
+    exist), the stale temporary files beside it removed; refuses, as '>' would, a file the
+    process may not write."""
     real = os.path.realpath(user)
     try:
         old: os.stat_result | None = os.stat(real)
@@ -234,20 +236,19 @@ def link_output(source: str | Path, path: str | Path, inputs: Sequence[str | Pat
         old = None
     except OSError as exc:
         raise _named(exc, user) from None
-    if old is not None and not stat.S_ISREG(old.st_mode):
-        return False
-    if old is not None and not os.access(real, os.W_OK):  # as '>' would refuse it
+    if old is not None and not os.access(real, os.W_OK):
         raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), user)
     target_dir, name = os.path.split(real)
     clean_stale(target_dir or ".", name)
-    tmp = os.path.join(target_dir or ".", f".{name}.{os.getpid()}.{os.urandom(4).hex()}.tmp")
+    return real, old
+
+
+@contextlib.contextmanager
+def _dropped_on_failure(tmp: str, user: str) -> Iterator[None]:
+    """Remove the temporary file ``tmp`` when the block fails (an ``OSError`` then names
+    ``user``, not the temporary file)."""
     try:
-        os.link(source, tmp)
-    except OSError:
-        return False
-    try:
-        _take_mode(tmp, old)
-        os.replace(tmp, real)
+        yield
     except BaseException as exc:
         try:
             os.unlink(tmp)
@@ -256,7 +257,6 @@ def link_output(source: str | Path, path: str | Path, inputs: Sequence[str | Pat
         if isinstance(exc, OSError):
             raise _named(exc, user) from None
         raise
-    return True
 
 
 def _take_mode(tmp: str, old: os.stat_result | None) -> None:
