@@ -8,7 +8,11 @@ than a converged state's.  ``round_off_spread`` measures that on the numpy engin
 every load changed by ``NUDGE`` relative, the largest change of each field over the cases
 that did not converge.  Measured: a strut near buckling on transverse_3mount_hydraulic
 (exact kinematics) moves 1.1e-3 deg; a random model's stalled cases (paper kinematics) move
-9e-4 mm and take 45 instead of 47 iterations.
+9e-4 mm and take 45 instead of 47 iterations.  ``static_round_off_messages`` gives what the
+numpy path says of such a case from the compiled static step's state, which differs from
+numpy's by round-off (6e-15 m on transverse_subframe): at a limit point that decides even
+how the last load increment fails (there, "no convergence in 30 iterations" instead of "no
+step reduces the residual", the same stall point).
 """
 
 from __future__ import annotations
@@ -18,7 +22,10 @@ from dataclasses import replace
 
 import numpy as np
 
+from pms_analytic.model.design import effects
 from pms_analytic.model.options import Options
+from pms_analytic.statics import batch
+from pms_analytic.statics.assembly import assemble
 from pms_analytic.statics.batch import DesignResults, solve_designs
 
 #: the relative change of every load with which ``round_off_spread`` probes a state
@@ -46,3 +53,27 @@ def round_off_spread(model, options: Options, parameters: Sequence, values: np.n
             b = np.asarray(getattr(numpy, f), dtype=float)[designs]
             spread[f] = max(spread[f], float(np.nanmax(np.abs(a - b)[rows], initial=0.0)))
     return spread
+
+
+def static_round_off_messages(model, options: Options, parameters: Sequence, values: np.ndarray,
+                              numpy: DesignResults) -> dict[tuple[int, int], set[str]]:
+    """Per case that did not converge in ``numpy`` (the numpy engine's answers), the messages
+    the numpy path gives it: from its own static step and from the compiled one's (the
+    round-off by which the two static steps differ)."""
+    out = {k: {why} for k, why in numpy.messages.items()}
+    if not out:
+        return out
+    asm = assemble(model, options.strut, options.rotational_set)
+    cases = list(model.load_cases)
+    eff = effects(parameters, values, asm.conns, [s.name for s in model.struts], [c.name for c in cases])
+    geo = batch.geometry(asm, eff)
+    static = batch.static_steps_compiled(asm, geo, eff, model.gravity)
+    keys = sorted(out)
+    design = np.array([d for d, _ in keys])
+    base = np.array([np.concatenate([c.force, c.moment]) for c in cases])
+    loads = np.array([base[k] * eff.load_scale[d, k] for d, k in keys])
+    rows = batch._numpy_rows(asm, geo, static, eff, loads, design, options.kinematics, False)
+    for i, key in enumerate(keys):
+        if i in rows["messages"]:
+            out[key].add(rows["messages"][i])
+    return out

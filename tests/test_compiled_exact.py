@@ -21,7 +21,7 @@ from pms_analytic.model.reader import parse_model, read_model
 from pms_analytic.model.study import designs, parse_study
 
 from .conftest import FUZZ_COUNTS, models
-from .engines import round_off_spread
+from .engines import round_off_spread, static_round_off_messages
 from .test_hard_cases import HARD_LOADS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -40,7 +40,7 @@ FIELDS = (("cg_mm", MM), ("deflection_mm", MM), ("cg_deg", DEG), ("rotation_deg"
           ("force_N", N), ("moment_Nm", N), ("max_residual", N))
 
 
-def _assert_equal(a, b, spread: dict | None = None) -> dict:
+def _assert_equal(a, b, spread: dict | None = None, messages: dict | None = None) -> dict:
     """Every number within MM / DEG / N, every flag, count, range and message identical;
     returns the largest differences.  A case that ran into the wall-clock limit (a limit
     point the load stepping creeps up to, on a busy machine) stops where the clock says:
@@ -61,8 +61,13 @@ def _assert_equal(a, b, spread: dict | None = None) -> dict:
     assert np.array_equal(a.static_converged, b.static_converged)
     assert np.array_equal(a.iterations[keep], b.iterations[keep])
     assert np.array_equal(a.range_t[keep], b.range_t[keep]) and np.array_equal(a.range_r[keep], b.range_r[keep])
-    assert {k: v for k, v in a.messages.items() if k not in clock} == {k: v for k, v in b.messages.items()
-                                                                     if k not in clock}
+    if messages is None:
+        assert {k: v for k, v in a.messages.items() if k not in clock} == {k: v for k, v in b.messages.items()
+                                                                         if k not in clock}
+    else:  # what the numpy path says from either engine's static step (engines.static_round_off_messages)
+        assert set(a.messages) - clock == set(b.messages) - clock
+        for k in set(a.messages) - clock:
+            assert a.messages[k] in messages[k], (k, a.messages[k], messages[k])
     worst = {}
     for rows, scale in ((keep & a.converged, 1.0), (keep & ~a.converged, 1e7)):
         for f, limit in FIELDS:
@@ -92,7 +97,9 @@ def test_compiled_exact_equals_numpy_on_the_example_models(path):
     st = parse_study(_study(model), model)
     values = designs(st)
     a, b = _both(model, st.parameters, values)
-    _assert_equal(a, b, round_off_spread(model, Options(kinematics="exact"), st.parameters, values, b))
+    opts = Options(kinematics="exact")
+    _assert_equal(a, b, round_off_spread(model, opts, st.parameters, values, b),
+                  static_round_off_messages(model, opts, st.parameters, values, b))
     assert a.converged.any()
 
 

@@ -253,21 +253,27 @@ def test_a_body_nothing_holds_is_refused():
         parse_model(STRUT.format(mounts="", ms=1, ia=1, it=1, ka=1, kb=1).replace("mass = 1\n", ""), "x.toml")
 
 
-def test_compiled_engine_falls_back_to_numpy_and_says_so():
-    """The compiled kernels carry the powertrain's weight only: a model with a subframe is
-    solved by the numpy engine (the same answer, bit for bit), with one warning."""
+def test_compiled_engine_carries_every_bodys_weight():
+    """The compiled kernels (static step, paper and exact kinematics) carry the subframe's
+    weight as well as the powertrain's: on the two-mass system they give the closed form and
+    what the numpy engine gives, with no warning."""
+    import warnings
+
     from pms_analytic.model.options import Options
-    from pms_analytic.statics.batch import CompiledFallback, solve_designs
+    from pms_analytic.statics.batch import solve_designs
 
     model = parse_model(two_mass_text(), "sub.toml")
     values = np.zeros((2, 0))
-    numpy_res = solve_designs(model, Options(), [], values)
-    with pytest.warns(CompiledFallback, match="numpy engine solves it"):
-        compiled = solve_designs(model, Options(engine="compiled"), [], values)
-    assert np.array_equal(compiled.cg_m, numpy_res.cg_m) and np.array_equal(compiled.force_N, numpy_res.force_N)
-    assert compiled.converged.all()
     ka, kb = 4 * K1 * 1e3, 4 * K2 * 1e3
-    assert compiled.cg_m[0, 0, 2] == pytest.approx(-500 * (1 / ka + 1 / kb), rel=1e-9)
+    for kinematics in ("paper", "exact"):
+        numpy_res = solve_designs(model, Options(kinematics=kinematics), [], values)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            compiled = solve_designs(model, Options(kinematics=kinematics, engine="compiled"), [], values)
+        assert compiled.converged.all() and compiled.static_converged.all()
+        assert np.abs(compiled.cg_m - numpy_res.cg_m).max() < 1e-13
+        assert np.abs(compiled.force_N - numpy_res.force_N).max() < 1e-8
+        assert compiled.cg_m[0, 0, 2] == pytest.approx(-500 * (1 / ka + 1 / kb), rel=1e-9)
 
 
 def test_mujoco_has_the_subframe_as_a_body_and_the_crosscheck_agrees():

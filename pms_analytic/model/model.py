@@ -351,11 +351,6 @@ def gravity_load(model: Model, strut: str = "generic", gravity: float | None = N
     return w.reshape(-1)
 
 
-def has_massive_bodies(model: Model) -> bool:
-    """Whether a body other than the powertrain carries a weight in the statics (a [[body]])."""
-    return bool(model.bodies)
-
-
 def on_rigid_ground(model: Model) -> Model:
     """The same powertrain with every [[body]] (a subframe) taken out and the ground in its
     place: each mount or strut end that joins a [[body]] is re-attached to the ground at the

@@ -26,7 +26,6 @@ The kinematics are ``kinematics.PaperKinematics`` and ``exact.ExactKinematics`` 
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, fields, replace
 from collections.abc import Sequence
 
@@ -39,7 +38,7 @@ from pms_analytic.model.curves import Series
 from pms_analytic.model.design import Effects, apply_design, effects, per_design
 from pms_analytic.statics.exact import ExactKinematics
 from pms_analytic.statics.paper import Kinematics, PaperKinematics
-from pms_analytic.model.model import Model, has_massive_bodies
+from pms_analytic.model.model import Model
 from pms_analytic.linear.modes import condense, eigen, frequencies_hz, is_stable, ked
 from pms_analytic.model.options import Options
 from pms_analytic.model.rotations import virtual_rotation_columns
@@ -47,7 +46,7 @@ from pms_analytic.statics.newton import Outcome, solve_step
 from pms_analytic.model.study import Parameter
 from pms_analytic.model.units import deg, mm
 
-__all__ = ["BatchStatic", "COMPILED_FALLBACK", "CompiledFallback", "DesignResults", "Geometry", "KINEMATICS", "RowSolution", "design_modes", "geometry",
+__all__ = ["BatchStatic", "DesignResults", "Geometry", "KINEMATICS", "RowSolution", "design_modes", "geometry",
            "solve_designs", "solve_rows", "static_steps", "static_steps_compiled", "stiffness_at", "unstable_rows",
            "warm_up"]
 
@@ -288,13 +287,6 @@ def _compiled_rows(asm: Assembly, geo: Geometry, static: BatchStatic, eff: Effec
     return out
 
 
-class CompiledFallback(UserWarning):
-    """The compiled engine was asked for a model it does not take; the numpy engine solved it."""
-
-
-COMPILED_FALLBACK = ("engine compiled: the compiled kernels carry the powertrain's weight only; this model has "
-                     "other bodies with a weight (a [[body]]), so the numpy engine solves it "
-                     "(the same equations)")
 def _stacked(parts: Sequence[DesignResults]) -> DesignResults:
     """The results of designs solved apart, as one (design d of part d)."""
     first = parts[0]
@@ -353,9 +345,6 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
         return _stacked([solve_designs(apply_design(model, parameters, v), options, (), np.zeros((1, 0)), with_modes)
                          for v in values])
     asm = assemble(model, options.strut, options.rotational_set)
-    if options.engine == "compiled" and has_massive_bodies(model):
-        warnings.warn(COMPILED_FALLBACK, CompiledFallback, stacklevel=2)
-        options = replace(options, engine="numpy")
     cases = list(model.load_cases)
     K, nc, n = len(cases), len(asm.conns), asm.n
     eff = effects(parameters, values, asm.conns, [s.name for s in model.struts], [c.name for c in cases])

@@ -416,7 +416,7 @@ def solve_chunk(ia, ib, A, arm_a, arm_b, origins, gidx, e0, scale, weight, loads
     for row in range(R):
         d = design[row]
         g = gidx[d]
-        for i in range(3):
+        for i in range(n):  # every body's weight (assembly.design_weights)
             base[i] = weight[d, i]
         for i in range(6):
             load[i] = loads[row, i]

@@ -298,9 +298,7 @@ def solve_rows(r0, r1, nb, nc, ia, ib, A, arm_a, arm_b, geometry_of, moving, e0,
     for row in range(r0, r1):
         d = design[row]
         g = geometry_of[d]
-        for i in range(n):  # the design's weight and the case's load (kinematics.ExternalLoads)
-            ext[i] = 0.0
-        for i in range(3):
+        for i in range(n):  # every body's weight and the case's load (paper.ExternalLoads)
             ext[i] = weight[d, i]
         for i in range(6):
             ext[i] += loads[row, i]

@@ -183,7 +183,7 @@ def _slope(Bq, Bdq, dq_w, t, scale, breakpoints, origins, coefficients):
 def static_designs(B, geometry_of, origin_slopes, scale, weight, breakpoints, origins, coefficients,
                    q, e0, f0, k0, worst, iterations, status):
     """The static step of every design d (B (G, 6 nc, n) per geometry, ``geometry_of`` (D,)
-    the geometry of each design, ``scale`` (D, 6 nc) the force factors, ``weight`` (D, 3),
+    the geometry of each design, ``scale`` (D, 6 nc) the force factors, ``weight`` (D, n),
     N): q (D, n), e0, f0, k0 (D, 6 nc), the largest residual and the Newton iterations on
     the curves, and ``status`` DONE or NUMPY."""
     D = scale.shape[0]
@@ -204,9 +204,7 @@ def static_designs(B, geometry_of, origin_slopes, scale, weight, breakpoints, or
         Bd = B[geometry_of[d]]
         s = scale[d]
         x = q[d]
-        for j in range(n):
-            w[j] = 0.0
-        for j in range(3):
+        for j in range(n):  # every body's weight (assembly.design_weights)
             w[j] = weight[d, j]
         for i in range(m):
             k3[i] = origin_slopes[i] * s[i]
