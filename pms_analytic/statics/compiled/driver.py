@@ -411,7 +411,7 @@ def newton_driver(evaluate, inline: bool = True):
         step = _START  # what the point xt is: the start, the relapse to the best point, a full step, a trial step
         copy(x, xt)
         while True:
-            evaluate(problem, xt, rt, Jt, True)  # the one evaluation: inlined once, not once per kind of point
+            evaluate(problem, xt, rt, Jt, True)  # the one call: the residual compiled in once, not per kind of point
             phit = half_square(rt)
             if step == _TRIAL and not (math.isfinite(phit) and phit <= phi * (1.0 - 2.0 * ARMIJO * t)):
                 t *= 0.5  # Armijo backtracking

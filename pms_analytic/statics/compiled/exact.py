@@ -7,10 +7,10 @@ solve around it (section 5.5): per row, the residual and its analytic Jacobian
 its inverse), the globalized Newton of ``solver.newton`` (``compiled.newton_driver``),
 load stepping where Newton fails at the full load (``solver.load_stepping_rows``: first
 increment FIRST_LOAD_STEP, halved on a failure, doubled after a success, STEP_ITERATIONS
-Newton iterations per increment from the secant predictor), the final residual check on the final state, the mount
-states, the stability test on the tangent stiffness with the rotation map of
-``batch.stiffness_at`` (``compiled.stable``: ``modes.is_stable``'s test) and the
-extrapolation flag.
+Newton iterations per increment from the secant predictor), the final residual check on
+the final state, the mount states, the stability test on the tangent stiffness with the
+rotation map of ``batch.stiffness_at`` (``compiled.stable``: ``modes.is_stable``'s test)
+and the extrapolation flag.
 
 What the kernel does not do, it hands back: a row whose Newton needs a minimum-norm step or
 a Levenberg-Marquardt step, whose load stepping stalls, or whose final state fails the
