@@ -23,6 +23,7 @@ from dataclasses import replace
 import numpy as np
 
 from pms_analytic.model.design import effects
+from pms_analytic.model.model import load_matrix
 from pms_analytic.model.options import Options
 from pms_analytic.statics import batch
 from pms_analytic.statics.assembly import assemble
@@ -70,7 +71,7 @@ def static_round_off_messages(model, options: Options, parameters: Sequence, val
     static = batch.static_steps_compiled(asm, geo, eff, model.gravity)
     keys = sorted(out)
     design = np.array([d for d, _ in keys])
-    base = np.array([np.concatenate([c.force, c.moment]) for c in cases])
+    base = load_matrix(cases)
     loads = np.array([base[k] * eff.load_scale[d, k] for d, k in keys])
     rows = batch._numpy_rows(asm, geo, static, eff, loads, design, options.kinematics, False)
     for i, key in enumerate(keys):

@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, given, settings
 
 from pms_analytic.statics.analysis import analyse
 from pms_analytic.statics.batch import solve_designs
-from pms_analytic.model.model import LoadCase
+from pms_analytic.model.model import LoadCase, load_matrix
 from pms_analytic.model.options import Options
 from pms_analytic.model.reader import parse_model, read_model
 from pms_analytic.model.study import designs, parse_study
@@ -135,7 +135,7 @@ def test_the_kernel_steps_the_loads_itself(paper_model):
     eff = effects([], np.zeros((1, 0)), asm.conns, [s.name for s in paper_model.struts], [c.name for c in cases])
     geo = geometry(asm, eff)
     static = static_steps(asm, geo, eff, paper_model.gravity)
-    loads = np.array([np.concatenate([c.force, c.moment]) for c in cases])
+    loads = load_matrix(cases)
     out = compiled_exact.solve_batch(asm, geo, static, eff, loads, np.zeros(len(cases), dtype=int))
     stepped = ~out["fallback"]
     assert stepped[-1] and not stepped.all()  # both: stepped in the kernel, and handed back

@@ -23,7 +23,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from pms_analytic.statics.batch import solve_designs
-from pms_analytic.model.model import ModelError
+from pms_analytic.model.model import ModelError, load_matrix
 from pms_analytic.model.options import Options
 from pms_analytic.model.reader import parse_model, read_model
 from pms_analytic.model.study import designs, parse_study
@@ -179,7 +179,7 @@ def test_parallel_variant_gives_the_serial_answers():
                   [c.name for c in cases])
     geo = batch.geometry(asm, eff)
     static = batch.static_steps_compiled(asm, geo, eff, model.gravity)
-    base = np.array([np.concatenate([c.force, c.moment]) for c in cases])
+    base = load_matrix(cases)
     loads = (eff.load_scale[:, :, None] * base[None]).reshape(-1, 6)
     design = np.repeat(np.arange(40), len(cases))
     one = compiled_paper.solve(asm, geo, static, eff, loads, design)

@@ -14,6 +14,7 @@ from pms_analytic.statics.analysis import analyse, case_kinematics
 from pms_analytic.statics.assembly import assemble, geometry, static_steps
 from pms_analytic.statics.batch import KINEMATICS, solve_designs, stiffness_at
 from pms_analytic.model.design import effects
+from pms_analytic.model.model import load_matrix
 from pms_analytic.model.options import Options
 from pms_analytic.model.reader import read_model
 from pms_analytic.model.study import designs, parse_study
@@ -61,7 +62,7 @@ def test_a_row_does_not_depend_on_the_rows_it_is_batched_with(paper_model, kinem
     rng = np.random.default_rng(3)
     R = 37
     design = rng.integers(0, 8, R)
-    loads = np.array([np.concatenate([c.force, c.moment]) for c in cases])[rng.integers(0, len(cases), R)]
+    loads = load_matrix(cases)[rng.integers(0, len(cases), R)]
     kin = KINEMATICS[kinematics](asm, geo, static, eff, loads, design)
     X = rng.normal(scale=2e-3, size=(R, asm.n))
     rows = np.arange(R)

@@ -193,6 +193,11 @@ class LoadCase:
     description: str = ""
 
 
+def load_matrix(cases: Sequence[LoadCase]) -> np.ndarray:
+    """(K, 6) the cases' loads, one row each: force (N) then moment (N m), PCS axes."""
+    return np.array([np.concatenate([c.force, c.moment]) for c in cases], dtype=float).reshape(len(cases), 6)
+
+
 @dataclass(frozen=True)
 class Model:
     """A powertrain mounting system and its load cases.

@@ -27,7 +27,7 @@ from pms_analytic.statics.assembly import (Assembly, StaticState, assemble, chec
 from pms_analytic.statics.batch import KINEMATICS, RowSolution, solve_rows, stiffness_at
 from pms_analytic.model.design import unedited
 from pms_analytic.statics.paper import Kinematics
-from pms_analytic.model.model import LoadCase, Model, mass_matrix as body_mass_matrix
+from pms_analytic.model.model import LoadCase, Model, load_matrix, mass_matrix as body_mass_matrix
 from pms_analytic.model.options import KinematicsName, Method, Options, RotationalSet, StrutModel
 from pms_analytic.model.results import CaseResult, ModelResult, MountStates, StaticResult, body_poses, cg_result, mount_results
 from pms_analytic.model.rotations import expmap
@@ -45,7 +45,7 @@ def case_kinematics(asm: Assembly, cases: Sequence[LoadCase], kinematics: str = 
     geo = geometry(asm, eff)
     static = static_steps(asm, geo, eff, asm.model.gravity)
     check_static(asm, static)
-    loads = np.array([np.concatenate([c.force, c.moment]) for c in cases]).reshape(len(cases), 6)
+    loads = load_matrix(cases)
     return KINEMATICS[kinematics](asm, geo, static, eff, loads, np.zeros(len(cases), dtype=int))
 
 

@@ -38,7 +38,7 @@ from pms_analytic.model.curves import Series
 from pms_analytic.model.design import Effects, apply_design, effects, per_design
 from pms_analytic.statics.exact import ExactKinematics
 from pms_analytic.statics.paper import Kinematics, PaperKinematics
-from pms_analytic.model.model import Model
+from pms_analytic.model.model import Model, load_matrix
 from pms_analytic.linear.modes import condense, eigen, frequencies_hz, is_stable, ked
 from pms_analytic.model.options import Options
 from pms_analytic.model.rotations import virtual_rotation_columns
@@ -351,7 +351,7 @@ def solve_designs(model: Model, options: Options, parameters: Sequence[Parameter
     D = eff.spring_scale.shape[0]
     geo = geometry(asm, eff)
     static = (static_steps_compiled if options.engine == "compiled" else static_steps)(asm, geo, eff, model.gravity)
-    base = np.array([np.concatenate([c.force, c.moment]) for c in cases]).reshape(K, 6)
+    base = load_matrix(cases)
     loads_all = (eff.load_scale[:, :, None] * base[None]).reshape(D * K, 6)
     names = ("X", "converged", "iterations", "max_residual", "e", "F", "M", "j", "ill_posed", "unstable",
              "extrapolated", "small_angle_exceeded")
